@@ -1,0 +1,5 @@
+"""The one exception type that the command line turns into a one-line error and exit code 2."""
+
+
+class OmniqError(Exception):
+    """A user-facing error: bad input, a missing or corrupt file, an unusable model."""
