@@ -194,7 +194,7 @@ class WheelIK:
 class TwistRamp:
     """Acceleration limit on the commanded body twist (direction of the change is kept)."""
 
-    linear_accel: float = 1.0  # m/s^2, on the norm of (vx, vy)
+    linear_accel: float = 0.5  # m/s^2, on the norm of (vx, vy)
     angular_accel: float = 3.0  # rad/s^2, on wz
 
     def __post_init__(self) -> None:

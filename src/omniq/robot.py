@@ -62,7 +62,7 @@ class OmniPhysics(dm_mujoco.Physics):
         physics.setup_drive()
         return physics
 
-    def setup_drive(self, linear_accel: float = 1.0, angular_accel: float = 3.0) -> None:
+    def setup_drive(self, linear_accel: float = 0.5, angular_accel: float = 3.0) -> None:
         """Create the IK layer, the acceleration ramp and an empty observer list."""
         self.ik = WheelIK(self.model.ptr)
         self.ramp = TwistRamp(linear_accel, angular_accel)
