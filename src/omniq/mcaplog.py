@@ -176,6 +176,7 @@ class _Wheel:
     p: tuple[float, float, float, float]
     anchor: tuple[float, float, float]  # hinge anchor in the base frame
     jnt_pos: tuple[float, float, float]  # hinge anchor in the wheel frame (usually 0)
+    moving_origin: bool  # the anchor is off the wheel's origin, which then moves with θ
 
 
 def _base_free_joint(model: mujoco.MjModel) -> int:
@@ -226,6 +227,7 @@ def _wheels(model: mujoco.MjModel) -> list[_Wheel]:
                 p=tuple(p.tolist()),  # type: ignore[arg-type]
                 anchor=tuple((pos + _rotate(quat, jpos)).tolist()),  # type: ignore[arg-type]
                 jnt_pos=tuple(jpos.tolist()),  # type: ignore[arg-type]
+                moving_origin=bool(np.any(jpos)),
             )
         )
     return wheels
@@ -285,7 +287,7 @@ class EpisodeLogWriter:
             raise OmniqError(f"cannot write the log {self.path}: {e.strerror or e}") from None
         self._flush_every_s = flush_every_s
         self._last_flush = -math.inf
-        w = self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        w = self._writer = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.LZ4)
         w.start(library=f"omniq/{__version__} mcap-python")
         now = _time.time_ns()
         w.add_attachment(now, 0, MODEL_ATTACHMENT, "application/xml", model_xml.encode())
@@ -302,6 +304,7 @@ class EpisodeLogWriter:
         w.flush()  # header, model and metadata reach the OS before any message
 
         # Reused messages: frame() only overwrites numbers (no per-call object churn).
+        self._pending: list[tuple[float, list[float], list[float] | None, list[float] | None]] = []
         self._physics = PhysicsFrame()
         self._tf = FrameTransforms()
         self._stamps = []
@@ -313,11 +316,10 @@ class EpisodeLogWriter:
             return tf.translation, tf.rotation
 
         self._base_tf = transform("world", "base")
-        self._wheel_tf = [transform("base", wh.name) for wh in self._wheels]
-        for (tr, _), wh in zip(self._wheel_tf, self._wheels):
+        self._wheel_tf = [(*transform("base", wh.name), wh) for wh in self._wheels]
+        for tr, _, wh in self._wheel_tf:
             tr.x, tr.y, tr.z = wh.anchor
         self._target_tf = transform("world", "target") if self._mocap is not None else None
-        self._moving_anchor = any(any(wh.jnt_pos) for wh in self._wheels)
 
     # -- context manager
     def __enter__(self) -> EpisodeLogWriter:
@@ -327,58 +329,79 @@ class EpisodeLogWriter:
         self.close()
 
     # -- writing
-    def _add(self, channel: int, t: float, data: bytes) -> None:
-        writer = self._writer
+    def _check_open(self) -> None:
         if self._file is None:
             raise RuntimeError(f"the log {self.path} is closed")
-        ns = round(t * _NS)
-        writer.add_message(channel, ns, data, ns)
+
+    def _maybe_flush(self, t: float) -> None:
+        """Flush when ``flush_every_s`` of sim time has passed (or time went backwards)."""
         if t - self._last_flush >= self._flush_every_s or t < self._last_flush:
-            writer.flush()  # closes the chunk and flushes the file object to the OS
+            self.flush()
             self._last_flush = t
 
+    def _add(self, channel: int, t: float, data: bytes) -> None:
+        """Write one message at sim time ``t`` after the frames still pending."""
+        self._check_open()
+        self._write_pending()
+        ns = round(t * _NS)
+        self._writer.add_message(channel, ns, data, ns)
+        self._maybe_flush(t)
+
     def frame(self, data: mujoco.MjData) -> None:
-        """Log a physics frame (``/physics`` and ``/tf``) at ``data.time``."""
+        """Log a physics frame (``/physics`` and ``/tf``) at ``data.time``.
+
+        The state is only copied here; frames are serialised in batches (before the next
+        step/event message and at every flush), which keeps the interpreter's caches warm.
+        A batch never spans a flush, so crash safety is unchanged.
+        """
+        self._check_open()
         t = data.time
-        q = data.qpos.tolist()
+        m = self._mocap
+        if m is None:
+            self._pending.append((t, data.qpos.tolist(), None, None))
+        else:
+            self._pending.append((t, data.qpos.tolist(), data.mocap_pos[m].tolist(), data.mocap_quat[m].tolist()))
+        self._maybe_flush(t)
+
+    def _write_pending(self) -> None:
+        """Serialise and write the buffered frames."""
+        for frame in self._pending:
+            self._write_frame(*frame)
+        self._pending.clear()
+
+    def _write_frame(self, t: float, q: list[float], target: list[float] | None, target_quat: list[float] | None) -> None:
+        ns = round(t * _NS)
         a = self._base_adr
         x, y, z, qw, qx, qy, qz = q[a : a + 7]
         yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        if self._mocap is not None:
-            target = data.mocap_pos[self._mocap].tolist()
-            target_quat = data.mocap_quat[self._mocap].tolist()
-        else:
-            target = [math.nan, math.nan, 0.0]
-
         msg = self._physics
         msg.time = t
         msg.qpos[:] = q
-        msg.target[:] = target[:2]
+        msg.target[:] = target[:2] if target is not None else (math.nan, math.nan)
         msg.base_pose[:] = (x, y, yaw)
-        self._add(self._physics_ch, t, msg.SerializeToString())
+        add = self._writer.add_message
+        add(self._physics_ch, ns, msg.SerializeToString(), ns)
 
-        sec, nanos = divmod(round(t * _NS), _NS)
+        sec, nanos = divmod(ns, _NS)
         for stamp in self._stamps:
             stamp.seconds = sec
             stamp.nanos = nanos
         tr, rot = self._base_tf
         tr.x, tr.y, tr.z = x, y, z
         rot.x, rot.y, rot.z, rot.w = qx, qy, qz, qw
-        for (tr, rot), wh in zip(self._wheel_tf, self._wheels):
+        for tr, rot, wh in self._wheel_tf:
             half = 0.5 * (q[wh.qposadr] - wh.qpos0)
             c, s = math.cos(half), math.sin(half)
-            q0, p = wh.q0, wh.p
-            w_, rot.x, rot.y, rot.z = (c * q0[0] + s * p[0], c * q0[1] + s * p[1],
-                                       c * q0[2] + s * p[2], c * q0[3] + s * p[3])
-            rot.w = w_
-            if self._moving_anchor:  # hinge not at the body origin: the origin moves
-                off = _rotate(np.array([w_, rot.x, rot.y, rot.z]), wh.jnt_pos)
-                tr.x, tr.y, tr.z = (a_ - o for a_, o in zip(wh.anchor, off.tolist()))
-        if self._target_tf is not None:
+            (w0, x0, y0, z0), (w1, x1, y1, z1) = wh.q0, wh.p
+            rot.w, rot.x, rot.y, rot.z = c * w0 + s * w1, c * x0 + s * x1, c * y0 + s * y1, c * z0 + s * z1
+            if wh.moving_origin:  # hinge not at the body origin: the origin moves with θ
+                off = _rotate(np.array([rot.w, rot.x, rot.y, rot.z]), wh.jnt_pos).tolist()
+                tr.x, tr.y, tr.z = (wh.anchor[0] - off[0], wh.anchor[1] - off[1], wh.anchor[2] - off[2])
+        if self._target_tf is not None and target is not None and target_quat is not None:
             tr, rot = self._target_tf
             tr.x, tr.y, tr.z = target
             rot.w, rot.x, rot.y, rot.z = target_quat
-        self._add(self._tf_ch, t, self._tf.SerializeToString())
+        add(self._tf_ch, ns, self._tf.SerializeToString(), ns)
 
     def step(self, record: StepRecord) -> None:
         """Log one control step on ``/state``."""
@@ -404,15 +427,17 @@ class EpisodeLogWriter:
         self._add(self._events_ch, time, msg.SerializeToString())
 
     def flush(self) -> None:
-        """Close the open chunk and hand everything written so far to the OS."""
+        """Write pending frames, close the open chunk and hand everything to the OS."""
         if self._file is not None:
-            self._writer.flush()
+            self._write_pending()
+            self._writer.flush()  # finishes the chunk, then flushes the file object
 
     def close(self) -> None:
         """Finish the file (summary, indexes, footer) and close it; idempotent."""
         if self._file is None:
             return
         try:
+            self._write_pending()
             self._writer.finish()
         finally:
             self._file.close()

@@ -1,0 +1,210 @@
+"""The dm_control task: reach targets shown one after another, and the environment factory.
+
+Observation: the target's distance and angle in the robot frame (what the learners see), the
+robot's pose and body twist, and the target's position. Action: a body-velocity command in
+[-1, 1]^3, scaled by the robot's fixed top speeds, mapped through the IK layer to wheel speeds
+and held for one control period. Reward: the paper's eq. (3) for the target being chased.
+
+A target counts as reached when the dominant fuzzified state of the task's partition is S1
+(near and ahead: with the default sets, d < 4r and |theta| < 22.5 deg). The next target then
+appears; a target not reached within `target_time_limit` is a failure and the next one appears
+too. The episode ends (discount 0) when every target has had its turn; dm_control's time limit
+truncates it otherwise.
+"""
+
+from __future__ import annotations
+
+import collections
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
+
+from omniq.errors import OmniqError
+from omniq.fuzzy import FuzzyPartition
+from omniq.robot import OmniPhysics
+
+GOAL_STATE = 0  # S1
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Everything about the task that is not the learner. Units: s, m, rad."""
+
+    control_period: float = 0.25  # s between actions
+    max_speed: float = 0.5  # m/s for a unit linear command ("the speed of the robot was fixed")
+    max_yaw_rate: float = np.pi / 4  # rad/s for a unit angular command (Table IV's pi/4 per unit)
+    reward_distance_weight: float = 1.0  # alpha of eq. (3), per metre
+    reward_angle_weight: float = 0.5  # beta of eq. (3), per radian
+    max_reward_distance: float = 10.0  # D_max of eq. (3), in robot radii
+    target_time_limit: float = 20.0  # s a target stays before it counts as a failure
+    arena_half_size: float = 2.0  # targets must lie in [-h, h]^2 (the 4 m x 4 m arena)
+
+    def validate(self) -> None:
+        """OmniqError on values that make no sense."""
+        for name in ("control_period", "max_speed", "max_yaw_rate", "target_time_limit", "arena_half_size"):
+            if not getattr(self, name) > 0:
+                raise OmniqError(f"task option {name} must be positive")
+
+
+@dataclass
+class TargetOutcome:
+    """What happened to one target of an episode."""
+
+    position: tuple[float, float]
+    appeared_s: float
+    reached: bool = False
+    ended_s: float | None = None
+
+    @property
+    def duration_s(self) -> float | None:
+        return None if self.ended_s is None else self.ended_s - self.appeared_s
+
+
+def eq3_reward(distance: float, angle: float, config: TaskConfig, robot_radius: float) -> float:
+    """The paper's eq. (3): -alpha * min(d, Dmax) - beta * |theta|."""
+    d_max = config.max_reward_distance * robot_radius
+    return -config.reward_distance_weight * min(distance, d_max) - config.reward_angle_weight * abs(angle)
+
+
+class TargetReaching(base.Task):
+    """Reach each target of a list in turn, starting from rest at a given pose."""
+
+    def __init__(
+        self,
+        targets: Sequence[Sequence[float]],
+        config: TaskConfig | None = None,
+        partition: FuzzyPartition | None = None,
+        start_pose: Sequence[float] = (0.0, 0.0, 0.0),
+        random: np.random.RandomState | int | None = None,
+    ) -> None:
+        super().__init__(random=random)
+        self.config = config or TaskConfig()
+        self.config.validate()
+        self.partition = partition or FuzzyPartition()
+        self.start_pose = tuple(float(v) for v in start_pose)
+        self.set_targets(targets)
+        self.outcomes: list[TargetOutcome] = []
+        self.events: list[tuple[float, str]] = []
+        self._reward = 0.0
+
+    # -- configuration -----------------------------------------------------------------------
+    def set_targets(self, targets: Sequence[Sequence[float]], start_pose: Sequence[float] | None = None) -> None:
+        """The targets of the next episode (world x, y in metres), checked against the arena."""
+        array = np.asarray(targets, dtype=float)
+        if array.ndim != 2 or array.shape[1] != 2 or len(array) == 0:
+            raise OmniqError("targets must be a non-empty list of [x, y] pairs")
+        if not np.all(np.isfinite(array)):
+            raise OmniqError("targets must be finite numbers")
+        h = self.config.arena_half_size
+        outside = np.flatnonzero(np.any(np.abs(array) > h, axis=1))
+        if len(outside):
+            x, y = array[outside[0]]
+            raise OmniqError(f"target {outside[0] + 1} at ({x:g}, {y:g}) is outside the {2 * h:g} m arena")
+        self.targets = array
+        if start_pose is not None:
+            self.start_pose = tuple(float(v) for v in start_pose)
+
+    # -- dm_control Task interface ------------------------------------------------------------
+    def action_spec(self, physics: OmniPhysics) -> specs.BoundedArray:
+        return specs.BoundedArray((3,), np.float64, -1.0, 1.0, name="twist_vx_vy_wz")
+
+    def initialize_episode(self, physics: OmniPhysics) -> None:
+        physics.place_robot(*self.start_pose)
+        self.outcomes = []
+        self.events = [(physics.data.time, "episode start")]
+        self._show_target(physics, 0)
+        self._reward = self._current_reward(physics)
+        super().initialize_episode(physics)
+
+    def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
+        command = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        scale = np.array([self.config.max_speed, self.config.max_speed, self.config.max_yaw_rate])
+        physics.command_twist(command * scale)
+
+    def after_step(self, physics: OmniPhysics) -> None:
+        self._reward = self._current_reward(physics)
+        if self.finished:
+            return
+        now = physics.data.time
+        current = self.outcomes[-1]
+        distance, angle = physics.target_polar()
+        if self.partition.dominant_state(distance, angle) == GOAL_STATE:
+            current.reached, current.ended_s = True, now
+            self.events.append((now, f"target {len(self.outcomes)} reached after {current.duration_s:.2f} s"))
+            self._show_target(physics, len(self.outcomes))
+        elif now - current.appeared_s >= self.config.target_time_limit - 1e-9:
+            current.ended_s = now
+            self.events.append((now, f"target {len(self.outcomes)} missed (time limit)"))
+            self._show_target(physics, len(self.outcomes))
+
+    def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
+        distance, angle = physics.target_polar()
+        obs = collections.OrderedDict()
+        obs["target_distance"] = np.array([distance])
+        obs["target_angle"] = np.array([angle])
+        obs["base_pose"] = physics.base_pose()
+        obs["base_twist"] = physics.base_twist()
+        obs["target_position"] = physics.target_xy()
+        return obs
+
+    def get_reward(self, physics: OmniPhysics) -> float:
+        return self._reward
+
+    def get_termination(self, physics: OmniPhysics) -> float | None:
+        return 0.0 if self.finished else None
+
+    # -- helpers -------------------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        """Every target has been reached or missed."""
+        return len(self.outcomes) == len(self.targets) and self.outcomes[-1].ended_s is not None
+
+    def goal_reached(self) -> bool:
+        """Whether the most recent target ended reached."""
+        return bool(self.outcomes) and self.outcomes[-1].reached
+
+    def _current_reward(self, physics: OmniPhysics) -> float:
+        distance, angle = physics.target_polar()
+        return eq3_reward(distance, angle, self.config, self.partition.robot_radius)
+
+    def _show_target(self, physics: OmniPhysics, index: int) -> None:
+        if index >= len(self.targets):
+            return  # the last target stays where it was
+        x, y = self.targets[index]
+        physics.set_target_xy(np.array([x, y]))
+        self.outcomes.append(TargetOutcome((float(x), float(y)), physics.data.time))
+        self.events.append((physics.data.time, f"target {index + 1} at ({x:.3f}, {y:.3f})"))
+
+
+@dataclass(frozen=True)
+class EnvOptions:
+    """Options of `make_env` (all have defaults)."""
+
+    targets: Sequence[Sequence[float]] = ((1.0, 0.0),)
+    task: TaskConfig = field(default_factory=TaskConfig)
+    partition: FuzzyPartition = field(default_factory=FuzzyPartition)
+    start_pose: Sequence[float] = (0.0, 0.0, 0.0)
+    model: str | None = None
+    time_limit: float | None = None  # whole episode; default: every target's time limit
+
+
+def make_env(**options: object) -> control.Environment:
+    """A dm_control environment of the omniwheel robot reaching targets (see `EnvOptions`)."""
+    known = set(EnvOptions.__dataclass_fields__)
+    unknown = set(options) - known
+    if unknown:
+        raise OmniqError(f"unknown environment option(s): {', '.join(sorted(unknown))}")
+    opts = EnvOptions(**options)  # type: ignore[arg-type]
+    physics = OmniPhysics.load(opts.model)
+    task = TargetReaching(opts.targets, opts.task, opts.partition, opts.start_pose)
+    time_limit = opts.time_limit or opts.task.target_time_limit * len(task.targets) + opts.task.control_period
+    steps = round(opts.task.control_period / physics.model.opt.timestep)
+    if abs(steps * physics.model.opt.timestep - opts.task.control_period) > 1e-9:
+        raise OmniqError("the control period must be a whole number of physics steps")
+    return control.Environment(
+        physics, task, time_limit=time_limit, control_timestep=opts.task.control_period
+    )

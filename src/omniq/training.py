@@ -1,0 +1,239 @@
+"""Training: the paper's curriculum, then an optional continuation on random targets.
+
+The curriculum (Section IV): the robot starts at rest at the origin facing +x; the target is put
+at the centre of one fuzzified state's cell relative to the robot, and the episode is repeated
+until the robot reaches it; then the target moves to the next state. One sweep visits the 15
+non-goal states S2..S16 in order. Training stops after a sweep in which every target was reached
+on the first try, or at the episode cap. A continuation on uniformly random targets (off by
+default) can follow.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+
+from omniq.agents import Agent, Blend, QLearningConfig, make_agent
+from omniq.episodes import EpisodeResult, StepLog, run_episode
+from omniq.errors import OmniqError
+from omniq.fuzzy import FuzzyPartition, crisp_grid
+from omniq.task import TaskConfig, make_env
+
+METHODS = ("conventional", "fuzzy", "fql")
+Q_FILE = "q_table.npz"
+META_FILE = "policy.json"
+
+
+@dataclass(frozen=True)
+class TrainingConfig:
+    """Every hyperparameter of one training run, in one place."""
+
+    method: str = "fuzzy"
+    seed: int = 0
+    blend: str = Blend.FIXED_SPEED.value
+    q: QLearningConfig = field(default_factory=QLearningConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
+    n_distance: int = 2  # the learner's state grid (the task's goal always uses the paper's 16)
+    n_angle: int = 8
+    max_episodes: int = 600  # cap on curriculum episodes
+    continuation_episodes: int = 0  # random-target episodes after the curriculum
+    model: str | None = None
+
+    def validate(self) -> None:
+        """OmniqError for a bad method, blend or count."""
+        if self.method not in METHODS:
+            raise OmniqError(f"unknown method {self.method!r}; choose one of {', '.join(METHODS)}")
+        if self.blend not in {b.value for b in Blend}:
+            raise OmniqError(f"unknown blend {self.blend!r}; choose literal or fixed-speed")
+        if self.max_episodes < 1 or self.continuation_episodes < 0:
+            raise OmniqError("episode counts must be positive")
+        if self.n_distance < 1 or self.n_angle < 1:
+            raise OmniqError("the state grid needs at least one distance and one angle set")
+
+    def partition(self) -> FuzzyPartition:
+        """The learner's state partition."""
+        if (self.n_distance, self.n_angle) == (2, 8):
+            return FuzzyPartition()
+        return crisp_grid(self.n_distance, self.n_angle)
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (all nested dataclasses expanded)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "TrainingConfig":
+        """Inverse of `to_dict`."""
+        data = dict(data)
+        data["q"] = QLearningConfig(**data["q"])
+        data["task"] = TaskConfig(**data["task"])
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """One training episode, for learning curves."""
+
+    episode: int
+    phase: str  # "curriculum" or "continuation"
+    state: int  # target's state (curriculum) or -1
+    epsilon: float
+    steps: int
+    elapsed_s: float
+    episode_return: float
+    reached: bool
+
+
+@dataclass
+class TrainingResult:
+    """A trained policy and how it came to be."""
+
+    config: TrainingConfig
+    q: np.ndarray
+    history: list[EpisodeRecord]
+    sweeps: int
+    converged: bool  # a sweep reached every target on the first try
+    wall_time_s: float
+
+    @property
+    def episodes(self) -> int:
+        return len(self.history)
+
+
+LogFactory = Callable[[str, int], StepLog | None]  # (phase, episode) -> logger or None
+
+
+def _curriculum_target(partition: FuzzyPartition, state: int) -> tuple[float, float]:
+    distance, angle = partition.cell_centre(state)
+    return distance * np.cos(angle), distance * np.sin(angle)
+
+
+def train(
+    config: TrainingConfig,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    log_factory: LogFactory | None = None,
+) -> TrainingResult:
+    """Train one policy; the same config (seed included) gives the identical Q table."""
+    config.validate()
+    rng = np.random.default_rng(config.seed)
+    agent: Agent = make_agent(config.method, config.partition(), config.q, config.blend)
+    task_partition = FuzzyPartition()  # curriculum cells and goal: the paper's 16 states
+    env = make_env(task=config.task, model=config.model)
+    history: list[EpisodeRecord] = []
+    start = time.perf_counter()
+    total = config.max_episodes + config.continuation_episodes
+
+    def episode(phase: str, state: int, target: tuple[float, float]) -> EpisodeResult:
+        index = len(history)
+        epsilon = config.q.epsilon(index)
+        env.task.set_targets([target])
+        log = log_factory(phase, index) if log_factory else None
+        result = run_episode(env, agent, learn=True, epsilon=epsilon, rng=rng, log=log)
+        history.append(EpisodeRecord(index, phase, state, epsilon, result.steps, result.elapsed_s,
+                                     result.episode_return, result.reached == 1))
+        if progress:
+            progress(len(history), total)
+        return result
+
+    sweeps, converged = 0, False
+    while len(history) < config.max_episodes and not converged:
+        first_try = True
+        for state in range(1, task_partition.n_states):
+            tries = 0
+            while len(history) < config.max_episodes:
+                tries += 1
+                if episode("curriculum", state, _curriculum_target(task_partition, state)).reached:
+                    break
+            first_try &= tries == 1
+            if len(history) >= config.max_episodes:
+                break
+        else:
+            sweeps += 1
+            converged = first_try
+    half = config.task.arena_half_size
+    for _ in range(config.continuation_episodes):
+        distance = rng.uniform(0.0, 1.0) * half
+        angle = rng.uniform(-np.pi, np.pi)
+        target = (float(np.clip(distance * np.cos(angle), -half, half)),
+                  float(np.clip(distance * np.sin(angle), -half, half)))
+        episode("continuation", -1, target)
+    return TrainingResult(config, agent.q.copy(), history, sweeps, converged, time.perf_counter() - start)
+
+
+def _versions() -> dict[str, str]:
+    names = ("omniq", "mujoco", "dm-control", "mink", "numpy", "mcap")
+    found = {}
+    for name in names:
+        try:
+            found[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            found[name] = "not installed"
+    found["python"] = platform.python_version()
+    return found
+
+
+def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
+    """Write the Q table (.npz, no pickle) and its metadata (JSON) into `out_dir`."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    tmp_q = out / (Q_FILE + ".tmp.npz")
+    np.savez(tmp_q, q=result.q)
+    tmp_q.replace(out / Q_FILE)
+    meta = {
+        "method": result.config.method,
+        "seed": result.config.seed,
+        "config": result.config.to_dict(),
+        "episodes": result.episodes,
+        "curriculum_sweeps": result.sweeps,
+        "converged": result.converged,
+        "wall_time_s": result.wall_time_s,
+        "versions": _versions(),
+        "history": [asdict(h) for h in result.history],
+    }
+    tmp_meta = out / (META_FILE + ".tmp")
+    tmp_meta.write_text(json.dumps(meta, indent=1))
+    tmp_meta.replace(out / META_FILE)
+    return out
+
+
+@dataclass(frozen=True)
+class Policy:
+    """A trained policy loaded from disk."""
+
+    config: TrainingConfig
+    q: np.ndarray
+    metadata: dict
+
+    def agent(self, blend: str | None = None) -> Agent:
+        """The learner holding this Q table (optionally with another blend)."""
+        config = self.config if blend is None else replace(self.config, blend=blend)
+        agent = make_agent(config.method, config.partition(), config.q, config.blend)
+        agent.q[:] = self.q
+        return agent
+
+
+def load_policy(policy_dir: str | Path) -> Policy:
+    """Read a policy written by `save_policy`; OmniqError if it is missing or malformed."""
+    folder = Path(policy_dir)
+    q_path, meta_path = folder / Q_FILE, folder / META_FILE
+    for path in (q_path, meta_path):
+        if not path.is_file():
+            raise OmniqError(f"policy file not found: {path}")
+    try:
+        meta = json.loads(meta_path.read_text())
+        config = TrainingConfig.from_dict(meta["config"])
+        with np.load(q_path, allow_pickle=False) as archive:
+            q = np.array(archive["q"], dtype=float)
+    except (ValueError, KeyError, TypeError, OSError) as exc:
+        raise OmniqError(f"cannot read policy in {folder}: {exc}") from exc
+    expected = (config.partition().n_states, 6)
+    if q.shape != expected:
+        raise OmniqError(f"{q_path}: Q table has shape {q.shape}, expected {expected}")
+    return Policy(config, q, meta)
