@@ -8,6 +8,7 @@ schema record stores that file as a serialised ``FileDescriptorSet``, so generic
 
 from __future__ import annotations
 
+import struct
 from collections.abc import Sequence
 from typing import Any, Literal
 
@@ -64,3 +65,53 @@ class LogSchema:
     def full_name(name: str) -> str:
         """The protobuf full name (the MCAP schema name) of a message."""
         return f"{PACKAGE}.{name}"
+
+
+# --------------------------------------------------------------------------- wire format
+# The physics frame is written ~50 times per simulated second; encoding it by hand from
+# the raw qpos bytes (a packed ``repeated double`` is exactly little-endian float64) costs
+# ~0.6 µs instead of ~2 µs through upb setters. Tests check it parses to the same message.
+
+_WIRE_I64, _WIRE_LEN = 1, 2
+
+
+def varint(value: int) -> bytes:
+    """Protobuf base-128 varint of a non-negative integer."""
+    out = bytearray()
+    while value > 0x7F:
+        out.append((value & 0x7F) | 0x80)
+        value >>= 7
+    out.append(value)
+    return bytes(out)
+
+
+def _physics_key(name: str, wire_type: int) -> bytes:
+    """The tag of a ``PhysicsFrame`` field (fields are numbered in PHYSICS_FIELDS order)."""
+    number = 1 + [f for f, _ in PHYSICS_FIELDS].index(name)
+    return varint(number << 3 | wire_type)
+
+
+class PhysicsEncoder:
+    """Encodes ``omniq.PhysicsFrame`` for a model with ``nq`` position coordinates."""
+
+    def __init__(self, nq: int) -> None:
+        def packed(name: str, n: int) -> bytes:
+            return _physics_key(name, _WIRE_LEN) + varint(8 * n)
+
+        time_key = _physics_key("time", _WIRE_I64)
+        self._head = struct.Struct(f"<{len(time_key)}sd")
+        self._time_key = time_key
+        self._qpos_key = packed("qpos", nq)
+        target_key, pose_key = packed("target", 2), packed("base_pose", 3)
+        self._tail = struct.Struct(f"<{len(target_key)}s2d{len(pose_key)}s3d")
+        self._target_key, self._pose_key = target_key, pose_key
+        self.nq = nq
+
+    def encode(self, time: float, qpos: bytes, target: tuple[float, float], pose: tuple[float, float, float]) -> bytes:
+        """``qpos`` is the raw float64 buffer (``data.qpos.tobytes()``) of length 8·nq."""
+        return b"".join((
+            self._head.pack(self._time_key, time),
+            self._qpos_key,
+            qpos,
+            self._tail.pack(self._target_key, target[0], target[1], self._pose_key, *pose),
+        ))

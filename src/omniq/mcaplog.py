@@ -23,6 +23,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import operator
 import os
 import struct
 import tempfile
@@ -48,7 +49,7 @@ from mcap_protobuf.schema import build_file_descriptor_set
 
 from omniq import __version__
 from omniq.errors import OmniqError
-from omniq.log_schema import PHYSICS_FIELDS, PHYSICS_MESSAGE, STATE_MESSAGE, FieldKind, LogSchema
+from omniq.log_schema import PHYSICS_FIELDS, PHYSICS_MESSAGE, STATE_MESSAGE, FieldKind, LogSchema, PhysicsEncoder
 
 __all__ = [
     "EpisodeLog",
@@ -233,6 +234,30 @@ def _wheels(model: mujoco.MjModel) -> list[_Wheel]:
     return wheels
 
 
+def _qpos_picker(
+    nq: int, needed: list[int], n_first: int
+) -> tuple[Callable[[bytes], tuple[float, ...]], Callable[[tuple[float, ...]], tuple[float, ...]], Callable[[tuple[float, ...]], tuple[float, ...]]]:
+    """Functions that read the ``needed`` qpos entries from the raw qpos bytes.
+
+    ``pick(raw)`` unpacks just those doubles; ``first(picked)`` returns the first
+    ``n_first`` of ``needed`` and ``rest(picked)`` the others, in the order given.
+    """
+    order = sorted(set(needed))
+    fmt, last = "<", -1
+    for i in order:
+        fmt += f"{8 * (i - last - 1)}xd" if i - last > 1 else "d"
+        last = i
+    fmt += f"{8 * (nq - last - 1)}x"
+    where = [order.index(i) for i in needed]
+
+    def getter(idx: list[int]) -> Callable[[tuple[float, ...]], tuple[float, ...]]:
+        return lambda picked: tuple(picked[i] for i in idx)
+
+    first = operator.itemgetter(*where[:n_first])
+    rest = getter(where[n_first:])
+    return struct.Struct(fmt).unpack, first, rest
+
+
 def _target_mocap(model: mujoco.MjModel) -> int | None:
     """Mocap index of the body ``target``, or None when the model has none."""
     b = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "target")
@@ -304,8 +329,10 @@ class EpisodeLogWriter:
         w.flush()  # header, model and metadata reach the OS before any message
 
         # Reused messages: frame() only overwrites numbers (no per-call object churn).
-        self._pending: list[tuple[float, list[float], list[float] | None, list[float] | None]] = []
-        self._physics = PhysicsFrame()
+        self._pending: list[tuple[float, bytes, list[float] | None, list[float] | None]] = []
+        self._physics = PhysicsEncoder(model.nq)
+        needed = [self._base_adr + i for i in range(7)] + [wh.qposadr for wh in self._wheels]
+        self._pick, self._pick_base, self._pick_wheels = _qpos_picker(model.nq, needed, 7)
         self._tf = FrameTransforms()
         self._stamps = []
 
@@ -358,9 +385,9 @@ class EpisodeLogWriter:
         t = data.time
         m = self._mocap
         if m is None:
-            self._pending.append((t, data.qpos.tolist(), None, None))
+            self._pending.append((t, data.qpos.tobytes(), None, None))
         else:
-            self._pending.append((t, data.qpos.tolist(), data.mocap_pos[m].tolist(), data.mocap_quat[m].tolist()))
+            self._pending.append((t, data.qpos.tobytes(), data.mocap_pos[m].tolist(), data.mocap_quat[m].tolist()))
         self._maybe_flush(t)
 
     def _write_pending(self) -> None:
@@ -369,18 +396,14 @@ class EpisodeLogWriter:
             self._write_frame(*frame)
         self._pending.clear()
 
-    def _write_frame(self, t: float, q: list[float], target: list[float] | None, target_quat: list[float] | None) -> None:
+    def _write_frame(self, t: float, qpos: bytes, target: list[float] | None, target_quat: list[float] | None) -> None:
         ns = round(t * _NS)
-        a = self._base_adr
-        x, y, z, qw, qx, qy, qz = q[a : a + 7]
+        picked = self._pick(qpos)
+        x, y, z, qw, qx, qy, qz = self._pick_base(picked)
         yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-        msg = self._physics
-        msg.time = t
-        msg.qpos[:] = q
-        msg.target[:] = target[:2] if target is not None else (math.nan, math.nan)
-        msg.base_pose[:] = (x, y, yaw)
+        xy = (target[0], target[1]) if target is not None else (math.nan, math.nan)
         add = self._writer.add_message
-        add(self._physics_ch, ns, msg.SerializeToString(), ns)
+        add(self._physics_ch, ns, self._physics.encode(t, qpos, xy, (x, y, yaw)), ns)
 
         sec, nanos = divmod(ns, _NS)
         for stamp in self._stamps:
@@ -389,8 +412,8 @@ class EpisodeLogWriter:
         tr, rot = self._base_tf
         tr.x, tr.y, tr.z = x, y, z
         rot.x, rot.y, rot.z, rot.w = qx, qy, qz, qw
-        for tr, rot, wh in self._wheel_tf:
-            half = 0.5 * (q[wh.qposadr] - wh.qpos0)
+        for (tr, rot, wh), angle in zip(self._wheel_tf, self._pick_wheels(picked)):
+            half = 0.5 * (angle - wh.qpos0)
             c, s = math.cos(half), math.sin(half)
             (w0, x0, y0, z0), (w1, x1, y1, z1) = wh.q0, wh.p
             rot.w, rot.x, rot.y, rot.z = c * w0 + s * w1, c * x0 + s * x1, c * y0 + s * y1, c * z0 + s * z1
