@@ -39,7 +39,7 @@
   <asset>
     <texture name="grid" type="2d" builtin="checker" width="512" height="512"
              rgb1="0.82 0.84 0.86" rgb2="0.72 0.74 0.77" mark="edge" markrgb="0.55 0.57 0.6"/>
-    <material name="floor" texture="grid" texrepeat="1 1" texuniform="true" reflectance="0.05"/>
+    <material name="floor" texture="grid" texrepeat="1 1" texuniform="true" reflectance="0"/>
     <material name="chassis" rgba="0.16 0.34 0.62 1"/>
     <material name="deck" rgba="0.85 0.86 0.88 1"/>
     <material name="hub" rgba="0.25 0.25 0.27 1"/>
@@ -62,7 +62,7 @@
       </default>
       <default class="roller">
         <joint type="hinge" axis="0 1 0" damping="0.00002" armature="0.00001"/>
-        <geom type="sphere" size="0.01" mass="0.004" material="roller" group="3"/>
+        <geom type="sphere" size="0.01" mass="0.004" material="roller" group="1"/>
       </default>
       <default class="wheel_motor">
         <velocity kv="2" ctrlrange="-25 25" forcerange="-1.5 1.5"/>
@@ -97,7 +97,7 @@
     <!-- The chassis frame sits at axle height: the wheels' axles are in its x-y plane. -->
     <body name="base" pos="0 0 0.0405" childclass="omni">
       <freejoint name="root"/>
-      <camera name="track" mode="targetbody" target="base" pos="-1.3 -1.3 1.2"/>
+      <camera name="track" mode="targetbody" target="base" pos="-0.75 -0.6 0.45"/>
       <site name="base" pos="0 0 0" size="0.01"/>
       <site name="imu" pos="0 0 0.06" size="0.01"/>
       <geom name="chassis" type="cylinder" size="0.15 0.015" pos="0 0 0.06" mass="1.6"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import omniq  # noqa: F401  (first: sets MUJOCO_GL=egl before mujoco picks a GL backend)
 import os
 import signal
 import subprocess
@@ -312,7 +313,8 @@ def test_sigkill_loses_at_most_about_a_second(tmp_path: Path) -> None:
     assert recover(path, fixed) > 0
     log = read_episode(fixed)
     assert not log.truncated and log.metadata == {"run": "killed"}
-    assert reported - 1.0 <= log.frame_times[-1] <= reported + 1e-9
+    lost = reported - log.frame_times[-1]
+    assert -1e-9 <= lost <= 1.0, f"lost {lost:.3f} s of sim time"
 
 
 def test_missing_file() -> None:
@@ -338,10 +340,14 @@ def test_not_mcap(tmp_path: Path) -> None:
 
 def test_corrupt_header(run: SimRun, tmp_path: Path) -> None:
     raw = bytearray(run.path.read_bytes())
-    raw[8:40] = os.urandom(32)  # right after the magic: the header record is garbage
+    raw[8:40] = b"\xff" * 32  # right after the magic: the header record is garbage
     path = tmp_path / "corrupt.mcap"
     path.write_bytes(bytes(raw))
-    with pytest.raises(OmniqError):
+    with pytest.raises(OmniqError, match="damaged"):
+        read_episode(path)
+    raw[8] = 0x02  # a footer where the header belongs
+    path.write_bytes(bytes(raw))
+    with pytest.raises(OmniqError, match="damaged"):
         read_episode(path)
 
 

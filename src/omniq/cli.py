@@ -85,6 +85,28 @@ def _add_drive(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_cmd_drive)
 
 
+# -- snapshot ---------------------------------------------------------------------------------
+def _cmd_snapshot(args: argparse.Namespace) -> int:
+    from omniq.snapshot import snapshot
+
+    print(snapshot(args.out, args.camera, args.width, args.height, args.model))
+    return 0
+
+
+def _add_snapshot(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "snapshot",
+        parents=[_model_option()],
+        help="render the robot offscreen into a PNG",
+        description="Render the robot model offscreen (MUJOCO_GL=egl unless set otherwise) into a PNG file.",
+    )
+    p.add_argument("--out", required=True, help="output .png file")
+    p.add_argument("--camera", default="track", help="camera name: track or top (default track)")
+    p.add_argument("--width", type=int, default=640, help="pixels (default 640)")
+    p.add_argument("--height", type=int, default=480, help="pixels (default 480)")
+    p.set_defaults(run=_cmd_snapshot)
+
+
 # -- bench ------------------------------------------------------------------------------------
 def _cmd_bench(args: argparse.Namespace) -> int:
     from omniq.bench import report
@@ -105,7 +127,159 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_cmd_bench)
 
 
-SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (_add_drive, _add_bench)
+def _log_options() -> argparse.ArgumentParser:
+    """Parent parser for the subcommands that write MCAP episode logs."""
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument("--logdir", default="logs", help="where episode logs go (default: logs/)")
+    parent.add_argument("--no-log", action="store_true", help="write no episode logs")
+    return parent
+
+
+# -- train ------------------------------------------------------------------------------------
+def _cmd_train(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    from omniq.recording import EpisodeRecorder, run_folder
+    from omniq.training import TrainingConfig, save_policy, train, training_metadata
+
+    config = TrainingConfig(method=args.method, seed=args.seed, blend=args.blend, model=args.model)
+    config = replace(config, max_episodes=args.episodes or config.max_episodes,
+                     continuation_episodes=config.continuation_episodes if args.continuation is None
+                     else args.continuation)
+    config.validate()
+    log_factory = None
+    if not args.no_log:
+        folder = run_folder(args.logdir, f"train-{args.method}-seed{args.seed}")
+        meta = training_metadata(config)
+
+        def log_factory(phase: str, episode: int) -> EpisodeRecorder:
+            return EpisodeRecorder(folder / f"episode_{episode:05d}.mcap", {**meta, "phase": phase}, episode)
+
+    with tqdm(total=config.max_episodes + config.continuation_episodes, unit="episode",
+              desc=f"train {args.method} seed {args.seed}", disable=args.quiet) as bar:
+        def progress(done: int, total: int) -> None:
+            bar.update(done - bar.n)
+
+        result = train(config, progress=progress, log_factory=log_factory)
+        bar.total = result.episodes
+        bar.refresh()
+    out = save_policy(result, args.out)
+    state = "converged" if result.converged else "hit the episode cap"
+    print(f"{args.method} seed {args.seed}: {result.episodes} episodes, {result.sweeps} curriculum sweeps "
+          f"({state}), {result.wall_time_s:.1f} s -> {out}")
+    if not args.no_log:
+        print(f"episode logs: {folder}")
+    return 0
+
+
+def _add_train(sub: argparse._SubParsersAction) -> None:
+    from omniq.training import METHODS
+
+    p = sub.add_parser(
+        "train",
+        parents=[_model_option(), _log_options()],
+        help="train one policy with the paper's curriculum",
+        description="Train a policy with the paper's curriculum (the target placed in one state relative to "
+        "the robot until reached, then the next; until a sweep reaches every state's target on the first "
+        "try, or the episode cap), then an optional continuation on random targets. Writes q_table.npz "
+        "and policy.json into --out. The same seed gives the identical Q table.",
+    )
+    p.add_argument("--method", required=True, choices=METHODS, help="learner")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--out", required=True, help="folder for q_table.npz and policy.json")
+    p.add_argument("--blend", default="fixed-speed", choices=("fixed-speed", "literal"),
+                   help="how weighted actions become a command (fuzzy and fql; default fixed-speed)")
+    p.add_argument("--episodes", type=int, default=None, help="curriculum episode cap (default 600)")
+    p.add_argument("--continuation", type=int, default=None,
+                   help="random-target episodes after the curriculum (default: the config's)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_cmd_train)
+
+
+# -- evaluate ---------------------------------------------------------------------------------
+def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from omniq.evaluation import evaluate, load_targets_file, select_sets
+    from omniq.oracle import Oracle
+    from omniq.recording import EpisodeRecorder, run_folder
+    from omniq.task import TargetReaching, TaskConfig
+    from omniq.training import load_policy
+
+    if args.policy == "oracle":
+        controller, label, meta = Oracle(), "oracle", {"method": "oracle"}
+        task = TaskConfig()
+    else:
+        policy = load_policy(args.policy)
+        controller = policy.agent(args.blend)
+        label = f"{policy.config.method}-seed{policy.config.seed}"
+        meta = {k: v for k, v in policy.metadata.items() if k != "history"}
+        meta["blend"] = controller.blend.value
+        task = policy.config.task
+    sets = load_targets_file(args.targets) if args.targets else select_sets(args.test_set)
+    for test_set in sets:  # fail fast on a target outside the arena, before running anything
+        TargetReaching(test_set.targets, task)
+    folder = None if args.no_log else run_folder(args.logdir, f"evaluate-{label}")
+    results = []
+    for test_set in sets:
+        log = None if folder is None else EpisodeRecorder(folder / f"{test_set.name}.mcap",
+                                                           {**meta, "test_set": test_set.name})
+        results.append(evaluate(controller, test_set, task=task, model=args.model, log=log))
+    if args.json:
+        print(json.dumps({"policy": args.policy, "sets": [r.as_dict() for r in results]}))
+        return 0
+    for r in results:
+        missed = f", missed {list(r.missed)}" if r.missed else ""
+        print(f"{r.name}: {r.elapsed_s:.2f} s, reached {r.reached}/{r.targets}{missed}; per target "
+              + " ".join(f"{t:.2f}" for t in r.per_target_s))
+    if folder is not None:
+        print(f"episode logs: {folder}")
+    return 0
+
+
+def _add_evaluate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "evaluate",
+        parents=[_model_option(), _log_options()],
+        help="run a policy (or the oracle) through the test sets",
+        description="Run a trained policy greedily (or the oracle) through test sets: the robot starts at rest "
+        "at the origin facing +x; each target appears when the previous one is reached or missed (not "
+        "reached within the per-target time limit). Reports elapsed time per set.",
+    )
+    p.add_argument("policy", help="a folder written by `omniq train`, or 'oracle'")
+    p.add_argument("--test-set", default="all", help="1..4 or all (default all)")
+    p.add_argument("--targets", default=None,
+                   help='JSON file {"targets": [[x, y], ...]} in metres, world frame (instead of --test-set)')
+    p.add_argument("--blend", default=None, choices=("fixed-speed", "literal"),
+                   help="override the policy's blend")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(run=_cmd_evaluate)
+
+
+# -- policy-table -----------------------------------------------------------------------------
+def _cmd_policy_table(args: argparse.Namespace) -> int:
+    from omniq.reporting import policy_table
+    from omniq.training import load_policy
+
+    policies = [load_policy(folder) for folder in args.policies]
+    print(policy_table(policies))
+    return 0
+
+
+def _add_policy_table(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "policy-table",
+        help="print the greedy action per state of several policies (Tables V and VI)",
+        description="Print, per fuzzified state, the greedy action of each policy side by side, like the "
+        "paper's Tables V and VI (FIN for the goal state S1).",
+    )
+    p.add_argument("policies", nargs="+", help="folders written by `omniq train`")
+    p.set_defaults(run=_cmd_policy_table)
+
+
+SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
+    _add_drive, _add_train, _add_evaluate, _add_policy_table, _add_snapshot, _add_bench,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -40,7 +40,7 @@ import numpy as np
 import zstandard
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.Log_pb2 import Log
-from mcap.exceptions import McapError
+from mcap.exceptions import EndOfFile, InvalidMagic, McapError
 from mcap.records import Attachment, Channel, Footer, Header, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, Writer
@@ -59,6 +59,8 @@ __all__ = [
     "describe",
     "read_episode",
     "recover",
+    "PhysicsFrame",
+    "StepState",
 ]
 
 PHYSICS_TOPIC = "/physics"
@@ -69,6 +71,8 @@ MODEL_ATTACHMENT = "model.xml"
 METADATA_NAME = "omniq"
 _JSON_KEYS = "_json_keys"  # metadata key listing the keys whose values are JSON
 _NS = 1_000_000_000
+_F8 = np.dtype("<f8")  # a packed ``repeated double`` is little-endian float64
+_MAX_PENDING = 64  # frames buffered before serialisation, should sim time stall
 
 
 @dataclass(frozen=True, eq=False)
@@ -234,28 +238,25 @@ def _wheels(model: mujoco.MjModel) -> list[_Wheel]:
     return wheels
 
 
-def _qpos_picker(
-    nq: int, needed: list[int], n_first: int
-) -> tuple[Callable[[bytes], tuple[float, ...]], Callable[[tuple[float, ...]], tuple[float, ...]], Callable[[tuple[float, ...]], tuple[float, ...]]]:
-    """Functions that read the ``needed`` qpos entries from the raw qpos bytes.
+_Getter = Callable[[tuple[float, ...]], tuple[float, ...]]
 
-    ``pick(raw)`` unpacks just those doubles; ``first(picked)`` returns the first
-    ``n_first`` of ``needed`` and ``rest(picked)`` the others, in the order given.
+
+def _qpos_picker(nq: int, first: list[int], rest: list[int]) -> tuple[Callable[[bytes], tuple[float, ...]], _Getter, _Getter]:
+    """Functions that read some qpos entries from the raw (little-endian) qpos bytes.
+
+    ``pick(raw)`` unpacks just the entries in ``first`` and ``rest`` (one struct call);
+    ``get_first(picked)`` and ``get_rest(picked)`` return them in the order given.
     """
-    order = sorted(set(needed))
+    order = sorted(set(first + rest))
     fmt, last = "<", -1
     for i in order:
         fmt += f"{8 * (i - last - 1)}xd" if i - last > 1 else "d"
         last = i
     fmt += f"{8 * (nq - last - 1)}x"
-    where = [order.index(i) for i in needed]
-
-    def getter(idx: list[int]) -> Callable[[tuple[float, ...]], tuple[float, ...]]:
-        return lambda picked: tuple(picked[i] for i in idx)
-
-    first = operator.itemgetter(*where[:n_first])
-    rest = getter(where[n_first:])
-    return struct.Struct(fmt).unpack, first, rest
+    where = {i: order.index(i) for i in order}
+    get_rest = operator.itemgetter(*[where[i] for i in rest]) if len(rest) > 1 else (
+        lambda picked: tuple(picked[where[i]] for i in rest))
+    return struct.Struct(fmt).unpack, operator.itemgetter(*[where[i] for i in first]), get_rest
 
 
 def _target_mocap(model: mujoco.MjModel) -> int | None:
@@ -303,7 +304,6 @@ class EpisodeLogWriter:
         self._base_adr = _base_free_joint(model)
         self._wheels = _wheels(model)
         self._mocap = _target_mocap(model)
-        self._nq = model.nq
         meta = _metadata_strings(metadata)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -331,10 +331,10 @@ class EpisodeLogWriter:
         # Reused messages: frame() only overwrites numbers (no per-call object churn).
         self._pending: list[tuple[float, bytes, list[float] | None, list[float] | None]] = []
         self._physics = PhysicsEncoder(model.nq)
-        needed = [self._base_adr + i for i in range(7)] + [wh.qposadr for wh in self._wheels]
-        self._pick, self._pick_base, self._pick_wheels = _qpos_picker(model.nq, needed, 7)
+        base = [self._base_adr + i for i in range(7)]
+        self._pick, self._pick_base, self._pick_wheels = _qpos_picker(model.nq, base, [w.qposadr for w in self._wheels])
         self._tf = FrameTransforms()
-        self._stamps = []
+        self._stamps: list[Any] = []
 
         def transform(parent: str, child: str) -> tuple[Any, Any]:
             tf = self._tf.transforms.add(parent_frame_id=parent, child_frame_id=child)
@@ -361,8 +361,9 @@ class EpisodeLogWriter:
             raise RuntimeError(f"the log {self.path} is closed")
 
     def _maybe_flush(self, t: float) -> None:
-        """Flush when ``flush_every_s`` of sim time has passed (or time went backwards)."""
-        if t - self._last_flush >= self._flush_every_s or t < self._last_flush:
+        """Flush when ``flush_every_s`` of sim time has passed, or time restarted (a reset)."""
+        every = self._flush_every_s
+        if t - self._last_flush >= every or t < self._last_flush - every:
             self.flush()
             self._last_flush = t
 
@@ -383,11 +384,14 @@ class EpisodeLogWriter:
         """
         self._check_open()
         t = data.time
+        qpos = data.qpos.astype(_F8, copy=False).tobytes()  # a copy; no-op cast on little-endian hosts
         m = self._mocap
         if m is None:
-            self._pending.append((t, data.qpos.tobytes(), None, None))
+            self._pending.append((t, qpos, None, None))
         else:
-            self._pending.append((t, data.qpos.tobytes(), data.mocap_pos[m].tolist(), data.mocap_quat[m].tolist()))
+            self._pending.append((t, qpos, data.mocap_pos[m].tolist(), data.mocap_quat[m].tolist()))
+        if len(self._pending) >= _MAX_PENDING:
+            self._write_pending()
         self._maybe_flush(t)
 
     def _write_pending(self) -> None:
@@ -421,7 +425,7 @@ class EpisodeLogWriter:
                 off = _rotate(np.array([rot.w, rot.x, rot.y, rot.z]), wh.jnt_pos).tolist()
                 tr.x, tr.y, tr.z = (wh.anchor[0] - off[0], wh.anchor[1] - off[1], wh.anchor[2] - off[2])
         if self._target_tf is not None and target is not None and target_quat is not None:
-            tr, rot = self._target_tf
+            tr, rot = self._target_tf  # (target is None exactly when the model has no target)
             tr.x, tr.y, tr.z = target
             rot.w, rot.x, rot.y, rot.z = target_quat
         add(self._tf_ch, ns, self._tf.SerializeToString(), ns)
@@ -515,10 +519,12 @@ def _scan(path: str | Path) -> _Scan:
         records = reader.records
         try:
             first = next(records)
-        except _PARSE_ERRORS:
+        except (InvalidMagic, EndOfFile, struct.error):  # wrong or missing magic bytes
             raise OmniqError(f"{p} is not an MCAP file") from None
+        except _PARSE_ERRORS as e:
+            raise OmniqError(f"{p} is a damaged MCAP file: its header does not read ({type(e).__name__})") from None
         if not isinstance(first, Header):
-            raise OmniqError(f"{p} is not an MCAP file (no header record)")
+            raise OmniqError(f"{p} is a damaged MCAP file: it does not start with a header record")
         scan.header = first
         try:
             for record in records:

@@ -229,9 +229,14 @@ def render_video(
                 written += 1
                 bar.update()
         os.replace(tmp, out)
+    except (OSError, RuntimeError) as e:  # no ffmpeg binary, ffmpeg died, disk full
+        tmp.unlink(missing_ok=True)
+        raise OmniqError(f"cannot write the video {out}: {_first_line(e)}") from None
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+    finally:
+        frames.close()  # frees the GL context even when writing failed
     return written
 
 

@@ -179,6 +179,12 @@ def _versions() -> dict[str, str]:
     return found
 
 
+def training_metadata(config: TrainingConfig) -> dict[str, object]:
+    """What a log or a policy file says about how it was trained."""
+    return {"method": config.method, "seed": config.seed, "blend": config.blend,
+            "config": config.to_dict(), "versions": _versions()}
+
+
 def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
     """Write the Q table (.npz, no pickle) and its metadata (JSON) into `out_dir`."""
     out = Path(out_dir)
@@ -187,14 +193,11 @@ def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
     np.savez(tmp_q, q=result.q)
     tmp_q.replace(out / Q_FILE)
     meta = {
-        "method": result.config.method,
-        "seed": result.config.seed,
-        "config": result.config.to_dict(),
+        **training_metadata(result.config),
         "episodes": result.episodes,
         "curriculum_sweeps": result.sweeps,
         "converged": result.converged,
         "wall_time_s": result.wall_time_s,
-        "versions": _versions(),
         "history": [asdict(h) for h in result.history],
     }
     tmp_meta = out / (META_FILE + ".tmp")
