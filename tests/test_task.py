@@ -51,7 +51,7 @@ def test_goal_terminates_and_time_limit_reports_a_miss() -> None:
             return decision
 
     missed = run_episode(still, Idle())
-    assert missed.reached == 0 and missed.outcomes[0].duration_s == pytest.approx(2.0)
+    assert missed.reached == 0 and missed.outcomes[0].duration_s == pytest.approx(2.0, abs=0.04)  # frame resolution
 
 
 def test_targets_appear_one_after_another() -> None:

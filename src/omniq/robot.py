@@ -1,9 +1,10 @@
 """The simulated robot: loading the MJCF, named accessors, and twist-driven stepping.
 
 `OmniPhysics` is a dm_control `Physics` whose `step` drives the wheels from a body-twist command:
-every `frame_substeps` physics steps it advances the acceleration ramp, maps the ramped twist
-through the IK layer to wheel speeds, writes them to the wheel actuators and then tells its
-frame observers (the episode logger) that a new physics frame exists. Everything above this
+every `ramp_substeps` physics steps it advances the acceleration ramp, maps the ramped twist
+through the IK layer to wheel speeds and writes them to the wheel actuators; every
+`frame_substeps` steps it tells its frame observers (the task's goal check, the episode logger)
+that a new physics frame exists. Everything above this
 module speaks in body twists; only this module and `kinematics` know about wheels.
 """
 
@@ -48,7 +49,8 @@ def wrap_angle(angle: float) -> float:
 class OmniPhysics(dm_mujoco.Physics):
     """Physics of the omniwheel robot, with named accessors and a body-twist drive."""
 
-    frame_substeps: int = 10  # physics steps between ramp updates and logged frames (20 ms)
+    ramp_substeps: int = 8  # physics steps between ramp/IK updates (16 ms: finer is smoother on the rollers)
+    frame_substeps: int = 16  # physics steps between frames: goal checks and logged states (32 ms)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str] | None = None) -> "OmniPhysics":
@@ -68,6 +70,7 @@ class OmniPhysics(dm_mujoco.Physics):
         self.ramp = TwistRamp(linear_accel, angular_accel)
         self.twist_command = np.zeros(3)
         self.frame_observers: list[FrameObserver] = []
+        self._since_frame = 0
         self._base = self.model.ptr.body(BASE_BODY).id
         self._target = int(self.model.ptr.body(TARGET_BODY).mocapid[0])
         self._wheel_actuators = self.ik.geometry.actuator_ids
@@ -83,6 +86,7 @@ class OmniPhysics(dm_mujoco.Physics):
         self.twist_command = np.zeros(3)
         self.ramp.reset()
         self.data.ctrl[self._wheel_actuators] = 0.0
+        self._since_frame = 0
 
     def step(self, nstep: int = 1) -> None:
         """Advance `nstep` physics steps, following the twist command through ramp and IK."""
@@ -91,16 +95,19 @@ class OmniPhysics(dm_mujoco.Physics):
         remaining = nstep
         with self.check_invalid_state():
             while remaining > 0:
-                chunk = min(self.frame_substeps, remaining)
-                if not (self.ramp.settled(self.twist_command) and not self.frame_observers):
+                chunk = min(self.ramp_substeps, remaining, self.frame_substeps - self._since_frame)
+                if not self.ramp.settled(self.twist_command):
                     twist = self.ramp.advance(self.twist_command, chunk * dt)
                     data.ctrl[self._wheel_actuators] = self.ik.wheel_speeds(twist)
-                elif chunk < remaining:  # settled and nobody watching: run the rest in one call
+                elif not self.frame_observers:  # settled and nobody watching: the rest in one call
                     chunk = remaining
                 mujoco.mj_step(model, data, chunk)
                 remaining -= chunk
-                for observer in self.frame_observers:
-                    observer(self)
+                self._since_frame += chunk
+                if self._since_frame >= self.frame_substeps:
+                    self._since_frame = 0
+                    for observer in self.frame_observers:
+                        observer(self)
 
     # -- named accessors ----------------------------------------------------------------------
     def base_pose(self) -> np.ndarray:

@@ -6,8 +6,9 @@ robot's pose and body twist, and the target's position. Action: a body-velocity 
 and held for one control period. Reward: the paper's eq. (3) for the target being chased.
 
 A target counts as reached when the dominant fuzzified state of the task's partition is S1
-(near and ahead: with the default sets, d < 4r and |theta| < 22.5 deg). The next target then
-appears; a target not reached within `target_time_limit` is a failure and the next one appears
+(near and ahead: with the default sets, d < 4r and |theta| < 22.5 deg), checked at every
+physics frame (every `OmniPhysics.frame_substeps` steps), not only at control steps. The next
+target then appears at once; a target not reached within `target_time_limit` is a failure and the next one appears
 too. The episode ends (discount 0) when every target has had its turn; dm_control's time limit
 truncates it otherwise.
 """
@@ -114,6 +115,8 @@ class TargetReaching(base.Task):
 
     def initialize_episode(self, physics: OmniPhysics) -> None:
         physics.place_robot(*self.start_pose)
+        if self._watch_targets not in physics.frame_observers:
+            physics.frame_observers.append(self._watch_targets)
         self.outcomes = []
         self.events = [(physics.data.time, "episode start")]
         self._show_target(physics, 0)
@@ -127,6 +130,10 @@ class TargetReaching(base.Task):
 
     def after_step(self, physics: OmniPhysics) -> None:
         self._reward = self._current_reward(physics)
+
+    def _watch_targets(self, physics: OmniPhysics) -> None:
+        """Frame observer: a target is reached (or missed) at physics-frame resolution, not only at
+        control steps, and the next one appears at once."""
         if self.finished:
             return
         now = physics.data.time
