@@ -97,7 +97,7 @@
     <!-- The chassis frame sits at axle height: the wheels' axles are in its x-y plane. -->
     <body name="base" pos="0 0 0.0405" childclass="omni">
       <freejoint name="root"/>
-      <camera name="track" mode="targetbody" target="base" pos="-0.75 -0.6 0.45"/>
+      <camera name="track" mode="trackcom" pos="-0.75 -0.6 0.45" xyaxes="0.625 -0.781 0 0.300 0.240 0.924"/>
       <site name="base" pos="0 0 0" size="0.01"/>
       <site name="imu" pos="0 0 0.06" size="0.01"/>
       <geom name="chassis" type="cylinder" size="0.15 0.015" pos="0 0 0.06" mass="1.6"

@@ -6,3 +6,12 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    """`omniq.make_env` without importing dm_control at `import omniq` time."""
+    if name == "make_env":
+        from omniq.task import make_env
+
+        return make_env
+    raise AttributeError(f"module 'omniq' has no attribute {name!r}")

@@ -49,13 +49,28 @@ def _model_option() -> argparse.ArgumentParser:
     return parent
 
 
+def _log_options() -> argparse.ArgumentParser:
+    """Parent parser for the subcommands that write MCAP episode logs."""
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument("--logdir", default="logs", help="where episode logs go (default: logs/)")
+    parent.add_argument("--no-log", action="store_true", help="write no episode logs")
+    return parent
+
+
 # -- drive ------------------------------------------------------------------------------------
 def _cmd_drive(args: argparse.Namespace) -> int:
     from omniq.driving import drive
     from omniq.robot import OmniPhysics
 
     physics = OmniPhysics.load(args.model)
-    result = drive(physics, np.array([args.vx, args.vy, args.wz]), args.seconds)
+    recorder = None
+    if not args.no_log:
+        from omniq.recording import PhysicsRecorder, run_folder
+
+        path = run_folder(args.logdir, "drive") / "drive.mcap"
+        recorder = PhysicsRecorder(path, {"command": "drive", "vx": args.vx, "vy": args.vy, "wz": args.wz,
+                                          "seconds": args.seconds})
+    result = drive(physics, np.array([args.vx, args.vy, args.wz]), args.seconds, recorder=recorder)
     if args.json:
         print(json.dumps(result.as_dict()))
         return 0
@@ -65,13 +80,15 @@ def _cmd_drive(args: argparse.Namespace) -> int:
     print(f"commanded motion  x {cd[0]:+.4f} m  y {cd[1]:+.4f} m  yaw {np.degrees(cd[2]):+.2f} deg")
     print(f"displacement      x {d[0]:+.4f} m  y {d[1]:+.4f} m  yaw {np.degrees(d[2]):+.2f} deg  (start frame)")
     print(f"largest tilt      {result.max_tilt_deg:.3f} deg")
+    if recorder is not None:
+        print(f"episode log: {recorder.path}")
     return 0
 
 
 def _add_drive(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "drive",
-        parents=[_model_option()],
+        parents=[_model_option(), _log_options()],
         help="drive the robot with a constant body twist and report what it did",
         description="Drive the simulated robot from rest with a constant body twist through the IK layer "
         "(wheel-limit scaling and acceleration ramp included), then stop. Reports the commanded and measured "
@@ -83,6 +100,86 @@ def _add_drive(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seconds", type=_positive, default=2.0, help="how long to hold the twist (default 2)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.set_defaults(run=_cmd_drive)
+
+
+# -- logs -------------------------------------------------------------------------------------
+def _cmd_logs_info(args: argparse.Namespace) -> int:
+    from omniq.mcaplog import describe
+
+    print(describe(args.file))
+    return 0
+
+
+def _cmd_logs_recover(args: argparse.Namespace) -> int:
+    from omniq.mcaplog import recover
+
+    count = recover(args.input, args.output)
+    print(f"recovered {count} messages -> {args.output}")
+    return 0
+
+
+def _add_logs(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("logs", help="inspect and repair MCAP episode logs",
+                       description="Inspect MCAP episode logs, or rebuild an indexed file from a truncated one.")
+    logs = p.add_subparsers(title="log commands", dest="logs_command", required=True, parser_class=_Parser)
+    info = logs.add_parser("info", help="channels, message counts, duration and metadata of a log",
+                           description="Print a log's channels, message counts, duration, metadata and attachments.")
+    info.add_argument("file", help="an .mcap episode log")
+    info.set_defaults(run=_cmd_logs_info)
+    rec = logs.add_parser("recover", help="rebuild an indexed log from a truncated one (after a crash)",
+                          description="Read every complete chunk of a truncated log and write a finished, "
+                          "indexed copy.")
+    rec.add_argument("input", help="the truncated .mcap")
+    rec.add_argument("output", help="the repaired .mcap to write")
+    rec.set_defaults(run=_cmd_logs_recover)
+
+
+# -- replay -----------------------------------------------------------------------------------
+def _cmd_replay(args: argparse.Namespace) -> int:
+    import warnings
+
+    from omniq.mcaplog import TruncatedLogWarning, read_episode
+    from omniq.replay import plot_trajectories, render_video
+
+    if not args.video and not args.plot:
+        raise OmniqError("nothing to do: give --video OUT.mp4 and/or --plot OUT.png")
+    if args.video and len(args.logs) != 1:
+        raise OmniqError("--video takes exactly one log")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TruncatedLogWarning)
+        logs = [read_episode(path) for path in args.logs]
+    for warning in caught:
+        print(f"omniq: warning: {warning.message}", file=sys.stderr)
+    if args.video:
+        frames = render_video(logs[0], args.video, camera=args.camera, fps=args.fps, width=args.width,
+                              height=args.height, speed=args.speed, progress=not args.quiet)
+        print(f"{frames} frames -> {args.video}")
+    if args.plot:
+        plot_trajectories(logs, args.plot, labels=args.label)
+        print(f"trajectory plot -> {args.plot}")
+    return 0
+
+
+def _add_replay(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "replay",
+        help="re-render a logged episode into a video, or plot trajectories",
+        description="Replay MCAP episode logs: re-render one offscreen (EGL) into an mp4 from the logged states "
+        "and the model attached to the log, and/or draw the trajectories of one or more logs in the plane with "
+        "targets and headings (like the paper's Figs. 3 and 4). A truncated log replays up to its last complete "
+        "chunk, with a warning.",
+    )
+    p.add_argument("logs", nargs="+", help=".mcap episode log(s); several only with --plot")
+    p.add_argument("--video", default=None, metavar="OUT.mp4", help="write a video of the (single) log")
+    p.add_argument("--plot", default=None, metavar="OUT.png", help="write a trajectory plot of the log(s)")
+    p.add_argument("--label", action="append", default=None, help="legend label per log (repeat)")
+    p.add_argument("--camera", default="track", help="camera for the video: track or top (default track)")
+    p.add_argument("--fps", type=_positive, default=30, help="video frames per second (default 30)")
+    p.add_argument("--width", type=int, default=640, help="video width in pixels (default 640)")
+    p.add_argument("--height", type=int, default=480, help="video height in pixels (default 480)")
+    p.add_argument("--speed", type=_positive, default=1.0, help="playback speed; 1 = real time (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_cmd_replay)
 
 
 # -- snapshot ---------------------------------------------------------------------------------
@@ -125,14 +222,6 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
         "cost of the IK. Prints Markdown for BENCHMARKS.md.",
     )
     p.set_defaults(run=_cmd_bench)
-
-
-def _log_options() -> argparse.ArgumentParser:
-    """Parent parser for the subcommands that write MCAP episode logs."""
-    parent = argparse.ArgumentParser(add_help=False)
-    parent.add_argument("--logdir", default="logs", help="where episode logs go (default: logs/)")
-    parent.add_argument("--no-log", action="store_true", help="write no episode logs")
-    return parent
 
 
 # -- train ------------------------------------------------------------------------------------
@@ -278,7 +367,8 @@ def _add_policy_table(sub: argparse._SubParsersAction) -> None:
 
 
 SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
-    _add_drive, _add_train, _add_evaluate, _add_policy_table, _add_snapshot, _add_bench,
+    _add_drive, _add_train, _add_evaluate, _add_policy_table, _add_replay, _add_logs, _add_snapshot,
+    _add_bench,
 )
 
 

@@ -6,6 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from omniq.recording import PhysicsRecorder
 from omniq.robot import OmniPhysics, wrap_angle
 
 SETTLE_SECONDS = 1.0  # after the drive: command zero and let the robot come to rest
@@ -65,8 +66,9 @@ class _DriveWatcher:
             self.settled_twists.append(physics.base_twist())
 
 
-def drive(physics: OmniPhysics, twist: np.ndarray, seconds: float) -> DriveResult:
-    """Drive from rest with `twist` for `seconds`, then stop; report what happened."""
+def drive(physics: OmniPhysics, twist: np.ndarray, seconds: float,
+          recorder: PhysicsRecorder | None = None) -> DriveResult:
+    """Drive from rest with `twist` for `seconds`, then stop; report what happened (and log it)."""
     if seconds <= 0:
         raise ValueError("seconds must be positive")
     physics.place_robot()
@@ -75,13 +77,21 @@ def drive(physics: OmniPhysics, twist: np.ndarray, seconds: float) -> DriveResul
     start = physics.base_pose()
     watcher = _DriveWatcher(physics)
     physics.frame_observers.append(watcher)
+    if recorder is not None:
+        recorder.start(physics)
     try:
         commanded = physics.command_twist(np.asarray(twist, dtype=float))
+        if recorder is not None:
+            recorder.event(physics.data.time, f"drive with twist {np.round(commanded, 4).tolist()}")
         physics.step(int(round(seconds / physics.model.opt.timestep)))
         physics.command_twist(np.zeros(3))
+        if recorder is not None:
+            recorder.event(physics.data.time, "stop")
         physics.step(int(round(SETTLE_SECONDS / physics.model.opt.timestep)))
     finally:
         physics.frame_observers.remove(watcher)
+        if recorder is not None:
+            recorder.stop(physics)
     measured = np.mean(watcher.settled_twists, axis=0) if watcher.settled_twists else np.zeros(3)
     cmd = watcher.commanded_pose
     return DriveResult(

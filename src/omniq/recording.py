@@ -49,8 +49,8 @@ def run_folder(log_dir: str | Path, name: str) -> Path:
     return folder
 
 
-class EpisodeRecorder:
-    """Writes one episode: physics frames (via the frame observer), control steps and events."""
+class PhysicsRecorder:
+    """Writes physics frames (through the frame observer) and events of one episode to MCAP."""
 
     def __init__(self, path: str | Path, metadata: dict[str, object], episode: int = 0) -> None:
         self.path = Path(path)
@@ -59,15 +59,35 @@ class EpisodeRecorder:
         self._writer: EpisodeLogWriter | None = None
         self._observer = None
 
-    def attach(self, env: control.Environment) -> None:
-        """Open the file and start logging physics frames of `env`."""
-        physics: OmniPhysics = env.physics
+    def start(self, physics: OmniPhysics) -> None:
+        """Open the file (the model attached) and log every physics frame from now on."""
         xml = Path(physics.xml_path).read_text()
         self._writer = EpisodeLogWriter(self.path, physics.model.ptr, xml, self.metadata)
         writer = self._writer
         self._observer = lambda p: writer.frame(p.data.ptr)
         physics.frame_observers.append(self._observer)
         writer.frame(physics.data.ptr)
+
+    def event(self, when: float, message: str) -> None:
+        """Log one event (foxglove.Log)."""
+        self._writer.event(when, message)
+
+    def stop(self, physics: OmniPhysics) -> None:
+        """Stop observing and finish the file."""
+        if self._observer in physics.frame_observers:
+            physics.frame_observers.remove(self._observer)
+        if self._writer is not None:
+            self._writer.event(float(physics.data.time), "episode end")
+            self._writer.close()
+            self._writer = None
+
+
+class EpisodeRecorder(PhysicsRecorder):
+    """A `PhysicsRecorder` that also logs each control step of an agent in an environment."""
+
+    def attach(self, env: control.Environment) -> None:
+        """Open the file and start logging physics frames of `env`."""
+        self.start(env.physics)
 
     def control_step(self, env: control.Environment, decision: Decision, reward: float, step: int) -> None:
         """Log the learning-level state after one control step."""
@@ -95,14 +115,8 @@ class EpisodeRecorder:
     def events(self, events: list[tuple[float, str]]) -> None:
         """Log task events (episode start/end, target moved, goal reached)."""
         for when, message in events:
-            self._writer.event(when, message)
+            self.event(when, message)
 
     def detach(self, env: control.Environment) -> None:
         """Stop observing and finish the file."""
-        physics: OmniPhysics = env.physics
-        if self._observer in physics.frame_observers:
-            physics.frame_observers.remove(self._observer)
-        if self._writer is not None:
-            self._writer.event(float(physics.data.time), "episode end")
-            self._writer.close()
-            self._writer = None
+        self.stop(env.physics)

@@ -1,0 +1,84 @@
+"""The omniq command: help, JSON output, and one-line errors with exit code 2 on bad input."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from omniq.cli import main
+
+
+def run_cli(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "omniq.cli", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_help_lists_the_commands() -> None:
+    out = run_cli("--help")
+    assert out.returncode == 0
+    for command in ("drive", "train", "evaluate", "policy-table", "replay", "logs", "snapshot", "bench"):
+        assert command in out.stdout
+
+
+def test_drive_json_has_the_documented_keys(tmp_path) -> None:
+    out = run_cli("drive", "--vx", "0.3", "--seconds", "1", "--json", "--logdir", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert {"commanded", "measured", "displacement", "max_tilt_deg"} <= set(report)
+    assert report["commanded"]["vx"] == pytest.approx(0.3)
+    assert report["displacement"]["x"] > 0.2
+    assert list(tmp_path.glob("drive-*/drive.mcap"))  # the drive was logged
+
+
+@pytest.mark.parametrize("args, message", [
+    (["drive", "--vx", "fast"], "not a number"),
+    (["drive", "--model", "/no/such/robot.xml"], "model file not found"),
+    (["train", "--method", "sarsa", "--out", "x"], "invalid choice"),
+    (["evaluate", "/no/such/policy"], "policy file not found"),
+    (["evaluate", "oracle", "--test-set", "9"], "--test-set"),
+    (["replay", "/no/such/log.mcap", "--plot", "x.png"], "no such log file"),
+    (["logs", "info", "/no/such/log.mcap"], "no such log file"),
+])
+def test_bad_input_is_one_line_and_exit_2(args, message, capsys, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exit_info:
+        code = main(args)
+        raise SystemExit(code)
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err
+
+
+def test_model_without_wheel_actuators_is_refused(tmp_path, capsys) -> None:
+    bad = tmp_path / "robot.xml"
+    bad.write_text('<mujoco><worldbody><body name="base"><freejoint/><geom size=".1"/></body>'
+                   '<body name="target" mocap="true"/></worldbody></mujoco>')
+    assert main(["drive", "--model", str(bad), "--no-log"]) == 2
+    assert "wheel actuator" in capsys.readouterr().err
+
+
+def test_malformed_targets_file_and_target_outside_the_arena(tmp_path, capsys) -> None:
+    broken = tmp_path / "broken.json"
+    broken.write_text("{not json")
+    assert main(["evaluate", "oracle", "--targets", str(broken), "--no-log"]) == 2
+    assert "not valid JSON" in capsys.readouterr().err
+    wrong = tmp_path / "wrong.json"
+    wrong.write_text(json.dumps({"points": [[1, 2]]}))
+    assert main(["evaluate", "oracle", "--targets", str(wrong), "--no-log"]) == 2
+    assert "expected" in capsys.readouterr().err
+    far = tmp_path / "far.json"
+    far.write_text(json.dumps({"targets": [[1.0, 0.0], [5.0, 0.0]]}))
+    assert main(["evaluate", "oracle", "--targets", str(far), "--no-log"]) == 2
+    assert "outside" in capsys.readouterr().err
+
+
+def test_evaluate_oracle_json(tmp_path, capsys) -> None:
+    targets = tmp_path / "mine.json"
+    targets.write_text(json.dumps({"targets": [[1.0, 0.5], [-0.5, 1.0]]}))
+    assert main(["evaluate", "oracle", "--targets", str(targets), "--json", "--logdir", str(tmp_path)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    (only,) = report["sets"]
+    assert {"name", "elapsed_s", "reached", "targets", "per_target_s"} <= set(only)
+    assert only["reached"] == 2 and only["targets"] == 2
+    assert only["elapsed_s"] == pytest.approx(sum(only["per_target_s"]), abs=0.05)
+    assert len(list(tmp_path.glob("evaluate-oracle-*/mine.mcap"))) == 1
