@@ -11,16 +11,16 @@
                                 the other only through real roller-floor contact
     wheel hinge axes .......... point from each wheel towards the chassis centre (the sign convention of
                                 the closed-form kiwi formula w_i = (-sin b_i vx + cos b_i vy + L wz) / R)
-    wheel actuators ........... velocity servos, kv 2 N*m*s/rad, ctrl +-25 rad/s (1 m/s at the rim),
+    wheel actuators ........... velocity servos, kv 1 N*m*s/rad, ctrl +-25 rad/s (1 m/s at the rim),
                                 torque +-1.5 N*m
-    timestep .................. 0.002 s, implicitfast integrator, elliptic friction cones
+    timestep .................. 0.004 s, implicitfast integrator, elliptic friction cones
   Contacts: every robot geom is contype 1 / conaffinity 0 and the floor 1 / 1, so the only contacts
   are roller-floor (3 to 6 at a time). Visual-only geoms are group 2 with contype = conaffinity = 0.
   The target marker is a mocap body without collision; the task moves it.
 -->
 <mujoco model="omni_robot">
   <compiler angle="degree" autolimits="true"/>
-  <option timestep="0.002" integrator="implicitfast" cone="elliptic"/>
+  <option timestep="0.004" integrator="implicitfast" cone="elliptic"/>
 
   <custom>
     <!-- Effective rolling radius used by the IK layer. Geometrically the rim is 0.04 m, but the
@@ -65,7 +65,7 @@
         <geom type="sphere" size="0.01" mass="0.004" material="roller" group="1"/>
       </default>
       <default class="wheel_motor">
-        <velocity kv="2" ctrlrange="-25 25" forcerange="-1.5 1.5"/>
+        <velocity kv="1" ctrlrange="-25 25" forcerange="-1.5 1.5"/>
       </default>
     </default>
   </default>

@@ -25,7 +25,7 @@ def test_make_env_conforms_to_dm_env() -> None:
     assert angle == pytest.approx(np.arctan2(0.5, 1.0), abs=1e-3)
     step = env.step(np.array([1.0, 0.0, 0.0]))
     assert step.step_type == dm_env.StepType.MID
-    assert env.physics.data.time == pytest.approx(0.25)  # one control period of physics substeps
+    assert env.physics.data.time == pytest.approx(TaskConfig().control_period)  # one period of substeps
     assert step.reward == pytest.approx(eq3_reward(step.observation["target_distance"][0],
                                                    step.observation["target_angle"][0], TaskConfig(), 0.15))
 

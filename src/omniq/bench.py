@@ -16,7 +16,7 @@ import numpy as np
 
 from omniq.robot import OmniPhysics
 
-CONTROL_PERIOD = 0.25  # s, the task's control period
+CONTROL_PERIOD = 0.5  # s, the task's control period
 
 
 @dataclass(frozen=True)

@@ -1,9 +1,9 @@
 """The simulated robot: loading the MJCF, named accessors, and twist-driven stepping.
 
 `OmniPhysics` is a dm_control `Physics` whose `step` drives the wheels from a body-twist command:
-every `ramp_substeps` physics steps it advances the acceleration ramp, maps the ramped twist
+every `ramp_period` seconds it advances the acceleration ramp, maps the ramped twist
 through the IK layer to wheel speeds and writes them to the wheel actuators; every
-`frame_substeps` steps it tells its frame observers (the task's goal check, the episode logger)
+`frame_period` seconds it tells its frame observers (the task's goal check, the episode logger)
 that a new physics frame exists. Everything above this
 module speaks in body twists; only this module and `kinematics` know about wheels.
 """
@@ -49,8 +49,8 @@ def wrap_angle(angle: float) -> float:
 class OmniPhysics(dm_mujoco.Physics):
     """Physics of the omniwheel robot, with named accessors and a body-twist drive."""
 
-    ramp_substeps: int = 8  # physics steps between ramp/IK updates (16 ms: finer is smoother on the rollers)
-    frame_substeps: int = 16  # physics steps between frames: goal checks and logged states (32 ms)
+    ramp_period: float = 0.016  # s between ramp/IK updates (finer is smoother on the rollers)
+    frame_period: float = 0.032  # s between frames: goal checks and logged states (31 Hz)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str] | None = None) -> "OmniPhysics":
@@ -70,6 +70,9 @@ class OmniPhysics(dm_mujoco.Physics):
         self.ramp = TwistRamp(linear_accel, angular_accel)
         self.twist_command = np.zeros(3)
         self.frame_observers: list[FrameObserver] = []
+        dt = self.model.opt.timestep
+        self.ramp_substeps = max(1, round(self.ramp_period / dt))
+        self.frame_substeps = max(self.ramp_substeps, round(self.frame_period / dt))
         self._since_frame = 0
         self._base = self.model.ptr.body(BASE_BODY).id
         self._target = int(self.model.ptr.body(TARGET_BODY).mocapid[0])

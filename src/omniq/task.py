@@ -35,7 +35,7 @@ GOAL_STATE = 0  # S1
 class TaskConfig:
     """Everything about the task that is not the learner. Units: s, m, rad."""
 
-    control_period: float = 0.25  # s between actions
+    control_period: float = 0.5  # s between actions (a unit action: 0.25 m or pi/8 rad)
     max_speed: float = 0.5  # m/s for a unit linear command ("the speed of the robot was fixed")
     max_yaw_rate: float = np.pi / 4  # rad/s for a unit angular command (Table IV's pi/4 per unit)
     reward_distance_weight: float = 1.0  # alpha of eq. (3), per metre

@@ -4,8 +4,9 @@ The curriculum (Section IV): the robot starts at rest at the origin facing +x; t
 at the centre of one fuzzified state's cell relative to the robot, and the episode is repeated
 until the robot reaches it; then the target moves to the next state. One sweep visits the 15
 non-goal states S2..S16 in order. Training stops after a sweep in which every target was reached
-on the first try, or at the episode cap. A continuation on uniformly random targets (off by
-default) can follow.
+on the first try, or at the episode cap. A continuation on random targets follows (100
+episodes by default): the curriculum alone passes policies whose action values barely differ,
+and those policies often fail the test sets.
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ class TrainingConfig:
     n_distance: int = 2  # the learner's state grid (the task's goal always uses the paper's 16)
     n_angle: int = 8
     max_episodes: int = 600  # cap on curriculum episodes
-    continuation_episodes: int = 0  # random-target episodes after the curriculum
+    continuation_episodes: int = 100  # random-target episodes after the curriculum
     model: str | None = None
 
     def validate(self) -> None:

@@ -1,0 +1,212 @@
+"""Robust aggregate statistics with stratified bootstrap intervals (after Agarwal et al. 2021, rliable).
+
+Scores are 2-D arrays of shape (n_seeds, n_tasks) per method: one row per trained policy (seed),
+one column per task (test set). Intervals come from a *stratified* percentile bootstrap: seeds are
+resampled with replacement independently within each task column, as rliable's
+`StratifiedBootstrap` does. Each function with randomness takes `rng` (a seed or a numpy
+Generator); the same seed always gives the same numbers. Only numpy is used.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from statistics import NormalDist  # the standard library's module, not this one (absolute import)
+
+import numpy as np
+
+Statistic = Callable[[np.ndarray], float]
+RngLike = np.random.Generator | int
+
+
+@dataclass(frozen=True)
+class Interval:
+    """A point estimate with a confidence interval [low, high]."""
+
+    point: float
+    low: float
+    high: float
+
+    def as_dict(self) -> dict[str, float]:
+        """JSON-ready form."""
+        return {"point": self.point, "low": self.low, "high": self.high}
+
+
+def _scores(scores: np.ndarray, name: str = "scores") -> np.ndarray:
+    """`scores` as a finite float (n_seeds, n_tasks) array, or ValueError."""
+    array = np.asarray(scores, dtype=float)
+    if array.ndim != 2:
+        raise ValueError(f"{name} must be 2-D (n_seeds, n_tasks), got shape {array.shape}")
+    if array.size == 0:
+        raise ValueError(f"{name} is empty (shape {array.shape})")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} contains nan or inf")
+    return array
+
+
+def _pair(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two score arrays over the same tasks (seed counts may differ), or ValueError."""
+    x, y = _scores(x, "x"), _scores(y, "y")
+    if x.shape[1] != y.shape[1]:
+        raise ValueError(f"x and y have different task counts ({x.shape[1]} vs {y.shape[1]})")
+    return x, y
+
+
+def _check_confidence(confidence: float) -> None:
+    if not 0.0 < confidence < 1.0:
+        raise ValueError(f"confidence must lie in (0, 1), got {confidence}")
+
+
+def iqm(scores: np.ndarray) -> float:
+    """Interquartile mean of all entries: drop floor(n/4) from each end of the sorted values, average the rest."""
+    values = np.sort(np.asarray(scores, dtype=float), axis=None)
+    if values.size == 0:
+        raise ValueError("iqm of an empty array")
+    cut = int(0.25 * values.size)
+    return float(values[cut : values.size - cut].mean())
+
+
+def normalised(scores: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Per-task min-max normalisation (x - lower) / (upper - lower); lower and upper have one entry per task."""
+    array = _scores(scores)
+    lo = np.asarray(lower, dtype=float).reshape(-1)
+    hi = np.asarray(upper, dtype=float).reshape(-1)
+    if lo.shape != (array.shape[1],) or hi.shape != (array.shape[1],):
+        raise ValueError(f"lower and upper need {array.shape[1]} entries (one per task), got {lo.size} and {hi.size}")
+    if np.any(hi == lo):
+        raise ValueError("upper equals lower for some task")
+    return (array - lo) / (hi - lo)
+
+
+def _stratified_resample(scores: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One bootstrap replicate: seeds drawn with replacement independently within each task column."""
+    rows = rng.integers(0, scores.shape[0], size=scores.shape)
+    return np.take_along_axis(scores, rows, axis=0)
+
+
+def _bootstrap(
+    samples: tuple[np.ndarray, ...],
+    estimate: Callable[..., float],
+    reps: int,
+    confidence: float,
+    rng: RngLike,
+) -> Interval:
+    """Percentile interval of `estimate(*samples)` with every sample resampled independently (stratified)."""
+    if reps < 1:
+        raise ValueError(f"reps must be at least 1, got {reps}")
+    _check_confidence(confidence)
+    gen = np.random.default_rng(rng)
+    replicates = np.array(
+        [estimate(*(_stratified_resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float
+    )
+    alpha = 1.0 - confidence
+    low, high = np.percentile(replicates, [100 * alpha / 2, 100 * (1 - alpha / 2)])
+    return Interval(point=float(estimate(*samples)), low=float(low), high=float(high))
+
+
+def bootstrap_ci(
+    scores: np.ndarray,
+    statistic: Statistic = iqm,
+    *,
+    reps: int = 2000,
+    confidence: float = 0.95,
+    rng: RngLike = 0,
+) -> Interval:
+    """`statistic(scores)` with a stratified percentile bootstrap interval over seeds within tasks."""
+    return _bootstrap((_scores(scores),), statistic, reps, confidence, rng)
+
+
+def probability_of_improvement(x: np.ndarray, y: np.ndarray, *, lower_is_better: bool = True) -> float:
+    """rliable's P(X > Y): per task P(x_i better than y_j) + 0.5 P(tie) over all pairs, averaged over tasks."""
+    x, y = _pair(x, y)
+    a, b = x[:, None, :], y[None, :, :]  # (n_x, n_y, n_tasks): every pair of seeds within each task
+    better = (a < b) if lower_is_better else (a > b)
+    per_task = better.mean(axis=(0, 1)) + 0.5 * (a == b).mean(axis=(0, 1))
+    return float(per_task.mean())
+
+
+def probability_of_improvement_ci(
+    x: np.ndarray,
+    y: np.ndarray,
+    *,
+    lower_is_better: bool = True,
+    reps: int = 2000,
+    confidence: float = 0.95,
+    rng: RngLike = 0,
+) -> Interval:
+    """P(X better than Y) with both samples bootstrapped independently (stratified)."""
+
+    def estimate(a: np.ndarray, b: np.ndarray) -> float:
+        return probability_of_improvement(a, b, lower_is_better=lower_is_better)
+
+    return _bootstrap(_pair(x, y), estimate, reps, confidence, rng)
+
+
+def _ratio(statistic: Statistic) -> Callable[[np.ndarray, np.ndarray], float]:
+    """statistic(a) / statistic(b) as a float (inf or nan where statistic(b) is 0)."""
+
+    def ratio(a: np.ndarray, b: np.ndarray) -> float:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return float(np.float64(statistic(a)) / np.float64(statistic(b)))
+
+    return ratio
+
+
+def ratio_ci(
+    x: np.ndarray,
+    y: np.ndarray,
+    statistic: Statistic = iqm,
+    *,
+    reps: int = 2000,
+    confidence: float = 0.95,
+    rng: RngLike = 0,
+) -> Interval:
+    """statistic(x) / statistic(y) (e.g. fuzzy / conventional elapsed time), both resampled independently (stratified)."""
+    return _bootstrap(_pair(x, y), _ratio(statistic), reps, confidence, rng)
+
+
+def success_rate(reached: np.ndarray, *, confidence: float = 0.95) -> Interval:
+    """Fraction of True entries (any shape) with a Wilson score interval."""
+    flags = np.asarray(reached).reshape(-1)
+    if flags.size == 0:
+        raise ValueError("success_rate of an empty array")
+    if not np.all((flags == 0) | (flags == 1)):
+        raise ValueError("reached must hold booleans (or 0/1)")
+    _check_confidence(confidence)
+    n = flags.size
+    p = float(np.count_nonzero(flags)) / n
+    z = NormalDist().inv_cdf(0.5 + confidence / 2)
+    denom = 1 + z**2 / n
+    centre = (p + z**2 / (2 * n)) / denom
+    half = z / denom * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
+    return Interval(point=p, low=float(max(0.0, centre - half)), high=float(min(1.0, centre + half)))
+
+
+def _subsets(n: int, size: int, draws: int, gen: np.random.Generator) -> np.ndarray:
+    """`draws` random row subsets of `size` out of `n` (without replacement), shape (draws, size)."""
+    if not 1 <= size <= n:
+        raise ValueError(f"size must be 1..{n} (the seed count), got {size}")
+    if draws < 1:
+        raise ValueError(f"draws must be at least 1, got {draws}")
+    return np.argsort(gen.random((draws, n)), axis=1)[:, :size]
+
+
+def subsample_statistic(
+    scores: np.ndarray, size: int, statistic: Statistic = iqm, *, draws: int = 1000, rng: RngLike = 0
+) -> np.ndarray:
+    """`statistic` of `draws` random groups of `size` seeds (rows, without replacement): what a smaller study would see."""
+    scores = _scores(scores)
+    rows = _subsets(scores.shape[0], size, draws, np.random.default_rng(rng))
+    return np.array([statistic(scores[r]) for r in rows], dtype=float)
+
+
+def subsample_ratios(
+    x: np.ndarray, y: np.ndarray, size: int, statistic: Statistic = iqm, *, draws: int = 1000, rng: RngLike = 0
+) -> np.ndarray:
+    """`draws` ratios statistic(x[sub_x]) / statistic(y[sub_y]) for random `size`-seed subsets of each: the spread of a `size`-seed study."""
+    x, y = _pair(x, y)
+    gen = np.random.default_rng(rng)
+    rows_x = _subsets(x.shape[0], size, draws, gen)
+    rows_y = _subsets(y.shape[0], size, draws, gen)
+    ratio = _ratio(statistic)
+    return np.array([ratio(x[rx], y[ry]) for rx, ry in zip(rows_x, rows_y)], dtype=float)

@@ -1,0 +1,206 @@
+"""Interquartile mean, stratified bootstrap intervals, probability of improvement (omniq.statistics)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from omniq.statistics import (
+    Interval,
+    bootstrap_ci,
+    iqm,
+    normalised,
+    probability_of_improvement,
+    probability_of_improvement_ci,
+    ratio_ci,
+    subsample_ratios,
+    subsample_statistic,
+    success_rate,
+)
+
+
+def _scores(n_seeds: int, n_tasks: int = 4, seed: int = 1) -> np.ndarray:
+    return np.random.default_rng(seed).normal(20.0, 3.0, size=(n_seeds, n_tasks))
+
+
+# --- interquartile mean -------------------------------------------------------------------------
+
+
+def test_iqm_of_one_to_eight_is_the_mean_of_three_to_six() -> None:
+    assert iqm(np.arange(1, 9)) == pytest.approx(4.5)
+
+
+def test_iqm_trims_floor_of_a_quarter_from_each_end() -> None:
+    # n = 10: floor(2.5) = 2 dropped each side -> mean(3, 4, 5, 6, 7, 8) = 5.5 (the outlier 100 is gone).
+    assert iqm(np.array([7, 1, 100, 2, 9, 3, 8, 4, 6, 5])) == pytest.approx(5.5)
+    # n = 7: floor(1.75) = 1 dropped each side -> mean(1, 2, 3, 4, 5) = 3.
+    assert iqm(np.array([10, 0, 3, 1, 5, 2, 4])) == pytest.approx(3.0)
+    # n = 3: nothing dropped -> the plain mean.
+    assert iqm(np.array([1.0, 2.0, 6.0])) == pytest.approx(3.0)
+
+
+def test_iqm_flattens_a_seed_by_task_array() -> None:
+    assert iqm(np.arange(1, 9).reshape(4, 2)) == pytest.approx(4.5)
+
+
+def test_iqm_rejects_an_empty_array() -> None:
+    with pytest.raises(ValueError):
+        iqm(np.array([]))
+
+
+def test_normalised_is_per_task() -> None:
+    scores = np.array([[10.0, 200.0], [20.0, 300.0]])
+    np.testing.assert_allclose(normalised(scores, [10.0, 100.0], [20.0, 300.0]), [[0.0, 0.5], [1.0, 1.0]])
+    with pytest.raises(ValueError):
+        normalised(scores, [0.0], [1.0])
+    with pytest.raises(ValueError):
+        normalised(scores, [1.0, 1.0], [1.0, 2.0])
+
+
+# --- stratified bootstrap -----------------------------------------------------------------------
+
+
+def test_bootstrap_ci_contains_the_point_estimate() -> None:
+    scores = _scores(10)
+    ci = bootstrap_ci(scores, reps=500)
+    assert ci.point == pytest.approx(iqm(scores))
+    assert ci.low < ci.point < ci.high
+
+
+def test_bootstrap_ci_shrinks_with_more_seeds() -> None:
+    few, many = bootstrap_ci(_scores(5), reps=500), bootstrap_ci(_scores(50), reps=500)
+    assert many.high - many.low < 0.5 * (few.high - few.low)
+
+
+def test_bootstrap_resamples_seeds_within_each_task() -> None:
+    n = 6
+    scores = np.column_stack([np.arange(n), 1000.0 + np.arange(n)])  # two tasks on very different scales
+    unpaired = []
+
+    def check(replicate: np.ndarray) -> float:
+        assert replicate.shape == scores.shape
+        assert set(replicate[:, 0]) <= set(scores[:, 0])  # column 0 only ever holds task 0's values
+        assert set(replicate[:, 1]) <= set(scores[:, 1])
+        unpaired.append(np.any(replicate[:, 1] - replicate[:, 0] != 1000.0))
+        return iqm(replicate)
+
+    bootstrap_ci(scores, check, reps=200)
+    assert any(unpaired)  # seeds are drawn per task, not whole rows
+
+
+def test_same_rng_seed_gives_the_same_interval() -> None:
+    scores = _scores(8)
+    assert bootstrap_ci(scores, reps=300, rng=3) == bootstrap_ci(scores, reps=300, rng=3)
+    assert bootstrap_ci(scores, reps=300, rng=3) != bootstrap_ci(scores, reps=300, rng=4)
+    generated = bootstrap_ci(scores, reps=300, rng=np.random.default_rng(3))
+    assert generated == bootstrap_ci(scores, reps=300, rng=3)
+    x, y = _scores(8), _scores(9, seed=2)
+    assert ratio_ci(x, y, reps=300, rng=5) == ratio_ci(x, y, reps=300, rng=5)
+    assert probability_of_improvement_ci(x, y, reps=300, rng=5) == probability_of_improvement_ci(
+        x, y, reps=300, rng=5
+    )
+    np.testing.assert_array_equal(subsample_ratios(x, y, 5, draws=50, rng=5), subsample_ratios(x, y, 5, draws=50, rng=5))
+
+
+@pytest.mark.parametrize(
+    "bad",
+    [np.zeros((0, 4)), np.zeros((3, 0)), np.arange(5.0), np.array([[1.0, np.nan]])],
+    ids=["no seeds", "no tasks", "1-D", "nan"],
+)
+def test_bootstrap_rejects_bad_scores(bad: np.ndarray) -> None:
+    with pytest.raises(ValueError):
+        bootstrap_ci(bad, reps=10)
+
+
+def test_bootstrap_rejects_bad_settings() -> None:
+    with pytest.raises(ValueError):
+        bootstrap_ci(_scores(5), reps=0)
+    with pytest.raises(ValueError):
+        bootstrap_ci(_scores(5), reps=10, confidence=1.0)
+
+
+# --- probability of improvement -----------------------------------------------------------------
+
+
+def test_identical_samples_are_a_coin_flip() -> None:
+    x = _scores(7)
+    assert probability_of_improvement(x, x) == pytest.approx(0.5)
+    assert probability_of_improvement(x, x, lower_is_better=False) == pytest.approx(0.5)
+
+
+def test_fully_separated_samples() -> None:
+    fast, slow = _scores(5), _scores(6) + 100.0
+    assert probability_of_improvement(fast, slow) == 1.0
+    assert probability_of_improvement(fast, slow, lower_is_better=False) == 0.0
+    assert probability_of_improvement(slow, fast) == 0.0
+
+
+def test_probability_of_improvement_by_hand_with_ties() -> None:
+    # Task 0, lower is better, x = 1, 2, 3 vs y = 2, 4: pairs (1,2) (1,4) (2,4) (3,4) better,
+    # (2,2) a tie, (3,2) worse -> (4 + 0.5) / 6 = 0.75. Task 1 is all ties -> 0.5. Mean 0.625.
+    # Higher is better: only (3,2) better, one tie -> (1 + 0.5) / 6 = 0.25; mean with 0.5 -> 0.375.
+    x = np.array([[1.0, 5.0], [2.0, 5.0], [3.0, 5.0]])
+    y = np.array([[2.0, 5.0], [4.0, 5.0]])
+    assert probability_of_improvement(x, y) == pytest.approx(0.625)
+    assert probability_of_improvement(x, y, lower_is_better=False) == pytest.approx(0.375)
+
+
+def test_probability_of_improvement_ci() -> None:
+    x, y = _scores(10), _scores(10, seed=2) + 2.0
+    ci = probability_of_improvement_ci(x, y, reps=300)
+    assert ci.point == pytest.approx(probability_of_improvement(x, y))
+    assert 0.0 <= ci.low < ci.point < ci.high <= 1.0
+
+
+def test_mismatched_task_counts_are_rejected() -> None:
+    with pytest.raises(ValueError, match="task counts"):
+        probability_of_improvement(_scores(5, 4), _scores(5, 3))
+    with pytest.raises(ValueError, match="task counts"):
+        ratio_ci(_scores(5, 4), _scores(5, 3), reps=10)
+
+
+# --- ratios, subsampling, success rate ----------------------------------------------------------
+
+
+def test_ratio_of_x_to_twice_x_is_a_half() -> None:
+    x = _scores(10)
+    ci = ratio_ci(x, 2 * x, reps=500)
+    assert ci.point == pytest.approx(0.5)
+    assert ci.low < 0.5 < ci.high
+    assert ci.high - ci.low < 0.2
+
+
+def test_subsample_ratios_show_the_spread_of_a_small_study() -> None:
+    x, y = _scores(20), _scores(20, seed=2)
+    five, fifteen = subsample_ratios(x, y, 5, draws=300), subsample_ratios(x, y, 15, draws=300)
+    assert five.shape == (300,)
+    assert np.std(fifteen) < np.std(five)
+    np.testing.assert_allclose(subsample_ratios(x, y, 20, draws=5), iqm(x) / iqm(y))  # all seeds: no spread
+    with pytest.raises(ValueError):
+        subsample_ratios(x, y, 21)
+
+
+def test_subsample_statistic_uses_groups_without_replacement() -> None:
+    scores = np.arange(10.0)[:, None] * np.ones((1, 2))
+    sums = subsample_statistic(scores, 10, lambda s: float(s[:, 0].sum()), draws=20)
+    np.testing.assert_array_equal(sums, 45.0)  # each seed exactly once
+    assert subsample_statistic(scores, 3, draws=50).shape == (50,)
+
+
+def test_success_rate_wilson_interval_for_seven_of_ten() -> None:
+    # p = 0.7, z = 1.959964: centre (0.7 + z^2/20) / (1 + z^2/10) = 0.64449,
+    # half-width z / (1 + z^2/10) * sqrt(0.021 + z^2/400) = 0.24771.
+    ci = success_rate(np.array([True] * 7 + [False] * 3))
+    assert isinstance(ci, Interval)
+    assert ci.point == pytest.approx(0.7)
+    assert ci.low == pytest.approx(0.396778, abs=1e-6)
+    assert ci.high == pytest.approx(0.892209, abs=1e-6)
+
+
+def test_success_rate_edges() -> None:
+    assert success_rate(np.ones((2, 4), dtype=bool)).high == 1.0
+    assert success_rate(np.zeros(5, dtype=bool)).low == 0.0
+    with pytest.raises(ValueError):
+        success_rate(np.array([], dtype=bool))
+    with pytest.raises(ValueError):
+        success_rate(np.array([0.5, 1.0]))
