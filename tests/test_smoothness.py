@@ -17,8 +17,8 @@ def _along(points: list[tuple[float, float]], speed: float = SPEED) -> tuple[np.
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(corners, axis=0), axis=1))])
     t = np.arange(0.0, arc[-1] / speed + 1e-9, DT)
     s = speed * t
-    poses = np.column_stack([np.interp(s, arc, corners[:, 0]), np.interp(s, arc, corners[:, 1]), np.zeros_like(t)])
-    return t, poses
+    x, y = np.interp(s, arc, corners[:, 0]), np.interp(s, arc, corners[:, 1])
+    return t, np.column_stack([x, y, np.zeros_like(t)])
 
 
 def _quarter_arc(radius: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
@@ -26,6 +26,11 @@ def _quarter_arc(radius: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     t = np.arange(0.0, (np.pi / 2 * radius) / SPEED + 1e-9, DT)
     phi = np.pi - SPEED * t / radius
     return t, np.column_stack([radius + radius * np.cos(phi), radius * np.sin(phi), np.zeros_like(t)])
+
+
+def _wrapped(angle: np.ndarray) -> np.ndarray:
+    """Angles as a logger reports them, in (-pi, pi]."""
+    return np.arctan2(np.sin(angle), np.cos(angle))
 
 
 def _smoothness(t: np.ndarray, poses: np.ndarray, target: tuple[float, float]) -> Smoothness:
@@ -96,10 +101,6 @@ def test_rotation_in_place_changes_yaw_only() -> None:
     assert s.rms_jerk == 0.0
 
 
-def _wrapped(angle: np.ndarray) -> np.ndarray:
-    return np.arctan2(np.sin(angle), np.cos(angle))
-
-
 def test_yaw_is_unwrapped_across_pi() -> None:
     t = np.arange(0.0, 2.0, DT)
     yaw = 3.0 + 0.4 * t / t[-1]  # crosses +pi, so the logged angle jumps to about -pi
@@ -117,7 +118,7 @@ def test_jitter_at_rest_counts_no_heading_change() -> None:
 
 
 def test_too_few_samples_leave_jerk_undefined() -> None:
-    t, poses = _along([(0.0, 0.0), (0.1, 0.0)])[0][:3], _along([(0.0, 0.0), (0.1, 0.0)])[1][:3]
+    t, poses = (a[:3] for a in _along([(0.0, 0.0), (0.1, 0.0)]))
     s = _smoothness(t, poses, (0.1, 0.0))
     assert np.isnan(s.rms_jerk)
     assert s.path_length_m == pytest.approx(2 * DT * SPEED)
@@ -137,10 +138,11 @@ def test_short_trajectories_shrink_the_smoothing_window() -> None:
         (np.array([]), np.zeros((0, 3)), [0.0], [[1.0, 0.0]]),
         (np.arange(3.0), np.zeros((3, 2)), [0.0], [[1.0, 0.0]]),
         (np.array([0.0, 1.0, 1.0]), np.zeros((3, 3)), [0.0], [[1.0, 0.0]]),
+        (np.arange(3.0), np.full((3, 3), np.nan), [0.0], [[1.0, 0.0]]),
         (np.arange(3.0), np.zeros((3, 3)), [0.0, 1.0], [[1.0, 0.0]]),
         (np.arange(3.0), np.zeros((3, 3)), [0.0], [[1.0, 0.0, 0.0]]),
     ],
-    ids=["empty", "poses without yaw", "time not increasing", "starts vs targets", "3-D target"],
+    ids=["empty", "poses without yaw", "time not increasing", "nan poses", "starts vs targets", "3-D target"],
 )
 def test_bad_inputs_are_rejected(t, poses, starts, targets) -> None:
     with pytest.raises(ValueError):

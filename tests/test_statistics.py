@@ -99,7 +99,8 @@ def test_same_rng_seed_gives_the_same_interval() -> None:
     assert probability_of_improvement_ci(x, y, reps=300, rng=5) == probability_of_improvement_ci(
         x, y, reps=300, rng=5
     )
-    np.testing.assert_array_equal(subsample_ratios(x, y, 5, draws=50, rng=5), subsample_ratios(x, y, 5, draws=50, rng=5))
+    again = subsample_ratios(x, y, 5, draws=50, rng=5)
+    np.testing.assert_array_equal(subsample_ratios(x, y, 5, draws=50, rng=5), again)
 
 
 @pytest.mark.parametrize(

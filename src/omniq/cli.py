@@ -345,6 +345,52 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_cmd_evaluate)
 
 
+# -- reproduce --------------------------------------------------------------------------------
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from tqdm import tqdm
+
+    from omniq.reproduce import reproduce
+    from omniq.study import StudyConfig
+
+    seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
+    if seeds < 1 or (args.workers is not None and args.workers < 1):
+        raise OmniqError("--seeds and --workers must be at least 1")
+    config = StudyConfig.quick(seeds) if args.quick else StudyConfig(seeds=seeds)
+    if args.workers:
+        config = replace(config, workers=args.workers)
+    config = replace(config, model=args.model)
+    with tqdm(total=len(config.jobs()) + 1, unit="policy", desc="reproduce", disable=args.quiet) as bar:
+        def progress(done: int, total: int, what: str) -> None:
+            bar.set_postfix_str(what)
+            bar.update(done - bar.n)
+
+        out = reproduce(config, args.out, progress)
+    print(f"report: {out / 'report.md'}")
+    return 0
+
+
+def _add_reproduce(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "reproduce",
+        parents=[_model_option()],
+        help="the paper's study end to end: tables, figures, statistics",
+        description="Train --seeds policies per method (conventional, fuzzy, fql; both blends of the weighted "
+        "action; conventional on finer crisp grids of 64 and 256 states), evaluate each on the 4 test sets with "
+        "MCAP logs, run the oracle, and write report.md (Tables V-VIII beside the paper's numbers, IQM with "
+        "stratified bootstrap intervals, probability of improvement, success rates, smoothness), figures and "
+        "results.json into --out.",
+    )
+    p.add_argument("--seeds", type=int, default=None,
+                   help="policies per method (default 5, as in the paper; 1 with --quick)")
+    p.add_argument("--out", default="results", help="output folder (default results/; replaced when done)")
+    p.add_argument("--workers", type=int, default=None, help="worker processes (default: the CPU count)")
+    p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_cmd_reproduce)
+
+
 # -- policy-table -----------------------------------------------------------------------------
 def _cmd_policy_table(args: argparse.Namespace) -> int:
     from omniq.reporting import policy_table
@@ -367,7 +413,7 @@ def _add_policy_table(sub: argparse._SubParsersAction) -> None:
 
 
 SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
-    _add_drive, _add_train, _add_evaluate, _add_policy_table, _add_replay, _add_logs, _add_snapshot,
+    _add_drive, _add_train, _add_evaluate, _add_policy_table, _add_reproduce, _add_replay, _add_logs, _add_snapshot,
     _add_bench,
 )
 

@@ -48,7 +48,7 @@ def _derivative(times: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.n
 
 
 def _abrupt_turns(times: np.ndarray, direction: np.ndarray) -> int:
-    """Number of separate episodes in which the (unwrapped) direction changes by > ABRUPT_ANGLE within ABRUPT_WITHIN."""
+    """Separate episodes in which the unwrapped direction changes by > ABRUPT_ANGLE within ABRUPT_WITHIN."""
     first = np.searchsorted(times, times - ABRUPT_WITHIN, side="left")
     turning = np.zeros(times.size, dtype=bool)
     for j in range(1, times.size):
@@ -66,14 +66,14 @@ def trajectory_smoothness(
     *,
     window: int = 5,
 ) -> Smoothness:
-    """Smoothness of a trajectory `poses` (N, 3: x, y, yaw) at times `t` (N,, increasing), sent to `targets` (K, 2).
+    """Smoothness of `poses` (N, 3: x, y, yaw) at increasing times `t` (N,), sent to `targets` (K, 2).
 
     `segment_starts[k]` is when target k appeared; the robot's position then is interpolated
     (clamped to the first / last sample). Direction changes are summed between consecutive
     moving samples, also across a stop. The smoothing window shrinks (odd sizes) so that at least
     four smoothed samples remain; with fewer than 4 samples rms_jerk is nan. path_ratio is nan for
-    a zero straight-line distance, heading_change_per_m for a zero path length. Abrupt turns
-    closer together than 0.5 s count as one.
+    a zero straight-line distance, heading_change_per_m for a zero path length. An abrupt turn
+    counts once however far it turns; abrupt turns less than 0.5 s apart merge into one.
     """
     t = np.asarray(t, dtype=float)
     poses = np.asarray(poses, dtype=float)
@@ -84,10 +84,12 @@ def trajectory_smoothness(
         raise ValueError(f"t must be a non-empty 1-D array, got shape {t.shape}")
     if poses.shape != (t.size, 3):
         raise ValueError(f"poses must have shape ({t.size}, 3) to match t, got {poses.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(poses))):
+        raise ValueError("t and poses must be finite")
     if np.any(np.diff(t) <= 0):
         raise ValueError("t must be strictly increasing")
     if goals.ndim != 2 or goals.shape[1] != 2 or goals.shape[0] != starts.size:
-        raise ValueError(f"need targets of shape ({starts.size}, 2), one per segment start, got {np.shape(targets)}")
+        raise ValueError(f"targets must have shape ({starts.size}, 2), one per segment start, got {np.shape(targets)}")
     if window < 1 or window % 2 == 0:
         raise ValueError(f"window must be a positive odd number, got {window}")
 

@@ -58,7 +58,7 @@ def _check_confidence(confidence: float) -> None:
 
 
 def iqm(scores: np.ndarray) -> float:
-    """Interquartile mean of all entries: drop floor(n/4) from each end of the sorted values, average the rest."""
+    """Interquartile mean of all entries: sort, drop floor(n/4) from each end, average the rest."""
     values = np.sort(np.asarray(scores, dtype=float), axis=None)
     if values.size == 0:
         raise ValueError("iqm of an empty array")
@@ -72,7 +72,7 @@ def normalised(scores: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.n
     lo = np.asarray(lower, dtype=float).reshape(-1)
     hi = np.asarray(upper, dtype=float).reshape(-1)
     if lo.shape != (array.shape[1],) or hi.shape != (array.shape[1],):
-        raise ValueError(f"lower and upper need {array.shape[1]} entries (one per task), got {lo.size} and {hi.size}")
+        raise ValueError(f"lower and upper need one entry per task ({array.shape[1]}), got {lo.size} and {hi.size}")
     if np.any(hi == lo):
         raise ValueError("upper equals lower for some task")
     return (array - lo) / (hi - lo)
@@ -161,7 +161,7 @@ def ratio_ci(
     confidence: float = 0.95,
     rng: RngLike = 0,
 ) -> Interval:
-    """statistic(x) / statistic(y) (e.g. fuzzy / conventional elapsed time), both resampled independently (stratified)."""
+    """statistic(x) / statistic(y) (e.g. fuzzy / conventional time), both resampled independently (stratified)."""
     return _bootstrap(_pair(x, y), _ratio(statistic), reps, confidence, rng)
 
 
@@ -194,7 +194,7 @@ def _subsets(n: int, size: int, draws: int, gen: np.random.Generator) -> np.ndar
 def subsample_statistic(
     scores: np.ndarray, size: int, statistic: Statistic = iqm, *, draws: int = 1000, rng: RngLike = 0
 ) -> np.ndarray:
-    """`statistic` of `draws` random groups of `size` seeds (rows, without replacement): what a smaller study would see."""
+    """`statistic` of `draws` random groups of `size` seeds (rows, without replacement): a smaller study."""
     scores = _scores(scores)
     rows = _subsets(scores.shape[0], size, draws, np.random.default_rng(rng))
     return np.array([statistic(scores[r]) for r in rows], dtype=float)
@@ -203,7 +203,7 @@ def subsample_statistic(
 def subsample_ratios(
     x: np.ndarray, y: np.ndarray, size: int, statistic: Statistic = iqm, *, draws: int = 1000, rng: RngLike = 0
 ) -> np.ndarray:
-    """`draws` ratios statistic(x[sub_x]) / statistic(y[sub_y]) for random `size`-seed subsets of each: the spread of a `size`-seed study."""
+    """`draws` ratios statistic(x[sub_x]) / statistic(y[sub_y]) over random `size`-seed subsets of each."""
     x, y = _pair(x, y)
     gen = np.random.default_rng(rng)
     rows_x = _subsets(x.shape[0], size, draws, gen)
