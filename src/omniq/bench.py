@@ -83,6 +83,72 @@ def bench_control_loop(model_path: str | None = None, periods: int = 40, repeats
     ]
 
 
+def bench_logging(model_path: str | None = None, periods: int = 120, repeats: int = 3) -> dict[str, float]:
+    """The control loop with and without the MCAP logger; log bytes per simulated minute."""
+    import tempfile
+    from pathlib import Path
+
+    from omniq.mcaplog import EpisodeLogWriter, StepRecord
+
+    physics = _moving_robot(model_path)
+    substeps = int(round(CONTROL_PERIOD / physics.model.opt.timestep))
+    state = physics.get_state().copy()
+    commands = np.random.default_rng(1).uniform(-1, 1, size=(periods, 3)) * [0.5, 0.5, np.pi / 4]
+    xml = Path(physics.xml_path).read_text()
+    n_states = 16
+
+    def loop(writer: EpisodeLogWriter | None) -> None:
+        physics.set_state(state)
+        physics.ramp.reset()
+        observer = (lambda p: writer.frame(p.data.ptr)) if writer else None
+        if observer:
+            physics.frame_observers.append(observer)
+        for step, command in enumerate(commands):
+            physics.command_twist(command)
+            physics.step(substeps)
+            if writer:
+                writer.step(StepRecord(
+                    time=physics.data.time, episode=0, step=step, qpos=physics.data.qpos.copy(),
+                    qvel=physics.data.qvel.copy(), wheel_command=physics.wheel_commands(),
+                    twist_command=physics.twist_command, distance=1.0, angle=0.5,
+                    base_pose=physics.base_pose(), target=physics.target_xy(),
+                    memberships=np.full(n_states, 1 / n_states), weights=np.full(n_states, 1 / n_states),
+                    dominant_state=1, dominant_action=0, reward=-1.0))
+        if observer:
+            physics.frame_observers.remove(observer)
+
+    def logged() -> None:
+        with EpisodeLogWriter(Path(folder) / "bench.mcap", physics.model.ptr, xml, {"bench": True}) as writer:
+            loop(writer)
+
+    with tempfile.TemporaryDirectory() as folder:
+        # a frame observer that does nothing: the loop cost of observing alone
+        physics.frame_observers.append(lambda p: None)
+        plain = best_of(repeats, lambda: loop(None))
+        physics.frame_observers.clear()
+        with_log = best_of(repeats, logged)
+        size = (Path(folder) / "bench.mcap").stat().st_size
+    minutes = periods * CONTROL_PERIOD / 60.0
+    return {"control_loop_s": plain, "logged_s": with_log, "overhead": with_log / plain - 1.0,
+            "bytes_per_sim_minute": size / minutes, "frames_per_s": 1.0 / physics.frame_period}
+
+
+def bench_replay(width: int = 640, height: int = 480, frames: int = 150) -> float:
+    """Replay rendering speed (frames/s) with the replay's render settings."""
+    from omniq.replay import FrameRenderer
+
+    physics = _moving_robot(None)
+    with FrameRenderer(physics.model.ptr, width, height) as renderer:
+        renderer.render(physics.data.ptr)  # GL context warm-up
+
+        def render() -> None:
+            for _ in range(frames):
+                physics.step(8)
+                renderer.render(physics.data.ptr)
+
+        return frames / best_of(2, render)
+
+
 def bench_ik(model_path: str | None = None, repeats: int = 5, count: int = 200) -> list[Measurement]:
     """Cost of one mink QP solve against the precomputed linear map."""
     physics = OmniPhysics.load(model_path)
@@ -128,4 +194,16 @@ def report(model_path: str | None = None) -> str:
     ]
     for m in ik:
         lines.append(f"| {m.name} | {1e6 / m.per_second:.1f} |")
+    logging = bench_logging(model_path)
+    lines += [
+        "",
+        f"MCAP logging ({logging['frames_per_s']:.2f} Hz physics frames + /tf, control-rate /state): "
+        f"{logging['overhead']:+.1%} over the same control loop without logging; "
+        f"{logging['bytes_per_sim_minute'] / 1e6:.2f} MB per simulated minute",
+    ]
+    try:
+        fps = bench_replay()
+        lines.append(f"replay rendering 640x480 (shadows, reflections, multisampling off): {fps:.0f} frames/s")
+    except Exception as exc:  # no GL available: report it rather than fail the other figures
+        lines.append(f"replay rendering: not measured ({type(exc).__name__}: {exc})")
     return "\n".join(lines)

@@ -63,7 +63,7 @@ class StudyConfig:
     """Everything `omniq reproduce` runs, in one place."""
 
     seeds: int = 5
-    grid_seeds: int | None = None  # seeds for the finer crisp grids (default: same as seeds)
+    grid_seeds: int = 3  # seeds for the finer crisp grids (capped at `seeds`; they cost 2-4x a 16-state job)
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
     test_sets: tuple[str, ...] = ("Test1", "Test2", "Test3", "Test4")
     max_episodes: int = 600
@@ -81,7 +81,7 @@ class StudyConfig:
 
     def jobs(self) -> list[tuple[Variant, int]]:
         """(variant, seed) pairs, slowest first so the pool stays busy."""
-        grid_seeds = self.grid_seeds if self.grid_seeds is not None else self.seeds
+        grid_seeds = min(self.grid_seeds, self.seeds)
         pairs = [(v, s) for v in self.variants for s in range(grid_seeds if v in GRIDS else self.seeds)]
         return sorted(pairs, key=lambda p: -p[0].n_states)
 

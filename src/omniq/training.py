@@ -5,8 +5,7 @@ at the centre of one fuzzified state's cell relative to the robot, and the episo
 until the robot reaches it; then the target moves to the next state. One sweep visits the 15
 non-goal states S2..S16 in order. Training stops after a sweep in which every target was reached
 on the first try, or at the episode cap. A continuation on random targets follows (100
-episodes by default): the curriculum alone passes policies whose action values barely differ,
-and those policies often fail the test sets.
+episodes by default): the curriculum alone passes policies whose action values barely differ.
 """
 
 from __future__ import annotations
@@ -115,6 +114,16 @@ def _curriculum_target(partition: FuzzyPartition, state: int) -> tuple[float, fl
     return distance * np.cos(angle), distance * np.sin(angle)
 
 
+def _random_target(rng: np.random.Generator, partition: FuzzyPartition, config: TaskConfig) -> tuple[float, float]:
+    """A target anywhere around the robot (at the origin, facing +x) between the goal region and D_max,
+    where eq. (3)'s distance term still tells nearer from farther."""
+    d_max = config.max_reward_distance * partition.robot_radius
+    near = partition.robot_radius * float(np.mean(partition.distance_breakpoints[:2]))  # D1 = D2 = 0.5
+    distance = rng.uniform(near, d_max)
+    angle = rng.uniform(-np.pi, np.pi)
+    return float(distance * np.cos(angle)), float(distance * np.sin(angle))
+
+
 def train(
     config: TrainingConfig,
     *,
@@ -158,13 +167,8 @@ def train(
         else:
             sweeps += 1
             converged = first_try
-    half = config.task.arena_half_size
     for _ in range(config.continuation_episodes):
-        distance = rng.uniform(0.0, 1.0) * half
-        angle = rng.uniform(-np.pi, np.pi)
-        target = (float(np.clip(distance * np.cos(angle), -half, half)),
-                  float(np.clip(distance * np.sin(angle), -half, half)))
-        episode("continuation", -1, target)
+        episode("continuation", -1, _random_target(rng, task_partition, config.task))
     return TrainingResult(config, agent.q.copy(), history, sweeps, converged, time.perf_counter() - start)
 
 

@@ -1,0 +1,34 @@
+"""The paper's study end to end, step by step: what `omniq reproduce` runs (omniq.reproduce).
+
+Run: python experiments/paper_study.py [SEEDS] [OUT]   (defaults: 5 seeds, results/)
+"""
+
+import json
+import sys
+from pathlib import Path
+
+from omniq.analysis import analyse
+from omniq.figures import all_figures
+from omniq.report import write_report
+from omniq.study import StudyConfig, run_study
+
+SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
+OUT = Path(sys.argv[2] if len(sys.argv) > 2 else "results")
+
+# 1. The study: conventional, fuzzy and FQL (fixed-speed blend), the literal blend of eq. (2), and
+#    conventional Q-learning on finer crisp grids (64, 256 states); SEEDS policies each.
+config = StudyConfig(seeds=SEEDS)
+print(f"{len(config.jobs())} policies on {config.workers} workers")
+
+# 2. Every policy: curriculum training, the 4 test sets with MCAP logs, smoothness from the logs.
+study = run_study(config, OUT, progress=lambda done, total, what: print(f"[{done}/{total}] {what}"))
+
+# 3. Statistics: per method IQM with stratified bootstrap intervals, ratios and probability of
+#    improvement against conventional, success rates, the spread of 5-seed studies.
+analysis = analyse(study)
+
+# 4. Figures and the report (Tables V-VIII beside the paper's numbers).
+figures = all_figures(study, analysis, OUT)
+(OUT / "results.json").write_text(json.dumps({"analysis": analysis, "study": study,
+                                              "figures": [f.name for f in figures]}, indent=1))
+print(write_report(study, analysis, OUT, [f.name for f in figures]))

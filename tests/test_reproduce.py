@@ -1,0 +1,49 @@
+"""A tiny `omniq reproduce`: the report, figures and results.json are produced and agree."""
+
+import json
+from dataclasses import replace
+
+import pytest
+
+from omniq.reproduce import reproduce
+from omniq.study import GRIDS, MAIN, StudyConfig
+
+
+@pytest.fixture(scope="module")
+def tiny_study(tmp_path_factory):
+    config = replace(StudyConfig.quick(seeds=1, workers=2), variants=MAIN + GRIDS[:1])
+    out = tmp_path_factory.mktemp("study") / "results"
+    return reproduce(config, out), config
+
+
+def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
+    out, config = tiny_study
+    assert (out / "report.md").is_file() and (out / "results.json").is_file()
+    assert not out.with_name(out.name + ".partial").exists()
+    results = json.loads((out / "results.json").read_text())
+    for figure in results["figures"]:
+        assert (out / figure).is_file() and (out / figure).stat().st_size > 10_000
+    assert {"trajectories_Test1.png", "learning_curves.png", "elapsed_distribution.png"} <= set(results["figures"])
+    runs = results["study"]["runs"]
+    assert len(runs) == len(config.jobs())
+    for run in runs:
+        (test_set,) = run["sets"]
+        assert test_set["name"] == "Test1"
+        assert (out / "policies" / f"{run['variant']}-seed0" / "q_table.npz").is_file()
+        assert test_set["log"].startswith(str(out)) and (out / "logs" / f"{run['variant']}-seed0" / "Test1.mcap").is_file()
+
+
+def test_report_and_results_agree(tiny_study) -> None:
+    out, _ = tiny_study
+    results = json.loads((out / "results.json").read_text())
+    report = (out / "report.md").read_text()
+    analysis = results["analysis"]
+    for name, summary in analysis["variants"].items():
+        elapsed = [run["sets"][0]["elapsed_s"] for run in results["study"]["runs"] if run["variant"] == name]
+        if name == "oracle":
+            elapsed = [results["study"]["oracle"]["sets"][0]["elapsed_s"]]
+        assert summary["mean"] == pytest.approx(sum(elapsed) / len(elapsed), abs=1e-3)
+        assert f"| {name} |" in report and f"{summary['mean']:.1f}" in report
+    ratio = analysis["versus_conventional"]["fuzzy"]["ratio_of_means"]
+    assert f"{ratio:.3f}" in report
+    assert "Table V" in report and "Table VIII" in report and "0.840" in report  # the paper's ratio beside ours

@@ -1,0 +1,78 @@
+"""Curriculum training: reproducibility, the curriculum's stop rule, policy files, a policy that works."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from omniq.errors import OmniqError
+from omniq.evaluation import evaluate, shipped_test_sets
+from omniq.fuzzy import FuzzyPartition
+from omniq.training import TrainingConfig, _curriculum_target, load_policy, save_policy, train
+
+TINY = TrainingConfig(method="fuzzy", seed=3, max_episodes=6, continuation_episodes=2)
+
+
+def test_same_seed_gives_the_identical_q_table() -> None:
+    first, second = train(TINY), train(TINY)
+    np.testing.assert_array_equal(first.q, second.q)
+    assert np.any(first.q != 0)
+    other = train(replace(TINY, seed=4))
+    assert np.any(other.q != first.q)
+
+
+def test_curriculum_visits_states_in_order_and_repeats_until_reached() -> None:
+    result = train(replace(TINY, max_episodes=30, continuation_episodes=0))
+    curriculum = [h for h in result.history if h.phase == "curriculum"]
+    states = [h.state for h in curriculum]
+    assert states[0] == 1
+    for before, after, record in zip(states, states[1:], curriculum):
+        if record.reached:  # reached: the target moves to the next state (S16 wraps to S2)
+            assert after == before % 15 + 1
+        else:  # missed: the same state again
+            assert after == before
+    partition = FuzzyPartition()
+    for state in range(1, 16):
+        x, y = _curriculum_target(partition, state)
+        assert partition.dominant_state(np.hypot(x, y), np.arctan2(y, x)) == state
+
+
+@pytest.fixture(scope="module")
+def trained_fuzzy():
+    """A full default training of the paper's method (about 15-25 s on 2 cores)."""
+    return train(TrainingConfig(method="fuzzy", seed=1))
+
+
+def test_full_training_completes_the_curriculum(trained_fuzzy) -> None:
+    assert trained_fuzzy.converged
+    assert trained_fuzzy.sweeps >= 1
+    last_sweep = [h for h in trained_fuzzy.history if h.phase == "curriculum"][-15:]
+    assert all(h.reached for h in last_sweep) and [h.state for h in last_sweep] == list(range(1, 16))
+    assert sum(h.phase == "continuation" for h in trained_fuzzy.history) == 100
+
+
+def test_trained_fuzzy_policy_completes_a_test_set_in_physics(trained_fuzzy, tmp_path) -> None:
+    policy = load_policy(save_policy(trained_fuzzy, tmp_path / "policy"))
+    np.testing.assert_array_equal(policy.q, trained_fuzzy.q)
+    result = evaluate(policy.agent(), shipped_test_sets()[0])
+    assert result.reached == result.targets == 7
+    assert result.elapsed_s < 7 * 20.0
+
+
+def test_policy_files_are_checked(tmp_path) -> None:
+    with pytest.raises(OmniqError, match="not found"):
+        load_policy(tmp_path / "missing")
+    folder = save_policy(train(replace(TINY, max_episodes=2, continuation_episodes=0)), tmp_path / "p")
+    np.savez(folder / "q_table.npz", q=np.zeros((3, 6)))
+    with pytest.raises(OmniqError, match="shape"):
+        load_policy(folder)
+    (folder / "q_table.npz").write_bytes(b"not an npz file")
+    with pytest.raises(OmniqError, match="cannot read"):
+        load_policy(folder)
+
+
+def test_bad_configuration_is_refused() -> None:
+    with pytest.raises(OmniqError, match="unknown method"):
+        train(replace(TINY, method="sarsa"))
+    with pytest.raises(OmniqError, match="blend"):
+        train(replace(TINY, blend="average"))
