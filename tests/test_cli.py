@@ -82,3 +82,33 @@ def test_evaluate_oracle_json(tmp_path, capsys) -> None:
     assert only["reached"] == 2 and only["targets"] == 2
     assert only["elapsed_s"] == pytest.approx(sum(only["per_target_s"]), abs=0.05)
     assert len(list(tmp_path.glob("evaluate-oracle-*/mine.mcap"))) == 1
+
+
+def test_train_policy_table_and_evaluate_a_policy(tmp_path, capsys) -> None:
+    for seed in (0, 1):
+        assert main(["train", "--method", "fuzzy", "--seed", str(seed), "--out", str(tmp_path / f"p{seed}"),
+                     "--episodes", "3", "--continuation", "1", "--quiet", "--logdir", str(tmp_path / "logs")]) == 0
+    meta = json.loads((tmp_path / "p0" / "policy.json").read_text())
+    assert meta["method"] == "fuzzy" and meta["episodes"] == 4 and "versions" in meta
+    assert meta["config"]["q"]["discount"] == 0.9
+    assert len(list((tmp_path / "logs").glob("train-fuzzy-seed0-*/episode_*.mcap"))) == 4
+    capsys.readouterr()
+    assert main(["policy-table", str(tmp_path / "p0"), str(tmp_path / "p1")]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert table[0].startswith("| state |") and "fuzzy/fixed-speed s1" in table[0]
+    assert table[2].startswith("| S1 | FIN | FIN |") and len(table) == 2 + 16
+    assert main(["evaluate", str(tmp_path / "p0"), "--test-set", "1", "--json", "--no-log"]) == 0
+    (test1,) = json.loads(capsys.readouterr().out)["sets"]
+    assert test1["name"] == "Test1" and test1["targets"] == 7 and len(test1["per_target_s"]) == 7
+
+
+def test_snapshot_renders_the_robot(tmp_path) -> None:
+    import imageio.v3 as iio
+    import numpy as np
+
+    out = tmp_path / "robot.png"
+    assert main(["snapshot", "--out", str(out), "--width", "320", "--height", "240"]) == 0
+    image = iio.imread(out)
+    assert image.shape == (240, 320, 3)
+    blue = (image[..., 2] > 120) & (image[..., 0] < 80)  # the chassis' blue ring is in view
+    assert blue.mean() > 0.005

@@ -210,7 +210,6 @@ class Agent(ABC):
     ) -> Decision:
         """Choose actions and the command; rng None means greedy with first-index ties."""
 
-    @abstractmethod
     def update(
         self,
         decision: Decision,
@@ -219,17 +218,11 @@ class Agent(ABC):
         next_angle: float,
         terminal: bool,
     ) -> float:
-        """Learn from one transition; returns the TD error."""
+        """Learn from one transition; returns the TD error.
 
-    def _dominant_update(
-        self,
-        decision: Decision,
-        reward: float,
-        next_distance: float,
-        next_angle: float,
-        terminal: bool,
-    ) -> float:
-        """Eq. (1) on Q(s_D, a_D) with s' = the next dominant state; no-op at the goal."""
+        By default eq. (1) on Q(s_D, a_D) with s' = the next dominant state (the crisp state for
+        the conventional learner; the paper's rule for the fuzzy one); no-op at the goal.
+        """
         state, action = decision.dominant_state, decision.dominant_action
         if state == GOAL_STATE or action == NO_ACTION:
             return 0.0
@@ -262,17 +255,6 @@ class ConventionalQ(Agent):
             state_actions[state] = action
             command = ACTIONS[action].copy()
         return Decision(memberships, weights, state, action, state_actions, command)
-
-    def update(
-        self,
-        decision: Decision,
-        reward: float,
-        next_distance: float,
-        next_angle: float,
-        terminal: bool,
-    ) -> float:
-        """Eq. (1) on the crisp (dominant) state; the goal state is never updated."""
-        return self._dominant_update(decision, reward, next_distance, next_angle, terminal)
 
 
 class _FuzzyAgent(Agent):
@@ -307,17 +289,6 @@ class FuzzyWeightedQ(_FuzzyAgent):
 
     def _exploration(self, active: np.ndarray, dominant: int, epsilon: float) -> np.ndarray:
         return np.where(active == dominant, epsilon, 0.0)
-
-    def update(
-        self,
-        decision: Decision,
-        reward: float,
-        next_distance: float,
-        next_angle: float,
-        terminal: bool,
-    ) -> float:
-        """Eq. (1) on Q(s_D, a_D) with s' = the next dominant state (the paper, faithfully)."""
-        return self._dominant_update(decision, reward, next_distance, next_angle, terminal)
 
 
 class FuzzyQLearning(_FuzzyAgent):

@@ -148,6 +148,13 @@ def write_report(study: dict, analysis: dict, out: str | Path, figures: list[str
         f"P(fuzzy faster) computed from its Tables VII-VIII: {paper['p_better']:.2f}.",
         "",
     ]
+    lines += ["## Elapsed time per test set: mean ± std (min-max) over seeds", "",
+              "| method | " + " | ".join(sets) + " | missed targets |", "|---|" + "---|" * (len(sets) + 1)]
+    for name, v in variants.items():
+        cells = [f"{m:.1f} ± {sd:.1f} ({lo:.1f}-{hi:.1f})" for m, sd, lo, hi in
+                 zip(v["mean_per_set"], v["std_per_set"], v["min_per_set"], v["max_per_set"])]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {v['missed_targets']} |")
+    lines.append("")
     for method, title in (("conventional", "Table V (conventional Q-learning)"),
                           ("fuzzy", "Table VI (Q-learning with fuzzified states)")):
         if method in runs:
