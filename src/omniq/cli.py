@@ -234,9 +234,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from omniq.training import TrainingConfig, save_policy, train, training_metadata
 
     config = TrainingConfig(method=args.method, seed=args.seed, blend=args.blend, model=args.model)
-    config = replace(config, max_episodes=args.episodes or config.max_episodes,
-                     continuation_episodes=config.continuation_episodes if args.continuation is None
-                     else args.continuation)
+    if args.episodes is not None:
+        config = replace(config, max_episodes=args.episodes)
+    if args.continuation is not None:
+        config = replace(config, continuation_episodes=args.continuation)
     config.validate()
     log_factory = None
     if not args.no_log:
@@ -282,7 +283,7 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
                    help="how weighted actions become a command (fuzzy and fql; default fixed-speed)")
     p.add_argument("--episodes", type=int, default=None, help="curriculum episode cap (default 600)")
     p.add_argument("--continuation", type=int, default=None,
-                   help="random-target episodes after the curriculum (default: the config's)")
+                   help="random-target episodes after the curriculum (default 100)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_train)
 
