@@ -15,20 +15,29 @@ from omniq.study import StudyConfig, run_study
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
 OUT = Path(sys.argv[2] if len(sys.argv) > 2 else "results")
 
-# 1. The study: conventional, fuzzy and FQL (fixed-speed blend), the literal blend of eq. (2), and
-#    conventional Q-learning on finer crisp grids (64, 256 states); SEEDS policies each.
-config = StudyConfig(seeds=SEEDS)
-print(f"{len(config.jobs())} policies on {config.workers} workers")
 
-# 2. Every policy: curriculum training, the 4 test sets with MCAP logs, smoothness from the logs.
-study = run_study(config, OUT, progress=lambda done, total, what: print(f"[{done}/{total}] {what}"))
+def main() -> None:
+    # 1. The study: conventional, fuzzy and FQL (fixed-speed blend) on SEEDS seeds; the literal blend of
+    #    eq. (2) and fuzzy's max-component blend on 3; conventional Q-learning on finer crisp grids
+    #    (64, 256 states) on 2.
+    if OUT.exists():
+        sys.exit(f"{OUT} exists: remove it or name another folder (omniq reproduce replaces it safely)")
+    config = StudyConfig(seeds=SEEDS)
+    print(f"{len(config.jobs())} policies on {config.workers} workers")
 
-# 3. Statistics: per method IQM with stratified bootstrap intervals, ratios and probability of
-#    improvement against conventional, success rates, the spread of 5-seed studies.
-analysis = analyse(study)
+    # 2. Every policy: curriculum training, the 4 test sets with MCAP logs, smoothness from the logs.
+    study = run_study(config, OUT, progress=lambda done, total, what: print(f"[{done}/{total}] {what}"))
 
-# 4. Figures and the report (Tables V-VIII beside the paper's numbers).
-figures = all_figures(study, analysis, OUT)
-(OUT / "results.json").write_text(json.dumps({"analysis": analysis, "study": study,
-                                              "figures": [f.name for f in figures]}, indent=1))
-print(write_report(study, analysis, OUT, [f.name for f in figures]))
+    # 3. Statistics: per method IQM with stratified bootstrap intervals, ratios and probability of
+    #    improvement against conventional, success rates, the spread of 5-seed studies.
+    analysis = analyse(study)
+
+    # 4. Figures and the report (Tables V-VIII beside the paper's numbers).
+    figures = all_figures(study, analysis, OUT)
+    (OUT / "results.json").write_text(json.dumps({"analysis": analysis, "study": study,
+                                                  "figures": [f.name for f in figures]}, indent=1))
+    print(write_report(study, analysis, OUT, [f.name for f in figures]))
+
+
+if __name__ == "__main__":  # worker processes import this file; only the main process runs the study
+    main()

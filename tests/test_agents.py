@@ -113,9 +113,17 @@ def test_literal_blend_is_equation_two() -> None:
     np.testing.assert_allclose(two_state_blend(FWD, LEFT, Blend.LITERAL, 0.75), [0.75, 0.25, 0])
 
 
-def test_fixed_speed_blend_runs_at_full_speed() -> None:
-    np.testing.assert_allclose(two_state_blend(FWD, CCW, Blend.FIXED_SPEED), [1.0, 0.0, 1.0])
-    np.testing.assert_allclose(two_state_blend(FWD, LEFT, "fixed-speed", 0.75), [1, 1 / 3, 0])
+def test_fixed_speed_blend_has_the_length_of_one_action() -> None:
+    half = np.sqrt(0.5)
+    np.testing.assert_allclose(two_state_blend(FWD, CCW, Blend.FIXED_SPEED), [half, 0.0, half])
+    # A diagonal moves exactly as fast as one conventional action, not faster.
+    np.testing.assert_allclose(two_state_blend(FWD, LEFT, "fixed-speed", 0.75), [3, 1, 0] / np.sqrt(10))
+    np.testing.assert_allclose(np.linalg.norm(two_state_blend(FWD, LEFT, "fixed-speed", 0.5)), 1.0)
+
+
+def test_max_component_blend_puts_its_largest_component_at_full_speed() -> None:
+    np.testing.assert_allclose(two_state_blend(FWD, CCW, Blend.MAX_COMPONENT), [1.0, 0.0, 1.0])
+    np.testing.assert_allclose(two_state_blend(FWD, LEFT, "max-component", 0.75), [1, 1 / 3, 0])
 
 
 @pytest.mark.parametrize("blend", list(Blend))
@@ -150,7 +158,10 @@ def test_fuzzy_decision_blends_the_greedy_actions_of_all_active_states() -> None
     # 0.1875 CW + 0.0625 LEFT + 0.5625 CCW + 0.1875 FWD = (0.1875, 0.0625, 0.5625 - 0.1875).
     np.testing.assert_allclose(decision.command, [0.1875, 0.0625, 0.375])
     fixed = agent_with_known_table("fuzzy").greedy(*MIXED)
-    np.testing.assert_allclose(fixed.command, [0.5, 1 / 6, 1.0])  # divided by 0.375
+    literal = np.array([0.1875, 0.0625, 0.375])
+    np.testing.assert_allclose(fixed.command, literal / np.linalg.norm(literal))
+    peak = agent_with_known_table("fuzzy", blend="max-component").greedy(*MIXED)
+    np.testing.assert_allclose(peak.command, [0.5, 1 / 6, 1.0])  # divided by 0.375
 
 
 def test_conventional_command_is_always_one_action_row() -> None:

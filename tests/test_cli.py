@@ -38,6 +38,9 @@ def test_drive_json_has_the_documented_keys(tmp_path) -> None:
     (["evaluate", "oracle", "--test-set", "9"], "--test-set"),
     (["replay", "/no/such/log.mcap", "--plot", "x.png"], "no such log file"),
     (["logs", "info", "/no/such/log.mcap"], "no such log file"),
+    (["train", "--method", "fuzzy", "--seed", "-1", "--out", "x"], "seed must be a non-negative"),
+    (["reproduce", "--seeds", "0"], "--seeds must be at least 1"),
+    (["reproduce", "--blend-seeds", "0"], "--blend-seeds must be at least 1"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, message, capsys, tmp_path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
@@ -100,11 +103,19 @@ def test_train_policy_table_and_evaluate_a_policy(tmp_path, capsys) -> None:
     assert main(["evaluate", str(tmp_path / "p0"), "--test-set", "1", "--json", "--no-log"]) == 0
     (test1,) = json.loads(capsys.readouterr().out)["sets"]
     assert test1["name"] == "Test1" and test1["targets"] == 7 and len(test1["per_target_s"]) == 7
+    # A policy file gone bad: an unknown method in policy.json, a truncated Q table.
+    meta["config"]["method"] = "sarsa"
+    (tmp_path / "p1" / "policy.json").write_text(json.dumps(meta))
+    assert main(["evaluate", str(tmp_path / "p1"), "--no-log"]) == 2
+    assert "unknown method 'sarsa'" in capsys.readouterr().err
+    q_file = tmp_path / "p0" / "q_table.npz"
+    q_file.write_bytes(q_file.read_bytes()[:40])
+    assert main(["policy-table", str(tmp_path / "p0")]) == 2
+    assert "cannot read policy" in capsys.readouterr().err
 
 
 def test_snapshot_renders_the_robot(tmp_path) -> None:
     import imageio.v3 as iio
-    import numpy as np
 
     out = tmp_path / "robot.png"
     assert main(["snapshot", "--out", str(out), "--width", "320", "--height", "240"]) == 0

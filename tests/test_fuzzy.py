@@ -118,7 +118,7 @@ def test_default_cell_centres() -> None:
 def test_crisp_grid_is_a_finer_ruspini_partition() -> None:
     grid = crisp_grid(4, 16)
     assert grid.n_states == 64
-    np.testing.assert_allclose(grid.distance_breakpoints, np.linspace(2.0, 6.0, 4))
+    np.testing.assert_allclose(grid.distance_breakpoints, np.linspace(2.0, 9.0, 4))  # out to D_max
     rng = np.random.default_rng(1)
     for distance, angle in zip(rng.uniform(0, 12 * R, 500), rng.uniform(-10, 10, 500)):
         assert grid.distance_memberships(distance).sum() == pytest.approx(1.0)

@@ -6,12 +6,12 @@ from dataclasses import replace
 import pytest
 
 from omniq.reproduce import reproduce
-from omniq.study import GRIDS, MAIN, StudyConfig
+from omniq.study import BLENDS, GRIDS, MAIN, StudyConfig
 
 
 @pytest.fixture(scope="module")
 def tiny_study(tmp_path_factory):
-    config = replace(StudyConfig.quick(seeds=1, workers=2), variants=MAIN + GRIDS[:1])
+    config = replace(StudyConfig.quick(seeds=1, workers=2), variants=MAIN + BLENDS + GRIDS[:1])
     out = tmp_path_factory.mktemp("study") / "results"
     return reproduce(config, out), config
 
@@ -47,3 +47,6 @@ def test_report_and_results_agree(tiny_study) -> None:
     ratio = analysis["versus_conventional"]["fuzzy"]["ratio_of_means"]
     assert f"{ratio:.3f}" in report
     assert "Table V" in report and "Table VIII" in report and "0.840" in report  # the paper's ratio beside ours
+    for blend in BLENDS:  # each blend's ratio to conventional, in the reading
+        ratio = analysis["versus_conventional"][blend.name]["ratio_iqm"]["point"]
+        assert f"- {blend.name} (" in report and f"{ratio:.3f}" in report

@@ -7,8 +7,8 @@ import pytest
 
 from omniq.errors import OmniqError
 from omniq.evaluation import evaluate, shipped_test_sets
-from omniq.fuzzy import FuzzyPartition
-from omniq.training import TrainingConfig, _curriculum_target, load_policy, save_policy, train
+from omniq.fuzzy import FuzzyPartition, crisp_grid
+from omniq.training import TrainingConfig, curriculum_targets, load_policy, save_policy, train
 
 TINY = TrainingConfig(method="fuzzy", seed=3, max_episodes=6, continuation_episodes=2)
 
@@ -32,9 +32,20 @@ def test_curriculum_visits_states_in_order_and_repeats_until_reached() -> None:
         else:  # missed: the same state again
             assert after == before
     partition = FuzzyPartition()
-    for state in range(1, 16):
-        x, y = _curriculum_target(partition, state)
+    sweep = curriculum_targets(partition)
+    assert [state for state, _ in sweep] == list(range(1, 16))
+    for state, (x, y) in sweep:
         assert partition.dominant_state(np.hypot(x, y), np.arctan2(y, x)) == state
+
+
+def test_a_finer_grid_sweeps_its_own_cells_outside_the_goal() -> None:
+    grid, goal = crisp_grid(4, 16), FuzzyPartition()
+    sweep = curriculum_targets(grid)
+    assert 50 < len(sweep) < grid.n_states
+    for state, (x, y) in sweep:
+        distance, angle = np.hypot(x, y), np.arctan2(y, x)
+        assert grid.dominant_state(distance, angle) == state
+        assert goal.dominant_state(distance, angle) != 0
 
 
 @pytest.fixture(scope="module")

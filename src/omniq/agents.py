@@ -23,13 +23,14 @@ from typing import ClassVar
 
 import numpy as np
 
-from .fuzzy import FuzzyPartition, state_weights
+from .fuzzy import GOAL_STATE, FuzzyPartition, state_weights
 
 __all__ = [
     "ACTIONS",
     "ACTION_NAMES",
     "GOAL_STATE",
     "Agent",
+    "BLEND_NAMES",
     "Blend",
     "ConventionalQ",
     "Decision",
@@ -54,7 +55,6 @@ ACTIONS: np.ndarray = np.array(
 )
 ACTIONS.setflags(write=False)
 N_ACTIONS = len(ACTION_NAMES)
-GOAL_STATE = 0
 NO_ACTION = -1  # state_actions entry of an inactive state or the goal state
 
 # A blended command whose largest component is below this is treated as zero (opposite
@@ -125,7 +125,11 @@ class Blend(str, Enum):
     """How the weighted actions become one command."""
 
     LITERAL = "literal"  # a_F of eq. (2) as it is
-    FIXED_SPEED = "fixed-speed"  # a_F rescaled to full speed: "the speed of the robot was fixed"
+    FIXED_SPEED = "fixed-speed"  # a_F rescaled to the length of one unit action
+    MAX_COMPONENT = "max-component"  # a_F rescaled so its largest component is full speed
+
+
+BLEND_NAMES: tuple[str, ...] = tuple(b.value for b in Blend)
 
 
 def blend_actions(
@@ -133,8 +137,12 @@ def blend_actions(
 ) -> np.ndarray:
     """Final action a_F = sum_i w_i ACTIONS[a_i] over states with an action, goal excluded.
 
-    LITERAL returns a_F; FIXED_SPEED rescales it so that max |component| == 1. In both, a
-    command that cancels to (numerically, max |component| <= 1e-9) zero is exactly zero.
+    LITERAL returns a_F. FIXED_SPEED ("the speed of the robot was fixed") rescales it to unit
+    Euclidean length, the length of every action of Table IV: a pure translation moves at full
+    speed in any direction, exactly as fast as one conventional action. MAX_COMPONENT rescales
+    it so that max |component| == 1, which drives diagonals up to sqrt(2) times faster than
+    any single action. In all three, a command that cancels to (numerically, max |component|
+    <= 1e-9) zero is exactly zero.
     """
     weights = np.asarray(weights, dtype=float)
     state_actions = np.asarray(state_actions)
@@ -146,7 +154,12 @@ def blend_actions(
     peak = np.max(np.abs(command))
     if peak <= _ZERO_COMMAND:
         return np.zeros(3)
-    return command / peak if Blend(blend) is Blend.FIXED_SPEED else command
+    blend = Blend(blend)
+    if blend is Blend.FIXED_SPEED:
+        return command / np.linalg.norm(command)
+    if blend is Blend.MAX_COMPONENT:
+        return command / peak
+    return command
 
 
 def _select_actions(

@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 import numpy as np
 
 from omniq import __version__
+from omniq.agents import BLEND_NAMES
 from omniq.errors import OmniqError
 
 
@@ -244,8 +245,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         folder = run_folder(args.logdir, f"train-{args.method}-seed{args.seed}")
         meta = training_metadata(config)
 
-        def log_factory(phase: str, episode: int) -> EpisodeRecorder:
+        def episode_log(phase: str, episode: int) -> EpisodeRecorder:
             return EpisodeRecorder(folder / f"episode_{episode:05d}.mcap", {**meta, "phase": phase}, episode)
+
+        log_factory = episode_log
 
     with tqdm(total=config.max_episodes + config.continuation_episodes, unit="episode",
               desc=f"train {args.method} seed {args.seed}", disable=args.quiet) as bar:
@@ -279,8 +282,10 @@ def _add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", required=True, choices=METHODS, help="learner")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", required=True, help="folder for q_table.npz and policy.json")
-    p.add_argument("--blend", default="fixed-speed", choices=("fixed-speed", "literal"),
-                   help="how weighted actions become a command (fuzzy and fql; default fixed-speed)")
+    p.add_argument("--blend", default="fixed-speed", choices=BLEND_NAMES,
+                   help="how the weighted actions become one command (fuzzy and fql): fixed-speed (default) "
+                   "rescales a_F to the length of one action, literal keeps eq. (2)'s a_F, max-component "
+                   "rescales its largest component to full speed (diagonals up to 1.41x faster)")
     p.add_argument("--episodes", type=int, default=None, help="curriculum episode cap (default 600)")
     p.add_argument("--continuation", type=int, default=None,
                    help="random-target episodes after the curriculum (default 100)")
@@ -340,7 +345,7 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--test-set", default="all", help="1..4 or all (default all)")
     p.add_argument("--targets", default=None,
                    help='JSON file {"targets": [[x, y], ...]} in metres, world frame (instead of --test-set)')
-    p.add_argument("--blend", default=None, choices=("fixed-speed", "literal"),
+    p.add_argument("--blend", default=None, choices=BLEND_NAMES,
                    help="override the policy's blend")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_evaluate)
@@ -356,11 +361,18 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from omniq.study import StudyConfig
 
     seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
-    if seeds < 1 or (args.workers is not None and args.workers < 1):
-        raise OmniqError("--seeds and --workers must be at least 1")
+    counts = {"--seeds": seeds, "--workers": args.workers, "--blend-seeds": args.blend_seeds,
+              "--grid-seeds": args.grid_seeds}
+    for flag, value in counts.items():
+        if value is not None and value < (0 if flag == "--grid-seeds" else 1):
+            raise OmniqError(f"{flag} must be at least {0 if flag == '--grid-seeds' else 1}, got {value}")
     config = StudyConfig.quick(seeds) if args.quick else StudyConfig(seeds=seeds)
     if args.workers:
         config = replace(config, workers=args.workers)
+    if args.blend_seeds is not None:
+        config = replace(config, blend_seeds=args.blend_seeds)
+    if args.grid_seeds is not None:
+        config = replace(config, grid_seeds=args.grid_seeds)
     config = replace(config, model=args.model)
     with tqdm(total=len(config.jobs()) + 1, unit="policy", desc="reproduce", disable=args.quiet) as bar:
         def progress(done: int, total: int, what: str) -> None:
@@ -377,14 +389,19 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
         "reproduce",
         parents=[_model_option()],
         help="the paper's study end to end: tables, figures, statistics",
-        description="Train --seeds policies per method (conventional, fuzzy, fql; both blends of the weighted "
-        "action; conventional on finer crisp grids of 64 and 256 states), evaluate each on the 4 test sets with "
-        "MCAP logs, run the oracle, and write report.md (Tables V-VIII beside the paper's numbers, IQM with "
-        "stratified bootstrap intervals, probability of improvement, success rates, smoothness), figures and "
-        "results.json into --out.",
+        description="Train --seeds policies per method (conventional, fuzzy, fql, fixed-speed blend), "
+        "--blend-seeds of the other blends of the weighted action (fuzzy and fql literal, fuzzy max-component) "
+        "and --grid-seeds of conventional Q-learning on finer crisp grids of 64 and 256 states; evaluate each on "
+        "the 4 test sets with MCAP logs, run the oracle, and write report.md (Tables V-VIII beside the paper's "
+        "numbers, IQM with stratified bootstrap intervals, probability of improvement, success rates, "
+        "smoothness), figures and results.json into --out. The defaults take about 8 minutes on 2 cores.",
     )
     p.add_argument("--seeds", type=int, default=None,
-                   help="policies per method (default 5, as in the paper; 1 with --quick)")
+                   help="policies per main method (default 5, as in the paper; 1 with --quick)")
+    p.add_argument("--blend-seeds", type=int, default=None,
+                   help="policies per other blend (default 3, at most --seeds)")
+    p.add_argument("--grid-seeds", type=int, default=None,
+                   help="policies per finer crisp grid (default 2, at most --seeds; 0 leaves them out)")
     p.add_argument("--out", default="results", help="output folder (default results/; replaced when done)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: the CPU count)")
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")

@@ -26,7 +26,8 @@ class StepLog(Protocol):
     """What an episode logger provides (see `omniq.mcaplog.EpisodeRecorder`)."""
 
     def attach(self, env: control.Environment) -> None: ...
-    def control_step(self, env: control.Environment, decision: Decision, reward: float, step: int) -> None: ...
+    def before_step(self, env: control.Environment, decision: Decision, step: int) -> None: ...
+    def after_step(self, env: control.Environment, reward: float) -> None: ...
     def events(self, events: list[tuple[float, str]]) -> None: ...
     def detach(self, env: control.Environment) -> None: ...
 
@@ -77,8 +78,10 @@ def run_episode(
             else:
                 decision = controller.greedy(distance, angle)
             seen_events = len(task.events)
-            timestep = env.step(decision.command)
             steps += 1
+            if log is not None:
+                log.before_step(env, decision, steps)
+            timestep = env.step(decision.command)
             next_distance, next_angle = _observe(timestep)
             reward = float(timestep.reward)
             total += reward
@@ -86,7 +89,7 @@ def run_episode(
                 terminal = timestep.last() and task.goal_reached()  # a missed target only truncates
                 controller.update(decision, reward, next_distance, next_angle, terminal)
             if log is not None:
-                log.control_step(env, decision, reward, steps)
+                log.after_step(env, reward)
                 log.events(task.events[seen_events:])
             distance, angle = next_distance, next_angle
     finally:

@@ -114,7 +114,7 @@ def evaluate(
     task_: TargetReaching = env.task
     return SetResult(
         name=test_set.name,
-        elapsed_s=max((o.ended_s or result.elapsed_s) for o in outcomes),
+        elapsed_s=max((o.ended_s if o.ended_s is not None else result.elapsed_s) for o in outcomes),
         reached=result.reached,
         targets=len(task_.targets),
         per_target_s=tuple((o.duration_s if o.duration_s is not None else result.elapsed_s - o.appeared_s)

@@ -47,6 +47,8 @@ def learning_curves(study: dict, out: Path, window: int = 10) -> Path:
         by_variant.setdefault(run["variant"], []).append(np.array(run["learning_curve"]["steps"], float))
     for i, (name, curves) in enumerate(by_variant.items()):
         length = min(len(c) for c in curves)
+        if length < window:  # too short to smooth: nothing meaningful to draw
+            continue
         kernel = np.ones(window) / window
         smoothed = np.array([np.convolve(c[:length], kernel, mode="valid") for c in curves])
         x = np.arange(smoothed.shape[1]) + window

@@ -19,8 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["FuzzyPartition", "crisp_grid", "state_weights"]
+__all__ = ["GOAL_STATE", "FuzzyPartition", "crisp_grid", "state_weights"]
 
+GOAL_STATE = 0  # S1 = (D1, B1): near and ahead, the paper's "FIN"
 _TWO_PI = 2.0 * np.pi
 
 
@@ -163,11 +164,13 @@ def state_weights(memberships: np.ndarray) -> np.ndarray:
 def crisp_grid(n_distance: int, n_angle: int, robot_radius: float = 0.15) -> FuzzyPartition:
     """A finer partition for the "more crisp states" study.
 
-    Distance breakpoints are linspace(2, 6, n_distance) in units of r; n_angle angle sets.
+    Distance breakpoints are linspace(2, 9, n_distance) in units of r, so the crisp distance
+    cells refine the whole range out to D_max = 10 r (the paper's D1/D2 split is at 4 r);
+    n_angle angle sets.
     """
     if int(n_distance) != n_distance or n_distance < 1:
         raise ValueError(f"n_distance must be a positive integer, got {n_distance}")
-    breakpoints = tuple(float(b) for b in np.linspace(2.0, 6.0, int(n_distance)))
+    breakpoints = tuple(float(b) for b in np.linspace(2.0, 9.0, int(n_distance)))
     return FuzzyPartition(
         robot_radius=robot_radius, distance_breakpoints=breakpoints, n_angle=int(n_angle)
     )

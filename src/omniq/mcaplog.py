@@ -77,15 +77,17 @@ _MAX_PENDING = 64  # frames buffered before serialisation, should sim time stall
 
 @dataclass(frozen=True, eq=False)
 class StepRecord:
-    """One control step (4 Hz): the learning-level state. Arrays are float vectors."""
+    """One control step (one per control period): the state a decision was made in, the command
+    it gave and the reward that step earned. Arrays are float vectors; every field but
+    wheel_command, twist_command and reward is read at the decision time `time`."""
 
     time: float
     episode: int
     step: int
     qpos: np.ndarray
     qvel: np.ndarray
-    wheel_command: np.ndarray  # (3,) rad/s sent to the wheel actuators
-    twist_command: np.ndarray  # (3,) commanded body twist: vx m/s, vy m/s, wz rad/s
+    wheel_command: np.ndarray  # (3,) rad/s: the IK's wheel speeds for twist_command (the ramp's goal)
+    twist_command: np.ndarray  # (3,) body twist this decision commanded: vx m/s, vy m/s, wz rad/s
     distance: float  # observation: target distance in the robot frame, m
     angle: float  # observation: target bearing in the robot frame, rad
     base_pose: np.ndarray  # (3,) x, y, yaw in the world

@@ -1,7 +1,10 @@
 """The oracle: no learning, drives straight at the target while turning to face it.
 
-It obeys the same per-axis speed limits as the learners (a unit command component is full speed)
-and so gives the lower bound on elapsed time that the learned policies are compared with.
+It translates at full speed (the speed of one unit action) straight at the target and turns at
+the same time, which no learner can do (a fixed-speed command shares its unit length between
+translation and rotation); so it bounds from below the elapsed time of every learner whose
+translation is never faster than one action: conventional, and the fixed-speed and literal
+blends. The max-component blend can translate up to sqrt(2) times faster along diagonals.
 """
 
 from __future__ import annotations
@@ -23,9 +26,8 @@ class Oracle:
         self.partition = partition or FuzzyPartition()
 
     def greedy(self, distance: float, angle: float) -> Decision:
-        """Full speed towards the target (largest component 1) and a proportional turn."""
-        direction = np.array([np.cos(angle), np.sin(angle)])
-        translation = direction / np.max(np.abs(direction))
+        """Full speed towards the target (unit translation) and a proportional turn."""
+        translation = np.array([np.cos(angle), np.sin(angle)])
         command = np.array([*translation, np.clip(TURN_GAIN * angle, -1.0, 1.0)])
         memberships = self.partition.memberships(distance, angle)
         return Decision(

@@ -23,8 +23,6 @@ from omniq.agents import Decision
 from omniq.mcaplog import EpisodeLogWriter, StepRecord
 from omniq.robot import OmniPhysics
 
-DEFAULT_LOG_DIR = Path("logs")
-
 
 @lru_cache(maxsize=1)
 def git_revision() -> str:
@@ -58,6 +56,7 @@ class PhysicsRecorder:
         self.episode = episode
         self._writer: EpisodeLogWriter | None = None
         self._observer = None
+        self._pending: dict | None = None
 
     def start(self, physics: OmniPhysics) -> None:
         """Open the file (the model attached) and log every physics frame from now on."""
@@ -89,18 +88,16 @@ class EpisodeRecorder(PhysicsRecorder):
         """Open the file and start logging physics frames of `env`."""
         self.start(env.physics)
 
-    def control_step(self, env: control.Environment, decision: Decision, reward: float, step: int) -> None:
-        """Log the learning-level state after one control step."""
+    def before_step(self, env: control.Environment, decision: Decision, step: int) -> None:
+        """Note the state a decision was made in (logged by `after_step`, with its reward)."""
         physics: OmniPhysics = env.physics
         distance, angle = physics.target_polar()
-        self._writer.step(StepRecord(
+        self._pending = dict(
             time=float(physics.data.time),
             episode=self.episode,
             step=step,
             qpos=physics.data.qpos.copy(),
             qvel=physics.data.qvel.copy(),
-            wheel_command=physics.wheel_commands(),
-            twist_command=np.asarray(physics.twist_command, dtype=float),
             distance=distance,
             angle=angle,
             base_pose=physics.base_pose(),
@@ -109,8 +106,15 @@ class EpisodeRecorder(PhysicsRecorder):
             weights=np.asarray(decision.weights, dtype=float),
             dominant_state=int(decision.dominant_state),
             dominant_action=int(decision.dominant_action),
-            reward=float(reward),
-        ))
+        )
+
+    def after_step(self, env: control.Environment, reward: float) -> None:
+        """Log one control step: the state at the decision, the command it gave, the reward it earned."""
+        physics: OmniPhysics = env.physics
+        twist = np.asarray(physics.twist_command, dtype=float)
+        self._writer.step(StepRecord(**self._pending, twist_command=twist,
+                                     wheel_command=physics.ik.wheel_speeds(twist), reward=float(reward)))
+        self._pending = None
 
     def events(self, events: list[tuple[float, str]]) -> None:
         """Log task events (episode start/end, target moved, goal reached)."""

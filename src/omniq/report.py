@@ -70,20 +70,29 @@ def _reading(analysis: dict) -> list[str]:
                 f"- With {SUBSAMPLE_SIZE} policies per method, as in the paper, the ratio of means ranges from "
                 f"{five['p5']:.3f} to {five['p95']:.3f} (5th-95th percentile of random 5-seed groups); "
                 f"{five['share_not_faster']:.0%} of such groups would not have found fuzzy faster.")
-    for name in ("fuzzy-literal", "fql-literal"):
-        fixed = name.removesuffix("-literal")
-        if name in vs and fixed in vs:
-            lines.append(f"- {name} (a_F of eq. (2) used literally, so a blend of unit actions is slower than one "
-                         f"full action and opposite actions cancel): ratio to conventional "
-                         f"{_ci(vs[name]['ratio_iqm'], 3)}, against {_ci(vs[fixed]['ratio_iqm'], 3)} with the "
-                         "fixed-speed blend.")
+        else:
+            lines.append(
+                f"- Are {variants['fuzzy']['seeds']} seeds enough? The interval above is the answer at this size; "
+                f"how much {SUBSAMPLE_SIZE}-seed studies scatter needs more seeds (`omniq reproduce --seeds 30` "
+                "adds the spread of random 5-seed groups here).")
+    blends = {"literal": "a_F of eq. (2) used literally, so a blend of unit actions is slower than one full "
+                         "action and opposite actions cancel",
+              "max-component": "a_F rescaled until its largest component is full speed, so blended diagonals "
+                               "run up to 1.41 times faster than any single action"}
+    for method in ("fuzzy", "fql"):
+        for blend, how in blends.items():
+            name = f"{method}-{blend}"
+            if name in vs and method in vs:
+                lines.append(f"- {name} ({how}): ratio to conventional {_ci(vs[name]['ratio_iqm'], 3)} "
+                             f"({variants[name]['seeds']} seeds), against {_ci(vs[method]['ratio_iqm'], 3)} "
+                             "with the fixed-speed blend (a_F rescaled to the length of one action).")
     if "fql" in vs:
         lines.append(f"- Classic FQL (every active state updated): ratio {_ci(vs['fql']['ratio_iqm'], 3)}, "
                      f"P(faster than conventional) = {_ci(vs['fql']['p_better'])}.")
     rates = {name: v["complete_runs"]["point"] for name, v in variants.items() if name != "oracle"}
     if rates:
         worst = min(rates, key=rates.get)
-        lines.append(f"- Runs that reached all targets: " + ", ".join(f"{n} {r:.0%}" for n, r in rates.items())
+        lines.append("- Runs that reached all targets: " + ", ".join(f"{n} {r:.0%}" for n, r in rates.items())
                      + f". Missed targets count with the full time limit, so {worst} pays most for them.")
     if "conventional" in variants and "fuzzy" in variants:
         c, f = variants["conventional"]["smoothness"], variants["fuzzy"]["smoothness"]
@@ -92,8 +101,13 @@ def _reading(analysis: dict) -> list[str]:
                      f"{f['heading_change_per_m']:.2f} rad/m; path length / straight line {c['path_ratio']:.2f} vs "
                      f"{f['path_ratio']:.2f}.")
     oracle = variants["oracle"]["mean"]
-    lines.append(f"- The oracle (straight-line pursuit at the same speed limits) needs {oracle:.1f} s on average: "
-                 "the lower bound of every learned policy here.")
+    bounded = {n: v["mean"] for n, v in variants.items() if n != "oracle" and not n.endswith("-max-component")}
+    if bounded:
+        best = min(bounded, key=bounded.get)
+        relation = "below" if oracle < bounded[best] else "NOT below"
+        lines.append(f"- The oracle (straight-line pursuit at full speed, turning at the same time) needs "
+                     f"{oracle:.1f} s per test set on average, {relation} the best learned mean ({best}, "
+                     f"{bounded[best]:.1f} s) of the variants that never translate faster than one action.")
     lines.append("- Absolute seconds differ from the paper's (another robot, another arena, other speeds); the "
                  "ratio, the smoothness and the spread over seeds are what compare.")
     return lines
@@ -112,7 +126,8 @@ def write_report(study: dict, analysis: dict, out: str | Path, figures: list[str
     lines = [
         "# omniq: the paper's study on physics",
         "",
-        f"{cfg['seeds']} seeds per method, test sets {', '.join(sets)}; study wall time "
+        f"{cfg['seeds']} seeds per main method, {min(cfg['blend_seeds'], cfg['seeds'])} per other blend, "
+        f"{min(cfg['grid_seeds'], cfg['seeds'])} per finer grid; test sets {', '.join(sets)}; study wall time "
         f"{study['wall_time_s'] / 60:.1f} min on {cfg['workers']} worker(s). Every number below is in "
         "`results.json`; the test runs' MCAP logs are under `logs/`.",
         "",

@@ -26,7 +26,7 @@ class Smoothness:
 
     path_length_m: float  # length of the travelled (x, y) path
     straight_line_m: float  # sum over targets of the distance from the robot, when the target appeared, to it
-    path_ratio: float  # path_length / straight_line (1 is a straight line)
+    path_ratio: float  # path_length / straight_line; below 1 is possible: a target counts as reached up to 0.6 m short of it
     heading_change_rad: float  # total absolute change of the direction of travel
     heading_change_per_m: float  # heading_change_rad / path_length_m
     yaw_change_rad: float  # total absolute change of the chassis yaw (unwrapped)

@@ -51,6 +51,7 @@ MAIN = (
 BLENDS = (
     Variant("fuzzy-literal", "fuzzy", blend="literal"),
     Variant("fql-literal", "fql", blend="literal"),
+    Variant("fuzzy-max-component", "fuzzy", blend="max-component"),
 )
 GRIDS = (
     Variant("conventional-64", "conventional", n_distance=4, n_angle=16),
@@ -62,8 +63,9 @@ GRIDS = (
 class StudyConfig:
     """Everything `omniq reproduce` runs, in one place."""
 
-    seeds: int = 5
-    grid_seeds: int = 3  # seeds for the finer crisp grids (capped at `seeds`; they cost 2-4x a 16-state job)
+    seeds: int = 5  # seeds of the main variants (conventional, fuzzy, fql)
+    blend_seeds: int = 3  # seeds of the other blends (capped at `seeds`)
+    grid_seeds: int = 2  # seeds of the finer crisp grids (capped at `seeds`; they cost 2-4x a 16-state job)
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
     test_sets: tuple[str, ...] = ("Test1", "Test2", "Test3", "Test4")
     max_episodes: int = 600
@@ -81,9 +83,16 @@ class StudyConfig:
 
     def jobs(self) -> list[tuple[Variant, int]]:
         """(variant, seed) pairs, slowest first so the pool stays busy."""
-        grid_seeds = min(self.grid_seeds, self.seeds)
-        pairs = [(v, s) for v in self.variants for s in range(grid_seeds if v in GRIDS else self.seeds)]
+        pairs = [(v, s) for v in self.variants for s in range(self.seeds_of(v))]
         return sorted(pairs, key=lambda p: -p[0].n_states)
+
+    def seeds_of(self, variant: Variant) -> int:
+        """How many seeds `variant` is trained with."""
+        if variant in GRIDS:
+            return min(self.grid_seeds, self.seeds)
+        if variant in BLENDS:
+            return min(self.blend_seeds, self.seeds)
+        return self.seeds
 
     def training_config(self, variant: Variant, seed: int) -> TrainingConfig:
         """The training configuration of one job."""

@@ -25,10 +25,8 @@ from dm_control.suite import base
 from dm_env import specs
 
 from omniq.errors import OmniqError
-from omniq.fuzzy import FuzzyPartition
+from omniq.fuzzy import GOAL_STATE, FuzzyPartition
 from omniq.robot import OmniPhysics
-
-GOAL_STATE = 0  # S1
 
 
 @dataclass(frozen=True)

@@ -1,10 +1,11 @@
 """Training: the paper's curriculum, then an optional continuation on random targets.
 
 The curriculum (Section IV): the robot starts at rest at the origin facing +x; the target is put
-at the centre of one fuzzified state's cell relative to the robot, and the episode is repeated
-until the robot reaches it; then the target moves to the next state. One sweep visits the 15
-non-goal states S2..S16 in order. Training stops after a sweep in which every target was reached
-on the first try, or at the episode cap. A continuation on random targets follows (100
+at the centre of one of the learner's state cells relative to the robot, and the episode is
+repeated until the robot reaches it; then the target moves to the next state. One sweep visits
+every state whose cell centre lies outside the goal (for the paper's 16 states: S2..S16) in order.
+Training stops after a sweep in which every target was reached on the first try, or at the
+episode cap. A continuation on random targets follows (100
 episodes by default): the curriculum alone passes policies whose action values barely differ.
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 import json
 import platform
 import time
+import zipfile
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from importlib import metadata
@@ -20,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from omniq.agents import Agent, Blend, QLearningConfig, make_agent
+from omniq.agents import BLEND_NAMES, GOAL_STATE, Agent, Blend, QLearningConfig, make_agent
 from omniq.episodes import EpisodeResult, StepLog, run_episode
 from omniq.errors import OmniqError
 from omniq.fuzzy import FuzzyPartition, crisp_grid
@@ -50,10 +52,12 @@ class TrainingConfig:
         """OmniqError for a bad method, blend or count."""
         if self.method not in METHODS:
             raise OmniqError(f"unknown method {self.method!r}; choose one of {', '.join(METHODS)}")
-        if self.blend not in {b.value for b in Blend}:
-            raise OmniqError(f"unknown blend {self.blend!r}; choose literal or fixed-speed")
+        if self.blend not in BLEND_NAMES:
+            raise OmniqError(f"unknown blend {self.blend!r}; choose one of {', '.join(BLEND_NAMES)}")
         if self.max_episodes < 1 or self.continuation_episodes < 0:
-            raise OmniqError("episode counts must be positive")
+            raise OmniqError("max_episodes must be at least 1 and continuation_episodes at least 0")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise OmniqError(f"seed must be a non-negative integer, got {self.seed!r}")
         if self.n_distance < 1 or self.n_angle < 1:
             raise OmniqError("the state grid needs at least one distance and one angle set")
 
@@ -109,9 +113,16 @@ class TrainingResult:
 LogFactory = Callable[[str, int], StepLog | None]  # (phase, episode) -> logger or None
 
 
-def _curriculum_target(partition: FuzzyPartition, state: int) -> tuple[float, float]:
-    distance, angle = partition.cell_centre(state)
-    return distance * np.cos(angle), distance * np.sin(angle)
+def curriculum_targets(partition: FuzzyPartition) -> list[tuple[int, tuple[float, float]]]:
+    """(state, target x y) of one sweep: the learner's cell centres, in state order, except those
+    the task already counts as reached (S1 of the paper's partition dominant)."""
+    goal = FuzzyPartition()
+    sweep = []
+    for state in range(partition.n_states):
+        distance, angle = partition.cell_centre(state)
+        if goal.dominant_state(distance, angle) != GOAL_STATE:
+            sweep.append((state, (distance * np.cos(angle), distance * np.sin(angle))))
+    return sweep
 
 
 def _random_target(rng: np.random.Generator, partition: FuzzyPartition, config: TaskConfig) -> tuple[float, float]:
@@ -133,8 +144,9 @@ def train(
     """Train one policy; the same config (seed included) gives the identical Q table."""
     config.validate()
     rng = np.random.default_rng(config.seed)
-    agent: Agent = make_agent(config.method, config.partition(), config.q, config.blend)
-    task_partition = FuzzyPartition()  # curriculum cells and goal: the paper's 16 states
+    partition = config.partition()
+    agent: Agent = make_agent(config.method, partition, config.q, config.blend)
+    sweep = curriculum_targets(partition)
     env = make_env(task=config.task, model=config.model)
     history: list[EpisodeRecord] = []
     start = time.perf_counter()
@@ -154,21 +166,21 @@ def train(
 
     sweeps, converged = 0, False
     while len(history) < config.max_episodes and not converged:
-        first_try = True
-        for state in range(1, task_partition.n_states):
-            tries = 0
-            while len(history) < config.max_episodes:
+        first_try, complete = True, True
+        for state, target in sweep:
+            tries, reached = 0, False
+            while not reached and len(history) < config.max_episodes:
                 tries += 1
-                if episode("curriculum", state, _curriculum_target(task_partition, state)).reached:
-                    break
+                reached = bool(episode("curriculum", state, target).reached)
             first_try &= tries == 1
-            if len(history) >= config.max_episodes:
+            if not reached:  # the cap stopped this sweep
+                complete = False
                 break
-        else:
+        if complete:
             sweeps += 1
             converged = first_try
     for _ in range(config.continuation_episodes):
-        episode("continuation", -1, _random_target(rng, task_partition, config.task))
+        episode("continuation", -1, _random_target(rng, FuzzyPartition(), config.task))
     return TrainingResult(config, agent.q.copy(), history, sweeps, converged, time.perf_counter() - start)
 
 
@@ -239,8 +251,9 @@ def load_policy(policy_dir: str | Path) -> Policy:
         config = TrainingConfig.from_dict(meta["config"])
         with np.load(q_path, allow_pickle=False) as archive:
             q = np.array(archive["q"], dtype=float)
-    except (ValueError, KeyError, TypeError, OSError) as exc:
+    except (ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile) as exc:
         raise OmniqError(f"cannot read policy in {folder}: {exc}") from exc
+    config.validate()
     expected = (config.partition().n_states, 6)
     if q.shape != expected:
         raise OmniqError(f"{q_path}: Q table has shape {q.shape}, expected {expected}")
