@@ -18,8 +18,8 @@ OUT = Path(sys.argv[2] if len(sys.argv) > 2 else "results")
 
 def main() -> None:
     # 1. The study: conventional, fuzzy and FQL (fixed-speed blend) on SEEDS seeds; the literal blend of
-    #    eq. (2) and fuzzy's max-component blend on 3; conventional Q-learning on finer crisp grids
-    #    (64, 256 states) on 2.
+    #    eq. (2) and fuzzy's max-component blend on 2; conventional Q-learning on finer crisp grids
+    #    (64, 256 states) on 1.
     if OUT.exists():
         sys.exit(f"{OUT} exists: remove it or name another folder (omniq reproduce replaces it safely)")
     config = StudyConfig(seeds=SEEDS)

@@ -399,9 +399,9 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seeds", type=int, default=None,
                    help="policies per main method (default 5, as in the paper; 1 with --quick)")
     p.add_argument("--blend-seeds", type=int, default=None,
-                   help="policies per other blend (default 3, at most --seeds)")
+                   help="policies per other blend (default 2, at most --seeds)")
     p.add_argument("--grid-seeds", type=int, default=None,
-                   help="policies per finer crisp grid (default 2, at most --seeds; 0 leaves them out)")
+                   help="policies per finer crisp grid (default 1, at most --seeds; 0 leaves them out)")
     p.add_argument("--out", default="results", help="output folder (default results/; replaced when done)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: the CPU count)")
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")

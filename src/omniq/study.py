@@ -64,8 +64,8 @@ class StudyConfig:
     """Everything `omniq reproduce` runs, in one place."""
 
     seeds: int = 5  # seeds of the main variants (conventional, fuzzy, fql)
-    blend_seeds: int = 3  # seeds of the other blends (capped at `seeds`)
-    grid_seeds: int = 2  # seeds of the finer crisp grids (capped at `seeds`; they cost 2-4x a 16-state job)
+    blend_seeds: int = 2  # seeds of the other blends (capped at `seeds`)
+    grid_seeds: int = 1  # seeds of the finer crisp grids (capped at `seeds`; each costs about 4x a 16-state job)
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
     test_sets: tuple[str, ...] = ("Test1", "Test2", "Test3", "Test4")
     max_episodes: int = 600
