@@ -40,6 +40,9 @@ def test_drive_json_has_the_documented_keys(tmp_path) -> None:
     (["logs", "info", "/no/such/log.mcap"], "no such log file"),
     (["train", "--method", "fuzzy", "--seed", "-1", "--out", "x"], "seed must be a non-negative"),
     (["reproduce", "--seeds", "0"], "--seeds must be at least 1"),
+    (["drive", "--seconds", "long"], "not a number"),
+    (["snapshot", "--out", "x.png", "--width", "0"], "between 1 and 8192"),
+    (["evaluate", "oracle", "--targets", "t.json", "--test-set", "1"], "not both"),
     (["reproduce", "--blend-seeds", "0"], "--blend-seeds must be at least 1"),
 ])
 def test_bad_input_is_one_line_and_exit_2(args, message, capsys, tmp_path, monkeypatch) -> None:

@@ -83,6 +83,32 @@ def bench_control_loop(model_path: str | None = None, periods: int = 40, repeats
     ]
 
 
+def bench_environment(model_path: str | None = None, periods: int = 30, repeats: int = 5) -> list[Measurement]:
+    """A whole dm_control environment step (ramp + IK + physics + a goal check every physics frame +
+    observation + reward) against the same number of bare one-call-per-step mj_steps."""
+    from omniq.task import make_env
+
+    env = make_env(targets=[(1.9, 1.9)], model=model_path)  # never reached by the commands below
+    model, data = env.physics.model.ptr, env.physics.data.ptr
+    substeps = int(round(CONTROL_PERIOD / model.opt.timestep))
+    commands = np.random.default_rng(2).uniform(-1, 1, size=(periods, 3)) * [0.2, 0.2, 1.0]
+    env_times, bare_times = [], []
+    for _ in range(repeats):
+        env.reset()
+        start = time.perf_counter()
+        for command in commands:
+            if env.step(command).last():
+                raise RuntimeError("the benchmark episode ended early")
+        env_times.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        for _ in range(periods * substeps):
+            mujoco.mj_step(model, data)
+        bare_times.append(time.perf_counter() - start)
+    total = periods * substeps
+    return [Measurement("bare mj_step, one call per step (same run)", min(bare_times), total),
+            Measurement("environment step (task, goal check per frame, observation, reward)", min(env_times), total)]
+
+
 def bench_logging(model_path: str | None = None, periods: int = 120, repeats: int = 3) -> dict[str, float]:
     """The control loop with and without the MCAP logger; log bytes per simulated minute."""
     import tempfile
@@ -194,6 +220,16 @@ def report(model_path: str | None = None) -> str:
     ]
     for m in ik:
         lines.append(f"| {m.name} | {1e6 / m.per_second:.1f} |")
+    bare_env, environment = bench_environment(model_path)
+    lines += [
+        "",
+        "| measurement | steps/s | us per step |",
+        "|---|---:|---:|",
+        f"| {bare_env.name} | {bare_env.per_second:,.0f} | {1e6 / bare_env.per_second:.1f} |",
+        f"| {environment.name} | {environment.per_second:,.0f} | {1e6 / environment.per_second:.1f} |",
+        "",
+        f"environment-step overhead over bare physics: {environment.seconds / bare_env.seconds - 1:+.1%}",
+    ]
     logging = bench_logging(model_path)
     lines += [
         "",

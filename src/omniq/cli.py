@@ -25,13 +25,6 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _positive(text: str) -> float:
-    value = float(text)
-    if not np.isfinite(value) or value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
-
-
 def _finite(text: str) -> float:
     try:
         value = float(text)
@@ -39,6 +32,23 @@ def _finite(text: str) -> float:
         raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
     if not np.isfinite(value):
         raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def _positive(text: str) -> float:
+    value = _finite(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def _pixels(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number of pixels: {text!r}") from None
+    if not 1 <= value <= 8192:
+        raise argparse.ArgumentTypeError(f"must be between 1 and 8192 pixels, got {text!r}")
     return value
 
 
@@ -176,8 +186,8 @@ def _add_replay(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--label", action="append", default=None, help="legend label per log (repeat)")
     p.add_argument("--camera", default="track", help="camera for the video: track or top (default track)")
     p.add_argument("--fps", type=_positive, default=30, help="video frames per second (default 30)")
-    p.add_argument("--width", type=int, default=640, help="video width in pixels (default 640)")
-    p.add_argument("--height", type=int, default=480, help="video height in pixels (default 480)")
+    p.add_argument("--width", type=_pixels, default=640, help="video width in pixels (default 640)")
+    p.add_argument("--height", type=_pixels, default=480, help="video height in pixels (default 480)")
     p.add_argument("--speed", type=_positive, default=1.0, help="playback speed; 1 = real time (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_replay)
@@ -200,8 +210,8 @@ def _add_snapshot(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", required=True, help="output .png file")
     p.add_argument("--camera", default="track", help="camera name: track or top (default track)")
-    p.add_argument("--width", type=int, default=640, help="pixels (default 640)")
-    p.add_argument("--height", type=int, default=480, help="pixels (default 480)")
+    p.add_argument("--width", type=_pixels, default=640, help="pixels (default 640)")
+    p.add_argument("--height", type=_pixels, default=480, help="pixels (default 480)")
     p.set_defaults(run=_cmd_snapshot)
 
 
@@ -311,7 +321,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         meta = {k: v for k, v in policy.metadata.items() if k != "history"}
         meta["blend"] = controller.blend.value
         task = policy.config.task
-    sets = load_targets_file(args.targets) if args.targets else select_sets(args.test_set)
+    if args.targets and args.test_set is not None:
+        raise OmniqError("give either --targets or --test-set, not both")
+    sets = load_targets_file(args.targets) if args.targets else select_sets(args.test_set or "all")
     for test_set in sets:  # fail fast on a target outside the arena, before running anything
         TargetReaching(test_set.targets, task)
     folder = None if args.no_log else run_folder(args.logdir, f"evaluate-{label}")
@@ -342,7 +354,7 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
         "reached within the per-target time limit). Reports elapsed time per set.",
     )
     p.add_argument("policy", help="a folder written by `omniq train`, or 'oracle'")
-    p.add_argument("--test-set", default="all", help="1..4 or all (default all)")
+    p.add_argument("--test-set", default=None, help="1..4 or all (default all)")
     p.add_argument("--targets", default=None,
                    help='JSON file {"targets": [[x, y], ...]} in metres, world frame (instead of --test-set)')
     p.add_argument("--blend", default=None, choices=BLEND_NAMES,

@@ -19,6 +19,8 @@ def snapshot(out: str | Path, camera: str = "track", width: int = 640, height: i
     out = Path(out)
     if out.suffix.lower() != ".png":
         raise OmniqError(f"snapshot output must be a .png file, got {out}")
+    if width < 1 or height < 1:
+        raise OmniqError(f"image size must be positive, got {width}x{height}")
     physics = OmniPhysics.load(model)
     mj_model, data = physics.model.ptr, physics.data.ptr
     if mujoco.mj_name2id(mj_model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
@@ -28,6 +30,8 @@ def snapshot(out: str | Path, camera: str = "track", width: int = 640, height: i
     physics.set_target_xy(np.array([0.8, 0.5]))
     physics.step(200)  # rollers settled on the floor
     mujoco.mj_forward(mj_model, data)
+    glob = mj_model.vis.global_  # the offscreen framebuffer must hold the image
+    glob.offwidth, glob.offheight = max(width, glob.offwidth), max(height, glob.offheight)
     try:
         renderer = mujoco.Renderer(mj_model, height=height, width=width)
     except Exception as exc:  # the GL backends raise assorted types
