@@ -406,7 +406,7 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
         "and --grid-seeds of conventional Q-learning on finer crisp grids of 64 and 256 states; evaluate each on "
         "the 4 test sets with MCAP logs, run the oracle, and write report.md (Tables V-VIII beside the paper's "
         "numbers, IQM with stratified bootstrap intervals, probability of improvement, success rates, "
-        "smoothness), figures and results.json into --out. The defaults take about 8 minutes on 2 cores.",
+        "smoothness), figures and results.json into --out. The defaults take 10-30 minutes on 2 cores, depending on the machine (BENCHMARKS.md).",
     )
     p.add_argument("--seeds", type=int, default=None,
                    help="policies per main method (default 5, as in the paper; 1 with --quick)")
