@@ -263,6 +263,16 @@ def _targets_in_order(targets: np.ndarray) -> np.ndarray:
     return finite[keep]
 
 
+def _describe_run(metadata: dict) -> str:
+    """'fuzzy seed 0 Test1' from a log's metadata; '' when it names no method."""
+    method = metadata.get("variant") or metadata.get("method")
+    if not method:
+        return ""
+    seed = f" seed {metadata['seed']}" if "seed" in metadata else ""
+    where = f" {metadata['test_set']}" if "test_set" in metadata else ""
+    return f"{method}{seed}{where}"
+
+
 def plot_trajectories(
     logs: Sequence[EpisodeLog],
     out: str | Path,
@@ -283,7 +293,8 @@ def plot_trajectories(
     if labels is not None and len(labels) != len(logs):
         raise OmniqError(f"{len(labels)} labels for {len(logs)} logs")
     names = list(labels) if labels is not None else [
-        str(log.metadata.get("label") or (log.path.stem if log.path else f"episode {i + 1}"))
+        str(log.metadata.get("label") or _describe_run(log.metadata)
+            or (log.path.stem if log.path else f"episode {i + 1}"))
         for i, log in enumerate(logs)
     ]
     fig = Figure(figsize=(7, 7), layout="constrained")
