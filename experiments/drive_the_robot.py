@@ -5,8 +5,8 @@ Run: python experiments/drive_the_robot.py
 
 import numpy as np
 
-from omniq.driving import drive
-from omniq.robot import OmniPhysics
+from omniq.sim.driving import drive
+from omniq.sim.physics import OmniPhysics
 
 SPEED = 0.5  # m/s
 YAW_RATE = np.pi / 4  # rad/s

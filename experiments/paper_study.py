@@ -1,4 +1,4 @@
-"""The paper's study end to end, step by step: what `omniq reproduce` runs (omniq.reproduce).
+"""The paper's study end to end, step by step: what `omniq reproduce` runs (omniq.study.reproduce).
 
 Run: python experiments/paper_study.py [SEEDS] [OUT]   (defaults: 5 seeds, results/)
 """
@@ -7,10 +7,10 @@ import json
 import sys
 from pathlib import Path
 
-from omniq.analysis import analyse
-from omniq.figures import all_figures
-from omniq.report import write_report
-from omniq.study import StudyConfig, run_study
+from omniq.study.analysis import analyse
+from omniq.study.figures import all_figures
+from omniq.study.jobs import StudyConfig, run_study
+from omniq.study.report import write_report
 
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
 OUT = Path(sys.argv[2] if len(sys.argv) > 2 else "results")

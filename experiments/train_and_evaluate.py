@@ -7,12 +7,12 @@ from dataclasses import replace
 
 import numpy as np
 
-from omniq.agents import QLearningConfig
-from omniq.evaluation import evaluate, shipped_test_sets
-from omniq.oracle import Oracle
-from omniq.reporting import policy_table
-from omniq.task import TaskConfig
-from omniq.training import Policy, TrainingConfig, train
+from omniq.learning.agents import QLearningConfig
+from omniq.learning.oracle import Oracle
+from omniq.study.tables import policy_table
+from omniq.task.env import TaskConfig
+from omniq.task.evaluation import evaluate, shipped_test_sets
+from omniq.task.training import Policy, TrainingConfig, train
 
 SEED = 0
 METHODS = ("conventional", "fuzzy", "fql")

@@ -7,7 +7,7 @@ import tempfile
 import time
 from dataclasses import replace
 
-from omniq.study import MAIN, StudyConfig, run_study
+from omniq.study.jobs import MAIN, StudyConfig, run_study
 
 CONFIG = replace(StudyConfig(seeds=2, test_sets=("Test1",), max_episodes=60, continuation_episodes=10),
                  variants=MAIN)

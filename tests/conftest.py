@@ -2,7 +2,7 @@
 
 import pytest
 
-from omniq.robot import OmniPhysics
+from omniq.sim.physics import OmniPhysics
 
 
 @pytest.fixture(scope="session")

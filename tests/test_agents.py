@@ -1,11 +1,11 @@
-"""The learners (omniq.agents): action selection, blending and the three update rules."""
+"""The learners (omniq.learning.agents): action selection, blending and the three update rules."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from omniq.agents import (
+from omniq.learning.agents import (
     ACTION_NAMES,
     ACTIONS,
     GOAL_STATE,
@@ -19,7 +19,7 @@ from omniq.agents import (
     greedy_table,
     make_agent,
 )
-from omniq.fuzzy import FuzzyPartition
+from omniq.learning.fuzzy import FuzzyPartition
 
 R = 0.15
 FWD, BWD, LEFT, RIGHT, CW, CCW = range(6)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from omniq.driving import drive
-from omniq.robot import OmniPhysics
+from omniq.sim.driving import drive
+from omniq.sim.physics import OmniPhysics
 
 SPEED = 0.5  # m/s
 CASES = {

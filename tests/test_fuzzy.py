@@ -1,11 +1,11 @@
-"""Fuzzy sets, fuzzified states and state weights (omniq.fuzzy)."""
+"""Fuzzy sets, fuzzified states and state weights (omniq.learning.fuzzy)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from omniq.fuzzy import FuzzyPartition, crisp_grid, state_weights
+from omniq.learning.fuzzy import FuzzyPartition, crisp_grid, state_weights
 
 R = 0.15
 PARTITION = FuzzyPartition()

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from omniq.errors import OmniqError
-from omniq.kinematics import TwistRamp, WheelIK, wheel_geometry
-from omniq.robot import OmniPhysics
+from omniq.sim.kinematics import TwistRamp, WheelIK, wheel_geometry
+from omniq.sim.physics import OmniPhysics
 
 # The oracle: the textbook kiwi-drive formula with the layout written in models/README.md,
 # typed here independently of the model: wheels at 90/210/330 deg, 0.13 m from the centre.
@@ -37,7 +37,7 @@ def test_mink_solve_and_matrix_match_closed_form(physics: OmniPhysics) -> None:
 
 
 def test_rolling_radius_falls_back_to_geometry_without_calibration(tmp_path) -> None:
-    from omniq.robot import model_path
+    from omniq.sim.physics import model_path
 
     xml = model_path().read_text()
     start, end = xml.index("<custom>"), xml.index("</custom>") + len("</custom>")

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import omniq  # noqa: F401  (first: sets MUJOCO_GL=egl before mujoco picks a GL backend)
 import os
 import signal
 import subprocess
@@ -19,9 +18,10 @@ from mcap.reader import make_reader
 from mcap.writer import Writer
 from mcap_protobuf.decoder import DecoderFactory
 
-from omniq import mcaplog
+import omniq  # noqa: F401  (first: sets MUJOCO_GL=egl before mujoco picks a GL backend)
 from omniq.errors import OmniqError
-from omniq.mcaplog import EpisodeLogWriter, StepRecord, TruncatedLogWarning, describe, read_episode, recover
+from omniq.logs import EpisodeLogWriter, StepRecord, TruncatedLogWarning, describe, read_episode, recover
+from omniq.logs import schema as log_schema
 
 # A small stand-in robot: free-joint base, two hinge wheels (one with an off-origin hinge
 # and a reference angle, to exercise the general /tf path), a mocap target, a camera.
@@ -56,6 +56,10 @@ TEST_XML = """
       </body>
     </body>
   </worldbody>
+  <actuator>
+    <velocity name="wheel_1" joint="wheel_1"/>
+    <velocity name="wheel_2" joint="wheel_2"/>
+  </actuator>
 </mujoco>
 """
 
@@ -283,7 +287,7 @@ def test_sigkill_loses_at_most_about_a_second(tmp_path: Path) -> None:
         sys.path.insert(0, {str(Path(__file__).parent)!r})
         from test_mcaplog import TEST_XML, FRAME_STEPS
         import mujoco
-        from omniq.mcaplog import EpisodeLogWriter
+        from omniq.logs import EpisodeLogWriter
         model = mujoco.MjModel.from_xml_string(TEST_XML)
         data = mujoco.MjData(model)
         data.qvel[0] = 0.2
@@ -412,6 +416,6 @@ def test_real_robot_model_tf(tmp_path: Path) -> None:
 
 
 def test_metadata_encoding() -> None:
-    data = mcaplog._metadata_strings({"a": "text", "n": np.int64(3), "x": np.arange(2.0), "p": Path("/tmp")})
+    data = log_schema.metadata_strings({"a": "text", "n": np.int64(3), "x": np.arange(2.0), "p": Path("/tmp")})
     assert data["a"] == "text" and data["n"] == "3" and data["x"] == "[0.0, 1.0]"
-    assert mcaplog._metadata_values(data) == {"a": "text", "n": 3, "x": [0.0, 1.0], "p": "/tmp"}
+    assert log_schema.metadata_values(data) == {"a": "text", "n": 3, "x": [0.0, 1.0], "p": "/tmp"}

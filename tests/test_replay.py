@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import omniq  # noqa: F401  (first: sets MUJOCO_GL=egl before mujoco picks a GL backend)
 from pathlib import Path
 
 import imageio.v2 as imageio
@@ -10,11 +9,12 @@ import matplotlib.image
 import mujoco
 import numpy as np
 import pytest
-from test_mcaplog import FRAME_STEPS, SimRun, simulate_log
 
-from omniq import replay
+import omniq  # noqa: F401  (first: sets MUJOCO_GL=egl before mujoco picks a GL backend)
 from omniq.errors import OmniqError
-from omniq.mcaplog import EpisodeLog, read_episode
+from omniq.logs import EpisodeLog, plots, read_episode, replay
+from omniq.sim import rendering
+from test_mcaplog import FRAME_STEPS, SimRun, simulate_log
 
 W, H = 160, 120
 FPS = 25  # = the logged frame rate (FRAME_STEPS * 2 ms = 0.04 s), so video frame k is logged frame k
@@ -39,7 +39,7 @@ def test_frames_equal_direct_render_of_simulated_state(run: SimRun, log: Episode
         data = mujoco.MjData(run.model)  # the simulation's own model and state, not the log's
         data.qpos[:] = run.qpos[k]
         data.mocap_pos[:] = run.mocap[k]
-        direct = replay.render_frame(run.model, data, "track", W, H)
+        direct = rendering.render_frame(run.model, data, "track", W, H)
         np.testing.assert_array_equal(frames[k], direct, err_msg=f"frame {k}")
     assert not np.array_equal(frames[0], frames[-1])  # the robot moved: the comparison means something
 
@@ -73,7 +73,7 @@ def test_unknown_camera(run: SimRun, log: EpisodeLog, tmp_path: Path) -> None:
     with pytest.raises(OmniqError, match="unknown camera 'nope'.*track"):
         replay.render_video(log, tmp_path / "x.mp4", camera="nope", width=W, height=H, progress=False)
     with pytest.raises(OmniqError, match="unknown camera"):
-        replay.render_frame(run.model, mujoco.MjData(run.model), "nope", W, H)
+        rendering.render_frame(run.model, mujoco.MjData(run.model), "nope", W, H)
     assert not list(tmp_path.iterdir())
 
 
@@ -101,12 +101,12 @@ def test_empty_log_cannot_be_replayed(log: EpisodeLog, tmp_path: Path) -> None:
 def test_plot_trajectories(run: SimRun, log: EpisodeLog, tmp_path: Path) -> None:
     other = simulate_log(tmp_path / "other.mcap", seconds=1.0)
     out = tmp_path / "paths.png"
-    replay.plot_trajectories([log, read_episode(other.path)], out, labels=["fuzzy", "conventional"], title="test")
+    plots.plot_trajectories([log, read_episode(other.path)], out, labels=["fuzzy", "conventional"], title="test")
     image = matplotlib.image.imread(out)
     assert image.shape[0] > 400 and image.shape[1] > 400
     assert image[..., :3].std() > 0.05  # not a blank canvas
     with pytest.raises(OmniqError, match="labels"):
-        replay.plot_trajectories([log], out, labels=["a", "b"])
+        plots.plot_trajectories([log], out, labels=["a", "b"])
     with pytest.raises(OmniqError, match="no logs"):
-        replay.plot_trajectories([], out)
+        plots.plot_trajectories([], out)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["other.mcap", "paths.png"]

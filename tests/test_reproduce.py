@@ -5,8 +5,8 @@ from dataclasses import replace
 
 import pytest
 
-from omniq.reproduce import reproduce
-from omniq.study import BLENDS, GRIDS, MAIN, StudyConfig
+from omniq.study.jobs import BLENDS, GRIDS, MAIN, StudyConfig
+from omniq.study.reproduce import reproduce
 
 
 @pytest.fixture(scope="module")

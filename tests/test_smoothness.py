@@ -1,11 +1,11 @@
-"""Smoothness of synthetic trajectories (omniq.smoothness)."""
+"""Smoothness of synthetic trajectories (omniq.study.smoothness)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from omniq.smoothness import Smoothness, mean_smoothness, trajectory_smoothness
+from omniq.study.smoothness import Smoothness, mean_smoothness, trajectory_smoothness
 
 DT = 0.032  # the simulator's logging interval
 SPEED = 0.5  # m/s

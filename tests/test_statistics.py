@@ -1,11 +1,11 @@
-"""Interquartile mean, stratified bootstrap intervals, probability of improvement (omniq.statistics)."""
+"""Interquartile mean, stratified bootstrap intervals, probability of improvement (omniq.study.statistics)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from omniq.statistics import (
+from omniq.study.statistics import (
     Interval,
     bootstrap_ci,
     iqm,

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 from dm_control.rl import control
 
-from omniq.episodes import run_episode
 from omniq.errors import OmniqError
-from omniq.oracle import Oracle
-from omniq.task import TaskConfig, eq3_reward, make_env
+from omniq.learning.oracle import Oracle
+from omniq.task.env import TaskConfig, eq3_reward, make_env
+from omniq.task.episodes import run_episode
 
 
 def test_make_env_conforms_to_dm_env() -> None:
@@ -75,5 +75,5 @@ def test_bad_targets_are_refused(targets, message) -> None:
 
 
 def test_unknown_option_is_refused() -> None:
-    with pytest.raises(OmniqError, match="unknown environment option"):
+    with pytest.raises(TypeError, match="speed"):
         make_env(speed=3)

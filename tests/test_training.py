@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from omniq.errors import OmniqError
-from omniq.evaluation import evaluate, shipped_test_sets
-from omniq.fuzzy import FuzzyPartition, crisp_grid
-from omniq.training import TrainingConfig, curriculum_targets, load_policy, save_policy, train
+from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
+from omniq.task.evaluation import evaluate, shipped_test_sets
+from omniq.task.training import TrainingConfig, curriculum_targets, load_policy, save_policy, train
 
 TINY = TrainingConfig(method="fuzzy", seed=3, max_episodes=6, continuation_episodes=2)
 

@@ -5,13 +5,13 @@ import os
 # Offscreen rendering by default (headless machines); a user may still choose another backend.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
-__version__ = "0.1.0"
+from omniq.version import __version__ as __version__  # noqa: E402
 
 
 def __getattr__(name: str):
     """`omniq.make_env` without importing dm_control at `import omniq` time."""
     if name == "make_env":
-        from omniq.task import make_env
+        from omniq.task.env import make_env
 
         return make_env
     raise AttributeError(f"module 'omniq' has no attribute {name!r}")

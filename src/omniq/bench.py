@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-from omniq.robot import OmniPhysics
+from omniq.sim.physics import OmniPhysics
 
 CONTROL_PERIOD = 0.5  # s, the task's control period
 
@@ -86,7 +86,7 @@ def bench_control_loop(model_path: str | None = None, periods: int = 40, repeats
 def bench_environment(model_path: str | None = None, periods: int = 30, repeats: int = 5) -> list[Measurement]:
     """A whole dm_control environment step (ramp + IK + physics + a goal check every physics frame +
     observation + reward) against the same number of bare one-call-per-step mj_steps."""
-    from omniq.task import make_env
+    from omniq.task.env import make_env
 
     env = make_env(targets=[(1.9, 1.9)], model=model_path)  # never reached by the commands below
     model, data = env.physics.model.ptr, env.physics.data.ptr
@@ -114,7 +114,7 @@ def bench_logging(model_path: str | None = None, periods: int = 120, repeats: in
     import tempfile
     from pathlib import Path
 
-    from omniq.mcaplog import EpisodeLogWriter, StepRecord
+    from omniq.logs import EpisodeLogWriter, StepRecord
 
     physics = _moving_robot(model_path)
     substeps = int(round(CONTROL_PERIOD / physics.model.opt.timestep))
@@ -161,7 +161,7 @@ def bench_logging(model_path: str | None = None, periods: int = 120, repeats: in
 
 def bench_replay(width: int = 640, height: int = 480, frames: int = 150) -> float:
     """Replay rendering speed (frames/s) with the replay's render settings."""
-    from omniq.replay import FrameRenderer
+    from omniq.logs.replay import FrameRenderer
 
     physics = _moving_robot(None)
     with FrameRenderer(physics.model.ptr, width, height) as renderer:

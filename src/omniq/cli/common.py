@@ -1,0 +1,60 @@
+"""What every `omniq` subcommand shares: the one-line-error parser, number types, common options."""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse, but a usage error is one line (and still exit code 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def finite(text: str) -> float:
+    """argparse type: a finite float."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not np.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+    return value
+
+
+def positive(text: str) -> float:
+    """argparse type: a finite float > 0."""
+    value = finite(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
+    return value
+
+
+def pixels(text: str) -> int:
+    """argparse type: an image size, 1..8192 pixels."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a whole number of pixels: {text!r}") from None
+    if not 1 <= value <= 8192:
+        raise argparse.ArgumentTypeError(f"must be between 1 and 8192 pixels, got {text!r}")
+    return value
+
+
+def model_option() -> argparse.ArgumentParser:
+    """Parent parser for the subcommands that load the robot model."""
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument("--model", default=None, metavar="MJCF",
+                        help="robot model (default: models/omni_robot.xml, or $OMNIQ_MODEL)")
+    return parent
+
+
+def log_options() -> argparse.ArgumentParser:
+    """Parent parser for the subcommands that write MCAP episode logs."""
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument("--logdir", default="logs", help="where episode logs go (default: logs/)")
+    parent.add_argument("--no-log", action="store_true", help="write no episode logs")
+    return parent

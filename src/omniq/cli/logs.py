@@ -1,0 +1,90 @@
+"""`omniq logs` and `omniq replay`: inspecting, repairing and replaying episode logs."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from omniq.cli.common import Parser, pixels, positive
+from omniq.errors import OmniqError
+
+
+# -- logs -------------------------------------------------------------------------------------
+def _cmd_logs_info(args: argparse.Namespace) -> int:
+    from omniq.logs import describe
+
+    print(describe(args.file))
+    return 0
+
+
+def _cmd_logs_recover(args: argparse.Namespace) -> int:
+    from omniq.logs import recover
+
+    count = recover(args.input, args.output)
+    print(f"recovered {count} messages -> {args.output}")
+    return 0
+
+
+def add_logs(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("logs", help="inspect and repair MCAP episode logs",
+                       description="Inspect MCAP episode logs, or rebuild an indexed file from a truncated one.")
+    logs = p.add_subparsers(title="log commands", dest="logs_command", required=True, parser_class=Parser)
+    info = logs.add_parser("info", help="channels, message counts, duration and metadata of a log",
+                           description="Print a log's channels, message counts, duration, metadata and attachments.")
+    info.add_argument("file", help="an .mcap episode log")
+    info.set_defaults(run=_cmd_logs_info)
+    rec = logs.add_parser("recover", help="rebuild an indexed log from a truncated one (after a crash)",
+                          description="Read every complete chunk of a truncated log and write a finished, "
+                          "indexed copy.")
+    rec.add_argument("input", help="the truncated .mcap")
+    rec.add_argument("output", help="the repaired .mcap to write")
+    rec.set_defaults(run=_cmd_logs_recover)
+
+
+# -- replay -----------------------------------------------------------------------------------
+def _cmd_replay(args: argparse.Namespace) -> int:
+    import warnings
+
+    from omniq.logs import TruncatedLogWarning, read_episode
+    from omniq.logs.plots import plot_trajectories
+    from omniq.logs.replay import render_video
+
+    if not args.video and not args.plot:
+        raise OmniqError("nothing to do: give --video OUT.mp4 and/or --plot OUT.png")
+    if args.video and len(args.logs) != 1:
+        raise OmniqError("--video takes exactly one log")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TruncatedLogWarning)
+        logs = [read_episode(path) for path in args.logs]
+    for warning in caught:
+        print(f"omniq: warning: {warning.message}", file=sys.stderr)
+    if args.video:
+        frames = render_video(logs[0], args.video, camera=args.camera, fps=args.fps, width=args.width,
+                              height=args.height, speed=args.speed, progress=not args.quiet)
+        print(f"{frames} frames -> {args.video}")
+    if args.plot:
+        plot_trajectories(logs, args.plot, labels=args.label)
+        print(f"trajectory plot -> {args.plot}")
+    return 0
+
+
+def add_replay(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "replay",
+        help="re-render a logged episode into a video, or plot trajectories",
+        description="Replay MCAP episode logs: re-render one offscreen (EGL) into an mp4 from the logged states "
+        "and the model attached to the log, and/or draw the trajectories of one or more logs in the plane with "
+        "targets and headings (like the paper's Figs. 3 and 4). A truncated log replays up to its last complete "
+        "chunk, with a warning.",
+    )
+    p.add_argument("logs", nargs="+", help=".mcap episode log(s); several only with --plot")
+    p.add_argument("--video", default=None, metavar="OUT.mp4", help="write a video of the (single) log")
+    p.add_argument("--plot", default=None, metavar="OUT.png", help="write a trajectory plot of the log(s)")
+    p.add_argument("--label", action="append", default=None, help="legend label per log (repeat)")
+    p.add_argument("--camera", default="track", help="camera for the video: track or top (default track)")
+    p.add_argument("--fps", type=positive, default=30, help="video frames per second (default 30)")
+    p.add_argument("--width", type=pixels, default=640, help="video width in pixels (default 640)")
+    p.add_argument("--height", type=pixels, default=480, help="video height in pixels (default 480)")
+    p.add_argument("--speed", type=positive, default=1.0, help="playback speed; 1 = real time (default 1)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_cmd_replay)

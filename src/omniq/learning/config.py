@@ -1,0 +1,83 @@
+"""What a learner is configured with: the method, the blend of weighted actions, the Q-learning
+hyperparameters. Every config validates in `__post_init__` and raises `ConfigError`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from omniq.errors import ConfigError
+
+
+class Method(str, Enum):
+    """Which learner."""
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+    CONVENTIONAL = "conventional"  # crisp states, Table I
+    FUZZY = "fuzzy"  # the paper's weighted actions, dominant-state update, Table II
+    FQL = "fql"  # classic fuzzy Q-learning: every active state updated
+
+
+METHOD_NAMES: tuple[str, ...] = tuple(m.value for m in Method)
+
+
+def parse_enum(kind: type[Enum], value: object, what: str) -> Enum:
+    """`value` as a member of `kind`; ConfigError listing the choices otherwise."""
+    try:
+        return kind(value)
+    except ValueError:
+        choices = ", ".join(member.value for member in kind)
+        raise ConfigError(f"unknown {what} {value!r}; choose one of {choices}") from None
+
+
+class Blend(str, Enum):
+    """How the weighted actions become one command."""
+
+    def __str__(self) -> str:
+        return self.value
+
+    def __format__(self, spec: str) -> str:
+        return format(self.value, spec)
+
+    LITERAL = "literal"  # a_F of eq. (2) as it is
+    FIXED_SPEED = "fixed-speed"  # a_F rescaled to the length of one unit action
+    MAX_COMPONENT = "max-component"  # a_F rescaled so its largest component is full speed
+
+
+BLEND_NAMES: tuple[str, ...] = tuple(b.value for b in Blend)
+
+
+@dataclass(frozen=True)
+class QLearningConfig:
+    """Hyperparameters shared by all learners.
+
+    Attributes:
+        learning_rate: alpha of eq. (1).
+        discount: gamma of eq. (1).
+        epsilon_start, epsilon_decay, epsilon_floor: epsilon-greedy schedule, decayed
+            exponentially per episode down to the floor.
+    """
+
+    learning_rate: float = 0.1
+    discount: float = 0.9
+    epsilon_start: float = 1.0
+    epsilon_decay: float = 0.99
+    epsilon_floor: float = 0.05
+
+    def __post_init__(self) -> None:
+        names = ("learning_rate", "discount", "epsilon_start", "epsilon_decay", "epsilon_floor")
+        for name in names:
+            value = getattr(self, name)
+            if not 0.0 <= value <= 1.0:
+                raise ConfigError(f"{name} must lie in [0, 1], got {value}")
+
+    def epsilon(self, episode: int) -> float:
+        """Exploration rate of a 0-based episode: max(floor, start * decay**episode)."""
+        if episode < 0:
+            raise ValueError(f"episode must be non-negative, got {episode}")
+        return max(self.epsilon_floor, self.epsilon_start * self.epsilon_decay**episode)

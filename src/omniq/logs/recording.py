@@ -1,0 +1,139 @@
+"""Episode recording: connects a running episode to an MCAP `EpisodeLogWriter`.
+
+Layout under the log folder (default `logs/`): one folder per run, one file per episode:
+
+    logs/<run>/episode_00000.mcap      (train: every curriculum/continuation episode)
+    logs/<run>/<TestSet>.mcap          (evaluate: one per test set)
+    logs/<run>/drive.mcap              (drive)
+
+where <run> is `<command>-<what>-<UTC time>`, e.g. `train-fuzzy-seed3-20261211T120000Z`.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+from dm_control.rl import control
+
+from omniq.logs.schema import StepRecord
+from omniq.logs.writer import EpisodeLogWriter
+from omniq.provenance import git_revision
+from omniq.sim.physics import OmniPhysics
+
+
+class DecisionLike(Protocol):
+    """What the recorder reads of a learner's decision (the learning layer's `Decision`)."""
+
+    memberships: np.ndarray
+    weights: np.ndarray
+    dominant_state: int
+    dominant_action: int
+
+
+def run_folder(log_dir: str | Path, name: str) -> Path:
+    """A fresh folder for one run's logs: <log_dir>/<name>-<UTC time>."""
+    stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    folder = Path(log_dir) / f"{name}-{stamp}"
+    suffix = 1
+    while folder.exists():
+        suffix += 1
+        folder = Path(log_dir) / f"{name}-{stamp}-{suffix}"
+    folder.mkdir(parents=True)
+    return folder
+
+
+def training_log_factory(folder: Path, metadata: dict[str, object]) -> Callable[[str, int], EpisodeRecorder]:
+    """(phase, episode) -> the recorder of one training episode: <folder>/episode_<n>.mcap."""
+
+    def episode_log(phase: str, episode: int) -> EpisodeRecorder:
+        return EpisodeRecorder(folder / f"episode_{episode:05d}.mcap", {**metadata, "phase": phase}, episode)
+
+    return episode_log
+
+
+def evaluation_log(folder: Path, metadata: dict[str, object], test_set: str) -> EpisodeRecorder:
+    """The recorder of one run through a test set: <folder>/<test set>.mcap."""
+    return EpisodeRecorder(folder / f"{test_set}.mcap", {**metadata, "test_set": test_set})
+
+
+class PhysicsRecorder:
+    """Writes physics frames (through the frame observer) and events of one episode to MCAP."""
+
+    def __init__(self, path: str | Path, metadata: dict[str, object], episode: int = 0) -> None:
+        self.path = Path(path)
+        self.metadata = {**metadata, "git_revision": git_revision()}
+        self.episode = episode
+        self._writer: EpisodeLogWriter | None = None
+        self._observer = None
+        self._pending: dict | None = None
+
+    def start(self, physics: OmniPhysics) -> None:
+        """Open the file (the model attached) and log every physics frame from now on."""
+        xml = Path(physics.xml_path).read_text()
+        self._writer = EpisodeLogWriter(self.path, physics.model.ptr, xml, self.metadata)
+        writer = self._writer
+        self._observer = lambda p: writer.frame(p.data.ptr)
+        physics.frame_observers.append(self._observer)
+        writer.frame(physics.data.ptr)
+
+    def event(self, when: float, message: str) -> None:
+        """Log one event (foxglove.Log)."""
+        self._writer.event(when, message)
+
+    def stop(self, physics: OmniPhysics) -> None:
+        """Stop observing and finish the file."""
+        if self._observer in physics.frame_observers:
+            physics.frame_observers.remove(self._observer)
+        if self._writer is not None:
+            self._writer.event(float(physics.data.time), "episode end")
+            self._writer.close()
+            self._writer = None
+
+
+class EpisodeRecorder(PhysicsRecorder):
+    """A `PhysicsRecorder` that also logs each control step of an agent in an environment."""
+
+    def attach(self, env: control.Environment) -> None:
+        """Open the file and start logging physics frames of `env`."""
+        self.start(env.physics)
+
+    def before_step(self, env: control.Environment, decision: DecisionLike, step: int) -> None:
+        """Note the state a decision was made in (logged by `after_step`, with its reward)."""
+        physics: OmniPhysics = env.physics
+        distance, angle = physics.target_polar()
+        self._pending = dict(
+            time=float(physics.data.time),
+            episode=self.episode,
+            step=step,
+            qpos=physics.data.qpos.copy(),
+            qvel=physics.data.qvel.copy(),
+            distance=distance,
+            angle=angle,
+            base_pose=physics.base_pose(),
+            target=physics.target_xy(),
+            memberships=np.asarray(decision.memberships, dtype=float),
+            weights=np.asarray(decision.weights, dtype=float),
+            dominant_state=int(decision.dominant_state),
+            dominant_action=int(decision.dominant_action),
+        )
+
+    def after_step(self, env: control.Environment, reward: float) -> None:
+        """Log one control step: the state at the decision, the command it gave, the reward it earned."""
+        physics: OmniPhysics = env.physics
+        twist = np.asarray(physics.twist_command, dtype=float)
+        self._writer.step(StepRecord(**self._pending, twist_command=twist,
+                                     wheel_command=physics.ik.wheel_speeds(twist), reward=float(reward)))
+        self._pending = None
+
+    def events(self, events: list[tuple[float, str]]) -> None:
+        """Log task events (episode start/end, target moved, goal reached)."""
+        for when, message in events:
+            self.event(when, message)
+
+    def detach(self, env: control.Environment) -> None:
+        """Stop observing and finish the file."""
+        self.stop(env.physics)

@@ -1,0 +1,135 @@
+"""Replay of episode logs: MuJoCo-rendered videos and trajectory plots (paper Figs. 3, 4).
+
+Everything is rebuilt from the log alone: the model from its ``model.xml`` attachment, the
+robot from the logged ``qpos``, the target marker from the logged target position.
+
+Render settings (chosen for >= 60 frames/s at 640x480 on a CPU, Mesa llvmpipe): shadows
+off, floor reflections off and no multisample anti-aliasing (``offsamples = 0``). What that
+costs in looks: no soft shadow under the robot, no faint mirror image in the floor, and
+slightly jagged edges on thin lines (arena outline, checker edges); colours, lighting and
+geometry are unchanged.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterator
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from omniq.errors import OmniqError
+from omniq.files import atomic_path
+from omniq.logs.reader import EpisodeLog
+from omniq.sim.rendering import FrameRenderer, camera_id, first_line
+
+_TIME_TOLERANCE = 1e-6  # s; a logged frame this close after a video frame's time counts as <= it
+
+__all__ = ["frame_count", "iter_frames", "render_video"]
+
+def _model(log: EpisodeLog) -> mujoco.MjModel:
+    try:
+        model = mujoco.MjModel.from_xml_string(log.model_xml)
+    except ValueError as e:
+        raise OmniqError(f"cannot rebuild the model from the log's model.xml: {first_line(e)}") from None
+    if len(log.frame_times) and log.qpos.shape[1] != model.nq:
+        raise OmniqError(f"the log's qpos has {log.qpos.shape[1]} entries but its model has nq={model.nq}")
+    return model
+
+
+def _check_timing(fps: float, speed: float) -> None:
+    if not fps > 0 or not speed > 0:
+        raise OmniqError(f"fps and speed must be positive (got fps={fps}, speed={speed})")
+
+
+def frame_count(log: EpisodeLog, fps: float = 30, speed: float = 1.0) -> int:
+    """Video frames for ``log``: one every ``speed / fps`` s of sim time, both ends included."""
+    _check_timing(fps, speed)
+    if not len(log.frame_times):
+        return 0
+    return int(math.floor(log.duration * fps / speed + 1e-9)) + 1
+
+
+def _frame_indices(log: EpisodeLog, fps: float, speed: float) -> np.ndarray:
+    """For each video frame, the last logged physics frame at or before its time."""
+    times = log.frame_times[0] + np.arange(frame_count(log, fps, speed)) * (speed / fps)
+    idx = np.searchsorted(log.frame_times, times + _TIME_TOLERANCE, side="right") - 1
+    return np.clip(idx, 0, len(log.frame_times) - 1)
+
+
+def iter_frames(
+    log: EpisodeLog,
+    *,
+    camera: str | None = "track",
+    fps: float = 30,
+    width: int = 640,
+    height: int = 480,
+    speed: float = 1.0,
+) -> Iterator[np.ndarray]:
+    """Yield the replay's frames (uint8 RGB) at sim times ``t0 + k * speed / fps``.
+
+    Frame k shows the last logged physics frame with time <= its time (sample and hold).
+    """
+    _check_timing(fps, speed)
+    if not len(log.frame_times):
+        raise OmniqError(f"{log.path or 'the log'} has no physics frames to replay")
+    model = _model(log)
+    camera_id(model, camera)
+    data = mujoco.MjData(model)
+    target = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "target")
+    mocap = int(model.body_mocapid[target]) if target >= 0 else -1
+    with FrameRenderer(model, width, height) as renderer:
+        for i in _frame_indices(log, fps, speed):
+            data.qpos[:] = log.qpos[i]
+            data.time = log.frame_times[i]
+            if mocap >= 0 and np.all(np.isfinite(log.targets[i])):
+                data.mocap_pos[mocap, :2] = log.targets[i]
+            yield renderer.render(data, camera)
+
+
+def render_video(
+    log: EpisodeLog,
+    out: str | Path,
+    *,
+    camera: str | None = "track",
+    fps: int = 30,
+    width: int = 640,
+    height: int = 480,
+    speed: float = 1.0,
+    progress: bool = True,
+) -> int:
+    """Render ``log`` to an H.264 mp4 at ``out``; returns the number of frames written.
+
+    At ``speed`` 1 the video lasts as long as the episode's sim time; 2 plays it twice as
+    fast. The file appears only when complete (temp file, then rename).
+    """
+    if width % 2 or height % 2:
+        raise OmniqError(f"H.264 needs an even width and height, got {width}x{height}")
+    frames = iter_frames(log, camera=camera, fps=fps, width=width, height=height, speed=speed)
+    total = frame_count(log, fps, speed)
+    try:
+        import imageio.v2 as imageio
+        from tqdm import tqdm
+    except ImportError as e:
+        raise OmniqError(f"video output needs imageio, imageio-ffmpeg and tqdm: {e}") from None
+    out = Path(out)
+    first = next(frames)  # fails early (camera, GL context) before ffmpeg starts
+    written = 0
+    try:
+        with atomic_path(out) as tmp:
+            writer = imageio.get_writer(
+                tmp, format="FFMPEG", fps=fps, codec="libx264", quality=7, macro_block_size=2,
+                ffmpeg_log_level="error", output_params=["-preset", "superfast"],
+            )
+            with writer, tqdm(total=total, unit="frame", desc=out.name, disable=not progress) as bar:
+                for image in itertools.chain([first], frames):
+                    writer.append_data(image)
+                    written += 1
+                    bar.update()
+    except (OSError, RuntimeError) as e:  # no ffmpeg binary, ffmpeg died, disk full
+        raise OmniqError(f"cannot write the video {out}: {first_line(e)}") from None
+    finally:
+        frames.close()  # frees the GL context even when writing failed
+    return written

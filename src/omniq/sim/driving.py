@@ -1,0 +1,112 @@
+"""Open-loop driving with a constant body twist: what `omniq drive` and the physics tests run."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from omniq.angles import wrap_angle
+from omniq.sim.physics import OmniPhysics
+
+SETTLE_SECONDS = 1.0  # after the drive: command zero and let the robot come to rest
+
+
+class DriveRecorder(Protocol):
+    """What a drive hands its log to (the episode log's `PhysicsRecorder` is one)."""
+
+    def start(self, physics: OmniPhysics) -> None: ...
+    def event(self, when: float, message: str) -> None: ...
+    def stop(self, physics: OmniPhysics) -> None: ...
+
+
+@dataclass(frozen=True)
+class DriveResult:
+    """Commanded vs measured motion of one drive, in the start frame (x forward, y left)."""
+
+    commanded: np.ndarray  # (3,) twist asked for (after wheel-limit scaling)
+    measured: np.ndarray  # (3,) mean measured body twist once the ramp has settled
+    commanded_displacement: np.ndarray  # (3,) x, y, yaw the ramped command integrates to
+    displacement: np.ndarray  # (3,) x, y, yaw actually moved
+    max_tilt_deg: float
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready form: keys commanded, measured, displacement, max_tilt_deg and more."""
+        def named(v: np.ndarray) -> dict[str, float]:
+            return {"x": float(v[0]), "y": float(v[1]), "yaw": float(v[2])}
+
+        return {
+            "commanded": {"vx": float(self.commanded[0]), "vy": float(self.commanded[1]),
+                          "wz": float(self.commanded[2])},
+            "measured": {"vx": float(self.measured[0]), "vy": float(self.measured[1]),
+                         "wz": float(self.measured[2])},
+            "displacement": named(self.displacement),
+            "commanded_displacement": named(self.commanded_displacement),
+            "max_tilt_deg": self.max_tilt_deg,
+        }
+
+
+def _in_frame(pose: np.ndarray, origin: np.ndarray) -> np.ndarray:
+    c, s = np.cos(origin[2]), np.sin(origin[2])
+    dx, dy = pose[:2] - origin[:2]
+    return np.array([c * dx + s * dy, -s * dx + c * dy, wrap_angle(pose[2] - origin[2])])
+
+
+class _DriveWatcher:
+    """Frame observer: integrates the ramped command, records tilt and the settled twist."""
+
+    def __init__(self, physics: OmniPhysics) -> None:
+        self.commanded_pose = np.zeros(3)  # x, y, unwrapped yaw in the start frame
+        self.max_tilt = 0.0
+        self.settled_twists: list[np.ndarray] = []
+        self._last_time = physics.data.time
+
+    def __call__(self, physics: OmniPhysics) -> None:
+        dt = physics.data.time - self._last_time
+        self._last_time = physics.data.time
+        vx, vy, wz = physics.ramp.current
+        yaw = self.commanded_pose[2] + 0.5 * wz * dt  # midpoint rule on SE(2)
+        self.commanded_pose += dt * np.array(
+            [np.cos(yaw) * vx - np.sin(yaw) * vy, np.sin(yaw) * vx + np.cos(yaw) * vy, wz]
+        )
+        self.max_tilt = max(self.max_tilt, physics.tilt_deg())
+        if physics.ramp.settled(physics.twist_command) and np.any(physics.twist_command):
+            self.settled_twists.append(physics.base_twist())
+
+
+def drive(physics: OmniPhysics, twist: np.ndarray, seconds: float,
+          recorder: DriveRecorder | None = None) -> DriveResult:
+    """Drive from rest with `twist` for `seconds`, then stop; report what happened (and log it)."""
+    if seconds <= 0:
+        raise ValueError("seconds must be positive")
+    physics.place_robot()
+    settle_steps = int(round(0.5 / physics.model.opt.timestep))
+    physics.step(settle_steps)  # let the chassis sink onto its rollers
+    start = physics.base_pose()
+    watcher = _DriveWatcher(physics)
+    physics.frame_observers.append(watcher)
+    if recorder is not None:
+        recorder.start(physics)
+    try:
+        commanded = physics.command_twist(np.asarray(twist, dtype=float))
+        if recorder is not None:
+            recorder.event(physics.data.time, f"drive with twist {np.round(commanded, 4).tolist()}")
+        physics.step(int(round(seconds / physics.model.opt.timestep)))
+        physics.command_twist(np.zeros(3))
+        if recorder is not None:
+            recorder.event(physics.data.time, "stop")
+        physics.step(int(round(SETTLE_SECONDS / physics.model.opt.timestep)))
+    finally:
+        physics.frame_observers.remove(watcher)
+        if recorder is not None:
+            recorder.stop(physics)
+    measured = np.mean(watcher.settled_twists, axis=0) if watcher.settled_twists else np.zeros(3)
+    cmd = watcher.commanded_pose
+    return DriveResult(
+        commanded=commanded,
+        measured=measured,
+        commanded_displacement=np.array([cmd[0], cmd[1], wrap_angle(cmd[2])]),
+        displacement=_in_frame(physics.base_pose(), start),
+        max_tilt_deg=watcher.max_tilt,
+    )

@@ -1,0 +1,203 @@
+"""The inverse-kinematics layer: body twist (vx, vy, wz) -> wheel angular speeds.
+
+The wheel geometry (positions, axle directions, radius, speed limits) is read from the MJCF. The
+map is computed with mink: the chassis is asked to follow the twist with a `FrameTask` while every
+wheel and roller joint is frozen, and each wheel's speed is the velocity of its centre, from
+MuJoCo's Jacobian, projected on the wheel's rolling direction and divided by its radius. For a
+kiwi drive on flat ground that map is linear and does not depend on the pose, so
+`WheelIK.matrix` is derived once (three QP solves, one per unit twist) and applied in the
+control loop as a 3x3 product; `WheelIK.solve` runs the full QP for any twist and is what the
+matrix is checked against.
+
+Two limits keep the commanded motion physical:
+- `WheelIK.saturate` scales a twist down uniformly, keeping its direction, so that no wheel
+  exceeds its speed limit (clipping wheel speeds one by one would change the direction);
+- `TwistRamp` limits the linear and angular acceleration of the commanded twist, which keeps
+  the chassis from tipping when the command changes abruptly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mink
+import mujoco
+import numpy as np
+
+from omniq.errors import OmniqError
+from omniq.sim.structure import BASE_BODY, WHEEL_ACTUATORS, RobotStructure
+
+ROLLING_RADIUS = "rolling_radius"  # optional <numeric> in the MJCF: calibrated rolling radius
+
+
+@dataclass(frozen=True)
+class WheelGeometry:
+    """Where the wheels are, read from the model, in the chassis frame."""
+
+    names: tuple[str, ...]
+    positions: np.ndarray  # (n, 3) wheel centres in the chassis frame, m
+    axles: np.ndarray  # (n, 3) unit hinge axes in the chassis frame
+    radii: np.ndarray  # (n,) rolling radius, m (calibrated value if the model has one)
+    speed_limits: np.ndarray  # (n,) largest wheel speed the actuator accepts, rad/s
+    joint_dofs: np.ndarray  # (n,) dof index of each wheel hinge
+    actuator_ids: np.ndarray  # (n,) actuator index of each wheel
+
+    @property
+    def rolling_directions(self) -> np.ndarray:
+        """(n, 3) direction in which the chassis moves when the wheel turns forward (axle x z)."""
+        d = np.cross(self.axles, np.array([0.0, 0.0, 1.0]))
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def _subtree_bodies(model: mujoco.MjModel, root: int) -> list[int]:
+    return [b for b in range(model.nbody) if _is_descendant(model, b, root)]
+
+
+def _is_descendant(model: mujoco.MjModel, body: int, root: int) -> bool:
+    while body > 0:
+        if body == root:
+            return True
+        body = int(model.body_parentid[body])
+    return root == 0
+
+
+def _rolling_radius(model: mujoco.MjModel, data: mujoco.MjData, wheel_body: int) -> float:
+    """Largest distance from the axle reached by a colliding geom of the wheel (rollers)."""
+    centre = data.xpos[wheel_body]
+    axle = data.xmat[wheel_body].reshape(3, 3)[:, 2]
+    radius = 0.0
+    for body in _subtree_bodies(model, wheel_body):
+        for geom in range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body]):
+            if model.geom_contype[geom] == 0 and model.geom_conaffinity[geom] == 0:
+                continue
+            if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_SPHERE:
+                raise OmniqError(f"wheel geom {geom} is not a sphere roller; rolling radius unknown")
+            offset = data.geom_xpos[geom] - centre
+            radial = offset - np.dot(offset, axle) * axle
+            radius = max(radius, float(np.linalg.norm(radial)) + float(model.geom_size[geom, 0]))
+    if radius == 0.0:
+        raise OmniqError(f"wheel body '{model.body(wheel_body).name}' has no colliding rollers")
+    return radius
+
+
+def _effective_rolling_radius(model: mujoco.MjModel) -> float | None:
+    """The model's calibrated `rolling_radius` custom numeric, if it has one."""
+    try:
+        return float(model.numeric(ROLLING_RADIUS).data[0])
+    except KeyError:
+        return None
+
+
+def wheel_geometry(model: mujoco.MjModel, actuators: tuple[str, ...] = WHEEL_ACTUATORS) -> WheelGeometry:
+    """Read the wheel layout from the model (at qpos0); OmniqError if the wheels are missing."""
+    structure = RobotStructure.read(model, need_target=False, actuators=actuators)
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    base_pos = data.xpos[structure.base_body]
+    base_rot = data.xmat[structure.base_body].reshape(3, 3)
+    rolling_radius = _effective_rolling_radius(model)
+    positions, axles, radii, limits = [], [], [], []
+    for wheel in structure.wheels:
+        positions.append(base_rot.T @ (data.xanchor[wheel.joint] - base_pos))
+        axles.append(base_rot.T @ data.xaxis[wheel.joint])
+        radii.append(rolling_radius if rolling_radius else _rolling_radius(model, data, wheel.body))
+        low, high = model.actuator_ctrlrange[wheel.actuator]
+        limits.append(min(abs(low), abs(high)) if model.actuator_ctrllimited[wheel.actuator] else np.inf)
+    return WheelGeometry(
+        names=tuple(actuators),
+        positions=np.array(positions),
+        axles=np.array(axles),
+        radii=np.array(radii),
+        speed_limits=np.array(limits, dtype=float),
+        joint_dofs=np.array([wheel.dofadr for wheel in structure.wheels]),
+        actuator_ids=np.array([wheel.actuator for wheel in structure.wheels]),
+    )
+
+
+class WheelIK:
+    """Body twist (vx, vy, wz; m/s, m/s, rad/s in the chassis frame) -> wheel speeds (rad/s)."""
+
+    def __init__(self, model: mujoco.MjModel, actuators: tuple[str, ...] = WHEEL_ACTUATORS) -> None:
+        self.geometry = wheel_geometry(model, actuators)
+        self._model = model
+        self._configuration = mink.Configuration(model)
+        self._base_task = mink.FrameTask(BASE_BODY, "body", position_cost=1.0, orientation_cost=1.0)
+        free_dofs = self._free_joint_dofs(model)
+        frozen = [dof for dof in range(model.nv) if dof not in free_dofs]
+        self._freeze = mink.DofFreezingTask(model, dof_indices=frozen)
+        self._wheel_bodies = [int(model.jnt_bodyid[model.dof_jntid[d]]) for d in self.geometry.joint_dofs]
+        self.matrix = np.column_stack([self.solve(unit) for unit in np.eye(3)])
+
+    @staticmethod
+    def _free_joint_dofs(model: mujoco.MjModel) -> set[int]:
+        start = RobotStructure.read(model, need_target=False).base_dofadr
+        return set(range(start, start + 6))
+
+    def solve(self, twist: np.ndarray, dt: float = 0.01) -> np.ndarray:
+        """Wheel speeds for `twist` from one mink QP at the model's reference pose."""
+        vx, vy, wz = np.asarray(twist, dtype=float)
+        configuration = self._configuration
+        configuration.update(self._model.qpos0)
+        now = configuration.get_transform_frame_to_world(BASE_BODY, "body")
+        step = mink.SE3.exp(np.array([vx, vy, 0.0, 0.0, 0.0, wz]) * dt)
+        self._base_task.set_target(now @ step)
+        velocity = mink.solve_ik(
+            configuration, [self._base_task], dt, "daqp", damping=1e-10, constraints=[self._freeze]
+        )
+        return self._wheel_speeds_from_velocity(configuration, velocity)
+
+    def _wheel_speeds_from_velocity(self, configuration: mink.Configuration, velocity: np.ndarray) -> np.ndarray:
+        model, data = configuration.model, configuration.data
+        base = model.body(BASE_BODY).id
+        base_rot = data.xmat[base].reshape(3, 3)
+        jacobian = np.zeros((3, model.nv))
+        speeds = np.empty(len(self._wheel_bodies))
+        for i, body in enumerate(self._wheel_bodies):
+            mujoco.mj_jacBody(model, data, jacobian, None, body)
+            centre_velocity = base_rot.T @ (jacobian @ velocity)
+            speeds[i] = centre_velocity @ self.geometry.rolling_directions[i] / self.geometry.radii[i]
+        return speeds
+
+    def wheel_speeds(self, twist: np.ndarray) -> np.ndarray:
+        """Wheel speeds for `twist` (the precomputed linear map), without saturation."""
+        return self.matrix @ np.asarray(twist, dtype=float)
+
+    def saturate(self, twist: np.ndarray) -> np.ndarray:
+        """`twist` scaled down uniformly so that no wheel exceeds its speed limit."""
+        twist = np.asarray(twist, dtype=float)
+        ratio = np.max(np.abs(self.wheel_speeds(twist)) / self.geometry.speed_limits)
+        return twist / ratio if ratio > 1.0 else twist
+
+
+@dataclass
+class TwistRamp:
+    """Acceleration limit on the commanded body twist (direction of the change is kept)."""
+
+    linear_accel: float = 0.5  # m/s^2, on the norm of (vx, vy)
+    angular_accel: float = 3.0  # rad/s^2, on wz
+
+    def __post_init__(self) -> None:
+        if self.linear_accel <= 0 or self.angular_accel <= 0:
+            raise OmniqError("acceleration limits must be positive")
+        self.current = np.zeros(3)
+
+    def reset(self) -> None:
+        """Back to rest."""
+        self.current = np.zeros(3)
+
+    def advance(self, target: np.ndarray, dt: float) -> np.ndarray:
+        """Move the current twist towards `target` over `dt` seconds and return it."""
+        change = np.asarray(target, dtype=float) - self.current
+        linear = float(np.hypot(change[0], change[1]))
+        angular = abs(float(change[2]))
+        scale = 1.0
+        if linear > self.linear_accel * dt:
+            scale = min(scale, self.linear_accel * dt / linear)
+        if angular > self.angular_accel * dt:
+            scale = min(scale, self.angular_accel * dt / angular)
+        self.current = self.current + scale * change
+        return self.current
+
+    def settled(self, target: np.ndarray) -> bool:
+        """Whether the current twist equals `target`."""
+        return bool(np.array_equal(self.current, np.asarray(target, dtype=float)))

@@ -1,0 +1,173 @@
+"""The simulated robot: a dm_control `Physics` with named accessors and twist-driven stepping.
+
+`OmniPhysics.step` drives the wheels from a body-twist command: every `ramp_period` seconds it
+advances the acceleration ramp, maps the ramped twist through the IK layer to wheel speeds and
+writes them to the wheel actuators; every `frame_period` seconds it tells its frame observers
+(the task's goal check, the episode logger) that a new physics frame exists. Everything above
+this module speaks in body twists; only this module and `kinematics` know about wheels.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from dm_control import mujoco as dm_mujoco
+
+from omniq.angles import wrap_angle, yaw_of_quaternion
+from omniq.errors import OmniqError
+from omniq.sim.kinematics import TwistRamp, WheelIK
+from omniq.sim.model import model_path
+from omniq.sim.structure import BASE_BODY, TARGET_BODY, RobotStructure
+
+FrameObserver = Callable[["OmniPhysics"], None]
+
+LINEAR_ACCEL = 0.5  # m/s^2: the ramp's limit on the commanded translation
+ANGULAR_ACCEL = 3.0  # rad/s^2: the ramp's limit on the commanded yaw rate
+
+
+class OmniPhysics(dm_mujoco.Physics):
+    """Physics of the omniwheel robot, with named accessors and a body-twist drive."""
+
+    ramp_period: float = 0.016  # s between ramp/IK updates (finer is smoother on the rollers)
+    frame_period: float = 0.032  # s between frames: goal checks and logged states (31 Hz)
+    xml_path: Path | None = None  # the MJCF file this physics was loaded from
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str] | None = None) -> OmniPhysics:
+        """Load the robot model (see `model_path`); OmniqError if the model is unusable."""
+        chosen = model_path(path)
+        try:
+            physics = cls.from_xml_path(str(chosen))
+        except ValueError as exc:
+            raise OmniqError(f"cannot load model {chosen}: {str(exc).splitlines()[0]}") from exc
+        physics.xml_path = chosen
+        return physics
+
+    def _reload_from_data(self, data) -> None:
+        """dm_control's construction hook: after the model is bound, build the drive around it."""
+        super()._reload_from_data(data)
+        model = self.model.ptr
+        self.structure = RobotStructure.read(model)
+        self.ik = WheelIK(model)
+        self.ramp = TwistRamp(LINEAR_ACCEL, ANGULAR_ACCEL)
+        self.twist_command = np.zeros(3)
+        self.frame_observers: list[FrameObserver] = []
+        dt = model.opt.timestep
+        self.ramp_substeps = max(1, round(self.ramp_period / dt))
+        self.frame_substeps = max(self.ramp_substeps, round(self.frame_period / dt))
+        self._since_frame = 0
+        self._wheel_actuators = self.ik.geometry.actuator_ids
+
+    # -- commands -----------------------------------------------------------------------------
+    def command_twist(self, twist: np.ndarray) -> np.ndarray:
+        """Set the body twist to follow (m/s, m/s, rad/s); returns it after wheel-limit scaling."""
+        self.twist_command = self.ik.saturate(twist)
+        return self.twist_command
+
+    def stop_drive(self) -> None:
+        """Zero command and ramp state, wheels commanded to rest (for resets)."""
+        self.twist_command = np.zeros(3)
+        self.ramp.reset()
+        self.data.ctrl[self._wheel_actuators] = 0.0
+        self._since_frame = 0
+
+    def step(self, nstep: int = 1) -> None:
+        """Advance `nstep` physics steps, following the twist command through ramp and IK."""
+        model, data = self.model.ptr, self.data.ptr
+        dt = self.model.opt.timestep
+        remaining = nstep
+        with self.check_invalid_state():
+            while remaining > 0:
+                chunk = min(self.ramp_substeps, remaining, self.frame_substeps - self._since_frame)
+                if not self.ramp.settled(self.twist_command):
+                    twist = self.ramp.advance(self.twist_command, chunk * dt)
+                    data.ctrl[self._wheel_actuators] = self.ik.wheel_speeds(twist)
+                elif not self.frame_observers:  # settled and nobody watching: the rest in one call
+                    chunk = remaining
+                mujoco.mj_step(model, data, chunk)
+                remaining -= chunk
+                self._since_frame += chunk
+                if self._since_frame >= self.frame_substeps:
+                    self._since_frame = 0
+                    for observer in self.frame_observers:
+                        observer(self)
+
+    # -- named accessors ----------------------------------------------------------------------
+    def base_position(self) -> np.ndarray:
+        """(x, y, z) of the chassis in the world."""
+        return self.named.data.xpos[BASE_BODY].copy()
+
+    def base_quaternion(self) -> np.ndarray:
+        """(w, x, y, z) orientation of the chassis in the world."""
+        return self.named.data.xquat[BASE_BODY].copy()
+
+    def _free_qpos(self) -> np.ndarray:
+        start = self.structure.base_qposadr
+        return self.data.qpos[start:start + 7]
+
+    def base_pose(self) -> np.ndarray:
+        """(x, y, yaw) of the chassis in the world (from the free joint's qpos)."""
+        pos = self._free_qpos()
+        return np.array([pos[0], pos[1], yaw_of_quaternion(pos[3:7])])
+
+    def base_twist(self) -> np.ndarray:
+        """Measured (vx, vy, wz) of the chassis in its own frame."""
+        qpos = self._free_qpos()
+        start = self.structure.base_dofadr
+        qvel = self.data.qvel[start:start + 6]
+        yaw = yaw_of_quaternion(qpos[3:7])
+        c, s = np.cos(yaw), np.sin(yaw)
+        vx_w, vy_w = qvel[0], qvel[1]
+        rot = self.named.data.xmat[BASE_BODY].reshape(3, 3)
+        wz = float((rot @ qvel[3:6])[2])  # free-joint angular velocity is in the body frame
+        return np.array([c * vx_w + s * vy_w, -s * vx_w + c * vy_w, wz])
+
+    def tilt_deg(self) -> float:
+        """Angle between the chassis' up axis and the world's, degrees."""
+        w, x, y, z = self._free_qpos()[3:7]
+        up_z = 1.0 - 2.0 * (x * x + y * y)
+        return float(np.degrees(np.arccos(np.clip(up_z, -1.0, 1.0))))
+
+    def imu_quaternion(self) -> np.ndarray:
+        """The chassis IMU's orientation sensor `base_quat` (w, x, y, z)."""
+        return self.named.data.sensordata["base_quat"].copy()
+
+    def imu_gyro(self) -> np.ndarray:
+        """The chassis IMU's gyro `base_gyro`: angular velocity in the IMU frame, rad/s."""
+        return self.named.data.sensordata["base_gyro"].copy()
+
+    def imu_velocity(self) -> np.ndarray:
+        """The chassis IMU's velocimeter `base_velocity`: linear velocity in the IMU frame, m/s."""
+        return self.named.data.sensordata["base_velocity"].copy()
+
+    def wheel_commands(self) -> np.ndarray:
+        """Wheel speeds currently sent to the actuators, rad/s."""
+        return self.data.ctrl[self._wheel_actuators].copy()
+
+    def target_xy(self) -> np.ndarray:
+        """Target position in the world."""
+        return self.named.data.mocap_pos[TARGET_BODY, :2].copy()
+
+    def set_target_xy(self, xy: np.ndarray) -> None:
+        """Move the target marker."""
+        self.named.data.mocap_pos[TARGET_BODY, :2] = xy
+
+    def target_polar(self) -> tuple[float, float]:
+        """(distance, angle) of the target in the robot frame; angle counter-clockwise from forward."""
+        x, y, yaw = self.base_pose()
+        dx, dy = self.target_xy() - np.array([x, y])
+        return float(np.hypot(dx, dy)), wrap_angle(np.arctan2(dy, dx) - yaw)
+
+    def place_robot(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> None:
+        """Put the robot at rest at (x, y) facing `yaw`, on the floor."""
+        with self.reset_context():
+            self.data.qpos[:] = self.model.qpos0
+            start = self.structure.base_qposadr
+            self.data.qpos[start:start + 2] = (x, y)
+            self.data.qpos[start + 3:start + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+            self.data.qvel[:] = 0.0
+        self.stop_drive()

@@ -1,0 +1,89 @@
+"""The study's figures: trajectories (Figs. 3-4), learning curves, elapsed-time distributions."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from omniq.logs import read_episode
+from omniq.logs.plots import plot_trajectories
+
+TRAJECTORY_VARIANTS = ("conventional", "fuzzy", "fql", "oracle")
+
+
+def _save(fig: Figure, path: Path) -> Path:
+    FigureCanvasAgg(fig)
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    tmp.replace(path)
+    return path
+
+
+def trajectory_figures(study: dict, out: Path, seed: int = 0) -> list[Path]:
+    """Per test set, the paths of each method's first policy and the oracle, overlaid."""
+    chosen = {r["variant"]: r for r in study["runs"] if r["seed"] == seed and r["variant"] in TRAJECTORY_VARIANTS}
+    chosen["oracle"] = study["oracle"]
+    names = [n for n in TRAJECTORY_VARIANTS if n in chosen]
+    paths = []
+    for k, test in enumerate(s["name"] for s in study["oracle"]["sets"]):
+        logs = [read_episode(chosen[n]["sets"][k]["log"]) for n in names]
+        labels = [f"{n} ({chosen[n]['sets'][k]['elapsed_s']:.1f} s)" for n in names]
+        path = out / f"trajectories_{test}.png"
+        plot_trajectories(logs, path, labels=labels,
+                          title=f"{test}: paths of seed {seed} per method (arrows: heading every 0.5 s)")
+        paths.append(path)
+    return paths
+
+
+def learning_curves(study: dict, out: Path, window: int = 10) -> Path:
+    """Steps per training episode (moving average), median and quartiles over seeds, per variant."""
+    fig = Figure(figsize=(9, 5), layout="constrained")
+    ax = fig.add_subplot()
+    by_variant: dict[str, list[np.ndarray]] = {}
+    for run in study["runs"]:
+        by_variant.setdefault(run["variant"], []).append(np.array(run["learning_curve"]["steps"], float))
+    for i, (name, curves) in enumerate(by_variant.items()):
+        length = min(len(c) for c in curves)
+        if length < window:  # too short to smooth: nothing meaningful to draw
+            continue
+        kernel = np.ones(window) / window
+        smoothed = np.array([np.convolve(c[:length], kernel, mode="valid") for c in curves])
+        x = np.arange(smoothed.shape[1]) + window
+        ax.plot(x, np.median(smoothed, axis=0), color=f"C{i}", label=f"{name} ({len(curves)} seeds)")
+        ax.fill_between(x, *np.percentile(smoothed, [25, 75], axis=0), color=f"C{i}", alpha=0.15)
+    ax.set_xlabel("training episode")
+    ax.set_ylabel(f"control steps per episode ({window}-episode moving average)")
+    ax.set_title("Learning curves: median and interquartile range over seeds (up to the shortest run)")
+    ax.grid(True, lw=0.5, alpha=0.5)
+    ax.legend(fontsize=8)
+    return _save(fig, out / "learning_curves.png")
+
+
+def elapsed_distribution(study: dict, analysis: dict, out: Path) -> Path:
+    """Elapsed time of every (seed, test set) per variant: box plot with the points and the IQM."""
+    variants = analysis["variants"]
+    names = list(variants)
+    fig = Figure(figsize=(max(7, 1.2 * len(names)), 5), layout="constrained")
+    ax = fig.add_subplot()
+    data = [np.ravel(variants[n]["elapsed_s"]) for n in names]
+    ax.boxplot(data, showfliers=False)
+    rng = np.random.default_rng(0)
+    for i, values in enumerate(data, start=1):
+        ax.scatter(i + rng.uniform(-0.15, 0.15, len(values)), values, s=10, alpha=0.6, color="C0")
+        iqm = variants[names[i - 1]]["iqm"]
+        ax.errorbar(i + 0.3, iqm["point"], yerr=[[iqm["point"] - iqm["low"]], [iqm["high"] - iqm["point"]]],
+                    fmt="D", color="C3", ms=5, capsize=3, label="IQM, 95 % CI" if i == 1 else None)
+    ax.set_xticks(range(1, len(names) + 1), names, rotation=20)
+    ax.set_ylabel("elapsed time per test set (s)")
+    ax.set_title("Elapsed time per run (seed x test set); lower is better")
+    ax.grid(True, axis="y", lw=0.5, alpha=0.5)
+    ax.legend(fontsize=8)
+    return _save(fig, out / "elapsed_distribution.png")
+
+
+def all_figures(study: dict, analysis: dict, out: Path) -> list[Path]:
+    """Every figure of the report."""
+    return [*trajectory_figures(study, out), learning_curves(study, out), elapsed_distribution(study, analysis, out)]

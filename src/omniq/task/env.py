@@ -1,0 +1,208 @@
+"""The dm_control task: reach targets shown one after another, and the environment factory.
+
+Observation: the target's distance and angle in the robot frame (what the learners see), the
+robot's pose and body twist, and the target's position. Action: a body-velocity command in
+[-1, 1]^3, scaled by the robot's fixed top speeds, mapped through the IK layer to wheel speeds
+and held for one control period. Reward: the paper's eq. (3) for the target being chased.
+
+A target counts as reached when the dominant fuzzified state of the task's partition is S1
+(near and ahead: with the default sets, d < 4r and |theta| < 22.5 deg), checked at every
+physics frame (every `OmniPhysics.frame_substeps` steps), not only at control steps. The next
+target then appears at once; a target not reached within `target_time_limit` is a failure and the next one appears
+too. The episode ends (discount 0) when every target has had its turn; dm_control's time limit
+truncates it otherwise.
+"""
+
+from __future__ import annotations
+
+import collections
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from dm_control.rl import control
+from dm_control.suite import base
+from dm_env import specs
+
+from omniq.errors import ConfigError, OmniqError
+from omniq.learning.fuzzy import GOAL_STATE, FuzzyPartition
+from omniq.sim.physics import OmniPhysics
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """Everything about the task that is not the learner. Units: s, m, rad."""
+
+    control_period: float = 0.5  # s between actions (a unit action: 0.25 m or pi/8 rad)
+    max_speed: float = 0.5  # m/s for a unit linear command ("the speed of the robot was fixed")
+    max_yaw_rate: float = np.pi / 4  # rad/s for a unit angular command (Table IV's pi/4 per unit)
+    reward_distance_weight: float = 1.0  # alpha of eq. (3), per metre
+    reward_angle_weight: float = 0.5  # beta of eq. (3), per radian
+    max_reward_distance: float = 10.0  # D_max of eq. (3), in robot radii
+    target_time_limit: float = 20.0  # s a target stays before it counts as a failure
+    arena_half_size: float = 2.0  # targets must lie in [-h, h]^2 (the 4 m x 4 m arena)
+
+    def __post_init__(self) -> None:
+        for name in ("control_period", "max_speed", "max_yaw_rate", "target_time_limit", "arena_half_size"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"task option {name} must be positive")
+
+
+@dataclass
+class TargetOutcome:
+    """What happened to one target of an episode."""
+
+    position: tuple[float, float]
+    appeared_s: float
+    reached: bool = False
+    ended_s: float | None = None
+
+    @property
+    def duration_s(self) -> float | None:
+        return None if self.ended_s is None else self.ended_s - self.appeared_s
+
+
+def eq3_reward(distance: float, angle: float, config: TaskConfig, robot_radius: float) -> float:
+    """The paper's eq. (3): -alpha * min(d, Dmax) - beta * |theta|."""
+    d_max = config.max_reward_distance * robot_radius
+    return -config.reward_distance_weight * min(distance, d_max) - config.reward_angle_weight * abs(angle)
+
+
+class TargetReaching(base.Task):
+    """Reach each target of a list in turn, starting from rest at a given pose."""
+
+    def __init__(
+        self,
+        targets: Sequence[Sequence[float]],
+        config: TaskConfig | None = None,
+        partition: FuzzyPartition | None = None,
+        start_pose: Sequence[float] = (0.0, 0.0, 0.0),
+        random: np.random.RandomState | int | None = None,
+    ) -> None:
+        super().__init__(random=random)
+        self.config = config or TaskConfig()
+        self.partition = partition or FuzzyPartition()
+        self.start_pose = tuple(float(v) for v in start_pose)
+        self.set_targets(targets)
+        self.outcomes: list[TargetOutcome] = []
+        self.events: list[tuple[float, str]] = []
+        self._reward = 0.0
+
+    # -- configuration -----------------------------------------------------------------------
+    def set_targets(self, targets: Sequence[Sequence[float]], start_pose: Sequence[float] | None = None) -> None:
+        """The targets of the next episode (world x, y in metres), checked against the arena."""
+        array = np.asarray(targets, dtype=float)
+        if array.ndim != 2 or array.shape[1] != 2 or len(array) == 0:
+            raise OmniqError("targets must be a non-empty list of [x, y] pairs")
+        if not np.all(np.isfinite(array)):
+            raise OmniqError("targets must be finite numbers")
+        h = self.config.arena_half_size
+        outside = np.flatnonzero(np.any(np.abs(array) > h, axis=1))
+        if len(outside):
+            x, y = array[outside[0]]
+            raise OmniqError(f"target {outside[0] + 1} at ({x:g}, {y:g}) is outside the {2 * h:g} m arena")
+        self.targets = array
+        if start_pose is not None:
+            self.start_pose = tuple(float(v) for v in start_pose)
+
+    # -- dm_control Task interface ------------------------------------------------------------
+    def action_spec(self, physics: OmniPhysics) -> specs.BoundedArray:
+        return specs.BoundedArray((3,), np.float64, -1.0, 1.0, name="twist_vx_vy_wz")
+
+    def initialize_episode(self, physics: OmniPhysics) -> None:
+        physics.place_robot(*self.start_pose)
+        if self._watch_targets not in physics.frame_observers:
+            physics.frame_observers.append(self._watch_targets)
+        self.outcomes = []
+        self.events = [(physics.data.time, "episode start")]
+        self._show_target(physics, 0)
+        self._reward = self._current_reward(physics)
+        super().initialize_episode(physics)
+
+    def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
+        command = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        scale = np.array([self.config.max_speed, self.config.max_speed, self.config.max_yaw_rate])
+        physics.command_twist(command * scale)
+
+    def after_step(self, physics: OmniPhysics) -> None:
+        self._reward = self._current_reward(physics)
+
+    def _watch_targets(self, physics: OmniPhysics) -> None:
+        """Frame observer: a target is reached (or missed) at physics-frame resolution, not only at
+        control steps, and the next one appears at once."""
+        if self.finished:
+            return
+        now = physics.data.time
+        current = self.outcomes[-1]
+        distance, angle = physics.target_polar()
+        if self.partition.dominant_state(distance, angle) == GOAL_STATE:
+            current.reached, current.ended_s = True, now
+            self.events.append((now, f"target {len(self.outcomes)} reached after {current.duration_s:.2f} s"))
+            self._show_target(physics, len(self.outcomes))
+        elif now - current.appeared_s >= self.config.target_time_limit - 1e-9:
+            current.ended_s = now
+            self.events.append((now, f"target {len(self.outcomes)} missed (time limit)"))
+            self._show_target(physics, len(self.outcomes))
+
+    def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
+        distance, angle = physics.target_polar()
+        obs = collections.OrderedDict()
+        obs["target_distance"] = np.array([distance])
+        obs["target_angle"] = np.array([angle])
+        obs["base_pose"] = physics.base_pose()
+        obs["base_twist"] = physics.base_twist()
+        obs["target_position"] = physics.target_xy()
+        return obs
+
+    def get_reward(self, physics: OmniPhysics) -> float:
+        return self._reward
+
+    def get_termination(self, physics: OmniPhysics) -> float | None:
+        return 0.0 if self.finished else None
+
+    # -- helpers -------------------------------------------------------------------------------
+    @property
+    def finished(self) -> bool:
+        """Every target has been reached or missed."""
+        return len(self.outcomes) == len(self.targets) and self.outcomes[-1].ended_s is not None
+
+    def goal_reached(self) -> bool:
+        """Whether the most recent target ended reached."""
+        return bool(self.outcomes) and self.outcomes[-1].reached
+
+    def _current_reward(self, physics: OmniPhysics) -> float:
+        distance, angle = physics.target_polar()
+        return eq3_reward(distance, angle, self.config, self.partition.robot_radius)
+
+    def _show_target(self, physics: OmniPhysics, index: int) -> None:
+        if index >= len(self.targets):
+            return  # the last target stays where it was
+        x, y = self.targets[index]
+        physics.set_target_xy(np.array([x, y]))
+        self.outcomes.append(TargetOutcome((float(x), float(y)), physics.data.time))
+        self.events.append((physics.data.time, f"target {index + 1} at ({x:.3f}, {y:.3f})"))
+
+
+def make_env(
+    *,
+    targets: Sequence[Sequence[float]] = ((1.0, 0.0),),
+    task: TaskConfig | None = None,
+    partition: FuzzyPartition | None = None,
+    start_pose: Sequence[float] = (0.0, 0.0, 0.0),
+    model: str | None = None,
+    time_limit: float | None = None,
+) -> control.Environment:
+    """A dm_control environment of the omniwheel robot reaching `targets` (world x, y in metres).
+
+    `task` holds the task's settings, `partition` the fuzzy sets whose dominant S1 is the goal,
+    `model` the MJCF (default: the shipped robot), `time_limit` the whole episode's limit
+    (default: every target's time limit plus one control period).
+    """
+    task = task or TaskConfig()
+    physics = OmniPhysics.load(model)
+    reaching = TargetReaching(targets, task, partition or FuzzyPartition(), start_pose)
+    limit = time_limit or task.target_time_limit * len(reaching.targets) + task.control_period
+    steps = round(task.control_period / physics.model.opt.timestep)
+    if abs(steps * physics.model.opt.timestep - task.control_period) > 1e-9:
+        raise OmniqError("the control period must be a whole number of physics steps")
+    return control.Environment(physics, reaching, time_limit=limit, control_timestep=task.control_period)

@@ -1,0 +1,238 @@
+"""Training: the paper's curriculum, then an optional continuation on random targets.
+
+The curriculum (Section IV): the robot starts at rest at the origin facing +x; the target is put
+at the centre of one of the learner's state cells relative to the robot, and the episode is
+repeated until the robot reaches it; then the target moves to the next state. One sweep visits
+every state whose cell centre lies outside the goal (for the paper's 16 states: S2..S16) in order.
+Training stops after a sweep in which every target was reached on the first try, or at the
+episode cap. A continuation on random targets follows (100
+episodes by default): the curriculum alone passes policies whose action values barely differ.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import zipfile
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from omniq.errors import ConfigError, OmniqError
+from omniq.files import atomic_path, write_text
+from omniq.learning.agents import GOAL_STATE, Agent, Blend, Method, QLearningConfig, make_agent, parse_enum
+from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
+from omniq.provenance import provenance
+from omniq.task.env import TaskConfig, make_env
+from omniq.task.episodes import EpisodeResult, StepLog, run_episode
+
+Q_FILE = "q_table.npz"
+META_FILE = "policy.json"
+
+
+@dataclass(frozen=True)
+class TrainingConfig:
+    """Every hyperparameter of one training run, in one place."""
+
+    method: Method = Method.FUZZY
+    seed: int = 0
+    blend: Blend = Blend.FIXED_SPEED
+    q: QLearningConfig = field(default_factory=QLearningConfig)
+    task: TaskConfig = field(default_factory=TaskConfig)
+    n_distance: int = 2  # the learner's state grid (the task's goal always uses the paper's 16)
+    n_angle: int = 8
+    max_episodes: int = 600  # cap on curriculum episodes
+    continuation_episodes: int = 100  # random-target episodes after the curriculum
+    model: str | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "method", parse_enum(Method, self.method, "method"))
+        object.__setattr__(self, "blend", parse_enum(Blend, self.blend, "blend"))
+        if self.max_episodes < 1 or self.continuation_episodes < 0:
+            raise ConfigError("max_episodes must be at least 1 and continuation_episodes at least 0")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if self.n_distance < 1 or self.n_angle < 1:
+            raise ConfigError("the state grid needs at least one distance and one angle set")
+
+    def partition(self) -> FuzzyPartition:
+        """The learner's state partition."""
+        if (self.n_distance, self.n_angle) == (2, 8):
+            return FuzzyPartition()
+        return crisp_grid(self.n_distance, self.n_angle)
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (all nested dataclasses expanded, enums as their values)."""
+        return {**asdict(self), "method": self.method.value, "blend": self.blend.value}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TrainingConfig:
+        """Inverse of `to_dict`."""
+        data = dict(data)
+        data["q"] = QLearningConfig(**data["q"])
+        data["task"] = TaskConfig(**data["task"])
+        return cls(**data)
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """One training episode, for learning curves."""
+
+    episode: int
+    phase: str  # "curriculum" or "continuation"
+    state: int  # target's state (curriculum) or -1
+    epsilon: float
+    steps: int
+    elapsed_s: float
+    episode_return: float
+    reached: bool
+
+
+@dataclass
+class TrainingResult:
+    """A trained policy and how it came to be."""
+
+    config: TrainingConfig
+    q: np.ndarray
+    history: list[EpisodeRecord]
+    sweeps: int
+    converged: bool  # a sweep reached every target on the first try
+    wall_time_s: float
+
+    @property
+    def episodes(self) -> int:
+        return len(self.history)
+
+
+LogFactory = Callable[[str, int], StepLog | None]  # (phase, episode) -> logger or None
+
+
+def curriculum_targets(partition: FuzzyPartition) -> list[tuple[int, tuple[float, float]]]:
+    """(state, target x y) of one sweep: the learner's cell centres, in state order, except those
+    the task already counts as reached (S1 of the paper's partition dominant)."""
+    goal = FuzzyPartition()
+    sweep = []
+    for state in range(partition.n_states):
+        distance, angle = partition.cell_centre(state)
+        if goal.dominant_state(distance, angle) != GOAL_STATE:
+            sweep.append((state, (distance * np.cos(angle), distance * np.sin(angle))))
+    return sweep
+
+
+def _random_target(rng: np.random.Generator, partition: FuzzyPartition, config: TaskConfig) -> tuple[float, float]:
+    """A target anywhere around the robot (at the origin, facing +x) between the goal region and D_max,
+    where eq. (3)'s distance term still tells nearer from farther."""
+    d_max = config.max_reward_distance * partition.robot_radius
+    near = partition.robot_radius * float(np.mean(partition.distance_breakpoints[:2]))  # D1 = D2 = 0.5
+    distance = rng.uniform(near, d_max)
+    angle = rng.uniform(-np.pi, np.pi)
+    return float(distance * np.cos(angle)), float(distance * np.sin(angle))
+
+
+def train(
+    config: TrainingConfig,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    log_factory: LogFactory | None = None,
+) -> TrainingResult:
+    """Train one policy; the same config (seed included) gives the identical Q table."""
+    rng = np.random.default_rng(config.seed)
+    partition = config.partition()
+    agent: Agent = make_agent(config.method, partition, config.q, config.blend)
+    sweep = curriculum_targets(partition)
+    env = make_env(task=config.task, model=config.model)
+    history: list[EpisodeRecord] = []
+    start = time.perf_counter()
+    total = config.max_episodes + config.continuation_episodes
+
+    def episode(phase: str, state: int, target: tuple[float, float]) -> EpisodeResult:
+        index = len(history)
+        epsilon = config.q.epsilon(index)
+        env.task.set_targets([target])
+        log = log_factory(phase, index) if log_factory else None
+        result = run_episode(env, agent, learn=True, epsilon=epsilon, rng=rng, log=log)
+        history.append(EpisodeRecord(index, phase, state, epsilon, result.steps, result.elapsed_s,
+                                     result.episode_return, result.reached == 1))
+        if progress:
+            progress(len(history), total)
+        return result
+
+    sweeps, converged = 0, False
+    while len(history) < config.max_episodes and not converged:
+        first_try, complete = True, True
+        for state, target in sweep:
+            tries, reached = 0, False
+            while not reached and len(history) < config.max_episodes:
+                tries += 1
+                reached = bool(episode("curriculum", state, target).reached)
+            first_try &= tries == 1
+            if not reached:  # the cap stopped this sweep
+                complete = False
+                break
+        if complete:
+            sweeps += 1
+            converged = first_try
+    for _ in range(config.continuation_episodes):
+        episode("continuation", -1, _random_target(rng, FuzzyPartition(), config.task))
+    return TrainingResult(config, agent.q.copy(), history, sweeps, converged, time.perf_counter() - start)
+
+
+def training_metadata(config: TrainingConfig) -> dict[str, object]:
+    """What a log or a policy file says about how it was trained."""
+    return {"method": config.method.value, "seed": config.seed, "blend": config.blend.value,
+            "config": config.to_dict(), **provenance()}
+
+
+def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
+    """Write the Q table (.npz, no pickle) and its metadata (JSON) into `out_dir`."""
+    out = Path(out_dir)
+    with atomic_path(out / Q_FILE) as tmp_q:
+        np.savez(tmp_q, q=result.q)
+    meta = {
+        **training_metadata(result.config),
+        "episodes": result.episodes,
+        "curriculum_sweeps": result.sweeps,
+        "converged": result.converged,
+        "wall_time_s": result.wall_time_s,
+        "history": [asdict(h) for h in result.history],
+    }
+    write_text(out / META_FILE, json.dumps(meta, indent=1))
+    return out
+
+
+@dataclass(frozen=True)
+class Policy:
+    """A trained policy loaded from disk."""
+
+    config: TrainingConfig
+    q: np.ndarray
+    metadata: dict
+
+    def agent(self, blend: Blend | str | None = None) -> Agent:
+        """The learner holding this Q table (optionally with another blend)."""
+        config = self.config if blend is None else replace(self.config, blend=blend)
+        agent = make_agent(config.method, config.partition(), config.q, config.blend)
+        agent.q[:] = self.q
+        return agent
+
+
+def load_policy(policy_dir: str | Path) -> Policy:
+    """Read a policy written by `save_policy`; OmniqError if it is missing or malformed."""
+    folder = Path(policy_dir)
+    q_path, meta_path = folder / Q_FILE, folder / META_FILE
+    for path in (q_path, meta_path):
+        if not path.is_file():
+            raise OmniqError(f"policy file not found: {path}")
+    try:
+        meta = json.loads(meta_path.read_text())
+        config = TrainingConfig.from_dict(meta["config"])
+        with np.load(q_path, allow_pickle=False) as archive:
+            q = np.array(archive["q"], dtype=float)
+    except (ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise OmniqError(f"cannot read policy in {folder}: {exc}") from exc
+    expected = (config.partition().n_states, 6)
+    if q.shape != expected:
+        raise OmniqError(f"{q_path}: Q table has shape {q.shape}, expected {expected}")
+    return Policy(config, q, meta)
