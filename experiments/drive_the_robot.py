@@ -26,6 +26,8 @@ for name, (twist, seconds) in DRIVES.items():
     result = drive(physics, np.array(twist), seconds)
     cmd, moved = result.commanded_displacement, result.displacement
     error = np.linalg.norm(moved[:2] - cmd[:2]) + 0.15 * abs(moved[2] - cmd[2])  # 0.15 m: the chassis radius
-    print(f"{name:14} {cmd[0]:+8.3f} {cmd[1]:+8.3f} {np.degrees(cmd[2]):+8.2f}°"
-          f" {moved[0]:+8.3f} {moved[1]:+8.3f} {np.degrees(moved[2]):+8.2f}° {error * 100:6.2f}cm"
-          f" {result.max_tilt_deg:5.2f}°")
+    print(
+        f"{name:14} {cmd[0]:+8.3f} {cmd[1]:+8.3f} {np.degrees(cmd[2]):+8.2f}°"
+        f" {moved[0]:+8.3f} {moved[1]:+8.3f} {np.degrees(moved[2]):+8.2f}° {error * 100:6.2f}cm"
+        f" {result.max_tilt_deg:5.2f}°"
+    )

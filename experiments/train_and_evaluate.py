@@ -16,7 +16,9 @@ from omniq.task.training import Policy, TrainingConfig, train
 
 SEED = 0
 METHODS = ("conventional", "fuzzy", "fql")
-Q = QLearningConfig(learning_rate=0.1, discount=0.9, epsilon_start=1.0, epsilon_decay=0.99, epsilon_floor=0.05)
+Q = QLearningConfig(
+    learning_rate=0.1, discount=0.9, epsilon_start=1.0, epsilon_decay=0.99, epsilon_floor=0.05
+)
 TASK = TaskConfig(control_period=0.5, max_speed=0.5, max_yaw_rate=np.pi / 4, target_time_limit=20.0)
 BASE = TrainingConfig(seed=SEED, q=Q, task=TASK, max_episodes=600, continuation_episodes=100)
 
@@ -24,8 +26,10 @@ BASE = TrainingConfig(seed=SEED, q=Q, task=TASK, max_episodes=600, continuation_
 policies = []
 for method in METHODS:
     result = train(replace(BASE, method=method))
-    print(f"{method:12} {result.episodes} episodes ({result.sweeps} sweeps, converged {result.converged}), "
-          f"{result.wall_time_s:.1f} s")
+    print(
+        f"{method:12} {result.episodes} episodes ({result.sweeps} sweeps, converged {result.converged}), "
+        f"{result.wall_time_s:.1f} s"
+    )
     policies.append(Policy(result.config, result.q, {}))
 
 # 2. The learned policies side by side, like the paper's Tables V and VI.

@@ -9,8 +9,9 @@ from dataclasses import replace
 
 from omniq.study.jobs import MAIN, StudyConfig, run_study
 
-CONFIG = replace(StudyConfig(seeds=2, test_sets=("Test1",), max_episodes=60, continuation_episodes=10),
-                 variants=MAIN)
+CONFIG = replace(
+    StudyConfig(seeds=2, test_sets=("Test1",), max_episodes=60, continuation_episodes=10), variants=MAIN
+)
 
 
 def main() -> None:

@@ -10,7 +10,9 @@ from omniq.cli import main
 
 
 def run_cli(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "omniq.cli", *args], capture_output=True, text=True, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "omniq.cli", *args], capture_output=True, text=True, timeout=120
+    )
 
 
 def test_help_lists_the_commands() -> None:
@@ -30,21 +32,24 @@ def test_drive_json_has_the_documented_keys(tmp_path) -> None:
     assert list(tmp_path.glob("drive-*/drive.mcap"))  # the drive was logged
 
 
-@pytest.mark.parametrize("args, message", [
-    (["drive", "--vx", "fast"], "not a number"),
-    (["drive", "--model", "/no/such/robot.xml"], "model file not found"),
-    (["train", "--method", "sarsa", "--out", "x"], "invalid choice"),
-    (["evaluate", "/no/such/policy"], "policy file not found"),
-    (["evaluate", "oracle", "--test-set", "9"], "--test-set"),
-    (["replay", "/no/such/log.mcap", "--plot", "x.png"], "no such log file"),
-    (["logs", "info", "/no/such/log.mcap"], "no such log file"),
-    (["train", "--method", "fuzzy", "--seed", "-1", "--out", "x"], "seed must be a non-negative"),
-    (["reproduce", "--seeds", "0"], "--seeds must be at least 1"),
-    (["drive", "--seconds", "long"], "not a number"),
-    (["snapshot", "--out", "x.png", "--width", "0"], "between 1 and 8192"),
-    (["evaluate", "oracle", "--targets", "t.json", "--test-set", "1"], "not both"),
-    (["reproduce", "--blend-seeds", "0"], "--blend-seeds must be at least 1"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["drive", "--vx", "fast"], "not a number"),
+        (["drive", "--model", "/no/such/robot.xml"], "model file not found"),
+        (["train", "--method", "sarsa", "--out", "x"], "invalid choice"),
+        (["evaluate", "/no/such/policy"], "policy file not found"),
+        (["evaluate", "oracle", "--test-set", "9"], "--test-set"),
+        (["replay", "/no/such/log.mcap", "--plot", "x.png"], "no such log file"),
+        (["logs", "info", "/no/such/log.mcap"], "no such log file"),
+        (["train", "--method", "fuzzy", "--seed", "-1", "--out", "x"], "seed must be a non-negative"),
+        (["reproduce", "--seeds", "0"], "--seeds must be at least 1"),
+        (["drive", "--seconds", "long"], "not a number"),
+        (["snapshot", "--out", "x.png", "--width", "0"], "between 1 and 8192"),
+        (["evaluate", "oracle", "--targets", "t.json", "--test-set", "1"], "not both"),
+        (["reproduce", "--blend-seeds", "0"], "--blend-seeds must be at least 1"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(args, message, capsys, tmp_path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
     with pytest.raises(SystemExit) as exit_info:
@@ -57,8 +62,10 @@ def test_bad_input_is_one_line_and_exit_2(args, message, capsys, tmp_path, monke
 
 def test_model_without_wheel_actuators_is_refused(tmp_path, capsys) -> None:
     bad = tmp_path / "robot.xml"
-    bad.write_text('<mujoco><worldbody><body name="base"><freejoint/><geom size=".1"/></body>'
-                   '<body name="target" mocap="true"/></worldbody></mujoco>')
+    bad.write_text(
+        '<mujoco><worldbody><body name="base"><freejoint/><geom size=".1"/></body>'
+        '<body name="target" mocap="true"/></worldbody></mujoco>'
+    )
     assert main(["drive", "--model", str(bad), "--no-log"]) == 2
     assert "wheel actuator" in capsys.readouterr().err
 
@@ -92,8 +99,27 @@ def test_evaluate_oracle_json(tmp_path, capsys) -> None:
 
 def test_train_policy_table_and_evaluate_a_policy(tmp_path, capsys) -> None:
     for seed in (0, 1):
-        assert main(["train", "--method", "fuzzy", "--seed", str(seed), "--out", str(tmp_path / f"p{seed}"),
-                     "--episodes", "3", "--continuation", "1", "--quiet", "--logdir", str(tmp_path / "logs")]) == 0
+        assert (
+            main(
+                [
+                    "train",
+                    "--method",
+                    "fuzzy",
+                    "--seed",
+                    str(seed),
+                    "--out",
+                    str(tmp_path / f"p{seed}"),
+                    "--episodes",
+                    "3",
+                    "--continuation",
+                    "1",
+                    "--quiet",
+                    "--logdir",
+                    str(tmp_path / "logs"),
+                ]
+            )
+            == 0
+        )
     meta = json.loads((tmp_path / "p0" / "policy.json").read_text())
     assert meta["method"] == "fuzzy" and meta["episodes"] == 4 and "versions" in meta
     assert meta["config"]["q"]["discount"] == 0.9

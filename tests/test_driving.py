@@ -43,11 +43,14 @@ def test_twist_above_the_wheel_limit_keeps_its_direction(physics: OmniPhysics) -
     asked = np.array([1.5, 1.5, 0.0])  # m/s: needs about 50 rad/s at a wheel, the limit is 25
     result = drive(physics, asked, 4.0)
     assert np.max(np.abs(physics.ik.wheel_speeds(result.commanded))) == pytest.approx(25.0)
-    np.testing.assert_allclose(result.commanded / np.linalg.norm(result.commanded),
-                               asked / np.linalg.norm(asked), atol=1e-12)
+    np.testing.assert_allclose(
+        result.commanded / np.linalg.norm(result.commanded), asked / np.linalg.norm(asked), atol=1e-12
+    )
     # the robot really moves along the asked direction, at the scaled speed (not the asked one)
     measured = np.degrees(np.arctan2(result.measured[1], result.measured[0]))
     assert measured == pytest.approx(45.0, abs=2.0)
     # at the wheel limit the servos fall a few per cent short (no headroom left to fight roller drag)
-    assert np.linalg.norm(result.measured[:2]) == pytest.approx(np.linalg.norm(result.commanded[:2]), rel=0.05)
+    assert np.linalg.norm(result.measured[:2]) == pytest.approx(
+        np.linalg.norm(result.commanded[:2]), rel=0.05
+    )
     assert result.max_tilt_deg < 1.0

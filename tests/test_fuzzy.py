@@ -13,9 +13,7 @@ PARTITION = FuzzyPartition()
 
 def test_worked_example_of_the_paper() -> None:
     # Section III: memberships 0.5, 0.3, 0.1 -> rates 1 : 0.6 : 0.2 -> w = 1/1.8, 0.6/1.8, 0.2/1.8.
-    np.testing.assert_allclose(
-        state_weights(np.array([0.5, 0.3, 0.1])), [1 / 1.8, 0.6 / 1.8, 0.2 / 1.8]
-    )
+    np.testing.assert_allclose(state_weights(np.array([0.5, 0.3, 0.1])), [1 / 1.8, 0.6 / 1.8, 0.2 / 1.8])
 
 
 def test_state_weights_reject_an_empty_membership() -> None:

@@ -77,8 +77,9 @@ def test_ramp_limits_acceleration_and_keeps_the_change_direction() -> None:
 
 def test_model_without_wheels_is_refused(tmp_path) -> None:
     bad = tmp_path / "bad.xml"
-    bad.write_text('<mujoco><worldbody><body name="base"><freejoint/><geom size=".1"/>'
-                   "</body></worldbody></mujoco>")
+    bad.write_text(
+        '<mujoco><worldbody><body name="base"><freejoint/><geom size=".1"/></body></worldbody></mujoco>'
+    )
     import mujoco
 
     with pytest.raises(OmniqError, match="wheel actuator"):

@@ -28,8 +28,10 @@ def test_no_module_over_400_lines(module: Path) -> None:
 
 
 def test_learning_runs_without_a_simulator() -> None:
-    code = ("import sys; import omniq.learning.agents, omniq.learning.oracle; "
-            "bad = [m for m in ('mujoco', 'dm_control', 'mink') if m in sys.modules]; print(bad); "
-            "sys.exit(1 if bad else 0)")
+    code = (
+        "import sys; import omniq.learning.agents, omniq.learning.oracle; "
+        "bad = [m for m in ('mujoco', 'dm_control', 'mink') if m in sys.modules]; print(bad); "
+        "sys.exit(1 if bad else 0)"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stdout + out.stderr

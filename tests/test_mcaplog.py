@@ -81,7 +81,9 @@ class SimRun:
     metadata: dict[str, object]
 
 
-def simulate_log(path: Path, seconds: float = 2.0, *, flush_every_s: float = 0.5, chunk_size: int = 64 * 1024) -> SimRun:
+def simulate_log(
+    path: Path, seconds: float = 2.0, *, flush_every_s: float = 0.5, chunk_size: int = 64 * 1024
+) -> SimRun:
     """Simulate the test robot for ``seconds`` and log it: frames, steps, events, metadata."""
     model = mujoco.MjModel.from_xml_string(TEST_XML)
     data = mujoco.MjData(model)
@@ -90,7 +92,9 @@ def simulate_log(path: Path, seconds: float = 2.0, *, flush_every_s: float = 0.5
     metadata: dict[str, object] = {"method": "fuzzy", "seed": 7, "commit": "0042", "gains": {"alpha": 1.0}}
     run = SimRun(path, model, [], [], [], [], [], metadata)
     rng = np.random.default_rng(0)
-    with EpisodeLogWriter(path, model, TEST_XML, metadata, flush_every_s=flush_every_s, chunk_size=chunk_size) as log:
+    with EpisodeLogWriter(
+        path, model, TEST_XML, metadata, flush_every_s=flush_every_s, chunk_size=chunk_size
+    ) as log:
         log.event(0.0, "episode start")
         run.events.append((0.0, "episode start"))
         for k in range(round(seconds / (FRAME_STEPS * model.opt.timestep))):
@@ -106,12 +110,22 @@ def simulate_log(path: Path, seconds: float = 2.0, *, flush_every_s: float = 0.5
             if k % STEP_FRAMES == STEP_FRAMES - 1:
                 w = rng.random(16)
                 record = StepRecord(
-                    time=data.time, episode=3, step=len(run.steps), qpos=data.qpos.copy(), qvel=data.qvel.copy(),
-                    wheel_command=rng.normal(size=3), twist_command=rng.normal(size=3),
-                    distance=float(rng.random()), angle=float(rng.normal()),
-                    base_pose=np.array([data.qpos[0], data.qpos[1], 0.1 * k]), target=data.mocap_pos[0, :2].copy(),
-                    memberships=w, weights=w / w.sum(), dominant_state=int(np.argmax(w)),
-                    dominant_action=k % 6, reward=-float(rng.random()),
+                    time=data.time,
+                    episode=3,
+                    step=len(run.steps),
+                    qpos=data.qpos.copy(),
+                    qvel=data.qvel.copy(),
+                    wheel_command=rng.normal(size=3),
+                    twist_command=rng.normal(size=3),
+                    distance=float(rng.random()),
+                    angle=float(rng.normal()),
+                    base_pose=np.array([data.qpos[0], data.qpos[1], 0.1 * k]),
+                    target=data.mocap_pos[0, :2].copy(),
+                    memberships=w,
+                    weights=w / w.sum(),
+                    dominant_state=int(np.argmax(w)),
+                    dominant_action=k % 6,
+                    reward=-float(rng.random()),
                 )
                 log.step(record)
                 run.steps.append(record)
@@ -159,7 +173,11 @@ def test_schemas_are_self_contained(run: SimRun) -> None:
             decoded.setdefault(channel.topic, []).append(msg)
     assert {ch.topic for ch in summary.channels.values()} == {"/physics", "/tf", "/state", "/events"}
     assert [s.name for s in summary.schemas.values()] == [
-        "omniq.PhysicsFrame", "omniq.StepState", "foxglove.FrameTransforms", "foxglove.Log"]
+        "omniq.PhysicsFrame",
+        "omniq.StepState",
+        "foxglove.FrameTransforms",
+        "foxglove.Log",
+    ]
 
     state = decoded["/state"]
     assert [m.step for m in state] == [s.step for s in run.steps]
@@ -180,7 +198,9 @@ def test_schemas_are_self_contained(run: SimRun) -> None:
         data.mocap_pos[:] = run.mocap[k]
         mujoco.mj_kinematics(model, data)
         tf = {t.child_frame_id: t for t in decoded["/tf"][k].transforms}
-        assert tf["base"].timestamp.seconds + tf["base"].timestamp.nanos * 1e-9 == pytest.approx(run.times[k], abs=1e-9)
+        assert tf["base"].timestamp.seconds + tf["base"].timestamp.nanos * 1e-9 == pytest.approx(
+            run.times[k], abs=1e-9
+        )
         base_pos, base_quat = _pose(tf["base"])
         assert tf["base"].parent_frame_id == "world" and tf["wheel_1"].parent_frame_id == "base"
         for name in ("base", "wheel_1", "wheel_2", "target"):
@@ -227,7 +247,9 @@ def _chunks(path: Path) -> list:
 
 def _messages(path: Path) -> list[tuple[str, int, bytes]]:
     with open(path, "rb") as f:
-        return [(ch.topic, m.log_time, m.data) for _, ch, m in make_reader(f).iter_messages(log_time_order=False)]
+        return [
+            (ch.topic, m.log_time, m.data) for _, ch, m in make_reader(f).iter_messages(log_time_order=False)
+        ]
 
 
 def test_truncated_mid_chunk_reads_and_recovers(run: SimRun, tmp_path: Path) -> None:
@@ -404,7 +426,9 @@ def test_real_robot_model_tf(tmp_path: Path) -> None:
         log.frame(data)
     mujoco.mj_kinematics(model, data)
     with open(path, "rb") as f:
-        (_, _, _, msg), = make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(topics=["/tf"])
+        ((_, _, _, msg),) = make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
+            topics=["/tf"]
+        )
     tf = {t.child_frame_id: t for t in msg.transforms}
     base_pos, base_quat = _pose(tf["base"])
     for name in ("wheel_1", "wheel_2", "wheel_3"):
@@ -416,6 +440,8 @@ def test_real_robot_model_tf(tmp_path: Path) -> None:
 
 
 def test_metadata_encoding() -> None:
-    data = log_schema.metadata_strings({"a": "text", "n": np.int64(3), "x": np.arange(2.0), "p": Path("/tmp")})
+    data = log_schema.metadata_strings(
+        {"a": "text", "n": np.int64(3), "x": np.arange(2.0), "p": Path("/tmp")}
+    )
     assert data["a"] == "text" and data["n"] == "3" and data["x"] == "[0.0, 1.0]"
     assert log_schema.metadata_values(data) == {"a": "text", "n": 3, "x": [0.0, 1.0], "p": "/tmp"}

@@ -58,7 +58,9 @@ def test_sample_and_hold(log: EpisodeLog) -> None:
 def test_render_video_writes_mp4(log: EpisodeLog, tmp_path: Path) -> None:
     out = tmp_path / "episode.mp4"
     fps, speed = 20, 2.0
-    written = replay.render_video(log, out, camera="track", fps=fps, width=W, height=H, speed=speed, progress=False)
+    written = replay.render_video(
+        log, out, camera="track", fps=fps, width=W, height=H, speed=speed, progress=False
+    )
     expected = log.duration * fps / speed
     assert abs(written - expected) <= 1
     reader = imageio.get_reader(out)
@@ -93,7 +95,9 @@ def test_larger_than_model_framebuffer(log: EpisodeLog) -> None:
 
 
 def test_empty_log_cannot_be_replayed(log: EpisodeLog, tmp_path: Path) -> None:
-    empty = EpisodeLog(log.model_xml, {}, np.zeros(0), np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((0, 3)), [], [], True)
+    empty = EpisodeLog(
+        log.model_xml, {}, np.zeros(0), np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((0, 3)), [], [], True
+    )
     with pytest.raises(OmniqError, match="no physics frames"):
         replay.render_video(empty, tmp_path / "x.mp4", progress=False)
 
@@ -101,7 +105,9 @@ def test_empty_log_cannot_be_replayed(log: EpisodeLog, tmp_path: Path) -> None:
 def test_plot_trajectories(run: SimRun, log: EpisodeLog, tmp_path: Path) -> None:
     other = simulate_log(tmp_path / "other.mcap", seconds=1.0)
     out = tmp_path / "paths.png"
-    plots.plot_trajectories([log, read_episode(other.path)], out, labels=["fuzzy", "conventional"], title="test")
+    plots.plot_trajectories(
+        [log, read_episode(other.path)], out, labels=["fuzzy", "conventional"], title="test"
+    )
     image = matplotlib.image.imread(out)
     assert image.shape[0] > 400 and image.shape[1] > 400
     assert image[..., :3].std() > 0.05  # not a blank canvas

@@ -23,14 +23,19 @@ def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
     results = json.loads((out / "results.json").read_text())
     for figure in results["figures"]:
         assert (out / figure).is_file() and (out / figure).stat().st_size > 10_000
-    assert {"trajectories_Test1.png", "learning_curves.png", "elapsed_distribution.png"} <= set(results["figures"])
+    assert {"trajectories_Test1.png", "learning_curves.png", "elapsed_distribution.png"} <= set(
+        results["figures"]
+    )
     runs = results["study"]["runs"]
     assert len(runs) == len(config.jobs())
     for run in runs:
         (test_set,) = run["sets"]
         assert test_set["name"] == "Test1"
         assert (out / "policies" / f"{run['variant']}-seed0" / "q_table.npz").is_file()
-        assert test_set["log"].startswith(str(out)) and (out / "logs" / f"{run['variant']}-seed0" / "Test1.mcap").is_file()
+        assert (
+            test_set["log"].startswith(str(out))
+            and (out / "logs" / f"{run['variant']}-seed0" / "Test1.mcap").is_file()
+        )
 
 
 def test_report_and_results_agree(tiny_study) -> None:
@@ -46,7 +51,9 @@ def test_report_and_results_agree(tiny_study) -> None:
         assert f"| {name} |" in report and f"{summary['mean']:.1f}" in report
     ratio = analysis["versus_conventional"]["fuzzy"]["ratio_of_means"]
     assert f"{ratio:.3f}" in report
-    assert "Table V" in report and "Table VIII" in report and "0.840" in report  # the paper's ratio beside ours
+    assert (
+        "Table V" in report and "Table VIII" in report and "0.840" in report
+    )  # the paper's ratio beside ours
     for blend in BLENDS:  # each blend's ratio to conventional, in the reading
         ratio = analysis["versus_conventional"][blend.name]["ratio_iqm"]["point"]
         assert f"- {blend.name} (" in report and f"{ratio:.3f}" in report

@@ -26,8 +26,11 @@ def test_make_env_conforms_to_dm_env() -> None:
     step = env.step(np.array([1.0, 0.0, 0.0]))
     assert step.step_type == dm_env.StepType.MID
     assert env.physics.data.time == pytest.approx(TaskConfig().control_period)  # one period of substeps
-    assert step.reward == pytest.approx(eq3_reward(step.observation["target_distance"][0],
-                                                   step.observation["target_angle"][0], TaskConfig(), 0.15))
+    assert step.reward == pytest.approx(
+        eq3_reward(
+            step.observation["target_distance"][0], step.observation["target_angle"][0], TaskConfig(), 0.15
+        )
+    )
 
 
 def test_reward_is_eq3() -> None:
@@ -51,7 +54,9 @@ def test_goal_terminates_and_time_limit_reports_a_miss() -> None:
             return decision
 
     missed = run_episode(still, Idle())
-    assert missed.reached == 0 and missed.outcomes[0].duration_s == pytest.approx(2.0, abs=0.04)  # frame resolution
+    assert missed.reached == 0 and missed.outcomes[0].duration_s == pytest.approx(
+        2.0, abs=0.04
+    )  # frame resolution
 
 
 def test_targets_appear_one_after_another() -> None:
@@ -64,11 +69,14 @@ def test_targets_appear_one_after_another() -> None:
     np.testing.assert_allclose(env.physics.target_xy(), (0.0, 1.0))
 
 
-@pytest.mark.parametrize("targets, message", [
-    ([(3.0, 0.0)], "outside"),
-    ([], "non-empty"),
-    ([(np.nan, 0.0)], "finite"),
-])
+@pytest.mark.parametrize(
+    "targets, message",
+    [
+        ([(3.0, 0.0)], "outside"),
+        ([], "non-empty"),
+        ([(np.nan, 0.0)], "finite"),
+    ],
+)
 def test_bad_targets_are_refused(targets, message) -> None:
     with pytest.raises(OmniqError, match=message):
         make_env(targets=targets)

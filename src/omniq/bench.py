@@ -50,7 +50,9 @@ def _moving_robot(model_path: str | None) -> OmniPhysics:
     return physics
 
 
-def bench_control_loop(model_path: str | None = None, periods: int = 40, repeats: int = 5) -> list[Measurement]:
+def bench_control_loop(
+    model_path: str | None = None, periods: int = 40, repeats: int = 5
+) -> list[Measurement]:
     """Bare mj_step vs the full control step, each over `periods` control periods."""
     physics = _moving_robot(model_path)
     model, data = physics.model.ptr, physics.data.ptr
@@ -83,7 +85,9 @@ def bench_control_loop(model_path: str | None = None, periods: int = 40, repeats
     ]
 
 
-def bench_environment(model_path: str | None = None, periods: int = 30, repeats: int = 5) -> list[Measurement]:
+def bench_environment(
+    model_path: str | None = None, periods: int = 30, repeats: int = 5
+) -> list[Measurement]:
     """A whole dm_control environment step (ramp + IK + physics + a goal check every physics frame +
     observation + reward) against the same number of bare one-call-per-step mj_steps."""
     from omniq.task.env import make_env
@@ -105,8 +109,12 @@ def bench_environment(model_path: str | None = None, periods: int = 30, repeats:
             mujoco.mj_step(model, data)
         bare_times.append(time.perf_counter() - start)
     total = periods * substeps
-    return [Measurement("bare mj_step, one call per step (same run)", min(bare_times), total),
-            Measurement("environment step (task, goal check per frame, observation, reward)", min(env_times), total)]
+    return [
+        Measurement("bare mj_step, one call per step (same run)", min(bare_times), total),
+        Measurement(
+            "environment step (task, goal check per frame, observation, reward)", min(env_times), total
+        ),
+    ]
 
 
 def bench_logging(model_path: str | None = None, periods: int = 120, repeats: int = 3) -> dict[str, float]:
@@ -133,13 +141,26 @@ def bench_logging(model_path: str | None = None, periods: int = 120, repeats: in
             physics.command_twist(command)
             physics.step(substeps)
             if writer:
-                writer.step(StepRecord(
-                    time=physics.data.time, episode=0, step=step, qpos=physics.data.qpos.copy(),
-                    qvel=physics.data.qvel.copy(), wheel_command=physics.wheel_commands(),
-                    twist_command=physics.twist_command, distance=1.0, angle=0.5,
-                    base_pose=physics.base_pose(), target=physics.target_xy(),
-                    memberships=np.full(n_states, 1 / n_states), weights=np.full(n_states, 1 / n_states),
-                    dominant_state=1, dominant_action=0, reward=-1.0))
+                writer.step(
+                    StepRecord(
+                        time=physics.data.time,
+                        episode=0,
+                        step=step,
+                        qpos=physics.data.qpos.copy(),
+                        qvel=physics.data.qvel.copy(),
+                        wheel_command=physics.wheel_commands(),
+                        twist_command=physics.twist_command,
+                        distance=1.0,
+                        angle=0.5,
+                        base_pose=physics.base_pose(),
+                        target=physics.target_xy(),
+                        memberships=np.full(n_states, 1 / n_states),
+                        weights=np.full(n_states, 1 / n_states),
+                        dominant_state=1,
+                        dominant_action=0,
+                        reward=-1.0,
+                    )
+                )
         if observer:
             physics.frame_observers.remove(observer)
 
@@ -155,8 +176,13 @@ def bench_logging(model_path: str | None = None, periods: int = 120, repeats: in
         with_log = best_of(repeats, logged)
         size = (Path(folder) / "bench.mcap").stat().st_size
     minutes = periods * CONTROL_PERIOD / 60.0
-    return {"control_loop_s": plain, "logged_s": with_log, "overhead": with_log / plain - 1.0,
-            "bytes_per_sim_minute": size / minutes, "frames_per_s": 1.0 / physics.frame_period}
+    return {
+        "control_loop_s": plain,
+        "logged_s": with_log,
+        "overhead": with_log / plain - 1.0,
+        "bytes_per_sim_minute": size / minutes,
+        "frames_per_s": 1.0 / physics.frame_period,
+    }
 
 
 def bench_replay(width: int = 640, height: int = 480, frames: int = 150) -> float:
@@ -239,7 +265,9 @@ def report(model_path: str | None = None) -> str:
     ]
     try:
         fps = bench_replay()
-        lines.append(f"replay rendering 640x480 (shadows, reflections, multisampling off): {fps:.0f} frames/s")
+        lines.append(
+            f"replay rendering 640x480 (shadows, reflections, multisampling off): {fps:.0f} frames/s"
+        )
     except Exception as exc:  # no GL available: report it rather than fail the other figures
         lines.append(f"replay rendering: not measured ({type(exc).__name__}: {exc})")
     return "\n".join(lines)

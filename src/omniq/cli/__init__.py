@@ -17,8 +17,15 @@ from omniq.errors import OmniqError
 from omniq.version import __version__
 
 SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
-    robot.add_drive, learning.add_train, learning.add_evaluate, learning.add_policy_table, study.add_reproduce,
-    logs.add_replay, logs.add_logs, robot.add_snapshot, robot.add_bench,
+    robot.add_drive,
+    learning.add_train,
+    learning.add_evaluate,
+    learning.add_policy_table,
+    study.add_reproduce,
+    logs.add_replay,
+    logs.add_logs,
+    robot.add_snapshot,
+    robot.add_bench,
 )
 
 

@@ -47,8 +47,12 @@ def pixels(text: str) -> int:
 def model_option() -> argparse.ArgumentParser:
     """Parent parser for the subcommands that load the robot model."""
     parent = argparse.ArgumentParser(add_help=False)
-    parent.add_argument("--model", default=None, metavar="MJCF",
-                        help="robot model (default: models/omni_robot.xml, or $OMNIQ_MODEL)")
+    parent.add_argument(
+        "--model",
+        default=None,
+        metavar="MJCF",
+        help="robot model (default: models/omni_robot.xml, or $OMNIQ_MODEL)",
+    )
     return parent
 
 

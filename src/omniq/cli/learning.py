@@ -29,8 +29,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
         folder = run_folder(args.logdir, f"train-{args.method}-seed{args.seed}")
         log_factory = training_log_factory(folder, training_metadata(config))
 
-    with tqdm(total=config.max_episodes + config.continuation_episodes, unit="episode",
-              desc=f"train {args.method} seed {args.seed}", disable=args.quiet) as bar:
+    with tqdm(
+        total=config.max_episodes + config.continuation_episodes,
+        unit="episode",
+        desc=f"train {args.method} seed {args.seed}",
+        disable=args.quiet,
+    ) as bar:
+
         def progress(done: int, total: int) -> None:
             bar.update(done - bar.n)
 
@@ -39,8 +44,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
         bar.refresh()
     out = save_policy(result, args.out)
     state = "converged" if result.converged else "hit the episode cap"
-    print(f"{args.method} seed {args.seed}: {result.episodes} episodes, {result.sweeps} curriculum sweeps "
-          f"({state}), {result.wall_time_s:.1f} s -> {out}")
+    print(
+        f"{args.method} seed {args.seed}: {result.episodes} episodes, {result.sweeps} curriculum sweeps "
+        f"({state}), {result.wall_time_s:.1f} s -> {out}"
+    )
     if not args.no_log:
         print(f"episode logs: {folder}")
     return 0
@@ -60,13 +67,21 @@ def add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", required=True, choices=METHOD_NAMES, help="learner")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--out", required=True, help="folder for q_table.npz and policy.json")
-    p.add_argument("--blend", default="fixed-speed", choices=BLEND_NAMES,
-                   help="how the weighted actions become one command (fuzzy and fql): fixed-speed (default) "
-                   "rescales a_F to the length of one action, literal keeps eq. (2)'s a_F, max-component "
-                   "rescales its largest component to full speed (diagonals up to 1.41x faster)")
+    p.add_argument(
+        "--blend",
+        default="fixed-speed",
+        choices=BLEND_NAMES,
+        help="how the weighted actions become one command (fuzzy and fql): fixed-speed (default) "
+        "rescales a_F to the length of one action, literal keeps eq. (2)'s a_F, max-component "
+        "rescales its largest component to full speed (diagonals up to 1.41x faster)",
+    )
     p.add_argument("--episodes", type=int, default=None, help="curriculum episode cap (default 600)")
-    p.add_argument("--continuation", type=int, default=None,
-                   help="random-target episodes after the curriculum (default 100)")
+    p.add_argument(
+        "--continuation",
+        type=int,
+        default=None,
+        help="random-target episodes after the curriculum (default 100)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_train)
 
@@ -94,8 +109,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         return 0
     for r in results:
         missed = f", missed {list(r.missed)}" if r.missed else ""
-        print(f"{r.name}: {r.elapsed_s:.2f} s, reached {r.reached}/{r.targets}{missed}; per target "
-              + " ".join(f"{t:.2f}" for t in r.per_target_s))
+        print(
+            f"{r.name}: {r.elapsed_s:.2f} s, reached {r.reached}/{r.targets}{missed}; per target "
+            + " ".join(f"{t:.2f}" for t in r.per_target_s)
+        )
     if folder is not None:
         print(f"episode logs: {folder}")
     return 0
@@ -112,10 +129,12 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("policy", help="a folder written by `omniq train`, or 'oracle'")
     p.add_argument("--test-set", default=None, help="1..4 or all (default all)")
-    p.add_argument("--targets", default=None,
-                   help='JSON file {"targets": [[x, y], ...]} in metres, world frame (instead of --test-set)')
-    p.add_argument("--blend", default=None, choices=BLEND_NAMES,
-                   help="override the policy's blend")
+    p.add_argument(
+        "--targets",
+        default=None,
+        help='JSON file {"targets": [[x, y], ...]} in metres, world frame (instead of --test-set)',
+    )
+    p.add_argument("--blend", default=None, choices=BLEND_NAMES, help="override the policy's blend")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_evaluate)
 

@@ -26,16 +26,24 @@ def _cmd_logs_recover(args: argparse.Namespace) -> int:
 
 
 def add_logs(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("logs", help="inspect and repair MCAP episode logs",
-                       description="Inspect MCAP episode logs, or rebuild an indexed file from a truncated one.")
+    p = sub.add_parser(
+        "logs",
+        help="inspect and repair MCAP episode logs",
+        description="Inspect MCAP episode logs, or rebuild an indexed file from a truncated one.",
+    )
     logs = p.add_subparsers(title="log commands", dest="logs_command", required=True, parser_class=Parser)
-    info = logs.add_parser("info", help="channels, message counts, duration and metadata of a log",
-                           description="Print a log's channels, message counts, duration, metadata and attachments.")
+    info = logs.add_parser(
+        "info",
+        help="channels, message counts, duration and metadata of a log",
+        description="Print a log's channels, message counts, duration, metadata and attachments.",
+    )
     info.add_argument("file", help="an .mcap episode log")
     info.set_defaults(run=_cmd_logs_info)
-    rec = logs.add_parser("recover", help="rebuild an indexed log from a truncated one (after a crash)",
-                          description="Read every complete chunk of a truncated log and write a finished, "
-                          "indexed copy.")
+    rec = logs.add_parser(
+        "recover",
+        help="rebuild an indexed log from a truncated one (after a crash)",
+        description="Read every complete chunk of a truncated log and write a finished, indexed copy.",
+    )
     rec.add_argument("input", help="the truncated .mcap")
     rec.add_argument("output", help="the repaired .mcap to write")
     rec.set_defaults(run=_cmd_logs_recover)
@@ -59,8 +67,16 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     for warning in caught:
         print(f"omniq: warning: {warning.message}", file=sys.stderr)
     if args.video:
-        frames = render_video(logs[0], args.video, camera=args.camera, fps=args.fps, width=args.width,
-                              height=args.height, speed=args.speed, progress=not args.quiet)
+        frames = render_video(
+            logs[0],
+            args.video,
+            camera=args.camera,
+            fps=args.fps,
+            width=args.width,
+            height=args.height,
+            speed=args.speed,
+            progress=not args.quiet,
+        )
         print(f"{frames} frames -> {args.video}")
     if args.plot:
         plot_trajectories(logs, args.plot, labels=args.label)

@@ -21,8 +21,9 @@ def _cmd_drive(args: argparse.Namespace) -> int:
         from omniq.logs.recording import PhysicsRecorder, run_folder
 
         path = run_folder(args.logdir, "drive") / "drive.mcap"
-        recorder = PhysicsRecorder(path, {"command": "drive", "vx": args.vx, "vy": args.vy, "wz": args.wz,
-                                          "seconds": args.seconds})
+        recorder = PhysicsRecorder(
+            path, {"command": "drive", "vx": args.vx, "vy": args.vy, "wz": args.wz, "seconds": args.seconds}
+        )
     result = drive(physics, np.array([args.vx, args.vy, args.wz]), args.seconds, recorder=recorder)
     if args.json:
         print(json.dumps(result.as_dict()))
@@ -31,7 +32,9 @@ def _cmd_drive(args: argparse.Namespace) -> int:
     print(f"commanded twist   vx {c[0]:+.4f} m/s  vy {c[1]:+.4f} m/s  wz {c[2]:+.4f} rad/s")
     print(f"measured twist    vx {m[0]:+.4f} m/s  vy {m[1]:+.4f} m/s  wz {m[2]:+.4f} rad/s  (ramp settled)")
     print(f"commanded motion  x {cd[0]:+.4f} m  y {cd[1]:+.4f} m  yaw {np.degrees(cd[2]):+.2f} deg")
-    print(f"displacement      x {d[0]:+.4f} m  y {d[1]:+.4f} m  yaw {np.degrees(d[2]):+.2f} deg  (start frame)")
+    print(
+        f"displacement      x {d[0]:+.4f} m  y {d[1]:+.4f} m  yaw {np.degrees(d[2]):+.2f} deg  (start frame)"
+    )
     print(f"largest tilt      {result.max_tilt_deg:.3f} deg")
     if recorder is not None:
         print(f"episode log: {recorder.path}")

@@ -18,8 +18,12 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from omniq.study.reproduce import reproduce
 
     seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
-    counts = {"--seeds": seeds, "--workers": args.workers, "--blend-seeds": args.blend_seeds,
-              "--grid-seeds": args.grid_seeds}
+    counts = {
+        "--seeds": seeds,
+        "--workers": args.workers,
+        "--blend-seeds": args.blend_seeds,
+        "--grid-seeds": args.grid_seeds,
+    }
     for flag, value in counts.items():
         if value is not None and value < (0 if flag == "--grid-seeds" else 1):
             raise OmniqError(f"{flag} must be at least {0 if flag == '--grid-seeds' else 1}, got {value}")
@@ -32,6 +36,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         config = replace(config, grid_seeds=args.grid_seeds)
     config = replace(config, model=args.model)
     with tqdm(total=len(config.jobs()) + 1, unit="policy", desc="reproduce", disable=args.quiet) as bar:
+
         def progress(done: int, total: int, what: str) -> None:
             bar.set_postfix_str(what)
             bar.update(done - bar.n)
@@ -53,12 +58,21 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         "numbers, IQM with stratified bootstrap intervals, probability of improvement, success rates, "
         "smoothness), figures and results.json into --out. The defaults take 10-30 minutes on 2 cores, depending on the machine (BENCHMARKS.md).",
     )
-    p.add_argument("--seeds", type=int, default=None,
-                   help="policies per main method (default 5, as in the paper; 1 with --quick)")
-    p.add_argument("--blend-seeds", type=int, default=None,
-                   help="policies per other blend (default 2, at most --seeds)")
-    p.add_argument("--grid-seeds", type=int, default=None,
-                   help="policies per finer crisp grid (default 1, at most --seeds; 0 leaves them out)")
+    p.add_argument(
+        "--seeds",
+        type=int,
+        default=None,
+        help="policies per main method (default 5, as in the paper; 1 with --quick)",
+    )
+    p.add_argument(
+        "--blend-seeds", type=int, default=None, help="policies per other blend (default 2, at most --seeds)"
+    )
+    p.add_argument(
+        "--grid-seeds",
+        type=int,
+        default=None,
+        help="policies per finer crisp grid (default 1, at most --seeds; 0 leaves them out)",
+    )
     p.add_argument("--out", default="results", help="output folder (default results/; replaced when done)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: the CPU count)")
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")

@@ -92,9 +92,7 @@ class Decision:
             object.__setattr__(self, name, array)
 
 
-def blend_actions(
-    weights: np.ndarray, state_actions: np.ndarray, blend: Blend | str
-) -> np.ndarray:
+def blend_actions(weights: np.ndarray, state_actions: np.ndarray, blend: Blend | str) -> np.ndarray:
     """Final action a_F = sum_i w_i ACTIONS[a_i] over states with an action, goal excluded.
 
     LITERAL returns a_F. FIXED_SPEED ("the speed of the robot was fixed") rescales it to unit
@@ -165,9 +163,7 @@ class Agent(ABC):
         self.blend = Blend(blend)
         self.q = np.zeros((self.partition.n_states, N_ACTIONS))
 
-    def act(
-        self, distance: float, angle: float, epsilon: float, rng: np.random.Generator
-    ) -> Decision:
+    def act(self, distance: float, angle: float, epsilon: float, rng: np.random.Generator) -> Decision:
         """Decide one control step epsilon-greedily (argmax ties broken at random with rng)."""
         if not 0.0 <= epsilon <= 1.0:
             raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
@@ -246,9 +242,7 @@ class _FuzzyAgent(Agent):
             self.q[active], self._exploration(active, dominant, epsilon), rng
         )
         command = blend_actions(weights, state_actions, self.blend)
-        return Decision(
-            memberships, weights, dominant, int(state_actions[dominant]), state_actions, command
-        )
+        return Decision(memberships, weights, dominant, int(state_actions[dominant]), state_actions, command)
 
     @abstractmethod
     def _exploration(self, active: np.ndarray, dominant: int, epsilon: float) -> np.ndarray:

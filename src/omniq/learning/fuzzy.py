@@ -62,8 +62,7 @@ class FuzzyPartition:
         object.__setattr__(self, "n_angle", int(self.n_angle))
         if not self.max_distance > breakpoints[-1]:
             raise ConfigError(
-                f"max_distance ({self.max_distance}) must exceed the last breakpoint "
-                f"({breakpoints[-1]})"
+                f"max_distance ({self.max_distance}) must exceed the last breakpoint ({breakpoints[-1]})"
             )
 
     @property
@@ -108,9 +107,7 @@ class FuzzyPartition:
 
     def memberships(self, distance: float, angle: float) -> np.ndarray:
         """State memberships (n_states,): product t-norm of distance and angle memberships."""
-        return np.outer(
-            self.distance_memberships(distance), self.angle_memberships(angle)
-        ).ravel()
+        return np.outer(self.distance_memberships(distance), self.angle_memberships(angle)).ravel()
 
     def weights(self, distance: float, angle: float) -> np.ndarray:
         """State weights (n_states,): memberships normalised to sum to 1."""
@@ -137,9 +134,7 @@ class FuzzyPartition:
         self._check_state(state)
         distance_index, angle_index = divmod(state, self.n_angle)
         breakpoints = np.asarray(self.distance_breakpoints)
-        edges = np.concatenate(
-            ([0.0], 0.5 * (breakpoints[:-1] + breakpoints[1:]), [self.max_distance])
-        )
+        edges = np.concatenate(([0.0], 0.5 * (breakpoints[:-1] + breakpoints[1:]), [self.max_distance]))
         distance = 0.5 * (edges[distance_index] + edges[distance_index + 1]) * self.robot_radius
         signed_index = angle_index if 2 * angle_index <= self.n_angle else angle_index - self.n_angle
         angle = float(signed_index * _TWO_PI / self.n_angle)  # the peak, taken in (-pi, pi]
@@ -169,6 +164,4 @@ def crisp_grid(n_distance: int, n_angle: int, robot_radius: float = 0.15) -> Fuz
     if int(n_distance) != n_distance or n_distance < 1:
         raise ValueError(f"n_distance must be a positive integer, got {n_distance}")
     breakpoints = tuple(float(b) for b in np.linspace(2.0, 9.0, int(n_distance)))
-    return FuzzyPartition(
-        robot_radius=robot_radius, distance_breakpoints=breakpoints, n_angle=int(n_angle)
-    )
+    return FuzzyPartition(robot_radius=robot_radius, distance_breakpoints=breakpoints, n_angle=int(n_angle))

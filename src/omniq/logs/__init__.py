@@ -6,5 +6,12 @@ from omniq.logs.schema import StepRecord
 from omniq.logs.tools import describe, recover
 from omniq.logs.writer import EpisodeLogWriter
 
-__all__ = ["EpisodeLog", "EpisodeLogWriter", "StepRecord", "TruncatedLogWarning", "describe", "read_episode",
-           "recover"]
+__all__ = [
+    "EpisodeLog",
+    "EpisodeLogWriter",
+    "StepRecord",
+    "TruncatedLogWarning",
+    "describe",
+    "read_episode",
+    "recover",
+]

@@ -63,11 +63,18 @@ def plot_trajectories(
         raise OmniqError("no logs to plot")
     if labels is not None and len(labels) != len(logs):
         raise OmniqError(f"{len(labels)} labels for {len(logs)} logs")
-    names = list(labels) if labels is not None else [
-        str(log.metadata.get("label") or _describe_run(log.metadata)
-            or (log.path.stem if log.path else f"episode {i + 1}"))
-        for i, log in enumerate(logs)
-    ]
+    names = (
+        list(labels)
+        if labels is not None
+        else [
+            str(
+                log.metadata.get("label")
+                or _describe_run(log.metadata)
+                or (log.path.stem if log.path else f"episode {i + 1}")
+            )
+            for i, log in enumerate(logs)
+        ]
+    )
     fig = Figure(figsize=(7, 7), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
@@ -77,8 +84,17 @@ def plot_trajectories(
     shared = all(s.shape == sequences[0].shape and np.allclose(s, sequences[0]) for s in sequences)
 
     def draw_targets(seq: np.ndarray, colour: str, label: str | None) -> None:
-        ax.scatter(seq[:, 0], seq[:, 1], s=160, marker="o", facecolors="white", edgecolors=colour,
-                   linewidths=1.5, zorder=4, label=label)
+        ax.scatter(
+            seq[:, 0],
+            seq[:, 1],
+            s=160,
+            marker="o",
+            facecolors="white",
+            edgecolors=colour,
+            linewidths=1.5,
+            zorder=4,
+            label=label,
+        )
         for k, (x, y) in enumerate(seq, start=1):
             ax.annotate(str(k), (x, y), ha="center", va="center", fontsize=8, color=colour, zorder=5)
 
@@ -89,8 +105,19 @@ def plot_trajectories(
         marks = np.searchsorted(times, np.arange(times[0], times[-1] + 1e-9, _HEADING_EVERY_S))
         marks = np.unique(np.clip(marks, 0, len(times) - 1))
         x, y, yaw = poses[marks].T
-        ax.quiver(x, y, np.cos(yaw), np.sin(yaw), color=colour, angles="xy", scale_units="inches",
-                  scale=4.0, width=0.004, headwidth=4, zorder=3)
+        ax.quiver(
+            x,
+            y,
+            np.cos(yaw),
+            np.sin(yaw),
+            color=colour,
+            angles="xy",
+            scale_units="inches",
+            scale=4.0,
+            width=0.004,
+            headwidth=4,
+            zorder=3,
+        )
         ax.plot(poses[0, 0], poses[0, 1], marker="s", ms=8, color=colour, mec="black", zorder=5)
         if not shared and len(seq):
             draw_targets(seq, colour, f"targets ({name})")

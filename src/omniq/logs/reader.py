@@ -47,8 +47,18 @@ class TruncatedLogWarning(UserWarning):
 
 # What a damaged or truncated MCAP raises while it is parsed (struct.error: short reads;
 # ValueError: CRC mismatch, bad UTF-8; ZstdError/RuntimeError: a cut compressed chunk).
-_PARSE_ERRORS = (McapError, struct.error, EOFError, ValueError, KeyError, IndexError,
-                 OverflowError, MemoryError, RuntimeError, zstandard.ZstdError)
+_PARSE_ERRORS = (
+    McapError,
+    struct.error,
+    EOFError,
+    ValueError,
+    KeyError,
+    IndexError,
+    OverflowError,
+    MemoryError,
+    RuntimeError,
+    zstandard.ZstdError,
+)
 
 
 @dataclass
@@ -94,7 +104,9 @@ def scan_file(path: str | Path) -> FileScan:
         except (InvalidMagic, EndOfFile, struct.error):  # wrong or missing magic bytes
             raise OmniqError(f"{p} is not an MCAP file") from None
         except _PARSE_ERRORS as e:
-            raise OmniqError(f"{p} is a damaged MCAP file: its header does not read ({type(e).__name__})") from None
+            raise OmniqError(
+                f"{p} is a damaged MCAP file: its header does not read ({type(e).__name__})"
+            ) from None
         if not isinstance(first, Header):
             raise OmniqError(f"{p} is a damaged MCAP file: it does not start with a header record")
         scan.header = first
@@ -237,5 +249,3 @@ def read_episode(path: str | Path) -> EpisodeLog:
         truncated=not scan.complete,
         path=scan.path,
     )
-
-

@@ -125,8 +125,14 @@ class EpisodeRecorder(PhysicsRecorder):
         """Log one control step: the state at the decision, the command it gave, the reward it earned."""
         physics: OmniPhysics = env.physics
         twist = np.asarray(physics.twist_command, dtype=float)
-        self._writer.step(StepRecord(**self._pending, twist_command=twist,
-                                     wheel_command=physics.ik.wheel_speeds(twist), reward=float(reward)))
+        self._writer.step(
+            StepRecord(
+                **self._pending,
+                twist_command=twist,
+                wheel_command=physics.ik.wheel_speeds(twist),
+                reward=float(reward),
+            )
+        )
         self._pending = None
 
     def events(self, events: list[tuple[float, str]]) -> None:

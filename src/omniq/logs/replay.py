@@ -29,6 +29,7 @@ _TIME_TOLERANCE = 1e-6  # s; a logged frame this close after a video frame's tim
 
 __all__ = ["frame_count", "iter_frames", "render_video"]
 
+
 def _model(log: EpisodeLog) -> mujoco.MjModel:
     try:
         model = mujoco.MjModel.from_xml_string(log.model_xml)
@@ -120,8 +121,14 @@ def render_video(
     try:
         with atomic_path(out) as tmp:
             writer = imageio.get_writer(
-                tmp, format="FFMPEG", fps=fps, codec="libx264", quality=7, macro_block_size=2,
-                ffmpeg_log_level="error", output_params=["-preset", "superfast"],
+                tmp,
+                format="FFMPEG",
+                fps=fps,
+                codec="libx264",
+                quality=7,
+                macro_block_size=2,
+                ffmpeg_log_level="error",
+                output_params=["-preset", "superfast"],
             )
             with writer, tqdm(total=total, unit="frame", desc=out.name, disable=not progress) as bar:
                 for image in itertools.chain([first], frames):

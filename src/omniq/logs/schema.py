@@ -112,14 +112,18 @@ class PhysicsEncoder:
         self._target_key, self._pose_key = target_key, pose_key
         self.nq = nq
 
-    def encode(self, time: float, qpos: bytes, target: tuple[float, float], pose: tuple[float, float, float]) -> bytes:
+    def encode(
+        self, time: float, qpos: bytes, target: tuple[float, float], pose: tuple[float, float, float]
+    ) -> bytes:
         """``qpos`` is the raw float64 buffer (``data.qpos.tobytes()``) of length 8·nq."""
-        return b"".join((
-            self._head.pack(self._time_key, time),
-            self._qpos_key,
-            qpos,
-            self._tail.pack(self._target_key, target[0], target[1], self._pose_key, *pose),
-        ))
+        return b"".join(
+            (
+                self._head.pack(self._time_key, time),
+                self._qpos_key,
+                qpos,
+                self._tail.pack(self._target_key, target[0], target[1], self._pose_key, *pose),
+            )
+        )
 
 
 # --------------------------------------------------------------------------- omniq episode logs

@@ -75,8 +75,10 @@ def describe(path: str | Path) -> str:
     if scan.complete:
         lines.append("status: complete (indexed)")
     else:
-        lines.append(f"status: TRUNCATED ({scan.error}); the complete chunks are listed below, "
-                     "recover() rewrites them as an indexed file")
+        lines.append(
+            f"status: TRUNCATED ({scan.error}); the complete chunks are listed below, "
+            "recover() rewrites them as an indexed file"
+        )
     if scan.header is not None and scan.header.library:
         lines.append(f"written by: {scan.header.library}")
     times = [m.log_time for m in scan.messages]

@@ -131,7 +131,9 @@ def _wheels(model: mujoco.MjModel, structure: RobotStructure) -> list[_Wheel]:
 _Getter = Callable[[tuple[float, ...]], tuple[float, ...]]
 
 
-def _qpos_picker(nq: int, first: list[int], rest: list[int]) -> tuple[Callable[[bytes], tuple[float, ...]], _Getter, _Getter]:
+def _qpos_picker(
+    nq: int, first: list[int], rest: list[int]
+) -> tuple[Callable[[bytes], tuple[float, ...]], _Getter, _Getter]:
     """Functions that read some qpos entries from the raw (little-endian) qpos bytes.
 
     ``pick(raw)`` unpacks just the entries in ``first`` and ``rest`` (one struct call);
@@ -144,8 +146,11 @@ def _qpos_picker(nq: int, first: list[int], rest: list[int]) -> tuple[Callable[[
         last = i
     fmt += f"{8 * (nq - last - 1)}x"
     where = {i: order.index(i) for i in order}
-    get_rest = operator.itemgetter(*[where[i] for i in rest]) if len(rest) > 1 else (
-        lambda picked: tuple(picked[where[i]] for i in rest))
+    get_rest = (
+        operator.itemgetter(*[where[i] for i in rest])
+        if len(rest) > 1
+        else (lambda picked: tuple(picked[where[i]] for i in rest))
+    )
     return struct.Struct(fmt).unpack, operator.itemgetter(*[where[i] for i in first]), get_rest
 
 
@@ -215,7 +220,9 @@ class EpisodeLogWriter:
         self._pending: list[tuple[float, bytes, list[float] | None, list[float] | None]] = []
         self._physics = PhysicsEncoder(model.nq)
         base = [self._base_adr + i for i in range(7)]
-        self._pick, self._pick_base, self._pick_wheels = _qpos_picker(model.nq, base, [w.qposadr for w in self._wheels])
+        self._pick, self._pick_base, self._pick_wheels = _qpos_picker(
+            model.nq, base, [w.qposadr for w in self._wheels]
+        )
         self._tf = FrameTransforms()
         self._stamps: list[Any] = []
 
@@ -283,7 +290,9 @@ class EpisodeLogWriter:
             self._write_frame(*frame)
         self._pending.clear()
 
-    def _write_frame(self, t: float, qpos: bytes, target: list[float] | None, target_quat: list[float] | None) -> None:
+    def _write_frame(
+        self, t: float, qpos: bytes, target: list[float] | None, target_quat: list[float] | None
+    ) -> None:
         ns = round(t * NS)
         picked = self._pick(qpos)
         x, y, z, qw, qx, qy, qz = self._pick_base(picked)
@@ -352,5 +361,3 @@ class EpisodeLogWriter:
         finally:
             self._file.close()
             self._file = None
-
-

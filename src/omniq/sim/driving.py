@@ -33,14 +33,21 @@ class DriveResult:
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready form: keys commanded, measured, displacement, max_tilt_deg and more."""
+
         def named(v: np.ndarray) -> dict[str, float]:
             return {"x": float(v[0]), "y": float(v[1]), "yaw": float(v[2])}
 
         return {
-            "commanded": {"vx": float(self.commanded[0]), "vy": float(self.commanded[1]),
-                          "wz": float(self.commanded[2])},
-            "measured": {"vx": float(self.measured[0]), "vy": float(self.measured[1]),
-                         "wz": float(self.measured[2])},
+            "commanded": {
+                "vx": float(self.commanded[0]),
+                "vy": float(self.commanded[1]),
+                "wz": float(self.commanded[2]),
+            },
+            "measured": {
+                "vx": float(self.measured[0]),
+                "vy": float(self.measured[1]),
+                "wz": float(self.measured[2]),
+            },
             "displacement": named(self.displacement),
             "commanded_displacement": named(self.commanded_displacement),
             "max_tilt_deg": self.max_tilt_deg,
@@ -75,8 +82,9 @@ class _DriveWatcher:
             self.settled_twists.append(physics.base_twist())
 
 
-def drive(physics: OmniPhysics, twist: np.ndarray, seconds: float,
-          recorder: DriveRecorder | None = None) -> DriveResult:
+def drive(
+    physics: OmniPhysics, twist: np.ndarray, seconds: float, recorder: DriveRecorder | None = None
+) -> DriveResult:
     """Drive from rest with `twist` for `seconds`, then stop; report what happened (and log it)."""
     if seconds <= 0:
         raise ValueError("seconds must be positive")

@@ -146,7 +146,9 @@ class WheelIK:
         )
         return self._wheel_speeds_from_velocity(configuration, velocity)
 
-    def _wheel_speeds_from_velocity(self, configuration: mink.Configuration, velocity: np.ndarray) -> np.ndarray:
+    def _wheel_speeds_from_velocity(
+        self, configuration: mink.Configuration, velocity: np.ndarray
+    ) -> np.ndarray:
         model, data = configuration.model, configuration.data
         base = model.body(BASE_BODY).id
         base_rot = data.xmat[base].reshape(3, 3)

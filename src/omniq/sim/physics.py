@@ -107,7 +107,7 @@ class OmniPhysics(dm_mujoco.Physics):
 
     def _free_qpos(self) -> np.ndarray:
         start = self.structure.base_qposadr
-        return self.data.qpos[start:start + 7]
+        return self.data.qpos[start : start + 7]
 
     def base_pose(self) -> np.ndarray:
         """(x, y, yaw) of the chassis in the world (from the free joint's qpos)."""
@@ -118,7 +118,7 @@ class OmniPhysics(dm_mujoco.Physics):
         """Measured (vx, vy, wz) of the chassis in its own frame."""
         qpos = self._free_qpos()
         start = self.structure.base_dofadr
-        qvel = self.data.qvel[start:start + 6]
+        qvel = self.data.qvel[start : start + 6]
         yaw = yaw_of_quaternion(qpos[3:7])
         c, s = np.cos(yaw), np.sin(yaw)
         vx_w, vy_w = qvel[0], qvel[1]
@@ -167,7 +167,7 @@ class OmniPhysics(dm_mujoco.Physics):
         with self.reset_context():
             self.data.qpos[:] = self.model.qpos0
             start = self.structure.base_qposadr
-            self.data.qpos[start:start + 2] = (x, y)
-            self.data.qpos[start + 3:start + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+            self.data.qpos[start : start + 2] = (x, y)
+            self.data.qpos[start + 3 : start + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
             self.data.qvel[:] = 0.0
         self.stop_drive()

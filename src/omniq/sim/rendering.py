@@ -32,7 +32,9 @@ def camera_id(model: mujoco.MjModel, camera: str | None) -> int:
     if cam < 0:
         names = [model.camera(i).name or f"#{i}" for i in range(model.ncam)]
         listed = ", ".join(names) if names else "none"
-        raise OmniqError(f"unknown camera {camera!r}; the model's cameras: {listed} (or none for a free camera)")
+        raise OmniqError(
+            f"unknown camera {camera!r}; the model's cameras: {listed} (or none for a free camera)"
+        )
     return cam
 
 
@@ -51,8 +53,10 @@ def _gl_backend() -> str:
     except ImportError:
         used = wanted
     if used != wanted.lower().strip():
-        return (f"mujoco uses MUJOCO_GL={used or 'glfw'} because it was imported before MUJOCO_GL={wanted} "
-                "was set; import omniq before mujoco")
+        return (
+            f"mujoco uses MUJOCO_GL={used or 'glfw'} because it was imported before MUJOCO_GL={wanted} "
+            "was set; import omniq before mujoco"
+        )
     return f"MUJOCO_GL={wanted or 'glfw'}"
 
 
@@ -79,8 +83,10 @@ class FrameRenderer:
         try:
             self._renderer = renderer_cls(model, height=height, width=width)
         except Exception as e:  # noqa: BLE001 - ImportError, EGL/GL errors, mujoco.FatalError
-            raise OmniqError(f"cannot create an offscreen OpenGL context ({_gl_backend()}): {first_line(e)}; "
-                             "a headless machine needs EGL (Mesa or NVIDIA), or try MUJOCO_GL=osmesa") from None
+            raise OmniqError(
+                f"cannot create an offscreen OpenGL context ({_gl_backend()}): {first_line(e)}; "
+                "a headless machine needs EGL (Mesa or NVIDIA), or try MUJOCO_GL=osmesa"
+            ) from None
         finally:
             glob.offwidth, glob.offheight, quality.offsamples = saved
         for flag in _FLAGS_OFF if fast else ():
@@ -108,16 +114,18 @@ class FrameRenderer:
         self.close()
 
 
-def render_frame(model: mujoco.MjModel, data: mujoco.MjData, camera: str | None, width: int, height: int) -> np.ndarray:
+def render_frame(
+    model: mujoco.MjModel, data: mujoco.MjData, camera: str | None, width: int, height: int
+) -> np.ndarray:
     """Render one frame of ``data`` with the replay's settings (see :class:`FrameRenderer`)."""
     camera_id(model, camera)
     with FrameRenderer(model, width, height) as renderer:
         return renderer.render(data, camera)
 
 
-
-def snapshot(out: str | Path, camera: str = "track", width: int = 640, height: int = 480,
-             model: str | None = None) -> Path:
+def snapshot(
+    out: str | Path, camera: str = "track", width: int = 640, height: int = 480, model: str | None = None
+) -> Path:
     """Render the robot at rest at the origin, target 1 m ahead-left, into a PNG file."""
     out = Path(out)
     if out.suffix.lower() != ".png":

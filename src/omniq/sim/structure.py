@@ -51,17 +51,25 @@ class RobotStructure:
     wheels: tuple[Wheel, ...]
 
     @classmethod
-    def read(cls, model: mujoco.MjModel, *, need_target: bool = True,
-             actuators: tuple[str, ...] | None = WHEEL_ACTUATORS) -> RobotStructure:
+    def read(
+        cls,
+        model: mujoco.MjModel,
+        *,
+        need_target: bool = True,
+        actuators: tuple[str, ...] | None = WHEEL_ACTUATORS,
+    ) -> RobotStructure:
         """Find the chassis, the wheels and the target; OmniqError naming the first missing part.
 
         `actuators` names the wheel actuators in order; None takes every actuator that drives
         a hinge, in model order (how a log writer sees any wheeled model).
         """
         if actuators is None:
-            actuators = tuple(model.actuator(i).name for i in range(model.nu)
-                              if model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT
-                              and model.jnt_type[model.actuator_trnid[i, 0]] == mujoco.mjtJoint.mjJNT_HINGE)
+            actuators = tuple(
+                model.actuator(i).name
+                for i in range(model.nu)
+                if model.actuator_trntype[i] == mujoco.mjtTrn.mjTRN_JOINT
+                and model.jnt_type[model.actuator_trnid[i, 0]] == mujoco.mjtJoint.mjJNT_HINGE
+            )
         base = _body(model, BASE_BODY)
         joint = int(model.body_jntadr[base])
         if joint < 0 or model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_FREE:
@@ -74,8 +82,15 @@ class RobotStructure:
             target_body, target_mocap = int(found), int(model.body_mocapid[found])
         elif need_target:
             raise OmniqError(f"the model has no mocap body named '{TARGET_BODY}'")
-        return cls(base, joint, int(model.jnt_qposadr[joint]), int(model.jnt_dofadr[joint]),
-                   target_body, target_mocap, tuple(_wheel(model, name) for name in actuators))
+        return cls(
+            base,
+            joint,
+            int(model.jnt_qposadr[joint]),
+            int(model.jnt_dofadr[joint]),
+            target_body,
+            target_mocap,
+            tuple(_wheel(model, name) for name in actuators),
+        )
 
 
 def _wheel(model: mujoco.MjModel, name: str) -> Wheel:
@@ -87,5 +102,11 @@ def _wheel(model: mujoco.MjModel, name: str) -> Wheel:
     joint = int(model.actuator_trnid[actuator, 0])
     if model.jnt_type[joint] != mujoco.mjtJoint.mjJNT_HINGE:
         raise OmniqError(f"actuator '{name}' does not drive a hinge joint")
-    return Wheel(name, int(actuator), joint, int(model.jnt_bodyid[joint]), int(model.jnt_qposadr[joint]),
-                 int(model.jnt_dofadr[joint]))
+    return Wheel(
+        name,
+        int(actuator),
+        joint,
+        int(model.jnt_bodyid[joint]),
+        int(model.jnt_qposadr[joint]),
+        int(model.jnt_dofadr[joint]),
+    )

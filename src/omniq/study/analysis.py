@@ -14,10 +14,18 @@ from omniq.study.smoothness import Smoothness, mean_smoothness
 
 # The paper's Tables VII and VIII: elapsed seconds per policy (5 each) and test set.
 PAPER = {
-    "conventional": [[87.7, 73.5, 85.1, 76.0, 87.7], [92.3, 92.4, 101.4, 90.3, 92.3],
-                     [90.6, 93.2, 92.3, 91.5, 95.6], [96.8, 96.7, 100.5, 91.6, 98.0]],
-    "fuzzy": [[70.5, 67.5, 62.9, 71.7, 62.9], [82.8, 77.8, 75.4, 83.2, 75.7],
-              [82.9, 74.8, 82.1, 75.8, 81.4], [85.1, 73.7, 84.9, 75.5, 86.6]],
+    "conventional": [
+        [87.7, 73.5, 85.1, 76.0, 87.7],
+        [92.3, 92.4, 101.4, 90.3, 92.3],
+        [90.6, 93.2, 92.3, 91.5, 95.6],
+        [96.8, 96.7, 100.5, 91.6, 98.0],
+    ],
+    "fuzzy": [
+        [70.5, 67.5, 62.9, 71.7, 62.9],
+        [82.8, 77.8, 75.4, 83.2, 75.7],
+        [82.9, 74.8, 82.1, 75.8, 81.4],
+        [85.1, 73.7, 84.9, 75.5, 86.6],
+    ],
 }
 BASELINE = "conventional"
 SUBSAMPLE_SIZE = 5  # the paper's number of policies per method
@@ -54,8 +62,11 @@ def _variant_summary(runs: list[dict]) -> dict:
         "mean": round(float(elapsed.mean()), 3),
         "iqm": _interval(st.bootstrap_ci(elapsed)),
         "complete_runs": _interval(st.success_rate(complete)),
-        "targets_reached": _interval(st.success_rate(
-            np.concatenate([np.arange(int(t)) < r for r, t in zip(reached.ravel(), targets.ravel())]))),
+        "targets_reached": _interval(
+            st.success_rate(
+                np.concatenate([np.arange(int(t)) < r for r, t in zip(reached.ravel(), targets.ravel())])
+            )
+        ),
         "smoothness": {k: round(v, 4) for k, v in smooth.items()},
     }
     if "episodes" in runs[0]:
@@ -104,8 +115,10 @@ def analyse(study: dict) -> dict:
                 comparisons[name] = _comparison(score_matrix(runs), base)
     set_names = [s["name"] for s in study["oracle"]["sets"]]
     paper = {
-        method: {"mean_per_set": paper_scores(method).mean(axis=0).round(2).tolist(),
-                 "mean": round(float(paper_scores(method).mean()), 2)}
+        method: {
+            "mean_per_set": paper_scores(method).mean(axis=0).round(2).tolist(),
+            "mean": round(float(paper_scores(method).mean()), 2),
+        }
         for method in PAPER
     }
     paper_ratio = paper["fuzzy"]["mean"] / paper["conventional"]["mean"]
@@ -113,7 +126,11 @@ def analyse(study: dict) -> dict:
         "test_sets": set_names,
         "variants": variants,
         "versus_conventional": comparisons,
-        "paper": {**paper, "ratio_of_means": round(paper_ratio, 4),
-                  "p_better": round(st.probability_of_improvement(paper_scores("fuzzy"),
-                                                                  paper_scores("conventional")), 4)},
+        "paper": {
+            **paper,
+            "ratio_of_means": round(paper_ratio, 4),
+            "p_better": round(
+                st.probability_of_improvement(paper_scores("fuzzy"), paper_scores("conventional")), 4
+            ),
+        },
     }

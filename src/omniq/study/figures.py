@@ -24,7 +24,9 @@ def _save(fig: Figure, path: Path) -> Path:
 
 def trajectory_figures(study: dict, out: Path, seed: int = 0) -> list[Path]:
     """Per test set, the paths of each method's first policy and the oracle, overlaid."""
-    chosen = {r["variant"]: r for r in study["runs"] if r["seed"] == seed and r["variant"] in TRAJECTORY_VARIANTS}
+    chosen = {
+        r["variant"]: r for r in study["runs"] if r["seed"] == seed and r["variant"] in TRAJECTORY_VARIANTS
+    }
     chosen["oracle"] = study["oracle"]
     names = [n for n in TRAJECTORY_VARIANTS if n in chosen]
     paths = []
@@ -32,8 +34,12 @@ def trajectory_figures(study: dict, out: Path, seed: int = 0) -> list[Path]:
         logs = [read_episode(chosen[n]["sets"][k]["log"]) for n in names]
         labels = [f"{n} ({chosen[n]['sets'][k]['elapsed_s']:.1f} s)" for n in names]
         path = out / f"trajectories_{test}.png"
-        plot_trajectories(logs, path, labels=labels,
-                          title=f"{test}: paths of seed {seed} per method (arrows: heading every 0.5 s)")
+        plot_trajectories(
+            logs,
+            path,
+            labels=labels,
+            title=f"{test}: paths of seed {seed} per method (arrows: heading every 0.5 s)",
+        )
         paths.append(path)
     return paths
 
@@ -74,8 +80,16 @@ def elapsed_distribution(study: dict, analysis: dict, out: Path) -> Path:
     for i, values in enumerate(data, start=1):
         ax.scatter(i + rng.uniform(-0.15, 0.15, len(values)), values, s=10, alpha=0.6, color="C0")
         iqm = variants[names[i - 1]]["iqm"]
-        ax.errorbar(i + 0.3, iqm["point"], yerr=[[iqm["point"] - iqm["low"]], [iqm["high"] - iqm["point"]]],
-                    fmt="D", color="C3", ms=5, capsize=3, label="IQM, 95 % CI" if i == 1 else None)
+        ax.errorbar(
+            i + 0.3,
+            iqm["point"],
+            yerr=[[iqm["point"] - iqm["low"]], [iqm["high"] - iqm["point"]]],
+            fmt="D",
+            color="C3",
+            ms=5,
+            capsize=3,
+            label="IQM, 95 % CI" if i == 1 else None,
+        )
     ax.set_xticks(range(1, len(names) + 1), names, rotation=20)
     ax.set_ylabel("elapsed time per test set (s)")
     ax.set_title("Elapsed time per run (seed x test set); lower is better")
@@ -86,4 +100,8 @@ def elapsed_distribution(study: dict, analysis: dict, out: Path) -> Path:
 
 def all_figures(study: dict, analysis: dict, out: Path) -> list[Path]:
     """Every figure of the report."""
-    return [*trajectory_figures(study, out), learning_curves(study, out), elapsed_distribution(study, analysis, out)]
+    return [
+        *trajectory_figures(study, out),
+        learning_curves(study, out),
+        elapsed_distribution(study, analysis, out),
+    ]

@@ -65,7 +65,9 @@ class StudyConfig:
 
     seeds: int = 5  # seeds of the main variants (conventional, fuzzy, fql)
     blend_seeds: int = 2  # seeds of the other blends (capped at `seeds`)
-    grid_seeds: int = 1  # seeds of the finer crisp grids (capped at `seeds`; each costs about 4x a 16-state job)
+    grid_seeds: int = (
+        1  # seeds of the finer crisp grids (capped at `seeds`; each costs about 4x a 16-state job)
+    )
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
     test_sets: tuple[str, ...] = ("Test1", "Test2", "Test3", "Test4")
     max_episodes: int = 600
@@ -77,9 +79,14 @@ class StudyConfig:
     @classmethod
     def quick(cls, seeds: int = 1, workers: int | None = None) -> StudyConfig:
         """A tiny configuration (minutes): short caps, one test set, no finer grids beyond 64."""
-        return cls(seeds=seeds, workers=workers or os.cpu_count() or 1, test_sets=("Test1",),
-                   max_episodes=20, continuation_episodes=5,
-                   variants=MAIN + BLENDS + GRIDS[:1])
+        return cls(
+            seeds=seeds,
+            workers=workers or os.cpu_count() or 1,
+            test_sets=("Test1",),
+            max_episodes=20,
+            continuation_episodes=5,
+            variants=MAIN + BLENDS + GRIDS[:1],
+        )
 
     def jobs(self) -> list[tuple[Variant, int]]:
         """(variant, seed) pairs, slowest first so the pool stays busy."""
@@ -96,10 +103,17 @@ class StudyConfig:
 
     def training_config(self, variant: Variant, seed: int) -> TrainingConfig:
         """The training configuration of one job."""
-        return TrainingConfig(method=variant.method, seed=seed, blend=variant.blend, task=self.task,
-                              n_distance=variant.n_distance, n_angle=variant.n_angle,
-                              max_episodes=self.max_episodes,
-                              continuation_episodes=self.continuation_episodes, model=self.model)
+        return TrainingConfig(
+            method=variant.method,
+            seed=seed,
+            blend=variant.blend,
+            task=self.task,
+            n_distance=variant.n_distance,
+            n_angle=variant.n_angle,
+            max_episodes=self.max_episodes,
+            continuation_episodes=self.continuation_episodes,
+            model=self.model,
+        )
 
     def selected_sets(self) -> list[TestSet]:
         """The test sets named in `test_sets`."""
@@ -107,8 +121,14 @@ class StudyConfig:
         return [by_name[name] for name in self.test_sets]
 
 
-def _evaluate_logged(controller, test_sets: Sequence[TestSet], task: TaskConfig, log_dir: Path,
-                     metadata: dict, model: str | None) -> list[dict]:
+def _evaluate_logged(
+    controller,
+    test_sets: Sequence[TestSet],
+    task: TaskConfig,
+    log_dir: Path,
+    metadata: dict,
+    model: str | None,
+) -> list[dict]:
     """Evaluate on each set with an MCAP log, then measure the logged trajectory."""
     rows = []
     for test_set in test_sets:
@@ -118,8 +138,9 @@ def _evaluate_logged(controller, test_sets: Sequence[TestSet], task: TaskConfig,
             warnings.simplefilter("error")
             log = read_episode(recorder.path)
         appeared = result.appeared_s
-        smooth = trajectory_smoothness(log.frame_times, log.base_poses, appeared,
-                                       np.array(test_set.targets[: len(appeared)]))
+        smooth = trajectory_smoothness(
+            log.frame_times, log.base_poses, appeared, np.array(test_set.targets[: len(appeared)])
+        )
         rows.append({**result.as_dict(), "log": str(recorder.path), "smoothness": asdict(smooth)})
     return rows
 
@@ -132,8 +153,14 @@ def run_job(config: StudyConfig, variant: Variant, seed: int, out: Path) -> dict
     policy_dir = save_policy(result, out / "policies" / f"{variant.name}-seed{seed}")
     policy = Policy(training, result.q, {})
     meta = {**training_metadata(training), "variant": variant.name}
-    sets = _evaluate_logged(policy.agent(), config.selected_sets(), training.task,
-                            out / "logs" / f"{variant.name}-seed{seed}", meta, config.model)
+    sets = _evaluate_logged(
+        policy.agent(),
+        config.selected_sets(),
+        training.task,
+        out / "logs" / f"{variant.name}-seed{seed}",
+        meta,
+        config.model,
+    )
     return {
         "variant": variant.name,
         "seed": seed,
@@ -156,13 +183,20 @@ def run_job(config: StudyConfig, variant: Variant, seed: int, out: Path) -> dict
 
 def run_oracle(config: StudyConfig, out: Path) -> dict:
     """The oracle through the same test sets (no training)."""
-    sets = _evaluate_logged(Oracle(), config.selected_sets(), config.task, out / "logs" / "oracle",
-                            {"method": "oracle"}, config.model)
+    sets = _evaluate_logged(
+        Oracle(),
+        config.selected_sets(),
+        config.task,
+        out / "logs" / "oracle",
+        {"method": "oracle"},
+        config.model,
+    )
     return {"variant": "oracle", "seed": 0, "sets": sets}
 
 
-def run_study(config: StudyConfig, out: str | Path,
-              progress: Callable[[int, int, str], None] | None = None) -> dict:
+def run_study(
+    config: StudyConfig, out: str | Path, progress: Callable[[int, int, str], None] | None = None
+) -> dict:
     """Run every job (in `config.workers` processes) and the oracle; return all records."""
     out = Path(out)
     jobs = config.jobs()

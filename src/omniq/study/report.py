@@ -20,8 +20,10 @@ def _ci(interval: dict, digits: int = 2) -> str:
 def _policy_table(runs: list[dict]) -> list[str]:
     partition = FuzzyPartition()
     runs = runs[:TABLE_POLICIES]
-    lines = ["| state | " + " | ".join(f"seed {r['seed']}" for r in runs) + " |",
-             "|---|" + "---|" * len(runs)]
+    lines = [
+        "| state | " + " | ".join(f"seed {r['seed']}" for r in runs) + " |",
+        "|---|" + "---|" * len(runs),
+    ]
     for s in range(partition.n_states):
         cells = ["FIN" if s == 0 else ACTION_NAMES[r["greedy_actions"][s]] for r in runs]
         lines.append(f"| {partition.state_name(s)} | " + " | ".join(cells) + " |")
@@ -36,9 +38,15 @@ def _elapsed_table(runs: list[dict], sets: list[str], paper: list[list[float]] |
     lines = [header, "|---|" + "---:|" * (len(shown) + 1 + (paper is not None))]
     for k, name in enumerate(sets):
         values = [r["sets"][k]["elapsed_s"] for r in runs]
-        cells = [f"{r['sets'][k]['elapsed_s']:.1f}" + ("" if r["sets"][k]["reached"] == r["sets"][k]["targets"]
-                                                       else f" ({r['sets'][k]['reached']}/{r['sets'][k]['targets']})")
-                 for r in shown]
+        cells = [
+            f"{r['sets'][k]['elapsed_s']:.1f}"
+            + (
+                ""
+                if r["sets"][k]["reached"] == r["sets"][k]["targets"]
+                else f" ({r['sets'][k]['reached']}/{r['sets'][k]['targets']})"
+            )
+            for r in shown
+        ]
         row = f"| {name} (s) | " + " | ".join(cells) + f" | {np.mean(values):.1f} |"
         if paper is not None:
             row += f" {np.mean(paper[k]):.1f} |" if k < len(paper) else " |"
@@ -63,53 +71,73 @@ def _reading(analysis: dict) -> list[str]:
         lines.append(
             f"- The paper's method (fuzzy, fixed speed) is {verdict}: IQM ratio fuzzy/conventional "
             f"{_ci(f['ratio_iqm'], 3)} (paper: {paper_ratio:.3f} as a ratio of means; ours "
-            f"{f['ratio_of_means']:.3f}); P(fuzzy faster) = {_ci(f['p_better'])}.")
+            f"{f['ratio_of_means']:.3f}); P(fuzzy faster) = {_ci(f['p_better'])}."
+        )
         if "five_seed_ratio_of_means" in f:
             five = f["five_seed_ratio_of_means"]
             lines.append(
                 f"- With {SUBSAMPLE_SIZE} policies per method, as in the paper, the ratio of means ranges from "
                 f"{five['p5']:.3f} to {five['p95']:.3f} (5th-95th percentile of random 5-seed groups); "
-                f"{five['share_not_faster']:.0%} of such groups would not have found fuzzy faster.")
+                f"{five['share_not_faster']:.0%} of such groups would not have found fuzzy faster."
+            )
         else:
             lines.append(
                 f"- Are {variants['fuzzy']['seeds']} seeds enough? The interval above is the answer at this size; "
                 f"how much {SUBSAMPLE_SIZE}-seed studies scatter needs more seeds (30 per method "
-                "adds the spread of random 5-seed groups here).")
-    blends = {"literal": "a_F of eq. (2) used literally, so a blend of unit actions is slower than one full "
-                         "action and opposite actions cancel",
-              "max-component": "a_F rescaled until its largest component is full speed, so blended diagonals "
-                               "run up to 1.41 times faster than any single action"}
+                "adds the spread of random 5-seed groups here)."
+            )
+    blends = {
+        "literal": "a_F of eq. (2) used literally, so a blend of unit actions is slower than one full "
+        "action and opposite actions cancel",
+        "max-component": "a_F rescaled until its largest component is full speed, so blended diagonals "
+        "run up to 1.41 times faster than any single action",
+    }
     for method in ("fuzzy", "fql"):
         for blend, how in blends.items():
             name = f"{method}-{blend}"
             if name in vs and method in vs:
-                lines.append(f"- {name} ({how}): ratio to conventional {_ci(vs[name]['ratio_iqm'], 3)} "
-                             f"({variants[name]['seeds']} seeds), against {_ci(vs[method]['ratio_iqm'], 3)} "
-                             "with the fixed-speed blend (a_F rescaled to the length of one action).")
+                lines.append(
+                    f"- {name} ({how}): ratio to conventional {_ci(vs[name]['ratio_iqm'], 3)} "
+                    f"({variants[name]['seeds']} seeds), against {_ci(vs[method]['ratio_iqm'], 3)} "
+                    "with the fixed-speed blend (a_F rescaled to the length of one action)."
+                )
     if "fql" in vs:
-        lines.append(f"- Classic FQL (every active state updated): ratio {_ci(vs['fql']['ratio_iqm'], 3)}, "
-                     f"P(faster than conventional) = {_ci(vs['fql']['p_better'])}.")
+        lines.append(
+            f"- Classic FQL (every active state updated): ratio {_ci(vs['fql']['ratio_iqm'], 3)}, "
+            f"P(faster than conventional) = {_ci(vs['fql']['p_better'])}."
+        )
     rates = {name: v["complete_runs"]["point"] for name, v in variants.items() if name != "oracle"}
     if rates:
         worst = min(rates, key=rates.get)
-        lines.append("- Runs that reached all targets: " + ", ".join(f"{n} {r:.0%}" for n, r in rates.items())
-                     + f". Missed targets count with the full time limit, so {worst} pays most for them.")
+        lines.append(
+            "- Runs that reached all targets: "
+            + ", ".join(f"{n} {r:.0%}" for n, r in rates.items())
+            + f". Missed targets count with the full time limit, so {worst} pays most for them."
+        )
     if "conventional" in variants and "fuzzy" in variants:
         c, f = variants["conventional"]["smoothness"], variants["fuzzy"]["smoothness"]
-        lines.append(f"- Smoothness: abrupt turns per test run {c['abrupt_turns']:.1f} (conventional) vs "
-                     f"{f['abrupt_turns']:.1f} (fuzzy); heading change per metre {c['heading_change_per_m']:.2f} vs "
-                     f"{f['heading_change_per_m']:.2f} rad/m; path length / straight line {c['path_ratio']:.2f} vs "
-                     f"{f['path_ratio']:.2f}.")
+        lines.append(
+            f"- Smoothness: abrupt turns per test run {c['abrupt_turns']:.1f} (conventional) vs "
+            f"{f['abrupt_turns']:.1f} (fuzzy); heading change per metre {c['heading_change_per_m']:.2f} vs "
+            f"{f['heading_change_per_m']:.2f} rad/m; path length / straight line {c['path_ratio']:.2f} vs "
+            f"{f['path_ratio']:.2f}."
+        )
     oracle = variants["oracle"]["mean"]
-    bounded = {n: v["mean"] for n, v in variants.items() if n != "oracle" and not n.endswith("-max-component")}
+    bounded = {
+        n: v["mean"] for n, v in variants.items() if n != "oracle" and not n.endswith("-max-component")
+    }
     if bounded:
         best = min(bounded, key=bounded.get)
         relation = "below" if oracle < bounded[best] else "NOT below"
-        lines.append(f"- The oracle (straight-line pursuit at full speed, turning at the same time) needs "
-                     f"{oracle:.1f} s per test set on average, {relation} the best learned mean ({best}, "
-                     f"{bounded[best]:.1f} s) of the variants that never translate faster than one action.")
-    lines.append("- Absolute seconds differ from the paper's (another robot, another arena, other speeds); the "
-                 "ratio, the smoothness and the spread over seeds are what compare.")
+        lines.append(
+            f"- The oracle (straight-line pursuit at full speed, turning at the same time) needs "
+            f"{oracle:.1f} s per test set on average, {relation} the best learned mean ({best}, "
+            f"{bounded[best]:.1f} s) of the variants that never translate faster than one action."
+        )
+    lines.append(
+        "- Absolute seconds differ from the paper's (another robot, another arena, other speeds); the "
+        "ratio, the smoothness and the spread over seeds are what compare."
+    )
     return lines
 
 
@@ -153,8 +181,13 @@ def write_report(study: dict, analysis: dict, out: str | Path, figures: list[str
             f"| {name} | {states.get(name, '-')} | {v['mean']:.1f} | {_ci(v['iqm'], 1)} | "
             f"{_ci(comp['ratio_iqm'], 3) if comp else '-'} | {_ci(comp['p_better']) if comp else '-'} | "
             f"{_ci(v['complete_runs'])} | {_ci(v['targets_reached'])} | "
-            + (f"{training['episodes_mean']:.0f} ({training['curriculum_episodes_mean']:.0f})" if training else "-")
-            + " |")
+            + (
+                f"{training['episodes_mean']:.0f} ({training['curriculum_episodes_mean']:.0f})"
+                if training
+                else "-"
+            )
+            + " |"
+        )
     paper = analysis["paper"]
     lines += [
         "",
@@ -163,40 +196,68 @@ def write_report(study: dict, analysis: dict, out: str | Path, figures: list[str
         f"P(fuzzy faster) computed from its Tables VII-VIII: {paper['p_better']:.2f}.",
         "",
     ]
-    lines += ["## Elapsed time per test set: mean ± std (min-max) over seeds", "",
-              "| method | " + " | ".join(sets) + " | missed targets |", "|---|" + "---|" * (len(sets) + 1)]
+    lines += [
+        "## Elapsed time per test set: mean ± std (min-max) over seeds",
+        "",
+        "| method | " + " | ".join(sets) + " | missed targets |",
+        "|---|" + "---|" * (len(sets) + 1),
+    ]
     for name, v in variants.items():
-        cells = [f"{m:.1f} ± {sd:.1f} ({lo:.1f}-{hi:.1f})" for m, sd, lo, hi in
-                 zip(v["mean_per_set"], v["std_per_set"], v["min_per_set"], v["max_per_set"])]
+        cells = [
+            f"{m:.1f} ± {sd:.1f} ({lo:.1f}-{hi:.1f})"
+            for m, sd, lo, hi in zip(v["mean_per_set"], v["std_per_set"], v["min_per_set"], v["max_per_set"])
+        ]
         lines.append(f"| {name} | " + " | ".join(cells) + f" | {v['missed_targets']} |")
     lines.append("")
-    for method, title in (("conventional", "Table V (conventional Q-learning)"),
-                          ("fuzzy", "Table VI (Q-learning with fuzzified states)")):
+    for method, title in (
+        ("conventional", "Table V (conventional Q-learning)"),
+        ("fuzzy", "Table VI (Q-learning with fuzzified states)"),
+    ):
         if method in runs:
             lines += [f"## {title}: greedy action per state", "", *_policy_table(runs[method]), ""]
-    for method, title in (("conventional", "Table VII: elapsed time, conventional policy"),
-                          ("fuzzy", "Table VIII: elapsed time, fuzzified policy")):
+    for method, title in (
+        ("conventional", "Table VII: elapsed time, conventional policy"),
+        ("fuzzy", "Table VIII: elapsed time, fuzzified policy"),
+    ):
         if method in runs:
-            lines += [f"## {title}", "", "(reached/targets where a target was missed)", "",
-                      *_elapsed_table(runs[method], sets, PAPER[method]), ""]
+            lines += [
+                f"## {title}",
+                "",
+                "(reached/targets where a target was missed)",
+                "",
+                *_elapsed_table(runs[method], sets, PAPER[method]),
+                "",
+            ]
     for method in runs:
         if method not in PAPER:
             lines += [f"## Elapsed time, {method}", "", *_elapsed_table(runs[method], sets, None), ""]
-    lines += ["## More crisp states (the paper's motivation)", "",
-              "| method | states | curriculum episodes (mean, range) | converged | elapsed IQM (s) |",
-              "|---|---:|---|---|---|"]
+    lines += [
+        "## More crisp states (the paper's motivation)",
+        "",
+        "| method | states | curriculum episodes (mean, range) | converged | elapsed IQM (s) |",
+        "|---|---:|---|---|---|",
+    ]
     for name in [n for n in variants if n.startswith("conventional") or n == "fuzzy"]:
         t = variants[name]["training"]
-        lines.append(f"| {name} | {states[name]} | {t['curriculum_episodes_mean']:.0f} "
-                     f"({t['curriculum_episodes_range'][0]}-{t['curriculum_episodes_range'][1]}) | "
-                     f"{t['converged']}/{variants[name]['seeds']} | {_ci(variants[name]['iqm'], 1)} |")
-    lines += ["", "## Smoothness of the test trajectories (mean per test run)", "",
-              "| method | path / straight line | heading change (rad/m) | yaw change (rad) | RMS jerk (m/s^3) "
-              "| abrupt turns |", "|---|---:|---:|---:|---:|---:|"]
+        lines.append(
+            f"| {name} | {states[name]} | {t['curriculum_episodes_mean']:.0f} "
+            f"({t['curriculum_episodes_range'][0]}-{t['curriculum_episodes_range'][1]}) | "
+            f"{t['converged']}/{variants[name]['seeds']} | {_ci(variants[name]['iqm'], 1)} |"
+        )
+    lines += [
+        "",
+        "## Smoothness of the test trajectories (mean per test run)",
+        "",
+        "| method | path / straight line | heading change (rad/m) | yaw change (rad) | RMS jerk (m/s^3) "
+        "| abrupt turns |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
     for name, v in variants.items():
         s = v["smoothness"]
-        lines.append(f"| {name} | {s['path_ratio']:.2f} | {s['heading_change_per_m']:.2f} | "
-                     f"{s['yaw_change_rad']:.1f} | {s['rms_jerk']:.2f} | {s['abrupt_turns']:.1f} |")
+        lines.append(
+            f"| {name} | {s['path_ratio']:.2f} | {s['heading_change_per_m']:.2f} | "
+            f"{s['yaw_change_rad']:.1f} | {s['rms_jerk']:.2f} | {s['abrupt_turns']:.1f} |"
+        )
     lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({Path(f).name})" for f in figures] + [""]
     path = out / "report.md"
     tmp = path.with_suffix(".md.tmp")

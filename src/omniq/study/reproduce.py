@@ -17,8 +17,9 @@ from omniq.study.jobs import StudyConfig, run_study
 from omniq.study.report import write_report
 
 
-def reproduce(config: StudyConfig, out: str | Path,
-              progress: Callable[[int, int, str], None] | None = None) -> Path:
+def reproduce(
+    config: StudyConfig, out: str | Path, progress: Callable[[int, int, str], None] | None = None
+) -> Path:
     """Run the study and write report.md, results.json, figures, policies and logs into `out`."""
     final = Path(out)
     work = final.with_name(final.name + ".partial")

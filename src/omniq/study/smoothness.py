@@ -89,7 +89,9 @@ def trajectory_smoothness(
     if np.any(np.diff(t) <= 0):
         raise ValueError("t must be strictly increasing")
     if goals.ndim != 2 or goals.shape[1] != 2 or goals.shape[0] != starts.size:
-        raise ValueError(f"targets must have shape ({starts.size}, 2), one per segment start, got {np.shape(targets)}")
+        raise ValueError(
+            f"targets must have shape ({starts.size}, 2), one per segment start, got {np.shape(targets)}"
+        )
     if window < 1 or window % 2 == 0:
         raise ValueError(f"window must be a positive odd number, got {window}")
 

@@ -72,7 +72,9 @@ def normalised(scores: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.n
     lo = np.asarray(lower, dtype=float).reshape(-1)
     hi = np.asarray(upper, dtype=float).reshape(-1)
     if lo.shape != (array.shape[1],) or hi.shape != (array.shape[1],):
-        raise ValueError(f"lower and upper need one entry per task ({array.shape[1]}), got {lo.size} and {hi.size}")
+        raise ValueError(
+            f"lower and upper need one entry per task ({array.shape[1]}), got {lo.size} and {hi.size}"
+        )
     if np.any(hi == lo):
         raise ValueError("upper equals lower for some task")
     return (array - lo) / (hi - lo)
@@ -201,7 +203,13 @@ def subsample_statistic(
 
 
 def subsample_ratios(
-    x: np.ndarray, y: np.ndarray, size: int, statistic: Statistic = iqm, *, draws: int = 1000, rng: RngLike = 0
+    x: np.ndarray,
+    y: np.ndarray,
+    size: int,
+    statistic: Statistic = iqm,
+    *,
+    draws: int = 1000,
+    rng: RngLike = 0,
 ) -> np.ndarray:
     """`draws` ratios statistic(x[sub_x]) / statistic(y[sub_y]) over random `size`-seed subsets of each."""
     x, y = _pair(x, y)

@@ -89,7 +89,9 @@ class TargetReaching(base.Task):
         self._reward = 0.0
 
     # -- configuration -----------------------------------------------------------------------
-    def set_targets(self, targets: Sequence[Sequence[float]], start_pose: Sequence[float] | None = None) -> None:
+    def set_targets(
+        self, targets: Sequence[Sequence[float]], start_pose: Sequence[float] | None = None
+    ) -> None:
         """The targets of the next episode (world x, y in metres), checked against the arena."""
         array = np.asarray(targets, dtype=float)
         if array.ndim != 2 or array.shape[1] != 2 or len(array) == 0:

@@ -122,8 +122,9 @@ def load_controller(spec: str, blend: Blend | str | None = None) -> LoadedContro
     agent = policy.agent(blend)
     metadata = {k: v for k, v in policy.metadata.items() if k != "history"}
     metadata["blend"] = agent.blend.value
-    return LoadedController(agent, f"{policy.config.method.value}-seed{policy.config.seed}", metadata,
-                            policy.config.task)
+    return LoadedController(
+        agent, f"{policy.config.method.value}-seed{policy.config.seed}", metadata, policy.config.task
+    )
 
 
 def check_targets(sets: list[TestSet], task: TaskConfig) -> None:
@@ -150,8 +151,9 @@ def evaluate(
         elapsed_s=max((o.ended_s if o.ended_s is not None else result.elapsed_s) for o in outcomes),
         reached=result.reached,
         targets=len(task_.targets),
-        per_target_s=tuple((o.duration_s if o.duration_s is not None else result.elapsed_s - o.appeared_s)
-                           for o in outcomes),
+        per_target_s=tuple(
+            (o.duration_s if o.duration_s is not None else result.elapsed_s - o.appeared_s) for o in outcomes
+        ),
         missed=tuple(i + 1 for i, o in enumerate(outcomes) if not o.reached),
         appeared_s=tuple(o.appeared_s for o in outcomes),
     )

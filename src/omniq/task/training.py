@@ -121,7 +121,9 @@ def curriculum_targets(partition: FuzzyPartition) -> list[tuple[int, tuple[float
     return sweep
 
 
-def _random_target(rng: np.random.Generator, partition: FuzzyPartition, config: TaskConfig) -> tuple[float, float]:
+def _random_target(
+    rng: np.random.Generator, partition: FuzzyPartition, config: TaskConfig
+) -> tuple[float, float]:
     """A target anywhere around the robot (at the origin, facing +x) between the goal region and D_max,
     where eq. (3)'s distance term still tells nearer from farther."""
     d_max = config.max_reward_distance * partition.robot_radius
@@ -153,8 +155,18 @@ def train(
         env.task.set_targets([target])
         log = log_factory(phase, index) if log_factory else None
         result = run_episode(env, agent, learn=True, epsilon=epsilon, rng=rng, log=log)
-        history.append(EpisodeRecord(index, phase, state, epsilon, result.steps, result.elapsed_s,
-                                     result.episode_return, result.reached == 1))
+        history.append(
+            EpisodeRecord(
+                index,
+                phase,
+                state,
+                epsilon,
+                result.steps,
+                result.elapsed_s,
+                result.episode_return,
+                result.reached == 1,
+            )
+        )
         if progress:
             progress(len(history), total)
         return result
@@ -181,8 +193,13 @@ def train(
 
 def training_metadata(config: TrainingConfig) -> dict[str, object]:
     """What a log or a policy file says about how it was trained."""
-    return {"method": config.method.value, "seed": config.seed, "blend": config.blend.value,
-            "config": config.to_dict(), **provenance()}
+    return {
+        "method": config.method.value,
+        "seed": config.seed,
+        "blend": config.blend.value,
+        "config": config.to_dict(),
+        **provenance(),
+    }
 
 
 def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
