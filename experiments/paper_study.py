@@ -35,7 +35,9 @@ def main() -> None:
     # 4. Figures and the report (Tables V-VIII beside the paper's numbers).
     figures = all_figures(study, analysis, OUT)
     (OUT / "results.json").write_text(
-        json.dumps({"analysis": analysis, "study": study, "figures": [f.name for f in figures]}, indent=1)
+        json.dumps(
+            {"analysis": analysis, "study": study.to_dict(), "figures": [f.name for f in figures]}, indent=1
+        )
     )
     print(write_report(study, analysis, OUT, [f.name for f in figures]))
 

@@ -57,3 +57,15 @@ def test_report_and_results_agree(tiny_study) -> None:
     for blend in BLENDS:  # each blend's ratio to conventional, in the reading
         ratio = analysis["versus_conventional"][blend.name]["ratio_iqm"]["point"]
         assert f"- {blend.name} (" in report and f"{ratio:.3f}" in report
+
+
+def test_results_json_reads_back_into_records_that_give_the_same_analysis(tiny_study) -> None:
+    from omniq.study.analysis import analyse
+    from omniq.study.records import StudyRecord
+
+    out, config = tiny_study
+    results = json.loads((out / "results.json").read_text())
+    study = StudyRecord.from_dict(results["study"])
+    assert [v.name for v in config.variants] == study.variant_order
+    assert set(study.by_variant()) == {v.name for v in config.variants}
+    assert json.loads(json.dumps(analyse(study))) == results["analysis"]

@@ -1,6 +1,6 @@
 """Numbers of the study: per-variant elapsed times, statistics, ratios, smoothness, training cost.
 
-Input is the dictionary `omniq.study.run_study` returns; output is a JSON-ready dictionary that
+Input is the `StudyRecord` `omniq.study.jobs.run_study` returns; output is a JSON-ready dictionary that
 `omniq.study.report` prints and `results.json` stores. Elapsed times are per (seed, test set): the
 stratified bootstrap resamples seeds within each test set, after Agarwal et al. (2021).
 """
@@ -10,7 +10,8 @@ from __future__ import annotations
 import numpy as np
 
 from omniq.study import statistics as st
-from omniq.study.smoothness import Smoothness, mean_smoothness
+from omniq.study.records import JobRecord, StudyRecord
+from omniq.study.smoothness import mean_smoothness
 
 # The paper's Tables VII and VIII: elapsed seconds per policy (5 each) and test set.
 PAPER = {
@@ -36,21 +37,21 @@ def paper_scores(method: str) -> np.ndarray:
     return np.array(PAPER[method]).T
 
 
-def score_matrix(runs: list[dict], field: str = "elapsed_s") -> np.ndarray:
+def score_matrix(runs: list[JobRecord], field: str = "elapsed_s") -> np.ndarray:
     """(seeds, test sets) matrix of one per-set field of a variant's runs."""
-    return np.array([[s[field] for s in run["sets"]] for run in runs], dtype=float)
+    return np.array([[getattr(s, field) for s in run.sets] for run in runs], dtype=float)
 
 
 def _interval(interval: st.Interval) -> dict[str, float]:
     return {k: round(v, 4) for k, v in interval.as_dict().items()}
 
 
-def _variant_summary(runs: list[dict]) -> dict:
+def _variant_summary(runs: list[JobRecord]) -> dict:
     elapsed = score_matrix(runs)
     reached = score_matrix(runs, "reached")
     targets = score_matrix(runs, "targets")
     complete = reached == targets
-    smooth = mean_smoothness([Smoothness(**s["smoothness"]) for run in runs for s in run["sets"]])
+    smooth = mean_smoothness([s.smoothness for run in runs for s in run.sets])
     summary = {
         "seeds": len(runs),
         "elapsed_s": elapsed.round(3).tolist(),
@@ -69,15 +70,16 @@ def _variant_summary(runs: list[dict]) -> dict:
         ),
         "smoothness": {k: round(v, 4) for k, v in smooth.items()},
     }
-    if "episodes" in runs[0]:
-        episodes = np.array([r["episodes"] for r in runs])
-        curriculum = np.array([r["curriculum_episodes"] for r in runs])
+    trained = [r.training for r in runs if r.training is not None]
+    if trained:
+        episodes = np.array([t.episodes for t in trained])
+        curriculum = np.array([t.curriculum_episodes for t in trained])
         summary["training"] = {
             "episodes_mean": round(float(episodes.mean()), 1),
             "curriculum_episodes_mean": round(float(curriculum.mean()), 1),
             "curriculum_episodes_range": [int(curriculum.min()), int(curriculum.max())],
-            "converged": int(sum(r["converged"] for r in runs)),
-            "wall_s_mean": round(float(np.mean([r["training_wall_s"] for r in runs])), 2),
+            "converged": int(sum(t.converged for t in trained)),
+            "wall_s_mean": round(float(np.mean([t.training_wall_s for t in trained])), 2),
         }
     return summary
 
@@ -100,20 +102,18 @@ def _comparison(x: np.ndarray, y: np.ndarray) -> dict:
     return result
 
 
-def analyse(study: dict) -> dict:
-    """Every number the report shows."""
-    by_variant: dict[str, list[dict]] = {}
-    for run in study["runs"]:
-        by_variant.setdefault(run["variant"], []).append(run)
+def analyse(study: StudyRecord) -> dict:
+    """Every number the report shows, JSON-ready (the "analysis" section of results.json)."""
+    by_variant = study.by_variant()
     variants = {name: _variant_summary(runs) for name, runs in by_variant.items()}
-    variants["oracle"] = _variant_summary([study["oracle"]])
+    variants["oracle"] = _variant_summary([study.oracle])
     comparisons = {}
     if BASELINE in by_variant:
         base = score_matrix(by_variant[BASELINE])
         for name, runs in by_variant.items():
             if name != BASELINE:
                 comparisons[name] = _comparison(score_matrix(runs), base)
-    set_names = [s["name"] for s in study["oracle"]["sets"]]
+    set_names = study.set_names
     paper = {
         method: {
             "mean_per_set": paper_scores(method).mean(axis=0).round(2).tolist(),

@@ -8,31 +8,30 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from omniq.files import atomic_path
 from omniq.logs import read_episode
 from omniq.logs.plots import plot_trajectories
+from omniq.study.records import StudyRecord
 
 TRAJECTORY_VARIANTS = ("conventional", "fuzzy", "fql", "oracle")
 
 
 def _save(fig: Figure, path: Path) -> Path:
     FigureCanvasAgg(fig)
-    tmp = path.with_name(path.stem + ".tmp.png")
-    fig.savefig(tmp, dpi=110)
-    tmp.replace(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
     return path
 
 
-def trajectory_figures(study: dict, out: Path, seed: int = 0) -> list[Path]:
+def trajectory_figures(study: StudyRecord, out: Path, seed: int = 0) -> list[Path]:
     """Per test set, the paths of each method's first policy and the oracle, overlaid."""
-    chosen = {
-        r["variant"]: r for r in study["runs"] if r["seed"] == seed and r["variant"] in TRAJECTORY_VARIANTS
-    }
-    chosen["oracle"] = study["oracle"]
+    chosen = {r.variant: r for r in study.runs if r.seed == seed and r.variant in TRAJECTORY_VARIANTS}
+    chosen["oracle"] = study.oracle
     names = [n for n in TRAJECTORY_VARIANTS if n in chosen]
     paths = []
-    for k, test in enumerate(s["name"] for s in study["oracle"]["sets"]):
-        logs = [read_episode(chosen[n]["sets"][k]["log"]) for n in names]
-        labels = [f"{n} ({chosen[n]['sets'][k]['elapsed_s']:.1f} s)" for n in names]
+    for k, test in enumerate(study.set_names):
+        logs = [read_episode(chosen[n].sets[k].log) for n in names]
+        labels = [f"{n} ({chosen[n].sets[k].elapsed_s:.1f} s)" for n in names]
         path = out / f"trajectories_{test}.png"
         plot_trajectories(
             logs,
@@ -44,14 +43,12 @@ def trajectory_figures(study: dict, out: Path, seed: int = 0) -> list[Path]:
     return paths
 
 
-def learning_curves(study: dict, out: Path, window: int = 10) -> Path:
+def learning_curves(study: StudyRecord, out: Path, window: int = 10) -> Path:
     """Steps per training episode (moving average), median and quartiles over seeds, per variant."""
     fig = Figure(figsize=(9, 5), layout="constrained")
     ax = fig.add_subplot()
-    by_variant: dict[str, list[np.ndarray]] = {}
-    for run in study["runs"]:
-        by_variant.setdefault(run["variant"], []).append(np.array(run["learning_curve"]["steps"], float))
-    for i, (name, curves) in enumerate(by_variant.items()):
+    for i, (name, runs) in enumerate(study.by_variant().items()):
+        curves = [np.array(r.training.learning_curve["steps"], float) for r in runs if r.training]
         length = min(len(c) for c in curves)
         if length < window:  # too short to smooth: nothing meaningful to draw
             continue
@@ -68,7 +65,7 @@ def learning_curves(study: dict, out: Path, window: int = 10) -> Path:
     return _save(fig, out / "learning_curves.png")
 
 
-def elapsed_distribution(study: dict, analysis: dict, out: Path) -> Path:
+def elapsed_distribution(study: StudyRecord, analysis: dict, out: Path) -> Path:
     """Elapsed time of every (seed, test set) per variant: box plot with the points and the IQM."""
     variants = analysis["variants"]
     names = list(variants)
@@ -98,7 +95,7 @@ def elapsed_distribution(study: dict, analysis: dict, out: Path) -> Path:
     return _save(fig, out / "elapsed_distribution.png")
 
 
-def all_figures(study: dict, analysis: dict, out: Path) -> list[Path]:
+def all_figures(study: StudyRecord, analysis: dict, out: Path) -> list[Path]:
     """Every figure of the report."""
     return [
         *trajectory_figures(study, out),

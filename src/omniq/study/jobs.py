@@ -22,6 +22,7 @@ import numpy as np
 from omniq.learning.oracle import Oracle
 from omniq.logs import read_episode
 from omniq.logs.recording import evaluation_log
+from omniq.study.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
 from omniq.study.smoothness import trajectory_smoothness
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet, evaluate, shipped_test_sets
@@ -128,7 +129,7 @@ def _evaluate_logged(
     log_dir: Path,
     metadata: dict,
     model: str | None,
-) -> list[dict]:
+) -> list[SetRecord]:
     """Evaluate on each set with an MCAP log, then measure the logged trajectory."""
     rows = []
     for test_set in test_sets:
@@ -141,12 +142,24 @@ def _evaluate_logged(
         smooth = trajectory_smoothness(
             log.frame_times, log.base_poses, appeared, np.array(test_set.targets[: len(appeared)])
         )
-        rows.append({**result.as_dict(), "log": str(recorder.path), "smoothness": asdict(smooth)})
+        rows.append(
+            SetRecord(
+                result.name,
+                result.elapsed_s,
+                result.reached,
+                result.targets,
+                result.per_target_s,
+                result.missed,
+                result.appeared_s,
+                str(recorder.path),
+                smooth,
+            )
+        )
     return rows
 
 
-def run_job(config: StudyConfig, variant: Variant, seed: int, out: Path) -> dict:
-    """Train, save, evaluate and measure one policy; returns its JSON-ready record."""
+def run_job(config: StudyConfig, variant: Variant, seed: int, out: Path) -> JobRecord:
+    """Train, save, evaluate and measure one policy."""
     start = time.perf_counter()
     training = config.training_config(variant, seed)
     result = train(training)
@@ -161,27 +174,24 @@ def run_job(config: StudyConfig, variant: Variant, seed: int, out: Path) -> dict
         meta,
         config.model,
     )
-    return {
-        "variant": variant.name,
-        "seed": seed,
-        "policy": str(policy_dir),
-        "episodes": result.episodes,
-        "curriculum_episodes": sum(h.phase == "curriculum" for h in result.history),
-        "curriculum_sweeps": result.sweeps,
-        "converged": result.converged,
-        "training_wall_s": result.wall_time_s,
-        "job_wall_s": time.perf_counter() - start,
-        "learning_curve": {
+    record = TrainingRecord(
+        policy=str(policy_dir),
+        episodes=result.episodes,
+        curriculum_episodes=sum(h.phase == "curriculum" for h in result.history),
+        curriculum_sweeps=result.sweeps,
+        converged=result.converged,
+        training_wall_s=result.wall_time_s,
+        learning_curve={
             "steps": [h.steps for h in result.history],
             "return": [round(h.episode_return, 3) for h in result.history],
             "reached": [h.reached for h in result.history],
         },
-        "greedy_actions": np.argmax(result.q, axis=1).tolist(),
-        "sets": sets,
-    }
+        greedy_actions=np.argmax(result.q, axis=1).tolist(),
+    )
+    return JobRecord(variant.name, seed, sets, record, time.perf_counter() - start)
 
 
-def run_oracle(config: StudyConfig, out: Path) -> dict:
+def run_oracle(config: StudyConfig, out: Path) -> JobRecord:
     """The oracle through the same test sets (no training)."""
     sets = _evaluate_logged(
         Oracle(),
@@ -191,17 +201,17 @@ def run_oracle(config: StudyConfig, out: Path) -> dict:
         {"method": "oracle"},
         config.model,
     )
-    return {"variant": "oracle", "seed": 0, "sets": sets}
+    return JobRecord("oracle", 0, sets)
 
 
 def run_study(
     config: StudyConfig, out: str | Path, progress: Callable[[int, int, str], None] | None = None
-) -> dict:
+) -> StudyRecord:
     """Run every job (in `config.workers` processes) and the oracle; return all records."""
     out = Path(out)
     jobs = config.jobs()
     start = time.perf_counter()
-    records: list[dict] = []
+    records: list[JobRecord] = []
     total = len(jobs) + 1
     if config.workers <= 1:
         for variant, seed in jobs:
@@ -219,13 +229,9 @@ def run_study(
     oracle = run_oracle(config, out)
     if progress:
         progress(total, total, "oracle")
-    records.sort(key=lambda r: ([v.name for v in config.variants].index(r["variant"]), r["seed"]))
-    return {
-        "config": _config_dict(config),
-        "wall_time_s": time.perf_counter() - start,
-        "runs": records,
-        "oracle": oracle,
-    }
+    order = [v.name for v in config.variants]
+    records.sort(key=lambda r: (order.index(r.variant), r.seed))
+    return StudyRecord(_config_dict(config), time.perf_counter() - start, records, oracle, order)
 
 
 def _config_dict(config: StudyConfig) -> dict:

@@ -6,9 +6,11 @@ from pathlib import Path
 
 import numpy as np
 
-from omniq.learning.agents import ACTION_NAMES
+from omniq.files import write_text
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.study.analysis import PAPER, SUBSAMPLE_SIZE
+from omniq.study.records import JobRecord, StudyRecord
+from omniq.study.tables import action_table, greedy_names
 
 TABLE_POLICIES = 5  # columns of the policy tables, as in the paper
 
@@ -17,33 +19,26 @@ def _ci(interval: dict, digits: int = 2) -> str:
     return f"{interval['point']:.{digits}f} [{interval['low']:.{digits}f}, {interval['high']:.{digits}f}]"
 
 
-def _policy_table(runs: list[dict]) -> list[str]:
-    partition = FuzzyPartition()
-    runs = runs[:TABLE_POLICIES]
-    lines = [
-        "| state | " + " | ".join(f"seed {r['seed']}" for r in runs) + " |",
-        "|---|" + "---|" * len(runs),
-    ]
-    for s in range(partition.n_states):
-        cells = ["FIN" if s == 0 else ACTION_NAMES[r["greedy_actions"][s]] for r in runs]
-        lines.append(f"| {partition.state_name(s)} | " + " | ".join(cells) + " |")
-    return lines
+def _policy_table(runs: list[JobRecord]) -> list[str]:
+    runs = [r for r in runs if r.training][:TABLE_POLICIES]
+    columns = [greedy_names(r.training.greedy_actions) for r in runs]
+    return action_table([f"seed {r.seed}" for r in runs], columns, FuzzyPartition())
 
 
-def _elapsed_table(runs: list[dict], sets: list[str], paper: list[list[float]] | None) -> list[str]:
+def _elapsed_table(runs: list[JobRecord], sets: list[str], paper: list[list[float]] | None) -> list[str]:
     shown = runs[:TABLE_POLICIES]  # the average is over every seed
-    header = "| | " + " | ".join(f"seed {r['seed']}" for r in shown) + " | average |"
+    header = "| | " + " | ".join(f"seed {r.seed}" for r in shown) + " | average |"
     if paper is not None:
         header += " paper average |"
     lines = [header, "|---|" + "---:|" * (len(shown) + 1 + (paper is not None))]
     for k, name in enumerate(sets):
-        values = [r["sets"][k]["elapsed_s"] for r in runs]
+        values = [r.sets[k].elapsed_s for r in runs]
         cells = [
-            f"{r['sets'][k]['elapsed_s']:.1f}"
+            f"{r.sets[k].elapsed_s:.1f}"
             + (
                 ""
-                if r["sets"][k]["reached"] == r["sets"][k]["targets"]
-                else f" ({r['sets'][k]['reached']}/{r['sets'][k]['targets']})"
+                if r.sets[k].reached == r.sets[k].targets
+                else f" ({r.sets[k].reached}/{r.sets[k].targets})"
             )
             for r in shown
         ]
@@ -141,22 +136,20 @@ def _reading(analysis: dict) -> list[str]:
     return lines
 
 
-def write_report(study: dict, analysis: dict, out: str | Path, figures: list[str]) -> Path:
+def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: list[str]) -> Path:
     """Write report.md into `out`."""
     out = Path(out)
-    runs: dict[str, list[dict]] = {}
-    for run in study["runs"]:
-        runs.setdefault(run["variant"], []).append(run)
+    runs = study.by_variant()
     sets = analysis["test_sets"]
     variants = analysis["variants"]
     vs = analysis["versus_conventional"]
-    cfg = study["config"]
+    cfg = study.config
     lines = [
         "# omniq: the paper's study on physics",
         "",
         f"{cfg['seeds']} seeds per main method, {min(cfg['blend_seeds'], cfg['seeds'])} per other blend, "
         f"{min(cfg['grid_seeds'], cfg['seeds'])} per finer grid; test sets {', '.join(sets)}; study wall time "
-        f"{study['wall_time_s'] / 60:.1f} min on {cfg['workers']} worker(s). Every number below is in "
+        f"{study.wall_time_s / 60:.1f} min on {cfg['workers']} worker(s). Every number below is in "
         "`results.json`; the test runs' MCAP logs are under `logs/`.",
         "",
         "## Reading",
@@ -260,7 +253,5 @@ def write_report(study: dict, analysis: dict, out: str | Path, figures: list[str
         )
     lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({Path(f).name})" for f in figures] + [""]
     path = out / "report.md"
-    tmp = path.with_suffix(".md.tmp")
-    tmp.write_text("\n".join(lines))
-    tmp.replace(path)
+    write_text(path, "\n".join(lines))
     return path

@@ -29,17 +29,17 @@ def reproduce(
     study = run_study(config, work, progress)
     analysis = analyse(study)
     figures = all_figures(study, analysis, work)
-    results = {"analysis": analysis, "study": study, "figures": [f.name for f in figures]}
+    results = {"analysis": analysis, "study": study.to_dict(), "figures": [f.name for f in figures]}
     (work / "results.json").write_text(json.dumps(results, indent=1))
     write_report(study, analysis, work, [f.name for f in figures])
-    _relocate(study, work, final)
+    _relocate(work, final)
     if final.exists():
         shutil.rmtree(final)
     work.rename(final)
     return final
 
 
-def _relocate(study: dict, work: Path, final: Path) -> None:
+def _relocate(work: Path, final: Path) -> None:
     """Rewrite the paths stored in results.json from the partial folder to the final one."""
     path = work / "results.json"
     text = path.read_text().replace(str(work), str(final))

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from omniq.errors import OmniqError
-from omniq.learning.agents import greedy_table
+from omniq.learning.agents import ACTION_NAMES, GOAL_STATE, greedy_table
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.task.training import Policy
 
@@ -17,6 +17,26 @@ def policy_label(policy: Policy) -> str:
     return f"{c.method}{blend} s{c.seed}"
 
 
+def action_table(
+    labels: Sequence[str], columns: Sequence[Sequence[str]], partition: FuzzyPartition
+) -> list[str]:
+    """Markdown rows: one row per state, one column of greedy action names per policy."""
+    header = "| state | " + " | ".join(labels) + " |"
+    rule = "|---|" + "---|" * len(labels)
+    rows = [
+        f"| {partition.state_name(s)} | " + " | ".join(col[s] for col in columns) + " |"
+        for s in range(partition.n_states)
+    ]
+    return [header, rule, *rows]
+
+
+def greedy_names(greedy_actions: Sequence[int]) -> list[str]:
+    """Action names of a state -> greedy action index list, FIN for the goal state (Tables V, VI)."""
+    names = [ACTION_NAMES[a] for a in greedy_actions]
+    names[GOAL_STATE] = "FIN"
+    return names
+
+
 def policy_table(policies: Sequence[Policy]) -> str:
     """Greedy action per state, one column per policy (Markdown), FIN for S1."""
     partitions = {p.config.partition() for p in policies}
@@ -24,10 +44,4 @@ def policy_table(policies: Sequence[Policy]) -> str:
         raise OmniqError("policies with different state grids cannot share one table")
     partition: FuzzyPartition = partitions.pop()
     columns = [greedy_table(p.q) for p in policies]
-    header = "| state | " + " | ".join(policy_label(p) for p in policies) + " |"
-    rule = "|---|" + "---|" * len(policies)
-    rows = [
-        f"| {partition.state_name(s)} | " + " | ".join(col[s] for col in columns) + " |"
-        for s in range(partition.n_states)
-    ]
-    return "\n".join([header, rule, *rows])
+    return "\n".join(action_table([policy_label(p) for p in policies], columns, partition))

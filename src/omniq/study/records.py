@@ -1,0 +1,118 @@
+"""The study's typed records: one test-set run, one job (a trained policy and its runs), the study.
+
+These are what `jobs` produces and `analysis`, `figures` and `report` consume; dictionaries appear
+only at the edge, where results.json is written (`to_dict`) and read (`from_dict`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+from omniq.study.smoothness import Smoothness
+
+
+@dataclass(frozen=True)
+class SetRecord:
+    """One policy's run through one test set, and the smoothness of its logged path."""
+
+    name: str
+    elapsed_s: float
+    reached: int
+    targets: int
+    per_target_s: tuple[float, ...]
+    missed: tuple[int, ...]
+    appeared_s: tuple[float, ...]
+    log: str
+    smoothness: Smoothness
+
+    @classmethod
+    def from_dict(cls, data: dict) -> SetRecord:
+        """Inverse of `to_dict`."""
+        values = dict(data)
+        values["smoothness"] = Smoothness(**values["smoothness"])
+        for name in ("per_target_s", "missed", "appeared_s"):
+            values[name] = tuple(values.get(name, ()))
+        return cls(**values)
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class TrainingRecord:
+    """How one policy was trained."""
+
+    policy: str  # its folder
+    episodes: int
+    curriculum_episodes: int
+    curriculum_sweeps: int
+    converged: bool
+    training_wall_s: float
+    learning_curve: dict[str, list]  # per episode: "steps", "return", "reached"
+    greedy_actions: list[int]  # argmax of the Q table per state
+
+
+@dataclass(frozen=True)
+class JobRecord:
+    """One job of the study: a variant and seed, its training (None for the oracle) and its runs."""
+
+    variant: str
+    seed: int
+    sets: list[SetRecord]
+    training: TrainingRecord | None = None
+    job_wall_s: float = 0.0
+
+    @classmethod
+    def from_dict(cls, data: dict) -> JobRecord:
+        """Inverse of `to_dict`."""
+        training = data.get("training")
+        return cls(
+            data["variant"],
+            data["seed"],
+            [SetRecord.from_dict(s) for s in data["sets"]],
+            TrainingRecord(**training) if training else None,
+            data.get("job_wall_s", 0.0),
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class StudyRecord:
+    """Every job of a study and the oracle's runs, with the study's configuration."""
+
+    config: dict
+    wall_time_s: float
+    runs: list[JobRecord]
+    oracle: JobRecord
+    variant_order: list[str] = field(default_factory=list)
+
+    def by_variant(self) -> dict[str, list[JobRecord]]:
+        """The runs grouped by variant, in the study's variant order, seeds ascending."""
+        groups: dict[str, list[JobRecord]] = {name: [] for name in self.variant_order}
+        for run in sorted(self.runs, key=lambda r: r.seed):
+            groups.setdefault(run.variant, []).append(run)
+        return {name: runs for name, runs in groups.items() if runs}
+
+    @property
+    def set_names(self) -> list[str]:
+        """The test sets every job ran, in order."""
+        return [s.name for s in self.oracle.sets]
+
+    @classmethod
+    def from_dict(cls, data: dict) -> StudyRecord:
+        """Inverse of `to_dict`."""
+        return cls(
+            data["config"],
+            data["wall_time_s"],
+            [JobRecord.from_dict(r) for r in data["runs"]],
+            JobRecord.from_dict(data["oracle"]),
+            list(data.get("variant_order", [])),
+        )
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return asdict(self)
