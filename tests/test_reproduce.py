@@ -69,3 +69,11 @@ def test_results_json_reads_back_into_records_that_give_the_same_analysis(tiny_s
     assert [v.name for v in config.variants] == study.variant_order
     assert set(study.by_variant()) == {v.name for v in config.variants}
     assert json.loads(json.dumps(analyse(study))) == results["analysis"]
+
+
+@pytest.mark.parametrize("field, value", [("seeds", 0), ("workers", 0), ("grid_seeds", -1), ("seeds", 2.5)])
+def test_study_config_refuses_bad_counts(field, value) -> None:
+    from omniq.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=field):
+        StudyConfig(**{field: value})

@@ -24,7 +24,7 @@ import mink
 import mujoco
 import numpy as np
 
-from omniq.errors import OmniqError
+from omniq.errors import ConfigError, OmniqError
 from omniq.sim.structure import BASE_BODY, WHEEL_ACTUATORS, RobotStructure
 
 ROLLING_RADIUS = "rolling_radius"  # optional <numeric> in the MJCF: calibrated rolling radius
@@ -180,7 +180,7 @@ class TwistRamp:
 
     def __post_init__(self) -> None:
         if self.linear_accel <= 0 or self.angular_accel <= 0:
-            raise OmniqError("acceleration limits must be positive")
+            raise ConfigError("acceleration limits must be positive")
         self.current = np.zeros(3)
 
     def reset(self) -> None:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from omniq.errors import ConfigError
 from omniq.learning.oracle import Oracle
 from omniq.logs import read_episode
 from omniq.logs.recording import evaluation_log
@@ -76,6 +77,21 @@ class StudyConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     variants: tuple[Variant, ...] = MAIN + BLENDS + GRIDS
     model: str | None = None
+
+    def __post_init__(self) -> None:
+        for name, least in (
+            ("seeds", 1),
+            ("blend_seeds", 1),
+            ("grid_seeds", 0),
+            ("workers", 1),
+            ("max_episodes", 1),
+            ("continuation_episodes", 0),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise ConfigError(
+                    f"study option {name} must be an integer of at least {least}, got {value!r}"
+                )
 
     @classmethod
     def quick(cls, seeds: int = 1, workers: int | None = None) -> StudyConfig:
