@@ -121,7 +121,7 @@ def curriculum_targets(partition: FuzzyPartition) -> list[tuple[int, tuple[float
     return sweep
 
 
-def _random_target(
+def random_target(
     rng: np.random.Generator, partition: FuzzyPartition, config: TaskConfig
 ) -> tuple[float, float]:
     """A target anywhere around the robot (at the origin, facing +x) between the goal region and D_max,
@@ -187,7 +187,7 @@ def train(
             sweeps += 1
             converged = first_try
     for _ in range(config.continuation_episodes):
-        episode("continuation", -1, _random_target(rng, FuzzyPartition(), config.task))
+        episode("continuation", -1, random_target(rng, FuzzyPartition(), config.task))
     return TrainingResult(config, agent.q.copy(), history, sweeps, converged, time.perf_counter() - start)
 
 
