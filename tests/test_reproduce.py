@@ -5,6 +5,7 @@ from dataclasses import replace
 
 import pytest
 
+from omniq.logs import read_episode
 from omniq.study.jobs import BLENDS, GRIDS, MAIN, StudyConfig
 from omniq.study.reproduce import reproduce
 
@@ -36,6 +37,17 @@ def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
             test_set["log"].startswith(str(out))
             and (out / "logs" / f"{run['variant']}-seed0" / "Test1.mcap").is_file()
         )
+
+
+def test_every_log_names_its_states_and_actions(tiny_study) -> None:
+    """What the video overlay reads: the study's own metadata brings the names (logs import no learner)."""
+    out, _ = tiny_study
+    logs = sorted((out / "logs").glob("*/Test1.mcap"))
+    assert any(p.parent.name == "oracle" for p in logs) and any("64" in p.parent.name for p in logs)
+    for path in logs:
+        metadata = read_episode(path).metadata
+        n_states = 64 if "64" in path.parent.name else 16
+        assert len(metadata["state_names"]) == n_states and metadata["action_names"][0] == "FWD", path
 
 
 def test_report_and_results_agree(tiny_study) -> None:

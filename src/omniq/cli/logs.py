@@ -25,11 +25,19 @@ def _cmd_logs_recover(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_logs_layout(args: argparse.Namespace) -> int:
+    from importlib import resources
+
+    print(resources.files("omniq").joinpath("data/foxglove_layout.json").read_text(), end="")
+    return 0
+
+
 def add_logs(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "logs",
         help="inspect and repair MCAP episode logs",
-        description="Inspect MCAP episode logs, or rebuild an indexed file from a truncated one.",
+        description="Inspect MCAP episode logs, rebuild an indexed file from a truncated one, or print the "
+        "Foxglove layout for them.",
     )
     logs = p.add_subparsers(title="log commands", dest="logs_command", required=True, parser_class=Parser)
     info = logs.add_parser(
@@ -47,6 +55,15 @@ def add_logs(sub: argparse._SubParsersAction) -> None:
     rec.add_argument("input", help="the truncated .mcap")
     rec.add_argument("output", help="the repaired .mcap to write")
     rec.set_defaults(run=_cmd_logs_recover)
+    layout = logs.add_parser(
+        "layout",
+        help="print omniq's Foxglove layout (JSON)",
+        description="Print the Foxglove layout shipped with omniq: a 3D panel on /tf, plots of the commanded "
+        "and measured twist and of the fuzzy memberships from /state, and the /events log. Save it (omniq logs "
+        "layout > omniq-layout.json) and import it in Foxglove (Layouts > Import from file), then open an "
+        "episode's .mcap.",
+    )
+    layout.set_defaults(run=_cmd_logs_layout)
 
 
 # -- replay -----------------------------------------------------------------------------------
@@ -54,13 +71,13 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     import warnings
 
     from omniq.logs import TruncatedLogWarning, read_episode
+    from omniq.logs.overlay import render_video
     from omniq.logs.plots import plot_trajectories
-    from omniq.logs.replay import render_video
 
     if not args.video and not args.plot:
         raise OmniqError("nothing to do: give --video OUT.mp4 and/or --plot OUT.png")
-    if args.video and len(args.logs) != 1:
-        raise OmniqError("--video takes exactly one log")
+    if args.video and len(args.logs) > 2:
+        raise OmniqError("--video takes one log, or two side by side")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", TruncatedLogWarning)
         logs = [read_episode(path) for path in args.logs]
@@ -68,13 +85,15 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         print(f"omniq: warning: {warning.message}", file=sys.stderr)
     if args.video:
         frames = render_video(
-            logs[0],
+            logs,
             args.video,
             camera=args.camera,
             fps=args.fps,
             width=args.width,
             height=args.height,
             speed=args.speed,
+            text=not args.no_overlay,
+            labels=args.label,
             progress=not args.quiet,
         )
         print(f"{frames} frames -> {args.video}")
@@ -89,14 +108,30 @@ def add_replay(sub: argparse._SubParsersAction) -> None:
         "replay",
         help="re-render a logged episode into a video, or plot trajectories",
         description="Replay MCAP episode logs: re-render one offscreen (EGL) into an mp4 from the logged states "
-        "and the model attached to the log, and/or draw the trajectories of one or more logs in the plane with "
-        "targets and headings (like the paper's Figs. 3 and 4). A truncated log replays up to its last complete "
-        "chunk, with a warning.",
+        "and the model attached to the log (the path so far drawn as a trail, every target numbered: current "
+        "yellow, reached green, missed red, still to come violet; a text overlay with the run, sim time, target "
+        "k of n, speed, dominant state and action), or two side by side, time-aligned; and/or draw the "
+        "trajectories of one or more logs in the plane with targets and headings (like the paper's Figs. 3 and "
+        "4). A truncated log replays up to its last complete chunk, with a warning.",
     )
-    p.add_argument("logs", nargs="+", help=".mcap episode log(s); several only with --plot")
-    p.add_argument("--video", default=None, metavar="OUT.mp4", help="write a video of the (single) log")
+    p.add_argument(
+        "logs", nargs="+", help=".mcap episode log(s): one or two with --video, any number with --plot"
+    )
+    p.add_argument(
+        "--video",
+        default=None,
+        metavar="OUT.mp4",
+        help="write a video of the log (two logs: side by side, each panel --width x --height)",
+    )
+    p.add_argument(
+        "--no-overlay",
+        action="store_true",
+        help="no text overlay in the video (the trail and numbered targets stay)",
+    )
     p.add_argument("--plot", default=None, metavar="OUT.png", help="write a trajectory plot of the log(s)")
-    p.add_argument("--label", action="append", default=None, help="legend label per log (repeat)")
+    p.add_argument(
+        "--label", action="append", default=None, help="label per log, in the legend or video (repeat)"
+    )
     p.add_argument("--camera", default="track", help="camera for the video: track or top (default track)")
     p.add_argument("--fps", type=positive, default=30, help="video frames per second (default 30)")
     p.add_argument("--width", type=pixels, default=640, help="video width in pixels (default 640)")

@@ -40,6 +40,7 @@ __all__ = [
     "Method",
     "QLearningConfig",
     "blend_actions",
+    "decision_names",
     "greedy_table",
     "make_agent",
 ]
@@ -324,3 +325,13 @@ def greedy_table(q: np.ndarray) -> list[str]:
     names = [ACTION_NAMES[a] for a in np.argmax(q, axis=1)]
     names[GOAL_STATE] = "FIN"
     return names
+
+
+def decision_names(partition: FuzzyPartition | None = None) -> dict[str, list[str]]:
+    """Names of the state and action indices a log records (S1.. of `partition`, Table IV's
+    actions), for its metadata: a replay shows them without importing the learners."""
+    partition = partition if partition is not None else FuzzyPartition()
+    return {
+        "state_names": [partition.state_name(i) for i in range(partition.n_states)],
+        "action_names": list(ACTION_NAMES),
+    }

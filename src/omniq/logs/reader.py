@@ -182,7 +182,10 @@ def _decoder(scan: FileScan, topic: str, expected: str) -> Callable[[bytes], Any
 
 def _step_record(msg: Any) -> StepRecord:
     values: dict[str, Any] = {}
+    present = msg.DESCRIPTOR.fields_by_name
     for name, kind in STEP_FIELDS:
+        if name not in present:  # a log written before the field existed: its default
+            continue
         v = getattr(msg, name)
         values[name] = np.array(v, dtype=float) if kind == "doubles" else v
     return StepRecord(**values)

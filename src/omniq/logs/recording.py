@@ -95,7 +95,12 @@ class PhysicsRecorder:
 
 
 class EpisodeRecorder(PhysicsRecorder):
-    """A `PhysicsRecorder` that also logs each control step of an agent in an environment."""
+    """A `PhysicsRecorder` that also logs each control step of an agent in an environment.
+
+    The caller's metadata names the state and action indices of `/state` (``state_names``,
+    ``action_names``: `omniq.learning.agents.decision_names`), so that a replay can show them:
+    this layer does not import the learners. `training_metadata` and `load_controller` do.
+    """
 
     def attach(self, env: control.Environment) -> None:
         """Open the file and start logging physics frames of `env`."""
@@ -114,6 +119,7 @@ class EpisodeRecorder(PhysicsRecorder):
             distance=distance,
             angle=angle,
             base_pose=physics.base_pose(),
+            base_twist=physics.base_twist(),
             target=physics.target_xy(),
             memberships=np.asarray(decision.memberships, dtype=float),
             weights=np.asarray(decision.weights, dtype=float),

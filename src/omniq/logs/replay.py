@@ -27,7 +27,7 @@ from omniq.sim.rendering import FrameRenderer, camera_id, first_line
 
 _TIME_TOLERANCE = 1e-6  # s; a logged frame this close after a video frame's time counts as <= it
 
-__all__ = ["frame_count", "iter_frames", "render_video"]
+__all__ = ["frame_count", "iter_frames", "render_video", "write_video"]
 
 
 def _model(log: EpisodeLog) -> mujoco.MjModel:
@@ -109,14 +109,33 @@ def render_video(
     if width % 2 or height % 2:
         raise OmniqError(f"H.264 needs an even width and height, got {width}x{height}")
     frames = iter_frames(log, camera=camera, fps=fps, width=width, height=height, speed=speed)
-    total = frame_count(log, fps, speed)
+    return write_video(frames, out, fps=fps, total=frame_count(log, fps, speed), progress=progress)
+
+
+def write_video(
+    frames: Iterator[np.ndarray],
+    out: str | Path,
+    *,
+    fps: float,
+    total: int | None = None,
+    progress: bool = True,
+) -> int:
+    """Encode RGB ``frames`` (even width and height) into an H.264 mp4 at ``out``; returns the count.
+
+    The file appears only when complete (temp file, then rename); ``frames`` is closed at the end.
+    """
     try:
         import imageio.v2 as imageio
         from tqdm import tqdm
     except ImportError as e:
+        frames.close()
         raise OmniqError(f"video output needs imageio, imageio-ffmpeg and tqdm: {e}") from None
     out = Path(out)
-    first = next(frames)  # fails early (camera, GL context) before ffmpeg starts
+    try:
+        first = next(frames)  # fails early (camera, GL context) before ffmpeg starts
+    except BaseException:
+        frames.close()
+        raise
     written = 0
     try:
         with atomic_path(out) as tmp:

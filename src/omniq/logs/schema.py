@@ -161,6 +161,8 @@ class StepRecord:
     dominant_state: int
     dominant_action: int
     reward: float
+    # (3,) measured body twist at `time`: vx m/s, vy m/s, wz rad/s (empty in logs written before it existed)
+    base_twist: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))
 
 
 def _step_fields() -> tuple[tuple[str, FieldKind], ...]:

@@ -10,6 +10,7 @@ edges on thin lines; colours, lighting and geometry are unchanged.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from pathlib import Path
 
 import imageio.v3 as iio
@@ -92,15 +93,23 @@ class FrameRenderer:
         for flag in _FLAGS_OFF if fast else ():
             self._renderer.scene.flags[flag] = False
 
-    def render(self, data: mujoco.MjData, camera: str | None = "track") -> np.ndarray:
+    def render(
+        self,
+        data: mujoco.MjData,
+        camera: str | None = "track",
+        decorate: Callable[[mujoco.MjvScene], None] | None = None,
+    ) -> np.ndarray:
         """An RGB uint8 (height, width, 3) image of ``data``'s positions.
 
         Recomputes ``data``'s position-dependent quantities first (``mj_fwdPosition``), so
-        the image shows ``qpos``/``mocap_pos`` even right after ``mj_step``.
+        the image shows ``qpos``/``mocap_pos`` even right after ``mj_step``. ``decorate`` may
+        add user geoms to the scene after it is updated (``omniq.logs.overlay``'s trail and targets).
         """
         cam = camera_id(self.model, camera)
         mujoco.mj_fwdPosition(self.model, data)
         self._renderer.update_scene(data, camera=cam)
+        if decorate is not None:
+            decorate(self._renderer.scene)
         return self._renderer.render()
 
     def close(self) -> None:

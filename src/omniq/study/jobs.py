@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
 from omniq.logs import read_episode
 from omniq.logs.recording import evaluation_log
@@ -188,7 +189,7 @@ def run_oracle(config: StudyConfig, out: Path) -> dict:
         config.selected_sets(),
         config.task,
         out / "logs" / "oracle",
-        {"method": "oracle"},
+        {"method": "oracle", **decision_names()},
         config.model,
     )
     return {"variant": "oracle", "seed": 0, "sets": sets}

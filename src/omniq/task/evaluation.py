@@ -13,7 +13,7 @@ from importlib import resources
 from pathlib import Path
 
 from omniq.errors import OmniqError
-from omniq.learning.agents import Blend
+from omniq.learning.agents import Blend, decision_names
 from omniq.learning.oracle import Oracle
 from omniq.task.env import TargetReaching, TaskConfig, make_env
 from omniq.task.episodes import Controller, StepLog, run_episode
@@ -115,13 +115,16 @@ class LoadedController:
 
 
 def load_controller(spec: str, blend: Blend | str | None = None) -> LoadedController:
-    """The oracle for "oracle", else the policy in folder `spec` (optionally with another blend)."""
+    """The oracle for "oracle", else the policy in folder `spec` (optionally with another blend).
+
+    Its metadata (what its logs say) names the state and action indices the logs record."""
     if spec == "oracle":
-        return LoadedController(Oracle(), "oracle", {"method": "oracle"}, TaskConfig())
+        return LoadedController(Oracle(), "oracle", {"method": "oracle", **decision_names()}, TaskConfig())
     policy = load_policy(spec)
     agent = policy.agent(blend)
     metadata = {k: v for k, v in policy.metadata.items() if k != "history"}
     metadata["blend"] = agent.blend.value
+    metadata.update(decision_names(policy.config.partition()))  # also for policies saved without them
     return LoadedController(
         agent, f"{policy.config.method.value}-seed{policy.config.seed}", metadata, policy.config.task
     )

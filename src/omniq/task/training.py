@@ -22,7 +22,16 @@ import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.files import atomic_path, write_text
-from omniq.learning.agents import GOAL_STATE, Agent, Blend, Method, QLearningConfig, make_agent, parse_enum
+from omniq.learning.agents import (
+    GOAL_STATE,
+    Agent,
+    Blend,
+    Method,
+    QLearningConfig,
+    decision_names,
+    make_agent,
+    parse_enum,
+)
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
 from omniq.provenance import provenance
 from omniq.task.env import TaskConfig, make_env
@@ -199,6 +208,7 @@ def training_metadata(config: TrainingConfig) -> dict[str, object]:
         "blend": config.blend.value,
         "config": config.to_dict(),
         **provenance(),
+        **decision_names(config.partition()),
     }
 
 
