@@ -20,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from omniq.errors import ConfigError
+from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
 from omniq.logs import read_episode
 from omniq.logs.recording import evaluation_log
@@ -214,7 +215,7 @@ def run_oracle(config: StudyConfig, out: Path) -> JobRecord:
         config.selected_sets(),
         config.task,
         out / "logs" / "oracle",
-        {"method": "oracle"},
+        {"method": "oracle", **decision_names()},
         config.model,
     )
     return JobRecord("oracle", 0, sets)

@@ -22,7 +22,16 @@ import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.files import atomic_path, write_text
-from omniq.learning.agents import GOAL_STATE, Agent, Blend, Method, QLearningConfig, make_agent, parse_enum
+from omniq.learning.agents import (
+    GOAL_STATE,
+    Agent,
+    Blend,
+    Method,
+    QLearningConfig,
+    decision_names,
+    make_agent,
+    parse_enum,
+)
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
 from omniq.provenance import provenance
 from omniq.task.env import TaskConfig, make_env
@@ -121,7 +130,7 @@ def curriculum_targets(partition: FuzzyPartition) -> list[tuple[int, tuple[float
     return sweep
 
 
-def _random_target(
+def random_target(
     rng: np.random.Generator, partition: FuzzyPartition, config: TaskConfig
 ) -> tuple[float, float]:
     """A target anywhere around the robot (at the origin, facing +x) between the goal region and D_max,
@@ -187,7 +196,7 @@ def train(
             sweeps += 1
             converged = first_try
     for _ in range(config.continuation_episodes):
-        episode("continuation", -1, _random_target(rng, FuzzyPartition(), config.task))
+        episode("continuation", -1, random_target(rng, FuzzyPartition(), config.task))
     return TrainingResult(config, agent.q.copy(), history, sweeps, converged, time.perf_counter() - start)
 
 
@@ -199,6 +208,7 @@ def training_metadata(config: TrainingConfig) -> dict[str, object]:
         "blend": config.blend.value,
         "config": config.to_dict(),
         **provenance(),
+        **decision_names(config.partition()),
     }
 
 
