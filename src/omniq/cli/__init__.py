@@ -1,13 +1,20 @@
 """The `omniq` command. Only this package parses arguments, prints, or names flags; each module holds
 one command group and calls the library.
 
-Errors a user can cause (bad numbers, missing or corrupt files, unusable models) end in one line
-on stderr and exit code 2; nothing else is caught.
+Every fault ends in one line on stderr (no traceback unless OMNIQ_DEBUG=1):
+
+- exit 2: what a user can cause or meet (bad numbers, missing or corrupt files, unusable models,
+  an output that cannot be written, a full disk, running out of memory, unstable physics);
+- exit 130: interrupted (Ctrl-C);
+- exit 141 (128 + SIGPIPE), silently: the reader of the output went away (``omniq ... | head``);
+- exit 1: anything else, which is a bug in omniq (rerun with OMNIQ_DEBUG=1 for the traceback).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import signal
 import sys
 from collections.abc import Callable, Sequence
 
@@ -44,17 +51,63 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the `omniq` console script."""
-    args = build_parser().parse_args(argv)
+def _physics_error(exc: BaseException) -> bool:
+    """Whether `exc` is dm_control's PhysicsError (MuJoCo went unstable), without importing dm_control."""
+    control = sys.modules.get("dm_control.rl.control")
+    return control is not None and isinstance(exc, control.PhysicsError)
+
+
+def _describe(exc: BaseException) -> tuple[str, int]:
+    """The one line and the exit code for an exception that reached the top."""
+    if isinstance(exc, OmniqError):
+        return str(exc), 2
+    if isinstance(exc, OSError):
+        where = " -> ".join(str(f) for f in (exc.filename, exc.filename2) if f is not None)
+        what = exc.strerror or str(exc) or type(exc).__name__
+        return (f"{where}: {what}" if where else what), 2
+    if isinstance(exc, MemoryError):
+        return "out of memory (try smaller values: --seconds, --fps, --speed, --width/--height)", 2
+    if _physics_error(exc):
+        return f"the simulation became unstable: {str(exc).strip().splitlines()[0]}", 2
+    return f"internal error: {type(exc).__name__}: {exc} (rerun with OMNIQ_DEBUG=1 for the traceback)", 1
+
+
+def _silence_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so the interpreter's final flush stays quiet."""
     try:
-        return int(args.run(args) or 0)
-    except OmniqError as exc:
-        print(f"omniq: error: {exc}", file=sys.stderr)
-        return 2
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError):
+        pass
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the `omniq` console script: runs one command, turns every fault into one line."""
+    debug = os.environ.get("OMNIQ_DEBUG", "") not in ("", "0")
+    try:
+        args = build_parser().parse_args(argv)
+        code = int(args.run(args) or 0)
+        sys.stdout.flush()
+        return code
+    except SystemExit:
+        raise
     except KeyboardInterrupt:
+        if debug:
+            raise
         print("omniq: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        if debug:
+            raise
+        _silence_stdout()
+        return 128 + signal.SIGPIPE
+    except Exception as exc:  # noqa: BLE001 - the one top-level handler
+        if debug:
+            raise
+        message, code = _describe(exc)
+        print(f"omniq: error: {message}", file=sys.stderr)
+        return code
 
 
 if __name__ == "__main__":
