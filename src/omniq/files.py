@@ -1,4 +1,5 @@
-"""Atomic output: a file appears whole under its final name, or not at all.
+"""Atomic output: a file or folder appears whole under its final name, or not at all; outputs are
+checked before work starts, and nothing omniq did not write is ever replaced.
 
 Every writer in omniq goes through `atomic_path`: the content is written to a temporary file
 beside the final one (same folder, so the rename is atomic on one filesystem), which then
@@ -9,6 +10,7 @@ untouched. Files get the usual permissions (0666 less the umask), not mkstemp's 
 from __future__ import annotations
 
 import os
+import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -48,3 +50,164 @@ def write_text(path: str | os.PathLike[str], text: str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
     return Path(path)
+
+
+# -- output folders ---------------------------------------------------------------------------
+OUTPUT_MARKER = ".omniq-output"
+"""The file omniq writes into every folder it creates as a whole (policies, study outputs)."""
+
+_LEGACY_MARKERS = (("results.json", "report.md"), ("policy.json", "q_table.npz"))
+
+
+def is_omniq_output(folder: str | os.PathLike[str]) -> bool:
+    """Whether `folder` is one omniq wrote: its marker, or the file pairs of outputs older than it."""
+    folder = Path(folder)
+    if (folder / OUTPUT_MARKER).is_file():
+        return True
+    return any(all((folder / name).is_file() for name in pair) for pair in _LEGACY_MARKERS)
+
+
+def _probe(folder: Path, what: Path) -> None:
+    """Create and remove a file in the existing `folder`: the one test of writability that holds for root."""
+    try:
+        fd, name = tempfile.mkstemp(prefix=".omniq-probe.", dir=folder)
+    except OSError as exc:
+        raise OmniqError(f"cannot write {what}: {folder}: {exc.strerror or exc}") from None
+    os.close(fd)
+    os.unlink(name)
+
+
+def _nearest_existing(path: Path) -> Path:
+    """`path` or its closest ancestor that exists (symlinks followed)."""
+    path = Path(os.path.abspath(path))
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def check_writable_dir(path: str | os.PathLike[str], what: str | os.PathLike[str] | None = None) -> Path:
+    """Refuse, before any work, a folder output that cannot be written: an existing file in its place (or
+    in place of one of its parents), or a place where nothing can be created. Creates nothing.
+    `what`: the output named in the message (default `path`)."""
+    path = Path(path)
+    what = path if what is None else what
+    if path.exists() and not path.is_dir():
+        raise OmniqError(f"cannot write {what}: {path} is a file, not a folder")
+    base = _nearest_existing(path)
+    if not base.is_dir():
+        raise OmniqError(f"cannot write {what}: {base} is a file, not a folder")
+    _probe(base, Path(what))
+    return path
+
+
+def check_writable_file(path: str | os.PathLike[str]) -> Path:
+    """Refuse, before any work, a file output that cannot be written: a folder in its place, or a parent
+    that cannot be created or written."""
+    path = Path(path)
+    if path.is_dir():
+        raise OmniqError(f"cannot write {path}: it is a folder, not a file")
+    if str(path).endswith(os.sep):
+        raise OmniqError(f"cannot write {path}: a file name is needed, not a folder")
+    check_writable_dir(path.parent, path)
+    return path
+
+
+def check_replaceable_dir(path: str | os.PathLike[str]) -> Path:
+    """Refuse an output folder that omniq may not replace: an existing file, the working folder or one
+    of its parents, or a non-empty folder that omniq did not write (it is never deleted)."""
+    path = Path(path)
+    check_writable_dir(path)
+    if path.is_dir():
+        here, target = Path.cwd().resolve(), path.resolve()
+        if target == here or target in here.parents:
+            raise OmniqError(
+                f"refusing to replace {path}: it holds the working folder; choose another folder"
+            )
+        if any(path.iterdir()) and not is_omniq_output(path):
+            raise OmniqError(
+                f"refusing to replace {path}: it is not empty and not an omniq output (no {OUTPUT_MARKER}); "
+                "choose another folder"
+            )
+    return path
+
+
+def _mode_dir(path: Path) -> None:
+    os.chmod(path, 0o777 & ~_umask())
+
+
+def replace_dir(new: str | os.PathLike[str], final: str | os.PathLike[str]) -> Path:
+    """Move the complete folder `new` to `final`, replacing an omniq output there. The old one is renamed
+    aside first and removed last, so at every moment the old or the new folder exists whole."""
+    new, final = Path(new), Path(final)
+    check_replaceable_dir(final)
+    (new / OUTPUT_MARKER).touch()
+    _mode_dir(new)
+    if not final.exists():
+        os.rename(new, final)
+        return final
+    aside = Path(tempfile.mkdtemp(prefix=f".{final.name}.old.", dir=final.parent))
+    os.rename(final, aside / final.name)
+    try:
+        os.rename(new, final)
+    except BaseException:
+        os.rename(aside / final.name, final)
+        shutil.rmtree(aside, ignore_errors=True)
+        raise
+    shutil.rmtree(aside, ignore_errors=True)
+    return final
+
+
+@contextmanager
+def atomic_dir(final: str | os.PathLike[str]) -> Iterator[Path]:
+    """A temporary folder beside `final` that replaces `final` (see `replace_dir`) when the block
+    succeeds; an exception removes it and leaves `final` untouched."""
+    final = Path(final)
+    check_replaceable_dir(final)
+    try:
+        final.parent.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
+    except OSError as exc:
+        raise OmniqError(f"cannot write {final}: {exc.strerror or exc}") from None
+    try:
+        yield work
+        replace_dir(work, final)
+    except BaseException:
+        shutil.rmtree(work, ignore_errors=True)
+        raise
+
+
+@contextmanager
+def output_lock(final: str | os.PathLike[str]) -> Iterator[None]:
+    """Hold `final` for this process: a second omniq process writing the same output is refused."""
+    import fcntl
+
+    final = Path(final)
+    lock = final.with_name(f".{final.name}.lock")
+    try:
+        lock.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o666)
+    except OSError as exc:
+        raise OmniqError(f"cannot write {final}: {exc.strerror or exc}") from None
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise OmniqError(
+                f"{final} is being written by another omniq process; wait or choose another"
+            ) from None
+        yield
+    finally:
+        os.close(fd)
+
+
+def check_format_version(data: object, supported: int, path: str | os.PathLike[str]) -> int:
+    """The `format_version` of a file's JSON object `data` (1 when absent: files older than the field);
+    OmniqError for one this omniq cannot read."""
+    version = data.get("format_version", 1) if isinstance(data, dict) else 1
+    if isinstance(version, bool) or not isinstance(version, int) or version < 1:
+        raise OmniqError(f"{path}: format_version must be a whole number >= 1, got {version!r}")
+    if version > supported:
+        raise OmniqError(
+            f"{path}: format version {version} is newer than this omniq reads ({supported}); upgrade omniq"
+        )
+    return version

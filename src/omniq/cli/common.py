@@ -6,6 +6,8 @@ import argparse
 
 import numpy as np
 
+from omniq.files import check_writable_dir
+
 
 class Parser(argparse.ArgumentParser):
     """argparse, but a usage error is one line (and still exit code 2)."""
@@ -54,6 +56,12 @@ def model_option() -> argparse.ArgumentParser:
         help="robot model (default: models/omni_robot.xml, or $OMNIQ_MODEL)",
     )
     return parent
+
+
+def check_logdir(args: argparse.Namespace) -> None:
+    """Refuse, before any simulation, a --logdir that cannot be written (unless --no-log)."""
+    if not args.no_log:
+        check_writable_dir(args.logdir)
 
 
 def log_options() -> argparse.ArgumentParser:

@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 
-from omniq.cli.common import log_options, model_option
+from omniq.cli.common import check_logdir, log_options, model_option
 from omniq.errors import OmniqError
+from omniq.files import check_replaceable_dir, output_lock
 from omniq.learning.agents import BLEND_NAMES, METHOD_NAMES
 
 
@@ -19,6 +20,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from omniq.logs.recording import run_folder, training_log_factory
     from omniq.task.training import TrainingConfig, save_policy, train, training_metadata
 
+    check_replaceable_dir(args.out)
+    check_logdir(args)
     config = TrainingConfig(method=args.method, seed=args.seed, blend=args.blend, model=args.model)
     if args.episodes is not None:
         config = replace(config, max_episodes=args.episodes)
@@ -39,10 +42,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
         def progress(done: int, total: int) -> None:
             bar.update(done - bar.n)
 
-        result = train(config, progress=progress, log_factory=log_factory)
-        bar.total = result.episodes
-        bar.refresh()
-    out = save_policy(result, args.out)
+        with output_lock(args.out):
+            result = train(config, progress=progress, log_factory=log_factory)
+            bar.total = result.episodes
+            bar.refresh()
+            out = save_policy(result, args.out)
     state = "converged" if result.converged else "hit the episode cap"
     print(
         f"{args.method} seed {args.seed}: {result.episodes} episodes, {result.sweeps} curriculum sweeps "
@@ -91,6 +95,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     from omniq.logs.recording import evaluation_log, run_folder
     from omniq.task.evaluation import check_targets, evaluate, load_controller, load_targets_file, select_sets
 
+    check_logdir(args)
     loaded = load_controller(args.policy, args.blend)
     if args.targets and args.test_set is not None:
         raise OmniqError("give either --targets or --test-set, not both")

@@ -7,6 +7,7 @@ import sys
 
 from omniq.cli.common import Parser, pixels, positive
 from omniq.errors import OmniqError
+from omniq.files import check_writable_file
 
 
 # -- logs -------------------------------------------------------------------------------------
@@ -18,10 +19,14 @@ def _cmd_logs_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_logs_recover(args: argparse.Namespace) -> int:
-    from omniq.logs import recover
+    from omniq.logs import salvage
 
-    count = recover(args.input, args.output)
-    print(f"recovered {count} messages -> {args.output}")
+    check_writable_file(args.output)
+    result = salvage(args.input, args.output)
+    print(f"recovered {result.messages} messages -> {args.output}")
+    if not result.complete:
+        print(f"omniq: error: {args.input}: {result.loss()}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -61,6 +66,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         raise OmniqError("nothing to do: give --video OUT.mp4 and/or --plot OUT.png")
     if args.video and len(args.logs) != 1:
         raise OmniqError("--video takes exactly one log")
+    for out in (args.video, args.plot):
+        if out:
+            check_writable_file(out)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", TruncatedLogWarning)
         logs = [read_episode(path) for path in args.logs]

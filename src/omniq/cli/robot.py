@@ -7,7 +7,8 @@ import json
 
 import numpy as np
 
-from omniq.cli.common import finite, log_options, model_option, pixels, positive
+from omniq.cli.common import check_logdir, finite, log_options, model_option, pixels, positive
+from omniq.files import check_writable_file
 
 
 # -- drive ------------------------------------------------------------------------------------
@@ -15,6 +16,7 @@ def _cmd_drive(args: argparse.Namespace) -> int:
     from omniq.sim.driving import drive
     from omniq.sim.physics import OmniPhysics
 
+    check_logdir(args)
     physics = OmniPhysics.load(args.model)
     recorder = None
     if not args.no_log:
@@ -60,6 +62,7 @@ def add_drive(sub: argparse._SubParsersAction) -> None:
 
 # -- snapshot ---------------------------------------------------------------------------------
 def _cmd_snapshot(args: argparse.Namespace) -> int:
+    check_writable_file(args.out)
     from omniq.sim.rendering import snapshot
 
     print(snapshot(args.out, args.camera, args.width, args.height, args.model))

@@ -15,8 +15,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from omniq.study.jobs import StudyConfig
-    from omniq.study.reproduce import reproduce
+    from omniq.study.reproduce import check_output, reproduce
 
+    check_output(args.out)
     seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
     counts = {
         "--seeds": seeds,

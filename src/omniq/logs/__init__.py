@@ -3,7 +3,7 @@ writer, and replays into videos and plots. Imports `omniq.sim` only."""
 
 from omniq.logs.reader import EpisodeLog, TruncatedLogWarning, read_episode
 from omniq.logs.schema import StepRecord
-from omniq.logs.tools import describe, recover
+from omniq.logs.tools import Recovery, describe, recover, salvage
 from omniq.logs.writer import EpisodeLogWriter
 
 __all__ = [
@@ -14,4 +14,6 @@ __all__ = [
     "describe",
     "read_episode",
     "recover",
+    "salvage",
+    "Recovery",
 ]

@@ -13,20 +13,24 @@ import warnings
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 import zstandard
 from foxglove_schemas_protobuf.Log_pb2 import Log
-from mcap.exceptions import EndOfFile, InvalidMagic, McapError
-from mcap.records import Attachment, Channel, Footer, Header, Message, Metadata, Schema
-from mcap.stream_reader import StreamReader
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError
+from mcap.records import Attachment, Channel, Chunk, ChunkIndex, Footer, Header, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap_protobuf.decoder import DecoderFactory
 
 from omniq.errors import OmniqError
+from omniq.files import check_format_version
 from omniq.logs.schema import (
     EVENTS_TOPIC,
+    LOG_FORMAT_VERSION,
     METADATA_NAME,
     MODEL_ATTACHMENT,
     NS,
@@ -73,8 +77,10 @@ class FileScan:
     messages: list[Message] = field(default_factory=list)
     metadata: list[Metadata] = field(default_factory=list)
     attachments: list[Attachment] = field(default_factory=list)
-    complete: bool = False  # the footer was reached
-    error: str | None = None  # why the read stopped early
+    complete: bool = False  # the footer was reached and every record read
+    footer: bool = False  # the footer was reached
+    error: str | None = None  # what was not readable
+    lost: list[tuple[float | None, float | None]] = field(default_factory=list)  # sim time of lost chunks
 
     def topic_messages(self, topic: str) -> list[Message]:
         ids = {c.id for c in self.channels.values() if c.topic == topic}
@@ -92,41 +98,121 @@ def _open(path: str | Path) -> tuple[Path, IO[bytes], int]:
     return p, f, os.fstat(f.fileno()).st_size
 
 
+_MAGIC = b"\x89MCAP0\r\n"
+_CHUNK, _FOOTER, _CHUNK_INDEX = 0x06, 0x02, 0x08
+
+
+def _chunk_index(data: bytes) -> list[ChunkIndex]:
+    """The ChunkIndex records of the summary section, if the footer and summary are intact."""
+    end = len(data) - len(_MAGIC) - 29  # footer: opcode, length, summary start, offset start, crc
+    if end < len(_MAGIC) or data[-len(_MAGIC) :] != _MAGIC or data[end] != _FOOTER:
+        return []
+    summary_start = struct.unpack_from("<Q", data, end + 9)[0]
+    if not len(_MAGIC) <= summary_start < end:
+        return []
+    found = []
+    try:
+        stream = ReadDataStream(BytesIO(data[summary_start:end]))
+        while stream.count < end - summary_start:
+            opcode, length = stream.read1(), stream.read8()
+            body = stream.read(length)
+            if opcode == _CHUNK_INDEX:
+                found.append(ChunkIndex.read(ReadDataStream(BytesIO(body))))
+    except _PARSE_ERRORS:
+        pass  # a damaged summary: the chunks found so far still help
+    return found
+
+
+def _chunk_times(body: bytes, pos: int, index: dict[int, ChunkIndex]) -> tuple[float | None, float | None]:
+    """The simulated time range (s) of the chunk at `pos`: from the index, else from its own header."""
+    if pos in index:
+        return index[pos].message_start_time / NS, index[pos].message_end_time / NS
+    if len(body) >= 16:
+        t0, t1 = struct.unpack_from("<QQ", body)
+        if t0 <= t1 < 2**62:
+            return t0 / NS, t1 / NS
+    return None, None
+
+
+def _keep(scan: FileScan, record: Any) -> None:
+    if isinstance(record, Message):
+        scan.messages.append(record)
+    elif isinstance(record, Channel):
+        scan.channels.setdefault(record.id, record)
+    elif isinstance(record, Schema):
+        scan.schemas.setdefault(record.id, record)
+    elif isinstance(record, Metadata):
+        scan.metadata.append(record)
+    elif isinstance(record, Attachment):
+        scan.attachments.append(record)
+
+
+def _read_one(opcode: int, body: bytes) -> list[Any]:
+    """The records in one top-level record: a chunk's contents (CRC checked), or the record itself."""
+    stream = ReadDataStream(BytesIO(body))
+    if opcode == _CHUNK:
+        return list(breakup_chunk(Chunk.read(stream), validate_crc=True))
+    reader = StreamReader(BytesIO(body), skip_magic=True)
+    return [reader._read_record(opcode, len(body))]  # noqa: SLF001 - mcap's parser for one record
+
+
 def scan_file(path: str | Path) -> FileScan:
-    """Read all records; a truncated or damaged tail ends the scan with ``error`` set."""
+    """Read every readable record, record by record: a damaged chunk is skipped by its length (or, if
+    its length is damaged too, to the next chunk the summary's index knows) and its simulated time
+    range noted in ``lost``; a truncated tail ends the scan. ``error`` says what was not readable."""
     p, f, size = _open(path)
     scan = FileScan(path=p, size=size)
     with f:
-        reader = StreamReader(f, validate_crcs=True, record_size_limit=max(size, 64))
-        records = reader.records
+        data = f.read()
+    if data[: len(_MAGIC)] != _MAGIC:
+        raise OmniqError(f"{p} is not an MCAP file")
+    index = {c.chunk_start_offset: c for c in _chunk_index(data)}
+    problems: list[str] = []
+    pos = len(_MAGIC)
+    while pos < size:
+        if pos + 9 > size:
+            problems.append(f"the file ends inside a record at byte {pos}")
+            break
+        opcode, length = data[pos], struct.unpack_from("<Q", data, pos + 1)[0]
+        end = pos + 9 + length
+        body = data[pos + 9 : end]
         try:
-            first = next(records)
-        except (InvalidMagic, EndOfFile, struct.error):  # wrong or missing magic bytes
-            raise OmniqError(f"{p} is not an MCAP file") from None
+            if end > size:
+                raise EOFError("record runs past the end of the file")
+            records = _read_one(opcode, body)
         except _PARSE_ERRORS as e:
-            raise OmniqError(
-                f"{p} is a damaged MCAP file: its header does not read ({type(e).__name__})"
-            ) from None
-        if not isinstance(first, Header):
+            if scan.header is None:
+                raise OmniqError(
+                    f"{p} is a damaged MCAP file: its header does not read ({type(e).__name__})"
+                ) from None
+            why = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
+            later = sorted(o for o in index if o > pos)
+            if opcode == _CHUNK or pos in index:
+                scan.lost.append(_chunk_times(body, pos, index))
+            if end <= size and opcode == _CHUNK and length >= 16:
+                problems.append(f"a damaged chunk at byte {pos} ({why})")
+                pos = end
+                continue
+            if later:  # the length itself is damaged: resume at the next indexed chunk
+                problems.append(f"a damaged record at byte {pos} ({why})")
+                pos = later[0]
+                continue
+            problems.append(f"the file ends in an incomplete record at byte {pos} ({why})")
+            break
+        for record in records:
+            if isinstance(record, Header) and scan.header is None:
+                scan.header = record
+            elif isinstance(record, Footer):
+                scan.footer = True
+            else:
+                _keep(scan, record)
+        if scan.header is None:
             raise OmniqError(f"{p} is a damaged MCAP file: it does not start with a header record")
-        scan.header = first
-        try:
-            for record in records:
-                if isinstance(record, Message):
-                    scan.messages.append(record)
-                elif isinstance(record, Channel):
-                    scan.channels.setdefault(record.id, record)
-                elif isinstance(record, Schema):
-                    scan.schemas.setdefault(record.id, record)
-                elif isinstance(record, Metadata):
-                    scan.metadata.append(record)
-                elif isinstance(record, Attachment):
-                    scan.attachments.append(record)
-                elif isinstance(record, Footer):
-                    scan.complete = True
-        except _PARSE_ERRORS as e:
-            scan.error = f"{type(e).__name__}: {e}" if str(e) else type(e).__name__
-            scan.complete = False
+        if opcode == _FOOTER:
+            break
+        pos = end
+    scan.complete = scan.footer and not problems
+    scan.error = "; ".join(problems) or None
     return scan
 
 
@@ -210,6 +296,8 @@ def read_episode(path: str | Path) -> EpisodeLog:
     for record in scan.metadata:
         if record.name == METADATA_NAME:
             metadata.update(metadata_values(record.metadata))
+    check_format_version(metadata, LOG_FORMAT_VERSION, scan.path)
+    metadata.pop("format_version", None)
 
     try:
         frames = []

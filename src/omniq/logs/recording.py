@@ -38,12 +38,15 @@ def run_folder(log_dir: str | Path, name: str) -> Path:
     """A fresh folder for one run's logs: <log_dir>/<name>-<UTC time>."""
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
     folder = Path(log_dir) / f"{name}-{stamp}"
+    Path(log_dir).mkdir(parents=True, exist_ok=True)
     suffix = 1
-    while folder.exists():
-        suffix += 1
-        folder = Path(log_dir) / f"{name}-{stamp}-{suffix}"
-    folder.mkdir(parents=True)
-    return folder
+    while True:  # mkdir, not exists(): several runs started in one second each get their own folder
+        try:
+            folder.mkdir()
+            return folder
+        except FileExistsError:
+            suffix += 1
+            folder = Path(log_dir) / f"{name}-{stamp}-{suffix}"
 
 
 def training_log_factory(folder: Path, metadata: dict[str, object]) -> Callable[[str, int], EpisodeRecorder]:

@@ -134,6 +134,8 @@ STATE_TOPIC = "/state"
 EVENTS_TOPIC = "/events"
 MODEL_ATTACHMENT = "model.xml"
 METADATA_NAME = "omniq"
+LOG_FORMAT_VERSION = 1
+"""`format_version` in the `omniq` metadata record; a reader refuses a newer one."""
 _JSON_KEYS = "_json_keys"  # metadata key listing the keys whose values are JSON
 NS = 1_000_000_000
 F8 = np.dtype("<f8")  # a packed ``repeated double`` is little-endian float64

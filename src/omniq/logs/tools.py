@@ -4,60 +4,89 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from collections import Counter
+from dataclasses import dataclass
 from pathlib import Path
 
 from mcap.records import Header
 from mcap.writer import CompressionType, Writer
 
-from omniq.errors import OmniqError
+from omniq.files import atomic_path
 from omniq.logs.reader import scan_file
 from omniq.logs.schema import NS, metadata_values
 
 
-def recover(src: str | Path, dst: str | Path) -> int:
-    """Rewrite the readable part of ``src`` as a finished, indexed MCAP file ``dst``.
+@dataclass(frozen=True)
+class Recovery:
+    """What `salvage` kept and what it could not: ``lost`` holds the simulated time ranges (s) of the
+    damaged chunks (None where unknown), ``tail_after`` the sim time after which a cut-off file ended."""
 
-    Schemas, channels, messages, metadata and attachments are copied; ``dst`` appears
-    atomically (temp file in its folder, then rename). Returns the messages recovered.
+    messages: int
+    lost: tuple[tuple[float | None, float | None], ...]
+    tail_after: float | None
+    error: str | None
+
+    @property
+    def complete(self) -> bool:
+        return self.error is None
+
+    def loss(self) -> str:
+        """One line on what was lost ("" when nothing was)."""
+        if self.complete:
+            return ""
+
+        def t(x: float | None) -> str:
+            return "?" if x is None else f"{x:.3f}"
+
+        parts = [f"{t(a)}..{t(b)} s" for a, b in self.lost]
+        if self.tail_after is not None:
+            parts.append(f"everything after {self.tail_after:.3f} s (the file was cut off)")
+        what = ", ".join(parts) if parts else "unreadable records"
+        return f"lost sim time {what}; {self.error}"
+
+
+def recover(src: str | Path, dst: str | Path) -> int:
+    """`salvage`, returning the number of messages recovered."""
+    return salvage(src, dst).messages
+
+
+def salvage(src: str | Path, dst: str | Path) -> Recovery:
+    """Rewrite every intact chunk of ``src`` as a finished, indexed MCAP file ``dst``.
+
+    A damaged chunk is skipped (the rest of the file is still read); schemas, channels, messages,
+    metadata and attachments are copied; ``dst`` appears atomically (temp file in its folder, then
+    rename). Returns what was kept and what was lost.
     """
     scan = scan_file(src)
     dst = Path(dst)
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".tmp", dir=dst.parent)
-    except OSError as e:
-        raise OmniqError(f"cannot write {dst}: {e.strerror or e}") from None
-    try:
-        with os.fdopen(fd, "wb") as f:
-            w = Writer(f, compression=CompressionType.ZSTD)
-            header = scan.header or Header(profile="", library="")
-            w.start(profile=header.profile, library=header.library)
-            for a in scan.attachments:
-                w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
-            for m in scan.metadata:
-                w.add_metadata(m.name, m.metadata)
-            schema_ids = {0: 0}
-            for s in scan.schemas.values():
-                schema_ids[s.id] = w.register_schema(s.name, s.encoding, s.data)
-            channel_ids = {}
-            for c in scan.channels.values():
-                channel_ids[c.id] = w.register_channel(
-                    c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), c.metadata
-                )
-            count = 0
-            for m in scan.messages:
-                if m.channel_id in channel_ids:
-                    w.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
-                    count += 1
-            w.finish()
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp_name, dst)
-    except BaseException:
-        Path(tmp_name).unlink(missing_ok=True)
-        raise
-    return count
+    with atomic_path(dst) as tmp, open(tmp, "wb") as f:
+        w = Writer(f, compression=CompressionType.ZSTD)
+        header = scan.header or Header(profile="", library="")
+        w.start(profile=header.profile, library=header.library)
+        for a in scan.attachments:
+            w.add_attachment(a.create_time, a.log_time, a.name, a.media_type, a.data)
+        for m in scan.metadata:
+            w.add_metadata(m.name, m.metadata)
+        schema_ids = {0: 0}
+        for s in scan.schemas.values():
+            schema_ids[s.id] = w.register_schema(s.name, s.encoding, s.data)
+        channel_ids = {}
+        for c in scan.channels.values():
+            channel_ids[c.id] = w.register_channel(
+                c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), c.metadata
+            )
+        count = 0
+        for m in sorted(scan.messages, key=lambda m: m.log_time):
+            if m.channel_id in channel_ids:
+                w.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time, m.sequence)
+                count += 1
+        w.finish()
+        f.flush()
+        os.fsync(f.fileno())
+    tail = None
+    if scan.error and not scan.footer:
+        tail = max((m.log_time for m in scan.messages), default=0) / NS
+    return Recovery(count, tuple(scan.lost), tail, scan.error)
 
 
 def _size(n: float) -> str:

@@ -40,6 +40,7 @@ from omniq.errors import OmniqError
 from omniq.logs.schema import (
     EVENTS_TOPIC,
     F8,
+    LOG_FORMAT_VERSION,
     METADATA_NAME,
     MODEL_ATTACHMENT,
     NS,
@@ -192,7 +193,7 @@ class EpisodeLogWriter:
         self._base_adr = structure.base_qposadr
         self._wheels = _wheels(model, structure)
         self._mocap = structure.target_mocap
-        meta = metadata_strings(metadata)
+        meta = metadata_strings({"format_version": LOG_FORMAT_VERSION, **metadata})
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file: IO[bytes] | None = open(self.path, "wb")

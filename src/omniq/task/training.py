@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
-from omniq.files import atomic_path, write_text
+from omniq.files import atomic_dir, atomic_path, check_format_version, write_text
 from omniq.learning.agents import GOAL_STATE, Agent, Blend, Method, QLearningConfig, make_agent, parse_enum
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
 from omniq.provenance import provenance
@@ -30,6 +30,8 @@ from omniq.task.episodes import EpisodeResult, StepLog, run_episode
 
 Q_FILE = "q_table.npz"
 META_FILE = "policy.json"
+POLICY_FORMAT_VERSION = 1
+"""`format_version` of policy.json; a reader refuses a newer one (older files have none: version 1)."""
 
 
 @dataclass(frozen=True)
@@ -203,11 +205,12 @@ def training_metadata(config: TrainingConfig) -> dict[str, object]:
 
 
 def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
-    """Write the Q table (.npz, no pickle) and its metadata (JSON) into `out_dir`."""
+    """Write the Q table (.npz, no pickle) and its metadata (JSON) into `out_dir` as one pair: both go
+    into a temporary folder that replaces `out_dir` in one step (an existing `out_dir` only if omniq
+    wrote it), so a Q table never sits beside another training's policy.json."""
     out = Path(out_dir)
-    with atomic_path(out / Q_FILE) as tmp_q:
-        np.savez(tmp_q, q=result.q)
     meta = {
+        "format_version": POLICY_FORMAT_VERSION,
         **training_metadata(result.config),
         "episodes": result.episodes,
         "curriculum_sweeps": result.sweeps,
@@ -215,7 +218,11 @@ def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
         "wall_time_s": result.wall_time_s,
         "history": [asdict(h) for h in result.history],
     }
-    write_text(out / META_FILE, json.dumps(meta, indent=1))
+    with atomic_dir(out) as work:
+        with atomic_path(work / Q_FILE) as tmp_q:
+            with open(tmp_q, "wb") as f:
+                np.savez(f, q=result.q)
+        write_text(work / META_FILE, json.dumps(meta, indent=1))
     return out
 
 
@@ -244,6 +251,7 @@ def load_policy(policy_dir: str | Path) -> Policy:
             raise OmniqError(f"policy file not found: {path}")
     try:
         meta = json.loads(meta_path.read_text())
+        check_format_version(meta, POLICY_FORMAT_VERSION, meta_path)
         config = TrainingConfig.from_dict(meta["config"])
         with np.load(q_path, allow_pickle=False) as archive:
             q = np.array(archive["q"], dtype=float)
@@ -252,4 +260,8 @@ def load_policy(policy_dir: str | Path) -> Policy:
     expected = (config.partition().n_states, 6)
     if q.shape != expected:
         raise OmniqError(f"{q_path}: Q table has shape {q.shape}, expected {expected}")
+    if not np.isfinite(q).all():
+        raise OmniqError(
+            f"{q_path}: Q table holds {int(np.sum(~np.isfinite(q)))} non-finite values (NaN or inf)"
+        )
     return Policy(config, q, meta)
