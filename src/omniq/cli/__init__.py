@@ -19,7 +19,7 @@ import sys
 from collections.abc import Callable, Sequence
 
 from omniq.cli import learning, logs, robot, study
-from omniq.cli.common import Parser
+from omniq.cli.common import Parser, check_gl_backend
 from omniq.errors import OmniqError
 from omniq.version import __version__
 
@@ -49,6 +49,13 @@ def build_parser() -> argparse.ArgumentParser:
     for add in SUBCOMMANDS:
         add(sub)
     return parser
+
+
+def headless() -> None:
+    """For a command that renders nothing: MuJoCo's GL backend off, so that an unusable MUJOCO_GL
+    (dm_control picks and checks it when first imported) cannot fail it."""
+    if "dm_control.mujoco" not in sys.modules:
+        os.environ["MUJOCO_GL"] = "disable"
 
 
 def _physics_error(exc: BaseException) -> bool:
@@ -87,6 +94,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = os.environ.get("OMNIQ_DEBUG", "") not in ("", "0")
     try:
         args = build_parser().parse_args(argv)
+        if getattr(args, "renders", False):
+            check_gl_backend()
+        else:
+            headless()
         code = int(args.run(args) or 0)
         sys.stdout.flush()
         return code

@@ -6,6 +6,7 @@ import argparse
 
 import numpy as np
 
+from omniq.errors import OmniqError
 from omniq.files import check_writable_dir
 
 
@@ -56,6 +57,31 @@ def model_option() -> argparse.ArgumentParser:
         help="robot model (default: models/omni_robot.xml, or $OMNIQ_MODEL)",
     )
     return parent
+
+
+INSTALL_EGL = (
+    "install EGL (Debian/Ubuntu: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) and use MUJOCO_GL=egl"
+)
+_GL_BACKENDS = ("egl", "osmesa", "glfw")
+
+
+def check_gl_backend() -> None:
+    """Before a command that renders: refuse a MUJOCO_GL that MuJoCo cannot render offscreen with."""
+    import os
+
+    wanted = os.environ.get("MUJOCO_GL", "egl").strip().lower()
+    if wanted not in _GL_BACKENDS:
+        raise OmniqError(
+            f"MUJOCO_GL={wanted} cannot render (the backends MuJoCo renders with: {', '.join(_GL_BACKENDS)}); "
+            + INSTALL_EGL
+        )
+    try:
+        import dm_control.mujoco  # noqa: F401 - dm_control loads the backend's GL library here
+    except Exception as exc:  # noqa: BLE001 - ImportError, AttributeError from PyOpenGL, RuntimeError
+        text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise OmniqError(
+            f"MUJOCO_GL={wanted} does not load (tried {wanted}: {text}); {INSTALL_EGL}"
+        ) from None
 
 
 def check_logdir(args: argparse.Namespace) -> None:

@@ -111,4 +111,4 @@ def add_replay(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--height", type=pixels, default=480, help="video height in pixels (default 480)")
     p.add_argument("--speed", type=positive, default=1.0, help="playback speed; 1 = real time (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(run=_cmd_replay)
+    p.set_defaults(run=_cmd_replay, renders=True)

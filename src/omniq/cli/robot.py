@@ -80,7 +80,7 @@ def add_snapshot(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--camera", default="track", help="camera name: track or top (default track)")
     p.add_argument("--width", type=pixels, default=640, help="pixels (default 640)")
     p.add_argument("--height", type=pixels, default=480, help="pixels (default 480)")
-    p.set_defaults(run=_cmd_snapshot)
+    p.set_defaults(run=_cmd_snapshot, renders=True)
 
 
 # -- bench ------------------------------------------------------------------------------------
@@ -100,4 +100,4 @@ def add_bench(sub: argparse._SubParsersAction) -> None:
         "(ramp + IK + actuators + physics substeps) as a ratio to the same number of bare steps, and the "
         "cost of the IK. Prints Markdown for BENCHMARKS.md.",
     )
-    p.set_defaults(run=_cmd_bench)
+    p.set_defaults(run=_cmd_bench, renders=True)

@@ -84,8 +84,9 @@ class FrameRenderer:
             self._renderer = renderer_cls(model, height=height, width=width)
         except Exception as e:  # noqa: BLE001 - ImportError, EGL/GL errors, mujoco.FatalError
             raise OmniqError(
-                f"cannot create an offscreen OpenGL context ({_gl_backend()}): {first_line(e)}; "
-                "a headless machine needs EGL (Mesa or NVIDIA), or try MUJOCO_GL=osmesa"
+                f"cannot create an offscreen OpenGL context (tried {_gl_backend()}): {first_line(e)}; "
+                "install EGL (Debian/Ubuntu: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) "
+                "and use MUJOCO_GL=egl"
             ) from None
         finally:
             glob.offwidth, glob.offheight, quality.offsamples = saved
