@@ -52,9 +52,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def headless() -> None:
-    """For a command that renders nothing: MuJoCo's GL backend off, so that an unusable MUJOCO_GL
-    (dm_control picks and checks it when first imported) cannot fail it."""
-    if "dm_control.mujoco" not in sys.modules:
+    """For a command that renders nothing: MuJoCo's GL backend off unless it is omniq's default (egl),
+    so that an unusable MUJOCO_GL (dm_control picks and checks it when first imported) cannot fail it."""
+    wanted = os.environ.get("MUJOCO_GL", "egl").strip().lower()
+    if wanted != "egl" and "dm_control.mujoco" not in sys.modules:  # egl: omniq's default, left as it is
         os.environ["MUJOCO_GL"] = "disable"
 
 
