@@ -7,6 +7,7 @@ import sys
 
 from omniq.cli.common import Parser, pixels, positive
 from omniq.errors import OmniqError
+from omniq.files import check_writable_file
 
 
 # -- logs -------------------------------------------------------------------------------------
@@ -18,10 +19,14 @@ def _cmd_logs_info(args: argparse.Namespace) -> int:
 
 
 def _cmd_logs_recover(args: argparse.Namespace) -> int:
-    from omniq.logs import recover
+    from omniq.logs import salvage
 
-    count = recover(args.input, args.output)
-    print(f"recovered {count} messages -> {args.output}")
+    check_writable_file(args.output)
+    result = salvage(args.input, args.output)
+    print(f"recovered {result.messages} messages -> {args.output}")
+    if not result.complete:
+        print(f"omniq: error: {args.input}: {result.loss()}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -78,6 +83,9 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         raise OmniqError("nothing to do: give --video OUT.mp4 and/or --plot OUT.png")
     if args.video and len(args.logs) > 2:
         raise OmniqError("--video takes one log, or two side by side")
+    for out in (args.video, args.plot):
+        if out:
+            check_writable_file(out)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", TruncatedLogWarning)
         logs = [read_episode(path) for path in args.logs]
@@ -138,4 +146,4 @@ def add_replay(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--height", type=pixels, default=480, help="video height in pixels (default 480)")
     p.add_argument("--speed", type=positive, default=1.0, help="playback speed; 1 = real time (default 1)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(run=_cmd_replay)
+    p.set_defaults(run=_cmd_replay, renders=True)
