@@ -11,7 +11,7 @@ import argparse
 import sys
 from collections.abc import Callable, Sequence
 
-from omniq.cli import learning, logs, robot, study
+from omniq.cli import learning, logs, measures, robot, study
 from omniq.cli.common import Parser
 from omniq.errors import OmniqError
 from omniq.version import __version__
@@ -24,6 +24,7 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     study.add_reproduce,
     logs.add_replay,
     logs.add_logs,
+    measures.add_smoothness,
     robot.add_snapshot,
     robot.add_bench,
 )

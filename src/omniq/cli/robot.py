@@ -9,27 +9,47 @@ import numpy as np
 
 from omniq.cli.common import finite, log_options, model_option, pixels, positive
 
-
 # -- drive ------------------------------------------------------------------------------------
+TWIST_FLAGS = (("vx", "--vx"), ("vy", "--vy"), ("wz", "--wz"), ("seconds", "--seconds"))
+
+
+def _drive_segments(args: argparse.Namespace) -> tuple[list, dict[str, object]]:
+    """The segments to drive and the log's metadata: from --plan, or one from --vx/--vy/--wz/--seconds."""
+    from omniq.errors import OmniqError
+    from omniq.sim.plans import Segment, load_plan
+
+    if args.plan is not None:
+        given = [flag for name, flag in TWIST_FLAGS if getattr(args, name) is not None]
+        if given:
+            raise OmniqError(f"--plan excludes {', '.join(given)} (the plan gives every twist and duration)")
+        segments = list(load_plan(args.plan))
+        return segments, {"command": "drive", "plan": [s.as_dict() for s in segments]}
+    values = {name: getattr(args, name) for name, _ in TWIST_FLAGS}
+    values = {k: v for k, v in values.items() if v is not None}
+    values.setdefault("seconds", 2.0)
+    segment = Segment(**values)
+    return [segment], {"command": "drive", **segment.as_dict()}
+
+
 def _cmd_drive(args: argparse.Namespace) -> int:
-    from omniq.sim.driving import drive
+    from omniq.sim.driving import drive_plan
     from omniq.sim.physics import OmniPhysics
 
+    segments, metadata = _drive_segments(args)
     physics = OmniPhysics.load(args.model)
     recorder = None
     if not args.no_log:
         from omniq.logs.recording import PhysicsRecorder, run_folder
 
         path = run_folder(args.logdir, "drive") / "drive.mcap"
-        recorder = PhysicsRecorder(
-            path, {"command": "drive", "vx": args.vx, "vy": args.vy, "wz": args.wz, "seconds": args.seconds}
-        )
-    result = drive(physics, np.array([args.vx, args.vy, args.wz]), args.seconds, recorder=recorder)
+        recorder = PhysicsRecorder(path, metadata)
+    result = drive_plan(physics, segments, recorder=recorder)
     if args.json:
         print(json.dumps(result.as_dict()))
         return 0
     c, m, d, cd = result.commanded, result.measured, result.displacement, result.commanded_displacement
-    print(f"commanded twist   vx {c[0]:+.4f} m/s  vy {c[1]:+.4f} m/s  wz {c[2]:+.4f} rad/s")
+    last = " (last segment)" if len(segments) > 1 else ""
+    print(f"commanded twist   vx {c[0]:+.4f} m/s  vy {c[1]:+.4f} m/s  wz {c[2]:+.4f} rad/s{last}")
     print(f"measured twist    vx {m[0]:+.4f} m/s  vy {m[1]:+.4f} m/s  wz {m[2]:+.4f} rad/s  (ramp settled)")
     print(f"commanded motion  x {cd[0]:+.4f} m  y {cd[1]:+.4f} m  yaw {np.degrees(cd[2]):+.2f} deg")
     print(
@@ -45,15 +65,23 @@ def add_drive(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "drive",
         parents=[model_option(), log_options()],
-        help="drive the robot with a constant body twist and report what it did",
+        help="drive the robot with a constant body twist (or a plan of them) and report what it did",
         description="Drive the simulated robot from rest with a constant body twist through the IK layer "
         "(wheel-limit scaling and acceleration ramp included), then stop. Reports the commanded and measured "
-        "steady twist, the displacement in the start frame (x forward, y left) and the largest chassis tilt.",
+        "steady twist, the displacement in the start frame (x forward, y left) and the largest chassis tilt. "
+        'With --plan, drive a sequence of twists from a JSON file {"segments": [{"vx": 0.5, "vy": 0, '
+        '"wz": 0, "seconds": 2}, ...]} (body frame; a missing component is 0), each switch ramped too.',
     )
-    p.add_argument("--vx", type=finite, default=0.0, help="forward speed, m/s (default 0)")
-    p.add_argument("--vy", type=finite, default=0.0, help="leftward speed, m/s (default 0)")
-    p.add_argument("--wz", type=finite, default=0.0, help="yaw rate, rad/s, counter-clockwise (default 0)")
-    p.add_argument("--seconds", type=positive, default=2.0, help="how long to hold the twist (default 2)")
+    p.add_argument("--vx", type=finite, default=None, help="forward speed, m/s (default 0)")
+    p.add_argument("--vy", type=finite, default=None, help="leftward speed, m/s (default 0)")
+    p.add_argument("--wz", type=finite, default=None, help="yaw rate, rad/s, counter-clockwise (default 0)")
+    p.add_argument("--seconds", type=positive, default=None, help="how long to hold the twist (default 2)")
+    p.add_argument(
+        "--plan",
+        metavar="PLAN.json",
+        default=None,
+        help="drive a sequence of twists (excludes --vx/--vy/--wz/--seconds)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
     p.set_defaults(run=_cmd_drive)
 

@@ -1,7 +1,8 @@
-"""Open-loop driving with a constant body twist: what `omniq drive` and the physics tests run."""
+"""Open-loop driving with constant body twists, one or a plan of them: what `omniq drive` and the physics tests run."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -9,6 +10,7 @@ import numpy as np
 
 from omniq.angles import wrap_angle
 from omniq.sim.physics import OmniPhysics
+from omniq.sim.plans import Segment
 
 SETTLE_SECONDS = 1.0  # after the drive: command zero and let the robot come to rest
 
@@ -88,6 +90,19 @@ def drive(
     """Drive from rest with `twist` for `seconds`, then stop; report what happened (and log it)."""
     if seconds <= 0:
         raise ValueError("seconds must be positive")
+    vx, vy, wz = np.asarray(twist, dtype=float)
+    return drive_plan(physics, [Segment(vx, vy, wz, seconds)], recorder=recorder)
+
+
+def drive_plan(
+    physics: OmniPhysics, segments: Sequence[Segment], recorder: DriveRecorder | None = None
+) -> DriveResult:
+    """Drive from rest through `segments` one after another (each command through the wheel-limit
+    scaling and the acceleration ramp, so a switch is ramped too), then command zero for
+    `SETTLE_SECONDS`. `commanded` and `measured` are those of the last segment; the displacement
+    covers the whole plan."""
+    if not segments:
+        raise ValueError("a plan needs at least one segment")
     physics.place_robot()
     settle_steps = int(round(0.5 / physics.model.opt.timestep))
     physics.step(settle_steps)  # let the chassis sink onto its rollers
@@ -97,10 +112,12 @@ def drive(
     if recorder is not None:
         recorder.start(physics)
     try:
-        commanded = physics.command_twist(np.asarray(twist, dtype=float))
-        if recorder is not None:
-            recorder.event(physics.data.time, f"drive with twist {np.round(commanded, 4).tolist()}")
-        physics.step(int(round(seconds / physics.model.opt.timestep)))
+        for segment in segments:
+            commanded = physics.command_twist(segment.twist)
+            watcher.settled_twists.clear()
+            if recorder is not None:
+                recorder.event(physics.data.time, f"drive with twist {np.round(commanded, 4).tolist()}")
+            physics.step(int(round(segment.seconds / physics.model.opt.timestep)))
         physics.command_twist(np.zeros(3))
         if recorder is not None:
             recorder.event(physics.data.time, "stop")

@@ -1,0 +1,98 @@
+"""Drive plans: a sequence of constant body twists, each held for a while (what `omniq drive` can follow).
+
+A plan is JSON ``{"segments": [{"vx": 0.5, "vy": 0, "wz": 0, "seconds": 2}, ...]}``: body
+frame, m/s, m/s and rad/s, a missing component is 0. Every segment needs a positive, finite
+``seconds``; an unknown key, a value that is not a number, or an empty list is an `OmniqError`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from omniq.errors import OmniqError
+
+COMPONENTS = ("vx", "vy", "wz")
+SEGMENT_KEYS = (*COMPONENTS, "seconds")
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One constant body twist (vx m/s, vy m/s, wz rad/s) held for `seconds`."""
+
+    vx: float = 0.0
+    vy: float = 0.0
+    wz: float = 0.0
+    seconds: float = 2.0
+
+    def __post_init__(self) -> None:
+        for name in SEGMENT_KEYS:
+            if not math.isfinite(getattr(self, name)):
+                raise OmniqError(f"plan segment {name} must be finite, got {getattr(self, name)!r}")
+        if self.seconds <= 0:
+            raise OmniqError(f"plan segment seconds must be positive, got {self.seconds!r}")
+
+    @property
+    def twist(self) -> np.ndarray:
+        """(vx, vy, wz)."""
+        return np.array([self.vx, self.vy, self.wz])
+
+    def as_dict(self) -> dict[str, float]:
+        return {name: getattr(self, name) for name in SEGMENT_KEYS}
+
+
+def _number(value: object, where: str) -> float:
+    # bool is an int in Python, but `true` is not a speed
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise OmniqError(f"{where} must be a number, got {json.dumps(value)}")
+    return float(value)
+
+
+def parse_plan(data: object, source: str = "plan") -> tuple[Segment, ...]:
+    """The segments of a decoded plan (see the module docstring); OmniqError naming what is wrong."""
+    if not isinstance(data, dict):
+        raise OmniqError(f'{source}: expected {{"segments": [{{"vx": ..., "seconds": ...}}, ...]}}')
+    unknown = sorted(set(data) - {"segments"})
+    if unknown:
+        raise OmniqError(f"{source}: unknown key {unknown[0]!r} (a plan has only 'segments')")
+    if "segments" not in data:
+        raise OmniqError(f"{source}: 'segments' is missing")
+    raw = data["segments"]
+    if not isinstance(raw, list) or not raw:
+        raise OmniqError(f"{source}: 'segments' must be a non-empty list")
+    segments = []
+    for index, entry in enumerate(raw, start=1):
+        where = f"{source}: segment {index}"
+        if not isinstance(entry, dict):
+            raise OmniqError(f'{where} must be an object like {{"vx": 0.5, "seconds": 2}}')
+        unknown = sorted(set(entry) - set(SEGMENT_KEYS))
+        if unknown:
+            raise OmniqError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(SEGMENT_KEYS)})")
+        if "seconds" not in entry:
+            raise OmniqError(f"{where}: 'seconds' is missing")
+        values = {name: _number(entry[name], f"{where}: {name}") for name in SEGMENT_KEYS if name in entry}
+        try:
+            segments.append(Segment(**values))
+        except OmniqError as exc:
+            raise OmniqError(f"{where}: {exc}".replace("plan segment ", "")) from None
+    return tuple(segments)
+
+
+def load_plan(path: str | Path) -> tuple[Segment, ...]:
+    """Read and check a plan file; OmniqError if it is missing, not JSON or not a valid plan."""
+    file = Path(path)
+    try:
+        text = file.read_text()
+    except FileNotFoundError:
+        raise OmniqError(f"plan file not found: {file}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise OmniqError(f"cannot read plan {file}: {exc}") from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise OmniqError(f"{file}: not valid JSON ({exc})") from None
+    return parse_plan(data, str(file))

@@ -1,0 +1,248 @@
+"""Corners, reversals and turning in place of a driven path, and changes of the command.
+
+These measures look at the path in the plane, parameterised by arc length, so that how fast
+the robot went, and how long it stood, do not matter:
+
+1. **Path.** A logged sample becomes a vertex of the path once it lies `VERTEX_STEP` (1 cm) or
+   more from the previous vertex, so standing still (also while rotating in place) adds nothing;
+   a stop is a single point of the path. The vertices are resampled every `SPACING` (2 cm).
+2. **Direction of travel** at a point: the heading of the chord from the point `CHORD` (10 cm)
+   of path earlier to it; undefined where that chord is shorter than half of `CHORD` (the path
+   folded back on itself). Because stops are points, a stop followed by motion compares the
+   direction before the stop with the direction after it; a final stop adds nothing.
+3. **Turning.** At each point, the change of direction within the stretch of path `STRETCH`
+   (0.6 m) before it is the largest difference between its direction and any direction in that
+   stretch. A run of consecutive points where that change exceeds `CORNER_ANGLE` (45 deg) is one
+   event, however many samples it spans; its size is the largest change in the run. An event of
+   more than `REVERSAL_ANGLE` (135 deg) is a **reversal** (and not also a corner), any other a
+   **corner**. A 0.6 m stretch of a 1 m radius arc turns 34 deg (45 deg would take 0.785 m), so
+   an arc is no corner; a 90 deg switch of direction at full speed under the acceleration ramp
+   takes about 0.55 m of path, so the whole switch fits in one stretch and counts as 90 deg.
+4. **Forced corners.** Where targets are known, a corner is forced if its 45 deg point is
+   reached at most `FORCED_WITHIN` (2 s) of moving time (time at `MIN_SPEED` or more) after a
+   new target appeared, else mid-leg; reversals are split the same way.
+5. **Turning in place**: the time the robot translates slower than `MIN_SPEED` (5 cm/s) while its
+   yaw changes faster than `MIN_YAW_RATE` (0.1 rad/s), between consecutive samples.
+6. **Heading change per metre**: the summed absolute change of the direction of travel (a
+   reversal adds pi) over the path length; None for a path of length 0.
+7. **Command changes** (from the control steps of a log's `/state`): the control steps whose
+   commanded twist differs from the previous step's by a norm of `COMMAND_CHANGE` (1.0) or more,
+   with vx, vy in units of the unit speed (0.5 m/s) and wz in units of the unit yaw rate (pi/4
+   rad/s): switching between two unit actions (FWD to LEFT: 1.41, FWD to BWD: 2) counts, a
+   blended command swinging by less than 60 deg does not. None where there are no control steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+from omniq.errors import OmniqError
+from omniq.logs.reader import EpisodeLog, read_episode
+
+VERTEX_STEP = 0.01  # m: a sample this far from the last vertex starts a new one
+SPACING = 0.02  # m: resampling of the path
+CHORD = 0.10  # m: the direction of travel is that of a chord this long
+STRETCH = 0.60  # m: changes of direction are compared across this much path
+CORNER_ANGLE = np.pi / 4  # rad: a change larger than this within the stretch is a corner ...
+REVERSAL_ANGLE = 3 * np.pi / 4  # rad: ... or, larger than this, a reversal
+FORCED_WITHIN = 2.0  # s of moving time after a new target appeared: a corner then is forced
+MIN_SPEED = 0.05  # m/s: slower counts as standing (for turning in place and moving time)
+MIN_YAW_RATE = 0.1  # rad/s: faster counts as turning
+COMMAND_CHANGE = 1.0  # norm of a command change in unit actions that counts
+UNIT_SPEED = 0.5  # m/s of a unit translation (TaskConfig.max_speed)
+UNIT_YAW_RATE = np.pi / 4  # rad/s of a unit rotation (TaskConfig.max_yaw_rate)
+
+
+@dataclass(frozen=True)
+class PathMeasures:
+    """The path measures of one trajectory (see the module docstring)."""
+
+    path_length_m: float
+    corners: int
+    reversals: int
+    turn_in_place_s: float
+    heading_change_rad_per_m: float | None
+    command_changes: int | None = None
+    forced_corners: int | None = None
+    midleg_corners: int | None = None
+    forced_reversals: int | None = None
+    midleg_reversals: int | None = None
+    corner_times_s: tuple[float, ...] = ()  # when each corner reached 45 deg
+    reversal_times_s: tuple[float, ...] = ()
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready (None stays None; forced/mid-leg only where targets were known)."""
+        data = asdict(self)
+        data["corner_times_s"] = [round(t, 3) for t in self.corner_times_s]
+        data["reversal_times_s"] = [round(t, 3) for t in self.reversal_times_s]
+        if self.forced_corners is None:
+            for key in ("forced_corners", "midleg_corners", "forced_reversals", "midleg_reversals"):
+                del data[key]
+        return data
+
+
+def _vertices(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Times and positions of the path's vertices (samples VERTEX_STEP apart or more)."""
+    keep = [0]
+    for i in range(1, len(t)):
+        if np.hypot(*(xy[i] - xy[keep[-1]])) >= VERTEX_STEP:
+            keep.append(i)
+    return t[keep], xy[keep]
+
+
+def _directions(t: np.ndarray, xy: np.ndarray) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """Path length, and arc length, time and unwrapped direction of travel of the defined points."""
+    tv, pv = _vertices(t, xy)
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(pv, axis=0), axis=1))])
+    length = float(arc[-1])
+    s = np.arange(0.0, length + 1e-12, SPACING)
+    back = int(round(CHORD / SPACING))
+    if s.size <= back:
+        return length, np.zeros(0), np.zeros(0), np.zeros(0)
+    points = np.column_stack([np.interp(s, arc, pv[:, 0]), np.interp(s, arc, pv[:, 1])])
+    times = np.interp(s, arc, tv)
+    chord = points[back:] - points[:-back]
+    defined = np.linalg.norm(chord, axis=1) >= 0.5 * CHORD
+    heading = np.unwrap(np.arctan2(chord[defined, 1], chord[defined, 0]))
+    return length, s[back:][defined], times[back:][defined], heading
+
+
+def _events(s: np.ndarray, heading: np.ndarray) -> list[tuple[int, float]]:
+    """(index where the change first exceeded CORNER_ANGLE, largest change) of each turning event."""
+    first = np.searchsorted(s, s - STRETCH - 1e-9, side="left")
+    change = np.array([np.max(np.abs(heading[j] - heading[first[j] : j + 1])) for j in range(s.size)])
+    turning = change > CORNER_ANGLE
+    events = []
+    j = 0
+    while j < s.size:
+        if turning[j]:
+            end = j
+            while end + 1 < s.size and turning[end + 1]:
+                end += 1
+            events.append((j, float(change[j : end + 1].max())))
+            j = end + 1
+        else:
+            j += 1
+    return events
+
+
+def _moving_clock(t: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """At each sample, the time so far spent translating at MIN_SPEED or more."""
+    dt = np.diff(t)
+    speed = np.linalg.norm(np.diff(xy, axis=0), axis=1) / dt
+    return np.concatenate([[0.0], np.cumsum(np.where(speed >= MIN_SPEED, dt, 0.0))])
+
+
+def command_changes(
+    twists: np.ndarray, unit_speed: float = UNIT_SPEED, unit_yaw_rate: float = UNIT_YAW_RATE
+) -> int:
+    """Control steps whose command (vx, vy, wz) changed from the previous one by COMMAND_CHANGE or
+    more, in unit actions (vx, vy / unit_speed, wz / unit_yaw_rate)."""
+    twists = np.asarray(twists, dtype=float).reshape(-1, 3)
+    scaled = twists / np.array([unit_speed, unit_speed, unit_yaw_rate])
+    return int(np.count_nonzero(np.linalg.norm(np.diff(scaled, axis=0), axis=1) >= COMMAND_CHANGE))
+
+
+def path_measures(
+    t: np.ndarray,
+    poses: np.ndarray,
+    *,
+    target_appeared_s: Sequence[float] | None = None,
+    twists: np.ndarray | None = None,
+    unit_speed: float = UNIT_SPEED,
+    unit_yaw_rate: float = UNIT_YAW_RATE,
+) -> PathMeasures:
+    """The measures of `poses` (N, 3: x, y, yaw in the world) at increasing times `t` (N,).
+
+    `target_appeared_s`: when each target appeared (gives forced / mid-leg corners); `twists`:
+    the commanded twist of each control step (gives command_changes). See the module docstring.
+    """
+    t = np.asarray(t, dtype=float)
+    poses = np.asarray(poses, dtype=float)
+    if t.ndim != 1 or t.size == 0 or poses.shape != (t.size, 3):
+        raise ValueError(f"need t (N,) and poses (N, 3), got {t.shape} and {poses.shape}")
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(poses))) or np.any(np.diff(t) <= 0):
+        raise ValueError("t and poses must be finite and t strictly increasing")
+    xy = poses[:, :2]
+    length, s, times, heading = _directions(t, xy)
+    corners, reversals = [], []
+    for index, size in _events(s, heading):
+        (reversals if size > REVERSAL_ANGLE else corners).append(float(times[index]))
+
+    dt = np.diff(t)
+    speed = np.linalg.norm(np.diff(xy, axis=0), axis=1) / dt
+    yaw_rate = np.abs(np.diff(np.unwrap(poses[:, 2]))) / dt
+    in_place = float(dt[(speed < MIN_SPEED) & (yaw_rate > MIN_YAW_RATE)].sum())
+
+    forced = forced_reversals = None
+    if target_appeared_s is not None:
+        clock = _moving_clock(t, xy)
+        appeared = np.sort(np.asarray(target_appeared_s, dtype=float))
+
+        def is_forced(when: float) -> bool:
+            earlier = appeared[appeared <= when]
+            moving = np.interp(when, t, clock) - np.interp(earlier[-1], t, clock) if earlier.size else np.inf
+            return bool(moving <= FORCED_WITHIN)
+
+        forced = sum(map(is_forced, corners))
+        forced_reversals = sum(map(is_forced, reversals))
+    return PathMeasures(
+        path_length_m=length,
+        corners=len(corners),
+        reversals=len(reversals),
+        turn_in_place_s=in_place,
+        heading_change_rad_per_m=float(np.abs(np.diff(heading)).sum()) / length if length > 0 else None,
+        command_changes=None if twists is None else command_changes(twists, unit_speed, unit_yaw_rate),
+        forced_corners=forced,
+        midleg_corners=None if forced is None else len(corners) - forced,
+        forced_reversals=forced_reversals,
+        midleg_reversals=None if forced_reversals is None else len(reversals) - forced_reversals,
+        corner_times_s=tuple(corners),
+        reversal_times_s=tuple(reversals),
+    )
+
+
+def target_appearances(log: EpisodeLog) -> list[float]:
+    """When each target of an episode log appeared: its first frame, and each change of target."""
+    if not len(log.frame_times):
+        return []
+    moved = np.any(np.diff(log.targets, axis=0) != 0, axis=1)
+    return [float(log.frame_times[0]), *log.frame_times[1:][moved].tolist()]
+
+
+def _unit_sizes(metadata: dict[str, object]) -> tuple[float, float]:
+    """The task's unit speed and yaw rate, from a training log's metadata if it has them."""
+    config = metadata.get("config")
+    task = config.get("task") if isinstance(config, dict) else None
+    if isinstance(task, dict):
+        speed, yaw_rate = task.get("max_speed"), task.get("max_yaw_rate")
+        if isinstance(speed, (int, float)) and isinstance(yaw_rate, (int, float)):
+            return float(speed), float(yaw_rate)
+    return UNIT_SPEED, UNIT_YAW_RATE
+
+
+def log_measures(log: EpisodeLog) -> PathMeasures:
+    """The measures of an episode log. A log with control steps (`/state`, an episode with targets)
+    also gets command_changes and forced / mid-leg corners; a drive log gets neither."""
+    if not len(log.frame_times):
+        raise OmniqError(f"{log.path}: no physics frames to measure")
+    keep = np.concatenate([[True], np.diff(log.frame_times) > 0])  # a repeated frame time adds nothing
+    episode = bool(log.steps)
+    speed, yaw_rate = _unit_sizes(log.metadata)
+    return path_measures(
+        log.frame_times[keep],
+        log.base_poses[keep],
+        target_appeared_s=target_appearances(log) if episode else None,
+        twists=log.step_field("twist_command") if episode else None,
+        unit_speed=speed,
+        unit_yaw_rate=yaw_rate,
+    )
+
+
+def measure_logs(paths: Sequence[str | Path]) -> list[dict[str, object]]:
+    """One JSON-ready object per log: {"log": path, "corners": ..., ...} (None where undefined)."""
+    return [{"log": str(path), **log_measures(read_episode(path)).as_dict()} for path in paths]
