@@ -1,4 +1,4 @@
-"""Open-loop driving with constant body twists, one or a plan of them: what `omniq drive` and the physics tests run."""
+"""Open-loop driving with constant body twists, one or a plan of them (what `omniq drive` runs)."""
 
 from __future__ import annotations
 
