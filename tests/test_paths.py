@@ -110,7 +110,9 @@ def test_smoothness_command_on_a_planned_drive_log(tmp_path) -> None:
     moved = json.loads(out.stdout)["displacement"]
     assert moved["x"] == pytest.approx(1.4, abs=0.1) and moved["y"] == pytest.approx(1.6, abs=0.1)
     (log,) = logs.glob("drive-*/drive.mcap")
-    out = subprocess.run([*cmd, "smoothness", str(log), "--json"], capture_output=True, text=True)
+    out = subprocess.run(
+        [*cmd, "smoothness", str(log), "--json"], capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     (row,) = json.loads(out.stdout)
     assert row["log"] == str(log)
