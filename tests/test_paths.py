@@ -161,3 +161,22 @@ def test_a_missing_plan_file_exits_2(tmp_path, capsys) -> None:
 def test_a_missing_component_is_zero() -> None:
     (segment,) = parse_plan({"segments": [{"wz": 1.0, "seconds": 2}]})
     np.testing.assert_array_equal(segment.twist, [0.0, 0.0, 1.0])
+
+
+def test_command_changes_count_switches_between_actions_not_blending() -> None:
+    from omniq.study.paths import command_changes
+
+    fwd, left, bwd, ccw = [0.5, 0, 0], [0, 0.5, 0], [-0.5, 0, 0], [0, 0, np.pi / 4]
+    blended = [0.5 * np.cos(np.pi / 8), 0.5 * np.sin(np.pi / 8), 0]  # 22.5 deg off FWD
+    assert command_changes(np.array([fwd, fwd, left, bwd, ccw])) == 3  # 1.41, 1.41, 1.41
+    assert command_changes(np.array([fwd, blended, fwd])) == 0
+    assert command_changes(np.array([fwd])) == 0
+
+
+def test_a_corner_long_after_a_new_target_is_mid_leg() -> None:
+    t = np.arange(0.0, 12.0, 0.032)
+    along = np.minimum(t, 6.0) * 0.5  # east for 6 s, then north
+    poses = np.column_stack([along, np.maximum(t - 6.0, 0.0) * 0.5, np.zeros_like(t)])
+    assert path_measures(t, poses, target_appeared_s=[0.0, 5.5]).forced_corners == 1
+    late = path_measures(t, poses, target_appeared_s=[0.0])
+    assert (late.corners, late.forced_corners, late.midleg_corners) == (1, 0, 1)
