@@ -18,7 +18,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
-from omniq.cli import learning, logs, robot, study
+from omniq.cli import learning, logs, measures, robot, study
 from omniq.cli.common import Parser, check_gl_backend
 from omniq.errors import OmniqError
 from omniq.version import __version__
@@ -31,6 +31,7 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     study.add_reproduce,
     logs.add_replay,
     logs.add_logs,
+    measures.add_smoothness,
     robot.add_snapshot,
     robot.add_bench,
 )
