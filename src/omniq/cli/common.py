@@ -96,3 +96,27 @@ def log_options() -> argparse.ArgumentParser:
     parent.add_argument("--logdir", default="logs", help="where episode logs go (default: logs/)")
     parent.add_argument("--no-log", action="store_true", help="write no episode logs")
     return parent
+
+
+def fault_option() -> argparse.ArgumentParser:
+    """Parent parser for the subcommands that simulate a faulty robot (`--fault NAME=VALUE`, repeatable)."""
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument(
+        "--fault",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="simulate a fault, repeatable: sensor_noise_m, sensor_noise_deg, floor_friction, payload_kg "
+        "(with payload_offset_m=X,Y), wheel_torque_scale (with weak_wheel=1|2|3), latency_s "
+        "(README: Faults)",
+    )
+    return parent
+
+
+def parse_faults(
+    args: argparse.Namespace,
+):  # -> omniq.sim.faults.Faults (imported late: no mujoco at startup)
+    """The `Faults` of `--fault`; ConfigError (exit 2, one line) for a bad name or value."""
+    from omniq.sim.faults import Faults
+
+    return Faults.parse(args.fault)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from omniq.cli.common import check_logdir, log_options, model_option
+from omniq.cli.common import check_logdir, fault_option, log_options, model_option, parse_faults
 from omniq.errors import OmniqError
 from omniq.files import check_replaceable_dir, output_lock
 from omniq.learning.agents import BLEND_NAMES, METHOD_NAMES
@@ -18,11 +18,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from omniq.logs.recording import run_folder, training_log_factory
+    from omniq.task.env import TaskConfig
     from omniq.task.training import TrainingConfig, save_policy, train, training_metadata
 
+    task = TaskConfig(faults=parse_faults(args))
     check_replaceable_dir(args.out)
     check_logdir(args)
-    config = TrainingConfig(method=args.method, seed=args.seed, blend=args.blend, model=args.model)
+    config = TrainingConfig(method=args.method, seed=args.seed, blend=args.blend, model=args.model, task=task)
     if args.episodes is not None:
         config = replace(config, max_episodes=args.episodes)
     if args.continuation is not None:
@@ -61,7 +63,7 @@ def add_train(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser(
         "train",
-        parents=[model_option(), log_options()],
+        parents=[model_option(), log_options(), fault_option()],
         help="train one policy with the paper's curriculum",
         description="Train a policy with the paper's curriculum (the target placed in one state relative to "
         "the robot until reached, then the next; until a sweep reaches every state's target on the first "
@@ -69,7 +71,7 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         "and policy.json into --out. The same seed gives the identical Q table.",
     )
     p.add_argument("--method", required=True, choices=METHOD_NAMES, help="learner")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="random seed, sensor noise included (default 0)")
     p.add_argument("--out", required=True, help="folder for q_table.npz and policy.json")
     p.add_argument(
         "--blend",
@@ -92,11 +94,18 @@ def add_train(sub: argparse._SubParsersAction) -> None:
 
 # -- evaluate ---------------------------------------------------------------------------------
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from omniq.logs.recording import evaluation_log, run_folder
     from omniq.task.evaluation import check_targets, evaluate, load_controller, load_targets_file, select_sets
 
+    faults = parse_faults(args)  # evaluated under these, whatever the policy was trained under
+    if args.seed < 0:
+        raise OmniqError(f"--seed must be a non-negative integer, got {args.seed}")
     check_logdir(args)
     loaded = load_controller(args.policy, args.blend)
+    task = replace(loaded.task, faults=faults)
+    metadata = {**loaded.metadata, "faults": faults.to_dict(), "noise_seed": args.seed}
     if args.targets and args.test_set is not None:
         raise OmniqError("give either --targets or --test-set, not both")
     try:
@@ -107,8 +116,10 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     folder = None if args.no_log else run_folder(args.logdir, f"evaluate-{loaded.label}")
     results = []
     for test_set in sets:
-        log = None if folder is None else evaluation_log(folder, loaded.metadata, test_set.name)
-        results.append(evaluate(loaded.controller, test_set, task=loaded.task, model=args.model, log=log))
+        log = None if folder is None else evaluation_log(folder, metadata, test_set.name)
+        results.append(
+            evaluate(loaded.controller, test_set, task=task, model=args.model, log=log, seed=args.seed)
+        )
     if args.json:
         print(json.dumps({"policy": args.policy, "sets": [r.as_dict() for r in results]}))
         return 0
@@ -126,7 +137,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 def add_evaluate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "evaluate",
-        parents=[model_option(), log_options()],
+        parents=[model_option(), log_options(), fault_option()],
         help="run a policy (or the oracle) through the test sets",
         description="Run a trained policy greedily (or the oracle) through test sets: the robot starts at rest "
         "at the origin facing +x; each target appears when the previous one is reached or missed (not "
@@ -140,6 +151,7 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
         help='JSON file {"targets": [[x, y], ...]} in metres, world frame (instead of --test-set)',
     )
     p.add_argument("--blend", default=None, choices=BLEND_NAMES, help="override the policy's blend")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise of --fault (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(run=_cmd_evaluate)
 

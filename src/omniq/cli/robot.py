@@ -7,7 +7,16 @@ import json
 
 import numpy as np
 
-from omniq.cli.common import check_logdir, finite, log_options, model_option, pixels, positive
+from omniq.cli.common import (
+    check_logdir,
+    fault_option,
+    finite,
+    log_options,
+    model_option,
+    parse_faults,
+    pixels,
+    positive,
+)
 from omniq.files import check_writable_file
 
 # -- drive ------------------------------------------------------------------------------------
@@ -36,9 +45,11 @@ def _cmd_drive(args: argparse.Namespace) -> int:
     from omniq.sim.driving import drive_plan
     from omniq.sim.physics import OmniPhysics
 
+    faults = parse_faults(args)
     segments, metadata = _drive_segments(args)
     check_logdir(args)
-    physics = OmniPhysics.load(args.model)
+    physics = OmniPhysics.load(args.model, faults=faults)
+    metadata["faults"] = faults.to_dict()
     recorder = None
     if not args.no_log:
         from omniq.logs.recording import PhysicsRecorder, run_folder
@@ -66,7 +77,7 @@ def _cmd_drive(args: argparse.Namespace) -> int:
 def add_drive(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "drive",
-        parents=[model_option(), log_options()],
+        parents=[model_option(), log_options(), fault_option()],
         help="drive the robot with a constant body twist (or a plan of them) and report what it did",
         description="Drive the simulated robot from rest with a constant body twist through the IK layer "
         "(wheel-limit scaling and acceleration ramp included), then stop. Reports the commanded and measured "

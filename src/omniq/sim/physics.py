@@ -19,6 +19,7 @@ from dm_control import mujoco as dm_mujoco
 
 from omniq.angles import wrap_angle, yaw_of_quaternion
 from omniq.errors import OmniqError
+from omniq.sim.faults import CommandDelay, Faults, faulted_model
 from omniq.sim.kinematics import TwistRamp, WheelIK
 from omniq.sim.model import model_path
 from omniq.sim.structure import BASE_BODY, TARGET_BODY, RobotStructure
@@ -35,16 +36,24 @@ class OmniPhysics(dm_mujoco.Physics):
     ramp_period: float = 0.016  # s between ramp/IK updates (finer is smoother on the rollers)
     frame_period: float = 0.032  # s between frames: goal checks and logged states (31 Hz)
     xml_path: Path | None = None  # the MJCF file this physics was loaded from
+    faults: Faults = Faults()  # what the loaded model and the drive carry (see omniq.sim.faults)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str] | None = None) -> OmniPhysics:
-        """Load the robot model (see `model_path`); OmniqError if the model is unusable."""
+    def load(cls, path: str | os.PathLike[str] | None = None, faults: Faults | None = None) -> OmniPhysics:
+        """Load the robot model (see `model_path`) with `faults` (default none); OmniqError if the model
+        is unusable."""
         chosen = model_path(path)
+        faults = faults or Faults()
         try:
-            physics = cls.from_xml_path(str(chosen))
+            if faults.changes_model:
+                physics = cls.from_model(dm_mujoco.wrapper.MjModel(faulted_model(chosen, faults)))
+            else:
+                physics = cls.from_xml_path(str(chosen))
         except ValueError as exc:
             raise OmniqError(f"cannot load model {chosen}: {str(exc).splitlines()[0]}") from exc
         physics.xml_path = chosen
+        physics.faults = faults
+        physics.delay = CommandDelay(round(faults.latency_s / physics.model.opt.timestep))
         return physics
 
     def _reload_from_data(self, data) -> None:
@@ -54,7 +63,8 @@ class OmniPhysics(dm_mujoco.Physics):
         self.structure = RobotStructure.read(model)
         self.ik = WheelIK(model)
         self.ramp = TwistRamp(LINEAR_ACCEL, ANGULAR_ACCEL)
-        self.twist_command = np.zeros(3)
+        self.twist_command = np.zeros(3)  # the latest decision; the ramp follows `delay.applied`
+        self.delay = CommandDelay(round(self.faults.latency_s / model.opt.timestep))
         self.frame_observers: list[FrameObserver] = []
         dt = model.opt.timestep
         self.ramp_substeps = max(1, round(self.ramp_period / dt))
@@ -66,12 +76,14 @@ class OmniPhysics(dm_mujoco.Physics):
     def command_twist(self, twist: np.ndarray) -> np.ndarray:
         """Set the body twist to follow (m/s, m/s, rad/s); returns it after wheel-limit scaling."""
         self.twist_command = self.ik.saturate(twist)
+        self.delay.push(self.twist_command)
         return self.twist_command
 
     def stop_drive(self) -> None:
         """Zero command and ramp state, wheels commanded to rest (for resets)."""
         self.twist_command = np.zeros(3)
         self.ramp.reset()
+        self.delay.reset()
         self.data.ctrl[self._wheel_actuators] = 0.0
         self._since_frame = 0
 
@@ -83,12 +95,14 @@ class OmniPhysics(dm_mujoco.Physics):
         with self.check_invalid_state():
             while remaining > 0:
                 chunk = min(self.ramp_substeps, remaining, self.frame_substeps - self._since_frame)
-                if not self.ramp.settled(self.twist_command):
-                    twist = self.ramp.advance(self.twist_command, chunk * dt)
+                chunk = min(chunk, self.delay.steps_to_release())
+                if not self.ramp.settled(self.delay.applied):
+                    twist = self.ramp.advance(self.delay.applied, chunk * dt)
                     data.ctrl[self._wheel_actuators] = self.ik.wheel_speeds(twist)
-                elif not self.frame_observers:  # settled and nobody watching: the rest in one call
+                elif not self.frame_observers and self.delay.idle:  # settled, nobody watching: in one call
                     chunk = remaining
                 mujoco.mj_step(model, data, chunk)
+                self.delay.advance(chunk)
                 remaining -= chunk
                 self._since_frame += chunk
                 if self._since_frame >= self.frame_substeps:

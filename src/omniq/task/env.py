@@ -16,17 +16,21 @@ truncates it otherwise.
 from __future__ import annotations
 
 import collections
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from dm_control.rl import control
 from dm_control.suite import base
 from dm_env import specs
 
+from omniq.angles import wrap_angle
 from omniq.errors import ConfigError, OmniqError
 from omniq.learning.fuzzy import GOAL_STATE, FuzzyPartition
+from omniq.sim.faults import Faults
 from omniq.sim.physics import OmniPhysics
+
+NOISE_STREAM = 0x6E6F6973  # the sensor noise's own random stream, apart from the learner's
 
 
 @dataclass(frozen=True)
@@ -41,8 +45,11 @@ class TaskConfig:
     max_reward_distance: float = 10.0  # D_max of eq. (3), in robot radii
     target_time_limit: float = 20.0  # s a target stays before it counts as a failure
     arena_half_size: float = 2.0  # targets must lie in [-h, h]^2 (the 4 m x 4 m arena)
+    faults: Faults = field(default_factory=Faults)  # of the simulated robot (omniq.sim.faults)
 
     def __post_init__(self) -> None:
+        if isinstance(self.faults, Mapping):  # read back from JSON
+            object.__setattr__(self, "faults", Faults.from_dict(self.faults))
         for name in ("control_period", "max_speed", "max_yaw_rate", "target_time_limit", "arena_half_size"):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"task option {name} must be positive")
@@ -78,8 +85,10 @@ class TargetReaching(base.Task):
         partition: FuzzyPartition | None = None,
         start_pose: Sequence[float] = (0.0, 0.0, 0.0),
         random: np.random.RandomState | int | None = None,
+        noise_seed: int = 0,
     ) -> None:
         super().__init__(random=random)
+        self._noise = np.random.default_rng([noise_seed, NOISE_STREAM])  # draws only with sensor noise
         self.config = config or TaskConfig()
         self.partition = partition or FuzzyPartition()
         self.start_pose = tuple(float(v) for v in start_pose)
@@ -147,7 +156,7 @@ class TargetReaching(base.Task):
             self._show_target(physics, len(self.outcomes))
 
     def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
-        distance, angle = physics.target_polar()
+        distance, angle = self.observed_polar(physics)
         obs = collections.OrderedDict()
         obs["target_distance"] = np.array([distance])
         obs["target_angle"] = np.array([angle])
@@ -163,6 +172,17 @@ class TargetReaching(base.Task):
         return 0.0 if self.finished else None
 
     # -- helpers -------------------------------------------------------------------------------
+    def observed_polar(self, physics: OmniPhysics) -> tuple[float, float]:
+        """The target's (distance, angle) as the agent sees it: the true one plus the faults' sensor
+        noise (Gaussian, from the task's seeded stream; the distance kept >= 0, the angle wrapped)."""
+        distance, angle = physics.target_polar()
+        faults = self.config.faults
+        if faults.sensor_noise_m > 0:
+            distance = max(0.0, distance + float(self._noise.normal(0.0, faults.sensor_noise_m)))
+        if faults.sensor_noise_deg > 0:
+            angle = wrap_angle(angle + float(self._noise.normal(0.0, np.radians(faults.sensor_noise_deg))))
+        return distance, angle
+
     @property
     def finished(self) -> bool:
         """Every target has been reached or missed."""
@@ -193,16 +213,18 @@ def make_env(
     start_pose: Sequence[float] = (0.0, 0.0, 0.0),
     model: str | None = None,
     time_limit: float | None = None,
+    noise_seed: int = 0,
 ) -> control.Environment:
     """A dm_control environment of the omniwheel robot reaching `targets` (world x, y in metres).
 
     `task` holds the task's settings, `partition` the fuzzy sets whose dominant S1 is the goal,
     `model` the MJCF (default: the shipped robot), `time_limit` the whole episode's limit
-    (default: every target's time limit plus one control period).
+    (default: every target's time limit plus one control period), `noise_seed` the seed of the sensor
+    noise of `task.faults`; the model-changing faults of `task.faults` are compiled into the physics.
     """
     task = task or TaskConfig()
-    physics = OmniPhysics.load(model)
-    reaching = TargetReaching(targets, task, partition or FuzzyPartition(), start_pose)
+    physics = OmniPhysics.load(model, faults=task.faults)
+    reaching = TargetReaching(targets, task, partition or FuzzyPartition(), start_pose, noise_seed=noise_seed)
     limit = time_limit or task.target_time_limit * len(reaching.targets) + task.control_period
     steps = round(task.control_period / physics.model.opt.timestep)
     if abs(steps * physics.model.opt.timestep - task.control_period) > 1e-9:

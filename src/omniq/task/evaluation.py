@@ -143,9 +143,10 @@ def evaluate(
     task: TaskConfig | None = None,
     model: str | None = None,
     log: StepLog | None = None,
+    seed: int = 0,
 ) -> SetResult:
-    """Run `controller` greedily through one test set."""
-    env = make_env(targets=test_set.targets, task=task or TaskConfig(), model=model)
+    """Run `controller` greedily through one test set (`seed`: of the sensor noise of `task.faults`)."""
+    env = make_env(targets=test_set.targets, task=task or TaskConfig(), model=model, noise_seed=seed)
     result = run_episode(env, controller, log=log)
     outcomes = result.outcomes
     task_: TargetReaching = env.task

@@ -155,7 +155,7 @@ def train(
     partition = config.partition()
     agent: Agent = make_agent(config.method, partition, config.q, config.blend)
     sweep = curriculum_targets(partition)
-    env = make_env(task=config.task, model=config.model)
+    env = make_env(task=config.task, model=config.model, noise_seed=config.seed)
     history: list[EpisodeRecord] = []
     start = time.perf_counter()
     total = config.max_episodes + config.continuation_episodes
@@ -209,6 +209,7 @@ def training_metadata(config: TrainingConfig) -> dict[str, object]:
         "seed": config.seed,
         "blend": config.blend.value,
         "config": config.to_dict(),
+        "faults": config.task.faults.to_dict(),  # trained under (evaluation logs: evaluated under)
         **provenance(),
         **decision_names(config.partition()),
     }
