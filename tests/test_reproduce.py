@@ -2,6 +2,7 @@
 
 import json
 from dataclasses import replace
+from pathlib import Path
 
 import pytest
 
@@ -29,24 +30,32 @@ def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
     )
     runs = results["study"]["runs"]
     assert len(runs) == len(config.jobs())
+    store = out / "store" / "jobs"
     for run in runs:
         (test_set,) = run["sets"]
         assert test_set["name"] == "Test1"
-        assert (out / "policies" / f"{run['variant']}-seed0" / "q_table.npz").is_file()
-        assert (
-            test_set["log"].startswith(str(out))
-            and (out / "logs" / f"{run['variant']}-seed0" / "Test1.mcap").is_file()
-        )
+        job = Path(run["training"]["policy"]).parent
+        assert job.parent == store and job.name.startswith(f"{run['variant']}-seed0-")
+        assert (job / "policy" / "q_table.npz").is_file() and (
+            job / "policy-curriculum" / "q_table.npz"
+        ).is_file()
+        assert test_set["log"] == str(job / "logs" / "Test1.mcap") and Path(test_set["log"]).is_file()
+        assert run["curriculum_sets"][0]["log"] == str(job / "logs-curriculum" / "Test1.mcap")
+    engine = results["study"]["engine"]
+    assert engine["computed"] == len(runs) + 1 and engine["reused"] == 0 and not engine["failed"]
+    assert engine["physics_steps"] == sum(r["physics_steps"] for r in [*runs, results["study"]["oracle"]])
+    assert engine["bare_steps_per_s"] > 1000 and 0.2 < engine["efficiency"] <= 1.05
 
 
 def test_every_log_names_its_states_and_actions(tiny_study) -> None:
     """What the video overlay reads: the study's own metadata brings the names (logs import no learner)."""
     out, _ = tiny_study
-    logs = sorted((out / "logs").glob("*/Test1.mcap"))
-    assert any(p.parent.name == "oracle" for p in logs) and any("64" in p.parent.name for p in logs)
-    for path in logs:
+    logs = sorted((out / "store" / "jobs").glob("*/logs*/Test1.mcap"))
+    jobs = [p.parent.parent.name for p in logs]
+    assert any(j.startswith("oracle-") for j in jobs) and any("-64-" in j for j in jobs)
+    for path, job in zip(logs, jobs):
         metadata = read_episode(path).metadata
-        n_states = 64 if "64" in path.parent.name else 16
+        n_states = 64 if "-64-" in job else 16
         assert len(metadata["state_names"]) == n_states and metadata["action_names"][0] == "FWD", path
 
 

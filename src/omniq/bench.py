@@ -15,6 +15,7 @@ import mujoco
 import numpy as np
 
 from omniq.sim.physics import OmniPhysics
+from omniq.sim.steprate import moving_robot
 
 CONTROL_PERIOD = 0.5  # s, the task's control period
 
@@ -42,19 +43,11 @@ def best_of(repeats: int, work: Callable[[], None]) -> float:
     return min(times)
 
 
-def _moving_robot(model_path: str | None) -> OmniPhysics:
-    physics = OmniPhysics.load(model_path)
-    physics.place_robot()
-    physics.command_twist(np.array([0.3, 0.2, 0.4]))
-    physics.step(500)  # ramp settled, rollers in contact: a representative state
-    return physics
-
-
 def bench_control_loop(
     model_path: str | None = None, periods: int = 40, repeats: int = 5
 ) -> list[Measurement]:
     """Bare mj_step vs the full control step, each over `periods` control periods."""
-    physics = _moving_robot(model_path)
+    physics = moving_robot(model_path)
     model, data = physics.model.ptr, physics.data.ptr
     substeps = int(round(CONTROL_PERIOD / model.opt.timestep))
     total = periods * substeps
@@ -124,7 +117,7 @@ def bench_logging(model_path: str | None = None, periods: int = 120, repeats: in
 
     from omniq.logs import EpisodeLogWriter, StepRecord
 
-    physics = _moving_robot(model_path)
+    physics = moving_robot(model_path)
     substeps = int(round(CONTROL_PERIOD / physics.model.opt.timestep))
     state = physics.get_state().copy()
     commands = np.random.default_rng(1).uniform(-1, 1, size=(periods, 3)) * [0.5, 0.5, np.pi / 4]
@@ -189,7 +182,7 @@ def bench_replay(width: int = 640, height: int = 480, frames: int = 150) -> floa
     """Replay rendering speed (frames/s) with the replay's render settings."""
     from omniq.logs.replay import FrameRenderer
 
-    physics = _moving_robot(None)
+    physics = moving_robot(None)
     with FrameRenderer(physics.model.ptr, width, height) as renderer:
         renderer.render(physics.data.ptr)  # GL context warm-up
 

@@ -35,6 +35,7 @@ class OmniPhysics(dm_mujoco.Physics):
     ramp_period: float = 0.016  # s between ramp/IK updates (finer is smoother on the rollers)
     frame_period: float = 0.032  # s between frames: goal checks and logged states (31 Hz)
     xml_path: Path | None = None  # the MJCF file this physics was loaded from
+    steps_taken: int = 0  # physics steps taken through `step` by every instance in this process
 
     @classmethod
     def load(cls, path: str | os.PathLike[str] | None = None) -> OmniPhysics:
@@ -80,6 +81,7 @@ class OmniPhysics(dm_mujoco.Physics):
         model, data = self.model.ptr, self.data.ptr
         dt = self.model.opt.timestep
         remaining = nstep
+        OmniPhysics.steps_taken += nstep
         with self.check_invalid_state():
             while remaining > 0:
                 chunk = min(self.ramp_substeps, remaining, self.frame_substeps - self._since_frame)

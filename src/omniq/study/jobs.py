@@ -1,10 +1,11 @@
 """The paper's study as a set of independent jobs: train one policy, evaluate it, measure it.
 
 A *variant* is a learner with its options (method, blend, state grid); a *job* is one variant
-with one seed. Every job trains with the curriculum, runs the greedy policy through the test
-sets with MCAP logs, and measures the smoothness of the logged trajectories. Jobs run in worker
-processes; `run_study` collects them into one JSON-ready dictionary that `omniq.study.report` turns
-into tables and figures.
+with one seed (`omniq.study.jobspec.JobSpec`). Every job trains with the curriculum and the
+continuation episodes, runs the greedy policy through the test sets with MCAP logs, both as it
+stood at the end of the curriculum (the paper's protocol) and at the end (ours), and measures the
+smoothness of the logged trajectories. `execute` does one job in a folder; `omniq.study.engine`
+runs them in worker processes or on Ray and keeps their results in a job store.
 """
 
 from __future__ import annotations
@@ -12,9 +13,7 @@ from __future__ import annotations
 import os
 import time
 import warnings
-from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -24,11 +23,20 @@ from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
 from omniq.logs import read_episode
 from omniq.logs.recording import evaluation_log
-from omniq.study.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
-from omniq.study.smoothness import trajectory_smoothness
+from omniq.sim.physics import OmniPhysics
+from omniq.study.jobspec import JobSpec
+from omniq.study.records import JobRecord, SetRecord, TrainingRecord
+from omniq.study.smoothness import Smoothness, trajectory_smoothness
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet, evaluate, shipped_test_sets
-from omniq.task.training import Policy, TrainingConfig, save_policy, train, training_metadata
+from omniq.task.training import (
+    Policy,
+    TrainingConfig,
+    TrainingResult,
+    save_policy,
+    train,
+    training_metadata,
+)
 
 
 @dataclass(frozen=True)
@@ -78,6 +86,7 @@ class StudyConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     variants: tuple[Variant, ...] = MAIN + BLENDS + GRIDS
     model: str | None = None
+    log: bool = True  # write an MCAP log of every evaluation (the smoothness measures read them)
 
     def __post_init__(self) -> None:
         for name, least in (
@@ -107,9 +116,17 @@ class StudyConfig:
         )
 
     def jobs(self) -> list[tuple[Variant, int]]:
-        """(variant, seed) pairs, slowest first so the pool stays busy."""
-        pairs = [(v, s) for v in self.variants for s in range(self.seeds_of(v))]
-        return sorted(pairs, key=lambda p: -p[0].n_states)
+        """(variant, seed) pairs in the study's order."""
+        return [(v, s) for v in self.variants for s in range(self.seeds_of(v))]
+
+    def specs(self) -> list[JobSpec]:
+        """Every job of the study (the policies, then the oracle), as the engine runs them."""
+        sets = tuple(self.selected_sets())
+        policies = [
+            JobSpec(v.name, s, self.task, sets, self.training_config(v, s), self.model, self.log)
+            for v, s in self.jobs()
+        ]
+        return [*policies, JobSpec("oracle", 0, self.task, sets, None, self.model, self.log)]
 
     def seeds_of(self, variant: Variant) -> int:
         """How many seeds `variant` is trained with."""
@@ -139,26 +156,24 @@ class StudyConfig:
         return [by_name[name] for name in self.test_sets]
 
 
-def _evaluate_logged(
+def _evaluate(
     controller,
-    test_sets: Sequence[TestSet],
-    task: TaskConfig,
+    spec: JobSpec,
     log_dir: Path,
     metadata: dict,
-    model: str | None,
 ) -> list[SetRecord]:
-    """Evaluate on each set with an MCAP log, then measure the logged trajectory."""
+    """Evaluate on each set (with an MCAP log unless `spec.log` is off) and measure the path."""
     rows = []
-    for test_set in test_sets:
-        recorder = evaluation_log(log_dir, metadata, test_set.name)
-        result = evaluate(controller, test_set, task=task, model=model, log=recorder)
-        with warnings.catch_warnings():
-            warnings.simplefilter("error")
-            log = read_episode(recorder.path)
-        appeared = result.appeared_s
-        smooth = trajectory_smoothness(
-            log.frame_times, log.base_poses, appeared, np.array(test_set.targets[: len(appeared)])
-        )
+    for test_set in spec.test_sets:
+        recorder = evaluation_log(log_dir, metadata, test_set.name) if spec.log else None
+        result = evaluate(controller, test_set, task=spec.task, model=spec.model, log=recorder)
+        smooth = Smoothness.undefined()
+        if recorder is not None:
+            with warnings.catch_warnings():
+                warnings.simplefilter("error")
+                log = read_episode(recorder.path)
+            targets = np.array(test_set.targets[: len(result.appeared_s)])
+            smooth = trajectory_smoothness(log.frame_times, log.base_poses, result.appeared_s, targets)
         rows.append(
             SetRecord(
                 result.name,
@@ -168,31 +183,16 @@ def _evaluate_logged(
                 result.per_target_s,
                 result.missed,
                 result.appeared_s,
-                str(recorder.path),
+                str(recorder.path) if recorder is not None else "",
                 smooth,
             )
         )
     return rows
 
 
-def run_job(config: StudyConfig, variant: Variant, seed: int, out: Path) -> JobRecord:
-    """Train, save, evaluate and measure one policy."""
-    start = time.perf_counter()
-    training = config.training_config(variant, seed)
-    result = train(training)
-    policy_dir = save_policy(result, out / "policies" / f"{variant.name}-seed{seed}")
-    policy = Policy(training, result.q, {})
-    meta = {**training_metadata(training), "variant": variant.name}
-    sets = _evaluate_logged(
-        policy.agent(),
-        config.selected_sets(),
-        training.task,
-        out / "logs" / f"{variant.name}-seed{seed}",
-        meta,
-        config.model,
-    )
-    record = TrainingRecord(
-        policy=str(policy_dir),
+def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingResult, first: Path):
+    return TrainingRecord(
+        policy=str(policy),
         episodes=result.episodes,
         curriculum_episodes=sum(h.phase == "curriculum" for h in result.history),
         curriculum_sweeps=result.sweeps,
@@ -204,54 +204,43 @@ def run_job(config: StudyConfig, variant: Variant, seed: int, out: Path) -> JobR
             "reached": [h.reached for h in result.history],
         },
         greedy_actions=np.argmax(result.q, axis=1).tolist(),
+        curriculum_policy=str(first),
+        curriculum_greedy_actions=np.argmax(curriculum.q, axis=1).tolist(),
     )
-    return JobRecord(variant.name, seed, sets, record, time.perf_counter() - start)
 
 
-def run_oracle(config: StudyConfig, out: Path) -> JobRecord:
-    """The oracle through the same test sets (no training)."""
-    sets = _evaluate_logged(
-        Oracle(),
-        config.selected_sets(),
-        config.task,
-        out / "logs" / "oracle",
-        {"method": "oracle", **decision_names()},
-        config.model,
-    )
-    return JobRecord("oracle", 0, sets)
-
-
-def run_study(
-    config: StudyConfig, out: str | Path, progress: Callable[[int, int, str], None] | None = None
-) -> StudyRecord:
-    """Run every job (in `config.workers` processes) and the oracle; return all records."""
-    out = Path(out)
-    jobs = config.jobs()
+def execute(spec: JobSpec, folder: Path) -> JobRecord:
+    """Do one job, writing its policies and logs under `folder`; return its record."""
     start = time.perf_counter()
-    records: list[JobRecord] = []
-    total = len(jobs) + 1
-    if config.workers <= 1:
-        for variant, seed in jobs:
-            records.append(run_job(config, variant, seed, out))
-            if progress:
-                progress(len(records), total, f"{variant.name} seed {seed}")
-    else:
-        with ProcessPoolExecutor(max_workers=config.workers) as pool:
-            futures = {pool.submit(run_job, config, v, s, out): (v, s) for v, s in jobs}
-            for future in as_completed(futures):
-                records.append(future.result())
-                variant, seed = futures[future]
-                if progress:
-                    progress(len(records), total, f"{variant.name} seed {seed}")
-    oracle = run_oracle(config, out)
-    if progress:
-        progress(total, total, "oracle")
-    order = [v.name for v in config.variants]
-    records.sort(key=lambda r: (order.index(r.variant), r.seed))
-    return StudyRecord(_config_dict(config), time.perf_counter() - start, records, oracle, order)
+    steps_before = OmniPhysics.steps_taken
+    if spec.training is None:
+        meta = {"method": "oracle", **decision_names()}
+        sets = _evaluate(Oracle(), spec, folder / "logs", meta)
+        return JobRecord("oracle", 0, sets, None, time.perf_counter() - start, [], _steps_since(steps_before))
+    training = spec.training
+    result = train(training)
+    curriculum = result.curriculum_only()
+    policy_dir = save_policy(result, folder / "policy")
+    meta = {**training_metadata(training), "variant": spec.label}
+    sets = _evaluate(Policy(training, result.q, {}).agent(), spec, folder / "logs", meta)
+    if training.continuation_episodes:
+        first_dir = save_policy(curriculum, folder / "policy-curriculum")
+        first_meta = {**training_metadata(curriculum.config), "variant": spec.label, "protocol": "curriculum"}
+        agent = Policy(curriculum.config, curriculum.q, {}).agent()
+        curriculum_sets = _evaluate(agent, spec, folder / "logs-curriculum", first_meta)
+    else:  # the curriculum is the whole training: the same policy
+        first_dir, curriculum_sets = policy_dir, sets
+    record = _training_record(result, policy_dir, curriculum, first_dir)
+    wall = time.perf_counter() - start
+    return JobRecord(spec.label, spec.seed, sets, record, wall, curriculum_sets, _steps_since(steps_before))
 
 
-def _config_dict(config: StudyConfig) -> dict:
-    data = asdict(replace(config))
+def _steps_since(before: int) -> int:
+    return OmniPhysics.steps_taken - before
+
+
+def config_dict(config: StudyConfig) -> dict:
+    """The study's configuration, JSON-ready (results.json's "config")."""
+    data = asdict(config)
     data["variants"] = [asdict(v) for v in config.variants]
     return data

@@ -51,6 +51,8 @@ class TrainingRecord:
     training_wall_s: float
     learning_curve: dict[str, list]  # per episode: "steps", "return", "reached"
     greedy_actions: list[int]  # argmax of the Q table per state
+    curriculum_policy: str = ""  # the policy as it stood at the end of the curriculum (its folder)
+    curriculum_greedy_actions: list[int] = field(default_factory=list)
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,8 @@ class JobRecord:
     sets: list[SetRecord]
     training: TrainingRecord | None = None
     job_wall_s: float = 0.0
+    curriculum_sets: list[SetRecord] = field(default_factory=list)  # the paper's protocol: no continuation
+    physics_steps: int = 0  # mj_step calls the job made
 
     @classmethod
     def from_dict(cls, data: dict) -> JobRecord:
@@ -73,6 +77,8 @@ class JobRecord:
             [SetRecord.from_dict(s) for s in data["sets"]],
             TrainingRecord(**training) if training else None,
             data.get("job_wall_s", 0.0),
+            [SetRecord.from_dict(s) for s in data.get("curriculum_sets", [])],
+            data.get("physics_steps", 0),
         )
 
     def to_dict(self) -> dict:
@@ -89,6 +95,7 @@ class StudyRecord:
     runs: list[JobRecord]
     oracle: JobRecord
     variant_order: list[str] = field(default_factory=list)
+    engine: dict = field(default_factory=dict)  # how it ran: workers, physics steps, bare steps/s, reuse
 
     def by_variant(self) -> dict[str, list[JobRecord]]:
         """The runs grouped by variant, in the study's variant order, seeds ascending."""
@@ -111,6 +118,7 @@ class StudyRecord:
             [JobRecord.from_dict(r) for r in data["runs"]],
             JobRecord.from_dict(data["oracle"]),
             list(data.get("variant_order", [])),
+            dict(data.get("engine", {})),
         )
 
     def to_dict(self) -> dict:

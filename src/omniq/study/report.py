@@ -150,7 +150,8 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         f"{cfg['seeds']} seeds per main method, {min(cfg['blend_seeds'], cfg['seeds'])} per other blend, "
         f"{min(cfg['grid_seeds'], cfg['seeds'])} per finer grid; test sets {', '.join(sets)}; study wall time "
         f"{study.wall_time_s / 60:.1f} min on {cfg['workers']} worker(s). Every number below is in "
-        "`results.json`; the test runs' MCAP logs are under `logs/`.",
+        "`results.json`, with the MCAP log of every test run.",
+        *engine_lines(study.engine),
         "",
         "## Reading",
         "",
@@ -255,3 +256,25 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
     path = out / "report.md"
     write_text(path, "\n".join(lines))
     return path
+
+
+def engine_lines(engine: dict) -> list[str]:
+    """How the study ran: jobs reused and computed, and its efficiency against the physics bound."""
+    if not engine:
+        return []
+    lines = [
+        "",
+        f"Engine: {engine['engine']}, {engine['workers']} worker(s); {engine['jobs']} jobs, "
+        f"{engine['reused']} reused from the job store `{engine.get('store', '?')}`, "
+        f"{engine['computed']} computed, {len(engine['failed'])} failed.",
+    ]
+    if engine.get("efficiency") is not None:
+        bound = engine["physics_steps"] / (engine["bare_steps_per_s"] * engine["workers"])
+        lines.append(
+            f"Efficiency {engine['efficiency']:.2f}: {engine['physics_steps'] / 1e6:.2f} M physics steps "
+            f"computed in {engine['wall_time_s']:.0f} s, against {bound:.0f} s for bare `mj_step` at the "
+            f"{engine['bare_steps_per_s']:.0f} steps/s per worker measured at the start (all workers at once)."
+        )
+    for failure in engine["failed"]:
+        lines.append(f"- FAILED: {failure['job']}: {failure['reason']} (computed again on the next run)")
+    return lines

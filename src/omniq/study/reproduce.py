@@ -1,76 +1,85 @@
 """`omniq reproduce`: the study end to end: jobs -> numbers -> figures -> report.md, results.json.
 
-Everything is written into `<out>.partial/` and moved to `<out>/` only when complete, so an
-interrupted run leaves no half-written results behind. A previous `<out>/` is replaced only if
-omniq wrote it (its `.omniq-output` marker, or results.json and report.md), and by a swap that
-never leaves neither the old nor the new one; any other non-empty folder is refused before the
-study starts, and so is a second omniq process writing the same `<out>`.
+The jobs live in a job store (`<out>/store/` unless `--store DIR` names a shared one), which is
+only ever added to: a rerun of the same command reuses every finished job and computes only what
+is missing, so an interrupted study continues where it stopped. The report, results.json and the
+figures are then assembled from the store, each file replaced in one step (an old copy stays
+until the new one is complete). `<out>` must be new, empty or an omniq output (its `.omniq-output`
+marker, or results.json and report.md); anything else is refused before the study starts, and
+so is a second omniq process writing the same `<out>` or store.
 """
 
 from __future__ import annotations
 
 import json
-import shutil
 from collections.abc import Callable
+from contextlib import ExitStack
 from pathlib import Path
 
-from omniq.errors import OmniqError
-from omniq.files import (
-    OUTPUT_MARKER,
-    check_replaceable_dir,
-    is_omniq_output,
-    output_lock,
-    replace_dir,
-    write_text,
-)
+from omniq.files import OUTPUT_MARKER, check_replaceable_dir, output_lock, write_text
 from omniq.study.analysis import analyse
+from omniq.study.engine import check_engine, run_study
 from omniq.study.figures import all_figures
-from omniq.study.jobs import StudyConfig, run_study
+from omniq.study.jobs import StudyConfig
 from omniq.study.report import write_report
+from omniq.study.store import JobStore
 
 RESULTS_FORMAT_VERSION = 1
 """`format_version` of results.json; a reader refuses a newer one."""
 
-
-def partial_folder(out: str | Path) -> Path:
-    """Where `reproduce` writes before the output is complete."""
-    final = Path(out)
-    return final.with_name(final.name + ".partial")
+STORE_FOLDER = "store"
 
 
-def check_output(out: str | Path) -> Path:
-    """Refuse, before any work, an `--out` that `reproduce` may not write or replace."""
+def check_output(out: str | Path, store: str | Path | None = None) -> tuple[Path, Path]:
+    """Refuse, before any work, an `--out` (or `--store`) that `reproduce` may not write; returns
+    the output folder and the store folder."""
     final = check_replaceable_dir(out)
-    work = partial_folder(final)
-    if work.exists() and not (work.is_dir() and (is_omniq_output(work) or not any(work.iterdir()))):
-        raise OmniqError(
-            f"refusing to remove {work}: omniq did not write it; move it or choose another --out"
-        )
-    return final
+    return final, JobStore(store or final / STORE_FOLDER).root
+
+
+def plan(config: StudyConfig, store: str | Path) -> list[dict]:
+    """The study's jobs, whether the store holds each, and their estimated physics steps."""
+    jobs = JobStore(store)
+    return [
+        {
+            "job": spec.name,
+            "label": spec.label,
+            "seed": spec.seed,
+            "stored": jobs.has(spec),
+            "estimated_steps": spec.estimated_steps(),
+        }
+        for spec in config.specs()
+    ]
 
 
 def reproduce(
-    config: StudyConfig, out: str | Path, progress: Callable[[int, int, str], None] | None = None
+    config: StudyConfig,
+    out: str | Path,
+    progress: Callable[[int, int, str], None] | None = None,
+    *,
+    store: str | Path | None = None,
+    engine: str = "local",
+    address: str | None = None,
 ) -> Path:
-    """Run the study and write report.md, results.json, figures, policies and logs into `out`."""
-    final = check_output(out)
-    with output_lock(final):
-        work = partial_folder(final)
-        if work.exists():
-            shutil.rmtree(work)  # an interrupted run of omniq's own (check_output made sure)
-        work.mkdir(parents=True)
-        (work / OUTPUT_MARKER).touch()
-        study = run_study(config, work, progress)
+    """Run the study (reusing the store's finished jobs) and write report.md, results.json and
+    the figures into `out`."""
+    check_engine(engine, address)
+    final, store_root = check_output(out, store)
+    with ExitStack() as locks:
+        locks.enter_context(output_lock(final))
+        if store_root != final / STORE_FOLDER:
+            locks.enter_context(output_lock(store_root))
+        final.mkdir(parents=True, exist_ok=True)
+        (final / OUTPUT_MARKER).touch()
+        study = run_study(config, JobStore(store_root), engine=engine, address=address, progress=progress)
         analysis = analyse(study)
-        figures = all_figures(study, analysis, work)
+        figures = all_figures(study, analysis, final)
         results = {
             "format_version": RESULTS_FORMAT_VERSION,
             "analysis": analysis,
             "study": study.to_dict(),
             "figures": [f.name for f in figures],
         }
-        text = json.dumps(results, indent=1).replace(str(work), str(final))
-        write_text(work / "results.json", text)
-        write_report(study, analysis, work, [f.name for f in figures])
-        replace_dir(work, final)
+        write_report(study, analysis, final, [f.name for f in figures])
+        write_text(final / "results.json", json.dumps(results, indent=1))
     return final

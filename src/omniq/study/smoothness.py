@@ -33,6 +33,12 @@ class Smoothness:
     rms_jerk: float  # RMS of the third time-derivative of the smoothed position, m/s^3
     abrupt_turns: int  # changes of travel direction by more than 45 deg within 0.5 s
 
+    @classmethod
+    def undefined(cls) -> Smoothness:
+        """The measures of a run whose path was not logged (`--no-log`): all nan, no turns."""
+        nan = float("nan")
+        return cls(nan, nan, nan, nan, nan, nan, nan, 0)
+
 
 def _moving_average(values: np.ndarray, window: int) -> np.ndarray:
     """Centred moving average along axis 0 where the whole window fits (len - window + 1 rows)."""

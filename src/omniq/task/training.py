@@ -111,6 +111,18 @@ class TrainingResult:
     sweeps: int
     converged: bool  # a sweep reached every target on the first try
     wall_time_s: float
+    curriculum_q: np.ndarray | None = None  # the Q table at the end of the curriculum
+
+    def curriculum_only(self) -> TrainingResult:
+        """The policy as it stood at the end of the curriculum (the paper's protocol): what training
+        with `continuation_episodes=0` gives, since the continuation comes after the curriculum."""
+        if self.curriculum_q is None:
+            raise OmniqError("this training result holds no end-of-curriculum Q table")
+        history = [h for h in self.history if h.phase == "curriculum"]
+        config = replace(self.config, continuation_episodes=0)
+        return TrainingResult(
+            config, self.curriculum_q, history, self.sweeps, self.converged, self.wall_time_s
+        )
 
     @property
     def episodes(self) -> int:
@@ -197,9 +209,11 @@ def train(
         if complete:
             sweeps += 1
             converged = first_try
+    curriculum_q = agent.q.copy()
     for _ in range(config.continuation_episodes):
         episode("continuation", -1, random_target(rng, FuzzyPartition(), config.task))
-    return TrainingResult(config, agent.q.copy(), history, sweeps, converged, time.perf_counter() - start)
+    wall = time.perf_counter() - start
+    return TrainingResult(config, agent.q.copy(), history, sweeps, converged, wall, curriculum_q)
 
 
 def training_metadata(config: TrainingConfig) -> dict[str, object]:

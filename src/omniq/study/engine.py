@@ -1,0 +1,324 @@
+"""The study engine: run the jobs a job store lacks, on local worker processes or on Ray.
+
+`run_specs` looks every job up in the store, computes only the missing ones (longest first, so
+the last job to finish is a short one), and returns every record. The local engine is a pool of
+spawned worker processes that die with the study (each watches its parent and exits when it is
+gone, on Linux also by the kernel's parent-death signal); the Ray engine runs the same function
+as Ray tasks, at most `workers` in flight, on a private local Ray instance or an existing cluster.
+Either way a worker computes a job into the store's `tmp/` and renames it into place, so results
+never depend on the engine, and a killed study loses at most the jobs in flight.
+
+Workers run with numeric libraries limited to one thread each. At the start, one bare `mj_step`
+loop per worker runs at the same time, to measure the physics bound the study is compared with.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import threading
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+
+from omniq.errors import ConfigError, OmniqError
+from omniq.sim.steprate import bare_step_rate
+from omniq.study.jobs import StudyConfig, config_dict, execute
+from omniq.study.jobspec import JobSpec
+from omniq.study.records import JobRecord, StudyRecord
+from omniq.study.store import JobStore
+
+ENGINES = ("local", "ray")
+THREAD_LIMITS = {
+    name: "1"
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMEXPR_NUM_THREADS")
+}
+BARE_SECONDS = 2.0  # length of the bare-physics measurement at the start of a run
+
+Progress = Callable[[int, int, str], None]  # (jobs done, jobs in all, what just finished)
+
+
+@dataclass
+class RunSummary:
+    """How a run of the engine went: what it reused and computed, and how close to the bound."""
+
+    engine: str
+    workers: int
+    jobs: int = 0
+    reused: int = 0
+    computed: int = 0
+    failed: list[dict] = field(default_factory=list)  # {"job", "reason"} of each failed job
+    physics_steps: int = 0  # steps of the jobs computed in this run
+    bare_steps_per_s: float = 0.0  # per worker, all workers measuring at once
+    wall_time_s: float = 0.0  # of the computing (from the bare measurement's end)
+
+    @property
+    def efficiency(self) -> float | None:
+        """Physics-bound time / wall time of this run's computing (None when nothing was computed)."""
+        if not self.physics_steps or not self.wall_time_s or not self.bare_steps_per_s:
+            return None
+        return self.physics_steps / (self.bare_steps_per_s * self.workers) / self.wall_time_s
+
+    def as_dict(self) -> dict:
+        """JSON-ready form (results.json's "engine")."""
+        efficiency = self.efficiency
+        return {
+            "engine": self.engine,
+            "workers": self.workers,
+            "jobs": self.jobs,
+            "reused": self.reused,
+            "computed": self.computed,
+            "failed": self.failed,
+            "physics_steps": self.physics_steps,
+            "bare_steps_per_s": round(self.bare_steps_per_s, 1),
+            "wall_time_s": round(self.wall_time_s, 2),
+            "efficiency": None if efficiency is None else round(efficiency, 4),
+        }
+
+
+# -- what a worker does ----------------------------------------------------------------------
+def compute(spec: JobSpec, store_root: str) -> tuple[str, dict | str, int]:
+    """Compute one job into the store: ("done", record, steps) or ("failed", reason, steps)."""
+    store = JobStore(store_root)
+    work = store.new_work_folder(spec)
+    try:
+        record = execute(spec, work)
+    except PHYSICS_FAILURES as exc:
+        store.record_failure(spec, work, _reason(exc))
+        return "failed", _reason(exc), 0
+    store.commit(spec, work, record)
+    return "done", store.load(spec).to_dict(), record.physics_steps
+
+
+def _reason(exc: BaseException) -> str:
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
+
+def _physics_failures() -> tuple[type[BaseException], ...]:
+    from dm_control.rl.control import PhysicsError
+
+    return (PhysicsError,)
+
+
+PHYSICS_FAILURES = _physics_failures()
+
+
+def _watch_parent(parent: int) -> None:
+    """Worker initializer: exit as soon as the study process that started this worker is gone."""
+    with contextlib.suppress(OSError, AttributeError):
+        import ctypes
+        import signal
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG: the kernel kills us with the parent
+    if os.getppid() != parent:
+        os._exit(1)
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(0.5)
+        os._exit(1)
+
+    threading.Thread(target=watch, daemon=True, name="omniq-parent-watch").start()
+
+
+def _compute_item(item: tuple[int, JobSpec, str]) -> tuple[int, tuple[str, dict | str, int]]:
+    index, spec, root = item
+    return index, compute(spec, root)
+
+
+@contextlib.contextmanager
+def _thread_limits() -> Iterator[None]:
+    """Numeric libraries in the workers started within use one thread each."""
+    saved = {name: os.environ.get(name) for name in THREAD_LIMITS}
+    os.environ.update(THREAD_LIMITS)
+    try:
+        yield
+    finally:
+        for name, value in saved.items():
+            if value is None:
+                os.environ.pop(name, None)
+            else:
+                os.environ[name] = value
+
+
+# -- engines -----------------------------------------------------------------------------------
+def _run_local(
+    todo: Sequence[JobSpec], store: JobStore, workers: int, model: str | None, done: Callable
+) -> float:
+    """Run `todo` on `workers` spawned processes; returns the bare steps/s per worker."""
+    context = multiprocessing.get_context("spawn")
+    with _thread_limits():
+        pool = context.Pool(workers, initializer=_watch_parent, initargs=(os.getpid(),))
+    try:
+        rates = pool.map(bare_step_rate, [model] * workers, chunksize=1)
+        done.start()
+        items = [(k, spec, str(store.root)) for k, spec in enumerate(todo)]
+        for index, outcome in pool.imap_unordered(_compute_item, items, chunksize=1):
+            done(todo[index], outcome)
+        pool.close()
+    except BaseException:
+        pool.terminate()
+        raise
+    finally:
+        pool.join()
+    return sum(rates) / len(rates)
+
+
+def _run_ray(
+    todo: Sequence[JobSpec],
+    store: JobStore,
+    workers: int,
+    model: str | None,
+    done: Callable,
+    address: str | None,
+) -> float:
+    """Run `todo` as Ray tasks, at most `workers` in flight; returns the bare steps/s per worker."""
+    import ray
+
+    runtime_env = {"env_vars": dict(THREAD_LIMITS)}
+    if address:
+        ray.init(address=address, runtime_env=runtime_env, log_to_driver=False)
+    else:  # a private instance, whatever RAY_ADDRESS or an earlier `ray start` says
+        os.environ.pop("RAY_ADDRESS", None)
+        ray.init(
+            address="local",
+            num_cpus=workers,
+            include_dashboard=False,
+            runtime_env=runtime_env,
+            log_to_driver=False,
+        )
+    try:
+        rate_task = ray.remote(num_cpus=1)(bare_step_rate)
+        rates = ray.get([rate_task.remote(model) for _ in range(workers)])
+        done.start()
+        task = ray.remote(num_cpus=1, max_retries=0)(compute)
+        pending: dict = {}
+        queue = list(todo)
+        while queue or pending:
+            while queue and len(pending) < workers:
+                spec = queue.pop(0)
+                pending[task.remote(spec, str(store.root))] = spec
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            for ref in ready:
+                done(pending.pop(ref), ray.get(ref))
+    finally:
+        ray.shutdown()
+    return sum(rates) / len(rates)
+
+
+class _Collector:
+    """Gathers outcomes as they arrive and reports progress."""
+
+    def __init__(self, store: JobStore, total: int, progress: Progress | None, summary: RunSummary):
+        self.store, self.total, self.progress, self.summary = store, total, progress, summary
+        self.records: dict[str, JobRecord] = {}
+        self.started = time.perf_counter()
+
+    def start(self) -> None:
+        self.started = time.perf_counter()
+
+    def reuse(self, spec: JobSpec) -> None:
+        self.records[spec.key] = self.store.load(spec)
+        self.summary.reused += 1
+        self._tell(f"{_what(spec)} (reused)")
+
+    def __call__(self, spec: JobSpec, outcome: tuple[str, dict | str, int]) -> None:
+        status, payload, steps = outcome
+        if status == "done":
+            self.records[spec.key] = JobRecord.from_dict(payload)
+            self.summary.computed += 1
+            self.summary.physics_steps += steps
+            self._tell(_what(spec))
+        else:
+            self.summary.failed.append({"job": _what(spec), "reason": payload})
+            self._tell(f"{_what(spec)} FAILED")
+
+    def _tell(self, what: str) -> None:
+        if self.progress:
+            done = self.summary.reused + self.summary.computed + len(self.summary.failed)
+            self.progress(done, self.total, what)
+
+
+def _what(spec: JobSpec) -> str:
+    return "oracle" if spec.training is None else f"{spec.label} seed {spec.seed}"
+
+
+def run_specs(
+    specs: Sequence[JobSpec],
+    store: JobStore,
+    *,
+    workers: int = 1,
+    engine: str = "local",
+    address: str | None = None,
+    progress: Progress | None = None,
+) -> tuple[dict[str, JobRecord], RunSummary]:
+    """Every job's record by key (failed jobs missing), computing what `store` lacks."""
+    check_engine(engine, address)
+    unique = list({spec.key: spec for spec in specs}.values())
+    summary = RunSummary(engine, workers, jobs=len(unique))
+    collector = _Collector(store, len(unique), progress, summary)
+    todo = []
+    for spec in unique:
+        if store.has(spec):
+            collector.reuse(spec)
+        else:
+            todo.append(spec)
+    todo.sort(key=lambda s: -s.estimated_steps())  # longest first: the tail is a short job
+    if todo:
+        store.clear_own_temporaries()
+        model = todo[0].model
+        if engine == "ray":
+            summary.bare_steps_per_s = _run_ray(todo, store, workers, model, collector, address)
+        elif workers == 1:
+            summary.bare_steps_per_s = bare_step_rate(model, BARE_SECONDS)
+            collector.start()
+            for spec in todo:
+                collector(spec, compute(spec, str(store.root)))
+        else:
+            summary.bare_steps_per_s = _run_local(todo, store, workers, model, collector)
+        summary.wall_time_s = time.perf_counter() - collector.started
+    return collector.records, summary
+
+
+def check_engine(engine: str, address: str | None) -> None:
+    """Refuse, before any work, an engine that cannot run here (ConfigError)."""
+    if engine not in ENGINES:
+        raise ConfigError(f"unknown engine {engine!r}; choose from {', '.join(ENGINES)}")
+    if address and engine != "ray":
+        raise ConfigError("--address needs --engine ray")
+    if engine == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise ConfigError('--engine ray needs Ray: pip install -e ".[ray]"') from None
+
+
+def run_study(
+    config: StudyConfig,
+    store: JobStore,
+    *,
+    engine: str = "local",
+    address: str | None = None,
+    progress: Progress | None = None,
+) -> StudyRecord:
+    """Every job of the study from `store` (computing what it lacks), as one record."""
+    start = time.perf_counter()
+    specs = config.specs()
+    records, summary = run_specs(
+        specs, store, workers=config.workers, engine=engine, address=address, progress=progress
+    )
+    oracle_spec = specs[-1]
+    if oracle_spec.key not in records:
+        raise OmniqError(f"the oracle's job failed ({summary.failed[-1]['reason']}); nothing to compare with")
+    runs = [records[s.key] for s in specs[:-1] if s.key in records]
+    order = [v.name for v in config.variants]
+    runs.sort(key=lambda r: (order.index(r.variant), r.seed))
+    engine_info = {
+        **summary.as_dict(),
+        "store": str(store.root),
+        "physics_steps_all_jobs": sum(r.physics_steps for r in records.values()),
+    }
+    study_wall = time.perf_counter() - start
+    return StudyRecord(config_dict(config), study_wall, runs, records[oracle_spec.key], order, engine_info)

@@ -1,0 +1,101 @@
+"""What one job of a study is, and the key that names its result.
+
+A job is either a *policy* job (train one learner with one seed, then evaluate the greedy policy
+on the test sets, at the end of the curriculum and after the continuation episodes) or the
+*oracle* job (evaluate the oracle on the test sets). Its key is the SHA-256 of everything that
+decides its result: the training configuration (seed, task, learner, curriculum caps), the test
+sets' targets, the robot model's contents (not its path, so a study moved to another machine
+still finds its jobs), whether episode logs are written, and `JOB_VERSION`, which changes when
+what a job computes changes. A variant's display name is not part of the key: two studies that
+call the same configuration by different names share its result.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass
+from functools import lru_cache
+from pathlib import Path
+
+from omniq.sim.model import model_path
+from omniq.task.env import TaskConfig
+from omniq.task.evaluation import TestSet
+from omniq.task.training import TrainingConfig
+
+JOB_VERSION = 1
+"""Bumped when a job's outputs change meaning, so that older stored results are not reused."""
+
+KEY_LENGTH = 16  # hex digits of the key used in folder names (64 bits)
+
+
+@lru_cache(maxsize=16)
+def _file_sha256(path: str) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def model_digest(model: str | None) -> str:
+    """SHA-256 of the robot model's file contents (the shipped model when `model` is None)."""
+    return _file_sha256(str(model_path(model).resolve()))
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    """One job: a policy to train and evaluate (`training` set), or the oracle (`training` None)."""
+
+    label: str  # display name, e.g. "fuzzy" (a variant) or "oracle"; not part of the key
+    seed: int
+    task: TaskConfig
+    test_sets: tuple[TestSet, ...]
+    training: TrainingConfig | None = None
+    model: str | None = None
+    log: bool = True
+
+    @property
+    def kind(self) -> str:
+        """ "policy" or "oracle"."""
+        return "oracle" if self.training is None else "policy"
+
+    def identity(self) -> dict:
+        """Everything that decides the job's result, JSON-ready (what the key hashes)."""
+        training = None
+        if self.training is not None:
+            training = {k: v for k, v in self.training.to_dict().items() if k != "model"}
+        return {
+            "job_version": JOB_VERSION,
+            "kind": self.kind,
+            "training": training,
+            "task": asdict(self.task),
+            "test_sets": [[s.name, [list(t) for t in s.targets]] for s in self.test_sets],
+            "model_sha256": model_digest(self.model),
+            "log": self.log,
+        }
+
+    @property
+    def key(self) -> str:
+        """The job's key: a prefix of the SHA-256 of its canonical identity."""
+        text = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"))
+        return hashlib.sha256(text.encode()).hexdigest()[:KEY_LENGTH]
+
+    @property
+    def name(self) -> str:
+        """The job's folder name in a store: readable label and seed, then the key."""
+        who = "oracle" if self.training is None else f"{self.label}-seed{self.seed}"
+        return f"{who}-{self.key}"
+
+    def estimated_steps(self) -> int:
+        """A rough count of the physics steps the job takes (for scheduling and --dry-run).
+
+        Calibrated on the default study: a curriculum costs about 60 episodes per state of the
+        learner's grid (capped by `max_episodes`), an episode about 8 s of simulated time, and an
+        evaluation the test sets' targets at about 6 s each.
+        """
+        dt = 0.004
+        evaluations = 1 if self.training is None else 2
+        targets = sum(len(s.targets) for s in self.test_sets)
+        steps = evaluations * targets * 6.0 / dt
+        if self.training is not None:
+            n_states = self.training.n_distance * self.training.n_angle
+            episodes = min(self.training.max_episodes, 60 * n_states) + self.training.continuation_episodes
+            steps += episodes * 8.0 / dt
+        return int(steps)
