@@ -37,6 +37,7 @@ class OmniPhysics(dm_mujoco.Physics):
     frame_period: float = 0.032  # s between frames: goal checks and logged states (31 Hz)
     xml_path: Path | None = None  # the MJCF file this physics was loaded from
     faults: Faults = Faults()  # what the loaded model and the drive carry (see omniq.sim.faults)
+    steps_taken: int = 0  # physics steps taken through `step` by every instance in this process
 
     @classmethod
     def load(cls, path: str | os.PathLike[str] | None = None, faults: Faults | None = None) -> OmniPhysics:
@@ -92,6 +93,7 @@ class OmniPhysics(dm_mujoco.Physics):
         model, data = self.model.ptr, self.data.ptr
         dt = self.model.opt.timestep
         remaining = nstep
+        OmniPhysics.steps_taken += nstep
         with self.check_invalid_state():
             while remaining > 0:
                 chunk = min(self.ramp_substeps, remaining, self.frame_substeps - self._since_frame)
