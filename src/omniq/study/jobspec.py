@@ -61,7 +61,7 @@ class JobSpec:
         training = None
         if self.training is not None:
             training = {k: v for k, v in self.training.to_dict().items() if k != "model"}
-        return {
+        identity = {
             "job_version": JOB_VERSION,
             "kind": self.kind,
             "training": training,
@@ -70,6 +70,7 @@ class JobSpec:
             "model_sha256": model_digest(self.model),
             "log": self.log,
         }
+        return json.loads(json.dumps(identity))  # tuples as lists: as a job.json reads back
 
     @property
     def key(self) -> str:
