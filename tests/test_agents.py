@@ -214,6 +214,24 @@ def test_fuzzy_agent_explores_only_at_the_dominant_state() -> None:
 
 
 @pytest.mark.parametrize("method", ["conventional", "fuzzy", "fql"])
+def test_explore_among_others_never_draws_the_greedy_action(method: str) -> None:
+    agent = make_agent(method, config=QLearningConfig(explore_among="others"))
+    agent.q[:] = known_table()
+    rng = np.random.default_rng(3)
+    chosen = {agent.act(*MIXED, 1.0, rng).dominant_action for _ in range(200)}
+    assert chosen == set(range(6)) - {CCW}  # every action but S10's greedy CCW
+    assert {agent.act(*MIXED, 0.0, rng).dominant_action for _ in range(20)} == {CCW}
+
+
+def test_explore_among_all_is_the_default_and_bad_values_are_refused() -> None:
+    from omniq.errors import ConfigError
+
+    assert QLearningConfig().explore_among == "all"
+    with pytest.raises(ConfigError, match="explore_among"):
+        QLearningConfig(explore_among="some")
+
+
+@pytest.mark.parametrize("method", ["conventional", "fuzzy", "fql"])
 def test_same_seed_gives_the_same_decisions(method: str) -> None:
     def run(seed: int) -> tuple[list[np.ndarray], np.ndarray]:
         agent, rng = make_agent(method), np.random.default_rng(seed)

@@ -16,7 +16,7 @@ from omniq.logs.recording import evaluation_log
 from omniq.sim.driving import drive_plan
 from omniq.sim.physics import OmniPhysics
 from omniq.sim.plans import Segment, parse_plan
-from omniq.study.paths import log_measures, path_measures
+from omniq.study.paths import back_and_forth, log_measures, path_measures
 from omniq.task.evaluation import evaluate, shipped_test_sets
 
 FWD, BWD, LEFT = Segment(vx=0.5, seconds=3), Segment(vx=-0.5, seconds=3), Segment(vy=0.5, seconds=3)
@@ -180,3 +180,14 @@ def test_a_corner_long_after_a_new_target_is_mid_leg() -> None:
     assert path_measures(t, poses, target_appeared_s=[0.0, 5.5]).forced_corners == 1
     late = path_measures(t, poses, target_appeared_s=[0.0])
     assert (late.corners, late.forced_corners, late.midleg_corners) == (1, 0, 1)
+
+
+def test_back_and_forth_counts_returns_to_the_previous_state_within_three_seconds() -> None:
+    t = np.arange(14) * 0.5
+    # visits: 1 (0-1 s), 2 (1-2 s), 1 (2-3 s), 2 (3-6.5 s, 3.5 s long), 1 (from 6.5 s)
+    states = np.array([1, 1, 2, 2, 1, 1, 2, 2, 2, 2, 2, 2, 2, 1])
+    # 1-2-1: B = 2 held 1 s -> a cycle; 2-1-2: B = 1 held 1 s -> a cycle; 1-2-1 with 2 held 3.5 s -> none
+    assert back_and_forth(t, states) == 2
+    assert back_and_forth(t, states, within=4.0) == 3
+    assert back_and_forth(t, np.array([1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14])) == 0  # no return
+    assert back_and_forth(t[:2], states[:2]) == 0

@@ -67,8 +67,68 @@ def test_report_and_results_agree(tiny_study) -> None:
         "Table V" in report and "Table VIII" in report and "0.840" in report
     )  # the paper's ratio beside ours
     for blend in BLENDS:  # each blend's ratio to conventional, in the reading
-        ratio = analysis["versus_conventional"][blend.name]["ratio_iqm"]["point"]
+        ratio = analysis["versus_conventional"][blend.name]["ratio_normalised_iqm"]["point"]
         assert f"- {blend.name} (" in report and f"{ratio:.3f}" in report
+
+
+def _is_interval(value: dict) -> bool:
+    return set(value) == {"point", "low", "high"} and value["low"] <= value["point"] <= value["high"]
+
+
+def test_results_hold_the_normalised_headline_and_intervals(tiny_study) -> None:
+    out, _ = tiny_study
+    results = json.loads((out / "results.json").read_text())
+    analysis, study = results["analysis"], results["study"]
+    oracle_s = study["oracle"]["sets"][0]["elapsed_s"]
+    assert analysis["variants"]["oracle"]["normalised_iqm"]["point"] == pytest.approx(1.0)
+    for name, v in analysis["variants"].items():
+        for key in ("normalised_iqm", "complete_runs", "targets_reached", "iqm_s"):
+            assert _is_interval(v[key]), (name, key)
+        runs = [r for r in study["runs"] if r["variant"] == name] or [study["oracle"]]
+        if len(runs) == 1:  # one seed and one set: the normalised score is that run's over the oracle's
+            assert v["normalised_iqm"]["point"] == pytest.approx(
+                runs[0]["sets"][0]["elapsed_s"] / oracle_s, abs=1e-4
+            )
+        smooth = v["smoothness"]
+        assert {
+            "corners_per_m",
+            "forced_corners_per_m",
+            "midleg_corners_per_m",
+            "reversals",
+            "back_and_forth",
+            "turn_in_place_s",
+            "command_changes_per_step",
+        } == set(smooth)
+        assert all(_is_interval(c) for c in smooth.values()), name
+        assert smooth["corners_per_m"]["point"] == pytest.approx(
+            smooth["forced_corners_per_m"]["point"] + smooth["midleg_corners_per_m"]["point"], abs=2e-4
+        )
+    fuzzy = analysis["versus_conventional"]["fuzzy"]
+    assert _is_interval(fuzzy["ratio_normalised_iqm"]) and _is_interval(fuzzy["p_better"])
+    assert set(fuzzy["smoothness_difference"]) == set(analysis["variants"]["fuzzy"]["smoothness"])
+    for run in study["runs"]:
+        paths = run["sets"][0]["paths"]
+        assert paths["forced_corners"] + paths["midleg_corners"] == paths["corners"]
+        assert paths["control_steps"] > 0 and paths["back_and_forth"] >= 0
+
+
+def test_report_names_the_claim_each_smoothness_measure_tests(tiny_study) -> None:
+    out, _ = tiny_study
+    report = (out / "report.md").read_text()
+    assert "normalised IQM" in report and "whole policies" in report
+    assert "Against the paper's Tables VII-VIII" in report
+    for claim in ('"abrupt transitions of action", command changes', '"smoother paths", mid-leg corners'):
+        assert claim in report
+    assert "abrupt turns per test run" not in report  # the older measure left the headline
+
+
+def test_old_results_without_paths_still_read(tiny_study) -> None:
+    from omniq.study.records import SetRecord
+
+    out, _ = tiny_study
+    data = json.loads((out / "results.json").read_text())["study"]["runs"][0]["sets"][0]
+    del data["paths"]
+    assert SetRecord.from_dict(data).paths == {}
 
 
 def test_results_json_reads_back_into_records_that_give_the_same_analysis(tiny_study) -> None:

@@ -8,6 +8,7 @@ import pytest
 from omniq.study.statistics import (
     Interval,
     bootstrap_ci,
+    difference_ci,
     iqm,
     normalised,
     probability_of_improvement,
@@ -205,3 +206,46 @@ def test_success_rate_edges() -> None:
         success_rate(np.array([], dtype=bool))
     with pytest.raises(ValueError):
         success_rate(np.array([0.5, 1.0]))
+
+
+# --- whole-policy bootstrap ---------------------------------------------------------------------
+
+
+def test_whole_policy_bootstrap_keeps_a_policys_sets_together() -> None:
+    scores = np.column_stack([np.arange(6.0), 1000.0 + np.arange(6.0)])
+
+    def check(replicate: np.ndarray) -> float:
+        np.testing.assert_array_equal(replicate[:, 1] - replicate[:, 0], 1000.0)  # rows stay whole
+        return iqm(replicate)
+
+    bootstrap_ci(scores, check, reps=200, whole_policies=True)
+
+
+def test_whole_policy_intervals_are_wider_where_sets_are_correlated() -> None:
+    # Each policy is equally good or bad on all 4 sets: the mean over a policy's sets is as
+    # variable as one set, so resampling whole policies gives a std of sd/sqrt(n); drawing seeds
+    # independently per set averages 4 independent draws, sd/sqrt(4n): half as wide.
+    policy_quality = np.random.default_rng(7).normal(0.0, 1.0, size=40)
+    scores = np.repeat(policy_quality[:, None], 4, axis=1)
+    whole = bootstrap_ci(scores, np.mean, reps=2000, whole_policies=True)
+    per_set = bootstrap_ci(scores, np.mean, reps=2000)
+    assert whole.point == per_set.point == pytest.approx(policy_quality.mean())
+    ratio = (whole.high - whole.low) / (per_set.high - per_set.low)
+    assert 1.7 < ratio < 2.3
+
+
+def test_whole_policy_bootstraps_with_one_seed_draw_the_same_policies() -> None:
+    """Two measures of one method, same rng and seed count: the same resampled rows."""
+    a = _scores(9)
+    b = 2.0 * a + 1.0  # an affine function of a: equal rows give exactly the transformed interval
+    ia = bootstrap_ci(a, np.mean, reps=300, rng=4, whole_policies=True)
+    ib = bootstrap_ci(b, np.mean, reps=300, rng=4, whole_policies=True)
+    assert (ib.low, ib.high) == pytest.approx((2 * ia.low + 1, 2 * ia.high + 1))
+
+
+def test_difference_ci() -> None:
+    x = _scores(12)
+    ci = difference_ci(x + 3.0, x, reps=300, whole_policies=True)
+    assert ci.point == pytest.approx(3.0)
+    assert ci.low < 3.0 < ci.high
+    assert difference_ci(x + 3.0, x, reps=300, rng=2) == difference_ci(x + 3.0, x, reps=300, rng=2)

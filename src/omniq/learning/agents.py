@@ -122,13 +122,17 @@ def blend_actions(weights: np.ndarray, state_actions: np.ndarray, blend: Blend |
 
 
 def _select_actions(
-    q_rows: np.ndarray, epsilon: np.ndarray | float, rng: np.random.Generator | None
+    q_rows: np.ndarray,
+    epsilon: np.ndarray | float,
+    rng: np.random.Generator | None,
+    others: bool = False,
 ) -> np.ndarray:
     """Epsilon-greedy action per row of q_rows (k, 6).
 
     With an rng: each row explores with its own probability epsilon (a uniformly random
-    action), else takes its argmax with ties broken uniformly at random. Without an rng:
-    plain argmax, ties to the first index (epsilon is ignored).
+    action, or with `others` one of the five other than the row's greedy action), else takes
+    its argmax with ties broken uniformly at random. Without an rng: plain argmax, ties to
+    the first index (epsilon is ignored).
     """
     if rng is None:
         return np.argmax(q_rows, axis=1)
@@ -137,7 +141,11 @@ def _select_actions(
     tie_keys = np.where(ties, rng.random(q_rows.shape), -1.0)
     greedy = np.argmax(tie_keys, axis=1)
     explore = rng.random(n_rows) < epsilon
-    random_actions = rng.integers(N_ACTIONS, size=n_rows)
+    if others:  # one draw per row as for "all": a draw among N - 1, shifted past the greedy action
+        drawn = rng.integers(N_ACTIONS - 1, size=n_rows)
+        random_actions = drawn + (drawn >= greedy)
+    else:
+        random_actions = rng.integers(N_ACTIONS, size=n_rows)
     return np.where(explore, random_actions, greedy)
 
 
@@ -169,6 +177,11 @@ class Agent(ABC):
         if not 0.0 <= epsilon <= 1.0:
             raise ValueError(f"epsilon must lie in [0, 1], got {epsilon}")
         return self._decide(distance, angle, epsilon, rng)
+
+    @property
+    def _explore_others(self) -> bool:
+        """Whether exploration skips the greedy action (QLearningConfig.explore_among)."""
+        return self.config.explore_among == "others"
 
     def greedy(self, distance: float, angle: float) -> Decision:
         """Decide one control step greedily and deterministically (ties to the first action)."""
@@ -221,7 +234,7 @@ class ConventionalQ(Agent):
         if state == GOAL_STATE:
             action, command = NO_ACTION, np.zeros(3)
         else:
-            action = int(_select_actions(self.q[[state]], epsilon, rng)[0])
+            action = int(_select_actions(self.q[[state]], epsilon, rng, self._explore_others)[0])
             state_actions[state] = action
             command = ACTIONS[action].copy()
         return Decision(memberships, weights, state, action, state_actions, command)
@@ -240,7 +253,7 @@ class _FuzzyAgent(Agent):
         active = active[active != GOAL_STATE]
         state_actions = np.full(self.partition.n_states, NO_ACTION)
         state_actions[active] = _select_actions(
-            self.q[active], self._exploration(active, dominant, epsilon), rng
+            self.q[active], self._exploration(active, dominant, epsilon), rng, self._explore_others
         )
         command = blend_actions(weights, state_actions, self.blend)
         return Decision(memberships, weights, dominant, int(state_actions[dominant]), state_actions, command)

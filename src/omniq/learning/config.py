@@ -50,6 +50,7 @@ class Blend(str, Enum):
 
 
 BLEND_NAMES: tuple[str, ...] = tuple(b.value for b in Blend)
+EXPLORE_AMONG: tuple[str, ...] = ("all", "others")  # QLearningConfig.explore_among
 
 
 @dataclass(frozen=True)
@@ -61,6 +62,9 @@ class QLearningConfig:
         discount: gamma of eq. (1).
         epsilon_start, epsilon_decay, epsilon_floor: epsilon-greedy schedule, decayed
             exponentially per episode down to the floor.
+        explore_among: where an exploratory action is drawn from: "all" six actions (the
+            default, so the greedy one may come up), or "others", the five actions other than
+            the greedy one (the paper's wording, "the other actions").
     """
 
     learning_rate: float = 0.1
@@ -68,8 +72,13 @@ class QLearningConfig:
     epsilon_start: float = 1.0
     epsilon_decay: float = 0.99
     epsilon_floor: float = 0.05
+    explore_among: str = "all"
 
     def __post_init__(self) -> None:
+        if self.explore_among not in EXPLORE_AMONG:
+            raise ConfigError(
+                f"explore_among must be one of {', '.join(EXPLORE_AMONG)}, got {self.explore_among!r}"
+            )
         names = ("learning_rate", "discount", "epsilon_start", "epsilon_decay", "epsilon_floor")
         for name in names:
             value = getattr(self, name)

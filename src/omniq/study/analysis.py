@@ -1,8 +1,10 @@
 """Numbers of the study: per-variant elapsed times, statistics, ratios, smoothness, training cost.
 
 Input is the `StudyRecord` `omniq.study.jobs.run_study` returns; output is a JSON-ready dictionary that
-`omniq.study.report` prints and `results.json` stores. Elapsed times are per (seed, test set): the
-stratified bootstrap resamples seeds within each test set, after Agarwal et al. (2021).
+`omniq.study.report` prints and `results.json` stores. The headline compares methods on elapsed time
+normalised by the oracle's on each test set, with intervals from a bootstrap over whole policies
+(`omniq.study.scores`, after Agarwal et al. 2021); smoothness comes from `omniq.study.smoothness_summary`.
+Raw seconds stay per set, and their ratio of means is the line that compares with the paper.
 """
 
 from __future__ import annotations
@@ -11,7 +13,9 @@ import numpy as np
 
 from omniq.study import statistics as st
 from omniq.study.records import JobRecord, StudyRecord
+from omniq.study.scores import comparison, method_scores, policy_interval, score_matrix
 from omniq.study.smoothness import mean_smoothness
+from omniq.study.smoothness_summary import smoothness_difference, smoothness_summary
 
 # The paper's Tables VII and VIII: elapsed seconds per policy (5 each) and test set.
 PAPER = {
@@ -29,7 +33,6 @@ PAPER = {
     ],
 }
 BASELINE = "conventional"
-SUBSAMPLE_SIZE = 5  # the paper's number of policies per method
 
 
 def paper_scores(method: str) -> np.ndarray:
@@ -37,21 +40,9 @@ def paper_scores(method: str) -> np.ndarray:
     return np.array(PAPER[method]).T
 
 
-def score_matrix(runs: list[JobRecord], field: str = "elapsed_s") -> np.ndarray:
-    """(seeds, test sets) matrix of one per-set field of a variant's runs."""
-    return np.array([[getattr(s, field) for s in run.sets] for run in runs], dtype=float)
-
-
-def _interval(interval: st.Interval) -> dict[str, float]:
-    return {k: round(v, 4) for k, v in interval.as_dict().items()}
-
-
-def _variant_summary(runs: list[JobRecord]) -> dict:
+def _variant_summary(runs: list[JobRecord], oracle: JobRecord) -> dict:
     elapsed = score_matrix(runs)
-    reached = score_matrix(runs, "reached")
-    targets = score_matrix(runs, "targets")
-    complete = reached == targets
-    smooth = mean_smoothness([s.smoothness for run in runs for s in run.sets])
+    shape = mean_smoothness([s.smoothness for run in runs for s in run.sets])
     summary = {
         "seeds": len(runs),
         "elapsed_s": elapsed.round(3).tolist(),
@@ -61,14 +52,10 @@ def _variant_summary(runs: list[JobRecord]) -> dict:
         "max_per_set": elapsed.max(axis=0).round(3).tolist(),
         "missed_targets": int((score_matrix(runs, "targets") - score_matrix(runs, "reached")).sum()),
         "mean": round(float(elapsed.mean()), 3),
-        "iqm": _interval(st.bootstrap_ci(elapsed)),
-        "complete_runs": _interval(st.success_rate(complete)),
-        "targets_reached": _interval(
-            st.success_rate(
-                np.concatenate([np.arange(int(t)) < r for r, t in zip(reached.ravel(), targets.ravel())])
-            )
-        ),
-        "smoothness": {k: round(v, 4) for k, v in smooth.items()},
+        "iqm_s": policy_interval(elapsed, st.iqm),
+        **method_scores(runs, oracle),
+        "smoothness": smoothness_summary(runs),
+        "path_shape": {k: round(v, 4) for k, v in shape.items()},  # the older measures
     }
     trained = [r.training for r in runs if r.training is not None]
     if trained:
@@ -84,35 +71,21 @@ def _variant_summary(runs: list[JobRecord]) -> dict:
     return summary
 
 
-def _comparison(x: np.ndarray, y: np.ndarray) -> dict:
-    """x against y (lower elapsed time is better): ratios and probability of improvement."""
-    result = {
-        "ratio_of_means": round(float(x.mean() / y.mean()), 4),
-        "ratio_iqm": _interval(st.ratio_ci(x, y)),
-        "p_better": _interval(st.probability_of_improvement_ci(x, y)),
-    }
-    if min(len(x), len(y)) > SUBSAMPLE_SIZE:
-        ratios = st.subsample_ratios(x, y, SUBSAMPLE_SIZE, statistic=np.mean)
-        result["five_seed_ratio_of_means"] = {
-            "p5": round(float(np.percentile(ratios, 5)), 4),
-            "median": round(float(np.median(ratios)), 4),
-            "p95": round(float(np.percentile(ratios, 95)), 4),
-            "share_not_faster": round(float(np.mean(ratios >= 1.0)), 4),
-        }
-    return result
-
-
 def analyse(study: StudyRecord) -> dict:
     """Every number the report shows, JSON-ready (the "analysis" section of results.json)."""
     by_variant = study.by_variant()
-    variants = {name: _variant_summary(runs) for name, runs in by_variant.items()}
-    variants["oracle"] = _variant_summary([study.oracle])
+    oracle = study.oracle
+    variants = {name: _variant_summary(runs, oracle) for name, runs in by_variant.items()}
+    variants["oracle"] = _variant_summary([oracle], oracle)
     comparisons = {}
     if BASELINE in by_variant:
-        base = score_matrix(by_variant[BASELINE])
+        base = by_variant[BASELINE]
         for name, runs in by_variant.items():
             if name != BASELINE:
-                comparisons[name] = _comparison(score_matrix(runs), base)
+                comparisons[name] = {
+                    **comparison(runs, base, oracle),
+                    "smoothness_difference": smoothness_difference(runs, base),
+                }
     set_names = study.set_names
     paper = {
         method: {

@@ -76,7 +76,7 @@ def elapsed_distribution(study: StudyRecord, analysis: dict, out: Path) -> Path:
     rng = np.random.default_rng(0)
     for i, values in enumerate(data, start=1):
         ax.scatter(i + rng.uniform(-0.15, 0.15, len(values)), values, s=10, alpha=0.6, color="C0")
-        iqm = variants[names[i - 1]]["iqm"]
+        iqm = variants[names[i - 1]]["iqm_s"]
         ax.errorbar(
             i + 0.3,
             iqm["point"],

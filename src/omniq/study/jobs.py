@@ -24,6 +24,7 @@ from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
 from omniq.logs import read_episode
 from omniq.logs.recording import evaluation_log
+from omniq.study.paths import log_measures
 from omniq.study.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
 from omniq.study.smoothness import trajectory_smoothness
 from omniq.task.env import TaskConfig
@@ -170,6 +171,7 @@ def _evaluate_logged(
                 result.appeared_s,
                 str(recorder.path),
                 smooth,
+                log_measures(log).as_dict(),
             )
         )
     return rows

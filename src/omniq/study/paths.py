@@ -30,6 +30,11 @@ the robot went, and how long it stood, do not matter:
    with vx, vy in units of the unit speed (0.5 m/s) and wz in units of the unit yaw rate (pi/4
    rad/s): switching between two unit actions (FWD to LEFT: 1.41, FWD to BWD: 2) counts, a
    blended command swinging by less than 60 deg does not. None where there are no control steps.
+8. **Back-and-forth cycles** (from the dominant state of each control step in `/state`): the
+   dominant state goes A -> B -> A and B lasted at most `BACK_AND_FORTH_WITHIN` (3 s), i.e. the
+   robot crossed a state boundary and came back across the same boundary within 3 s. Consecutive
+   equal states are one visit; A -> B -> A -> B holds two cycles (ABA and BAB). None where there
+   are no control steps.
 """
 
 from __future__ import annotations
@@ -55,6 +60,7 @@ MIN_YAW_RATE = 0.1  # rad/s: faster counts as turning
 COMMAND_CHANGE = 1.0  # norm of a command change in unit actions that counts
 UNIT_SPEED = 0.5  # m/s of a unit translation (TaskConfig.max_speed)
 UNIT_YAW_RATE = np.pi / 4  # rad/s of a unit rotation (TaskConfig.max_yaw_rate)
+BACK_AND_FORTH_WITHIN = 3.0  # s: a return to the previous dominant state within this is a cycle
 
 
 @dataclass(frozen=True)
@@ -71,6 +77,8 @@ class PathMeasures:
     midleg_corners: int | None = None
     forced_reversals: int | None = None
     midleg_reversals: int | None = None
+    back_and_forth: int | None = None
+    control_steps: int | None = None
     corner_times_s: tuple[float, ...] = ()  # when each corner reached 45 deg
     reversal_times_s: tuple[float, ...] = ()
 
@@ -147,19 +155,35 @@ def command_changes(
     return int(np.count_nonzero(np.linalg.norm(np.diff(scaled, axis=0), axis=1) >= COMMAND_CHANGE))
 
 
+def back_and_forth(times: np.ndarray, states: np.ndarray, within: float = BACK_AND_FORTH_WITHIN) -> int:
+    """Cycles A -> B -> A of the dominant state `states` (one per control step at `times`) whose
+    visit to B, from its first step to the first step back in A, lasted at most `within` seconds."""
+    times = np.asarray(times, dtype=float).reshape(-1)
+    states = np.asarray(states).reshape(-1)
+    if times.shape != states.shape:
+        raise ValueError(f"need one time per state, got {times.shape} and {states.shape}")
+    starts = np.flatnonzero(np.concatenate([[True], states[1:] != states[:-1]]))
+    visits, began = states[starts], times[starts]
+    cycles = (visits[2:] == visits[:-2]) & (began[2:] - began[1:-1] <= within)
+    return int(np.count_nonzero(cycles))
+
+
 def path_measures(
     t: np.ndarray,
     poses: np.ndarray,
     *,
     target_appeared_s: Sequence[float] | None = None,
     twists: np.ndarray | None = None,
+    decisions: tuple[np.ndarray, np.ndarray] | None = None,
     unit_speed: float = UNIT_SPEED,
     unit_yaw_rate: float = UNIT_YAW_RATE,
 ) -> PathMeasures:
     """The measures of `poses` (N, 3: x, y, yaw in the world) at increasing times `t` (N,).
 
     `target_appeared_s`: when each target appeared (gives forced / mid-leg corners); `twists`:
-    the commanded twist of each control step (gives command_changes). See the module docstring.
+    the commanded twist of each control step (gives command_changes); `decisions`: the time and
+    dominant state of each control step (gives back_and_forth and control_steps). See the module
+    docstring.
     """
     t = np.asarray(t, dtype=float)
     poses = np.asarray(poses, dtype=float)
@@ -201,6 +225,8 @@ def path_measures(
         midleg_corners=None if forced is None else len(corners) - forced,
         forced_reversals=forced_reversals,
         midleg_reversals=None if forced_reversals is None else len(reversals) - forced_reversals,
+        back_and_forth=None if decisions is None else back_and_forth(*decisions),
+        control_steps=None if decisions is None else len(decisions[1]),
         corner_times_s=tuple(corners),
         reversal_times_s=tuple(reversals),
     )
@@ -238,6 +264,7 @@ def log_measures(log: EpisodeLog) -> PathMeasures:
         log.base_poses[keep],
         target_appeared_s=target_appearances(log) if episode else None,
         twists=log.step_field("twist_command") if episode else None,
+        decisions=(log.step_field("time"), log.step_field("dominant_state")) if episode else None,
         unit_speed=speed,
         unit_yaw_rate=yaw_rate,
     )

@@ -13,7 +13,11 @@ from omniq.study.smoothness import Smoothness
 
 @dataclass(frozen=True)
 class SetRecord:
-    """One policy's run through one test set, and the smoothness of its logged path."""
+    """One policy's run through one test set, and the measures of its logged path.
+
+    `paths` is `omniq.study.paths.log_measures(...).as_dict()` of the set's log (empty in results
+    written before it existed); `smoothness` holds the older whole-trajectory measures.
+    """
 
     name: str
     elapsed_s: float
@@ -24,6 +28,7 @@ class SetRecord:
     appeared_s: tuple[float, ...]
     log: str
     smoothness: Smoothness
+    paths: dict = field(default_factory=dict)
 
     @classmethod
     def from_dict(cls, data: dict) -> SetRecord:

@@ -8,8 +8,10 @@ import numpy as np
 
 from omniq.files import write_text
 from omniq.learning.fuzzy import FuzzyPartition
-from omniq.study.analysis import PAPER, SUBSAMPLE_SIZE
+from omniq.study.analysis import PAPER
 from omniq.study.records import JobRecord, StudyRecord
+from omniq.study.scores import SUBSAMPLE_SIZE
+from omniq.study.smoothness_summary import smoothness_reading, smoothness_table
 from omniq.study.tables import action_table, greedy_names
 
 TABLE_POLICIES = 5  # columns of the policy tables, as in the paper
@@ -56,7 +58,7 @@ def _reading(analysis: dict) -> list[str]:
     paper_ratio = analysis["paper"]["ratio_of_means"]
     if "fuzzy" in vs:
         f = vs["fuzzy"]
-        lo, hi = f["ratio_iqm"]["low"], f["ratio_iqm"]["high"]
+        lo, hi = f["ratio_normalised_iqm"]["low"], f["ratio_normalised_iqm"]["high"]
         if hi < 1.0:
             verdict = "faster than conventional Q-learning, as in the paper"
         elif lo > 1.0:
@@ -64,9 +66,13 @@ def _reading(analysis: dict) -> list[str]:
         else:
             verdict = "not distinguishable from conventional Q-learning at this number of seeds"
         lines.append(
-            f"- The paper's method (fuzzy, fixed speed) is {verdict}: IQM ratio fuzzy/conventional "
-            f"{_ci(f['ratio_iqm'], 3)} (paper: {paper_ratio:.3f} as a ratio of means; ours "
-            f"{f['ratio_of_means']:.3f}); P(fuzzy faster) = {_ci(f['p_better'])}."
+            f"- The paper's method (fuzzy, fixed speed) is {verdict}: ratio fuzzy/conventional of the "
+            f"normalised IQM (time over the oracle's, per set) {_ci(f['ratio_normalised_iqm'], 3)}; "
+            f"P(fuzzy faster) = {_ci(f['p_better'])} (whole-policy bootstrap)."
+        )
+        lines.append(
+            f"- Against the paper's Tables VII-VIII (ratio of means of raw seconds): ours "
+            f"{f['ratio_of_means']:.3f}, the paper's {paper_ratio:.3f}."
         )
         if "five_seed_ratio_of_means" in f:
             five = f["five_seed_ratio_of_means"]
@@ -92,13 +98,13 @@ def _reading(analysis: dict) -> list[str]:
             name = f"{method}-{blend}"
             if name in vs and method in vs:
                 lines.append(
-                    f"- {name} ({how}): ratio to conventional {_ci(vs[name]['ratio_iqm'], 3)} "
-                    f"({variants[name]['seeds']} seeds), against {_ci(vs[method]['ratio_iqm'], 3)} "
+                    f"- {name} ({how}): ratio to conventional {_ci(vs[name]['ratio_normalised_iqm'], 3)} "
+                    f"({variants[name]['seeds']} seeds), against {_ci(vs[method]['ratio_normalised_iqm'], 3)} "
                     "with the fixed-speed blend (a_F rescaled to the length of one action)."
                 )
     if "fql" in vs:
         lines.append(
-            f"- Classic FQL (every active state updated): ratio {_ci(vs['fql']['ratio_iqm'], 3)}, "
+            f"- Classic FQL (every active state updated): ratio {_ci(vs['fql']['ratio_normalised_iqm'], 3)}, "
             f"P(faster than conventional) = {_ci(vs['fql']['p_better'])}."
         )
     rates = {name: v["complete_runs"]["point"] for name, v in variants.items() if name != "oracle"}
@@ -109,14 +115,7 @@ def _reading(analysis: dict) -> list[str]:
             + ", ".join(f"{n} {r:.0%}" for n, r in rates.items())
             + f". Missed targets count with the full time limit, so {worst} pays most for them."
         )
-    if "conventional" in variants and "fuzzy" in variants:
-        c, f = variants["conventional"]["smoothness"], variants["fuzzy"]["smoothness"]
-        lines.append(
-            f"- Smoothness: abrupt turns per test run {c['abrupt_turns']:.1f} (conventional) vs "
-            f"{f['abrupt_turns']:.1f} (fuzzy); heading change per metre {c['heading_change_per_m']:.2f} vs "
-            f"{f['heading_change_per_m']:.2f} rad/m; path length / straight line {c['path_ratio']:.2f} vs "
-            f"{f['path_ratio']:.2f}."
-        )
+    lines += smoothness_reading(analysis)
     oracle = variants["oracle"]["mean"]
     bounded = {
         n: v["mean"] for n, v in variants.items() if n != "oracle" and not n.endswith("-max-component")
@@ -158,22 +157,26 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         "",
         "## Elapsed time per method (all seeds x test sets)",
         "",
-        "IQM = interquartile mean with a 95 % stratified bootstrap interval (seeds resampled within each "
-        "test set); P(better) = probability that a run of the method is faster than a conventional one on "
-        "the same test set.",
+        "Normalised = elapsed time over the oracle's on the same test set (1 = the oracle). IQM = "
+        "interquartile mean over seeds x test sets. Every interval is a 95 % percentile bootstrap over "
+        "whole policies (a resampled seed brings all its test sets). P(faster) = probability that a run "
+        "of the method is faster than a conventional one on the same test set. Raw seconds: the mean "
+        "here and the per-set tables below.",
         "",
-        "| method | states | mean (s) | IQM (s) [95 % CI] | ratio to conventional (IQM) | P(faster than conventional) "
-        "| runs with all targets | targets reached | training episodes (curriculum) |",
-        "|---|---:|---:|---|---|---|---|---|---|",
+        "| method | states | normalised IQM [95 % CI] | ratio to conventional (normalised IQM) "
+        "| P(faster than conventional) | runs with all targets | targets reached | mean (s) "
+        "| training episodes (curriculum) |",
+        "|---|---:|---|---|---|---|---|---:|---|",
     ]
     states = {v["name"]: v["n_distance"] * v["n_angle"] for v in cfg["variants"]}
     for name, v in variants.items():
         comp = vs.get(name)
         training = v.get("training")
         lines.append(
-            f"| {name} | {states.get(name, '-')} | {v['mean']:.1f} | {_ci(v['iqm'], 1)} | "
-            f"{_ci(comp['ratio_iqm'], 3) if comp else '-'} | {_ci(comp['p_better']) if comp else '-'} | "
-            f"{_ci(v['complete_runs'])} | {_ci(v['targets_reached'])} | "
+            f"| {name} | {states.get(name, '-')} | {_ci(v['normalised_iqm'], 3)} | "
+            f"{_ci(comp['ratio_normalised_iqm'], 3) if comp else '-'} | "
+            f"{_ci(comp['p_better']) if comp else '-'} | "
+            f"{_ci(v['complete_runs'])} | {_ci(v['targets_reached'])} | {v['mean']:.1f} | "
             + (
                 f"{training['episodes_mean']:.0f} ({training['curriculum_episodes_mean']:.0f})"
                 if training
@@ -227,7 +230,7 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
     lines += [
         "## More crisp states (the paper's motivation)",
         "",
-        "| method | states | curriculum episodes (mean, range) | converged | elapsed IQM (s) |",
+        "| method | states | curriculum episodes (mean, range) | converged | elapsed IQM (s) [95 % CI] |",
         "|---|---:|---|---|---|",
     ]
     for name in [n for n in variants if n.startswith("conventional") or n == "fuzzy"]:
@@ -235,21 +238,32 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         lines.append(
             f"| {name} | {states[name]} | {t['curriculum_episodes_mean']:.0f} "
             f"({t['curriculum_episodes_range'][0]}-{t['curriculum_episodes_range'][1]}) | "
-            f"{t['converged']}/{variants[name]['seeds']} | {_ci(variants[name]['iqm'], 1)} |"
+            f"{t['converged']}/{variants[name]['seeds']} | {_ci(variants[name]['iqm_s'], 1)} |"
         )
     lines += [
         "",
-        "## Smoothness of the test trajectories (mean per test run)",
+        "## Smoothness along the path (mean over seeds x test sets, 95 % whole-policy bootstrap interval)",
         "",
-        "| method | path / straight line | heading change (rad/m) | yaw change (rad) | RMS jerk (m/s^3) "
-        "| abrupt turns |",
-        "|---|---:|---:|---:|---:|---:|",
+        "Command changes and back-and-forth cycles of the dominant state test the paper's "
+        '"abrupt transitions of action"; corners (forced: within 2 s of moving after a new target '
+        'appeared; mid-leg: the others), reversals and turning in place test "smoother paths" '
+        "(`omniq.study.paths`, README: Smoothness along the path).",
+        "",
+        *smoothness_table(variants),
+        "",
+        "## Path shape (older whole-trajectory measures, `omniq.study.smoothness`)",
+        "",
+        "Its abrupt turns (45 deg within 0.5 s of moving samples) are superseded by the corners above and "
+        "no longer reported.",
+        "",
+        "| method | path / straight line | heading change (rad/m) | yaw change (rad) | RMS jerk (m/s^3) |",
+        "|---|---:|---:|---:|---:|",
     ]
     for name, v in variants.items():
-        s = v["smoothness"]
+        s = v["path_shape"]
         lines.append(
             f"| {name} | {s['path_ratio']:.2f} | {s['heading_change_per_m']:.2f} | "
-            f"{s['yaw_change_rad']:.1f} | {s['rms_jerk']:.2f} | {s['abrupt_turns']:.1f} |"
+            f"{s['yaw_change_rad']:.1f} | {s['rms_jerk']:.2f} |"
         )
     lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({Path(f).name})" for f in figures] + [""]
     path = out / "report.md"

@@ -1,10 +1,15 @@
 """Robust aggregate statistics with stratified bootstrap intervals (after Agarwal et al. 2021, rliable).
 
 Scores are 2-D arrays of shape (n_seeds, n_tasks) per method: one row per trained policy (seed),
-one column per task (test set). Intervals come from a *stratified* percentile bootstrap: seeds are
-resampled with replacement independently within each task column, as rliable's
-`StratifiedBootstrap` does. Each function with randomness takes `rng` (a seed or a numpy
-Generator); the same seed always gives the same numbers. Only numpy is used.
+one column per task (test set). Intervals come from a percentile bootstrap over seeds, in one of
+two ways: *stratified* (the default; seeds resampled with replacement independently within each
+task column, as rliable's `StratifiedBootstrap` does), or over *whole policies*
+(`whole_policies=True`: a resampled seed brings its row, all its tasks, along). The second keeps
+what a policy does on one set tied to what it does on the others: where a good policy is good on
+every set, a stratified bootstrap averages that away and gives too narrow an interval. With whole
+policies, two calls with the same `rng` and seed count draw the same rows, so several measures of
+one method (time, success, smoothness) share one bootstrap. Each function with randomness takes
+`rng` (a seed or a numpy Generator); the same seed always gives the same numbers. Only numpy is used.
 """
 
 from __future__ import annotations
@@ -86,21 +91,27 @@ def _stratified_resample(scores: np.ndarray, rng: np.random.Generator) -> np.nda
     return np.take_along_axis(scores, rows, axis=0)
 
 
+def _policy_resample(scores: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """One bootstrap replicate: whole rows (policies, with all their tasks) drawn with replacement."""
+    return scores[rng.integers(0, scores.shape[0], size=scores.shape[0])]
+
+
 def _bootstrap(
     samples: tuple[np.ndarray, ...],
     estimate: Callable[..., float],
     reps: int,
     confidence: float,
     rng: RngLike,
+    whole_policies: bool = False,
 ) -> Interval:
-    """Percentile interval of `estimate(*samples)` with every sample resampled independently (stratified)."""
+    """Percentile interval of `estimate(*samples)` with every sample resampled independently, by
+    seeds within tasks (stratified) or by whole rows (`whole_policies`)."""
     if reps < 1:
         raise ValueError(f"reps must be at least 1, got {reps}")
     _check_confidence(confidence)
     gen = np.random.default_rng(rng)
-    replicates = np.array(
-        [estimate(*(_stratified_resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float
-    )
+    resample = _policy_resample if whole_policies else _stratified_resample
+    replicates = np.array([estimate(*(resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float)
     alpha = 1.0 - confidence
     low, high = np.percentile(replicates, [100 * alpha / 2, 100 * (1 - alpha / 2)])
     return Interval(point=float(estimate(*samples)), low=float(low), high=float(high))
@@ -113,9 +124,10 @@ def bootstrap_ci(
     reps: int = 2000,
     confidence: float = 0.95,
     rng: RngLike = 0,
+    whole_policies: bool = False,
 ) -> Interval:
-    """`statistic(scores)` with a stratified percentile bootstrap interval over seeds within tasks."""
-    return _bootstrap((_scores(scores),), statistic, reps, confidence, rng)
+    """`statistic(scores)` with a percentile bootstrap interval over seeds (see the module docstring)."""
+    return _bootstrap((_scores(scores),), statistic, reps, confidence, rng, whole_policies)
 
 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray, *, lower_is_better: bool = True) -> float:
@@ -135,13 +147,14 @@ def probability_of_improvement_ci(
     reps: int = 2000,
     confidence: float = 0.95,
     rng: RngLike = 0,
+    whole_policies: bool = False,
 ) -> Interval:
-    """P(X better than Y) with both samples bootstrapped independently (stratified)."""
+    """P(X better than Y) with both samples bootstrapped independently."""
 
     def estimate(a: np.ndarray, b: np.ndarray) -> float:
         return probability_of_improvement(a, b, lower_is_better=lower_is_better)
 
-    return _bootstrap(_pair(x, y), estimate, reps, confidence, rng)
+    return _bootstrap(_pair(x, y), estimate, reps, confidence, rng, whole_policies)
 
 
 def _ratio(statistic: Statistic) -> Callable[[np.ndarray, np.ndarray], float]:
@@ -162,9 +175,28 @@ def ratio_ci(
     reps: int = 2000,
     confidence: float = 0.95,
     rng: RngLike = 0,
+    whole_policies: bool = False,
 ) -> Interval:
-    """statistic(x) / statistic(y) (e.g. fuzzy / conventional time), both resampled independently (stratified)."""
-    return _bootstrap(_pair(x, y), _ratio(statistic), reps, confidence, rng)
+    """statistic(x) / statistic(y) (e.g. fuzzy / conventional time), both resampled independently."""
+    return _bootstrap(_pair(x, y), _ratio(statistic), reps, confidence, rng, whole_policies)
+
+
+def difference_ci(
+    x: np.ndarray,
+    y: np.ndarray,
+    statistic: Statistic = np.mean,
+    *,
+    reps: int = 2000,
+    confidence: float = 0.95,
+    rng: RngLike = 0,
+    whole_policies: bool = False,
+) -> Interval:
+    """statistic(x) - statistic(y) (e.g. fuzzy minus conventional corners), both resampled independently."""
+
+    def difference(a: np.ndarray, b: np.ndarray) -> float:
+        return float(statistic(a)) - float(statistic(b))
+
+    return _bootstrap(_pair(x, y), difference, reps, confidence, rng, whole_policies)
 
 
 def success_rate(reached: np.ndarray, *, confidence: float = 0.95) -> Interval:

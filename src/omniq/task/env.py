@@ -26,7 +26,8 @@ from dm_env import specs
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.learning.fuzzy import GOAL_STATE, FuzzyPartition
-from omniq.sim.physics import OmniPhysics
+from omniq.sim.kinematics import TwistRamp
+from omniq.sim.physics import ANGULAR_ACCEL, LINEAR_ACCEL, OmniPhysics
 
 
 @dataclass(frozen=True)
@@ -36,6 +37,8 @@ class TaskConfig:
     control_period: float = 0.5  # s between actions (a unit action: 0.25 m or pi/8 rad)
     max_speed: float = 0.5  # m/s for a unit linear command ("the speed of the robot was fixed")
     max_yaw_rate: float = np.pi / 4  # rad/s for a unit angular command (Table IV's pi/4 per unit)
+    linear_accel: float = LINEAR_ACCEL  # m/s^2: the ramp's limit on the commanded translation
+    angular_accel: float = ANGULAR_ACCEL  # rad/s^2: the ramp's limit on the commanded yaw rate
     reward_distance_weight: float = 1.0  # alpha of eq. (3), per metre
     reward_angle_weight: float = 0.5  # beta of eq. (3), per radian
     max_reward_distance: float = 10.0  # D_max of eq. (3), in robot radii
@@ -43,7 +46,15 @@ class TaskConfig:
     arena_half_size: float = 2.0  # targets must lie in [-h, h]^2 (the 4 m x 4 m arena)
 
     def __post_init__(self) -> None:
-        for name in ("control_period", "max_speed", "max_yaw_rate", "target_time_limit", "arena_half_size"):
+        for name in (
+            "control_period",
+            "max_speed",
+            "max_yaw_rate",
+            "linear_accel",
+            "angular_accel",
+            "target_time_limit",
+            "arena_half_size",
+        ):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"task option {name} must be positive")
 
@@ -202,6 +213,7 @@ def make_env(
     """
     task = task or TaskConfig()
     physics = OmniPhysics.load(model)
+    physics.ramp = TwistRamp(task.linear_accel, task.angular_accel)
     reaching = TargetReaching(targets, task, partition or FuzzyPartition(), start_pose)
     limit = time_limit or task.target_time_limit * len(reaching.targets) + task.control_period
     steps = round(task.control_period / physics.model.opt.timestep)

@@ -1,0 +1,92 @@
+"""Scores comparable across test sets, and intervals that resample whole policies.
+
+**Normalised score**: a run's elapsed time on a test set divided by the oracle's elapsed time on
+that set. The four test sets differ in length and geometry (the oracle needs 21, 26, 38 and 43 s),
+so raw seconds pooled over sets mix the sets' difficulty with the method's quality; the
+IQM of the pool then trims whole sets rather than bad runs. The oracle (straight-line pursuit at
+full speed, turning while it drives, the same physics and ramp) is the study's own reference on
+every set: 1.0 is the oracle's time, 1.5 half as long again, on every set alike. A ratio rather
+than rliable's min-max (x - low) / (high - low) because there is no natural worst time (a policy
+may miss every target) and because a ratio of two methods' normalised scores still reads as
+"times as long". The probability of improvement compares runs within a set, so no per-set scale
+changes it.
+
+**Intervals**: a percentile bootstrap over whole policies (`whole_policies=True` of
+`omniq.study.statistics`): a resampled seed brings all its test sets along, because a policy that
+is slow on one set tends to be slow on the others. Every interval of one method (score, complete
+runs, targets reached, and the smoothness measures of `omniq.study.smoothness_summary`) uses the
+same seed of the bootstrap and so the same resampled policies. Raw seconds stay in the per-set
+tables, and the ratio of means of raw seconds is kept as the line that compares with the paper's
+Tables VII and VIII.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from omniq.study import statistics as st
+from omniq.study.records import JobRecord, SetRecord
+
+BOOTSTRAP_REPS = 2000
+BOOTSTRAP_SEED = 0  # one seed for every interval: a method's measures share their resampled policies
+SUBSAMPLE_SIZE = 5  # the paper's number of policies per method
+
+
+def rounded(interval: st.Interval, digits: int = 4) -> dict[str, float]:
+    """An interval as a JSON-ready dict, rounded."""
+    return {k: round(v, digits) for k, v in interval.as_dict().items()}
+
+
+def set_matrix(runs: list[JobRecord], value: Callable[[SetRecord], float]) -> np.ndarray:
+    """(seeds, test sets) matrix of `value` of each run's set records."""
+    return np.array([[value(s) for s in run.sets] for run in runs], dtype=float)
+
+
+def score_matrix(runs: list[JobRecord], field: str = "elapsed_s") -> np.ndarray:
+    """(seeds, test sets) matrix of one per-set field of a variant's runs."""
+    return set_matrix(runs, lambda s: getattr(s, field))
+
+
+def normalised_scores(runs: list[JobRecord], oracle: JobRecord) -> np.ndarray:
+    """(seeds, test sets) elapsed time over the oracle's elapsed time on the same set."""
+    return score_matrix(runs) / score_matrix([oracle])
+
+
+def policy_interval(matrix: np.ndarray, statistic: st.Statistic = np.mean) -> dict[str, float]:
+    """`statistic` of a (seeds, sets) matrix with the study's whole-policy bootstrap interval."""
+    return rounded(
+        st.bootstrap_ci(matrix, statistic, reps=BOOTSTRAP_REPS, rng=BOOTSTRAP_SEED, whole_policies=True)
+    )
+
+
+def method_scores(runs: list[JobRecord], oracle: JobRecord) -> dict[str, dict[str, float]]:
+    """Normalised IQM, share of complete runs and share of targets reached, each with its interval."""
+    reached = score_matrix(runs, "reached") / score_matrix(runs, "targets")
+    return {
+        "normalised_iqm": policy_interval(normalised_scores(runs, oracle), st.iqm),
+        "complete_runs": policy_interval((reached == 1.0).astype(float)),
+        "targets_reached": policy_interval(reached),
+    }
+
+
+def comparison(runs: list[JobRecord], baseline: list[JobRecord], oracle: JobRecord) -> dict:
+    """`runs` against `baseline` (lower time is better): the normalised headline and the paper's line."""
+    x, y = normalised_scores(runs, oracle), normalised_scores(baseline, oracle)
+    raw_x, raw_y = score_matrix(runs), score_matrix(baseline)
+    options = {"reps": BOOTSTRAP_REPS, "rng": BOOTSTRAP_SEED, "whole_policies": True}
+    result = {
+        "ratio_normalised_iqm": rounded(st.ratio_ci(x, y, st.iqm, **options)),
+        "p_better": rounded(st.probability_of_improvement_ci(x, y, **options)),
+        "ratio_of_means": round(float(raw_x.mean() / raw_y.mean()), 4),  # raw seconds, as the paper
+    }
+    if min(len(x), len(y)) > SUBSAMPLE_SIZE:
+        ratios = st.subsample_ratios(raw_x, raw_y, SUBSAMPLE_SIZE, statistic=np.mean)
+        result["five_seed_ratio_of_means"] = {
+            "p5": round(float(np.percentile(ratios, 5)), 4),
+            "median": round(float(np.median(ratios)), 4),
+            "p95": round(float(np.percentile(ratios, 95)), 4),
+            "share_not_faster": round(float(np.mean(ratios >= 1.0)), 4),
+        }
+    return result
