@@ -85,3 +85,15 @@ def test_bad_targets_are_refused(targets, message) -> None:
 def test_unknown_option_is_refused() -> None:
     with pytest.raises(TypeError, match="speed"):
         make_env(speed=3)
+
+
+def test_the_ramp_accelerations_are_task_parameters() -> None:
+    from omniq.errors import ConfigError
+    from omniq.sim.physics import ANGULAR_ACCEL, LINEAR_ACCEL
+
+    default = make_env().physics.ramp
+    assert (default.linear_accel, default.angular_accel) == (LINEAR_ACCEL, ANGULAR_ACCEL) == (0.5, 3.0)
+    ramp = make_env(task=TaskConfig(linear_accel=1.0, angular_accel=2.0)).physics.ramp
+    assert (ramp.linear_accel, ramp.angular_accel) == (1.0, 2.0)
+    with pytest.raises(ConfigError, match="linear_accel"):
+        TaskConfig(linear_accel=0.0)
