@@ -25,6 +25,7 @@ from omniq.logs import read_episode
 from omniq.logs.recording import evaluation_log
 from omniq.sim.physics import OmniPhysics
 from omniq.study.jobspec import JobSpec
+from omniq.study.paths import log_measures
 from omniq.study.records import JobRecord, SetRecord, TrainingRecord
 from omniq.study.smoothness import Smoothness, trajectory_smoothness
 from omniq.task.env import TaskConfig
@@ -169,13 +170,14 @@ def _evaluate(
         result = evaluate(
             controller, test_set, task=spec.task, model=spec.model, log=recorder, seed=spec.seed
         )
-        smooth = Smoothness.undefined()
+        smooth, paths = Smoothness.undefined(), {}
         if recorder is not None:
             with warnings.catch_warnings():
                 warnings.simplefilter("error")
                 log = read_episode(recorder.path)
             targets = np.array(test_set.targets[: len(result.appeared_s)])
             smooth = trajectory_smoothness(log.frame_times, log.base_poses, result.appeared_s, targets)
+            paths = log_measures(log).as_dict()
         rows.append(
             SetRecord(
                 result.name,
@@ -187,6 +189,7 @@ def _evaluate(
                 result.appeared_s,
                 str(recorder.path) if recorder is not None else "",
                 smooth,
+                paths,
             )
         )
     return rows
