@@ -42,12 +42,12 @@ def test_drive_json_has_the_documented_keys(tmp_path) -> None:
         (["evaluate", "oracle", "--test-set", "9"], "--test-set"),
         (["replay", "/no/such/log.mcap", "--plot", "x.png"], "no such log file"),
         (["logs", "info", "/no/such/log.mcap"], "no such log file"),
-        (["train", "--method", "fuzzy", "--seed", "-1", "--out", "x"], "seed must be a non-negative"),
-        (["reproduce", "--seeds", "0"], "--seeds must be at least 1"),
+        (["train", "--method", "fuzzy", "--seed", "-1", "--out", "x"], "--seed: must lie in [0, 4294967295]"),
+        (["reproduce", "--seeds", "0"], "--seeds: must lie in [1, 100]"),
         (["drive", "--seconds", "long"], "not a number"),
-        (["snapshot", "--out", "x.png", "--width", "0"], "between 1 and 8192"),
+        (["snapshot", "--out", "x.png", "--width", "0"], "--width: must lie in [16, 4096]"),
         (["evaluate", "oracle", "--targets", "t.json", "--test-set", "1"], "not both"),
-        (["reproduce", "--blend-seeds", "0"], "--blend-seeds must be at least 1"),
+        (["reproduce", "--blend-seeds", "0"], "--blend-seeds: must lie in [1, 100]"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(args, message, capsys, tmp_path, monkeypatch) -> None:

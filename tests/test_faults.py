@@ -5,9 +5,13 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import resource
+import shutil
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -17,12 +21,21 @@ from omniq.files import OUTPUT_MARKER, replace_dir
 
 TRAIN = ["train", "--method", "conventional", "--episodes", "1", "--continuation", "0", "--no-log", "--quiet"]
 SRC = str(Path(__file__).resolve().parents[1] / "src")
+MODEL = Path(__file__).resolve().parents[1] / "models" / "omni_robot.xml"
 
 
 def omniq(*args: str, env: dict | None = None, **kw) -> subprocess.CompletedProcess:
     full = {**os.environ, "PYTHONPATH": SRC, **(env or {})}
     kw.setdefault("capture_output", "stdout" not in kw)
     return subprocess.run([sys.executable, "-m", "omniq", *args], text=True, timeout=180, env=full, **kw)
+
+
+def run(args: list[str]) -> int:
+    """`omniq ARGS` in this process: its exit code, whether returned or raised (argparse's usage errors)."""
+    try:
+        return main(args)
+    except SystemExit as exc:
+        return int(exc.code)
 
 
 def one_line(err: str) -> str:
@@ -40,6 +53,58 @@ def setup_thesis(tmp: Path) -> str:
 def setup_file(tmp: Path) -> str:
     (tmp / "afile").write_text("not a folder")
     return str(tmp / "afile")
+
+
+def bad_model(tmp: Path, old: str, new: str, *, regex: bool = False) -> str:
+    """The shipped MJCF with `old` (a regular expression with `regex`) replaced by `new`."""
+    text = MODEL.read_text()
+    changed = re.sub(old, new, text, flags=re.S) if regex else text.replace(old, new)
+    assert changed != text
+    (tmp / "bad.xml").write_text(changed)
+    return str(tmp / "bad.xml")
+
+
+def targets_file(tmp: Path, data: object) -> str:
+    (tmp / "t.json").write_text(data if isinstance(data, str) else json.dumps(data))
+    return str(tmp / "t.json")
+
+
+_POLICY: dict[str, Path] = {}
+
+
+def policy(tmp: Path, edit=None) -> str:
+    """A copy of one small trained policy (trained once per session), `edit`ed: edit(meta, q) -> q."""
+    if "p" not in _POLICY:
+        out = Path(os.environ.get("PYTEST_TMP", "/tmp")) / f"omniq-faults-policy-{os.getpid()}"
+        shutil.rmtree(out, ignore_errors=True)
+        assert omniq(*TRAIN, "--out", str(out)).returncode == 0
+        _POLICY["p"] = out
+    shutil.copytree(_POLICY["p"], tmp / "pol")
+    if edit is not None:
+        import numpy as np
+
+        meta = json.loads((tmp / "pol" / "policy.json").read_text())
+        q = edit(meta, np.load(tmp / "pol" / "q_table.npz")["q"])
+        (tmp / "pol" / "policy.json").write_text(json.dumps(meta))
+        np.savez(tmp / "pol" / "q_table.npz", q=q)
+    return str(tmp / "pol")
+
+
+def _nan_q(meta: dict, q):
+    q[0, :3] = float("nan")
+    return q
+
+
+def _string_field(meta: dict, q):
+    meta["config"]["n_distance"] = "2"
+    return q
+
+
+def nested(depth: int) -> str:
+    return "[" * depth + "]" * depth
+
+
+EVAL = ["evaluate", "oracle", "--no-log", "--targets"]
 
 
 # (case, argv built from tmp_path, expected text in the one line); every row exits 2 before any work.
@@ -83,6 +148,96 @@ ROWS = [
     ),
     ("logs recover into a folder", lambda t: ["logs", "recover", "x.mcap", str(t)], "is a folder"),
     ("OSError with its path", lambda t: ["logs", "info", str(t)], "Is a directory"),
+    # -- the model: what omniq needs, gravity that points down
+    (
+        "model without the target",
+        lambda t: [
+            "evaluate",
+            "oracle",
+            "--no-log",
+            "--model",
+            bad_model(t, r'<body name="target".*?</body>', "", regex=True),
+        ],
+        "the model has no mocap body named 'target'",
+    ),
+    (
+        "model without a wheel actuator",
+        lambda t: [
+            *TRAIN,
+            "--out",
+            str(t / "p"),
+            "--model",
+            bad_model(t, '<velocity name="wheel_3"', '<velocity name="w3"'),
+        ],
+        "no wheel actuator named 'wheel_3'",
+    ),
+    (
+        "model without the chassis",
+        lambda t: ["drive", "--no-log", "--model", bad_model(t, '<body name="base"', '<body name="chassis"')],
+        "no body named 'base'",
+    ),
+    (
+        "gravity pointing up",
+        lambda t: [
+            "drive",
+            "--no-log",
+            "--model",
+            bad_model(t, "<option timestep", '<option gravity="0 0 9.81" timestep'),
+        ],
+        "gravity (0 0 9.81) m/s^2 does not point down",
+    ),
+    # -- bounds of the numeric options
+    ("drive --seconds 0", lambda t: ["drive", "--seconds", "0"], "--seconds: must lie in (0, 600]"),
+    ("drive --seconds 1e9", lambda t: ["drive", "--seconds", "1e9"], "--seconds: must lie in (0, 600]"),
+    ("drive --vx inf", lambda t: ["drive", "--vx", "inf"], "--vx: must be finite"),
+    ("replay --fps 1000", lambda t: ["replay", "x.mcap", "--plot", "p.png", "--fps", "1000"], "[1, 240]"),
+    (
+        "replay --speed 0.001",
+        lambda t: ["replay", "x.mcap", "--plot", "p.png", "--speed", "1e-3"],
+        "[0.01, 100]",
+    ),
+    ("snapshot --width 100000", lambda t: ["snapshot", "--out", "x.png", "--width", "100000"], "[16, 4096]"),
+    ("train --episodes 10**7", lambda t: [*TRAIN, "--out", "p", "--episodes", "10000000"], "[1, 100000]"),
+    ("train --continuation -1", lambda t: [*TRAIN, "--out", "p", "--continuation", "-1"], "[0, 100000]"),
+    ("reproduce --seeds 1000", lambda t: ["reproduce", "--seeds", "1000"], "--seeds: must lie in [1, 100]"),
+    ("reproduce --workers 10**6", lambda t: ["reproduce", "--workers", "1000000"], "[1, 256]"),
+    # -- malformed inputs, named
+    (
+        "targets file of 1001 targets",
+        lambda t: [*EVAL, targets_file(t, {"targets": [[1, 0]] * 1001})],
+        "1001 targets, more than 1000",
+    ),
+    (
+        "targets file with targets and sets",
+        lambda t: [*EVAL, targets_file(t, {"targets": [[1, 0]], "sets": []})],
+        "ambiguous: both sets and targets",
+    ),
+    (
+        "a boolean coordinate",
+        lambda t: [*EVAL, targets_file(t, {"targets": [[1, 0], [True, 0]]})],
+        "target 2: x must be a number, got True",
+    ),
+    (
+        "a string coordinate",
+        lambda t: [*EVAL, targets_file(t, {"sets": [{"name": "a", "targets": [[1, "0"]]}]})],
+        "set 1: targets: target 1: y must be a number, got '0'",
+    ),
+    ("targets nested 100000 deep", lambda t: [*EVAL, targets_file(t, nested(100_000))], "too deeply nested"),
+    (
+        "plan nested 100000 deep",
+        lambda t: ["drive", "--no-log", "--plan", targets_file(t, nested(100_000))],
+        "too deeply nested",
+    ),
+    (
+        "Q table with NaN",
+        lambda t: ["evaluate", policy(t, _nan_q), "--no-log"],
+        "q_table.npz: Q table holds 3 non-finite values",
+    ),
+    (
+        "policy.json field of the wrong type",
+        lambda t: ["evaluate", policy(t, _string_field), "--no-log"],
+        "policy.json: n_distance must be an integer, got '2'",
+    ),
 ]
 
 
@@ -91,7 +246,7 @@ def test_refused_before_work(case, argv, message, tmp_path, monkeypatch, capsys)
     monkeypatch.chdir(tmp_path)
     args = argv(tmp_path)
     before = sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*"))
-    assert main(args) == 2
+    assert run(args) == 2
     assert message in one_line(capsys.readouterr().err)
     assert (
         sorted(p.relative_to(tmp_path) for p in tmp_path.rglob("*")) == before
@@ -189,3 +344,133 @@ def test_recover_keeps_every_intact_chunk(tmp_path, capsys) -> None:
     assert f"lost sim time {bad.message_start_time / 1e9:.3f}..{bad.message_end_time / 1e9:.3f} s" in err
     assert _messages(fixed) == want
     assert oct(fixed.stat().st_mode & 0o777) == oct(0o666 & ~_umask())
+
+
+UNSTABLE = r"physics unstable at t=\d+\.\d{3} s: "
+# (case, argv built from tmp_path, the one line as a regular expression): models that go wrong while running.
+PHYSICS_ROWS = [
+    (
+        "timestep 0.1: the robot takes off",
+        lambda t: [
+            "drive",
+            "--vx",
+            "0.5",
+            "--seconds",
+            "1",
+            "--no-log",
+            "--model",
+            bad_model(t, 'timestep="0.004"', 'timestep="0.1"'),
+        ],
+        UNSTABLE + r"the robot left the floor \(chassis 0\.\d\d m above its start\)",
+    ),
+    (
+        "timestep 0.05: the chassis tips over",
+        lambda t: [
+            "drive",
+            "--vx",
+            "0.5",
+            "--seconds",
+            "1",
+            "--no-log",
+            "--model",
+            bad_model(t, 'timestep="0.004"', 'timestep="0.05"'),
+        ],
+        UNSTABLE + r"chassis tilted \d+ deg \(more than 30\)",
+    ),
+    (
+        "evaluate on a tipping model",
+        lambda t: [
+            *EVAL[:-1],
+            "--quiet",
+            "--test-set",
+            "1",
+            "--model",
+            bad_model(t, 'timestep="0.004"', 'timestep="0.05"'),
+        ],
+        UNSTABLE + "chassis tilted",
+    ),
+    (
+        "train where MuJoCo diverges",
+        lambda t: [
+            *TRAIN,
+            "--out",
+            str(t / "p"),
+            "--model",
+            bad_model(t, "<option ", '<option gravity="0 0 -1e12" '),
+        ],
+        UNSTABLE + "MuJoCo: Physics state is invalid. Warning.s. raised: mjWARN_BADQACC",
+    ),
+]
+
+
+@pytest.mark.parametrize("case, argv, pattern", PHYSICS_ROWS, ids=[r[0] for r in PHYSICS_ROWS])
+def test_unstable_physics_is_one_line_with_the_time(case, argv, pattern, tmp_path) -> None:
+    out = omniq(*argv(tmp_path), cwd=tmp_path)
+    assert out.returncode == 2, out.stderr
+    assert re.fullmatch("omniq: error: " + pattern + ".*", one_line(out.stderr)), out.stderr
+    assert not (tmp_path / "p").exists()
+
+
+def test_too_many_video_frames_are_refused_before_rendering(tmp_path) -> None:
+    drive = omniq("drive", "--seconds", "4", "--logdir", str(tmp_path), "--json")
+    assert drive.returncode == 0, drive.stderr
+    (log,) = tmp_path.glob("drive-*/drive.mcap")
+    video = tmp_path / "v.mp4"
+    out = omniq("replay", str(log), "--video", str(video), "--fps", "240", "--speed", "0.01")
+    assert out.returncode == 2 and "more than 100000: lower the fps" in one_line(out.stderr)
+    assert not video.exists()
+
+
+def _wait_for(predicate, seconds: float = 60.0) -> None:
+    deadline = time.monotonic() + seconds
+    while not predicate():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.05)
+
+
+def test_ctrl_c_in_training_leaves_no_half_written_output(tmp_path) -> None:
+    logs = tmp_path / "logs"
+    argv = ["train", "--method", "fuzzy", "--episodes", "500", "--quiet", "--out", str(tmp_path / "p")]
+    argv += ["--logdir", str(logs)]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "omniq", *argv],
+        env={**os.environ, "PYTHONPATH": SRC},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    _wait_for(lambda: any(logs.rglob("*.mcap")))  # training has begun
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130 and one_line(err) == "omniq: interrupted"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".p.lock", "logs"]  # no policy, no temp folder
+
+
+def test_killed_drive_leaves_a_log_that_recovers(tmp_path) -> None:
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "omniq",
+            "drive",
+            "--vx",
+            "0.3",
+            "--seconds",
+            "120",
+            "--logdir",
+            str(tmp_path),
+        ],
+        env={**os.environ, "PYTHONPATH": SRC},
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    _wait_for(lambda: any(p.stat().st_size > 200_000 for p in tmp_path.rglob("*.mcap")))  # chunks on disk
+    proc.kill()
+    proc.wait(timeout=30)
+    (log,) = tmp_path.rglob("drive.mcap")
+    fixed = tmp_path / "fixed.mcap"
+    out = omniq("logs", "recover", str(log), str(fixed))
+    assert out.returncode in (0, 1), out.stderr
+    assert int(out.stdout.split()[1]) > 100 and fixed.is_file()
+    info = omniq("logs", "info", str(fixed))
+    assert info.returncode == 0 and "/state" in info.stdout

@@ -7,3 +7,16 @@ class OmniqError(Exception):
 
 class ConfigError(OmniqError, ValueError):
     """A configuration object got a value it cannot hold; raised by every config's `__post_init__`."""
+
+
+class PhysicsFailure(OmniqError):
+    """The simulation left the physics omniq can trust (non-finite state, a tipped or flying chassis,
+    MuJoCo's own instability warnings) at simulated time `sim_time` seconds, for `reason`."""
+
+    def __init__(self, sim_time: float, reason: str) -> None:
+        super().__init__(f"physics unstable at t={sim_time:.3f} s: {reason}")
+        self.sim_time = float(sim_time)
+        self.reason = reason
+
+    def __reduce__(self) -> tuple[type, tuple[float, str]]:
+        return type(self), (self.sim_time, self.reason)  # survives a worker process's pickling

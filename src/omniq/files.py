@@ -9,6 +9,7 @@ untouched. Files get the usual permissions (0666 less the umask), not mkstemp's 
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
@@ -211,3 +212,30 @@ def check_format_version(data: object, supported: int, path: str | os.PathLike[s
             f"{path}: format version {version} is newer than this omniq reads ({supported}); upgrade omniq"
         )
     return version
+
+
+def read_json(path: str | os.PathLike[str], what: str) -> object:
+    """The decoded JSON file `path` (a `what`, e.g. "plan file"); OmniqError if it is missing,
+    unreadable, not JSON, or nested too deeply for Python's decoder."""
+    file = Path(path)
+    try:
+        text = file.read_text()
+    except FileNotFoundError:
+        raise OmniqError(f"{what} not found: {file}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise OmniqError(f"cannot read {what} {file}: {exc}") from None
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise OmniqError(f"{file}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise OmniqError(f"{file}: too deeply nested (JSON arrays or objects inside each other)") from None
+
+
+def json_number(value: object, where: str, *, integer: bool = False) -> float:
+    """`value` read from a JSON file as a number (a whole one with `integer`); OmniqError naming
+    `where` otherwise: `true` and `"2"` are no numbers, though Python's bool is an int."""
+    kinds = (int,) if integer else (int, float)
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        raise OmniqError(f"{where} must be {'an integer' if integer else 'a number'}, got {value!r}")
+    return value

@@ -13,6 +13,7 @@ Every fault ends in one line on stderr (no traceback unless OMNIQ_DEBUG=1):
 from __future__ import annotations
 
 import argparse
+import logging
 import os
 import signal
 import sys
@@ -94,6 +95,8 @@ def _silence_stdout() -> None:
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the `omniq` console script: runs one command, turns every fault into one line."""
     debug = os.environ.get("OMNIQ_DEBUG", "") not in ("", "0")
+    if not debug:  # MuJoCo's warnings (logged through absl) reach the user as a PhysicsFailure's one line
+        logging.getLogger("absl").setLevel(logging.ERROR)
     try:
         args = build_parser().parse_args(argv)
         if getattr(args, "renders", False):

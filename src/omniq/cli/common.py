@@ -8,6 +8,7 @@ import numpy as np
 
 from omniq.errors import OmniqError
 from omniq.files import check_writable_dir
+from omniq.sim.plans import MAX_SECONDS
 
 
 class Parser(argparse.ArgumentParser):
@@ -17,34 +18,43 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def finite(text: str) -> float:
-    """argparse type: a finite float."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
-    if not np.isfinite(value):
-        raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-    return value
+class Bounded:
+    """argparse `type=`: a finite number of `kind` (int or float) in a range; `str()` gives the range
+    for the option's help, e.g. "(0, 600]". Values outside are a one-line usage error (exit 2)."""
+
+    def __init__(self, kind: type, low: float, high: float, *, open_low: bool = False) -> None:
+        self.kind, self.low, self.high, self.open_low = kind, low, high, open_low
+        self.__name__ = kind.__name__  # argparse names the type in some of its messages
+
+    def __str__(self) -> str:
+        low, high = (f"{v:g}" if self.kind is float else str(v) for v in (self.low, self.high))
+        return f"{'(' if self.open_low else '['}{low}, {high}]"
+
+    def __call__(self, text: str) -> int | float:
+        what = "a whole number" if self.kind is int else "a number"
+        try:
+            value = self.kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
+        if not np.isfinite(value):
+            raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
+        below = value <= self.low if self.open_low else value < self.low
+        if below or value > self.high:
+            raise argparse.ArgumentTypeError(f"must lie in {self}, got {text!r}")
+        return value
 
 
-def positive(text: str) -> float:
-    """argparse type: a finite float > 0."""
-    value = finite(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text!r}")
-    return value
+def bounded(kind: type, low: float, high: float, *, open_low: bool = False) -> Bounded:
+    """An argparse type for `kind` values in [low, high] (or (low, high] with `open_low`)."""
+    return Bounded(kind, low, high, open_low=open_low)
 
 
-def pixels(text: str) -> int:
-    """argparse type: an image size, 1..8192 pixels."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not a whole number of pixels: {text!r}") from None
-    if not 1 <= value <= 8192:
-        raise argparse.ArgumentTypeError(f"must be between 1 and 8192 pixels, got {text!r}")
-    return value
+SPEED = bounded(float, -10, 10)  # m/s: any twist is scaled down to the wheel limits (about 1 m/s)
+YAW_RATE = bounded(float, -60, 60)  # rad/s
+PIXELS = bounded(int, 16, 4096)
+SECONDS = bounded(float, 0, MAX_SECONDS, open_low=True)
+MAX_EPISODES = 100_000  # the most episodes any count option takes
+SEED = bounded(int, 0, 2**32 - 1)
 
 
 def model_option() -> argparse.ArgumentParser:

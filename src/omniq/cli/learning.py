@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from omniq.cli.common import check_logdir, log_options, model_option
+from omniq.cli.common import MAX_EPISODES, SEED, bounded, check_logdir, log_options, model_option
 from omniq.errors import OmniqError
 from omniq.files import check_replaceable_dir, output_lock
 from omniq.learning.agents import BLEND_NAMES, METHOD_NAMES
@@ -18,10 +18,12 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from omniq.logs.recording import run_folder, training_log_factory
+    from omniq.sim.physics import OmniPhysics
     from omniq.task.training import TrainingConfig, save_policy, train, training_metadata
 
     check_replaceable_dir(args.out)
     check_logdir(args)
+    OmniPhysics.load(args.model)  # an unusable model is refused before the bar, the lock and the logs
     config = TrainingConfig(method=args.method, seed=args.seed, blend=args.blend, model=args.model)
     if args.episodes is not None:
         config = replace(config, max_episodes=args.episodes)
@@ -69,7 +71,7 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         "and policy.json into --out. The same seed gives the identical Q table.",
     )
     p.add_argument("--method", required=True, choices=METHOD_NAMES, help="learner")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=SEED, default=0, help=f"random seed, in {SEED} (default 0)")
     p.add_argument("--out", required=True, help="folder for q_table.npz and policy.json")
     p.add_argument(
         "--blend",
@@ -79,12 +81,15 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         "rescales a_F to the length of one action, literal keeps eq. (2)'s a_F, max-component "
         "rescales its largest component to full speed (diagonals up to 1.41x faster)",
     )
-    p.add_argument("--episodes", type=int, default=None, help="curriculum episode cap (default 600)")
+    cap, more = bounded(int, 1, MAX_EPISODES), bounded(int, 0, MAX_EPISODES)
+    p.add_argument(
+        "--episodes", type=cap, default=None, help=f"curriculum episode cap, in {cap} (default 600)"
+    )
     p.add_argument(
         "--continuation",
-        type=int,
+        type=more,
         default=None,
-        help="random-target episodes after the curriculum (default 100)",
+        help=f"random-target episodes after the curriculum, in {more} (default 100)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_train)
@@ -92,6 +97,8 @@ def add_train(sub: argparse._SubParsersAction) -> None:
 
 # -- evaluate ---------------------------------------------------------------------------------
 def _cmd_evaluate(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
     from omniq.logs.recording import evaluation_log, run_folder
     from omniq.task.evaluation import check_targets, evaluate, load_controller, load_targets_file, select_sets
 
@@ -106,9 +113,33 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     check_targets(sets, loaded.task)
     folder = None if args.no_log else run_folder(args.logdir, f"evaluate-{loaded.label}")
     results = []
-    for test_set in sets:
-        log = None if folder is None else evaluation_log(folder, loaded.metadata, test_set.name)
-        results.append(evaluate(loaded.controller, test_set, task=loaded.task, model=args.model, log=log))
+    bars: list[tqdm] = []  # started by the first frame: a model that fails to load stays one line
+
+    def progress(ended: int, done: int) -> None:
+        if not bars:
+            total = sum(len(s.targets) for s in sets)
+            bars.append(tqdm(total=total, unit="target", desc=f"evaluate {loaded.label}"))
+        bars[0].update(done + ended - bars[0].n)
+
+    try:
+        for test_set in sets:
+            log = None if folder is None else evaluation_log(folder, loaded.metadata, test_set.name)
+            done = sum(r.targets for r in results)
+            results.append(
+                evaluate(
+                    loaded.controller,
+                    test_set,
+                    task=loaded.task,
+                    model=args.model,
+                    log=log,
+                    progress=None
+                    if args.quiet or args.json
+                    else lambda ended, done=done: progress(ended, done),
+                )
+            )
+    finally:
+        for bar in bars:
+            bar.close()
     if args.json:
         print(json.dumps({"policy": args.policy, "sets": [r.as_dict() for r in results]}))
         return 0
@@ -140,7 +171,8 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
         help='JSON file {"targets": [[x, y], ...]} in metres, world frame (instead of --test-set)',
     )
     p.add_argument("--blend", default=None, choices=BLEND_NAMES, help="override the policy's blend")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--json", action="store_true", help="print one JSON object (and no progress bar)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_evaluate)
 
 

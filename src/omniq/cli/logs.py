@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from omniq.cli.common import Parser, pixels, positive
+from omniq.cli.common import PIXELS, Parser, bounded
 from omniq.errors import OmniqError
 from omniq.files import check_writable_file
 
@@ -141,9 +141,16 @@ def add_replay(sub: argparse._SubParsersAction) -> None:
         "--label", action="append", default=None, help="label per log, in the legend or video (repeat)"
     )
     p.add_argument("--camera", default="track", help="camera for the video: track or top (default track)")
-    p.add_argument("--fps", type=positive, default=30, help="video frames per second (default 30)")
-    p.add_argument("--width", type=pixels, default=640, help="video width in pixels (default 640)")
-    p.add_argument("--height", type=pixels, default=480, help="video height in pixels (default 480)")
-    p.add_argument("--speed", type=positive, default=1.0, help="playback speed; 1 = real time (default 1)")
+    fps, speed = bounded(float, 1, 240), bounded(float, 0.01, 100)
+    p.add_argument("--fps", type=fps, default=30, help=f"video frames per second, in {fps} (default 30)")
+    p.add_argument(
+        "--width", type=PIXELS, default=640, help=f"video width in pixels, in {PIXELS} (default 640)"
+    )
+    p.add_argument(
+        "--height", type=PIXELS, default=480, help=f"video height in pixels, in {PIXELS} (default 480)"
+    )
+    p.add_argument(
+        "--speed", type=speed, default=1.0, help=f"playback speed; 1 = real time; in {speed} (default 1)"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_replay, renders=True)

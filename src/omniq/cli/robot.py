@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 
-from omniq.cli.common import check_logdir, finite, log_options, model_option, pixels, positive
+from omniq.cli.common import PIXELS, SECONDS, SPEED, YAW_RATE, check_logdir, log_options, model_option
 from omniq.files import check_writable_file
 
 # -- drive ------------------------------------------------------------------------------------
@@ -52,7 +52,10 @@ def _cmd_drive(args: argparse.Namespace) -> int:
     c, m, d, cd = result.commanded, result.measured, result.displacement, result.commanded_displacement
     last = " (last segment)" if len(segments) > 1 else ""
     print(f"commanded twist   vx {c[0]:+.4f} m/s  vy {c[1]:+.4f} m/s  wz {c[2]:+.4f} rad/s{last}")
-    print(f"measured twist    vx {m[0]:+.4f} m/s  vy {m[1]:+.4f} m/s  wz {m[2]:+.4f} rad/s  (ramp settled)")
+    how = "mean once the ramp settled" if result.settled else "as the command ended"
+    if not result.settled and np.any(c):
+        how += ": the ramp never settled"
+    print(f"measured twist    vx {m[0]:+.4f} m/s  vy {m[1]:+.4f} m/s  wz {m[2]:+.4f} rad/s  ({how})")
     print(f"commanded motion  x {cd[0]:+.4f} m  y {cd[1]:+.4f} m  yaw {np.degrees(cd[2]):+.2f} deg")
     print(
         f"displacement      x {d[0]:+.4f} m  y {d[1]:+.4f} m  yaw {np.degrees(d[2]):+.2f} deg  (start frame)"
@@ -74,10 +77,22 @@ def add_drive(sub: argparse._SubParsersAction) -> None:
         'With --plan, drive a sequence of twists from a JSON file {"segments": [{"vx": 0.5, "vy": 0, '
         '"wz": 0, "seconds": 2}, ...]} (body frame; a missing component is 0), each switch ramped too.',
     )
-    p.add_argument("--vx", type=finite, default=None, help="forward speed, m/s (default 0)")
-    p.add_argument("--vy", type=finite, default=None, help="leftward speed, m/s (default 0)")
-    p.add_argument("--wz", type=finite, default=None, help="yaw rate, rad/s, counter-clockwise (default 0)")
-    p.add_argument("--seconds", type=positive, default=None, help="how long to hold the twist (default 2)")
+    limits = "; scaled down to the wheel limits"
+    p.add_argument(
+        "--vx", type=SPEED, default=None, help=f"forward speed, m/s, in {SPEED} (default 0{limits})"
+    )
+    p.add_argument(
+        "--vy", type=SPEED, default=None, help=f"leftward speed, m/s, in {SPEED} (default 0{limits})"
+    )
+    p.add_argument(
+        "--wz",
+        type=YAW_RATE,
+        default=None,
+        help=f"yaw rate, rad/s, counter-clockwise, in {YAW_RATE} (default 0)",
+    )
+    p.add_argument(
+        "--seconds", type=SECONDS, default=None, help=f"how long to hold the twist, in {SECONDS} (default 2)"
+    )
     p.add_argument(
         "--plan",
         metavar="PLAN.json",
@@ -106,8 +121,8 @@ def add_snapshot(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", required=True, help="output .png file")
     p.add_argument("--camera", default="track", help="camera name: track or top (default track)")
-    p.add_argument("--width", type=pixels, default=640, help="pixels (default 640)")
-    p.add_argument("--height", type=pixels, default=480, help="pixels (default 480)")
+    p.add_argument("--width", type=PIXELS, default=640, help=f"pixels, in {PIXELS} (default 640)")
+    p.add_argument("--height", type=PIXELS, default=480, help=f"pixels, in {PIXELS} (default 480)")
     p.set_defaults(run=_cmd_snapshot, renders=True)
 
 

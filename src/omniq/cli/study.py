@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from omniq.cli.common import model_option
-from omniq.errors import OmniqError
+from omniq.cli.common import bounded, model_option
+
+MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
 
 
 # -- reproduce --------------------------------------------------------------------------------
@@ -19,15 +20,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 
     check_output(args.out)
     seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
-    counts = {
-        "--seeds": seeds,
-        "--workers": args.workers,
-        "--blend-seeds": args.blend_seeds,
-        "--grid-seeds": args.grid_seeds,
-    }
-    for flag, value in counts.items():
-        if value is not None and value < (0 if flag == "--grid-seeds" else 1):
-            raise OmniqError(f"{flag} must be at least {0 if flag == '--grid-seeds' else 1}, got {value}")
     config = StudyConfig.quick(seeds) if args.quick else StudyConfig(seeds=seeds)
     if args.workers:
         config = replace(config, workers=args.workers)
@@ -59,23 +51,32 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         "numbers, IQM with stratified bootstrap intervals, probability of improvement, success rates, "
         "smoothness), figures and results.json into --out. The defaults take 10-30 minutes on 2 cores, depending on the machine (BENCHMARKS.md).",
     )
+    seeds, some, workers = bounded(int, 1, MAX_SEEDS), bounded(int, 0, MAX_SEEDS), bounded(int, 1, 256)
     p.add_argument(
         "--seeds",
-        type=int,
+        type=seeds,
         default=None,
-        help="policies per main method (default 5, as in the paper; 1 with --quick)",
+        help=f"policies per main method, in {seeds} (default 5, as in the paper; 1 with --quick)",
     )
     p.add_argument(
-        "--blend-seeds", type=int, default=None, help="policies per other blend (default 2, at most --seeds)"
+        "--blend-seeds",
+        type=seeds,
+        default=None,
+        help=f"policies per other blend, in {seeds} (default 2, at most --seeds)",
     )
     p.add_argument(
         "--grid-seeds",
-        type=int,
+        type=some,
         default=None,
-        help="policies per finer crisp grid (default 1, at most --seeds; 0 leaves them out)",
+        help=f"policies per finer crisp grid, in {some} (default 1, at most --seeds; 0 leaves them out)",
     )
     p.add_argument("--out", default="results", help="output folder (default results/; replaced when done)")
-    p.add_argument("--workers", type=int, default=None, help="worker processes (default: the CPU count)")
+    p.add_argument(
+        "--workers",
+        type=workers,
+        default=None,
+        help=f"worker processes, in {workers} (default: the CPU count)",
+    )
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_reproduce)

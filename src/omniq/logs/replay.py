@@ -40,6 +40,9 @@ def _model(log: EpisodeLog) -> mujoco.MjModel:
     return model
 
 
+MAX_FRAMES = 100_000  # frames in one video: 55 minutes at 30 fps
+
+
 def _check_timing(fps: float, speed: float) -> None:
     if not fps > 0 or not speed > 0:
         raise OmniqError(f"fps and speed must be positive (got fps={fps}, speed={speed})")
@@ -50,7 +53,13 @@ def frame_count(log: EpisodeLog, fps: float = 30, speed: float = 1.0) -> int:
     _check_timing(fps, speed)
     if not len(log.frame_times):
         return 0
-    return int(math.floor(log.duration * fps / speed + 1e-9)) + 1
+    count = int(math.floor(log.duration * fps / speed + 1e-9)) + 1
+    if count > MAX_FRAMES:
+        raise OmniqError(
+            f"{log.duration:.0f} s of sim time at fps {fps:g} and speed {speed:g} is {count} video frames, "
+            f"more than {MAX_FRAMES}: lower the fps or raise the speed"
+        )
+    return count
 
 
 def _frame_indices(log: EpisodeLog, fps: float, speed: float) -> np.ndarray:

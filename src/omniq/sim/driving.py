@@ -28,10 +28,11 @@ class DriveResult:
     """Commanded vs measured motion of one drive, in the start frame (x forward, y left)."""
 
     commanded: np.ndarray  # (3,) twist asked for (after wheel-limit scaling)
-    measured: np.ndarray  # (3,) mean measured body twist once the ramp has settled
+    measured: np.ndarray  # (3,) mean measured body twist once the ramp settled, else at the segment's end
     commanded_displacement: np.ndarray  # (3,) x, y, yaw the ramped command integrates to
     displacement: np.ndarray  # (3,) x, y, yaw actually moved
     max_tilt_deg: float
+    settled: bool = True  # `measured` is a mean over frames after the ramp reached a non-zero command
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready form: keys commanded, measured, displacement, max_tilt_deg and more."""
@@ -53,6 +54,7 @@ class DriveResult:
             "displacement": named(self.displacement),
             "commanded_displacement": named(self.commanded_displacement),
             "max_tilt_deg": self.max_tilt_deg,
+            "settled": self.settled,
         }
 
 
@@ -118,6 +120,8 @@ def drive_plan(
             if recorder is not None:
                 recorder.event(physics.data.time, f"drive with twist {np.round(commanded, 4).tolist()}")
             physics.step(int(round(segment.seconds / physics.model.opt.timestep)))
+        settled = bool(watcher.settled_twists)
+        measured = np.mean(watcher.settled_twists, axis=0) if watcher.settled_twists else physics.base_twist()
         physics.command_twist(np.zeros(3))
         if recorder is not None:
             recorder.event(physics.data.time, "stop")
@@ -126,7 +130,6 @@ def drive_plan(
         physics.frame_observers.remove(watcher)
         if recorder is not None:
             recorder.stop(physics)
-    measured = np.mean(watcher.settled_twists, axis=0) if watcher.settled_twists else np.zeros(3)
     cmd = watcher.commanded_pose
     return DriveResult(
         commanded=commanded,
@@ -134,4 +137,5 @@ def drive_plan(
         commanded_displacement=np.array([cmd[0], cmd[1], wrap_angle(cmd[2])]),
         displacement=_in_frame(physics.base_pose(), start),
         max_tilt_deg=watcher.max_tilt,
+        settled=settled,
     )

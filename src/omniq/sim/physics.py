@@ -16,11 +16,13 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
+from dm_control.rl import control
 
 from omniq.angles import wrap_angle, yaw_of_quaternion
-from omniq.errors import OmniqError
+from omniq.errors import OmniqError, PhysicsFailure
 from omniq.sim.kinematics import TwistRamp, WheelIK
 from omniq.sim.model import model_path
+from omniq.sim.sanity import check_model, check_sane
 from omniq.sim.structure import BASE_BODY, TARGET_BODY, RobotStructure
 
 FrameObserver = Callable[["OmniPhysics"], None]
@@ -44,6 +46,7 @@ class OmniPhysics(dm_mujoco.Physics):
             physics = cls.from_xml_path(str(chosen))
         except ValueError as exc:
             raise OmniqError(f"cannot load model {chosen}: {str(exc).splitlines()[0]}") from exc
+        check_model(physics.model.opt.gravity, chosen)
         physics.xml_path = chosen
         return physics
 
@@ -76,25 +79,33 @@ class OmniPhysics(dm_mujoco.Physics):
         self._since_frame = 0
 
     def step(self, nstep: int = 1) -> None:
-        """Advance `nstep` physics steps, following the twist command through ramp and IK."""
+        """Advance `nstep` physics steps, following the twist command through ramp and IK; at every
+        frame the state is checked (`check_sane`). PhysicsFailure, with the time, when it fails."""
         model, data = self.model.ptr, self.data.ptr
         dt = self.model.opt.timestep
         remaining = nstep
-        with self.check_invalid_state():
-            while remaining > 0:
-                chunk = min(self.ramp_substeps, remaining, self.frame_substeps - self._since_frame)
-                if not self.ramp.settled(self.twist_command):
-                    twist = self.ramp.advance(self.twist_command, chunk * dt)
-                    data.ctrl[self._wheel_actuators] = self.ik.wheel_speeds(twist)
-                elif not self.frame_observers:  # settled and nobody watching: the rest in one call
-                    chunk = remaining
-                mujoco.mj_step(model, data, chunk)
-                remaining -= chunk
-                self._since_frame += chunk
-                if self._since_frame >= self.frame_substeps:
-                    self._since_frame = 0
-                    for observer in self.frame_observers:
-                        observer(self)
+        started = data.time  # MuJoCo resets the state (time too) when it meets a diverging one
+        try:
+            with self.check_invalid_state():
+                while remaining > 0:
+                    chunk = min(self.ramp_substeps, remaining, self.frame_substeps - self._since_frame)
+                    if not self.ramp.settled(self.twist_command):
+                        twist = self.ramp.advance(self.twist_command, chunk * dt)
+                        data.ctrl[self._wheel_actuators] = self.ik.wheel_speeds(twist)
+                    elif not self.frame_observers:  # settled and nobody watching: the rest in one call
+                        chunk = remaining
+                    started = data.time
+                    mujoco.mj_step(model, data, chunk)
+                    remaining -= chunk
+                    self._since_frame += chunk
+                    if self._since_frame >= self.frame_substeps:
+                        self._since_frame = 0
+                        check_sane(self)
+                        for observer in self.frame_observers:
+                            observer(self)
+        except control.PhysicsError as exc:
+            reason = str(exc).strip().splitlines()[0].rstrip(".")
+            raise PhysicsFailure(started, f"MuJoCo: {reason}") from None
 
     # -- named accessors ----------------------------------------------------------------------
     def base_position(self) -> np.ndarray:

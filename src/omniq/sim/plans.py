@@ -7,7 +7,6 @@ frame, m/s, m/s and rad/s, a missing component is 0. Every segment needs a posit
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -15,9 +14,11 @@ from pathlib import Path
 import numpy as np
 
 from omniq.errors import OmniqError
+from omniq.files import json_number, read_json
 
 COMPONENTS = ("vx", "vy", "wz")
 SEGMENT_KEYS = (*COMPONENTS, "seconds")
+MAX_SECONDS = 600.0  # one segment (and `omniq drive --seconds`): ten minutes of sim time
 
 
 @dataclass(frozen=True)
@@ -35,6 +36,8 @@ class Segment:
                 raise OmniqError(f"plan segment {name} must be finite, got {getattr(self, name)!r}")
         if self.seconds <= 0:
             raise OmniqError(f"plan segment seconds must be positive, got {self.seconds!r}")
+        if self.seconds > MAX_SECONDS:
+            raise OmniqError(f"plan segment seconds must be at most {MAX_SECONDS:g}, got {self.seconds!r}")
 
     @property
     def twist(self) -> np.ndarray:
@@ -43,13 +46,6 @@ class Segment:
 
     def as_dict(self) -> dict[str, float]:
         return {name: getattr(self, name) for name in SEGMENT_KEYS}
-
-
-def _number(value: object, where: str) -> float:
-    # bool is an int in Python, but `true` is not a speed
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise OmniqError(f"{where} must be a number, got {json.dumps(value)}")
-    return float(value)
 
 
 def parse_plan(data: object, source: str = "plan") -> tuple[Segment, ...]:
@@ -74,7 +70,11 @@ def parse_plan(data: object, source: str = "plan") -> tuple[Segment, ...]:
             raise OmniqError(f"{where}: unknown key {unknown[0]!r} (allowed: {', '.join(SEGMENT_KEYS)})")
         if "seconds" not in entry:
             raise OmniqError(f"{where}: 'seconds' is missing")
-        values = {name: _number(entry[name], f"{where}: {name}") for name in SEGMENT_KEYS if name in entry}
+        values = {
+            name: float(json_number(entry[name], f"{where}: {name}"))
+            for name in SEGMENT_KEYS
+            if name in entry
+        }
         try:
             segments.append(Segment(**values))
         except OmniqError as exc:
@@ -84,15 +84,4 @@ def parse_plan(data: object, source: str = "plan") -> tuple[Segment, ...]:
 
 def load_plan(path: str | Path) -> tuple[Segment, ...]:
     """Read and check a plan file; OmniqError if it is missing, not JSON or not a valid plan."""
-    file = Path(path)
-    try:
-        text = file.read_text()
-    except FileNotFoundError:
-        raise OmniqError(f"plan file not found: {file}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise OmniqError(f"cannot read plan {file}: {exc}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise OmniqError(f"{file}: not valid JSON ({exc})") from None
-    return parse_plan(data, str(file))
+    return parse_plan(read_json(path, "plan file"), str(path))

@@ -8,13 +8,16 @@ a set is the simulated time until its last target ended; missed targets are repo
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
 from omniq.errors import OmniqError
+from omniq.files import json_number, read_json
 from omniq.learning.agents import Blend, decision_names
 from omniq.learning.oracle import Oracle
+from omniq.sim.physics import OmniPhysics
 from omniq.task.env import TargetReaching, TaskConfig, make_env
 from omniq.task.episodes import Controller, StepLog, run_episode
 from omniq.task.training import load_policy
@@ -53,23 +56,44 @@ class SetResult:
         }
 
 
+MAX_TARGETS = 1000  # targets in one file, all sets together (20 s each at most: hours of sim time)
+_EXPECTED = '{"targets": [[x, y], ...]} in metres, or {"sets": [{"name": ..., "targets": [...]}, ...]}'
+
+
+def _pairs(targets: object, where: str) -> tuple[tuple[float, float], ...]:
+    """A list of [x, y] numbers; OmniqError naming the first entry that is not one."""
+    if not isinstance(targets, list) or not targets:
+        raise OmniqError(f"{where} must be a non-empty list of [x, y] pairs")
+    pairs = []
+    for index, pair in enumerate(targets, start=1):
+        if not isinstance(pair, list) or len(pair) != 2:
+            raise OmniqError(f"{where}: target {index} must be a pair [x, y], got {pair!r}"[:200])
+        x, y = (float(json_number(v, f"{where}: target {index}: {axis}")) for v, axis in zip(pair, "xy"))
+        pairs.append((x, y))
+    return tuple(pairs)
+
+
 def _parse_sets(data: object, source: str) -> list[TestSet]:
-    try:
-        if isinstance(data, dict) and "sets" in data:
-            raw = [(entry["name"], entry["targets"]) for entry in data["sets"]]
-        elif isinstance(data, dict) and "targets" in data:
-            raw = [(Path(source).stem, data["targets"])]
-        else:
-            raise KeyError("targets")
+    if not isinstance(data, dict) or ("sets" in data) == ("targets" in data):
+        both = isinstance(data, dict) and "sets" in data
+        raise OmniqError(
+            f"{source}: {'ambiguous: both sets and targets; ' if both else ''}expected {_EXPECTED}"
+        )
+    if "targets" in data:
+        sets = [TestSet(Path(source).stem, _pairs(data["targets"], f"{source}: targets"))]
+    else:
+        if not isinstance(data["sets"], list) or not data["sets"]:
+            raise OmniqError(f"{source}: sets must be a non-empty list")
         sets = []
-        for name, targets in raw:
-            pairs = tuple((float(x), float(y)) for x, y in targets)
-            if not pairs:
-                raise ValueError("empty target list")
-            sets.append(TestSet(str(name), pairs))
-        return sets
-    except (KeyError, TypeError, ValueError) as exc:
-        raise OmniqError(f'{source}: expected {{"targets": [[x, y], ...]}} in metres ({exc})') from None
+        for index, entry in enumerate(data["sets"], start=1):
+            where = f"{source}: set {index}"
+            if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
+                raise OmniqError(f'{where} must be an object {{"name": "...", "targets": [[x, y], ...]}}')
+            sets.append(TestSet(entry["name"], _pairs(entry.get("targets"), f"{where}: targets")))
+    count = sum(len(s.targets) for s in sets)
+    if count > MAX_TARGETS:
+        raise OmniqError(f"{source}: {count} targets, more than {MAX_TARGETS}")
+    return sets
 
 
 def shipped_test_sets() -> list[TestSet]:
@@ -79,15 +103,8 @@ def shipped_test_sets() -> list[TestSet]:
 
 
 def load_targets_file(path: str | Path) -> list[TestSet]:
-    """A user's test set from JSON `{"targets": [[x, y], ...]}`; OmniqError if unreadable."""
-    file = Path(path)
-    if not file.is_file():
-        raise OmniqError(f"targets file not found: {file}")
-    try:
-        data = json.loads(file.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise OmniqError(f"{file}: not valid JSON ({exc})") from None
-    return _parse_sets(data, str(file))
+    """Test sets from a JSON file (see `_EXPECTED`); OmniqError naming what is wrong with it."""
+    return _parse_sets(read_json(path, "targets file"), str(path))
 
 
 def select_sets(which: str) -> list[TestSet]:
@@ -143,9 +160,18 @@ def evaluate(
     task: TaskConfig | None = None,
     model: str | None = None,
     log: StepLog | None = None,
+    progress: Callable[[int], None] | None = None,
 ) -> SetResult:
-    """Run `controller` greedily through one test set."""
+    """Run `controller` greedily through one test set; `progress` hears, at every physics frame, how
+    many of its targets have ended (reached or missed)."""
     env = make_env(targets=test_set.targets, task=task or TaskConfig(), model=model)
+    if progress is not None:  # every target but the one on show has ended
+
+        def report(physics: OmniPhysics) -> None:
+            shown = env.task.outcomes
+            progress(len(shown) - (bool(shown) and shown[-1].ended_s is None))
+
+        env.physics.frame_observers.append(report)
     result = run_episode(env, controller, log=log)
     outcomes = result.outcomes
     task_: TargetReaching = env.task

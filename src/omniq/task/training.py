@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
-from omniq.files import atomic_dir, atomic_path, check_format_version, write_text
+from omniq.files import atomic_dir, atomic_path, check_format_version, read_json, write_text
 from omniq.learning.agents import (
     GOAL_STATE,
     Agent,
@@ -32,6 +32,7 @@ from omniq.learning.agents import (
     make_agent,
     parse_enum,
 )
+from omniq.learning.config import check_field_types
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
 from omniq.provenance import provenance
 from omniq.task.env import TaskConfig, make_env
@@ -81,6 +82,11 @@ class TrainingConfig:
     @classmethod
     def from_dict(cls, data: dict) -> TrainingConfig:
         """Inverse of `to_dict`."""
+        if not isinstance(data, dict):
+            raise ConfigError(f"config must be an object, got {data!r}")
+        check_field_types(cls, data)
+        for key, kind in (("q", QLearningConfig), ("task", TaskConfig)):
+            check_field_types(kind, data.get(key, {}), f"{key}.")
         data = dict(data)
         data["q"] = QLearningConfig(**data["q"])
         data["task"] = TaskConfig(**data["task"])
@@ -259,12 +265,15 @@ def load_policy(policy_dir: str | Path) -> Policy:
     for path in (q_path, meta_path):
         if not path.is_file():
             raise OmniqError(f"policy file not found: {path}")
+    meta = read_json(meta_path, "policy file")
     try:
-        meta = json.loads(meta_path.read_text())
         check_format_version(meta, POLICY_FORMAT_VERSION, meta_path)
         config = TrainingConfig.from_dict(meta["config"])
         with np.load(q_path, allow_pickle=False) as archive:
             q = np.array(archive["q"], dtype=float)
+    except OmniqError as exc:  # a field named by the config's own checks
+        message = str(exc)
+        raise OmniqError(message if str(meta_path) in message else f"{meta_path}: {message}") from None
     except (ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile) as exc:
         raise OmniqError(f"cannot read policy in {folder}: {exc}") from exc
     expected = (config.partition().n_states, 6)

@@ -1,0 +1,53 @@
+"""Physics sanity: what the simulation must keep true for omniq's numbers to mean anything.
+
+`check_model` runs once at load (gravity must point down); `check_sane` runs at every physics
+frame (`OmniPhysics.step`) and costs a few numpy operations: the state must be finite, the
+chassis within `MAX_TILT_DEG` of upright and no more than `MAX_LIFT_M` above the height the
+model starts it at (its resting height: the shipped robot rests 1 mm below its start, 0.0395 m).
+Each raises `PhysicsFailure` with the simulated time and one line saying what went wrong.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from omniq.errors import OmniqError, PhysicsFailure
+
+if TYPE_CHECKING:
+    from omniq.sim.physics import OmniPhysics
+
+MAX_TILT_DEG = 30.0  # chassis tilt past this: it has tipped over (a healthy drive stays under 1 deg)
+MAX_LIFT_M = 0.1  # chassis this far above its start height: it has left the floor
+_MIN_UP_Z = float(np.cos(np.radians(MAX_TILT_DEG)))  # the chassis' up axis' world z at MAX_TILT_DEG
+_GRAVITY_TOLERANCE_DEG = 1.0
+
+
+def check_model(gravity: np.ndarray, source: object) -> None:
+    """OmniqError unless `gravity` (the model's opt.gravity) points down, within 1 degree."""
+    g = np.asarray(gravity, dtype=float)
+    norm = float(np.linalg.norm(g))
+    if not np.all(np.isfinite(g)) or norm == 0 or -g[2] < norm * np.cos(np.radians(_GRAVITY_TOLERANCE_DEG)):
+        shown = " ".join(f"{v:g}" for v in g)
+        raise OmniqError(f"model {source}: gravity ({shown}) m/s^2 does not point down (-z)")
+
+
+def check_sane(physics: OmniPhysics) -> None:
+    """PhysicsFailure if the state is non-finite, the chassis has tipped past `MAX_TILT_DEG` or has
+    risen `MAX_LIFT_M` above its start height."""
+    data = physics.data
+    if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
+        bad = int(np.count_nonzero(~np.isfinite(data.qpos)) + np.count_nonzero(~np.isfinite(data.qvel)))
+        raise PhysicsFailure(data.time, f"{bad} non-finite values (NaN or inf) in the state")
+    start = physics.structure.base_qposadr
+    z, _, qx, qy, _ = data.qpos[start + 2 : start + 7]
+    rest = physics.model.qpos0[start + 2]
+    if z > rest + MAX_LIFT_M:
+        raise PhysicsFailure(
+            data.time, f"the robot left the floor (chassis {z - rest:.2f} m above its start)"
+        )
+    up_z = 1.0 - 2.0 * (qx * qx + qy * qy)  # MuJoCo keeps the free joint's quaternion normalised
+    if up_z < _MIN_UP_Z:
+        tilt = np.degrees(np.arccos(np.clip(up_z, -1.0, 1.0)))
+        raise PhysicsFailure(data.time, f"chassis tilted {tilt:.0f} deg (more than {MAX_TILT_DEG:g})")
