@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import argparse
 
-from omniq.cli.common import model_option
-from omniq.errors import OmniqError
+from omniq.cli.common import bounded, model_option
+
+MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
 
 
 # -- reproduce --------------------------------------------------------------------------------
@@ -21,15 +22,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     check_engine(args.engine, args.address)
     _, store = check_output(args.out, args.store)
     seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
-    counts = {
-        "--seeds": seeds,
-        "--workers": args.workers,
-        "--blend-seeds": args.blend_seeds,
-        "--grid-seeds": args.grid_seeds,
-    }
-    for flag, value in counts.items():
-        if value is not None and value < (0 if flag == "--grid-seeds" else 1):
-            raise OmniqError(f"{flag} must be at least {0 if flag == '--grid-seeds' else 1}, got {value}")
     config = StudyConfig.quick(seeds) if args.quick else StudyConfig(seeds=seeds)
     if args.workers:
         config = replace(config, workers=args.workers)
@@ -91,20 +83,24 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         "command reuses finished jobs, so an interrupted study continues where it stopped. The defaults take "
         "10-30 minutes on 2 cores, depending on the machine (BENCHMARKS.md).",
     )
+    seeds, some, workers = bounded(int, 1, MAX_SEEDS), bounded(int, 0, MAX_SEEDS), bounded(int, 1, 256)
     p.add_argument(
         "--seeds",
-        type=int,
+        type=seeds,
         default=None,
-        help="policies per main method (default 5, as in the paper; 1 with --quick)",
+        help=f"policies per main method, in {seeds} (default 5, as in the paper; 1 with --quick)",
     )
     p.add_argument(
-        "--blend-seeds", type=int, default=None, help="policies per other blend (default 2, at most --seeds)"
+        "--blend-seeds",
+        type=seeds,
+        default=None,
+        help=f"policies per other blend, in {seeds} (default 2, at most --seeds)",
     )
     p.add_argument(
         "--grid-seeds",
-        type=int,
+        type=some,
         default=None,
-        help="policies per finer crisp grid (default 1, at most --seeds; 0 leaves them out)",
+        help=f"policies per finer crisp grid, in {some} (default 1, at most --seeds; 0 leaves them out)",
     )
     p.add_argument(
         "--out",
@@ -120,9 +116,9 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--workers",
-        type=int,
+        type=workers,
         default=None,
-        help="worker processes, or Ray tasks in flight (default: the CPU count)",
+        help=f"worker processes, or Ray tasks in flight, in {workers} (default: the CPU count)",
     )
     p.add_argument(
         "--engine",

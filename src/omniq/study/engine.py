@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
-from omniq.errors import ConfigError, OmniqError
+from omniq.errors import ConfigError, OmniqError, PhysicsFailure
 from omniq.sim.steprate import bare_step_rate
 from omniq.study.jobs import StudyConfig, config_dict, execute
 from omniq.study.jobspec import JobSpec
@@ -95,13 +95,7 @@ def _reason(exc: BaseException) -> str:
     return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
 
 
-def _physics_failures() -> tuple[type[BaseException], ...]:
-    from dm_control.rl.control import PhysicsError
-
-    return (PhysicsError,)
-
-
-PHYSICS_FAILURES = _physics_failures()
+PHYSICS_FAILURES = (PhysicsFailure,)  # a job whose physics went unstable is recorded as failed
 
 
 def _watch_parent(parent: int) -> None:
