@@ -30,6 +30,7 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     learning.add_evaluate,
     learning.add_policy_table,
     study.add_reproduce,
+    study.add_sweep,
     logs.add_replay,
     logs.add_logs,
     measures.add_smoothness,

@@ -1,54 +1,81 @@
-"""`omniq reproduce`: the paper's study end to end."""
+"""`omniq reproduce` (the paper's study end to end) and `omniq sweep` (many small studies)."""
 
 from __future__ import annotations
 
 import argparse
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 
-from omniq.cli.common import bounded, model_option
+from omniq.cli.common import bounded, fault_option, model_option, parse_faults
 
 MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
+WORKERS = bounded(int, 1, 256)
 
 
-# -- reproduce --------------------------------------------------------------------------------
-def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from dataclasses import replace
+def _engine_options(default_out: str) -> argparse.ArgumentParser:
+    """Where a study writes, where its jobs are kept, and what runs them (reproduce and sweep)."""
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument(
+        "--out",
+        default=default_out,
+        help=f"output folder (default {default_out}/): the report, its JSON and figures, each replaced when "
+        "the new one is complete, and the job store unless --store says otherwise",
+    )
+    parent.add_argument(
+        "--store",
+        default=None,
+        help="job store to read finished jobs from and add new ones to (default <out>/store); several "
+        "studies and sweeps may share one, on a shared filesystem for a cluster",
+    )
+    parent.add_argument(
+        "--workers",
+        type=WORKERS,
+        default=None,
+        help=f"worker processes, or Ray tasks in flight, in {WORKERS} (default: the CPU count)",
+    )
+    parent.add_argument(
+        "--engine",
+        choices=("local", "ray"),
+        default="local",
+        help="local: a pool of worker processes on this machine (default); ray: Ray tasks (pip install "
+        "-e '.[ray]'), on a private local Ray instance or the cluster --address names",
+    )
+    parent.add_argument(
+        "--address",
+        default=None,
+        help="with --engine ray: the Ray cluster to use (host:port, or auto for the one `ray start` "
+        "started on this machine)",
+    )
+    parent.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the jobs, how many the store already holds, and an estimate of the rest; run nothing",
+    )
+    parent.add_argument(
+        "--no-log",
+        action="store_true",
+        help="write no episode logs (faster; the path smoothness measures need them and are left out)",
+    )
+    parent.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parent
 
+
+@contextmanager
+def _job_bar(total: int, desc: str, quiet: bool) -> Iterator[Callable[[int, int, str], None]]:
+    """A progress bar over jobs that counts the reused ones."""
     from tqdm import tqdm
 
-    from omniq.study.engine import check_engine
-    from omniq.study.jobs import StudyConfig
-    from omniq.study.reproduce import check_output, plan, reproduce
-
-    check_engine(args.engine, args.address)
-    _, store = check_output(args.out, args.store)
-    seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
-    config = StudyConfig.quick(seeds) if args.quick else StudyConfig(seeds=seeds)
-    if args.workers:
-        config = replace(config, workers=args.workers)
-    if args.blend_seeds is not None:
-        config = replace(config, blend_seeds=args.blend_seeds)
-    if args.grid_seeds is not None:
-        config = replace(config, grid_seeds=args.grid_seeds)
-    config = replace(config, model=args.model, log=not args.no_log)
-    if args.dry_run:
-        print(_describe_plan(plan(config, store), config.workers, config.model))
-        return 0
-    total = len(config.specs())
-    with tqdm(total=total, unit="job", desc="reproduce", disable=args.quiet) as bar:
+    with tqdm(total=total, unit="job", desc=desc, disable=quiet) as bar:
         reused = 0
 
         def progress(done: int, total: int, what: str) -> None:
             nonlocal reused
             reused += what.endswith("(reused)")
-            bar.set_description(f"reproduce ({reused} reused)" if reused else "reproduce")
+            bar.set_description(f"{desc} ({reused} reused)" if reused else desc)
             bar.set_postfix_str(what)
             bar.update(done - bar.n)
 
-        out = reproduce(
-            config, args.out, progress, store=args.store, engine=args.engine, address=args.address
-        )
-    print(f"report: {out / 'report.md'}")
-    return 0
+        yield progress
 
 
 def _describe_plan(jobs: list[dict], workers: int, model: str | None) -> str:
@@ -56,9 +83,9 @@ def _describe_plan(jobs: list[dict], workers: int, model: str | None) -> str:
     from omniq.sim.steprate import bare_step_rate
 
     rate = bare_step_rate(model, seconds=1.0)
-    lines = [f"{'job':<48} {'stored':>6} {'est. steps':>12}"]
+    lines = [f"{'job':<60} {'stored':>6} {'est. steps':>12}"]
     for job in jobs:
-        lines.append(f"{job['job']:<48} {'yes' if job['stored'] else 'no':>6} {job['estimated_steps']:>12,}")
+        lines.append(f"{job['job']:<60} {'yes' if job['stored'] else 'no':>6} {job['estimated_steps']:>12,}")
     missing = [j for j in jobs if not j["stored"]]
     steps = sum(j["estimated_steps"] for j in missing)
     lines.append(
@@ -69,21 +96,53 @@ def _describe_plan(jobs: list[dict], workers: int, model: str | None) -> str:
     return "\n".join(lines)
 
 
+# -- reproduce --------------------------------------------------------------------------------
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    from omniq.study.engine import check_engine
+    from omniq.study.jobs import StudyConfig
+    from omniq.study.reproduce import check_output, plan, reproduce
+
+    check_engine(args.engine, args.address)
+    _, store = check_output(args.out, args.store)
+    faults = parse_faults(args)
+    seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
+    config = StudyConfig.quick(seeds) if args.quick else StudyConfig(seeds=seeds)
+    if args.workers:
+        config = replace(config, workers=args.workers)
+    if args.blend_seeds is not None:
+        config = replace(config, blend_seeds=args.blend_seeds)
+    if args.grid_seeds is not None:
+        config = replace(config, grid_seeds=args.grid_seeds)
+    config = replace(config, model=args.model, log=not args.no_log, task=replace(config.task, faults=faults))
+    if args.dry_run:
+        print(_describe_plan(plan(config.specs(), store), config.workers, config.model))
+        return 0
+    with _job_bar(len(config.specs()), "reproduce", args.quiet) as progress:
+        out = reproduce(
+            config, args.out, progress, store=args.store, engine=args.engine, address=args.address
+        )
+    print(f"report: {out / 'report.md'}")
+    return 0
+
+
 def add_reproduce(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "reproduce",
-        parents=[model_option()],
+        parents=[model_option(), _engine_options("results"), fault_option()],
         help="the paper's study end to end: tables, figures, statistics",
         description="Train --seeds policies per method (conventional, fuzzy, fql, fixed-speed blend), "
         "--blend-seeds of the other blends of the weighted action (fuzzy and fql literal, fuzzy max-component) "
-        "and --grid-seeds of conventional Q-learning on finer crisp grids of 64 and 256 states; evaluate each on "
-        "the 4 test sets with MCAP logs, run the oracle, and write report.md (Tables V-VIII beside the paper's "
-        "numbers, IQM with stratified bootstrap intervals, probability of improvement, success rates, "
-        "smoothness), figures and results.json into --out. Every job is kept in a job store: a rerun of the same "
-        "command reuses finished jobs, so an interrupted study continues where it stopped. The defaults take "
-        "10-30 minutes on 2 cores, depending on the machine (BENCHMARKS.md).",
+        "and --grid-seeds of conventional Q-learning on finer crisp grids of 64 and 256 states; evaluate each "
+        "(at the end of the curriculum, the paper's protocol, and after the continuation episodes) on the 4 test "
+        "sets with MCAP logs, run the oracle, and write report.md (Tables V-VIII beside the paper's numbers, "
+        "scores normalised by the oracle with whole-policy bootstrap intervals, probability of improvement, "
+        "success rates, smoothness), figures and results.json into --out. Every job is kept in a job store: a "
+        "rerun of the same command reuses finished jobs, so an interrupted study continues where it stopped. "
+        "The defaults take 10-30 minutes on 2 cores, depending on the machine (BENCHMARKS.md).",
     )
-    seeds, some, workers = bounded(int, 1, MAX_SEEDS), bounded(int, 0, MAX_SEEDS), bounded(int, 1, 256)
+    seeds, some = bounded(int, 1, MAX_SEEDS), bounded(int, 0, MAX_SEEDS)
     p.add_argument(
         "--seeds",
         type=seeds,
@@ -102,47 +161,50 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         default=None,
         help=f"policies per finer crisp grid, in {some} (default 1, at most --seeds; 0 leaves them out)",
     )
-    p.add_argument(
-        "--out",
-        default="results",
-        help="output folder (default results/): report.md, results.json and figures, each replaced when "
-        "the new one is complete, and the job store unless --store says otherwise",
-    )
-    p.add_argument(
-        "--store",
-        default=None,
-        help="job store to read finished jobs from and add new ones to (default <out>/store); several "
-        "studies and sweeps may share one, on a shared filesystem for a cluster",
-    )
-    p.add_argument(
-        "--workers",
-        type=workers,
-        default=None,
-        help=f"worker processes, or Ray tasks in flight, in {workers} (default: the CPU count)",
-    )
-    p.add_argument(
-        "--engine",
-        choices=("local", "ray"),
-        default="local",
-        help="local: a pool of worker processes on this machine (default); ray: Ray tasks (pip install "
-        "-e '.[ray]'), on a private local Ray instance or the cluster --address names",
-    )
-    p.add_argument(
-        "--address",
-        default=None,
-        help="with --engine ray: the Ray cluster to use (host:port, or auto for the one `ray start` "
-        "started on this machine)",
-    )
-    p.add_argument(
-        "--dry-run",
-        action="store_true",
-        help="print the jobs, how many the store already holds, and an estimate of the rest; run nothing",
-    )
-    p.add_argument(
-        "--no-log",
-        action="store_true",
-        help="write no episode logs (faster; the path smoothness measures need them and are left out)",
-    )
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_reproduce)
+
+
+# -- sweep ------------------------------------------------------------------------------------
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    import os
+    from dataclasses import replace
+
+    from omniq.study.engine import check_engine
+    from omniq.study.reproduce import check_output, plan, study_output
+    from omniq.study.sweep import load_sweep
+    from omniq.study.sweep_results import run_sweep, write_sweep
+
+    check_engine(args.engine, args.address)
+    _, store = check_output(args.out, args.store)
+    spec = load_sweep(args.spec, args.model)
+    if args.no_log:
+        spec = replace(spec, log=False)
+    workers = args.workers or os.cpu_count() or 1
+    specs = spec.all_specs()
+    if args.dry_run:
+        print(_describe_plan(plan(specs, store), workers, spec.model))
+        return 0
+    with _job_bar(len({s.key for s in specs}), f"sweep {spec.name}", args.quiet) as progress:
+        with study_output(args.out, args.store) as (out, jobs):
+            results = run_sweep(
+                spec, jobs, workers=workers, engine=args.engine, address=args.address, progress=progress
+            )
+            write_sweep(spec, results, out)
+    print(f"sweep: {out / 'sweep.md'}")
+    return 0
+
+
+def add_sweep(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "sweep",
+        parents=[model_option(), _engine_options("sweep")],
+        help="many small studies over a grid of settings and faults",
+        description="Run the sweep SPEC describes (JSON, or TOML on Python 3.11+): per cell of its grids a "
+        "study of its methods and seeds, every job through the job store (an interrupted sweep resumes; "
+        "cells an earlier sweep or study computed are reused), and write sweep.json, sweep.md (a table per "
+        "grid: per method the normalised score, success rate and the ratio to conventional Q-learning with "
+        "its interval) and a figure per swept pair. Shipped specs: experiments/sweeps/.",
+    )
+    p.add_argument("spec", help="the sweep spec file (README: Sweeps)")
+    p.set_defaults(run=_cmd_sweep)

@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import os
+import queue
 import threading
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -81,9 +82,10 @@ class RunSummary:
 def compute(spec: JobSpec, store_root: str) -> tuple[str, dict | str, int]:
     """Compute one job into the store: ("done", record, steps) or ("failed", reason, steps)."""
     store = JobStore(store_root)
+    source = store.load(spec.policy) if spec.policy is not None else None
     work = store.new_work_folder(spec)
     try:
-        record = execute(spec, work)
+        record = execute(spec, work, source)
     except PHYSICS_FAILURES as exc:
         store.record_failure(spec, work, _reason(exc))
         return "failed", _reason(exc), 0
@@ -138,6 +140,40 @@ def _thread_limits() -> Iterator[None]:
 
 
 # -- engines -----------------------------------------------------------------------------------
+Outcome = tuple[str, "dict | str", int]
+Submit = Callable[[JobSpec], None]  # start one job
+WaitOne = Callable[[], tuple[JobSpec, Outcome]]  # the next job to finish, and its outcome
+
+
+def _schedule(
+    todo: Sequence[JobSpec], workers: int, submit: Submit, wait_one: WaitOne, done: Callable
+) -> None:
+    """Keep `workers` jobs in flight: longest first, each evaluation job as soon as the policy job
+    it evaluates has finished (so evaluation overlaps with training)."""
+    keys = {spec.key for spec in todo}
+    blocked: dict[str, list[JobSpec]] = {}
+    ready: list[JobSpec] = []
+    for spec in sorted(todo, key=lambda s: -s.estimated_steps()):
+        if spec.policy is not None and spec.policy.key in keys:
+            blocked.setdefault(spec.policy.key, []).append(spec)
+        else:
+            ready.append(spec)
+    in_flight = 0
+    while ready or in_flight:
+        while ready and in_flight < workers:
+            submit(ready.pop(0))
+            in_flight += 1
+        spec, outcome = wait_one()
+        in_flight -= 1
+        done(spec, outcome)
+        dependents = blocked.pop(spec.key, [])
+        if outcome[0] == "done":
+            ready[:0] = dependents  # short jobs, next in line
+        else:
+            for dependent in dependents:
+                done(dependent, ("failed", f"its policy job failed: {outcome[1]}", 0))
+
+
 def _run_local(
     todo: Sequence[JobSpec], store: JobStore, workers: int, model: str | None, done: Callable
 ) -> float:
@@ -145,12 +181,25 @@ def _run_local(
     context = multiprocessing.get_context("spawn")
     with _thread_limits():
         pool = context.Pool(workers, initializer=_watch_parent, initargs=(os.getpid(),))
+    finished: queue.Queue = queue.Queue()
+    by_index: list[JobSpec] = []
+
+    def submit(spec: JobSpec) -> None:
+        by_index.append(spec)
+        item = (len(by_index) - 1, spec, str(store.root))
+        pool.apply_async(_compute_item, (item,), callback=finished.put, error_callback=finished.put)
+
+    def wait_one() -> tuple[JobSpec, Outcome]:
+        result = finished.get()
+        if isinstance(result, BaseException):
+            raise result
+        index, outcome = result
+        return by_index[index], outcome
+
     try:
         rates = pool.map(bare_step_rate, [model] * workers, chunksize=1)
         done.start()
-        items = [(k, spec, str(store.root)) for k, spec in enumerate(todo)]
-        for index, outcome in pool.imap_unordered(_compute_item, items, chunksize=1):
-            done(todo[index], outcome)
+        _schedule(todo, workers, submit, wait_one, done)
         pool.close()
     except BaseException:
         pool.terminate()
@@ -189,14 +238,15 @@ def _run_ray(
         done.start()
         task = ray.remote(num_cpus=1, max_retries=0)(compute)
         pending: dict = {}
-        queue = list(todo)
-        while queue or pending:
-            while queue and len(pending) < workers:
-                spec = queue.pop(0)
-                pending[task.remote(spec, str(store.root))] = spec
-            ready, _ = ray.wait(list(pending), num_returns=1)
-            for ref in ready:
-                done(pending.pop(ref), ray.get(ref))
+
+        def submit(spec: JobSpec) -> None:
+            pending[task.remote(spec, str(store.root))] = spec
+
+        def wait_one() -> tuple[JobSpec, Outcome]:
+            (ref,), _ = ray.wait(list(pending), num_returns=1)
+            return pending.pop(ref), ray.get(ref)
+
+        _schedule(todo, workers, submit, wait_one, done)
     finally:
         ray.shutdown()
     return sum(rates) / len(rates)
@@ -250,7 +300,8 @@ def run_specs(
 ) -> tuple[dict[str, JobRecord], RunSummary]:
     """Every job's record by key (failed jobs missing), computing what `store` lacks."""
     check_engine(engine, address)
-    unique = list({spec.key: spec for spec in specs}.values())
+    needed = [*specs, *(s.policy for s in specs if s.policy is not None)]  # what evaluation jobs need
+    unique = list({spec.key: spec for spec in needed}.values())
     summary = RunSummary(engine, workers, jobs=len(unique))
     collector = _Collector(store, len(unique), progress, summary)
     todo = []
@@ -259,7 +310,6 @@ def run_specs(
             collector.reuse(spec)
         else:
             todo.append(spec)
-    todo.sort(key=lambda s: -s.estimated_steps())  # longest first: the tail is a short job
     if todo:
         store.clear_own_temporaries()
         model = todo[0].model
@@ -268,8 +318,12 @@ def run_specs(
         elif workers == 1:
             summary.bare_steps_per_s = bare_step_rate(model, BARE_SECONDS)
             collector.start()
-            for spec in todo:
-                collector(spec, compute(spec, str(store.root)))
+            finished: list[tuple[JobSpec, Outcome]] = []
+
+            def submit(spec: JobSpec) -> None:
+                finished.append((spec, compute(spec, str(store.root))))
+
+            _schedule(todo, 1, submit, finished.pop, collector)
         else:
             summary.bare_steps_per_s = _run_local(todo, store, workers, model, collector)
         summary.wall_time_s = time.perf_counter() - collector.started

@@ -34,6 +34,7 @@ from omniq.task.training import (
     Policy,
     TrainingConfig,
     TrainingResult,
+    load_policy,
     save_policy,
     train,
     training_metadata,
@@ -214,10 +215,18 @@ def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingR
     )
 
 
-def execute(spec: JobSpec, folder: Path) -> JobRecord:
-    """Do one job, writing its policies and logs under `folder`; return its record."""
+def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> JobRecord:
+    """Do one job, writing its policies and logs under `folder`; return its record. An evaluation
+    job evaluates the policies of `source`, the finished record of `spec.policy`."""
     start = time.perf_counter()
     steps_before = OmniPhysics.steps_taken
+    if spec.policy is not None:
+        if source is None or source.training is None:
+            raise ValueError("an evaluation job needs the finished record of its policy job")
+        sets, curriculum_sets = _evaluate_stored(spec, source.training, folder)
+        wall = time.perf_counter() - start
+        steps = _steps_since(steps_before)
+        return JobRecord(spec.label, spec.seed, sets, source.training, wall, curriculum_sets, steps)
     if spec.training is None:
         meta = {"method": "oracle", **decision_names()}
         sets = _evaluate(Oracle(), spec, folder / "logs", meta)
@@ -238,6 +247,24 @@ def execute(spec: JobSpec, folder: Path) -> JobRecord:
     record = _training_record(result, policy_dir, curriculum, first_dir)
     wall = time.perf_counter() - start
     return JobRecord(spec.label, spec.seed, sets, record, wall, curriculum_sets, _steps_since(steps_before))
+
+
+def _evaluate_stored(spec: JobSpec, trained: TrainingRecord, folder: Path) -> tuple[list, list]:
+    """Evaluate a policy job's two policies (at the end, and at the end of the curriculum) under
+    `spec`'s task; the logs say what it was trained under and what it is evaluated under."""
+    runs = []
+    pairs = [(trained.policy, "logs"), (trained.curriculum_policy, "logs-curriculum")]
+    if trained.curriculum_policy == trained.policy:  # no continuation: one policy
+        pairs = pairs[:1]
+    for policy_dir, logs in pairs:
+        policy = load_policy(policy_dir)
+        meta = {
+            **training_metadata(policy.config),
+            "variant": spec.label,
+            "evaluated_faults": spec.task.faults.to_dict(),
+        }
+        runs.append(_evaluate(policy.agent(), spec, folder / logs, meta))
+    return runs[0], runs[-1]
 
 
 def _steps_since(before: int) -> int:

@@ -1,8 +1,9 @@
 """What one job of a study is, and the key that names its result.
 
-A job is either a *policy* job (train one learner with one seed, then evaluate the greedy policy
-on the test sets, at the end of the curriculum and after the continuation episodes) or the
-*oracle* job (evaluate the oracle on the test sets). Its key is the SHA-256 of everything that
+A job is a *policy* job (train one learner with one seed, then evaluate the greedy policy on the
+test sets, at the end of the curriculum and after the continuation episodes), an *evaluation* job
+(evaluate the policies another job trained, on a robot or task that differs from the one they
+were trained on: the deployment question of a sweep), or the *oracle* job (evaluate the oracle). Its key is the SHA-256 of everything that
 decides its result: the training configuration (seed, task, learner, curriculum caps), the test
 sets' targets, the robot model's contents (not its path, so a study moved to another machine
 still finds its jobs), whether episode logs are written, and `JOB_VERSION`, which changes when
@@ -41,7 +42,8 @@ def model_digest(model: str | None) -> str:
 
 @dataclass(frozen=True)
 class JobSpec:
-    """One job: a policy to train and evaluate (`training` set), or the oracle (`training` None)."""
+    """One job: a policy to train and evaluate (`training` set), the evaluation of another job's
+    policies (`policy` set), or the oracle (`training` None)."""
 
     label: str  # display name, e.g. "fuzzy" (a variant) or "oracle"; not part of the key
     seed: int
@@ -50,21 +52,25 @@ class JobSpec:
     training: TrainingConfig | None = None
     model: str | None = None
     log: bool = True
+    policy: JobSpec | None = None  # an evaluation job: the policy job whose policies it evaluates
 
     @property
     def kind(self) -> str:
-        """ "policy" or "oracle"."""
+        """One of "policy", "evaluation" and "oracle"."""
+        if self.policy is not None:
+            return "evaluation"
         return "oracle" if self.training is None else "policy"
 
     def identity(self) -> dict:
         """Everything that decides the job's result, JSON-ready (what the key hashes)."""
         training = None
-        if self.training is not None:
+        if self.training is not None and self.policy is None:
             training = {k: v for k, v in self.training.to_dict().items() if k != "model"}
         identity = {
             "job_version": JOB_VERSION,
             "kind": self.kind,
             "training": training,
+            "policy": None if self.policy is None else self.policy.key,
             "task": asdict(self.task),
             "test_sets": [[s.name, [list(t) for t in s.targets]] for s in self.test_sets],
             "model_sha256": model_digest(self.model),
@@ -95,7 +101,7 @@ class JobSpec:
         evaluations = 1 if self.training is None else 2
         targets = sum(len(s.targets) for s in self.test_sets)
         steps = evaluations * targets * 6.0 / dt
-        if self.training is not None:
+        if self.training is not None and self.policy is None:
             n_states = self.training.n_distance * self.training.n_angle
             episodes = min(self.training.max_episodes, 60 * n_states) + self.training.continuation_episodes
             steps += episodes * 8.0 / dt

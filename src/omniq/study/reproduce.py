@@ -12,8 +12,8 @@ so is a second omniq process writing the same `<out>` or store.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
-from contextlib import ExitStack
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 from omniq.files import OUTPUT_MARKER, check_replaceable_dir, output_lock, write_text
@@ -21,6 +21,7 @@ from omniq.study.analysis import analyse
 from omniq.study.engine import check_engine, run_study
 from omniq.study.figures import all_figures
 from omniq.study.jobs import StudyConfig
+from omniq.study.jobspec import JobSpec
 from omniq.study.report import write_report
 from omniq.study.store import JobStore
 
@@ -37,19 +38,29 @@ def check_output(out: str | Path, store: str | Path | None = None) -> tuple[Path
     return final, JobStore(store or final / STORE_FOLDER).root
 
 
-def plan(config: StudyConfig, store: str | Path) -> list[dict]:
-    """The study's jobs, whether the store holds each, and their estimated physics steps."""
+def plan(specs: Sequence[JobSpec], store: str | Path) -> list[dict]:
+    """Every job (with the policy jobs evaluation jobs need), whether the store holds it, and its
+    estimated physics steps."""
     jobs = JobStore(store)
+    needed = [*specs, *(s.policy for s in specs if s.policy is not None)]
+    unique = {spec.key: spec for spec in needed}.values()
     return [
-        {
-            "job": spec.name,
-            "label": spec.label,
-            "seed": spec.seed,
-            "stored": jobs.has(spec),
-            "estimated_steps": spec.estimated_steps(),
-        }
-        for spec in config.specs()
+        {"job": spec.name, "stored": jobs.has(spec), "estimated_steps": spec.estimated_steps()}
+        for spec in unique
     ]
+
+
+@contextmanager
+def study_output(out: str | Path, store: str | Path | None = None) -> Iterator[tuple[Path, JobStore]]:
+    """Hold `out` (and `store`, default `<out>/store`) for this process, marked as omniq's."""
+    final, store_root = check_output(out, store)
+    with ExitStack() as locks:
+        locks.enter_context(output_lock(final))
+        if store_root != final / STORE_FOLDER:
+            locks.enter_context(output_lock(store_root))
+        final.mkdir(parents=True, exist_ok=True)
+        (final / OUTPUT_MARKER).touch()
+        yield final, JobStore(store_root)
 
 
 def reproduce(
@@ -64,14 +75,8 @@ def reproduce(
     """Run the study (reusing the store's finished jobs) and write report.md, results.json and
     the figures into `out`."""
     check_engine(engine, address)
-    final, store_root = check_output(out, store)
-    with ExitStack() as locks:
-        locks.enter_context(output_lock(final))
-        if store_root != final / STORE_FOLDER:
-            locks.enter_context(output_lock(store_root))
-        final.mkdir(parents=True, exist_ok=True)
-        (final / OUTPUT_MARKER).touch()
-        study = run_study(config, JobStore(store_root), engine=engine, address=address, progress=progress)
+    with study_output(out, store) as (final, jobs):
+        study = run_study(config, jobs, engine=engine, address=address, progress=progress)
         analysis = analyse(study)
         figures = all_figures(study, analysis, final)
         results = {

@@ -1,0 +1,294 @@
+"""`omniq sweep SPEC`: how the verdict depends on the paper's silences and on an imperfect robot.
+
+A sweep spec (JSON, or TOML where Python has `tomllib`) names the methods, the seeds, the test
+sets, settings fixed for every cell, and one or more grids of parameters::
+
+    {"name": "faults", "methods": ["conventional", "fuzzy", "fql"], "seeds": 5,
+     "fixed": {"max_episodes": 600},
+     "grids": [{"eval.floor_friction": [0.6, 0.3]}, {"floor_friction": [0.3]}]}
+
+Each grid's cells are the product of its parameters' values; the sweep's cells are the union of
+every grid's cells, plus the nominal cell (only the fixed settings) unless `"nominal": false`.
+A parameter is a task setting (`control_period`, `max_speed`, `max_yaw_rate`, `linear_accel`,
+`angular_accel`, `target_time_limit`, the reward weights), a training setting (`max_episodes`,
+`continuation_episodes`), a Q-learning setting (`learning_rate`, `discount`, the epsilon
+schedule, `explore_among`) or a fault (`omniq.sim.faults.Faults`: trained and evaluated under it);
+`eval.<fault>` applies a fault only when the policies are evaluated, to policies trained on the
+robot without it (the deployment question). Every cell is a small study of the named methods; all
+cells' jobs go through the study engine together, so a sweep resumes after an interruption and
+reuses any job that an earlier sweep or study computed with the same settings.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from dataclasses import dataclass, field, fields, replace
+from pathlib import Path
+
+from omniq.errors import ConfigError, OmniqError
+from omniq.files import read_json
+from omniq.learning.config import QLearningConfig
+from omniq.sim.faults import Faults
+from omniq.study.jobs import BLENDS, GRIDS, MAIN, Variant
+from omniq.study.jobspec import JobSpec
+from omniq.task.env import TaskConfig, make_env
+from omniq.task.evaluation import TestSet, shipped_test_sets
+from omniq.task.training import TrainingConfig
+
+EVAL_PREFIX = "eval."
+TASK_PARAMETERS = tuple(f.name for f in fields(TaskConfig) if f.name not in ("faults", "arena_half_size"))
+TRAINING_PARAMETERS = ("max_episodes", "continuation_episodes")
+Q_PARAMETERS = tuple(f.name for f in fields(QLearningConfig))
+FAULT_PARAMETERS = tuple(f.name for f in fields(Faults))
+SPEC_KEYS = ("name", "methods", "seeds", "test_sets", "fixed", "grid", "grids", "nominal", "log")
+VARIANTS = {v.name: v for v in MAIN + BLENDS + GRIDS}
+MAX_CELLS = 500
+
+
+def parameter_section(name: str) -> str:
+    """Which configuration a sweep parameter sets: task, training, q, fault or eval_fault."""
+    if name.startswith(EVAL_PREFIX) and name[len(EVAL_PREFIX) :] in FAULT_PARAMETERS:
+        return "eval_fault"
+    for section, names in (
+        ("task", TASK_PARAMETERS),
+        ("training", TRAINING_PARAMETERS),
+        ("q", Q_PARAMETERS),
+        ("fault", FAULT_PARAMETERS),
+    ):
+        if name in names:
+            return section
+    known = [*TASK_PARAMETERS, *TRAINING_PARAMETERS, *Q_PARAMETERS, *FAULT_PARAMETERS]
+    raise ConfigError(
+        f"unknown sweep parameter {name!r}; known: {', '.join(known)} (faults also as eval.NAME)"
+    )
+
+
+def parameter_default(name: str) -> object:
+    """The value a parameter has when a sweep does not set it (the nominal configuration's)."""
+    section = parameter_section(name)
+    key = name[len(EVAL_PREFIX) :] if section == "eval_fault" else name
+    default = {"task": TaskConfig(), "training": TrainingConfig(), "q": QLearningConfig()}.get(
+        section, Faults()
+    )
+    return getattr(default, key)
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One point of a sweep: the settings it changes from the fixed ones (empty: the nominal cell)."""
+
+    changes: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def label(self) -> str:
+        """e.g. "control_period=0.24, continuation_episodes=0", or "nominal"."""
+        return ", ".join(f"{k}={_show(v)}" for k, v in self.changes) or "nominal"
+
+    def settings(self, fixed: dict[str, object]) -> dict[str, object]:
+        """The fixed settings with this cell's changes on top."""
+        return {**fixed, **dict(self.changes)}
+
+    def value(self, name: str, fixed: dict[str, object]) -> object:
+        """The value parameter `name` has in this cell."""
+        return self.settings(fixed).get(name, parameter_default(name))
+
+
+def _show(value: object) -> str:
+    return (
+        ",".join(f"{v:g}" for v in value)
+        if isinstance(value, (list, tuple))
+        else f"{value:g}"
+        if isinstance(value, float)
+        else str(value)
+    )
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """A parsed, validated sweep spec (see the module docstring)."""
+
+    name: str
+    methods: tuple[str, ...]
+    seeds: int
+    test_sets: tuple[str, ...] = ("Test1", "Test2", "Test3", "Test4")
+    fixed: dict[str, object] = field(default_factory=dict)
+    grids: tuple[dict[str, tuple], ...] = ()
+    nominal: bool = True
+    log: bool = True
+    model: str | None = None
+
+    def cells(self) -> list[Cell]:
+        """Every cell (nominal first), each once, in the order of the grids."""
+        found: dict[tuple, Cell] = {}
+        if self.nominal:
+            found[()] = Cell()
+        for grid in self.grids:
+            names = list(grid)
+            for values in itertools.product(*(grid[n] for n in names)):
+                changes = tuple((n, v) for n, v in zip(names, values) if self.fixed.get(n, _MISSING) != v)
+                found.setdefault(changes, Cell(changes))
+        return list(found.values())
+
+    def variants(self) -> list[Variant]:
+        """The learners of every cell."""
+        return [VARIANTS[m] for m in self.methods]
+
+    def selected_sets(self) -> tuple[TestSet, ...]:
+        """The named test sets."""
+        by_name = {s.name: s for s in shipped_test_sets()}
+        return tuple(by_name[n] for n in self.test_sets)
+
+    def cell_specs(self, cell: Cell) -> tuple[dict[str, list[JobSpec]], JobSpec]:
+        """The jobs of one cell: per method its seeds' jobs, and the cell's oracle job."""
+        settings = cell.settings(self.fixed)
+        parts: dict[str, dict[str, object]] = {
+            "task": {},
+            "training": {},
+            "q": {},
+            "fault": {},
+            "eval_fault": {},
+        }
+        for name, value in settings.items():
+            section = parameter_section(name)
+            key = name[len(EVAL_PREFIX) :] if section == "eval_fault" else name
+            parts[section][key] = list(value) if isinstance(value, (list, tuple)) else value
+        try:
+            faults = Faults.from_dict(parts["fault"])
+            task = TaskConfig(**parts["task"], faults=faults)
+            evaluated = replace(task, faults=Faults.from_dict({**parts["fault"], **parts["eval_fault"]}))
+            q = QLearningConfig(**parts["q"])
+        except TypeError as exc:
+            raise ConfigError(f"cell {cell.label}: {exc}") from None
+        sets = self.selected_sets()
+        jobs: dict[str, list[JobSpec]] = {}
+        for variant in self.variants():
+            jobs[variant.name] = []
+            for seed in range(self.seeds):
+                training = TrainingConfig(
+                    method=variant.method,
+                    seed=seed,
+                    blend=variant.blend,
+                    q=q,
+                    task=task,
+                    n_distance=variant.n_distance,
+                    n_angle=variant.n_angle,
+                    model=self.model,
+                    **parts["training"],
+                )
+                spec = JobSpec(variant.name, seed, task, sets, training, self.model, self.log)
+                if evaluated != task:
+                    spec = JobSpec(variant.name, seed, evaluated, sets, training, self.model, self.log, spec)
+                jobs[variant.name].append(spec)
+        return jobs, JobSpec("oracle", 0, evaluated, sets, None, self.model, self.log)
+
+    def all_specs(self) -> list[JobSpec]:
+        """Every job of every cell (a job several cells share appears once per cell)."""
+        specs: list[JobSpec] = []
+        for cell in self.cells():
+            jobs, oracle = self.cell_specs(cell)
+            specs += [s for group in jobs.values() for s in group] + [oracle]
+        return specs
+
+    def check(self) -> None:
+        """Build every cell's task once, so a setting the simulator refuses fails before any work."""
+        for cell in self.cells():
+            jobs, oracle = self.cell_specs(cell)
+            for task in {oracle.task, *(s.training.task for specs in jobs.values() for s in specs)}:
+                try:
+                    make_env(task=task, model=self.model)
+                except OmniqError as exc:
+                    raise ConfigError(f"cell {cell.label}: {exc}") from None
+
+
+_MISSING = object()
+
+
+def _values(name: str, values: object, where: str) -> tuple:
+    if not isinstance(values, list) or not values:
+        raise ConfigError(f"{where}: {name} must be a non-empty list of values")
+    return tuple(tuple(v) if isinstance(v, list) else v for v in values)
+
+
+def parse_sweep(data: object, source: str, model: str | None = None) -> SweepSpec:
+    """A validated `SweepSpec` from a parsed spec; ConfigError naming the bad field."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: a sweep spec is an object with {', '.join(SPEC_KEYS)}")
+    unknown = sorted(set(data) - set(SPEC_KEYS))
+    if unknown:
+        raise ConfigError(f"{source}: unknown key {unknown[0]!r}; a sweep spec has {', '.join(SPEC_KEYS)}")
+    if "grid" in data and "grids" in data:
+        raise ConfigError(f"{source}: give either grid or grids, not both")
+    name = data.get("name", Path(source).stem)
+    methods = data.get("methods")
+    if not isinstance(methods, list) or not methods or not all(m in VARIANTS for m in methods):
+        raise ConfigError(f"{source}: methods must be a list of {', '.join(VARIANTS)}")
+    seeds = data.get("seeds")
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= 100:
+        raise ConfigError(f"{source}: seeds must be an integer in [1, 100], got {seeds!r}")
+    sets = data.get("test_sets", ["Test1", "Test2", "Test3", "Test4"])
+    known_sets = [s.name for s in shipped_test_sets()]
+    if not isinstance(sets, list) or not sets or not all(s in known_sets for s in sets):
+        raise ConfigError(f"{source}: test_sets must be a list of {', '.join(known_sets)}")
+    fixed = data.get("fixed", {})
+    if not isinstance(fixed, dict):
+        raise ConfigError(f"{source}: fixed must be an object of parameter: value")
+    grids_data = [data["grid"]] if "grid" in data else data.get("grids", [])
+    if not isinstance(grids_data, list) or not all(isinstance(g, dict) and g for g in grids_data):
+        raise ConfigError(f"{source}: grids must be a list of non-empty objects of parameter: [values]")
+    for parameter in [*fixed, *(p for g in grids_data for p in g)]:
+        parameter_section(parameter)
+    grids = tuple({p: _values(p, v, source) for p, v in g.items()} for g in grids_data)
+    for flag in ("nominal", "log"):
+        if not isinstance(data.get(flag, True), bool):
+            raise ConfigError(f"{source}: {flag} must be true or false")
+    spec = SweepSpec(
+        str(name),
+        tuple(methods),
+        seeds,
+        tuple(sets),
+        {k: tuple(v) if isinstance(v, list) else v for k, v in fixed.items()},
+        grids,
+        data.get("nominal", True),
+        data.get("log", True),
+        model,
+    )
+    if not spec.cells():
+        raise ConfigError(f"{source}: the sweep has no cells")
+    if len(spec.cells()) > MAX_CELLS:
+        raise ConfigError(f"{source}: {len(spec.cells())} cells, more than {MAX_CELLS}")
+    return spec
+
+
+def load_sweep(path: str | Path, model: str | None = None) -> SweepSpec:
+    """Read and validate a sweep spec file (.json, or .toml where Python has tomllib)."""
+    path = Path(path)
+    if path.suffix == ".toml":
+        try:
+            import tomllib
+        except ImportError:
+            raise ConfigError(f"{path}: TOML specs need Python 3.11 or later; write it as JSON") from None
+        try:
+            data = tomllib.loads(path.read_text())
+        except (OSError, tomllib.TOMLDecodeError) as exc:
+            raise ConfigError(f"{path}: {exc}") from None
+    else:
+        data = read_json(path, "sweep spec")
+    spec = parse_sweep(data, str(path), model)
+    spec.check()
+    return spec
+
+
+def sweep_identity(spec: SweepSpec) -> str:
+    """The spec as JSON (what sweep.json records)."""
+    return json.dumps(
+        {
+            "name": spec.name,
+            "methods": spec.methods,
+            "seeds": spec.seeds,
+            "test_sets": spec.test_sets,
+            "fixed": spec.fixed,
+            "grids": spec.grids,
+            "nominal": spec.nominal,
+        }
+    )
