@@ -126,7 +126,7 @@ class SweepSpec:
         for grid in self.grids:
             names = list(grid)
             for values in itertools.product(*(grid[n] for n in names)):
-                changes = tuple((n, v) for n, v in zip(names, values) if self.fixed.get(n, _MISSING) != v)
+                changes = tuple((n, v) for n, v in zip(names, values) if Cell().value(n, self.fixed) != v)
                 found.setdefault(changes, Cell(changes))
         return list(found.values())
 
@@ -199,9 +199,6 @@ class SweepSpec:
                     make_env(task=task, model=self.model)
                 except OmniqError as exc:
                     raise ConfigError(f"cell {cell.label}: {exc}") from None
-
-
-_MISSING = object()
 
 
 def _values(name: str, values: object, where: str) -> tuple:

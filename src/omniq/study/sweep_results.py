@@ -181,7 +181,8 @@ def _figure(spec: SweepSpec, rows: list[dict], x_name: str, series: str | None, 
     ax.set_xlabel(x_name)
     ax.set_ylabel(f"normalised IQM / {BASELINE}'s")
     ax.set_title(f"{spec.name}: ratio to {BASELINE} (filled: interval excludes 1)", fontsize=9)
-    ax.legend(fontsize=7)
+    if lines:
+        ax.legend(fontsize=7)
     FigureCanvasAgg(fig)
     with atomic_path(out) as tmp:
         fig.savefig(tmp, dpi=110)
