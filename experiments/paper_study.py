@@ -9,8 +9,10 @@ from pathlib import Path
 
 from omniq.study.analysis import analyse
 from omniq.study.figures import all_figures
-from omniq.study.jobs import StudyConfig, run_study
+from omniq.study.engine import run_study
+from omniq.study.jobs import StudyConfig
 from omniq.study.report import write_report
+from omniq.study.store import JobStore
 
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
 OUT = Path(sys.argv[2] if len(sys.argv) > 2 else "results")
@@ -25,11 +27,14 @@ def main() -> None:
     config = StudyConfig(seeds=SEEDS)
     print(f"{len(config.jobs())} policies on {config.workers} workers")
 
-    # 2. Every policy: curriculum training, the 4 test sets with MCAP logs, smoothness from the logs.
-    study = run_study(config, OUT, progress=lambda done, total, what: print(f"[{done}/{total}] {what}"))
+    # 2. Every policy: curriculum training, the 4 test sets with MCAP logs (at the end of the curriculum
+    #    and after the continuation), smoothness from the logs; each job kept in a job store.
+    store = JobStore(OUT / "store")
+    study = run_study(config, store, progress=lambda done, total, what: print(f"[{done}/{total}] {what}"))
 
-    # 3. Statistics: per method IQM with stratified bootstrap intervals, ratios and probability of
-    #    improvement against conventional, success rates, the spread of 5-seed studies.
+    # 3. Statistics: per method the score normalised by the oracle (IQM over seeds x sets) with
+    #    whole-policy bootstrap intervals, ratios and probability of improvement against conventional,
+    #    success rates, smoothness with intervals, the spread of 5-seed studies.
     analysis = analyse(study)
 
     # 4. Figures and the report (Tables V-VIII beside the paper's numbers).
