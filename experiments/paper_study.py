@@ -8,8 +8,8 @@ import sys
 from pathlib import Path
 
 from omniq.study.analysis import analyse
-from omniq.study.figures import all_figures
 from omniq.study.engine import run_study
+from omniq.study.figures import all_figures
 from omniq.study.jobs import StudyConfig
 from omniq.study.report import write_report
 from omniq.study.store import JobStore
