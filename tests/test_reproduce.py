@@ -158,3 +158,16 @@ def test_study_config_refuses_bad_counts(field, value) -> None:
 
     with pytest.raises(ConfigError, match=field):
         StudyConfig(**{field: value})
+
+
+def test_the_papers_protocol_stands_beside_ours(tiny_study) -> None:
+    """Every policy is also evaluated as it stood at the end of the curriculum, and reported."""
+    out, config = tiny_study
+    results = json.loads((out / "results.json").read_text())
+    protocol = results["analysis"]["paper_protocol"]
+    assert set(protocol["variants"]) == {v.name for v in config.variants}
+    assert set(protocol["versus_conventional"]) == {v.name for v in config.variants} - {"conventional"}
+    for run in results["study"]["runs"]:
+        (first,) = run["curriculum_sets"]
+        assert first["name"] == "Test1" and Path(first["log"]).is_file()
+    assert "The paper's protocol" in (out / "report.md").read_text()

@@ -87,3 +87,13 @@ def test_bad_configuration_is_refused() -> None:
         train(replace(TINY, method="sarsa"))
     with pytest.raises(OmniqError, match="blend"):
         train(replace(TINY, blend="average"))
+
+
+def test_the_end_of_the_curriculum_is_training_without_continuation() -> None:
+    """What the study evaluates as the paper's protocol is exactly what continuation_episodes=0 trains."""
+    config = TrainingConfig(method="fuzzy", seed=4, max_episodes=4, continuation_episodes=2)
+    result = train(config)
+    first = result.curriculum_only()
+    alone = train(replace(config, continuation_episodes=0))
+    assert np.array_equal(first.q, alone.q) and not np.array_equal(first.q, result.q)
+    assert first.config == alone.config and len(first.history) == alone.episodes == 4

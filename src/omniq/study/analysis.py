@@ -9,6 +9,8 @@ Raw seconds stay per set, and their ratio of means is the line that compares wit
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from omniq.study import statistics as st
@@ -99,11 +101,34 @@ def analyse(study: StudyRecord) -> dict:
         "test_sets": set_names,
         "variants": variants,
         "versus_conventional": comparisons,
+        "paper_protocol": paper_protocol(study),
         "paper": {
             **paper,
             "ratio_of_means": round(paper_ratio, 4),
             "p_better": round(
                 st.probability_of_improvement(paper_scores("fuzzy"), paper_scores("conventional")), 4
             ),
+        },
+    }
+
+
+def curriculum_runs(runs: list[JobRecord]) -> list[JobRecord]:
+    """The runs as evaluated at the end of the curriculum, before any continuation episode."""
+    return [replace(r, sets=r.curriculum_sets) for r in runs if r.curriculum_sets]
+
+
+def paper_protocol(study: StudyRecord) -> dict:
+    """The headline numbers of the paper's own protocol: every policy as it stood at the end of the
+    curriculum (no continuation episodes), with the same normalisation and intervals."""
+    by_variant = {name: curriculum_runs(runs) for name, runs in study.by_variant().items()}
+    by_variant = {name: runs for name, runs in by_variant.items() if runs}
+    oracle = study.oracle
+    base = by_variant.get(BASELINE)
+    return {
+        "variants": {name: method_scores(runs, oracle) for name, runs in by_variant.items()},
+        "versus_conventional": {
+            name: comparison(runs, base, oracle)
+            for name, runs in by_variant.items()
+            if base and name != BASELINE
         },
     }

@@ -185,6 +185,7 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
             )
             + " |"
         )
+    lines += protocol_lines(analysis)
     paper = analysis["paper"]
     lines += [
         "",
@@ -291,4 +292,31 @@ def engine_lines(engine: dict) -> list[str]:
         )
     for failure in engine["failed"]:
         lines.append(f"- FAILED: {failure['job']}: {failure['reason']} (computed again on the next run)")
+    return lines
+
+
+def protocol_lines(analysis: dict) -> list[str]:
+    """The paper's protocol beside ours: the same policies at the end of the curriculum."""
+    protocol = analysis.get("paper_protocol", {})
+    if not protocol.get("variants"):
+        return []
+    lines = [
+        "",
+        "The paper's protocol (every policy as it stood at the end of the curriculum, before the "
+        "continuation episodes), beside ours (after them):",
+        "",
+        "| method | normalised IQM, curriculum only | ratio to conventional, curriculum only "
+        "| normalised IQM, continued | ratio to conventional, continued | runs with all targets, curriculum only |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, scores in protocol["variants"].items():
+        ours = analysis["variants"].get(name, {})
+        first = protocol["versus_conventional"].get(name)
+        later = analysis["versus_conventional"].get(name)
+        lines.append(
+            f"| {name} | {_ci(scores['normalised_iqm'], 3)} | "
+            f"{_ci(first['ratio_normalised_iqm'], 3) if first else '-'} | "
+            f"{_ci(ours['normalised_iqm'], 3) if ours else '-'} | "
+            f"{_ci(later['ratio_normalised_iqm'], 3) if later else '-'} | {_ci(scores['complete_runs'])} |"
+        )
     return lines

@@ -19,7 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from omniq.files import atomic_path, write_text
-from omniq.study.analysis import BASELINE, analyse
+from omniq.study.analysis import BASELINE, analyse, curriculum_runs
 from omniq.study.engine import run_specs
 from omniq.study.records import JobRecord, StudyRecord
 from omniq.study.store import JobStore
@@ -36,13 +36,6 @@ def decision(interval: dict[str, float]) -> str:
     if interval["low"] > 1.0:
         return "slower"
     return "undecided"
-
-
-def _protocol(runs: list[JobRecord]) -> list[JobRecord]:
-    """The runs as evaluated at the end of the curriculum (the paper's protocol)."""
-    from dataclasses import replace
-
-    return [replace(r, sets=r.curriculum_sets) if r.curriculum_sets else r for r in runs]
 
 
 def _cell_summary(spec: SweepSpec, cell: Cell, records: dict[str, JobRecord], failed: dict[str, str]) -> dict:
@@ -63,7 +56,7 @@ def _cell_summary(spec: SweepSpec, cell: Cell, records: dict[str, JobRecord], fa
         return summary
     runs = [records[s.key] for specs in jobs.values() for s in specs if s.key in records]
     order = list(jobs)
-    for protocol, chosen in (("continued", runs), ("curriculum", _protocol(runs))):
+    for protocol, chosen in (("continued", runs), ("curriculum", curriculum_runs(runs))):
         analysis = analyse(StudyRecord({"cell": cell.label}, 0.0, chosen, oracle, order))
         for name, v in analysis["variants"].items():
             entry = summary["methods"].setdefault(name, {"seeds": v["seeds"]})
