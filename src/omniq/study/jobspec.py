@@ -93,16 +93,16 @@ class JobSpec:
     def estimated_steps(self) -> int:
         """A rough count of the physics steps the job takes (for scheduling and --dry-run).
 
-        Calibrated on the default study: a curriculum costs about 60 episodes per state of the
-        learner's grid (capped by `max_episodes`), an episode about 8 s of simulated time, and an
-        evaluation the test sets' targets at about 6 s each.
+        Calibrated on the default study (2026-12-13): a curriculum costs about 10 episodes per state
+        of the learner's grid (capped by `max_episodes`), an episode about 10 s of simulated time,
+        and an evaluation about 8 s per target.
         """
         dt = 0.004
         evaluations = 1 if self.training is None else 2
         targets = sum(len(s.targets) for s in self.test_sets)
-        steps = evaluations * targets * 6.0 / dt
+        steps = evaluations * targets * 8.0 / dt
         if self.training is not None and self.policy is None:
             n_states = self.training.n_distance * self.training.n_angle
-            episodes = min(self.training.max_episodes, 60 * n_states) + self.training.continuation_episodes
-            steps += episodes * 8.0 / dt
+            episodes = min(self.training.max_episodes, 10 * n_states) + self.training.continuation_episodes
+            steps += episodes * 10.0 / dt
         return int(steps)
