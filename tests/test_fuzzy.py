@@ -159,3 +159,34 @@ def test_state_index_out_of_range_is_rejected() -> None:
         PARTITION.state_name(16)
     with pytest.raises(ValueError):
         PARTITION.cell_centre(-1)
+
+
+@pytest.mark.parametrize(
+    "partition",
+    [
+        FuzzyPartition(),
+        crisp_grid(4, 16),
+        crisp_grid(8, 32),
+        FuzzyPartition(distance_breakpoints=(2.0,)),
+        FuzzyPartition(n_angle=1),
+        FuzzyPartition(n_angle=2),
+    ],
+)
+def test_dominant_state_is_the_argmax_of_the_full_product(partition: FuzzyPartition) -> None:
+    rng = np.random.default_rng(0)
+    r = partition.robot_radius
+    distances = np.concatenate(
+        [rng.uniform(0, 12 * r, 3000), np.array(partition.distance_breakpoints) * r, [0.0]]
+    )
+    steps = np.arange(-3 * partition.n_angle, 3 * partition.n_angle + 1) * (2 * np.pi / partition.n_angle)
+    angles = np.concatenate(
+        [rng.uniform(-10, 10, 3000), steps, steps / 2, [0.0, -0.0, -1e-20, np.pi, -np.pi]]
+    )
+    for distance in distances:
+        for angle in rng.choice(angles, 30):
+            full = int(np.argmax(partition.memberships(float(distance), float(angle))))
+            assert partition.dominant_state(float(distance), float(angle)) == full
+    for distance, angle in zip(rng.choice(distances, 500), rng.choice(angles, 500)):
+        assert partition.dominant_state(distance, angle) == int(
+            np.argmax(partition.memberships(distance, angle))
+        )

@@ -84,3 +84,18 @@ def test_model_without_wheels_is_refused(tmp_path) -> None:
 
     with pytest.raises(OmniqError, match="wheel actuator"):
         WheelIK(mujoco.MjModel.from_xml_path(str(bad)))
+
+
+def test_ramp_steps_are_those_of_the_array_arithmetic() -> None:
+    """The ramp computes in Python floats: the very values numpy's 3-vector arithmetic gives."""
+    rng = np.random.default_rng(1)
+    ramp, reference = TwistRamp(0.5, 3.0), np.zeros(3)
+    for _ in range(2000):
+        target = rng.choice([-0.5, 0.0, 0.25, 0.5], 3) * rng.choice([1.0, np.pi / 2, 1 / 3])
+        for dt in rng.choice([0.004, 0.008, 0.012, 0.016], rng.integers(1, 40)):
+            change = target - reference
+            linear, angular = float(np.hypot(change[0], change[1])), abs(float(change[2]))
+            scale = min([1.0, *(a * dt / v for a, v in ((0.5, linear), (3.0, angular)) if v > a * dt)])
+            reference = reference + scale * change
+            np.testing.assert_array_equal(ramp.advance(target, dt), reference)
+            assert ramp.settled(target) == bool(np.array_equal(reference, target))

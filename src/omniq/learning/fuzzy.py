@@ -15,6 +15,7 @@ value is accepted and wrapped. For n_angle = 8: B1 ahead, B3 left, B5 behind, B7
 
 from __future__ import annotations
 
+import bisect
 from dataclasses import dataclass
 
 import numpy as np
@@ -114,8 +115,44 @@ class FuzzyPartition:
         return state_weights(self.memberships(distance, angle))
 
     def dominant_state(self, distance: float, angle: float) -> int:
-        """Index of the state with the largest membership; ties go to the lowest index."""
-        return int(np.argmax(self.memberships(distance, angle)))
+        """Index of the state with the largest membership; ties go to the lowest index.
+
+        The same index as ``argmax(memberships(distance, angle))``, from the (at most four) products
+        of the nonzero memberships: the other states' memberships are 0, below the largest one."""
+        best, best_index = -1.0, 0
+        for i, mu_d in self._active_distance_sets(distance):
+            for k, mu_a in self._active_angle_sets(angle):
+                mu = mu_d * mu_a
+                index = i * self.n_angle + k
+                if mu > best or (mu == best and index < best_index):
+                    best, best_index = mu, index
+        return best_index
+
+    def _active_distance_sets(self, distance: float) -> list[tuple[int, float]]:
+        """(index, membership) of the distance sets `distance_memberships` may make nonzero."""
+        if not np.isfinite(distance):
+            raise ValueError(f"distance must be finite, got {distance}")
+        breakpoints = self.distance_breakpoints
+        x = distance / self.robot_radius
+        if x <= breakpoints[0]:
+            return [(0, 1.0)]
+        if x >= breakpoints[-1]:
+            return [(self.n_distance - 1, 1.0)]
+        j = bisect.bisect_right(breakpoints, x) - 1
+        t = (x - breakpoints[j]) / (breakpoints[j + 1] - breakpoints[j])
+        return [(j, 1.0 - t), (j + 1, t)]
+
+    def _active_angle_sets(self, angle: float) -> list[tuple[int, float]]:
+        """(index, membership) of the angle sets `angle_memberships` may make nonzero."""
+        if not np.isfinite(angle):
+            raise ValueError(f"angle must be finite, got {angle}")
+        position = np.mod(angle, _TWO_PI) / (_TWO_PI / self.n_angle)
+        lower = int(np.floor(position))
+        t = float(position - lower)
+        first, second = lower % self.n_angle, (lower + 1) % self.n_angle
+        if first == second:  # a single set: both shares land on it, added as `angle_memberships` does
+            return [(first, 0.0 + (1.0 - t) + t)]
+        return [(first, 1.0 - t), (second, t)]
 
     def state_name(self, index: int) -> str:
         """The paper's 1-based name of a 0-based state index: 0 -> "S1"."""

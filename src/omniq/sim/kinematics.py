@@ -189,17 +189,19 @@ class TwistRamp:
 
     def advance(self, target: np.ndarray, dt: float) -> np.ndarray:
         """Move the current twist towards `target` over `dt` seconds and return it."""
-        change = np.asarray(target, dtype=float) - self.current
-        linear = float(np.hypot(change[0], change[1]))
-        angular = abs(float(change[2]))
+        # Python floats: the same IEEE operations as numpy's on these 3-vectors, without the array overhead
+        (t0, t1, t2), (c0, c1, c2) = np.asarray(target, dtype=float).tolist(), self.current.tolist()
+        d0, d1, d2 = t0 - c0, t1 - c1, t2 - c2
+        linear = float(np.hypot(d0, d1))
+        angular = abs(d2)
         scale = 1.0
         if linear > self.linear_accel * dt:
             scale = min(scale, self.linear_accel * dt / linear)
         if angular > self.angular_accel * dt:
             scale = min(scale, self.angular_accel * dt / angular)
-        self.current = self.current + scale * change
+        self.current = np.array((c0 + scale * d0, c1 + scale * d1, c2 + scale * d2))
         return self.current
 
     def settled(self, target: np.ndarray) -> bool:
-        """Whether the current twist equals `target`."""
-        return bool(np.array_equal(self.current, np.asarray(target, dtype=float)))
+        """Whether the current twist equals `target` (element by element, as `np.array_equal`)."""
+        return self.current.tolist() == np.asarray(target, dtype=float).tolist()

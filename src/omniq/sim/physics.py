@@ -22,7 +22,7 @@ from omniq.errors import OmniqError
 from omniq.sim.faults import CommandDelay, Faults, faulted_model
 from omniq.sim.kinematics import TwistRamp, WheelIK
 from omniq.sim.model import model_path
-from omniq.sim.structure import BASE_BODY, TARGET_BODY, RobotStructure
+from omniq.sim.structure import RobotStructure
 
 FrameObserver = Callable[["OmniPhysics"], None]
 
@@ -96,9 +96,10 @@ class OmniPhysics(dm_mujoco.Physics):
         OmniPhysics.steps_taken += nstep
         with self.check_invalid_state():
             while remaining > 0:
-                chunk = min(self.ramp_substeps, remaining, self.frame_substeps - self._since_frame)
-                chunk = min(chunk, self.delay.steps_to_release())
+                # up to the next frame or released command; a ramping drive also stops every ramp period
+                chunk = min(remaining, self.frame_substeps - self._since_frame, self.delay.steps_to_release())
                 if not self.ramp.settled(self.delay.applied):
+                    chunk = min(chunk, self.ramp_substeps)
                     twist = self.ramp.advance(self.delay.applied, chunk * dt)
                     data.ctrl[self._wheel_actuators] = self.ik.wheel_speeds(twist)
                 elif not self.frame_observers and self.delay.idle:  # settled, nobody watching: in one call
@@ -115,20 +116,24 @@ class OmniPhysics(dm_mujoco.Physics):
     # -- named accessors ----------------------------------------------------------------------
     def base_position(self) -> np.ndarray:
         """(x, y, z) of the chassis in the world."""
-        return self.named.data.xpos[BASE_BODY].copy()
+        return self.data.xpos[self.structure.base_body].copy()
 
     def base_quaternion(self) -> np.ndarray:
         """(w, x, y, z) orientation of the chassis in the world."""
-        return self.named.data.xquat[BASE_BODY].copy()
+        return self.data.xquat[self.structure.base_body].copy()
 
     def _free_qpos(self) -> np.ndarray:
         start = self.structure.base_qposadr
         return self.data.qpos[start : start + 7]
 
+    def _planar_pose(self) -> tuple[float, float, float]:
+        """(x, y, yaw) as Python floats (the same values as numpy's float64 arithmetic gives)."""
+        x, y, _, w, qx, qy, qz = self._free_qpos().tolist()
+        return x, y, yaw_of_quaternion((w, qx, qy, qz))
+
     def base_pose(self) -> np.ndarray:
         """(x, y, yaw) of the chassis in the world (from the free joint's qpos)."""
-        pos = self._free_qpos()
-        return np.array([pos[0], pos[1], yaw_of_quaternion(pos[3:7])])
+        return np.array(self._planar_pose())
 
     def base_twist(self) -> np.ndarray:
         """Measured (vx, vy, wz) of the chassis in its own frame."""
@@ -138,7 +143,7 @@ class OmniPhysics(dm_mujoco.Physics):
         yaw = yaw_of_quaternion(qpos[3:7])
         c, s = np.cos(yaw), np.sin(yaw)
         vx_w, vy_w = qvel[0], qvel[1]
-        rot = self.named.data.xmat[BASE_BODY].reshape(3, 3)
+        rot = self.data.xmat[self.structure.base_body].reshape(3, 3)
         wz = float((rot @ qvel[3:6])[2])  # free-joint angular velocity is in the body frame
         return np.array([c * vx_w + s * vy_w, -s * vx_w + c * vy_w, wz])
 
@@ -166,16 +171,17 @@ class OmniPhysics(dm_mujoco.Physics):
 
     def target_xy(self) -> np.ndarray:
         """Target position in the world."""
-        return self.named.data.mocap_pos[TARGET_BODY, :2].copy()
+        return self.data.mocap_pos[self.structure.target_mocap, :2].copy()
 
     def set_target_xy(self, xy: np.ndarray) -> None:
         """Move the target marker."""
-        self.named.data.mocap_pos[TARGET_BODY, :2] = xy
+        self.data.mocap_pos[self.structure.target_mocap, :2] = xy
 
     def target_polar(self) -> tuple[float, float]:
         """(distance, angle) of the target in the robot frame; angle counter-clockwise from forward."""
-        x, y, yaw = self.base_pose()
-        dx, dy = self.target_xy() - np.array([x, y])
+        x, y, yaw = self._planar_pose()
+        tx, ty = self.data.mocap_pos[self.structure.target_mocap, :2].tolist()
+        dx, dy = tx - x, ty - y
         return float(np.hypot(dx, dy)), wrap_angle(np.arctan2(dy, dx) - yaw)
 
     def place_robot(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> None:
