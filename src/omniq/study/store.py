@@ -82,7 +82,7 @@ class JobStore:
         except (OSError, ValueError) as exc:
             raise OmniqError(f"cannot read {path}: {exc}") from exc
         check_format_version(data, STORE_FORMAT_VERSION, path)
-        if data.get("identity") != spec.identity():
+        if data.get("identity") != json.loads(json.dumps(spec.identity())):  # as JSON: tuples read as lists
             raise OmniqError(f"{path} holds another job than its name says; move it out of the store")
         record = JobRecord.from_dict(data["record"])
         record = _map_paths(record, lambda p: _absolute(p, folder))
