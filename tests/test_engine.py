@@ -201,3 +201,23 @@ def test_workers_use_one_thread_per_numeric_library(tmp_path) -> None:
         check=True,
     )
     assert result.stdout.split() == ["1", "None"]
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads child processes from /proc")
+def test_a_killed_omniq_reproduce_leaves_no_worker(tmp_path) -> None:
+    """The command itself, SIGKILLed once its first job is stored: no worker keeps running."""
+    out = tmp_path / "study"
+    env = {**os.environ, "PYTHONPATH": SRC}
+    command = [sys.executable, "-m", "omniq", "reproduce", "--quick", "--workers", "2", "--no-log", "--quiet"]
+    study = subprocess.Popen([*command, "--out", str(out)], env=env, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 180
+    while not list(out.glob("store/jobs/*/job.json")):
+        assert study.poll() is None and time.monotonic() < deadline, "no job finished"
+        time.sleep(0.2)
+    workers = _children(study.pid)
+    study.kill()
+    study.wait(timeout=30)
+    deadline = time.monotonic() + 10
+    while any(_alive(w) for w in workers) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert workers and not any(_alive(w) for w in workers)

@@ -42,6 +42,9 @@ def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
         assert test_set["log"] == str(job / "logs" / "Test1.mcap") and Path(test_set["log"]).is_file()
         assert run["curriculum_sets"][0]["log"] == str(job / "logs-curriculum" / "Test1.mcap")
     engine = results["study"]["engine"]
+    assert all(
+        results[k] == engine[k] for k in ("physics_steps", "bare_steps_per_s", "workers", "efficiency")
+    )
     assert engine["computed"] == len(runs) + 1 and engine["reused"] == 0 and not engine["failed"]
     assert engine["physics_steps"] == sum(r["physics_steps"] for r in [*runs, results["study"]["oracle"]])
     assert engine["bare_steps_per_s"] > 1000 and 0.2 < engine["efficiency"] <= 1.05
