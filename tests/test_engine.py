@@ -221,3 +221,12 @@ def test_a_killed_omniq_reproduce_leaves_no_worker(tmp_path) -> None:
     while any(_alive(w) for w in workers) and time.monotonic() < deadline:
         time.sleep(0.1)
     assert workers and not any(_alive(w) for w in workers)
+
+
+def test_workers_share_an_existing_empty_store(tmp_path) -> None:
+    """An existing empty folder as the store, two workers opening it at once: one writability probe
+    (a .omniq-probe.* file for a moment) must not make the other take it for a foreign folder."""
+    (tmp_path / ".omniq-probe.x").touch()  # what another process's probe looks like, mid-probe
+    JobStore(tmp_path)
+    records, summary = run_specs(tiny_specs(seeds=2), JobStore(tmp_path), workers=2)
+    assert summary.computed == 5 and not summary.failed and len(records) == 5

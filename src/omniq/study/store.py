@@ -56,11 +56,14 @@ class JobStore:
     """Finished jobs under one folder, looked up by their spec's name (label, seed and key)."""
 
     def __init__(self, root: str | os.PathLike[str]) -> None:
-        self.root = check_writable_dir(root)
-        if self.root.is_dir() and any(self.root.iterdir()) and not (self.root / STORE_MARKER).exists():
-            raise OmniqError(
-                f"{self.root} is not an omniq job store (no {STORE_MARKER}); choose another folder"
-            )
+        self.root = Path(root)
+        if self.root.is_dir() and not (self.root / STORE_MARKER).exists():
+            # another omniq process's writability probe (.omniq-probe.*) is not content
+            if any(not p.name.startswith(".omniq-probe.") for p in self.root.iterdir()):
+                raise OmniqError(
+                    f"{self.root} is not an omniq job store (no {STORE_MARKER}); choose another folder"
+                )
+        check_writable_dir(self.root)
         self.jobs_dir = self.root / "jobs"
         self.tmp_dir = self.root / "tmp"
         self.failed_dir = self.root / "failed"
