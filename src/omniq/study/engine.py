@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 from omniq.errors import ConfigError, OmniqError, PhysicsFailure
 from omniq.sim.steprate import bare_step_rate
 from omniq.study.jobs import StudyConfig, config_dict, execute
-from omniq.study.jobspec import JobSpec
+from omniq.study.jobspec import JobSpec, with_prerequisites
 from omniq.study.records import JobRecord, StudyRecord
 from omniq.study.store import JobStore
 
@@ -300,8 +300,7 @@ def run_specs(
 ) -> tuple[dict[str, JobRecord], RunSummary]:
     """Every job's record by key (failed jobs missing), computing what `store` lacks."""
     check_engine(engine, address)
-    needed = [*specs, *(s.policy for s in specs if s.policy is not None)]  # what evaluation jobs need
-    unique = list({spec.key: spec for spec in needed}.values())
+    unique = with_prerequisites(specs)
     summary = RunSummary(engine, workers, jobs=len(unique))
     collector = _Collector(store, len(unique), progress, summary)
     todo = []

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -106,3 +107,9 @@ class JobSpec:
             episodes = min(self.training.max_episodes, 10 * n_states) + self.training.continuation_episodes
             steps += episodes * 10.0 / dt
         return int(steps)
+
+
+def with_prerequisites(specs: Sequence[JobSpec]) -> list[JobSpec]:
+    """`specs` and the policy jobs their evaluation jobs need, each once (first occurrence kept)."""
+    needed = [*specs, *(s.policy for s in specs if s.policy is not None)]
+    return list({spec.key: spec for spec in needed}.values())

@@ -21,7 +21,7 @@ from omniq.study.analysis import analyse
 from omniq.study.engine import check_engine, run_study
 from omniq.study.figures import all_figures
 from omniq.study.jobs import StudyConfig
-from omniq.study.jobspec import JobSpec
+from omniq.study.jobspec import JobSpec, with_prerequisites
 from omniq.study.report import write_report
 from omniq.study.store import JobStore
 
@@ -42,8 +42,7 @@ def plan(specs: Sequence[JobSpec], store: str | Path) -> list[dict]:
     """Every job (with the policy jobs evaluation jobs need), whether the store holds it, and its
     estimated physics steps."""
     jobs = JobStore(store)
-    needed = [*specs, *(s.policy for s in specs if s.policy is not None)]
-    unique = {spec.key: spec for spec in needed}.values()
+    unique = with_prerequisites(specs)
     return [
         {"job": spec.name, "stored": jobs.has(spec), "estimated_steps": spec.estimated_steps()}
         for spec in unique

@@ -23,7 +23,7 @@ from omniq.study.analysis import BASELINE, analyse, curriculum_runs
 from omniq.study.engine import run_specs
 from omniq.study.records import JobRecord, StudyRecord
 from omniq.study.store import JobStore
-from omniq.study.sweep import Cell, SweepSpec
+from omniq.study.sweep import Cell, SweepSpec, sweep_identity
 
 SWEEP_FORMAT_VERSION = 1
 KEPT_SMOOTHNESS = ("command_changes_per_step", "midleg_corners_per_m", "back_and_forth")
@@ -94,17 +94,10 @@ def run_sweep(
     failed = _failures(specs, records, store)
     return {
         "format_version": SWEEP_FORMAT_VERSION,
-        "spec": json.loads(spec_json(spec)),
+        "spec": json.loads(sweep_identity(spec)),
         "engine": {**summary.as_dict(), "store": str(store.root)},
         "cells": [_cell_summary(spec, cell, records, failed) for cell in cells],
     }
-
-
-def spec_json(spec: SweepSpec) -> str:
-    """The spec as sweep.json records it."""
-    from omniq.study.sweep import sweep_identity
-
-    return sweep_identity(spec)
 
 
 def _failures(specs, records: dict[str, JobRecord], store: JobStore) -> dict[str, str]:
