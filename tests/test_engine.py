@@ -83,6 +83,30 @@ def test_jobs_are_computed_once_and_reused(tmp_path) -> None:
     assert summary.computed == 2 and summary.reused == 1  # the oracle does not train
 
 
+def test_a_store_moved_elsewhere_still_finds_every_policy(tmp_path) -> None:
+    """job.json keeps no absolute path, an evaluation job's policies included (as ../<policy job>):
+    a store copied to another machine's mount point loads with every path inside it."""
+    from dataclasses import replace
+
+    from omniq.sim.faults import Faults
+
+    policy = tiny_specs()[1]
+    slippery = replace(policy.task, faults=Faults(floor_friction=0.5))
+    deployed = JobSpec("fuzzy", policy.seed, slippery, NEAR, policy.training, log=False, policy=policy)
+    before, _ = run_specs([deployed], JobStore(tmp_path / "store"), workers=1)
+    want = numbers({deployed.key: before[deployed.key]})
+    for job in (tmp_path / "store" / "jobs").glob("*/job.json"):
+        record = json.loads(job.read_text())["record"]
+        assert not Path(record["training"]["policy"]).is_absolute(), job
+    (tmp_path / "store").rename(tmp_path / "moved")
+    moved = JobStore(tmp_path / "moved")
+    for spec in (policy, deployed):
+        training = moved.load(spec).training
+        for path in (training.policy, training.curriculum_policy):
+            assert Path(path).is_relative_to(tmp_path / "moved") and (Path(path) / "q_table.npz").is_file()
+    assert numbers({deployed.key: moved.load(deployed)}) == want
+
+
 def test_a_job_folder_holding_another_job_is_refused(tmp_path) -> None:
     store = JobStore(tmp_path / "store")
     spec = tiny_specs()[-1]

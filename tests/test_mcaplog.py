@@ -445,3 +445,27 @@ def test_metadata_encoding() -> None:
     )
     assert data["a"] == "text" and data["n"] == "3" and data["x"] == "[0.0, 1.0]"
     assert log_schema.metadata_values(data) == {"a": "text", "n": 3, "x": [0.0, 1.0], "p": "/tmp"}
+
+
+def test_kept_episode_is_what_the_file_reads_back(tmp_path: Path) -> None:
+    """A recorder with keep=True hands over the episode it wrote: every field equal to reading the
+    finished file back (the study measures that copy instead of rereading its logs)."""
+    from omniq.learning.agents import decision_names
+    from omniq.learning.oracle import Oracle
+    from omniq.logs.recording import evaluation_log
+    from omniq.task.evaluation import TestSet, evaluate
+
+    recorder = evaluation_log(tmp_path, {"method": "oracle", **decision_names()}, "pair", keep=True)
+    evaluate(Oracle(), TestSet("pair", ((0.6, 0.2), (0.1, -0.4))), log=recorder)
+    kept, read = recorder.episode_log, read_episode(recorder.path)
+    assert kept is not None and len(kept.frame_times) > 50 and len(kept.steps) > 3
+    for name in ("model_xml", "metadata", "events", "truncated", "path"):
+        assert getattr(kept, name) == getattr(read, name), name
+    for name in ("frame_times", "qpos", "targets", "base_poses"):
+        np.testing.assert_array_equal(getattr(kept, name), getattr(read, name), err_msg=name)
+    assert_steps_equal(kept.steps, read.steps)
+    with EpisodeLogWriter(
+        tmp_path / "plain.mcap", mujoco.MjModel.from_xml_string(TEST_XML), TEST_XML, {}
+    ) as w:
+        with pytest.raises(RuntimeError, match="keep=True"):
+            w.episode()

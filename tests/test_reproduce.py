@@ -144,6 +144,7 @@ def test_old_results_without_paths_still_read(tiny_study) -> None:
 
 
 def test_results_json_reads_back_into_records_that_give_the_same_analysis(tiny_study) -> None:
+    from omniq.files import strict_json
     from omniq.study.analysis import analyse
     from omniq.study.records import StudyRecord
 
@@ -152,7 +153,7 @@ def test_results_json_reads_back_into_records_that_give_the_same_analysis(tiny_s
     study = StudyRecord.from_dict(results["study"])
     assert [v.name for v in config.variants] == study.variant_order
     assert set(study.by_variant()) == {v.name for v in config.variants}
-    assert json.loads(json.dumps(analyse(study))) == results["analysis"]
+    assert json.loads(strict_json(analyse(study))) == results["analysis"]
 
 
 @pytest.mark.parametrize("field, value", [("seeds", 0), ("workers", 0), ("grid_seeds", -1), ("seeds", 2.5)])
@@ -174,3 +175,24 @@ def test_the_papers_protocol_stands_beside_ours(tiny_study) -> None:
         (first,) = run["curriculum_sets"]
         assert first["name"] == "Test1" and Path(first["log"]).is_file()
     assert "The paper's protocol" in (out / "report.md").read_text()
+
+
+def _refuse(constant: str) -> None:
+    raise ValueError(f"{constant} is not JSON")
+
+
+def test_a_study_without_logs_reports_its_path_measures_as_undefined(tmp_path) -> None:
+    """--no-log: the study completes without trajectory figures, and results.json is standard JSON
+    whose undefined measures are null (they read back as undefined)."""
+    from omniq.study.records import StudyRecord
+
+    config = replace(StudyConfig.quick(seeds=1, workers=1), variants=MAIN[:2], log=False)
+    out = reproduce(config, tmp_path / "results")
+    text = (out / "results.json").read_text()
+    results = json.loads(text, parse_constant=_refuse)
+    assert not any(name.startswith("trajectories_") for name in results["figures"])
+    first = results["study"]["runs"][0]["sets"][0]
+    assert first["log"] == "" and first["smoothness"]["path_ratio"] is None
+    study = StudyRecord.from_dict(results["study"])
+    assert study.runs[0].sets[0].smoothness.path_ratio != study.runs[0].sets[0].smoothness.path_ratio  # nan
+    assert study.runs[0].sets[0].elapsed_s > 0

@@ -10,6 +10,7 @@ untouched. Files get the usual permissions (0666 less the umask), not mkstemp's 
 from __future__ import annotations
 
 import json
+import math
 import os
 import shutil
 import tempfile
@@ -44,6 +45,22 @@ def atomic_path(final: str | os.PathLike[str]) -> Iterator[Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _finite_or_none(value: object) -> object:
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: _finite_or_none(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_or_none(v) for v in value]
+    return value
+
+
+def strict_json(data: object, indent: int | None = 1) -> str:
+    """`data` as standard JSON: NaN and infinities (undefined measures) written as null, which
+    every JSON reader accepts (Python's own NaN is not JSON)."""
+    return json.dumps(_finite_or_none(data), indent=indent, allow_nan=False)
 
 
 def write_text(path: str | os.PathLike[str], text: str) -> Path:

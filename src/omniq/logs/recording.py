@@ -19,6 +19,7 @@ from typing import Protocol
 import numpy as np
 from dm_control.rl import control
 
+from omniq.logs.reader import EpisodeLog
 from omniq.logs.schema import StepRecord
 from omniq.logs.writer import EpisodeLogWriter
 from omniq.provenance import git_revision
@@ -58,16 +59,26 @@ def training_log_factory(folder: Path, metadata: dict[str, object]) -> Callable[
     return episode_log
 
 
-def evaluation_log(folder: Path, metadata: dict[str, object], test_set: str) -> EpisodeRecorder:
-    """The recorder of one run through a test set: <folder>/<test set>.mcap."""
-    return EpisodeRecorder(folder / f"{test_set}.mcap", {**metadata, "test_set": test_set})
+def evaluation_log(
+    folder: Path, metadata: dict[str, object], test_set: str, keep: bool = False
+) -> EpisodeRecorder:
+    """The recorder of one run through a test set: <folder>/<test set>.mcap (`keep`: see
+    `PhysicsRecorder`)."""
+    return EpisodeRecorder(folder / f"{test_set}.mcap", {**metadata, "test_set": test_set}, keep=keep)
 
 
 class PhysicsRecorder:
-    """Writes physics frames (through the frame observer) and events of one episode to MCAP."""
+    """Writes physics frames (through the frame observer) and events of one episode to MCAP.
 
-    def __init__(self, path: str | Path, metadata: dict[str, object], episode: int = 0) -> None:
+    With `keep`, the finished episode is also kept in memory (`episode`): what `read_episode`
+    of the file returns, for callers that measure the log right after writing it."""
+
+    def __init__(
+        self, path: str | Path, metadata: dict[str, object], episode: int = 0, keep: bool = False
+    ) -> None:
         self.path = Path(path)
+        self.keep = keep
+        self.episode_log: EpisodeLog | None = None  # the finished episode, with `keep`
         self.metadata = {**metadata, "git_revision": git_revision()}
         self.episode = episode
         self._writer: EpisodeLogWriter | None = None
@@ -77,7 +88,7 @@ class PhysicsRecorder:
     def start(self, physics: OmniPhysics) -> None:
         """Open the file (the model attached) and log every physics frame from now on."""
         xml = Path(physics.xml_path).read_text()
-        self._writer = EpisodeLogWriter(self.path, physics.model.ptr, xml, self.metadata)
+        self._writer = EpisodeLogWriter(self.path, physics.model.ptr, xml, self.metadata, keep=self.keep)
         writer = self._writer
         self._observer = lambda p: writer.frame(p.data.ptr)
         physics.frame_observers.append(self._observer)
@@ -94,6 +105,8 @@ class PhysicsRecorder:
         if self._writer is not None:
             self._writer.event(float(physics.data.time), "episode end")
             self._writer.close()
+            if self.keep:
+                self.episode_log = self._writer.episode()
             self._writer = None
 
 

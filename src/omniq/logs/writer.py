@@ -25,7 +25,7 @@ import operator
 import struct
 import time as _time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO, Any
 
@@ -37,6 +37,7 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from omniq.errors import OmniqError
+from omniq.logs.reader import EpisodeLog
 from omniq.logs.schema import (
     EVENTS_TOPIC,
     F8,
@@ -55,11 +56,43 @@ from omniq.logs.schema import (
     StepRecord,
     StepState,
     metadata_strings,
+    metadata_values,
 )
 from omniq.sim.structure import RobotStructure
 from omniq.version import __version__
 
 _MAX_PENDING = 64  # frames buffered before serialisation, should sim time stall
+
+
+@dataclass
+class _Kept:
+    """What a writer made with ``keep=True`` has written, in memory."""
+
+    model_xml: str
+    metadata: dict[str, object] = field(default_factory=dict)
+    frames: list[tuple[float, bytes, tuple[float, float], tuple[float, float, float]]] = field(
+        default_factory=list
+    )
+    steps: list[StepRecord] = field(default_factory=list)
+    events: list[tuple[float, str]] = field(default_factory=list)
+
+    def episode(self, path: Path) -> EpisodeLog:
+        """An `EpisodeLog` with the same values, in the same order, as the file's reader returns."""
+        frames = sorted(self.frames, key=operator.itemgetter(0))
+        n = len(frames)
+        qpos = np.frombuffer(b"".join(f[1] for f in frames), dtype=F8).astype(float)
+        return EpisodeLog(
+            model_xml=self.model_xml,
+            metadata=dict(self.metadata),
+            frame_times=np.array([f[0] for f in frames], dtype=float),
+            qpos=qpos.reshape(n, len(qpos) // n if n else 0),
+            targets=np.array([f[2] for f in frames], dtype=float).reshape(n, 2),
+            base_poses=np.array([f[3] for f in frames], dtype=float).reshape(n, 3),
+            steps=sorted(self.steps, key=lambda s: s.time),
+            events=sorted(self.events, key=operator.itemgetter(0)),
+            truncated=False,
+            path=path,
+        )
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -176,6 +209,8 @@ class EpisodeLogWriter:
         metadata: run facts (seed, method, ...); str values verbatim, others as JSON.
         chunk_size: the largest uncompressed chunk in bytes.
         flush_every_s: simulated seconds between flushes (the most a SIGKILL loses).
+        keep: also keep what is written in memory, for `episode` (what `read_episode` of the
+            finished file returns, without reading it back).
     """
 
     def __init__(
@@ -187,8 +222,10 @@ class EpisodeLogWriter:
         *,
         chunk_size: int = 64 * 1024,
         flush_every_s: float = 0.5,
+        keep: bool = False,
     ) -> None:
         self.path = Path(path)
+        self._kept: _Kept | None = _Kept(model_xml) if keep else None
         structure = RobotStructure.read(model, need_target=False, actuators=None)
         self._base_adr = structure.base_qposadr
         self._wheels = _wheels(model, structure)
@@ -206,6 +243,8 @@ class EpisodeLogWriter:
         now = _time.time_ns()
         w.add_attachment(now, 0, MODEL_ATTACHMENT, "application/xml", model_xml.encode())
         w.add_metadata(METADATA_NAME, meta)
+        if self._kept is not None:
+            self._kept.metadata = {k: v for k, v in metadata_values(meta).items() if k != "format_version"}
 
         own = w.register_schema
         physics_schema = own(SCHEMA.full_name(PHYSICS_MESSAGE), "protobuf", SCHEMA.schema_data)
@@ -301,6 +340,8 @@ class EpisodeLogWriter:
         xy = (target[0], target[1]) if target is not None else (math.nan, math.nan)
         add = self._writer.add_message
         add(self._physics_ch, ns, self._physics.encode(t, qpos, xy, (x, y, yaw)), ns)
+        if self._kept is not None:
+            self._kept.frames.append((t, qpos, xy, (x, y, yaw)))
 
         sec, nanos = divmod(ns, NS)
         for stamp in self._stamps:
@@ -335,6 +376,13 @@ class EpisodeLogWriter:
             else:
                 values[name] = float(v)
         self._add(self._state_ch, float(record.time), StepState(**values).SerializeToString())
+        if self._kept is not None:
+            kinds = dict(STEP_FIELDS)
+            self._kept.steps.append(
+                StepRecord(
+                    **{k: np.array(v, dtype=float) if kinds[k] == "doubles" else v for k, v in values.items()}
+                )
+            )
 
     def event(self, time: float, message: str, level: str = "INFO") -> None:
         """Log an event (``/events``, ``foxglove.Log``) at simulated ``time``."""
@@ -345,12 +393,22 @@ class EpisodeLogWriter:
         msg = Log(level=lvl, message=message, name="omniq")
         msg.timestamp.seconds, msg.timestamp.nanos = divmod(round(time * NS), NS)
         self._add(self._events_ch, time, msg.SerializeToString())
+        if self._kept is not None:
+            self._kept.events.append((round(time * NS) / NS, message))
 
     def flush(self) -> None:
         """Write pending frames, close the open chunk and hand everything to the OS."""
         if self._file is not None:
             self._write_pending()
             self._writer.flush()  # finishes the chunk, then flushes the file object
+
+    def episode(self) -> EpisodeLog:
+        """What this writer has written, as `read_episode` would read the file back; only for a
+        writer made with ``keep=True``."""
+        if self._kept is None:
+            raise RuntimeError("the writer was made without keep=True")
+        self._write_pending()  # frames still buffered are part of the episode
+        return self._kept.episode(self.path)
 
     def close(self) -> None:
         """Finish the file (summary, indexes, footer) and close it; idempotent."""

@@ -24,12 +24,13 @@ def _save(fig: Figure, path: Path) -> Path:
 
 
 def trajectory_figures(study: StudyRecord, out: Path, seed: int = 0) -> list[Path]:
-    """Per test set, the paths of each method's first policy and the oracle, overlaid."""
+    """Per test set, the paths of each method's first policy and the oracle, overlaid (none for a
+    study run without episode logs)."""
     chosen = {r.variant: r for r in study.runs if r.seed == seed and r.variant in TRAJECTORY_VARIANTS}
     chosen["oracle"] = study.oracle
-    names = [n for n in TRAJECTORY_VARIANTS if n in chosen]
+    names = [n for n in TRAJECTORY_VARIANTS if n in chosen and all(s.log for s in chosen[n].sets)]
     paths = []
-    for k, test in enumerate(study.set_names):
+    for k, test in enumerate(study.set_names if names else ()):
         logs = [read_episode(chosen[n].sets[k].log) for n in names]
         labels = [f"{n} ({chosen[n].sets[k].elapsed_s:.1f} s)" for n in names]
         path = out / f"trajectories_{test}.png"

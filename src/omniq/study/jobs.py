@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import os
 import time
-import warnings
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -21,7 +20,6 @@ import numpy as np
 from omniq.errors import ConfigError
 from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
-from omniq.logs import read_episode
 from omniq.logs.recording import evaluation_log
 from omniq.sim.physics import OmniPhysics
 from omniq.study.jobspec import JobSpec
@@ -164,18 +162,16 @@ def _evaluate(
     log_dir: Path,
     metadata: dict,
 ) -> list[SetRecord]:
-    """Evaluate on each set (with an MCAP log unless `spec.log` is off) and measure the path."""
+    """Evaluate on each set (with an MCAP log unless `spec.log` is off) and measure the logged path."""
     rows = []
     for test_set in spec.test_sets:
-        recorder = evaluation_log(log_dir, metadata, test_set.name) if spec.log else None
+        recorder = evaluation_log(log_dir, metadata, test_set.name, keep=True) if spec.log else None
         result = evaluate(
             controller, test_set, task=spec.task, model=spec.model, log=recorder, seed=spec.seed
         )
         smooth, paths = Smoothness.undefined(), {}
-        if recorder is not None:
-            with warnings.catch_warnings():
-                warnings.simplefilter("error")
-                log = read_episode(recorder.path)
+        if recorder is not None and recorder.episode_log is not None:
+            log = recorder.episode_log  # what read_episode of the file gives, without reading it
             targets = np.array(test_set.targets[: len(result.appeared_s)])
             smooth = trajectory_smoothness(log.frame_times, log.base_poses, result.appeared_s, targets)
             paths = log_measures(log).as_dict()

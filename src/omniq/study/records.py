@@ -34,7 +34,8 @@ class SetRecord:
     def from_dict(cls, data: dict) -> SetRecord:
         """Inverse of `to_dict`."""
         values = dict(data)
-        values["smoothness"] = Smoothness(**values["smoothness"])
+        smoothness = {k: float("nan") if v is None else v for k, v in values["smoothness"].items()}
+        values["smoothness"] = Smoothness(**smoothness)  # null in results.json: undefined
         for name in ("per_target_s", "missed", "appeared_s"):
             values[name] = tuple(values.get(name, ()))
         return cls(**values)

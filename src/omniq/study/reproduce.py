@@ -11,12 +11,11 @@ so is a second omniq process writing the same `<out>` or store.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
-from omniq.files import OUTPUT_MARKER, check_replaceable_dir, output_lock, write_text
+from omniq.files import OUTPUT_MARKER, check_replaceable_dir, output_lock, strict_json, write_text
 from omniq.study.analysis import analyse
 from omniq.study.engine import check_engine, run_study
 from omniq.study.figures import all_figures
@@ -87,5 +86,5 @@ def reproduce(
             "figures": [f.name for f in figures],
         }
         write_report(study, analysis, final, [f.name for f in figures])
-        write_text(final / "results.json", json.dumps(results, indent=1))
+        write_text(final / "results.json", strict_json(results))
     return final

@@ -3,8 +3,8 @@
 A job is computed in `<store>/tmp/<name>.<pid>/` and renamed to `<store>/jobs/<name>/` in one step
 when complete, so the store never holds a half-written job: a job folder with a `job.json` is
 finished. Its `job.json` holds the job's identity (what its key hashes) and its record, with paths
-relative to the job folder, so a store can be moved or shared between machines. A job that failed
-(unstable physics, say) leaves `<store>/failed/<name>.json` with its reason; it is not a result, and
+relative to the job folder (an evaluation job's policies as `../<policy job>/policy`), so a store
+can be moved or shared between machines. A job that failed (unstable physics, say) leaves `<store>/failed/<name>.json` with its reason; it is not a result, and
 the next run computes it again. Nothing in a store is ever rewritten or removed by omniq, except
 temporary folders of its own that a killed run left behind.
 """
@@ -27,15 +27,22 @@ JOB_FILE = "job.json"
 STORE_MARKER = ".omniq-store"  # written into every store; a non-empty folder without it is not one
 
 
-def _relative(path: str, folder: Path) -> str:
-    try:
-        return str(Path(path).relative_to(folder))
-    except ValueError:
+def _relative(path: str, work: Path, final: Path, root: Path) -> str:
+    """`path` as job.json keeps it: relative to the job's folder if it lies in `work` (the folder
+    the job is computed in, renamed to `final`), relative to `final` if it lies elsewhere in the
+    store (an evaluation job's policies, in their policy job's folder), else unchanged."""
+    if not path:
         return path
+    where = Path(os.path.abspath(path))
+    if where.is_relative_to(os.path.abspath(work)):
+        return str(where.relative_to(os.path.abspath(work)))
+    if where.is_relative_to(os.path.abspath(root)):
+        return os.path.relpath(where, os.path.abspath(final))
+    return path
 
 
 def _absolute(path: str, folder: Path) -> str:
-    return path if not path or Path(path).is_absolute() else str(folder / path)
+    return path if not path or Path(path).is_absolute() else os.path.normpath(folder / path)
 
 
 def _map_paths(record: JobRecord, convert) -> JobRecord:
@@ -105,14 +112,14 @@ class JobStore:
         """Write `record` into `work` and rename `work` to the job's folder in one step.
 
         If another worker finished the same job first, its result stays and `work` is removed."""
-        relative = _map_paths(record, lambda p: _relative(p, work))
+        final = self.folder(spec)
+        relative = _map_paths(record, lambda p: _relative(p, work, final, self.root))
         data = {
             "format_version": STORE_FORMAT_VERSION,
             "identity": spec.identity(),
             "record": relative.to_dict(),
         }
         write_text(work / JOB_FILE, json.dumps(data, indent=1))
-        final = self.folder(spec)
         final.parent.mkdir(parents=True, exist_ok=True)
         try:
             os.rename(work, final)

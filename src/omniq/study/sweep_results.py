@@ -18,7 +18,7 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from omniq.files import atomic_path, write_text
+from omniq.files import atomic_path, strict_json, write_text
 from omniq.study.analysis import BASELINE, analyse, curriculum_runs
 from omniq.study.engine import run_specs
 from omniq.study.records import JobRecord, StudyRecord
@@ -219,5 +219,5 @@ def write_sweep(spec: SweepSpec, results: dict, out: Path) -> list[Path]:
             figures.append(_figure(spec, rows, x_name, series, path))
             lines += ["", f"![{x_name}]({path.name})"]
     write_text(out / "sweep.md", "\n".join(lines) + "\n")
-    write_text(out / "sweep.json", json.dumps({**results, "figures": [f.name for f in figures]}, indent=1))
+    write_text(out / "sweep.json", strict_json({**results, "figures": [f.name for f in figures]}))
     return figures
