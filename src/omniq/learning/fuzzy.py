@@ -16,6 +16,7 @@ value is accepted and wrapped. For n_angle = 8: B1 ahead, B3 left, B5 behind, B7
 from __future__ import annotations
 
 import bisect
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -130,7 +131,7 @@ class FuzzyPartition:
 
     def _active_distance_sets(self, distance: float) -> list[tuple[int, float]]:
         """(index, membership) of the distance sets `distance_memberships` may make nonzero."""
-        if not np.isfinite(distance):
+        if not math.isfinite(distance):
             raise ValueError(f"distance must be finite, got {distance}")
         breakpoints = self.distance_breakpoints
         x = distance / self.robot_radius
@@ -143,12 +144,13 @@ class FuzzyPartition:
         return [(j, 1.0 - t), (j + 1, t)]
 
     def _active_angle_sets(self, angle: float) -> list[tuple[int, float]]:
-        """(index, membership) of the angle sets `angle_memberships` may make nonzero."""
-        if not np.isfinite(angle):
+        """(index, membership) of the angle sets `angle_memberships` may make nonzero (Python
+        floats: the same IEEE operations as its numpy ones, Python's % being numpy's mod)."""
+        if not math.isfinite(angle):
             raise ValueError(f"angle must be finite, got {angle}")
-        position = np.mod(angle, _TWO_PI) / (_TWO_PI / self.n_angle)
-        lower = int(np.floor(position))
-        t = float(position - lower)
+        position = float(angle) % _TWO_PI / (_TWO_PI / self.n_angle)
+        lower = math.floor(position)
+        t = position - lower
         first, second = lower % self.n_angle, (lower + 1) % self.n_angle
         if first == second:  # a single set: both shares land on it, added as `angle_memberships` does
             return [(first, 0.0 + (1.0 - t) + t)]

@@ -195,7 +195,7 @@ class OmniPhysics(dm_mujoco.Physics):
         x, y, yaw = self._planar_pose()
         tx, ty = self.data.mocap_pos[self.structure.target_mocap, :2].tolist()
         dx, dy = tx - x, ty - y
-        return float(np.hypot(dx, dy)), wrap_angle(np.arctan2(dy, dx) - yaw)
+        return float(np.hypot(dx, dy)), wrap_angle(float(np.arctan2(dy, dx)) - yaw)
 
     def place_robot(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> None:
         """Put the robot at rest at (x, y) facing `yaw`, on the floor."""

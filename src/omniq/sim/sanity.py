@@ -9,6 +9,7 @@ Each raises `PhysicsFailure` with the simulated time and one line saying what we
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -37,17 +38,19 @@ def check_sane(physics: OmniPhysics) -> None:
     """PhysicsFailure if the state is non-finite, the chassis has tipped past `MAX_TILT_DEG` or has
     risen `MAX_LIFT_M` above its start height."""
     data = physics.data
-    if not (np.isfinite(data.qpos).all() and np.isfinite(data.qvel).all()):
-        bad = int(np.count_nonzero(~np.isfinite(data.qpos)) + np.count_nonzero(~np.isfinite(data.qvel)))
-        raise PhysicsFailure(data.time, f"{bad} non-finite values (NaN or inf) in the state")
+    qpos, qvel = data.qpos, data.qvel
+    if not math.isfinite(qpos @ qpos + qvel @ qvel):  # a NaN or infinity somewhere (or a huge value)
+        bad = int(np.count_nonzero(~np.isfinite(qpos)) + np.count_nonzero(~np.isfinite(qvel)))
+        if bad:
+            raise PhysicsFailure(data.time, f"{bad} non-finite values (NaN or inf) in the state")
     start = physics.structure.base_qposadr
-    z, _, qx, qy, _ = data.qpos[start + 2 : start + 7]
-    rest = physics.model.qpos0[start + 2]
+    z, _, qx, qy, _ = qpos[start + 2 : start + 7].tolist()
+    rest = float(physics.model.qpos0[start + 2])
     if z > rest + MAX_LIFT_M:
         raise PhysicsFailure(
             data.time, f"the robot left the floor (chassis {z - rest:.2f} m above its start)"
         )
     up_z = 1.0 - 2.0 * (qx * qx + qy * qy)  # MuJoCo keeps the free joint's quaternion normalised
     if up_z < _MIN_UP_Z:
-        tilt = np.degrees(np.arccos(np.clip(up_z, -1.0, 1.0)))
+        tilt = math.degrees(math.acos(min(1.0, max(-1.0, up_z))))
         raise PhysicsFailure(data.time, f"chassis tilted {tilt:.0f} deg (more than {MAX_TILT_DEG:g})")

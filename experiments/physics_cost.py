@@ -1,0 +1,73 @@
+"""Where a study job's time goes, on one core: MuJoCo's own stepping versus the Python around it.
+
+Runs one default policy job (fuzzy, seed 0: the curriculum, 100 continuation episodes, both
+protocols through the 4 test sets, MCAP logs) in this process with `mj_step` timed (thread CPU
+time), and the bare loop of `omniq.sim.steprate` before and after. It prints, in steps/s:
+
+- bare: `bare_step_rate`, the robot driving a settled twist (the study's physics bound);
+- in-job mj_step: the job's physics steps / the CPU time spent inside `mj_step` (the same robot,
+  but accelerating, turning and stopping as the policies command);
+- job: the job's physics steps / its CPU time (everything: learning, goal checks, logs).
+
+bare / in-job mj_step is what the robot's own motion costs beyond the bound; in-job mj_step / job
+is the share of the job's time that is MuJoCo. Run it on an idle machine:
+
+    PYTHONPATH=src python experiments/physics_cost.py [--no-log]
+"""
+
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import mujoco
+
+import omniq.sim.physics as physics_module
+from omniq.sim.steprate import bare_step_rate
+from omniq.study.jobs import MAIN, StudyConfig, execute
+
+
+class _TimedMujoco:
+    """The `mujoco` module as omniq's physics sees it, with `mj_step` timed."""
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+
+    def __getattr__(self, name: str):
+        return getattr(mujoco, name)
+
+    def mj_step(self, model, data, nstep: int = 1) -> None:
+        start = time.thread_time()
+        mujoco.mj_step(model, data, nstep)
+        self.seconds += time.thread_time() - start
+
+
+def main() -> None:
+    log = "--no-log" not in sys.argv
+    before = bare_step_rate(seconds=5.0)
+    timed = _TimedMujoco()
+    physics_module.mujoco = timed
+    spec = StudyConfig(seeds=1, variants=MAIN[1:2], log=log).specs()[0]
+    with tempfile.TemporaryDirectory() as folder:
+        start = time.thread_time()
+        record = execute(spec, Path(folder))
+        cpu = time.thread_time() - start
+    physics_module.mujoco = mujoco
+    after = bare_step_rate(seconds=5.0)
+    steps = record.physics_steps
+    result = {
+        "log": log,
+        "physics_steps": steps,
+        "bare_steps_per_s": round((before + after) / 2),
+        "bare_drift": round(after / before - 1, 3),
+        "in_job_mj_step_steps_per_s": round(steps / timed.seconds),
+        "job_steps_per_s": round(steps / cpu),
+        "mj_step_share_of_job": round(timed.seconds / cpu, 3),
+        "motion_cost": round((before + after) / 2 / (steps / timed.seconds), 3),
+    }
+    print(json.dumps(result))
+
+
+if __name__ == "__main__":
+    main()
