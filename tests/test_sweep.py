@@ -90,6 +90,19 @@ def test_cells_are_the_union_of_grid_products() -> None:
     assert Cell((("latency_s", 0.1),)).value("control_period", spec.fixed) == 0.5
 
 
+def test_membership_functions_and_the_goal_radius_are_parameters() -> None:
+    spec = parse_sweep(
+        small(grids=[{"distance_breakpoints": [[2, 6], [3, 8]]}, {"goal_radius": [0.4]}]), "spec.json"
+    )
+    assert [c.label for c in spec.cells()] == ["nominal", "distance_breakpoints=3,8", "goal_radius=0.4"]
+    nominal, wider, tighter = (spec.cell_specs(c)[0]["fuzzy"][0] for c in spec.cells())
+    assert wider.training.partition().distance_breakpoints == (3.0, 8.0)
+    assert tighter.task.goal_radius == 0.4 and tighter.training.task.goal_radius == 0.4
+    assert len({nominal.key, wider.key, tighter.key}) == 3
+    with pytest.raises(ConfigError, match="distance_breakpoints must be 2 numbers"):
+        parse_sweep(small(grids=[{"distance_breakpoints": [[2, 4, 6]]}]), "spec.json").all_specs()
+
+
 def test_deployment_cells_evaluate_the_nominal_policies() -> None:
     spec = parse_sweep(small(), "spec.json")
     nominal, faulty = spec.cells()

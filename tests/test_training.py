@@ -97,3 +97,59 @@ def test_the_end_of_the_curriculum_is_training_without_continuation() -> None:
     alone = train(replace(config, continuation_episodes=0))
     assert np.array_equal(first.q, alone.q) and not np.array_equal(first.q, result.q)
     assert first.config == alone.config and len(first.history) == alone.episodes == 4
+
+
+def _reach_distance(goal_radius: float) -> tuple[float, float]:
+    """The oracle drives to one target 1.2 m ahead: (its distance when the target counts as reached,
+    the time it took), measured at the physics frame of the goal check."""
+    from omniq.learning.oracle import Oracle
+    from omniq.task.env import TaskConfig, make_env
+    from omniq.task.episodes import run_episode
+
+    env = make_env(targets=((1.2, 0.0),), task=TaskConfig(goal_radius=goal_radius))
+    seen: list[float] = []
+
+    def at_reach(physics) -> None:
+        if not seen and env.task.outcomes and env.task.outcomes[-1].reached:
+            seen.append(physics.target_polar()[0])
+
+    env.reset()
+    env.physics.frame_observers.append(at_reach)  # after the task's own goal check
+    result = run_episode(env, Oracle())
+    assert result.reached == 1 and seen
+    return seen[0], result.outcomes[0].duration_s
+
+
+def test_the_goal_radius_is_where_a_target_counts_as_reached() -> None:
+    """In the simulator: the target counts as reached within a frame's travel inside `goal_radius`,
+    and a smaller radius takes the oracle measurably longer."""
+    paper, paper_time = _reach_distance(0.6)
+    tight, tight_time = _reach_distance(0.3)
+    assert 0.56 < paper < 0.6 and 0.26 < tight < 0.3
+    assert tight_time > paper_time + 0.3
+
+
+def test_distance_breakpoints_set_the_learners_membership_functions() -> None:
+    config = replace(TINY, distance_breakpoints=[3, 8])
+    assert config.partition().distance_breakpoints == (3.0, 8.0)
+    assert replace(TINY, distance_breakpoints=(2, 6)).distance_breakpoints is None  # the paper's sets
+    with pytest.raises(OmniqError, match="distance_breakpoints must be 2 numbers"):
+        replace(TINY, distance_breakpoints=(3,))
+    with pytest.raises(OmniqError, match="increase strictly"):
+        replace(TINY, distance_breakpoints=(5, 4))
+    result = train(config)
+    assert not np.array_equal(result.q, train(TINY).q)  # other memberships, another learning
+    assert TrainingConfig.from_dict(config.to_dict()) == config
+
+
+def test_later_settings_keep_the_keys_of_jobs_stored_before_them() -> None:
+    from omniq.study.jobs import StudyConfig
+    from omniq.task.env import TaskConfig
+
+    spec = StudyConfig().specs()[0]
+    identity = spec.identity()
+    assert "goal_radius" not in identity["task"] and "distance_breakpoints" not in identity["training"]
+    wider = replace(spec, training=replace(spec.training, distance_breakpoints=(3, 7)))
+    tighter = replace(spec, task=TaskConfig(goal_radius=0.4))
+    assert len({spec.key, wider.key, tighter.key}) == 3
+    assert wider.identity()["training"]["distance_breakpoints"] == [3.0, 7.0]

@@ -30,6 +30,22 @@ JOB_VERSION = 1
 
 KEY_LENGTH = 16  # hex digits of the key used in folder names (64 bits)
 
+# Settings added after stores were first written enter the identity only where they differ from
+# their defaults, so that every job computed before they existed keeps its key.
+LATER_SETTINGS = {
+    "task": {"goal_radius": TaskConfig().goal_radius},
+    "training": {"distance_breakpoints": None},
+}
+
+
+def _identity_part(values: dict, section: str) -> dict:
+    """`values` (a task's or a training's settings) without the later settings at their defaults."""
+    later = LATER_SETTINGS[section]
+    part = {k: v for k, v in values.items() if k not in later or v != later[k]}
+    if section == "training" and isinstance(part.get("task"), dict):
+        part["task"] = _identity_part(part["task"], "task")
+    return part
+
 
 @lru_cache(maxsize=16)
 def _file_sha256(path: str) -> str:
@@ -67,12 +83,13 @@ class JobSpec:
         training = None
         if self.training is not None and self.policy is None:
             training = {k: v for k, v in self.training.to_dict().items() if k != "model"}
+            training = _identity_part(training, "training")
         identity = {
             "job_version": JOB_VERSION,
             "kind": self.kind,
             "training": training,
             "policy": None if self.policy is None else self.policy.key,
-            "task": asdict(self.task),
+            "task": _identity_part(asdict(self.task), "task"),
             "test_sets": [[s.name, [list(t) for t in s.targets]] for s in self.test_sets],
             "model_sha256": model_digest(self.model),
             "log": self.log,

@@ -10,8 +10,9 @@ sets, settings fixed for every cell, and one or more grids of parameters::
 Each grid's cells are the product of its parameters' values; the sweep's cells are the union of
 every grid's cells, plus the nominal cell (only the fixed settings) unless `"nominal": false`.
 A parameter is a task setting (`control_period`, `max_speed`, `max_yaw_rate`, `linear_accel`,
-`angular_accel`, `target_time_limit`, the reward weights), a training setting (`max_episodes`,
-`continuation_episodes`), a Q-learning setting (`learning_rate`, `discount`, the epsilon
+`angular_accel`, `target_time_limit`, `goal_radius`, the reward weights), a training setting
+(`max_episodes`, `continuation_episodes`, `distance_breakpoints`: the learner's membership
+functions, e.g. `[[2, 6], [1, 8]]`), a Q-learning setting (`learning_rate`, `discount`, the epsilon
 schedule, `explore_among`) or a fault (`omniq.sim.faults.Faults`: trained and evaluated under it);
 `eval.<fault>` applies a fault only when the policies are evaluated, to policies trained on the
 robot without it (the deployment question). Every cell is a small study of the named methods; all
@@ -38,7 +39,7 @@ from omniq.task.training import TrainingConfig
 
 EVAL_PREFIX = "eval."
 TASK_PARAMETERS = tuple(f.name for f in fields(TaskConfig) if f.name not in ("faults", "arena_half_size"))
-TRAINING_PARAMETERS = ("max_episodes", "continuation_episodes")
+TRAINING_PARAMETERS = ("max_episodes", "continuation_episodes", "distance_breakpoints")
 Q_PARAMETERS = tuple(f.name for f in fields(QLearningConfig))
 FAULT_PARAMETERS = tuple(f.name for f in fields(Faults))
 SPEC_KEYS = ("name", "methods", "seeds", "test_sets", "fixed", "grid", "grids", "nominal", "log")
@@ -68,6 +69,8 @@ def parameter_default(name: str) -> object:
     """The value a parameter has when a sweep does not set it (the nominal configuration's)."""
     section = parameter_section(name)
     key = name[len(EVAL_PREFIX) :] if section == "eval_fault" else name
+    if key == "distance_breakpoints":  # None in the configuration: the paper's sets
+        return TrainingConfig().partition().distance_breakpoints
     default = {"task": TaskConfig(), "training": TrainingConfig(), "q": QLearningConfig()}.get(
         section, Faults()
     )

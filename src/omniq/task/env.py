@@ -6,7 +6,7 @@ robot's pose and body twist, and the target's position. Action: a body-velocity 
 and held for one control period. Reward: the paper's eq. (3) for the target being chased.
 
 A target counts as reached when the dominant fuzzified state of the task's partition is S1
-(near and ahead: with the default sets, d < 4r and |theta| < 22.5 deg), checked at every
+(near and ahead: with the default sets, d < 4r = `goal_radius` and |theta| < 22.5 deg), checked at every
 physics frame (every `OmniPhysics.frame_substeps` steps), not only at control steps. The next
 target then appears at once; a target not reached within `target_time_limit` is a failure and the next one appears
 too. The episode ends (discount 0) when every target has had its turn; dm_control's time limit
@@ -31,6 +31,7 @@ from omniq.sim.faults import Faults
 from omniq.sim.kinematics import TwistRamp
 from omniq.sim.physics import ANGULAR_ACCEL, LINEAR_ACCEL, OmniPhysics
 
+GOAL_RADIUS = 0.6  # m: where D1 and D2 of the paper's partition cross (4 robot radii)
 NOISE_STREAM = 0x6E6F6973  # the sensor noise's own random stream, apart from the learner's
 
 
@@ -47,6 +48,7 @@ class TaskConfig:
     reward_angle_weight: float = 0.5  # beta of eq. (3), per radian
     max_reward_distance: float = 10.0  # D_max of eq. (3), in robot radii
     target_time_limit: float = 20.0  # s a target stays before it counts as a failure
+    goal_radius: float = GOAL_RADIUS  # m: a target within it (and within pi/8 of ahead) is reached
     arena_half_size: float = 2.0  # targets must lie in [-h, h]^2 (the 4 m x 4 m arena)
     faults: Faults = field(default_factory=Faults)  # of the simulated robot (omniq.sim.faults)
 
@@ -61,9 +63,22 @@ class TaskConfig:
             "angular_accel",
             "target_time_limit",
             "arena_half_size",
+            "goal_radius",
         ):
             if not getattr(self, name) > 0:
                 raise ConfigError(f"task option {name} must be positive")
+
+    def goal_partition(self) -> FuzzyPartition:
+        """The fuzzy sets whose dominant S1 is the goal: the paper's 16 states, with the distance sets
+        scaled so that D1 and D2 cross at `goal_radius` (4 r = 0.6 m: the paper's sets unchanged)."""
+        if self.goal_radius == GOAL_RADIUS:
+            return FuzzyPartition()
+        paper = FuzzyPartition()
+        scale = self.goal_radius / GOAL_RADIUS
+        return FuzzyPartition(
+            distance_breakpoints=tuple(b * scale for b in paper.distance_breakpoints),
+            max_distance=paper.max_distance * max(1.0, scale),
+        )
 
 
 @dataclass
@@ -101,7 +116,7 @@ class TargetReaching(base.Task):
         super().__init__(random=random)
         self._noise = np.random.default_rng([noise_seed, NOISE_STREAM])  # draws only with sensor noise
         self.config = config or TaskConfig()
-        self.partition = partition or FuzzyPartition()
+        self.partition = partition or self.config.goal_partition()
         self.start_pose = tuple(float(v) for v in start_pose)
         self.set_targets(targets)
         self.outcomes: list[TargetOutcome] = []
@@ -236,7 +251,8 @@ def make_env(
     task = task or TaskConfig()
     physics = OmniPhysics.load(model, faults=task.faults)
     physics.ramp = TwistRamp(task.linear_accel, task.angular_accel)
-    reaching = TargetReaching(targets, task, partition or FuzzyPartition(), start_pose, noise_seed=noise_seed)
+    goal = partition or task.goal_partition()
+    reaching = TargetReaching(targets, task, goal, start_pose, noise_seed=noise_seed)
     limit = time_limit or task.target_time_limit * len(reaching.targets) + task.control_period
     steps = round(task.control_period / physics.model.opt.timestep)
     if abs(steps * physics.model.opt.timestep - task.control_period) > 1e-9:

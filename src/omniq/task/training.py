@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
-from omniq.files import atomic_dir, atomic_path, check_format_version, read_json, write_text
+from omniq.files import atomic_dir, atomic_path, check_format_version, json_number, read_json, write_text
 from omniq.learning.agents import (
     GOAL_STATE,
     Agent,
@@ -55,6 +55,9 @@ class TrainingConfig:
     task: TaskConfig = field(default_factory=TaskConfig)
     n_distance: int = 2  # the learner's state grid (the task's goal always uses the paper's 16)
     n_angle: int = 8
+    # the learner's distance sets (FuzzyPartition.distance_breakpoints, in robot radii; n_distance of
+    # them): None for the paper's (2, 6) on the 2 x 8 grid and crisp_grid's spacing on finer ones
+    distance_breakpoints: tuple[float, ...] | None = None
     max_episodes: int = 600  # cap on curriculum episodes
     continuation_episodes: int = 100  # random-target episodes after the curriculum
     model: str | None = None
@@ -68,9 +71,23 @@ class TrainingConfig:
             raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
         if self.n_distance < 1 or self.n_angle < 1:
             raise ConfigError("the state grid needs at least one distance and one angle set")
+        if self.distance_breakpoints is not None:
+            breakpoints = self.distance_breakpoints
+            if not isinstance(breakpoints, (list, tuple)) or len(breakpoints) != self.n_distance:
+                raise ConfigError(
+                    f"distance_breakpoints must be {self.n_distance} numbers (one per distance set), "
+                    f"got {breakpoints!r}"
+                )
+            breakpoints = tuple(float(json_number(b, "distance_breakpoints")) for b in breakpoints)
+            object.__setattr__(self, "distance_breakpoints", breakpoints)
+            self.partition()  # FuzzyPartition's own checks (increasing, inside D_max)
+            if breakpoints == replace(self, distance_breakpoints=None).partition().distance_breakpoints:
+                object.__setattr__(self, "distance_breakpoints", None)  # the default, said explicitly
 
     def partition(self) -> FuzzyPartition:
         """The learner's state partition."""
+        if self.distance_breakpoints is not None:
+            return FuzzyPartition(distance_breakpoints=self.distance_breakpoints, n_angle=self.n_angle)
         if (self.n_distance, self.n_angle) == (2, 8):
             return FuzzyPartition()
         return crisp_grid(self.n_distance, self.n_angle)
@@ -138,10 +155,12 @@ class TrainingResult:
 LogFactory = Callable[[str, int], StepLog | None]  # (phase, episode) -> logger or None
 
 
-def curriculum_targets(partition: FuzzyPartition) -> list[tuple[int, tuple[float, float]]]:
+def curriculum_targets(
+    partition: FuzzyPartition, task: TaskConfig | None = None
+) -> list[tuple[int, tuple[float, float]]]:
     """(state, target x y) of one sweep: the learner's cell centres, in state order, except those
-    the task already counts as reached (S1 of the paper's partition dominant)."""
-    goal = FuzzyPartition()
+    the task already counts as reached (S1 of its goal partition dominant)."""
+    goal = (task or TaskConfig()).goal_partition()
     sweep = []
     for state in range(partition.n_states):
         distance, angle = partition.cell_centre(state)
@@ -172,7 +191,7 @@ def train(
     rng = np.random.default_rng(config.seed)
     partition = config.partition()
     agent: Agent = make_agent(config.method, partition, config.q, config.blend)
-    sweep = curriculum_targets(partition)
+    sweep = curriculum_targets(partition, config.task)
     env = make_env(task=config.task, model=config.model, noise_seed=config.seed)
     history: list[EpisodeRecord] = []
     start = time.perf_counter()
@@ -217,7 +236,7 @@ def train(
             converged = first_try
     curriculum_q = agent.q.copy()
     for _ in range(config.continuation_episodes):
-        episode("continuation", -1, random_target(rng, FuzzyPartition(), config.task))
+        episode("continuation", -1, random_target(rng, config.task.goal_partition(), config.task))
     wall = time.perf_counter() - start
     return TrainingResult(config, agent.q.copy(), history, sweeps, converged, wall, curriculum_q)
 
