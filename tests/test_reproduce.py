@@ -43,11 +43,14 @@ def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
         assert run["curriculum_sets"][0]["log"] == str(job / "logs-curriculum" / "Test1.mcap")
     engine = results["study"]["engine"]
     assert all(
-        results[k] == engine[k] for k in ("physics_steps", "bare_steps_per_s", "workers", "efficiency")
+        results[k] == engine[k]
+        for k in ("physics_steps", "bare_steps_per_s", "bare_steps_per_s_end", "workers", "efficiency")
     )
     assert engine["computed"] == len(runs) + 1 and engine["reused"] == 0 and not engine["failed"]
     assert engine["physics_steps"] == sum(r["physics_steps"] for r in [*runs, results["study"]["oracle"]])
     assert engine["bare_steps_per_s"] > 1000 and 0.2 < engine["efficiency"] <= 1.05
+    # measured after the busy part of a short run, when the machine may still be settling
+    assert engine["bare_steps_per_s_end"] > 1000 and 0.2 < engine["efficiency_end"] <= 1.25
 
 
 def test_every_log_names_its_states_and_actions(tiny_study) -> None:

@@ -51,19 +51,30 @@ class RunSummary:
     computed: int = 0
     failed: list[dict] = field(default_factory=list)  # {"job", "reason"} of each failed job
     physics_steps: int = 0  # steps of the jobs computed in this run
-    bare_steps_per_s: float = 0.0  # per worker, all workers measuring at once
-    wall_time_s: float = 0.0  # of the computing (from the bare measurement's end)
+    bare_steps_per_s: float = 0.0  # per worker, all workers measuring at once, at the start
+    bare_steps_per_s_end: float = 0.0  # the same measurement once every job has finished
+    wall_time_s: float = 0.0  # of the computing (from the first bare measurement's end to the second's start)
+
+    def _efficiency(self, bare: float) -> float | None:
+        if not self.physics_steps or not self.wall_time_s or not bare:
+            return None
+        return self.physics_steps / (bare * self.workers) / self.wall_time_s
 
     @property
     def efficiency(self) -> float | None:
-        """Physics-bound time / wall time of this run's computing (None when nothing was computed)."""
-        if not self.physics_steps or not self.wall_time_s or not self.bare_steps_per_s:
-            return None
-        return self.physics_steps / (self.bare_steps_per_s * self.workers) / self.wall_time_s
+        """Physics-bound time / wall time of this run's computing, at the bare rate measured at the
+        start (None when nothing was computed)."""
+        return self._efficiency(self.bare_steps_per_s)
+
+    @property
+    def efficiency_end(self) -> float | None:
+        """The same at the bare rate measured at the end: the two bracket a machine whose speed
+        drifts during the run (these machines' bare rate moves by 10-30 % within minutes)."""
+        return self._efficiency(self.bare_steps_per_s_end)
 
     def as_dict(self) -> dict:
         """JSON-ready form (results.json's "engine")."""
-        efficiency = self.efficiency
+        efficiency, efficiency_end = self.efficiency, self.efficiency_end
         return {
             "engine": self.engine,
             "workers": self.workers,
@@ -73,8 +84,10 @@ class RunSummary:
             "failed": self.failed,
             "physics_steps": self.physics_steps,
             "bare_steps_per_s": round(self.bare_steps_per_s, 1),
+            "bare_steps_per_s_end": round(self.bare_steps_per_s_end, 1),
             "wall_time_s": round(self.wall_time_s, 2),
             "efficiency": None if efficiency is None else round(efficiency, 4),
+            "efficiency_end": None if efficiency_end is None else round(efficiency_end, 4),
         }
 
 
@@ -177,7 +190,8 @@ def _schedule(
 def _run_local(
     todo: Sequence[JobSpec], store: JobStore, workers: int, model: str | None, done: Callable
 ) -> float:
-    """Run `todo` on `workers` spawned processes; returns the bare steps/s per worker."""
+    """Run `todo` on `workers` spawned processes; returns the bare steps/s per worker at the start
+    and at the end."""
     context = multiprocessing.get_context("spawn")
     with _thread_limits():
         pool = context.Pool(workers, initializer=_watch_parent, initargs=(os.getpid(),))
@@ -200,13 +214,15 @@ def _run_local(
         rates = pool.map(bare_step_rate, [model] * workers, chunksize=1)
         done.start()
         _schedule(todo, workers, submit, wait_one, done)
+        done.stop()
+        end_rates = pool.map(bare_step_rate, [model] * workers, chunksize=1)
         pool.close()
     except BaseException:
         pool.terminate()
         raise
     finally:
         pool.join()
-    return sum(rates) / len(rates)
+    return sum(rates) / len(rates), sum(end_rates) / len(end_rates)
 
 
 def _run_ray(
@@ -217,7 +233,8 @@ def _run_ray(
     done: Callable,
     address: str | None,
 ) -> float:
-    """Run `todo` as Ray tasks, at most `workers` in flight; returns the bare steps/s per worker."""
+    """Run `todo` as Ray tasks, at most `workers` in flight; returns the bare steps/s per worker at
+    the start and at the end."""
     import ray
 
     runtime_env = {"env_vars": dict(THREAD_LIMITS)}
@@ -247,9 +264,11 @@ def _run_ray(
             return pending.pop(ref), ray.get(ref)
 
         _schedule(todo, workers, submit, wait_one, done)
+        done.stop()
+        end_rates = ray.get([rate_task.remote(model) for _ in range(workers)])
     finally:
         ray.shutdown()
-    return sum(rates) / len(rates)
+    return sum(rates) / len(rates), sum(end_rates) / len(end_rates)
 
 
 class _Collector:
@@ -258,10 +277,15 @@ class _Collector:
     def __init__(self, store: JobStore, total: int, progress: Progress | None, summary: RunSummary):
         self.store, self.total, self.progress, self.summary = store, total, progress, summary
         self.records: dict[str, JobRecord] = {}
-        self.started = time.perf_counter()
+        self.started = self.stopped = time.perf_counter()
 
     def start(self) -> None:
+        """The computing begins (after the bare measurement at the start)."""
         self.started = time.perf_counter()
+
+    def stop(self) -> None:
+        """The computing has ended (before the bare measurement at the end)."""
+        self.stopped = time.perf_counter()
 
     def reuse(self, spec: JobSpec) -> None:
         self.records[spec.key] = self.store.load(spec)
@@ -313,9 +337,9 @@ def run_specs(
         store.clear_own_temporaries()
         model = todo[0].model
         if engine == "ray":
-            summary.bare_steps_per_s = _run_ray(todo, store, workers, model, collector, address)
+            rates = _run_ray(todo, store, workers, model, collector, address)
         elif workers == 1:
-            summary.bare_steps_per_s = bare_step_rate(model, BARE_SECONDS)
+            start = bare_step_rate(model, BARE_SECONDS)
             collector.start()
             finished: list[tuple[JobSpec, Outcome]] = []
 
@@ -323,9 +347,12 @@ def run_specs(
                 finished.append((spec, compute(spec, str(store.root))))
 
             _schedule(todo, 1, submit, finished.pop, collector)
+            collector.stop()
+            rates = start, bare_step_rate(model, BARE_SECONDS)
         else:
-            summary.bare_steps_per_s = _run_local(todo, store, workers, model, collector)
-        summary.wall_time_s = time.perf_counter() - collector.started
+            rates = _run_local(todo, store, workers, model, collector)
+        summary.bare_steps_per_s, summary.bare_steps_per_s_end = rates
+        summary.wall_time_s = collector.stopped - collector.started
     return collector.records, summary
 
 

@@ -288,7 +288,13 @@ def engine_lines(engine: dict) -> list[str]:
         lines.append(
             f"Efficiency {engine['efficiency']:.2f}: {engine['physics_steps'] / 1e6:.2f} M physics steps "
             f"computed in {engine['wall_time_s']:.0f} s, against {bound:.0f} s for bare `mj_step` at the "
-            f"{engine['bare_steps_per_s']:.0f} steps/s per worker measured at the start (all workers at once)."
+            f"{engine['bare_steps_per_s']:.0f} steps/s per worker measured at the start (all workers at once)"
+            + (
+                f"; {engine['efficiency_end']:.2f} at the {engine['bare_steps_per_s_end']:.0f} steps/s measured "
+                "at the end (the machine's speed drifts: the two bracket it)."
+                if engine.get("efficiency_end") is not None
+                else "."
+            )
         )
     for failure in engine["failed"]:
         lines.append(f"- FAILED: {failure['job']}: {failure['reason']} (computed again on the next run)")

@@ -77,7 +77,15 @@ def reproduce(
         study = run_study(config, jobs, engine=engine, address=address, progress=progress)
         analysis = analyse(study)
         figures = all_figures(study, analysis, final)
-        engine_keys = ("physics_steps", "bare_steps_per_s", "workers", "wall_time_s", "efficiency")
+        engine_keys = (
+            "physics_steps",
+            "bare_steps_per_s",
+            "bare_steps_per_s_end",
+            "workers",
+            "wall_time_s",
+            "efficiency",
+            "efficiency_end",
+        )
         results = {
             "format_version": RESULTS_FORMAT_VERSION,
             **{key: study.engine.get(key) for key in engine_keys},  # this run's computing (reused jobs aside)

@@ -161,7 +161,7 @@ def _figure(spec: SweepSpec, rows: list[dict], x_name: str, series: str | None, 
             err = [[ratio["point"] - ratio["low"]], [ratio["high"] - ratio["point"]]]
             filled = color if ratio["decision"] != "undecided" else "white"
             ax.errorbar(x, ratio["point"], yerr=err, fmt="o", color=color, mfc=filled, capsize=3)
-        ax.plot([], [], "o", color=color, label=method + (f", {series}={json.loads(key)}" if series else ""))
+        ax.plot([], [], "o", color=color, label=method + (f", {series}={_show_json(key)}" if series else ""))
     ax.set_xticks(range(len(xs)), [_show_json(x) for x in xs])
     ax.axhline(1.0, color="0.5", lw=0.8)
     ax.set_xlabel(x_name)
@@ -181,7 +181,10 @@ def _order(text: str) -> tuple:
 
 
 def _show_json(text: str) -> str:
+    """A parameter value as a label: floats in %g, lists of numbers comma-separated."""
     value = json.loads(text)
+    if isinstance(value, list):
+        return ",".join(f"{v:g}" if isinstance(v, (int, float)) else str(v) for v in value)
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
@@ -200,6 +203,11 @@ def write_sweep(spec: SweepSpec, results: dict, out: Path) -> list[Path]:
         f"Engine: {engine['engine']}, {engine['workers']} worker(s); {engine['jobs']} jobs, {engine['reused']} "
         f"reused, {engine['computed']} computed, {len(engine['failed'])} failed; {engine['wall_time_s'] / 60:.1f} min"
         + (f", efficiency {engine['efficiency']:.2f}" if engine.get("efficiency") else "")
+        + (
+            f" ({engine['efficiency_end']:.2f} at the end's bare rate)"
+            if engine.get("efficiency_end")
+            else ""
+        )
         + ".",
     ]
     figures = []
