@@ -29,7 +29,8 @@ def main() -> None:
         print(
             f"{workers} worker(s): {summary.wall_time_s:.1f} s for {summary.computed} jobs, "
             f"{summary.physics_steps / 1e6:.2f} M physics steps, bare {summary.bare_steps_per_s:.0f} "
-            f"steps/s per worker, efficiency {summary.efficiency:.2f}"
+            f"steps/s per worker, efficiency {summary.efficiency:.2f} (at the end's bare rate, "
+            f"{summary.bare_steps_per_s_end:.0f}: {summary.efficiency_end:.2f})"
         )
     print(f"speed-up 1 -> 2 workers: {timings[1] / timings[2]:.2f}x")
 
