@@ -215,3 +215,10 @@ def test_logs_record_the_faults(tmp_path, capsys) -> None:
         faults = read_episode(log).metadata["faults"]
         faults = json.loads(faults) if isinstance(faults, str) else faults
         assert Faults.from_dict(faults) == Faults(payload_kg=1.0, latency_s=0.02)
+        # the attached model is the faulty robot: a replay compiles the payload and its mass
+        import mujoco
+
+        attached = mujoco.MjModel.from_xml_string(read_episode(log).model_xml)
+        nominal = OmniPhysics.load().model.ptr
+        assert attached.geom("payload").id >= 0
+        assert attached.body_subtreemass[0] == pytest.approx(nominal.body_subtreemass[0] + 1.0)

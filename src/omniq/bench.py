@@ -121,7 +121,7 @@ def bench_logging(model_path: str | None = None, periods: int = 120, repeats: in
     substeps = int(round(CONTROL_PERIOD / physics.model.opt.timestep))
     state = physics.get_state().copy()
     commands = np.random.default_rng(1).uniform(-1, 1, size=(periods, 3)) * [0.5, 0.5, np.pi / 4]
-    xml = Path(physics.xml_path).read_text()
+    xml = physics.model_xml()
     n_states = 16
 
     def loop(writer: EpisodeLogWriter | None) -> None:

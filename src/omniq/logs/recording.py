@@ -87,7 +87,7 @@ class PhysicsRecorder:
 
     def start(self, physics: OmniPhysics) -> None:
         """Open the file (the model attached) and log every physics frame from now on."""
-        xml = Path(physics.xml_path).read_text()
+        xml = physics.model_xml()  # with the faults that change the model: a replay shows that robot
         self._writer = EpisodeLogWriter(self.path, physics.model.ptr, xml, self.metadata, keep=self.keep)
         writer = self._writer
         self._observer = lambda p: writer.frame(p.data.ptr)

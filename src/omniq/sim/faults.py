@@ -127,10 +127,11 @@ def _parse_value(name: str, text: str) -> object:
         raise ConfigError(f"fault {name} must be {form}, got {text!r}") from None
 
 
-def faulted_model(path: str | os.PathLike[str], faults: Faults) -> mujoco.MjModel:
+def faulted_model(path: str | os.PathLike[str], faults: Faults) -> tuple[mujoco.MjModel, str]:
     """Compile the MJCF at `path` with the model-changing faults: every colliding geom's sliding friction
     (rollers and floor, so MuJoCo's max-of-two is the fault's value), the payload as a small
-    non-colliding box on the chassis, and the weak wheel's actuator force range."""
+    non-colliding box on the chassis, and the weak wheel's actuator force range. Returns the model and
+    its MJCF text (what an episode log attaches, so that a replay shows the faulty robot)."""
     spec = mujoco.MjSpec.from_file(str(path))
     if faults.floor_friction != 1.0:
         for geom in spec.geoms:
@@ -153,7 +154,8 @@ def faulted_model(path: str | os.PathLike[str], faults: Faults) -> mujoco.MjMode
         actuator = spec.actuator(WHEEL_ACTUATORS[faults.weak_wheel - 1])
         actuator.forcelimited = mujoco.mjtLimited.mjLIMITED_TRUE
         actuator.forcerange = np.asarray(actuator.forcerange) * faults.wheel_torque_scale
-    return spec.compile()
+    model = spec.compile()
+    return model, spec.to_xml()
 
 
 class CommandDelay:

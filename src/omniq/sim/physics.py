@@ -38,6 +38,7 @@ class OmniPhysics(dm_mujoco.Physics):
     ramp_period: float = 0.016  # s between ramp/IK updates (finer is smoother on the rollers)
     frame_period: float = 0.032  # s between frames: goal checks and logged states (31 Hz)
     xml_path: Path | None = None  # the MJCF file this physics was loaded from
+    faulted_xml: str | None = None  # the MJCF text of the model with its faults, where they change it
     faults: Faults = Faults()  # what the loaded model and the drive carry (see omniq.sim.faults)
     steps_taken: int = 0  # physics steps taken through `step` by every instance in this process
 
@@ -49,7 +50,9 @@ class OmniPhysics(dm_mujoco.Physics):
         faults = faults or Faults()
         try:
             if faults.changes_model:
-                physics = cls.from_model(dm_mujoco.wrapper.MjModel(faulted_model(chosen, faults)))
+                model, xml = faulted_model(chosen, faults)
+                physics = cls.from_model(dm_mujoco.wrapper.MjModel(model))
+                physics.faulted_xml = xml
             else:
                 physics = cls.from_xml_path(str(chosen))
         except ValueError as exc:
@@ -75,6 +78,15 @@ class OmniPhysics(dm_mujoco.Physics):
         self.frame_substeps = max(self.ramp_substeps, round(self.frame_period / dt))
         self._since_frame = 0
         self._wheel_actuators = self.ik.geometry.actuator_ids
+
+    def model_xml(self) -> str:
+        """The MJCF text of the model this physics simulates: its file's, or with the model-changing
+        faults applied (a payload, another friction, a weak wheel)."""
+        if self.faulted_xml is not None:
+            return self.faulted_xml
+        if self.xml_path is None:
+            raise OmniqError("this physics was not loaded from a file: no MJCF text to give")
+        return Path(self.xml_path).read_text()
 
     # -- commands -----------------------------------------------------------------------------
     def command_twist(self, twist: np.ndarray) -> np.ndarray:
