@@ -25,7 +25,7 @@ import operator
 import struct
 import time as _time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -37,6 +37,7 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from omniq.errors import OmniqError
+from omniq.logs.kept import KeptEpisode
 from omniq.logs.reader import EpisodeLog
 from omniq.logs.schema import (
     EVENTS_TOPIC,
@@ -62,37 +63,6 @@ from omniq.sim.structure import RobotStructure
 from omniq.version import __version__
 
 _MAX_PENDING = 64  # frames buffered before serialisation, should sim time stall
-
-
-@dataclass
-class _Kept:
-    """What a writer made with ``keep=True`` has written, in memory."""
-
-    model_xml: str
-    metadata: dict[str, object] = field(default_factory=dict)
-    frames: list[tuple[float, bytes, tuple[float, float], tuple[float, float, float]]] = field(
-        default_factory=list
-    )
-    steps: list[StepRecord] = field(default_factory=list)
-    events: list[tuple[float, str]] = field(default_factory=list)
-
-    def episode(self, path: Path) -> EpisodeLog:
-        """An `EpisodeLog` with the same values, in the same order, as the file's reader returns."""
-        frames = sorted(self.frames, key=operator.itemgetter(0))
-        n = len(frames)
-        qpos = np.frombuffer(b"".join(f[1] for f in frames), dtype=F8).astype(float)
-        return EpisodeLog(
-            model_xml=self.model_xml,
-            metadata=dict(self.metadata),
-            frame_times=np.array([f[0] for f in frames], dtype=float),
-            qpos=qpos.reshape(n, len(qpos) // n if n else 0),
-            targets=np.array([f[2] for f in frames], dtype=float).reshape(n, 2),
-            base_poses=np.array([f[3] for f in frames], dtype=float).reshape(n, 3),
-            steps=sorted(self.steps, key=lambda s: s.time),
-            events=sorted(self.events, key=operator.itemgetter(0)),
-            truncated=False,
-            path=path,
-        )
 
 
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -225,7 +195,7 @@ class EpisodeLogWriter:
         keep: bool = False,
     ) -> None:
         self.path = Path(path)
-        self._kept: _Kept | None = _Kept(model_xml) if keep else None
+        self._kept: KeptEpisode | None = KeptEpisode(model_xml) if keep else None
         structure = RobotStructure.read(model, need_target=False, actuators=None)
         self._base_adr = structure.base_qposadr
         self._wheels = _wheels(model, structure)
@@ -377,12 +347,7 @@ class EpisodeLogWriter:
                 values[name] = float(v)
         self._add(self._state_ch, float(record.time), StepState(**values).SerializeToString())
         if self._kept is not None:
-            kinds = dict(STEP_FIELDS)
-            self._kept.steps.append(
-                StepRecord(
-                    **{k: np.array(v, dtype=float) if kinds[k] == "doubles" else v for k, v in values.items()}
-                )
-            )
+            self._kept.step(values)
 
     def event(self, time: float, message: str, level: str = "INFO") -> None:
         """Log an event (``/events``, ``foxglove.Log``) at simulated ``time``."""
@@ -394,7 +359,7 @@ class EpisodeLogWriter:
         msg.timestamp.seconds, msg.timestamp.nanos = divmod(round(time * NS), NS)
         self._add(self._events_ch, time, msg.SerializeToString())
         if self._kept is not None:
-            self._kept.events.append((round(time * NS) / NS, message))
+            self._kept.event(time, message)
 
     def flush(self) -> None:
         """Write pending frames, close the open chunk and hand everything to the OS."""
