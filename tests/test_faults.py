@@ -347,34 +347,24 @@ def test_recover_keeps_every_intact_chunk(tmp_path, capsys) -> None:
 
 
 UNSTABLE = r"physics unstable at t=\d+\.\d{3} s: "
+
+
+def drive_with_timestep(tmp: Path, timestep: str) -> list[str]:
+    """`omniq drive` for a second at 0.5 m/s on the shipped model with another physics timestep."""
+    model = bad_model(tmp, 'timestep="0.004"', f'timestep="{timestep}"')
+    return ["drive", "--vx", "0.5", "--seconds", "1", "--no-log", "--model", model]
+
+
 # (case, argv built from tmp_path, the one line as a regular expression): models that go wrong while running.
 PHYSICS_ROWS = [
     (
         "timestep 0.1: the robot takes off",
-        lambda t: [
-            "drive",
-            "--vx",
-            "0.5",
-            "--seconds",
-            "1",
-            "--no-log",
-            "--model",
-            bad_model(t, 'timestep="0.004"', 'timestep="0.1"'),
-        ],
+        lambda t: drive_with_timestep(t, "0.1"),
         UNSTABLE + r"the robot left the floor \(chassis 0\.\d\d m above its start\)",
     ),
     (
         "timestep 0.05: the chassis tips over",
-        lambda t: [
-            "drive",
-            "--vx",
-            "0.5",
-            "--seconds",
-            "1",
-            "--no-log",
-            "--model",
-            bad_model(t, 'timestep="0.004"', 'timestep="0.05"'),
-        ],
+        lambda t: drive_with_timestep(t, "0.05"),
         UNSTABLE + r"chassis tilted \d+ deg \(more than 30\)",
     ),
     (
