@@ -1,12 +1,13 @@
 """Where a study job's time goes, on one core: MuJoCo's own stepping versus the Python around it.
 
 Runs one default policy job (fuzzy, seed 0: the curriculum, 100 continuation episodes, both
-protocols through the 4 test sets, MCAP logs) in this process with `mj_step` timed (thread CPU
-time), and the bare loop of `omniq.sim.steprate` before and after. It prints, in steps/s:
+protocols through the 4 test sets, MCAP logs) in this process with MuJoCo's stepping timed (thread
+CPU time inside the rollouts of `omniq.sim.stepping`, no other stepping happens in a job), and the
+bare loop of `omniq.sim.steprate` before and after. It prints, in steps/s:
 
 - bare: `bare_step_rate`, the robot driving a settled twist (the study's physics bound);
-- in-job mj_step: the job's physics steps / the CPU time spent inside `mj_step` (the same robot,
-  but accelerating, turning and stopping as the policies command);
+- in-job mj_step: the job's physics steps / the CPU time spent stepping in MuJoCo (the same
+  robot, but accelerating, turning and stopping as the policies command);
 - job: the job's physics steps / its CPU time (everything: learning, goal checks, logs).
 
 bare / in-job mj_step is what the robot's own motion costs beyond the bound; in-job mj_step / job
@@ -20,40 +21,43 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
-import mujoco
+from mujoco import _rollout
 
-import omniq.sim.physics as physics_module
+import omniq.sim.stepping as stepping_module
 from omniq.sim.steprate import bare_step_rate
 from omniq.study.jobs import MAIN, StudyConfig, execute
 
 
-class _TimedMujoco:
-    """The `mujoco` module as omniq's physics sees it, with `mj_step` timed."""
+class _Clock:
+    """Thread CPU time spent in MuJoCo's stepping."""
 
-    def __init__(self) -> None:
-        self.seconds = 0.0
+    seconds = 0.0
 
-    def __getattr__(self, name: str):
-        return getattr(mujoco, name)
 
-    def mj_step(self, model, data, nstep: int = 1) -> None:
+class _TimedRunner:
+    """`mujoco._rollout.Rollout` with its `rollout` timed."""
+
+    def __init__(self, nthread: int) -> None:
+        self._runner = _rollout.Rollout(nthread=nthread)
+
+    def rollout(self, *args) -> None:
         start = time.thread_time()
-        mujoco.mj_step(model, data, nstep)
-        self.seconds += time.thread_time() - start
+        self._runner.rollout(*args)
+        _Clock.seconds += time.thread_time() - start
 
 
 def main() -> None:
     log = "--no-log" not in sys.argv
     before = bare_step_rate(seconds=5.0)
-    timed = _TimedMujoco()
-    physics_module.mujoco = timed
+    stepping_module._rollout = SimpleNamespace(Rollout=_TimedRunner)
     spec = StudyConfig(seeds=1, variants=MAIN[1:2], log=log).specs()[0]
     with tempfile.TemporaryDirectory() as folder:
         start = time.thread_time()
         record = execute(spec, Path(folder))
         cpu = time.thread_time() - start
-    physics_module.mujoco = mujoco
+    stepping_module._rollout = _rollout
     after = bare_step_rate(seconds=5.0)
     steps = record.physics_steps
     result = {
@@ -61,10 +65,10 @@ def main() -> None:
         "physics_steps": steps,
         "bare_steps_per_s": round((before + after) / 2),
         "bare_drift": round(after / before - 1, 3),
-        "in_job_mj_step_steps_per_s": round(steps / timed.seconds),
+        "in_job_mj_step_steps_per_s": round(steps / _Clock.seconds),
         "job_steps_per_s": round(steps / cpu),
-        "mj_step_share_of_job": round(timed.seconds / cpu, 3),
-        "motion_cost": round((before + after) / 2 / (steps / timed.seconds), 3),
+        "mj_step_share_of_job": round(_Clock.seconds / cpu, 3),
+        "motion_cost": round((before + after) / 2 / (steps / _Clock.seconds), 3),
     }
     print(json.dumps(result))
 

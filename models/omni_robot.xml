@@ -20,7 +20,7 @@
 -->
 <mujoco model="omni_robot">
   <compiler angle="degree" autolimits="true"/>
-  <option timestep="0.004" integrator="implicitfast" cone="elliptic"/>
+  <option timestep="0.004" integrator="implicitfast" cone="elliptic" solver="PGS" tolerance="1e-4"/>
 
   <custom>
     <!-- Effective rolling radius used by the IK layer. Geometrically the rim is 0.04 m, but the
@@ -50,8 +50,12 @@
   </asset>
 
   <default>
+    <!-- Every contact pair (the <contact> list below): what MuJoCo's geom mixing gave these contacts
+         before they were listed. solref is the mean of a roller's 0.005 and the floor's 0.02 (a pair
+         does not mix; without this it would take 0.02), friction the larger of each component. -->
+    <pair condim="3" friction="1 1 0.005 0.0001 0.0001" solref="0.0125 1"/>
     <default class="omni">
-      <geom contype="1" conaffinity="0" condim="3" friction="1 0.005 0.0001" solref="0.005 1"/>
+      <geom contype="0" conaffinity="0" condim="3" friction="1 0.005 0.0001" solref="0.005 1"/>
       <default class="visual">
         <geom contype="0" conaffinity="0" group="2" density="0"/>
       </default>
@@ -73,7 +77,7 @@
   <worldbody>
     <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true" diffuse="0.5 0.5 0.5"
            castshadow="false"/>
-    <geom name="floor" type="plane" size="6 6 0.05" material="floor" contype="1" conaffinity="1"
+    <geom name="floor" type="plane" size="6 6 0.05" material="floor" contype="0" conaffinity="0"
           condim="3" friction="1 0.005 0.0001"/>
     <!-- outline of the 4 m x 4 m test arena, drawn only -->
     <geom name="arena_north" type="box" pos="0 2 0.001" size="2 0.01 0.001" material="arena"
@@ -160,6 +164,73 @@
       </body>
     </body>
   </worldbody>
+
+  <!-- Every contact the robot can make, listed: the floor with the chassis, the battery and each of the
+       60 rollers. No geom has contype or conaffinity, so MuJoCo runs no broadphase. -->
+  <contact>
+    <pair geom1="floor" geom2="chassis"/>
+    <pair geom1="floor" geom2="battery"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a00"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a01"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a02"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a03"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a04"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a05"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a06"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a07"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a08"/>
+    <pair geom1="floor" geom2="wheel_1_roller_a09"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b00"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b01"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b02"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b03"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b04"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b05"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b06"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b07"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b08"/>
+    <pair geom1="floor" geom2="wheel_1_roller_b09"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a00"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a01"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a02"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a03"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a04"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a05"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a06"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a07"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a08"/>
+    <pair geom1="floor" geom2="wheel_2_roller_a09"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b00"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b01"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b02"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b03"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b04"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b05"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b06"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b07"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b08"/>
+    <pair geom1="floor" geom2="wheel_2_roller_b09"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a00"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a01"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a02"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a03"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a04"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a05"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a06"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a07"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a08"/>
+    <pair geom1="floor" geom2="wheel_3_roller_a09"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b00"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b01"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b02"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b03"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b04"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b05"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b06"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b07"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b08"/>
+    <pair geom1="floor" geom2="wheel_3_roller_b09"/>
+  </contact>
 
   <actuator>
     <velocity name="wheel_1" class="wheel_motor" joint="wheel_1"/>

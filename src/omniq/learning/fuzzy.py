@@ -156,6 +156,17 @@ class FuzzyPartition:
             return [(first, 0.0 + (1.0 - t) + t)]
         return [(first, 1.0 - t), (second, t)]
 
+    def support(self, state: int) -> tuple[float, float]:
+        """(distance m, |angle| rad) beyond which `state` has membership 0, so it cannot be dominant:
+        its distance set is 0 from the next breakpoint on, its angle set from one set's width away
+        from its peak (for the first angle set, |angle| is measured from ahead). inf where unbounded."""
+        self._check_state(state)
+        distance_index, angle_index = divmod(state, self.n_angle)
+        breakpoints = self.distance_breakpoints
+        far = math.inf if distance_index + 1 >= self.n_distance else breakpoints[distance_index + 1]
+        angle = _TWO_PI / self.n_angle if self.n_angle > 1 and angle_index == 0 else math.inf
+        return far * self.robot_radius, angle
+
     def state_name(self, index: int) -> str:
         """The paper's 1-based name of a 0-based state index: 0 -> "S1"."""
         self._check_state(index)

@@ -76,13 +76,13 @@ class _DriveWatcher:
     def __call__(self, physics: OmniPhysics) -> None:
         dt = physics.data.time - self._last_time
         self._last_time = physics.data.time
-        vx, vy, wz = physics.ramp.current
+        vx, vy, wz = physics.frame_twist
         yaw = self.commanded_pose[2] + 0.5 * wz * dt  # midpoint rule on SE(2)
         self.commanded_pose += dt * np.array(
             [np.cos(yaw) * vx - np.sin(yaw) * vy, np.sin(yaw) * vx + np.cos(yaw) * vy, wz]
         )
         self.max_tilt = max(self.max_tilt, physics.tilt_deg())
-        if physics.ramp.settled(physics.twist_command) and np.any(physics.twist_command):
+        if physics.frame_settled and np.any(physics.twist_command):
             self.settled_twists.append(physics.base_twist())
 
 

@@ -128,15 +128,19 @@ def _parse_value(name: str, text: str) -> object:
 
 
 def faulted_model(path: str | os.PathLike[str], faults: Faults) -> tuple[mujoco.MjModel, str]:
-    """Compile the MJCF at `path` with the model-changing faults: every colliding geom's sliding friction
-    (rollers and floor, so MuJoCo's max-of-two is the fault's value), the payload as a small
-    non-colliding box on the chassis, and the weak wheel's actuator force range. Returns the model and
-    its MJCF text (what an episode log attaches, so that a replay shows the faulty robot)."""
+    """Compile the MJCF at `path` with the model-changing faults: the sliding friction of every contact
+    (each explicit `<pair>`'s, and every colliding geom's so that MuJoCo's max-of-two is the fault's
+    value in a model without pairs), the payload as a small non-colliding box on the chassis, and the
+    weak wheel's actuator force range. Returns the model and its MJCF text (what an episode log
+    attaches, so that a replay shows the faulty robot)."""
     spec = mujoco.MjSpec.from_file(str(path))
     if faults.floor_friction != 1.0:
         for geom in spec.geoms:
             if geom.contype or geom.conaffinity:
                 geom.friction[0] = faults.floor_friction
+        for pair in spec.pairs:
+            pair.friction[0] = faults.floor_friction
+            pair.friction[1] = faults.floor_friction  # elliptic cones: both tangential directions
     if faults.payload_kg > 0:
         x, y = faults.payload_offset_m
         spec.body(BASE_BODY).add_geom(

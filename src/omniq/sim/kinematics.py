@@ -18,6 +18,7 @@ Two limits keep the commanded motion physical:
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import mink
@@ -26,6 +27,8 @@ import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.sim.structure import BASE_BODY, WHEEL_ACTUATORS, RobotStructure
+
+Twist = tuple[float, float, float]  # (vx m/s, vy m/s, wz rad/s) as Python floats
 
 ROLLING_RADIUS = "rolling_radius"  # optional <numeric> in the MJCF: calibrated rolling radius
 
@@ -61,14 +64,21 @@ def _is_descendant(model: mujoco.MjModel, body: int, root: int) -> bool:
     return root == 0
 
 
+def colliding_geoms(model: mujoco.MjModel) -> set[int]:
+    """The geoms that can make contact: with a contype or conaffinity bit, or in an explicit `<pair>`."""
+    flagged = np.flatnonzero((model.geom_contype != 0) | (model.geom_conaffinity != 0))
+    return {*flagged.tolist(), *model.pair_geom1.tolist(), *model.pair_geom2.tolist()}
+
+
 def _rolling_radius(model: mujoco.MjModel, data: mujoco.MjData, wheel_body: int) -> float:
     """Largest distance from the axle reached by a colliding geom of the wheel (rollers)."""
     centre = data.xpos[wheel_body]
     axle = data.xmat[wheel_body].reshape(3, 3)[:, 2]
+    colliding = colliding_geoms(model)
     radius = 0.0
     for body in _subtree_bodies(model, wheel_body):
         for geom in range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body]):
-            if model.geom_contype[geom] == 0 and model.geom_conaffinity[geom] == 0:
+            if geom not in colliding:
                 continue
             if model.geom_type[geom] != mujoco.mjtGeom.mjGEOM_SPHERE:
                 raise OmniqError(f"wheel geom {geom} is not a sphere roller; rolling radius unknown")
@@ -160,7 +170,7 @@ class WheelIK:
             speeds[i] = centre_velocity @ self.geometry.rolling_directions[i] / self.geometry.radii[i]
         return speeds
 
-    def wheel_speeds(self, twist: np.ndarray) -> np.ndarray:
+    def wheel_speeds(self, twist: np.ndarray | Twist) -> np.ndarray:
         """Wheel speeds for `twist` (the precomputed linear map), without saturation."""
         return self.matrix @ np.asarray(twist, dtype=float)
 
@@ -181,16 +191,25 @@ class TwistRamp:
     def __post_init__(self) -> None:
         if self.linear_accel <= 0 or self.angular_accel <= 0:
             raise ConfigError("acceleration limits must be positive")
-        self.current = np.zeros(3)
+        self._current: Twist = (0.0, 0.0, 0.0)
+
+    @property
+    def current(self) -> np.ndarray:
+        """The ramped twist now (a copy)."""
+        return np.array(self._current)
 
     def reset(self) -> None:
         """Back to rest."""
-        self.current = np.zeros(3)
+        self._current = (0.0, 0.0, 0.0)
 
     def advance(self, target: np.ndarray, dt: float) -> np.ndarray:
         """Move the current twist towards `target` over `dt` seconds and return it."""
-        # Python floats: the same IEEE operations as numpy's on these 3-vectors, without the array overhead
-        (t0, t1, t2), (c0, c1, c2) = np.asarray(target, dtype=float).tolist(), self.current.tolist()
+        return np.array(self.advance_floats(as_twist(target), dt))
+
+    def advance_floats(self, target: Twist, dt: float) -> Twist:
+        """`advance` on Python floats: the same IEEE operations as numpy's on these 3-vectors, without
+        the array overhead (the control loop's form)."""
+        (t0, t1, t2), (c0, c1, c2) = target, self._current
         d0, d1, d2 = t0 - c0, t1 - c1, t2 - c2
         linear = float(np.hypot(d0, d1))
         angular = abs(d2)
@@ -199,9 +218,15 @@ class TwistRamp:
             scale = min(scale, self.linear_accel * dt / linear)
         if angular > self.angular_accel * dt:
             scale = min(scale, self.angular_accel * dt / angular)
-        self.current = np.array((c0 + scale * d0, c1 + scale * d1, c2 + scale * d2))
-        return self.current
+        self._current = (c0 + scale * d0, c1 + scale * d1, c2 + scale * d2)
+        return self._current
 
-    def settled(self, target: np.ndarray) -> bool:
+    def settled(self, target: np.ndarray | Twist) -> bool:
         """Whether the current twist equals `target` (element by element, as `np.array_equal`)."""
-        return self.current.tolist() == np.asarray(target, dtype=float).tolist()
+        return self._current == as_twist(target)
+
+
+def as_twist(twist: np.ndarray | Sequence[float]) -> Twist:
+    """A twist as a tuple of three Python floats."""
+    vx, vy, wz = np.asarray(twist, dtype=float).tolist()
+    return vx, vy, wz

@@ -13,7 +13,6 @@ import os
 from collections.abc import Callable
 from pathlib import Path
 
-import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
@@ -23,7 +22,8 @@ from omniq.errors import OmniqError, PhysicsFailure
 from omniq.sim.faults import CommandDelay, Faults, faulted_model
 from omniq.sim.kinematics import TwistRamp, WheelIK
 from omniq.sim.model import model_path
-from omniq.sim.sanity import check_model, check_sane
+from omniq.sim.sanity import check_model, check_sane, diverged_at, suspect_frames
+from omniq.sim.stepping import Frames, Rollout, StepPlan, plan_steps
 from omniq.sim.structure import RobotStructure
 
 FrameObserver = Callable[["OmniPhysics"], None]
@@ -41,6 +41,9 @@ class OmniPhysics(dm_mujoco.Physics):
     faulted_xml: str | None = None  # the MJCF text of the model with its faults, where they change it
     faults: Faults = Faults()  # what the loaded model and the drive carry (see omniq.sim.faults)
     steps_taken: int = 0  # physics steps taken through `step` by every instance in this process
+    frame_batches: int = 0  # `step` calls that had frames, by every instance in this process
+    frames: Frames | None = None  # the frames of the latest `step` call; observers read `frame_index`
+    frame_index: int = 0  # which of `frames` the observers are being told of
 
     @classmethod
     def load(cls, path: str | os.PathLike[str] | None = None, faults: Faults | None = None) -> OmniPhysics:
@@ -76,8 +79,10 @@ class OmniPhysics(dm_mujoco.Physics):
         dt = model.opt.timestep
         self.ramp_substeps = max(1, round(self.ramp_period / dt))
         self.frame_substeps = max(self.ramp_substeps, round(self.frame_period / dt))
-        self._since_frame = 0
-        self._wheel_actuators = self.ik.geometry.actuator_ids
+        self.since_frame = 0  # physics steps since the last frame
+        self.wheel_actuators = self.ik.geometry.actuator_ids
+        self.frame_twist, self.frame_settled = self.ramp.current, True  # the ramp at the latest frame
+        self._rollout = Rollout(model, self.data.ptr)
 
     def model_xml(self) -> str:
         """The MJCF text of the model this physics simulates: its file's, or with the model-changing
@@ -100,43 +105,54 @@ class OmniPhysics(dm_mujoco.Physics):
         self.twist_command = np.zeros(3)
         self.ramp.reset()
         self.delay.reset()
-        self.data.ctrl[self._wheel_actuators] = 0.0
-        self._since_frame = 0
+        self.data.ctrl[self.wheel_actuators] = 0.0
+        self.since_frame = 0
 
     def step(self, nstep: int = 1) -> None:
-        """Advance `nstep` physics steps, following the twist command through ramp and IK; at every
-        frame the state is checked (`check_sane`). PhysicsFailure, with the time, when it fails."""
-        model, data = self.model.ptr, self.data.ptr
-        dt = self.model.opt.timestep
-        remaining = nstep
+        """Advance `nstep` physics steps, following the twist command through ramp and IK, in one
+        rollout; then, frame by frame, check the state (`check_sane`) and tell the frame observers.
+        PhysicsFailure, with the time, when it fails."""
+        plan = plan_steps(self, nstep)
         OmniPhysics.steps_taken += nstep
-        started = data.time  # MuJoCo resets the state (time too) when it meets a diverging one
+        started = float(self.data.time)
+        states = np.empty((0, 1))
         try:
             with self.check_invalid_state():
-                while remaining > 0:
-                    # up to the next frame or released command; a ramping drive also stops every ramp period
-                    chunk = min(
-                        remaining, self.frame_substeps - self._since_frame, self.delay.steps_to_release()
-                    )
-                    if not self.ramp.settled(self.delay.applied):
-                        chunk = min(chunk, self.ramp_substeps)
-                        twist = self.ramp.advance(self.delay.applied, chunk * dt)
-                        data.ctrl[self._wheel_actuators] = self.ik.wheel_speeds(twist)
-                    elif not self.frame_observers and self.delay.idle:  # settled, nobody watching: one call
-                        chunk = remaining
-                    started = data.time
-                    mujoco.mj_step(model, data, chunk)
-                    self.delay.advance(chunk)
-                    remaining -= chunk
-                    self._since_frame += chunk
-                    if self._since_frame >= self.frame_substeps:
-                        self._since_frame = 0
-                        check_sane(self)
-                        for observer in self.frame_observers:
-                            observer(self)
+                states = self._rollout.run(plan.ctrl)
         except control.PhysicsError as exc:
             reason = str(exc).strip().splitlines()[0].rstrip(".")
-            raise PhysicsFailure(started, f"MuJoCo: {reason}") from None
+            raise PhysicsFailure(diverged_at(states[:, 0], started), f"MuJoCo: {reason}") from None
+        if plan.frame_steps:
+            self._observe_frames(states, plan)
+
+    def _observe_frames(self, states: np.ndarray, plan: StepPlan) -> None:
+        """Each frame of `plan` in turn: its time, qpos and qvel put into the data, the state checked,
+        the observers told (they read the state, which is exact; quantities MuJoCo derives from it,
+        such as `xpos`, stay those of the last step). The last step's state is put back after."""
+        data, rollout = self.data, self._rollout
+        rows = states[np.asarray(plan.frame_steps) - 1]
+        OmniPhysics.frame_batches += 1
+        self.frames = Frames(
+            OmniPhysics.frame_batches, rows[:, 0], rows[:, rollout.qpos], rows[:, rollout.qvel]
+        )
+        suspect = suspect_frames(self, self.frames.qpos, self.frames.qvel)
+        qpos, qvel = data.qpos, data.qvel
+        try:
+            for k, frame in enumerate(rows):
+                data.time = frame[0]
+                qpos[:] = frame[rollout.qpos]
+                qvel[:] = frame[rollout.qvel]
+                self.frame_index = k
+                self.frame_twist, self.frame_settled = plan.frame_twists[k], plan.frame_settled[k]
+                if suspect[k]:
+                    check_sane(self)
+                for observer in self.frame_observers:
+                    observer(self)
+        finally:
+            last = states[-1]
+            data.time = last[0]
+            qpos[:] = last[rollout.qpos]
+            qvel[:] = last[rollout.qvel]
 
     # -- named accessors ----------------------------------------------------------------------
     def base_position(self) -> np.ndarray:
@@ -161,15 +177,15 @@ class OmniPhysics(dm_mujoco.Physics):
         return np.array(self._planar_pose())
 
     def base_twist(self) -> np.ndarray:
-        """Measured (vx, vy, wz) of the chassis in its own frame."""
-        qpos = self._free_qpos()
+        """Measured (vx, vy, wz) of the chassis in its own frame (from the state alone: qpos, qvel)."""
+        qw, qx, qy, qz = self._free_qpos()[3:7].tolist()
         start = self.structure.base_dofadr
-        qvel = self.data.qvel[start : start + 6]
-        yaw = yaw_of_quaternion(qpos[3:7])
+        vx_w, vy_w, _, w0, w1, w2 = self.data.qvel[start : start + 6].tolist()
+        yaw = yaw_of_quaternion((qw, qx, qy, qz))
         c, s = np.cos(yaw), np.sin(yaw)
-        vx_w, vy_w = qvel[0], qvel[1]
-        rot = self.data.xmat[self.structure.base_body].reshape(3, 3)
-        wz = float((rot @ qvel[3:6])[2])  # free-joint angular velocity is in the body frame
+        # the free joint's angular velocity is in the body frame: its world z is the rotation's last row
+        world_z_row = (2.0 * (qx * qz - qw * qy), 2.0 * (qy * qz + qw * qx), 1.0 - 2.0 * (qx * qx + qy * qy))
+        wz = world_z_row[0] * w0 + world_z_row[1] * w1 + world_z_row[2] * w2
         return np.array([c * vx_w + s * vy_w, -s * vx_w + c * vy_w, wz])
 
     def tilt_deg(self) -> float:
@@ -192,7 +208,7 @@ class OmniPhysics(dm_mujoco.Physics):
 
     def wheel_commands(self) -> np.ndarray:
         """Wheel speeds currently sent to the actuators, rad/s."""
-        return self.data.ctrl[self._wheel_actuators].copy()
+        return self.data.ctrl[self.wheel_actuators].copy()
 
     def target_xy(self) -> np.ndarray:
         """Target position in the world."""
@@ -208,6 +224,18 @@ class OmniPhysics(dm_mujoco.Physics):
         tx, ty = self.data.mocap_pos[self.structure.target_mocap, :2].tolist()
         dx, dy = tx - x, ty - y
         return float(np.hypot(dx, dy)), wrap_angle(float(np.arctan2(dy, dx)) - yaw)
+
+    def frames_target_polar(self) -> tuple[np.ndarray, np.ndarray]:
+        """`target_polar` at every frame of `frames` at once (numpy's arithmetic on the rows, equal to
+        the scalar one to rounding), for tests that can rule frames out cheaply."""
+        start = self.structure.base_qposadr
+        qpos = self.frames.qpos
+        w, qx, qy, qz = (qpos[:, start + i] for i in range(3, 7))
+        yaw = np.arctan2(2.0 * (w * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+        tx, ty = self.data.mocap_pos[self.structure.target_mocap, :2].tolist()
+        dx, dy = tx - qpos[:, start], ty - qpos[:, start + 1]
+        angle = (np.arctan2(dy, dx) - yaw + np.pi) % (2.0 * np.pi) - np.pi
+        return np.hypot(dx, dy), angle
 
     def place_robot(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> None:
         """Put the robot at rest at (x, y) facing `yaw`, on the floor."""

@@ -54,3 +54,25 @@ def check_sane(physics: OmniPhysics) -> None:
     if up_z < _MIN_UP_Z:
         tilt = math.degrees(math.acos(min(1.0, max(-1.0, up_z))))
         raise PhysicsFailure(data.time, f"chassis tilted {tilt:.0f} deg (more than {MAX_TILT_DEG:g})")
+
+
+def suspect_frames(physics: OmniPhysics, qpos: np.ndarray, qvel: np.ndarray) -> list[bool]:
+    """For frames of `physics` given as rows of `qpos` and `qvel`: whether `check_sane` could fail
+    there (the same tests as it makes, on every row at once; it decides on those that are suspect)."""
+    start = physics.structure.base_qposadr
+    rest = float(physics.model.qpos0[start + 2])
+    with np.errstate(over="ignore", invalid="ignore"):  # a huge or non-finite state is what we look for
+        squares = np.einsum("ij,ij->i", qpos, qpos) + np.einsum("ij,ij->i", qvel, qvel)
+        qx, qy = qpos[:, start + 4], qpos[:, start + 5]
+        up_z = 1.0 - 2.0 * (qx * qx + qy * qy)
+        suspect = ~(squares < 1e300) | (qpos[:, start + 2] > rest + MAX_LIFT_M) | ~(up_z >= _MIN_UP_Z)
+    return suspect.tolist()
+
+
+def diverged_at(times: np.ndarray, started: float) -> float:
+    """When a stretch of steps whose states have these `times` diverged: MuJoCo resets a diverging
+    state, time included, so it is the last time before the clock went back (`started` if at once)."""
+    back = np.flatnonzero(np.diff(times) < 0)
+    if len(back):
+        return float(times[back[0]])
+    return started if len(times) == 0 or times[0] < started else float(times[-1])

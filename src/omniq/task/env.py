@@ -122,6 +122,8 @@ class TargetReaching(base.Task):
         self.outcomes: list[TargetOutcome] = []
         self.events: list[tuple[float, str]] = []
         self._reward = 0.0
+        self._reach_key: tuple[int, int] = (-1, -1)  # (frames, target) `_reach` was computed for
+        self._reach: list[bool] = []
 
     # -- configuration -----------------------------------------------------------------------
     def set_targets(
@@ -171,8 +173,7 @@ class TargetReaching(base.Task):
             return
         now = physics.data.time
         current = self.outcomes[-1]
-        distance, angle = physics.target_polar()
-        if self.partition.dominant_state(distance, angle) == GOAL_STATE:
+        if self._may_reach(physics) and self.partition.dominant_state(*physics.target_polar()) == GOAL_STATE:
             current.reached, current.ended_s = True, now
             self.events.append((now, f"target {len(self.outcomes)} reached after {current.duration_s:.2f} s"))
             self._show_target(physics, len(self.outcomes))
@@ -180,6 +181,19 @@ class TargetReaching(base.Task):
             current.ended_s = now
             self.events.append((now, f"target {len(self.outcomes)} missed (time limit)"))
             self._show_target(physics, len(self.outcomes))
+
+    def _may_reach(self, physics: OmniPhysics) -> bool:
+        """Whether the goal state can be dominant at this frame: false where the target lies beyond
+        the goal's support (`FuzzyPartition.support`, with a margin far above rounding), looked up
+        from one vectorised pass over the step's frames per target; the scalar test decides the rest."""
+        key = (physics.frames.number, len(self.outcomes))
+        if key != self._reach_key:
+            far, wide = self.partition.support(GOAL_STATE)
+            distance, angle = physics.frames_target_polar()
+            margin = 1e-9
+            self._reach = ((distance <= far + margin) & (np.abs(angle) <= wide + margin)).tolist()
+            self._reach_key = key
+        return self._reach[physics.frame_index]
 
     def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
         distance, angle = self.observed_polar(physics)

@@ -1,0 +1,120 @@
+"""Stepping many physics steps in one call: the controls planned up front, one `mujoco.rollout` over them.
+
+Between two decisions the drive is deterministic: the acceleration ramp advances every ramp period
+towards the applied command, the latency queue releases its commands at known steps, and the IK
+maps each ramped twist to wheel speeds. `plan_steps` walks that schedule once, in the order the
+step-by-step loop did (so every control value is the same float), and records where the physics
+frames fall. `Rollout.run` then steps the whole stretch in C, chained through the warm start, which
+leaves the state bit-identical to `mj_step` called chunk by chunk (a test checks it), and returns
+every step's state, from which the frames are read.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import mujoco
+import numpy as np
+from mujoco import _rollout
+
+from omniq.sim.kinematics import as_twist
+
+if TYPE_CHECKING:
+    from omniq.sim.physics import OmniPhysics
+
+STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)  # time, qpos, qvel, act, mocap, ... (no warm start)
+CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL)
+
+
+@dataclass(frozen=True)
+class StepPlan:
+    """The controls of the coming steps and where their physics frames fall."""
+
+    ctrl: np.ndarray  # (nstep, nu): the actuator controls of every step
+    frame_steps: tuple[int, ...]  # after how many of the steps each frame falls (1-based)
+    frame_twists: tuple[np.ndarray, ...]  # the ramped twist in force at each frame
+    frame_settled: tuple[bool, ...]  # whether the ramp had reached the latest decision at each frame
+
+
+@dataclass(frozen=True)
+class Frames:
+    """The physics frames of one `OmniPhysics.step` call, as rows: what observers may read at once."""
+
+    number: int  # counts the calls that had frames, in this process
+    time: np.ndarray  # (k,)
+    qpos: np.ndarray  # (k, nq)
+    qvel: np.ndarray  # (k, nv)
+
+
+def plan_steps(physics: OmniPhysics, nstep: int) -> StepPlan:
+    """Advance the ramp, the latency queue and the frame clock of `physics` over `nstep` steps, as
+    stepping them would, and return the controls and frames of those steps."""
+    ctrl = np.empty((nstep, physics.model.nu))
+    current = physics.data.ctrl.copy()
+    wheels = physics.wheel_actuators
+    ramp, delay, ik = physics.ramp, physics.delay, physics.ik
+    timestep = physics.model.opt.timestep
+    commanded = as_twist(physics.twist_command)
+    applied = as_twist(delay.applied)
+    frame_steps: list[int] = []
+    frame_twists: list[np.ndarray] = []
+    frame_settled: list[bool] = []
+    done, since_frame = 0, physics.since_frame
+    while done < nstep:
+        # up to the next frame or released command; a ramping drive also stops every ramp period
+        release = delay.steps_to_release()
+        chunk = min(nstep - done, physics.frame_substeps - since_frame, release)
+        if not ramp.settled(applied):
+            chunk = min(chunk, physics.ramp_substeps)
+            current[wheels] = ik.wheel_speeds(ramp.advance_floats(applied, chunk * timestep))
+        ctrl[done : done + chunk] = current
+        delay.advance(chunk)
+        if chunk >= release:
+            applied = as_twist(delay.applied)
+        done += chunk
+        since_frame += chunk
+        if since_frame >= physics.frame_substeps:
+            since_frame = 0
+            frame_steps.append(done)
+            frame_twists.append(ramp.current)
+            frame_settled.append(ramp.settled(commanded))
+    physics.since_frame = since_frame
+    return StepPlan(ctrl, tuple(frame_steps), tuple(frame_twists), tuple(frame_settled))
+
+
+class Rollout:
+    """`mujoco.rollout` of one model and data on the calling thread, its buffers kept between calls."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
+        self._models, self._datas = [model], [data]
+        self._size = mujoco.mj_stateSize(model, STATE_SPEC)
+        self._initial = np.empty((1, self._size))
+        self._warmstart = np.empty((1, model.nv))
+        self._states = np.empty((1, 0, self._size))
+        self._sensors = np.empty((1, 0, model.nsensordata))
+        self._runner = _rollout.Rollout(nthread=0)  # no thread pool: one worker, one core
+        self.qpos = slice(1, 1 + model.nq)  # where time, qpos and qvel sit in a state row
+        self.qvel = slice(1 + model.nq, 1 + model.nq + model.nv)
+
+    def run(self, ctrl: np.ndarray) -> np.ndarray:
+        """Step `len(ctrl)` steps from the data's state and warm start with these controls; the data is
+        left as `mj_step` would leave it. Returns every step's state, (nstep, state size): column 0 the
+        time, then `qpos` and `qvel` (the slices of the same names)."""
+        model, data = self._models[0], self._datas[0]
+        nstep = len(ctrl)
+        if self._states.shape[1] < nstep:
+            self._states = np.empty((1, nstep, self._size))
+            self._sensors = np.empty((1, nstep, model.nsensordata))
+        states, sensors = self._states[:, :nstep], self._sensors[:, :nstep]
+        mujoco.mj_getState(model, data, self._initial[0], STATE_SPEC)
+        self._warmstart[0] = data.qacc_warmstart
+        mocap_pos, mocap_quat = data.mocap_pos.copy(), data.mocap_quat.copy()  # not in the state
+        try:
+            self._runner.rollout(
+                self._models, self._datas, nstep, CONTROL_SPEC, self._initial, self._warmstart,
+                ctrl[None], states, sensors, None,
+            )  # fmt: skip
+        finally:  # the rollout starts from a reset data: the mocap bodies are back at the model's
+            data.mocap_pos[:], data.mocap_quat[:] = mocap_pos, mocap_quat
+        return states[0]
