@@ -5,6 +5,10 @@ import os
 # Offscreen rendering by default (headless machines); a user may still choose another backend.
 os.environ.setdefault("MUJOCO_GL", "egl")
 
+from omniq import gl as _gl  # noqa: E402
+
+_gl.install()  # with egl: no GL library until the first render (omniq.gl)
+
 from omniq.version import __version__ as __version__  # noqa: E402
 
 

@@ -87,6 +87,10 @@ def check_gl_backend() -> None:
         )
     try:
         import dm_control.mujoco  # noqa: F401 - dm_control loads the backend's GL library here
+
+        from omniq import gl
+
+        gl.load_now()  # egl: loaded at the first render, so load it now (omniq.gl)
     except Exception as exc:  # noqa: BLE001 - ImportError, AttributeError from PyOpenGL, RuntimeError
         text = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise OmniqError(

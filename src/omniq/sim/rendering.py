@@ -17,6 +17,7 @@ import imageio.v3 as iio
 import mujoco
 import numpy as np
 
+from omniq import gl
 from omniq.errors import OmniqError
 from omniq.files import atomic_path
 from omniq.sim.physics import OmniPhysics
@@ -47,6 +48,8 @@ def first_line(e: BaseException) -> str:
 def _gl_backend() -> str:
     """The GL backend mujoco picked (it reads MUJOCO_GL once, when first imported)."""
     wanted = os.environ.get("MUJOCO_GL", "")
+    if gl.deferred():  # imported without GL, EGL loaded at the first context (omniq.gl)
+        return f"MUJOCO_GL={gl.DEFERRED_BACKEND}"
     try:
         from mujoco.rendering.classic import gl_context
 
