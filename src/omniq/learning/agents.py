@@ -92,6 +92,25 @@ class Decision:
             array.setflags(write=False)
             object.__setattr__(self, name, array)
 
+    @classmethod
+    def of_command(
+        cls,
+        partition: FuzzyPartition,
+        distance: float,
+        angle: float,
+        command: np.ndarray,
+        action: int = NO_ACTION,
+    ) -> Decision:
+        """A decision no Q table made (the oracle, a Gymnasium policy): `command` in the fuzzy state of
+        (distance, angle) under `partition`, with `action` (a Table IV index, or NO_ACTION) at its dominant
+        state, so that a log shows it as it shows the learners'."""
+        memberships = partition.memberships(distance, angle)
+        dominant = int(np.argmax(memberships))
+        state_actions = np.full(partition.n_states, NO_ACTION)
+        state_actions[dominant] = action
+        weights = partition.weights(distance, angle)
+        return cls(memberships, weights, dominant, action, state_actions, command)
+
 
 def blend_actions(weights: np.ndarray, state_actions: np.ndarray, blend: Blend | str) -> np.ndarray:
     """Final action a_F = sum_i w_i ACTIONS[a_i] over states with an action, goal excluded.

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from omniq.learning.agents import NO_ACTION, Decision
+from omniq.learning.agents import Decision
 from omniq.learning.fuzzy import FuzzyPartition
 
 TURN_GAIN = 2.0  # normalised yaw command per radian of bearing (saturates at 1)
@@ -29,12 +29,4 @@ class Oracle:
         """Full speed towards the target (unit translation) and a proportional turn."""
         translation = np.array([np.cos(angle), np.sin(angle)])
         command = np.array([*translation, np.clip(TURN_GAIN * angle, -1.0, 1.0)])
-        memberships = self.partition.memberships(distance, angle)
-        return Decision(
-            memberships=memberships,
-            weights=self.partition.weights(distance, angle),
-            dominant_state=int(np.argmax(memberships)),
-            dominant_action=NO_ACTION,
-            state_actions=np.full(self.partition.n_states, NO_ACTION),
-            command=command,
-        )
+        return Decision.of_command(self.partition, distance, angle, command)

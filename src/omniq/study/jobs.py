@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -27,7 +28,9 @@ from omniq.study.paths import log_measures
 from omniq.study.records import JobRecord, SetRecord, TrainingRecord
 from omniq.study.smoothness import Smoothness, trajectory_smoothness
 from omniq.task.env import TaskConfig
+from omniq.task.episodes import Controller
 from omniq.task.evaluation import TestSet, evaluate, shipped_test_sets
+from omniq.task.policies import ObservationPolicy
 from omniq.task.training import (
     Policy,
     TrainingConfig,
@@ -162,13 +165,34 @@ def _evaluate(
     log_dir: Path,
     metadata: dict,
 ) -> list[SetRecord]:
-    """Evaluate on each set (with an MCAP log unless `spec.log` is off) and measure the logged path."""
+    """Evaluate on each of `spec`'s sets, under its task, and measure the logged paths (`evaluate_sets`)."""
+    return evaluate_sets(
+        controller,
+        spec.test_sets,
+        task=spec.task,
+        model=spec.model,
+        seed=spec.seed,
+        log_dir=log_dir if spec.log else None,
+        metadata=metadata,
+    )
+
+
+def evaluate_sets(
+    controller: Controller | ObservationPolicy,
+    test_sets: Sequence[TestSet],
+    *,
+    task: TaskConfig,
+    model: str | None,
+    seed: int,
+    log_dir: Path | None,
+    metadata: dict,
+) -> list[SetRecord]:
+    """Evaluate `controller` on each set (with an MCAP log <log_dir>/<set>.mcap carrying `metadata`,
+    unless `log_dir` is None) and measure the logged path; `seed`: of the sensor noise."""
     rows = []
-    for test_set in spec.test_sets:
-        recorder = evaluation_log(log_dir, metadata, test_set.name, keep=True) if spec.log else None
-        result = evaluate(
-            controller, test_set, task=spec.task, model=spec.model, log=recorder, seed=spec.seed
-        )
+    for test_set in test_sets:
+        recorder = None if log_dir is None else evaluation_log(log_dir, metadata, test_set.name, keep=True)
+        result = evaluate(controller, test_set, task=task, model=model, log=recorder, seed=seed)
         smooth, paths = Smoothness.undefined(), {}
         if recorder is not None and recorder.episode_log is not None:
             log = recorder.episode_log  # what read_episode of the file gives, without reading it

@@ -14,6 +14,7 @@ from dm_control.rl import control
 
 from omniq.learning.agents import Agent, Decision
 from omniq.task.env import TargetOutcome, TargetReaching
+from omniq.task.policies import ObservationPolicy
 
 
 class Controller(Protocol):
@@ -54,7 +55,7 @@ def _observe(timestep) -> tuple[float, float]:
 
 def run_episode(
     env: control.Environment,
-    controller: Agent | Controller,
+    controller: Agent | Controller | ObservationPolicy,
     *,
     learn: bool = False,
     epsilon: float = 0.0,
@@ -75,6 +76,8 @@ def run_episode(
         while not timestep.last():
             if learn:
                 decision = controller.act(distance, angle, epsilon, rng)
+            elif isinstance(controller, ObservationPolicy):  # decides from the whole observation
+                decision = controller.decide(timestep.observation)
             else:
                 decision = controller.greedy(distance, angle)
             seen_events = len(task.events)

@@ -20,6 +20,7 @@ from omniq.learning.oracle import Oracle
 from omniq.sim.physics import OmniPhysics
 from omniq.task.env import TargetReaching, TaskConfig, make_env
 from omniq.task.episodes import Controller, StepLog, run_episode
+from omniq.task.policies import ObservationPolicy
 from omniq.task.training import load_policy
 
 
@@ -154,7 +155,7 @@ def check_targets(sets: list[TestSet], task: TaskConfig) -> None:
 
 
 def evaluate(
-    controller: Controller,
+    controller: Controller | ObservationPolicy,
     test_set: TestSet,
     *,
     task: TaskConfig | None = None,

@@ -1,0 +1,47 @@
+"""A controller that decides from the whole observation: a policy of any library (a Gymnasium policy,
+an SB3 model) run through the same episodes as omniq's learners (`omniq.task.episodes.run_episode`).
+
+`run_episode` gives an `ObservationPolicy` the task's observation of each control step (as the
+dm_control environment returns it); `observe` turns it into what the policy sees, `act` turns the
+policy's action into the normalised twist (and the Table IV index logged as the decision's action,
+or NO_ACTION). `omniq.gym.policy_controller` builds both from a (wrapped) Gymnasium environment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+from omniq.errors import OmniqError
+from omniq.learning.agents import Decision
+from omniq.learning.fuzzy import FuzzyPartition
+
+Observe = Callable[[Mapping[str, np.ndarray]], Any]
+Act = Callable[[Any], tuple[np.ndarray, int]]
+
+
+class ObservationPolicy:
+    """`policy` (observation -> action) as a controller of the test protocol; see the module docstring."""
+
+    method = "policy"
+
+    def __init__(
+        self,
+        policy: Callable[[Any], Any],
+        observe: Observe,
+        act: Act,
+        partition: FuzzyPartition | None = None,
+    ) -> None:
+        self.policy, self.observe, self.act = policy, observe, act
+        self.partition = partition or FuzzyPartition()
+
+    def decide(self, observation: Mapping[str, np.ndarray]) -> Decision:
+        """The decision of one control step: the policy's action, as the twist it commands."""
+        twist, action = self.act(self.policy(self.observe(observation)))
+        command = np.asarray(twist, dtype=np.float64)
+        if command.shape != (3,) or not np.all(np.isfinite(command)):
+            raise OmniqError(f"the policy's action must give 3 finite twist numbers, got {twist!r}"[:200])
+        distance, angle = float(observation["target_distance"][0]), float(observation["target_angle"][0])
+        return Decision.of_command(self.partition, distance, angle, command, action)
