@@ -1,6 +1,9 @@
 """omniq: Q-learning with fuzzified states and weighted actions on a three-omniwheel robot."""
 
+from __future__ import annotations
+
 import os
+from typing import Any
 
 # Offscreen rendering by default (headless machines); a user may still choose another backend.
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -10,6 +13,25 @@ from omniq import gl as _gl  # noqa: E402
 _gl.install()  # with egl: no GL library until the first render (omniq.gl)
 
 from omniq.version import __version__ as __version__  # noqa: E402
+
+
+def evaluate_policy(policy: Any, env: Any = None, **options: Any) -> Any:
+    """Run a Gymnasium policy (a callable from `env`'s observation to its action; `env` default: the
+    plain ``omniq/TargetReaching-v0``, or e.g. ``DiscreteActions(...)``) through the study's test
+    protocol, with MCAP logs, the oracle beside it, and the study's scores and smoothness measures.
+
+    Returns `omniq.study.external.PolicyEvaluation`; `options` go to
+    `omniq.study.external.evaluate_controller` (``label``, ``test_sets``, ``log_dir``, ``seed``, ...).
+    The task and robot model default to `env`'s. Needs the gym extra (``pip install -e ".[gym]"``)."""
+    from omniq.gym import policy_controller
+    from omniq.study.external import evaluate_controller
+
+    controller = policy_controller(policy, env)
+    if env is not None:
+        base = env.unwrapped
+        options.setdefault("task", base.task.config)
+        options.setdefault("model", None if base.physics.xml_path is None else str(base.physics.xml_path))
+    return evaluate_controller(controller, **options)
 
 
 def __getattr__(name: str):
