@@ -29,11 +29,12 @@ _MAPPED = textwrap.dedent(
 )
 
 
-def run_python(body: str, mujoco_gl: str | None, timeout: float = 180) -> dict:
+def run_python(body: str, mujoco_gl: str | None, timeout: float = 180, **extra_env: str) -> dict:
     """Run `body` (after the `gl_libraries()` helper) in a fresh interpreter; its last stdout line is JSON."""
     env = {k: v for k, v in os.environ.items() if k not in ("MUJOCO_GL", "PYOPENGL_PLATFORM")}
     if mujoco_gl is not None:
         env["MUJOCO_GL"] = mujoco_gl
+    env.update(extra_env)
     env["PYTHONPATH"] = os.pathsep.join([str(ROOT / "src"), env.get("PYTHONPATH", "")])
     out = subprocess.run(
         [sys.executable, "-c", _MAPPED + textwrap.dedent(body)],
@@ -134,6 +135,28 @@ def test_snapshot_renders_after_the_check(tmp_path) -> None:
     )
     assert result["code"] == 0 and out.stat().st_size > 1000
     assert any(name.startswith("libEGL") for name in result["gl"])
+
+
+def test_an_egl_that_cannot_load_fails_only_what_renders(tmp_path) -> None:
+    """PyOpenGL told to use another platform: EGL cannot load. Simulating never notices; rendering
+    fails with the one-line error (exit 2) before any work."""
+    result = run_python(
+        f"""
+        import contextlib, io
+        from omniq.cli import main
+        drive = main(["drive", "--seconds", "0.2", "--no-log"])
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            snap = main(["snapshot", "--out", {str(tmp_path / "never.png")!r}])
+        print()
+        print(json.dumps({{"drive": drive, "snapshot": snap, "error": err.getvalue()}}))
+        """,
+        "egl",
+        PYOPENGL_PLATFORM="glx",
+    )
+    assert result["drive"] == 0 and result["snapshot"] == 2
+    assert result["error"].count("\n") == 1 and "MUJOCO_GL=egl does not load" in result["error"]
+    assert not (tmp_path / "never.png").exists()
 
 
 @pytest.mark.parametrize(("backend", "dm_name"), [("osmesa", "osmesa"), ("disable", "off")])
