@@ -171,8 +171,15 @@ def test_stacked_wrappers_pass_check_env() -> None:
     assert set(obs) >= {"memberships", "dominant_state"} and env.action_space.n == 6
 
 
-def test_async_vector_env() -> None:
-    envs = gymnasium.make_vec(omniq.gym.ENV_ID, num_envs=2, vectorization_mode="async", targets=[(1.0, 0.5)])
+@pytest.mark.parametrize("context", [None, "spawn"])  # spawn: the workers import omniq.gym by themselves
+def test_async_vector_env(context) -> None:
+    envs = gymnasium.make_vec(
+        omniq.gym.ENV_ID,
+        num_envs=2,
+        vectorization_mode="async",
+        vector_kwargs={"context": context},
+        targets=[(1.0, 0.5)],
+    )
     try:
         assert isinstance(envs, gymnasium.vector.AsyncVectorEnv)
         assert envs.single_action_space == gymnasium.spaces.Box(-1.0, 1.0, (3,), np.float32)

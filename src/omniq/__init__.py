@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import os
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 # Offscreen rendering by default (headless machines); a user may still choose another backend.
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -14,8 +15,11 @@ _gl.install()  # with egl: no GL library until the first render (omniq.gl)
 
 from omniq.version import __version__ as __version__  # noqa: E402
 
+if TYPE_CHECKING:
+    from omniq.study.external import PolicyEvaluation
 
-def evaluate_policy(policy: Any, env: Any = None, **options: Any) -> Any:
+
+def evaluate_policy(policy: Callable[[Any], Any], env: Any = None, **options: Any) -> PolicyEvaluation:
     """Run a Gymnasium policy (a callable from `env`'s observation to its action; `env` default: the
     plain ``omniq/TargetReaching-v0``, or e.g. ``DiscreteActions(...)``) through the study's test
     protocol, with MCAP logs, the oracle beside it, and the study's scores and smoothness measures.

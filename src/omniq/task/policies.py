@@ -25,8 +25,6 @@ Act = Callable[[Any], tuple[np.ndarray, int]]
 class ObservationPolicy:
     """`policy` (observation -> action) as a controller of the test protocol; see the module docstring."""
 
-    method = "policy"
-
     def __init__(
         self,
         policy: Callable[[Any], Any],
