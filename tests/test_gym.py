@@ -218,6 +218,7 @@ def test_pursuit_policy_scores_as_the_oracle(tmp_path: Path) -> None:
     assert set(exact.smoothness) >= {"command_changes_per_step", "midleg_corners_per_m", "turn_in_place_s"}
     log = read_episode(run.log)
     assert Path(run.log).parent.parent == tmp_path and log.metadata["method"] == "pursuit"
+    assert log.metadata["config"]["task"]["max_speed"] == 0.5 and log.metadata["test_set"] == "Test1"
     assert len(log.steps) == run.paths["control_steps"] and set(log.step_field("dominant_action")) == {-1}
 
     rounded = omniq.evaluate_policy(
@@ -272,3 +273,14 @@ def test_policy_controller_follows_observation_wrappers_and_refuses_others() -> 
     )
     with pytest.raises(OmniqError, match="FrameStackObservation changes a space"):
         omniq.gym.policy_controller(pursuit, FrameStackObservation(gymnasium.make(omniq.gym.ENV_ID), 2))
+
+
+def test_the_task_comes_from_the_env() -> None:
+    from omniq.task.evaluation import TestSet
+
+    env = gymnasium.make(omniq.gym.ENV_ID, task=TaskConfig(target_time_limit=3.0))
+    sets = [TestSet("Far", ((-1.5, 1.5), (1.5, -1.5)))]
+    result = omniq.evaluate_policy(lambda obs: np.zeros(3, np.float32), env, test_sets=sets, log_dir=None)
+    (run,) = result.record.sets
+    assert run.reached == 0 and run.missed == (1, 2)
+    assert run.elapsed_s == pytest.approx(6.0, abs=0.04)  # two 3 s limits, not the default 20 s

@@ -12,12 +12,13 @@ several seeds of one method with the study's whole-policy intervals.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
 from omniq.logs.recording import run_folder
+from omniq.provenance import provenance
 from omniq.study.jobs import evaluate_sets
 from omniq.study.records import JobRecord
 from omniq.study.scores import method_scores
@@ -64,7 +65,9 @@ def _runs(
     log_dir: str | Path | None,
 ) -> JobRecord:
     folder = None if log_dir is None else run_folder(log_dir, f"evaluate-{label}")
-    meta = {**metadata, "faults": task.faults.to_dict(), "noise_seed": seed}
+    # as a learner's log: the task (its unit speeds scale the command changes), versions, faults
+    meta = {"config": {"task": asdict(task)}, **provenance(), **metadata}
+    meta.update(faults=task.faults.to_dict(), noise_seed=seed)
     sets = evaluate_sets(
         controller, test_sets, task=task, model=model, seed=seed, log_dir=folder, metadata=meta
     )
