@@ -151,6 +151,7 @@ def test_discrete_actions_are_table_iv() -> None:
     for index, twist in enumerate(ACTIONS):
         assert env.action(index).dtype == np.float32
         np.testing.assert_array_equal(env.action(np.int64(index)), twist)
+        np.testing.assert_array_equal(env.action(np.array(index)), twist)  # as SB3's predict gives it
     moved = {}
     for name in ("FWD", "LEFT", "CCW"):
         env.reset(seed=0)

@@ -262,9 +262,6 @@ class DiscreteActions(gymnasium.ActionWrapper, gymnasium.utils.RecordConstructor
         return self.twists[int(action)].copy()
 
 
-_PASSIVE_WRAPPERS = "wrappers that change neither the observation nor the action"
-
-
 def policy_controller(policy: Callable[[Any], Any], env: gymnasium.Env | None = None) -> ObservationPolicy:
     """A controller for the study's test protocol (`omniq.task.evaluation.evaluate`) that acts with
     `policy`, a callable from `env`'s observation to an action in `env`'s action space (an SB3 model:
@@ -291,7 +288,7 @@ def policy_controller(policy: Callable[[Any], Any], env: gymnasium.Env | None = 
         if changes and not isinstance(wrapper, (gymnasium.ObservationWrapper, gymnasium.ActionWrapper)):
             raise OmniqError(
                 f"{type(wrapper).__name__} changes a space outside an ObservationWrapper or ActionWrapper; "
-                f"policy_controller follows those and {_PASSIVE_WRAPPERS}"
+                "policy_controller follows those and wrappers that change neither the observation nor the action"
             )
     observers = [w for w in reversed(chain) if isinstance(w, gymnasium.ObservationWrapper)]
     actors = [w for w in chain if isinstance(w, gymnasium.ActionWrapper)]
