@@ -7,14 +7,17 @@ the full control step (ramp + IK + actuators + the physics substeps of one contr
 from __future__ import annotations
 
 import platform
+import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 
 import mujoco
 import numpy as np
 
 from omniq.sim.physics import OmniPhysics
+from omniq.sim.stepping import Rollout, plan_steps
 from omniq.sim.steprate import moving_robot
 
 CONTROL_PERIOD = 0.5  # s, the task's control period
@@ -27,10 +30,16 @@ class Measurement:
     name: str
     seconds: float  # best repeat
     count: int  # physics steps (or items) per repeat
+    timestep: float = 0.0  # s of simulated time per physics step, where it is known
 
     @property
     def per_second(self) -> float:
         return self.count / self.seconds
+
+    @property
+    def sim_seconds_per_s(self) -> float:
+        """Simulated seconds per wall-clock second."""
+        return self.per_second * self.timestep
 
 
 def best_of(repeats: int, work: Callable[[], None]) -> float:
@@ -78,6 +87,50 @@ def bench_control_loop(
     ]
 
 
+def study_controls(periods: int = 16, seed: int = 1) -> np.ndarray:
+    """Wheel controls, one per physics step, of the shipped robot driving a random Table IV action
+    every control period through the ramp and the IK: a study's kind of motion, to time models on."""
+    actions = np.array(
+        [[0.5, 0, 0], [-0.5, 0, 0], [0, 0.5, 0], [0, -0.5, 0], [0, 0, np.pi / 4], [0, 0, -np.pi / 4]]
+    )
+    physics = OmniPhysics.load()
+    physics.place_robot()
+    substeps = int(round(CONTROL_PERIOD / physics.model.opt.timestep))
+    rng = np.random.default_rng(seed)
+    rollout = Rollout(physics.model.ptr, physics.data.ptr)
+    controls = []
+    for _ in range(periods):
+        physics.command_twist(actions[rng.integers(len(actions))])
+        controls.append(plan_steps(physics, substeps).ctrl)  # what `step` would roll out
+        rollout.run(controls[-1])
+    return np.concatenate(controls)
+
+
+def bench_models(
+    paths: Sequence[str | None], controls: np.ndarray | None = None, rounds: int = 7
+) -> list[Measurement]:
+    """Each model (None: the shipped one) stepping the same control sequence from rest, in interleaved
+    rounds (model after model, round after round: the machine's drift hits every model alike), each
+    the best of `rounds`. One rollout per run: MuJoCo's own cost, without Python per step."""
+    controls = study_controls() if controls is None else controls
+    runs = []
+    for path in paths:
+        physics = OmniPhysics.load(path)
+        physics.place_robot()
+        runs.append((physics, physics.get_state().copy(), Rollout(physics.model.ptr, physics.data.ptr)))
+    best = [float("inf")] * len(runs)
+    for _ in range(rounds):
+        for i, (physics, state, rollout) in enumerate(runs):
+            physics.set_state(state)
+            start = time.perf_counter()
+            rollout.run(controls)
+            best[i] = min(best[i], time.perf_counter() - start)
+    return [
+        Measurement(Path(p.xml_path).name, seconds, len(controls), p.model.opt.timestep)
+        for (p, _, _), seconds in zip(runs, best)
+    ]
+
+
 def bench_environment(
     model_path: str | None = None, periods: int = 30, repeats: int = 5
 ) -> list[Measurement]:
@@ -112,9 +165,6 @@ def bench_environment(
 
 def bench_logging(model_path: str | None = None, periods: int = 120, repeats: int = 3) -> dict[str, float]:
     """The control loop with and without the MCAP logger; log bytes per simulated minute."""
-    import tempfile
-    from pathlib import Path
-
     from omniq.logs import EpisodeLogWriter, StepRecord
 
     physics = moving_robot(model_path)
@@ -214,6 +264,21 @@ def bench_ik(model_path: str | None = None, repeats: int = 5, count: int = 200) 
     ]
 
 
+def _model_table(model_path: str | None) -> list[str]:
+    """The shipped model's rate on a study's motion and, with `model_path`, that model's beside it."""
+    paths = [None] if model_path is None else [None, model_path]
+    lines = [
+        "| model: a study's motion, one rollout (interleaved best-of rounds) | steps/s | sim s per wall s "
+        "| ratio to shipped |",
+        "|---|---:|---:|---:|",
+    ]
+    models = bench_models(paths)
+    for m in models:
+        ratio = m.sim_seconds_per_s / models[0].sim_seconds_per_s
+        lines.append(f"| {m.name} | {m.per_second:,.0f} | {m.sim_seconds_per_s:.1f} | {ratio:.2f} |")
+    return lines
+
+
 def report(model_path: str | None = None) -> str:
     """Run the benchmarks and format them as Markdown."""
     loop = bench_control_loop(model_path)
@@ -222,6 +287,8 @@ def report(model_path: str | None = None) -> str:
     lines = [
         f"machine: {platform.machine()} {platform.processor() or ''}, python {platform.python_version()},"
         f" mujoco {mujoco.__version__}",
+        "",
+        *_model_table(model_path),
         "",
         "| measurement | steps/s | us per step |",
         "|---|---:|---:|",

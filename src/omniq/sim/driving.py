@@ -139,3 +139,32 @@ def drive_plan(
         max_tilt_deg=watcher.max_tilt,
         settled=settled,
     )
+
+
+# The drives a change of the model must reproduce (models/README.md): three single-axis drives, one
+# combined twist, and the four plans of the smoothness measures' physics tests.
+_FORWARD, _BACKWARD, _LEFT = (
+    Segment(vx=0.5, seconds=3),
+    Segment(vx=-0.5, seconds=3),
+    Segment(vy=0.5, seconds=3),
+)
+CHECK_DRIVES: dict[str, tuple[Segment, ...]] = {
+    "vx 0.5 m/s, 3 s": (Segment(vx=0.5, seconds=3),),
+    "vy 0.5 m/s, 3 s": (Segment(vy=0.5, seconds=3),),
+    "wz 0.785 rad/s, 3 s": (Segment(wz=0.785, seconds=3),),
+    "vx 0.35, vy 0.35, wz 0.5, 3 s": (Segment(vx=0.35, vy=0.35, wz=0.5, seconds=3),),
+    "left, then forward": (_LEFT, _FORWARD),
+    "one-metre arc": (Segment(vx=0.4, wz=0.4, seconds=6),),
+    "stop, rotate, go": (
+        Segment(vx=0.5, seconds=2),
+        Segment(seconds=1.5),
+        Segment(wz=np.pi / 4, seconds=2),
+        Segment(vx=0.5, seconds=2),
+    ),
+    "forward, then backward": (_FORWARD, _BACKWARD),
+}
+
+
+def check_drive_displacements(physics: OmniPhysics) -> dict[str, np.ndarray]:
+    """The displacement (x, y, yaw in the start frame) of each of `CHECK_DRIVES` on `physics`."""
+    return {name: drive_plan(physics, plan).displacement for name, plan in CHECK_DRIVES.items()}

@@ -223,7 +223,12 @@ class TwistRamp:
 
     def settled(self, target: np.ndarray | Twist) -> bool:
         """Whether the current twist equals `target` (element by element, as `np.array_equal`)."""
-        return self._current == as_twist(target)
+        return self._current == (target if type(target) is tuple else as_twist(target))
+
+    @property
+    def current_floats(self) -> Twist:
+        """The ramped twist now, as Python floats."""
+        return self._current
 
 
 def as_twist(twist: np.ndarray | Sequence[float]) -> Twist:

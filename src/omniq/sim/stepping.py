@@ -18,7 +18,7 @@ import mujoco
 import numpy as np
 from mujoco import _rollout
 
-from omniq.sim.kinematics import as_twist
+from omniq.sim.kinematics import Twist, as_twist
 
 if TYPE_CHECKING:
     from omniq.sim.physics import OmniPhysics
@@ -33,7 +33,7 @@ class StepPlan:
 
     ctrl: np.ndarray  # (nstep, nu): the actuator controls of every step
     frame_steps: tuple[int, ...]  # after how many of the steps each frame falls (1-based)
-    frame_twists: tuple[np.ndarray, ...]  # the ramped twist in force at each frame
+    frame_twists: tuple[Twist, ...]  # the ramped twist in force at each frame
     frame_settled: tuple[bool, ...]  # whether the ramp had reached the latest decision at each frame
 
 
@@ -49,38 +49,60 @@ class Frames:
 
 def plan_steps(physics: OmniPhysics, nstep: int) -> StepPlan:
     """Advance the ramp, the latency queue and the frame clock of `physics` over `nstep` steps, as
-    stepping them would, and return the controls and frames of those steps."""
-    ctrl = np.empty((nstep, physics.model.nu))
-    current = physics.data.ctrl.copy()
-    wheels = physics.wheel_actuators
-    ramp, delay, ik = physics.ramp, physics.delay, physics.ik
-    timestep = physics.model.opt.timestep
+    stepping them would, and return the controls and frames of those steps.
+
+    The schedule is walked in Python floats (the ramp's own arithmetic); the IK then maps every
+    ramped twist to wheel speeds in one matrix product."""
+    ramp, delay = physics.ramp, physics.delay
+    timestep, frame_substeps, ramp_substeps = (
+        physics.model.opt.timestep,
+        physics.frame_substeps,
+        physics.ramp_substeps,
+    )
     commanded = as_twist(physics.twist_command)
     applied = as_twist(delay.applied)
+    twists: list[Twist] = []  # the ramped twist of every ramp update
+    updates: list[int] = []  # the step each update starts at
     frame_steps: list[int] = []
-    frame_twists: list[np.ndarray] = []
+    frame_twists: list[Twist] = []
     frame_settled: list[bool] = []
     done, since_frame = 0, physics.since_frame
     while done < nstep:
         # up to the next frame or released command; a ramping drive also stops every ramp period
         release = delay.steps_to_release()
-        chunk = min(nstep - done, physics.frame_substeps - since_frame, release)
+        chunk = min(nstep - done, frame_substeps - since_frame, release)
         if not ramp.settled(applied):
-            chunk = min(chunk, physics.ramp_substeps)
-            current[wheels] = ik.wheel_speeds(ramp.advance_floats(applied, chunk * timestep))
-        ctrl[done : done + chunk] = current
+            chunk = min(chunk, ramp_substeps)
+            twists.append(ramp.advance_floats(applied, chunk * timestep))
+            updates.append(done)
         delay.advance(chunk)
         if chunk >= release:
             applied = as_twist(delay.applied)
         done += chunk
         since_frame += chunk
-        if since_frame >= physics.frame_substeps:
+        if since_frame >= frame_substeps:
             since_frame = 0
             frame_steps.append(done)
-            frame_twists.append(ramp.current)
+            frame_twists.append(ramp.current_floats)
             frame_settled.append(ramp.settled(commanded))
     physics.since_frame = since_frame
-    return StepPlan(ctrl, tuple(frame_steps), tuple(frame_twists), tuple(frame_settled))
+    return StepPlan(
+        _controls(physics, nstep, updates, twists),
+        tuple(frame_steps),
+        tuple(frame_twists),
+        tuple(frame_settled),
+    )
+
+
+def _controls(physics: OmniPhysics, nstep: int, updates: list[int], twists: list[Twist]) -> np.ndarray:
+    """(nstep, nu) controls: the data's until the first update, then each update's wheel speeds."""
+    ctrl = np.empty((nstep, physics.model.nu))
+    ctrl[:] = physics.data.ctrl
+    if twists:
+        speeds = np.asarray(twists) @ physics.ik.matrix.T  # (updates, wheels)
+        lengths = np.diff([*updates, nstep])
+        ctrl[updates[0] :, physics.wheel_actuators] = np.repeat(speeds, lengths, axis=0)
+    return ctrl
 
 
 class Rollout:

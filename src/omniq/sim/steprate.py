@@ -1,8 +1,9 @@
 """The physics bound: how fast bare `mj_step` runs this robot on this machine, right now.
 
 A study's efficiency is its physics steps / (bare steps/s x workers) / wall time; the bare rate is
-measured on a representative state (robot moving, rollers in contact), one step per call, the way
-a control loop with Python around it would call it if the Python cost nothing.
+measured on a representative state (robot moving, rollers in contact), a simulated second per call:
+MuJoCo's own cost, as a control loop would see it if the Python around it cost nothing (the
+study's jobs step a control period per rollout, so they can come close to it).
 """
 
 from __future__ import annotations
@@ -32,8 +33,7 @@ def bare_step_rate(model_path: str | None = None, seconds: float = 2.0) -> float
     state = physics.get_state().copy()
     steps, start = 0, time.perf_counter()
     while True:
-        for _ in range(250):  # one simulated second; restart from the same state to stay on the floor
-            mujoco.mj_step(model, data)
+        mujoco.mj_step(model, data, 250)  # one simulated second in C; restart from the same state
         steps += 250
         physics.set_state(state)
         elapsed = time.perf_counter() - start
