@@ -14,8 +14,12 @@
     wheel actuators ........... velocity servos, kv 1 N*m*s/rad, ctrl +-25 rad/s (1 m/s at the rim),
                                 torque +-1.5 N*m
     timestep .................. 0.004 s, implicitfast integrator, elliptic friction cones
-  Contacts: every robot geom is contype 1 / conaffinity 0 and the floor 1 / 1, so the only contacts
-  are roller-floor (3 to 6 at a time). Visual-only geoms are group 2 with contype = conaffinity = 0.
+    solver .................... PGS, tolerance 1e-4: about 1.5x the reference's simulated seconds per
+                                second and the same drives at the study's speeds (models/README.md)
+  Contacts: no geom has contype or conaffinity bits; the <contact> section lists every contact the
+  robot can make (the floor with each of the 60 rollers, the chassis and the battery), with the
+  solref and friction MuJoCo's geom mixing gave them before, so no broadphase runs (3 to 6 roller
+  contacts at a time). The model before these settings: reference/omni_robot-2026-12.xml.
   The target marker is a mocap body without collision; the task moves it.
 -->
 <mujoco model="omni_robot">
