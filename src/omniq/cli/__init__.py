@@ -29,6 +29,7 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     learning.add_train,
     learning.add_evaluate,
     learning.add_policy_table,
+    learning.add_targets,
     study.add_reproduce,
     study.add_sweep,
     logs.add_replay,

@@ -1,9 +1,10 @@
-"""`omniq train`, `omniq evaluate` and `omniq policy-table`: one policy at a time."""
+"""`omniq train`, `omniq evaluate`, `omniq policy-table` and `omniq targets`: one policy, or its targets."""
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from omniq.cli.common import (
     MAX_EPISODES,
@@ -18,6 +19,9 @@ from omniq.cli.common import (
 from omniq.errors import OmniqError
 from omniq.files import check_replaceable_dir, output_lock
 from omniq.learning.agents import BLEND_NAMES, METHOD_NAMES
+
+TARGET_TIME_LIMIT = bounded(float, 0.0, 3600.0, open_low=True)  # s a target may stay (--target-time-limit)
+SET_COUNT = bounded(int, 1, 1000)  # omniq targets --sets
 
 
 # -- train ------------------------------------------------------------------------------------
@@ -121,6 +125,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     check_logdir(args)
     loaded = load_controller(args.policy, args.blend)
     task = replace(loaded.task, faults=faults)
+    if args.target_time_limit is not None:
+        task = replace(task, target_time_limit=args.target_time_limit)
     metadata = {**loaded.metadata, "faults": faults.to_dict(), "noise_seed": args.seed}
     if args.targets and args.test_set is not None:
         raise OmniqError("give either --targets or --test-set, not both")
@@ -193,9 +199,63 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--seed", type=SEED, default=0, help=f"seed of the sensor noise of --fault, in {SEED} (default 0)"
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object (and no progress bar)")
+    p.add_argument(
+        "--target-time-limit",
+        type=TARGET_TIME_LIMIT,
+        default=None,
+        metavar="SECONDS",
+        help=f"seconds a target stays before it counts as missed, in {TARGET_TIME_LIMIT} (default: the "
+        "limit of the policy's task; not the episode's time limit)",
+    )
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object (and no progress bar): per set its elapsed "
+        "time, success, SPL and SCT (README: Scores that count failures)",
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_evaluate)
+
+
+# -- targets ----------------------------------------------------------------------------------
+def _cmd_targets(args: argparse.Namespace) -> int:
+    from omniq.files import check_writable_file, strict_json, write_text
+    from omniq.task.target_sets import draw_sets, sets_document
+
+    out = check_writable_file(args.out)
+    if out.exists() and not _is_targets_output(out):
+        raise OmniqError(f"--out {out} exists and is not a file `omniq targets` wrote; choose another name")
+    sets = draw_sets(args.sets, args.seed)
+    write_text(out, strict_json(sets_document(sets, args.seed)) + "\n")
+    if not args.quiet:
+        print(f"{len(sets)} target sets (seed {args.seed}) -> {out}")
+    return 0
+
+
+def _is_targets_output(path: Path) -> bool:
+    """Whether `path` is a targets file `omniq targets` wrote (so writing it again loses nothing)."""
+    try:
+        return "generator" in json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError, TypeError):
+        return False
+
+
+def add_targets(sub: argparse._SubParsersAction) -> None:
+    from omniq.task.target_sets import MAX_LEG, MIN_LEG, TARGETS_PER_SET, WALL_MARGIN
+
+    p = sub.add_parser(
+        "targets",
+        help="draw random target sets (the format --targets reads)",
+        description=f"Draw target sets of {TARGETS_PER_SET} targets each: uniform in the 4 m x 4 m arena less "
+        f"{WALL_MARGIN:g} m at its edge, each {MIN_LEG:g}-{MAX_LEG:g} m from the previous one (the first from "
+        "the origin, where the robot starts). The same seed gives the same sets. omniq ships 16 sets of "
+        "seed 1 (the study's) and 16 of seed 2 (validation) in omniq/data/generated_sets.json.",
+    )
+    p.add_argument("--sets", type=SET_COUNT, required=True, help=f"how many sets, in {SET_COUNT}")
+    p.add_argument("--seed", type=SEED, default=0, help=f"seed of the draw, in {SEED} (default 0)")
+    p.add_argument("--out", required=True, help="the JSON file to write (for evaluate --targets)")
+    p.add_argument("--quiet", action="store_true", help="print nothing")
+    p.set_defaults(run=_cmd_targets)
 
 
 # -- policy-table -----------------------------------------------------------------------------

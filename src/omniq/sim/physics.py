@@ -81,7 +81,7 @@ class OmniPhysics(dm_mujoco.Physics):
         self.frame_substeps = max(self.ramp_substeps, round(self.frame_period / dt))
         self.since_frame = 0  # physics steps since the last frame
         self.wheel_actuators = self.ik.geometry.actuator_ids
-        self.frame_twist, self.frame_settled = self.ramp.current, True  # the ramp at the latest frame
+        self.frame_twist, self.frame_settled = (0.0, 0.0, 0.0), True  # the ramp at the latest frame
         self._rollout = Rollout(model, self.data.ptr)
 
     def model_xml(self) -> str:
@@ -107,6 +107,7 @@ class OmniPhysics(dm_mujoco.Physics):
         self.delay.reset()
         self.data.ctrl[self.wheel_actuators] = 0.0
         self.since_frame = 0
+        self.frame_twist, self.frame_settled = (0.0, 0.0, 0.0), True
 
     def step(self, nstep: int = 1) -> None:
         """Advance `nstep` physics steps, following the twist command through ramp and IK, in one

@@ -16,6 +16,7 @@ truncates it otherwise.
 from __future__ import annotations
 
 import collections
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -30,6 +31,7 @@ from omniq.learning.fuzzy import GOAL_STATE, FuzzyPartition
 from omniq.sim.faults import Faults
 from omniq.sim.kinematics import TwistRamp
 from omniq.sim.physics import ANGULAR_ACCEL, LINEAR_ACCEL, OmniPhysics
+from omniq.task.legs import LegLimits, LegStart
 
 GOAL_RADIUS = 0.6  # m: where D1 and D2 of the paper's partition cross (4 robot radii)
 NOISE_STREAM = 0x6E6F6973  # the sensor noise's own random stream, apart from the learner's
@@ -83,16 +85,31 @@ class TaskConfig:
 
 @dataclass
 class TargetOutcome:
-    """What happened to one target of an episode."""
+    """What happened to one target of an episode (one leg: see `omniq.task.legs`)."""
 
     position: tuple[float, float]
     appeared_s: float
     reached: bool = False
     ended_s: float | None = None
+    start: LegStart | None = None  # the target and the command when it appeared
+    path_m: float = 0.0  # the chassis' path during the leg, summed over physics frames
 
     @property
     def duration_s(self) -> float | None:
         return None if self.ended_s is None else self.ended_s - self.appeared_s
+
+
+def leg_limits(config: TaskConfig, partition: FuzzyPartition) -> LegLimits:
+    """The goal's region (`partition`'s goal: within `config.goal_radius`, within pi / n_angle of
+    ahead) and the drive's limits of `config`: what bounds a leg's time (`omniq.task.legs`)."""
+    return LegLimits(
+        goal_radius=config.goal_radius,
+        goal_half_angle=math.pi / partition.n_angle,
+        linear_accel=config.linear_accel,
+        top_speed=config.max_speed,
+        angular_accel=config.angular_accel,
+        top_yaw_rate=config.max_yaw_rate,
+    )
 
 
 def eq3_reward(distance: float, angle: float, config: TaskConfig, robot_radius: float) -> float:
@@ -124,6 +141,8 @@ class TargetReaching(base.Task):
         self._reward = 0.0
         self._reach_key: tuple[int, int] = (-1, -1)  # (frames, target) `_reach` was computed for
         self._reach: list[bool] = []
+        self._steps_key, self._steps = -1, []  # frames `_steps` (path per frame) were computed for
+        self._last_xy = np.zeros(2)  # the chassis at the latest frame seen
 
     # -- configuration -----------------------------------------------------------------------
     def set_targets(
@@ -150,6 +169,7 @@ class TargetReaching(base.Task):
 
     def initialize_episode(self, physics: OmniPhysics) -> None:
         physics.place_robot(*self.start_pose)
+        self._last_xy = physics.base_pose()[:2]
         if self._watch_targets not in physics.frame_observers:
             physics.frame_observers.append(self._watch_targets)
         self.outcomes = []
@@ -173,6 +193,7 @@ class TargetReaching(base.Task):
             return
         now = physics.data.time
         current = self.outcomes[-1]
+        current.path_m += self._path_step(physics)
         if self._may_reach(physics) and self.partition.dominant_state(*physics.target_polar()) == GOAL_STATE:
             current.reached, current.ended_s = True, now
             self.events.append((now, f"target {len(self.outcomes)} reached after {current.duration_s:.2f} s"))
@@ -194,6 +215,18 @@ class TargetReaching(base.Task):
             self._reach = ((distance <= far + margin) & (np.abs(angle) <= wide + margin)).tolist()
             self._reach_key = key
         return self._reach[physics.frame_index]
+
+    def _path_step(self, physics: OmniPhysics) -> float:
+        """How far the chassis moved (x, y) from the previous frame to this one, from one vectorised
+        pass over the step's frames."""
+        frames = physics.frames
+        if frames.number != self._steps_key:
+            start = physics.structure.base_qposadr
+            xy = frames.qpos[:, start : start + 2]
+            moves = np.diff(np.vstack([self._last_xy, xy]), axis=0)
+            self._steps = np.hypot(moves[:, 0], moves[:, 1]).tolist()
+            self._last_xy, self._steps_key = xy[-1].copy(), frames.number
+        return self._steps[physics.frame_index]
 
     def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:
         distance, angle = self.observed_polar(physics)
@@ -241,7 +274,15 @@ class TargetReaching(base.Task):
             return  # the last target stays where it was
         x, y = self.targets[index]
         physics.set_target_xy(np.array([x, y]))
-        self.outcomes.append(TargetOutcome((float(x), float(y)), physics.data.time))
+        distance, angle = physics.target_polar()
+        vx, vy, wz = physics.frame_twist  # the ramped command at this frame
+        start = LegStart(
+            distance,
+            angle,
+            vx * math.cos(angle) + vy * math.sin(angle),
+            math.copysign(wz, angle) if angle else 0.0,
+        )
+        self.outcomes.append(TargetOutcome((float(x), float(y)), physics.data.time, start=start))
         self.events.append((physics.data.time, f"target {index + 1} at ({x:.3f}, {y:.3f})"))
 
 

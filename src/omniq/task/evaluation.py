@@ -18,8 +18,9 @@ from omniq.files import json_number, read_json
 from omniq.learning.agents import Blend, decision_names
 from omniq.learning.oracle import Oracle
 from omniq.sim.physics import OmniPhysics
-from omniq.task.env import TargetReaching, TaskConfig, make_env
+from omniq.task.env import TargetReaching, TaskConfig, leg_limits, make_env
 from omniq.task.episodes import Controller, StepLog, run_episode
+from omniq.task.legs import sct, spl
 from omniq.task.policies import ObservationPolicy
 from omniq.task.training import load_policy
 
@@ -43,6 +44,24 @@ class SetResult:
     per_target_s: tuple[float, ...]  # time each target was shown until reached or missed
     missed: tuple[int, ...]  # 1-based indices of targets not reached
     appeared_s: tuple[float, ...] = ()  # simulated time each target appeared
+    per_target_spl: tuple[float, ...] = ()  # each leg's SPL (omniq.task.legs); 0 where missed
+    per_target_sct: tuple[float, ...] = ()  # each leg's SCT; 0 where missed
+    per_target_least_s: tuple[float, ...] = ()  # each leg's t*, the lower bound SCT compares with
+
+    @property
+    def success(self) -> float:
+        """The share of the set's targets reached within their time limit."""
+        return self.reached / self.targets
+
+    @property
+    def spl(self) -> float:
+        """Mean SPL over the set's legs (a missed target counts 0)."""
+        return sum(self.per_target_spl) / self.targets
+
+    @property
+    def sct(self) -> float:
+        """Mean SCT over the set's legs (a missed target counts 0)."""
+        return sum(self.per_target_sct) / self.targets
 
     def as_dict(self) -> dict:
         """JSON-ready form."""
@@ -51,7 +70,13 @@ class SetResult:
             "elapsed_s": round(self.elapsed_s, 4),
             "reached": self.reached,
             "targets": self.targets,
+            "success": self.success,
+            "spl": round(self.spl, 6),
+            "sct": round(self.sct, 6),
             "per_target_s": [round(t, 4) for t in self.per_target_s],
+            "per_target_least_s": [round(t, 4) for t in self.per_target_least_s],
+            "per_target_spl": [round(v, 6) for v in self.per_target_spl],
+            "per_target_sct": [round(v, 6) for v in self.per_target_sct],
             "missed": list(self.missed),
             "appeared_s": [round(t, 4) for t in self.appeared_s],
         }
@@ -177,14 +202,24 @@ def evaluate(
     result = run_episode(env, controller, log=log)
     outcomes = result.outcomes
     task_: TargetReaching = env.task
+    per_target = tuple(
+        (o.duration_s if o.duration_s is not None else result.elapsed_s - o.appeared_s) for o in outcomes
+    )
+    limits = leg_limits(task_.config, task_.partition)
+    never_shown = len(task_.targets) - len(outcomes)  # the episode ended before they appeared
     return SetResult(
         name=test_set.name,
         elapsed_s=max((o.ended_s if o.ended_s is not None else result.elapsed_s) for o in outcomes),
         reached=result.reached,
         targets=len(task_.targets),
-        per_target_s=tuple(
-            (o.duration_s if o.duration_s is not None else result.elapsed_s - o.appeared_s) for o in outcomes
-        ),
+        per_target_s=per_target,
         missed=tuple(i + 1 for i, o in enumerate(outcomes) if not o.reached),
         appeared_s=tuple(o.appeared_s for o in outcomes),
+        per_target_spl=tuple(spl(o.reached, limits.shortest_path(o.start), o.path_m) for o in outcomes)
+        + (0.0,) * never_shown,
+        per_target_sct=tuple(
+            sct(o.reached, limits.least_time(o.start), t) for o, t in zip(outcomes, per_target)
+        )
+        + (0.0,) * never_shown,
+        per_target_least_s=tuple(limits.least_time(o.start) for o in outcomes),
     )
