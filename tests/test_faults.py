@@ -18,6 +18,7 @@ import pytest
 
 from omniq.cli import main
 from omniq.files import OUTPUT_MARKER, replace_dir
+from omniq.study.reproduce import STUDY_OUTPUT
 
 TRAIN = ["train", "--method", "conventional", "--episodes", "1", "--continuation", "0", "--no-log", "--quiet"]
 SRC = str(Path(__file__).resolve().parents[1] / "src")
@@ -112,13 +113,17 @@ ROWS = [
     (
         "reproduce wipes a foreign folder",
         lambda t: ["reproduce", "--quick", "--out", setup_thesis(t)],
-        "not an omniq output",
+        "it holds ch1.tex, not part of a study output",
     ),
     ("reproduce --out a file", lambda t: ["reproduce", "--quick", "--out", setup_file(t)], "is a file"),
     ("reproduce --out .", lambda t: ["reproduce", "--quick", "--out", "."], "working folder"),
     ("reproduce --out ..", lambda t: ["reproduce", "--quick", "--out", ".."], "working folder"),
     ("train --out a file", lambda t: [*TRAIN, "--out", setup_file(t)], "is a file"),
-    ("train --out a foreign folder", lambda t: [*TRAIN, "--out", setup_thesis(t)], "not an omniq output"),
+    (
+        "train --out a foreign folder",
+        lambda t: [*TRAIN, "--out", setup_thesis(t)],
+        "it holds ch1.tex, not part of a policy folder",
+    ),
     ("train --out under /proc", lambda t: [*TRAIN, "--out", "/proc/omniq/p"], "cannot write"),
     (
         "drive --logdir a file",
@@ -260,7 +265,7 @@ def test_replacing_an_omniq_output_swaps_it(tmp_path) -> None:
     (final / "report.md").write_text("old")  # an output from before the marker
     new.mkdir()
     (new / "report.md").write_text("new")
-    replace_dir(new, final)
+    replace_dir(new, final, STUDY_OUTPUT)
     assert (final / "report.md").read_text() == "new" and (final / OUTPUT_MARKER).is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["results"]  # the old one is gone, nothing aside
 

@@ -1,5 +1,7 @@
 """Atomic output: a file or folder appears whole under its final name, or not at all; outputs are
-checked before work starts, and nothing omniq did not write is ever replaced.
+checked before work starts, and nothing omniq did not write is ever replaced: an output folder is
+written only when it is empty or the same kind of output (`OutputKind`, recognised by its content)
+holding nothing but the files that kind owns.
 
 Every writer in omniq goes through `atomic_path`: the content is written to a temporary file
 beside the final one (same folder, so the rename is atomic on one filesystem), which then
@@ -9,6 +11,7 @@ untouched. Files get the usual permissions (0666 less the umask), not mkstemp's 
 
 from __future__ import annotations
 
+import fnmatch
 import json
 import math
 import os
@@ -16,6 +19,7 @@ import shutil
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 from omniq.errors import OmniqError
@@ -72,17 +76,30 @@ def write_text(path: str | os.PathLike[str], text: str) -> Path:
 
 # -- output folders ---------------------------------------------------------------------------
 OUTPUT_MARKER = ".omniq-output"
-"""The file omniq writes into every folder it creates as a whole (policies, study outputs)."""
+"""The file omniq writes into every folder it creates as a whole (policies, study outputs). It
+proves nothing (it can be copied): an output is recognised by its content (`OutputKind`)."""
 
-_LEGACY_MARKERS = (("results.json", "report.md"), ("policy.json", "q_table.npz"))
+LOCKS = ".*.lock"  # `output_lock`'s files, beside the output they hold (so inside a parent output)
+TEMPORARIES = (".*.tmp", ".*.tmp.*")  # `atomic_path`'s and `atomic_dir`'s, left by a writer killed mid-way
 
 
-def is_omniq_output(folder: str | os.PathLike[str]) -> bool:
-    """Whether `folder` is one omniq wrote: its marker, or the file pairs of outputs older than it."""
-    folder = Path(folder)
-    if (folder / OUTPUT_MARKER).is_file():
-        return True
-    return any(all((folder / name).is_file() for name in pair) for pair in _LEGACY_MARKERS)
+@dataclass(frozen=True)
+class OutputKind:
+    """One kind of output folder, recognised by its content: `owns` the names (fnmatch patterns) of
+    the files and folders it writes, `proof` the names any one of which makes a folder this kind."""
+
+    name: str  # e.g. "a policy folder", in messages
+    owns: tuple[str, ...]
+    proof: tuple[str, ...]
+
+    def owned(self, name: str) -> bool:
+        """Whether a folder of this kind may hold an entry called `name`."""
+        return any(fnmatch.fnmatchcase(name, p) for p in (OUTPUT_MARKER, LOCKS, *self.owns))
+
+
+def _listing(names: list[str]) -> str:
+    shown = ", ".join(names[:4])
+    return shown + (f" and {len(names) - 4} more" if len(names) > 4 else "")
 
 
 def _probe(folder: Path, what: Path) -> None:
@@ -130,34 +147,58 @@ def check_writable_file(path: str | os.PathLike[str]) -> Path:
     return path
 
 
-def check_replaceable_dir(path: str | os.PathLike[str]) -> Path:
-    """Refuse an output folder that omniq may not replace: an existing file, the working folder or one
-    of its parents, or a non-empty folder that omniq did not write (it is never deleted)."""
+def check_output_dir(path: str | os.PathLike[str], kind: OutputKind) -> Path:
+    """Refuse, before any work, an output folder that an output of `kind` may not be written into: an
+    existing file, the working folder or one of its parents, or a non-empty folder that is not an
+    output of `kind` holding nothing but what `kind` owns (naming what is in the way). Creates nothing."""
     path = Path(path)
     check_writable_dir(path)
-    if path.is_dir():
-        here, target = Path.cwd().resolve(), path.resolve()
-        if target == here or target in here.parents:
-            raise OmniqError(
-                f"refusing to replace {path}: it holds the working folder; choose another folder"
-            )
-        if any(path.iterdir()) and not is_omniq_output(path):
-            raise OmniqError(
-                f"refusing to replace {path}: it is not empty and not an omniq output (no {OUTPUT_MARKER}); "
-                "choose another folder"
-            )
+    if not path.is_dir():
+        return path
+    here, target = Path.cwd().resolve(), path.resolve()
+    if target == here or target in here.parents:
+        raise OmniqError(f"refusing to write {path}: it holds the working folder; choose another folder")
+    names = sorted(entry.name + ("/" if entry.is_dir() else "") for entry in path.iterdir())
+    foreign = [n for n in names if not kind.owned(n.rstrip("/"))]
+    if foreign:
+        raise OmniqError(
+            f"refusing to write {path}: it holds {_listing(foreign)}, not part of {kind.name} "
+            f"({', '.join(kind.proof)}, ...); choose an empty or new folder"
+        )
+    bare = [
+        n for n in names if not fnmatch.fnmatchcase(n, OUTPUT_MARKER) and not fnmatch.fnmatchcase(n, LOCKS)
+    ]
+    if bare and not any(n.rstrip("/") in kind.proof for n in bare):
+        raise OmniqError(
+            f"refusing to write {path}: it holds {_listing(bare)} but no {' or '.join(kind.proof)}, so it is "
+            f"not {kind.name}; choose an empty or new folder"
+        )
     return path
+
+
+def check_outside(
+    inner: str | os.PathLike[str], outer: str | os.PathLike[str], flags: tuple[str, str]
+) -> None:
+    """Refuse, before any work, an output `inner` (given by flag `flags[0]`) that is `outer` (given by
+    `flags[1]`) or inside it: writing `outer` would swallow it."""
+    a, b = Path(inner).resolve(), Path(outer).resolve()
+    if a == b or b in a.parents:
+        raise OmniqError(
+            f"{flags[0]} {inner} is {'the same folder as' if a == b else 'inside'} {flags[1]} {outer}: "
+            f"{flags[1]} is written whole; choose a {flags[0]} outside it"
+        )
 
 
 def _mode_dir(path: Path) -> None:
     os.chmod(path, 0o777 & ~_umask())
 
 
-def replace_dir(new: str | os.PathLike[str], final: str | os.PathLike[str]) -> Path:
-    """Move the complete folder `new` to `final`, replacing an omniq output there. The old one is renamed
-    aside first and removed last, so at every moment the old or the new folder exists whole."""
+def replace_dir(new: str | os.PathLike[str], final: str | os.PathLike[str], kind: OutputKind) -> Path:
+    """Move the complete folder `new` to `final`, replacing an output of `kind` there (`check_output_dir`).
+    The old one is renamed aside first and removed last, so at every moment the old or the new folder
+    exists whole."""
     new, final = Path(new), Path(final)
-    check_replaceable_dir(final)
+    check_output_dir(final, kind)
     (new / OUTPUT_MARKER).touch()
     _mode_dir(new)
     if not final.exists():
@@ -176,11 +217,11 @@ def replace_dir(new: str | os.PathLike[str], final: str | os.PathLike[str]) -> P
 
 
 @contextmanager
-def atomic_dir(final: str | os.PathLike[str]) -> Iterator[Path]:
-    """A temporary folder beside `final` that replaces `final` (see `replace_dir`) when the block
-    succeeds; an exception removes it and leaves `final` untouched."""
+def atomic_dir(final: str | os.PathLike[str], kind: OutputKind) -> Iterator[Path]:
+    """A temporary folder beside `final` that replaces `final`, an output of `kind` (see `replace_dir`),
+    when the block succeeds; an exception removes it and leaves `final` untouched."""
     final = Path(final)
-    check_replaceable_dir(final)
+    check_output_dir(final, kind)
     try:
         final.parent.mkdir(parents=True, exist_ok=True)
         work = Path(tempfile.mkdtemp(prefix=f".{final.name}.", suffix=".tmp", dir=final.parent))
@@ -188,7 +229,7 @@ def atomic_dir(final: str | os.PathLike[str]) -> Iterator[Path]:
         raise OmniqError(f"cannot write {final}: {exc.strerror or exc}") from None
     try:
         yield work
-        replace_dir(work, final)
+        replace_dir(work, final, kind)
     except BaseException:
         shutil.rmtree(work, ignore_errors=True)
         raise
@@ -229,30 +270,3 @@ def check_format_version(data: object, supported: int, path: str | os.PathLike[s
             f"{path}: format version {version} is newer than this omniq reads ({supported}); upgrade omniq"
         )
     return version
-
-
-def read_json(path: str | os.PathLike[str], what: str) -> object:
-    """The decoded JSON file `path` (a `what`, e.g. "plan file"); OmniqError if it is missing,
-    unreadable, not JSON, or nested too deeply for Python's decoder."""
-    file = Path(path)
-    try:
-        text = file.read_text()
-    except FileNotFoundError:
-        raise OmniqError(f"{what} not found: {file}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise OmniqError(f"cannot read {what} {file}: {exc}") from None
-    try:
-        return json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise OmniqError(f"{file}: not valid JSON ({exc})") from None
-    except RecursionError:
-        raise OmniqError(f"{file}: too deeply nested (JSON arrays or objects inside each other)") from None
-
-
-def json_number(value: object, where: str, *, integer: bool = False) -> float:
-    """`value` read from a JSON file as a number (a whole one with `integer`); OmniqError naming
-    `where` otherwise: `true` and `"2"` are no numbers, though Python's bool is an int."""
-    kinds = (int,) if integer else (int, float)
-    if isinstance(value, bool) or not isinstance(value, kinds):
-        raise OmniqError(f"{where} must be {'an integer' if integer else 'a number'}, got {value!r}")
-    return value

@@ -5,7 +5,7 @@ Every fault ends in one line on stderr (no traceback unless OMNIQ_DEBUG=1):
 
 - exit 2: what a user can cause or meet (bad numbers, missing or corrupt files, unusable models,
   an output that cannot be written, a full disk, running out of memory, unstable physics);
-- exit 130: interrupted (Ctrl-C);
+- exit 130: interrupted (Ctrl-C); exit 143: terminated (SIGTERM), after the same cleanup;
 - exit 141 (128 + SIGPIPE), silently: the reader of the output went away (``omniq ... | head``);
 - exit 1: anything else, which is a bug in omniq (rerun with OMNIQ_DEBUG=1 for the traceback).
 """
@@ -22,6 +22,7 @@ from collections.abc import Callable, Sequence
 from omniq.cli import learning, logs, measures, robot, study
 from omniq.cli.common import Parser, check_gl_backend
 from omniq.errors import OmniqError
+from omniq.interrupts import Terminated, sigterm_raises
 from omniq.version import __version__
 
 SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
@@ -98,6 +99,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = os.environ.get("OMNIQ_DEBUG", "") not in ("", "0")
     if not debug:  # MuJoCo's warnings (logged through absl) reach the user as a PhysicsFailure's one line
         logging.getLogger("absl").setLevel(logging.ERROR)
+    with sigterm_raises():
+        return _run(argv, debug)
+
+
+def _run(argv: Sequence[str] | None, debug: bool) -> int:
     try:
         args = build_parser().parse_args(argv)
         if getattr(args, "renders", False):
@@ -109,6 +115,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         return code
     except SystemExit:
         raise
+    except Terminated:
+        if debug:
+            raise
+        print("omniq: terminated", file=sys.stderr)
+        return 128 + signal.SIGTERM
     except KeyboardInterrupt:
         if debug:
             raise

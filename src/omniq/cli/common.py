@@ -8,7 +8,8 @@ import numpy as np
 
 from omniq.errors import OmniqError
 from omniq.files import check_writable_dir
-from omniq.sim.plans import MAX_SECONDS
+from omniq.learning.config import MAX_EPISODES  # noqa: F401 - the bound of every episode count option
+from omniq.sim.plans import MAX_SECONDS, MAX_SPEED, MAX_YAW_RATE
 
 
 class Parser(argparse.ArgumentParser):
@@ -49,11 +50,12 @@ def bounded(kind: type, low: float, high: float, *, open_low: bool = False) -> B
     return Bounded(kind, low, high, open_low=open_low)
 
 
-SPEED = bounded(float, -10, 10)  # m/s: any twist is scaled down to the wheel limits (about 1 m/s)
-YAW_RATE = bounded(float, -60, 60)  # rad/s
+SPEED = bounded(
+    float, -MAX_SPEED, MAX_SPEED
+)  # m/s: any twist is scaled down to the wheel limits (about 1 m/s)
+YAW_RATE = bounded(float, -MAX_YAW_RATE, MAX_YAW_RATE)  # rad/s
 PIXELS = bounded(int, 16, 4096)
 SECONDS = bounded(float, 0, MAX_SECONDS, open_low=True)
-MAX_EPISODES = 100_000  # the most episodes any count option takes
 SEED = bounded(int, 0, 2**32 - 1)
 
 

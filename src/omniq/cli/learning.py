@@ -16,7 +16,7 @@ from omniq.cli.common import (
     parse_faults,
 )
 from omniq.errors import OmniqError
-from omniq.files import check_replaceable_dir, output_lock
+from omniq.files import check_output_dir, check_outside, output_lock
 from omniq.learning.agents import BLEND_NAMES, METHOD_NAMES
 
 
@@ -29,11 +29,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from omniq.logs.recording import run_folder, training_log_factory
     from omniq.sim.physics import OmniPhysics
     from omniq.task.env import TaskConfig
-    from omniq.task.training import TrainingConfig, save_policy, train, training_metadata
+    from omniq.task.training import POLICY_OUTPUT, TrainingConfig, save_policy, train, training_metadata
 
     task = TaskConfig(faults=parse_faults(args))
-    check_replaceable_dir(args.out)
+    check_output_dir(args.out, POLICY_OUTPUT)
     check_logdir(args)
+    if not args.no_log:
+        check_outside(args.logdir, args.out, ("--logdir", "--out"))
     OmniPhysics.load(args.model, faults=task.faults)  # an unusable model is refused before any work
     config = TrainingConfig(method=args.method, seed=args.seed, blend=args.blend, model=args.model, task=task)
     if args.episodes is not None:
@@ -125,7 +127,11 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     if args.targets and args.test_set is not None:
         raise OmniqError("give either --targets or --test-set, not both")
     try:
-        sets = load_targets_file(args.targets) if args.targets else select_sets(args.test_set or "all")
+        sets = (
+            load_targets_file(args.targets)
+            if args.targets
+            else select_sets("all" if args.test_set is None else args.test_set)
+        )
     except OmniqError as exc:
         raise OmniqError(f"--targets: {exc}" if args.targets else f"--test-set: {exc}") from None
     check_targets(sets, loaded.task)

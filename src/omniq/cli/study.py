@@ -173,10 +173,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from omniq.study.engine import check_engine
     from omniq.study.reproduce import check_output, plan, study_output
     from omniq.study.sweep import load_sweep
-    from omniq.study.sweep_results import run_sweep, write_sweep
+    from omniq.study.sweep_results import SWEEP_OUTPUT, run_sweep, write_sweep
 
     check_engine(args.engine, args.address)
-    _, store = check_output(args.out, args.store)
+    _, store = check_output(args.out, args.store, SWEEP_OUTPUT)
     spec = load_sweep(args.spec, args.model)
     if args.no_log:
         spec = replace(spec, log=False)
@@ -186,7 +186,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         print(_describe_plan(plan(specs, store), workers, spec.model))
         return 0
     with _job_bar(len({s.key for s in specs}), f"sweep {spec.name}", args.quiet) as progress:
-        with study_output(args.out, args.store) as (out, jobs):
+        with study_output(args.out, args.store, SWEEP_OUTPUT) as (out, jobs):
             results = run_sweep(
                 spec, jobs, workers=workers, engine=args.engine, address=args.address, progress=progress
             )

@@ -7,7 +7,7 @@ from dataclasses import dataclass, fields
 from enum import Enum
 
 from omniq.errors import ConfigError
-from omniq.files import json_number
+from omniq.inputs import json_number
 
 
 class Method(str, Enum):
@@ -25,6 +25,7 @@ class Method(str, Enum):
 
 
 METHOD_NAMES: tuple[str, ...] = tuple(m.value for m in Method)
+MAX_EPISODES = 100_000  # the most episodes of a training run's phase (curriculum cap, continuation)
 
 
 def parse_enum(kind: type[Enum], value: object, what: str) -> Enum:

@@ -101,20 +101,31 @@ class Faults:
         for item in items or ():
             name, sep, text = item.partition("=")
             name = name.strip()
-            if not sep or name not in known:
+            if name not in known:
                 raise ConfigError(
                     f"unknown fault {name!r} (known: {', '.join(sorted(known))}); use NAME=VALUE"
                 )
+            if not sep or not text.strip():
+                raise ConfigError(f"fault {name} needs a value: use {name}=VALUE")
             if name in values:
                 raise ConfigError(f"fault {name} given twice")
             values[name] = _parse_value(name, text.strip())
-        for qualifier, fault in QUALIFIERS.items():
-            if qualifier in values and fault not in values:
-                raise ConfigError(f"fault qualifier {qualifier} needs {fault} too")
+        check_qualifiers(values)
         return cls(**values)  # type: ignore[arg-type]
 
 
+def check_qualifiers(names: Iterable[str], given: Iterable[str] | None = None) -> None:
+    """ConfigError for a qualifier among `names` whose fault is neither among them nor in `given`."""
+    names = set(names)
+    present = names | set(given or ())
+    for qualifier, fault in QUALIFIERS.items():
+        if qualifier in names and fault not in present:
+            raise ConfigError(f"fault qualifier {qualifier} needs {fault} too")
+
+
 def _parse_value(name: str, text: str) -> object:
+    if name == "weak_wheel" and text not in ("1", "2", "3"):
+        raise ConfigError(f"fault weak_wheel must be 1, 2 or 3, got {text!r}")
     try:
         if name == "payload_offset_m":
             x, y = (float(part) for part in text.split(","))

@@ -1,8 +1,10 @@
 """Drive plans: a sequence of constant body twists, each held for a while (what `omniq drive` can follow).
 
 A plan is JSON ``{"segments": [{"vx": 0.5, "vy": 0, "wz": 0, "seconds": 2}, ...]}``: body
-frame, m/s, m/s and rad/s, a missing component is 0. Every segment needs a positive, finite
-``seconds``; an unknown key, a value that is not a number, or an empty list is an `OmniqError`.
+frame, m/s, m/s and rad/s, a missing component is 0. Every segment needs a positive ``seconds`` of at
+most `MAX_SECONDS`, twists within the bounds of `omniq drive`'s flags (`LIMITS`), and the whole plan
+at most `MAX_PLAN_SECONDS`; an unknown key, a value that is not a number, or an empty list is an
+`OmniqError`.
 """
 
 from __future__ import annotations
@@ -14,11 +16,15 @@ from pathlib import Path
 import numpy as np
 
 from omniq.errors import OmniqError
-from omniq.files import json_number, read_json
+from omniq.inputs import json_number, read_json
 
 COMPONENTS = ("vx", "vy", "wz")
 SEGMENT_KEYS = (*COMPONENTS, "seconds")
 MAX_SECONDS = 600.0  # one segment (and `omniq drive --seconds`): ten minutes of sim time
+MAX_PLAN_SECONDS = 3600.0  # a whole plan: an hour of sim time
+MAX_SPEED = 10.0  # m/s, either way (and `--vx`, `--vy`): any twist is scaled down to the wheel limits
+MAX_YAW_RATE = 60.0  # rad/s, either way (and `--wz`)
+LIMITS = {"vx": MAX_SPEED, "vy": MAX_SPEED, "wz": MAX_YAW_RATE}
 
 
 @dataclass(frozen=True)
@@ -34,6 +40,11 @@ class Segment:
         for name in SEGMENT_KEYS:
             if not math.isfinite(getattr(self, name)):
                 raise OmniqError(f"plan segment {name} must be finite, got {getattr(self, name)!r}")
+        for name, limit in LIMITS.items():
+            if abs(getattr(self, name)) > limit:
+                raise OmniqError(
+                    f"plan segment {name} must lie in [{-limit:g}, {limit:g}], got {getattr(self, name)!r}"
+                )
         if self.seconds <= 0:
             raise OmniqError(f"plan segment seconds must be positive, got {self.seconds!r}")
         if self.seconds > MAX_SECONDS:
@@ -79,6 +90,9 @@ def parse_plan(data: object, source: str = "plan") -> tuple[Segment, ...]:
             segments.append(Segment(**values))
         except OmniqError as exc:
             raise OmniqError(f"{where}: {exc}".replace("plan segment ", "")) from None
+    total = sum(segment.seconds for segment in segments)
+    if total > MAX_PLAN_SECONDS:
+        raise OmniqError(f"{source}: the plan lasts {total:g} s, more than {MAX_PLAN_SECONDS:g}")
     return tuple(segments)
 
 

@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass, field
 
 from omniq.errors import ConfigError, OmniqError, PhysicsFailure
+from omniq.interrupts import sigint_blocked
 from omniq.sim.steprate import bare_step_rate
 from omniq.study.jobs import StudyConfig, config_dict, execute
 from omniq.study.jobspec import JobSpec, with_prerequisites
@@ -193,7 +194,7 @@ def _run_local(
     """Run `todo` on `workers` spawned processes; returns the bare steps/s per worker at the start
     and at the end."""
     context = multiprocessing.get_context("spawn")
-    with _thread_limits():
+    with _thread_limits(), sigint_blocked():
         pool = context.Pool(workers, initializer=_watch_parent, initargs=(os.getpid(),))
     finished: queue.Queue = queue.Queue()
     by_index: list[JobSpec] = []
@@ -334,6 +335,7 @@ def run_specs(
         else:
             todo.append(spec)
     if todo:
+        workers = summary.workers = max(1, min(workers, len(todo)))  # no idle worker for fewer jobs
         store.clear_own_temporaries()
         model = todo[0].model
         if engine == "ray":

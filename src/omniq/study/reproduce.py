@@ -15,7 +15,15 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
-from omniq.files import OUTPUT_MARKER, check_replaceable_dir, output_lock, strict_json, write_text
+from omniq.files import (
+    OUTPUT_MARKER,
+    TEMPORARIES,
+    OutputKind,
+    check_output_dir,
+    output_lock,
+    strict_json,
+    write_text,
+)
 from omniq.study.analysis import analyse
 from omniq.study.engine import check_engine, run_study
 from omniq.study.figures import all_figures
@@ -28,12 +36,20 @@ RESULTS_FORMAT_VERSION = 1
 """`format_version` of results.json; a reader refuses a newer one."""
 
 STORE_FOLDER = "store"
+FIGURES = ("trajectories_*.png", "learning_curves.png", "elapsed_distribution.png")
+STUDY_OUTPUT = OutputKind(
+    "a study output",
+    ("results.json", "report.md", STORE_FOLDER, *FIGURES, *TEMPORARIES),
+    ("results.json", STORE_FOLDER),
+)
 
 
-def check_output(out: str | Path, store: str | Path | None = None) -> tuple[Path, Path]:
-    """Refuse, before any work, an `--out` (or `--store`) that `reproduce` may not write; returns
-    the output folder and the store folder."""
-    final = check_replaceable_dir(out)
+def check_output(
+    out: str | Path, store: str | Path | None = None, kind: OutputKind = STUDY_OUTPUT
+) -> tuple[Path, Path]:
+    """Refuse, before any work, an `--out` (or `--store`) that `reproduce` (or another writer of a `kind`
+    of output with a store) may not write; returns the output folder and the store folder."""
+    final = check_output_dir(out, kind)
     return final, JobStore(store or final / STORE_FOLDER).root
 
 
@@ -49,9 +65,11 @@ def plan(specs: Sequence[JobSpec], store: str | Path) -> list[dict]:
 
 
 @contextmanager
-def study_output(out: str | Path, store: str | Path | None = None) -> Iterator[tuple[Path, JobStore]]:
+def study_output(
+    out: str | Path, store: str | Path | None = None, kind: OutputKind = STUDY_OUTPUT
+) -> Iterator[tuple[Path, JobStore]]:
     """Hold `out` (and `store`, default `<out>/store`) for this process, marked as omniq's."""
-    final, store_root = check_output(out, store)
+    final, store_root = check_output(out, store, kind)
     with ExitStack() as locks:
         locks.enter_context(output_lock(final))
         if store_root != final / STORE_FOLDER:

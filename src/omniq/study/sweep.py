@@ -24,13 +24,14 @@ from __future__ import annotations
 
 import itertools
 import json
+import math
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from omniq.errors import ConfigError, OmniqError
-from omniq.files import read_json
-from omniq.learning.config import QLearningConfig
-from omniq.sim.faults import Faults
+from omniq.inputs import json_number, read_input
+from omniq.learning.config import QLearningConfig, check_field_types
+from omniq.sim.faults import Faults, check_qualifiers
 from omniq.study.jobs import BLENDS, GRIDS, MAIN, Variant
 from omniq.study.jobspec import JobSpec
 from omniq.task.env import TaskConfig, make_env
@@ -157,11 +158,13 @@ class SweepSpec:
             key = name[len(EVAL_PREFIX) :] if section == "eval_fault" else name
             parts[section][key] = list(value) if isinstance(value, (list, tuple)) else value
         try:
+            check_qualifiers(parts["fault"])
+            check_qualifiers(parts["eval_fault"], parts["fault"])
             faults = Faults.from_dict(parts["fault"])
             task = TaskConfig(**parts["task"], faults=faults)
             evaluated = replace(task, faults=Faults.from_dict({**parts["fault"], **parts["eval_fault"]}))
             q = QLearningConfig(**parts["q"])
-        except TypeError as exc:
+        except (TypeError, ConfigError) as exc:
             raise ConfigError(f"cell {cell.label}: {exc}") from None
         sets = self.selected_sets()
         jobs: dict[str, list[JobSpec]] = {}
@@ -195,19 +198,50 @@ class SweepSpec:
 
     def check(self) -> None:
         """Build every cell's task once, so a setting the simulator refuses fails before any work."""
+        checked: set[TaskConfig] = set()
         for cell in self.cells():
             jobs, oracle = self.cell_specs(cell)
-            for task in {oracle.task, *(s.training.task for specs in jobs.values() for s in specs)}:
+            tasks = {oracle.task, *(s.training.task for specs in jobs.values() for s in specs)}
+            for task in tasks - checked:
+                checked.add(task)
                 try:
                     make_env(task=task, model=self.model)
                 except OmniqError as exc:
                     raise ConfigError(f"cell {cell.label}: {exc}") from None
 
 
+def _frozen(value: object) -> object:
+    return tuple(_frozen(v) for v in value) if isinstance(value, list) else value
+
+
+_CONFIGS = {"task": TaskConfig, "training": TrainingConfig, "q": QLearningConfig, "fault": Faults}
+
+
+def check_value(name: str, value: object, where: str) -> object:
+    """`value` of sweep parameter `name` checked by the rules of its flag and its configuration (the
+    bounds of `--fault` and `--episodes`, the types a policy.json must have); returned hashable."""
+    section = parameter_section(name)
+    key = name[len(EVAL_PREFIX) :] if section == "eval_fault" else name
+    kind = _CONFIGS.get(section, Faults)
+    try:
+        if key in ("payload_offset_m", "distance_breakpoints"):
+            if not isinstance(value, list) or not value:
+                raise ConfigError(f"{key} must be a list of numbers, got {value!r}"[:200])
+            for item in value:
+                json_number(item, key)
+        else:
+            check_field_types(kind, {key: value})
+        if key != "distance_breakpoints":  # its length depends on the learner's grid: checked per job
+            kind(**{key: _frozen(value)})
+    except OmniqError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+    return _frozen(value)
+
+
 def _values(name: str, values: object, where: str) -> tuple:
     if not isinstance(values, list) or not values:
         raise ConfigError(f"{where}: {name} must be a non-empty list of values")
-    return tuple(tuple(v) if isinstance(v, list) else v for v in values)
+    return tuple(check_value(name, v, where) for v in values)
 
 
 def parse_sweep(data: object, source: str, model: str | None = None) -> SweepSpec:
@@ -238,6 +272,11 @@ def parse_sweep(data: object, source: str, model: str | None = None) -> SweepSpe
         raise ConfigError(f"{source}: grids must be a list of non-empty objects of parameter: [values]")
     for parameter in [*fixed, *(p for g in grids_data for p in g)]:
         parameter_section(parameter)
+    size = int(data.get("nominal", True) is not False) + sum(
+        math.prod(len(v) if isinstance(v, list) else 1 for v in g.values()) for g in grids_data
+    )
+    if size > MAX_CELLS:  # before a single cell is listed
+        raise ConfigError(f"{source}: {size:,} cells, more than {MAX_CELLS}")
     grids = tuple({p: _values(p, v, source) for p, v in g.items()} for g in grids_data)
     for flag in ("nominal", "log"):
         if not isinstance(data.get(flag, True), bool):
@@ -247,7 +286,7 @@ def parse_sweep(data: object, source: str, model: str | None = None) -> SweepSpe
         tuple(methods),
         seeds,
         tuple(sets),
-        {k: tuple(v) if isinstance(v, list) else v for k, v in fixed.items()},
+        {k: check_value(k, v, f"{source}: fixed") for k, v in fixed.items()},
         grids,
         data.get("nominal", True),
         data.get("log", True),
@@ -262,19 +301,7 @@ def parse_sweep(data: object, source: str, model: str | None = None) -> SweepSpe
 
 def load_sweep(path: str | Path, model: str | None = None) -> SweepSpec:
     """Read and validate a sweep spec file (.json, or .toml where Python has tomllib)."""
-    path = Path(path)
-    if path.suffix == ".toml":
-        try:
-            import tomllib
-        except ImportError:
-            raise ConfigError(f"{path}: TOML specs need Python 3.11 or later; write it as JSON") from None
-        try:
-            data = tomllib.loads(path.read_text())
-        except (OSError, tomllib.TOMLDecodeError) as exc:
-            raise ConfigError(f"{path}: {exc}") from None
-    else:
-        data = read_json(path, "sweep spec")
-    spec = parse_sweep(data, str(path), model)
+    spec = parse_sweep(read_input(path, "sweep spec"), str(path), model)
     spec.check()
     return spec
 

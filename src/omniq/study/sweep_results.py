@@ -18,10 +18,11 @@ from pathlib import Path
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from omniq.files import atomic_path, strict_json, write_text
+from omniq.files import TEMPORARIES, OutputKind, atomic_path, strict_json, write_text
 from omniq.study.analysis import BASELINE, analyse, curriculum_runs
 from omniq.study.engine import run_specs
 from omniq.study.records import JobRecord, StudyRecord
+from omniq.study.reproduce import STORE_FOLDER
 from omniq.study.store import JobStore
 from omniq.study.sweep import Cell, SweepSpec, sweep_identity
 
@@ -186,6 +187,14 @@ def _show_json(text: str) -> str:
     if isinstance(value, list):
         return ",".join(f"{v:g}" if isinstance(v, (int, float)) else str(v) for v in value)
     return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+SWEEP_OUTPUT = OutputKind(
+    "a sweep output",
+    ("sweep.json", "sweep.md", STORE_FOLDER, "sweep_*.png", *TEMPORARIES),
+    ("sweep.json", STORE_FOLDER),
+)
+"""What `omniq sweep --out` writes (a sweep interrupted before sweep.json holds its store)."""
 
 
 def write_sweep(spec: SweepSpec, results: dict, out: Path) -> list[Path]:

@@ -16,6 +16,7 @@ truncates it otherwise.
 from __future__ import annotations
 
 import collections
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
@@ -65,8 +66,11 @@ class TaskConfig:
             "arena_half_size",
             "goal_radius",
         ):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f"task option {name} must be positive")
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"task option {name} must be a number, got {value!r}"[:200])
+            if not (math.isfinite(value) and value > 0):
+                raise ConfigError(f"task option {name} must be positive and finite, got {value!r}")
 
     def goal_partition(self) -> FuzzyPartition:
         """The fuzzy sets whose dominant S1 is the goal: the paper's 16 states, with the distance sets
@@ -101,6 +105,29 @@ def eq3_reward(distance: float, angle: float, config: TaskConfig, robot_radius: 
     return -config.reward_distance_weight * min(distance, d_max) - config.reward_angle_weight * abs(angle)
 
 
+def _finite_array(value: object, shape: tuple[int, ...], name: str, form: str) -> np.ndarray:
+    """`value` as a float array of `shape` with finite entries; ConfigError (a ValueError) naming `name`."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        array = None
+    if array is None or array.shape != shape:
+        raise ConfigError(f"{name} must be {form}, got {value!r}"[:200])
+    if not np.all(np.isfinite(array)):
+        raise ConfigError(f"{name} must be finite, got {value!r}"[:200])
+    return array
+
+
+def checked_action(action: object) -> np.ndarray:
+    """A normalised twist command (vx, vy, wz): three finite numbers, never broadcast from fewer."""
+    return _finite_array(action, (3,), "action", "3 numbers (vx, vy, wz)")
+
+
+def checked_pose(start_pose: object) -> tuple[float, float, float]:
+    """A start pose (x m, y m, yaw rad): three finite numbers."""
+    return tuple(float(v) for v in _finite_array(start_pose, (3,), "start_pose", "3 numbers (x, y, yaw)"))
+
+
 class TargetReaching(base.Task):
     """Reach each target of a list in turn, starting from rest at a given pose."""
 
@@ -117,7 +144,7 @@ class TargetReaching(base.Task):
         self._noise = np.random.default_rng([noise_seed, NOISE_STREAM])  # draws only with sensor noise
         self.config = config or TaskConfig()
         self.partition = partition or self.config.goal_partition()
-        self.start_pose = tuple(float(v) for v in start_pose)
+        self.start_pose = checked_pose(start_pose)
         self.set_targets(targets)
         self.outcomes: list[TargetOutcome] = []
         self.events: list[tuple[float, str]] = []
@@ -140,7 +167,7 @@ class TargetReaching(base.Task):
             raise OmniqError(f"target {outside[0] + 1} at ({x:g}, {y:g}) is outside the {2 * h:g} m arena")
         self.targets = array
         if start_pose is not None:
-            self.start_pose = tuple(float(v) for v in start_pose)
+            self.start_pose = checked_pose(start_pose)
 
     # -- dm_control Task interface ------------------------------------------------------------
     def action_spec(self, physics: OmniPhysics) -> specs.BoundedArray:
@@ -157,7 +184,7 @@ class TargetReaching(base.Task):
         super().initialize_episode(physics)
 
     def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
-        command = np.clip(np.asarray(action, dtype=float), -1.0, 1.0)
+        command = np.clip(checked_action(action), -1.0, 1.0)
         scale = np.array([self.config.max_speed, self.config.max_speed, self.config.max_yaw_rate])
         physics.command_twist(command * scale)
 
@@ -248,6 +275,14 @@ def make_env(
     (default: every target's time limit plus one control period), `noise_seed` the seed of the sensor
     noise of `task.faults`; the model-changing faults of `task.faults` are compiled into the physics.
     """
+    if time_limit is not None and (
+        isinstance(time_limit, bool)
+        or not isinstance(time_limit, (int, float))
+        or not 0 < time_limit < math.inf
+    ):
+        raise ConfigError(
+            f"time_limit must be a positive finite number of seconds (or None), got {time_limit!r}"
+        )
     task = task or TaskConfig()
     physics = OmniPhysics.load(model, faults=task.faults)
     physics.ramp = TwistRamp(task.linear_accel, task.angular_accel)

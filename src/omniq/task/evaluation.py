@@ -14,7 +14,7 @@ from importlib import resources
 from pathlib import Path
 
 from omniq.errors import OmniqError
-from omniq.files import json_number, read_json
+from omniq.inputs import check_name, check_unique_names, json_number, read_json
 from omniq.learning.agents import Blend, decision_names
 from omniq.learning.oracle import Oracle
 from omniq.sim.physics import OmniPhysics
@@ -80,7 +80,8 @@ def _parse_sets(data: object, source: str) -> list[TestSet]:
             f"{source}: {'ambiguous: both sets and targets; ' if both else ''}expected {_EXPECTED}"
         )
     if "targets" in data:
-        sets = [TestSet(Path(source).stem, _pairs(data["targets"], f"{source}: targets"))]
+        name = Path(source).stem.lstrip(".") or "targets"  # the file's name, made a plain one
+        sets = [TestSet(name, _pairs(data["targets"], f"{source}: targets"))]
     else:
         if not isinstance(data["sets"], list) or not data["sets"]:
             raise OmniqError(f"{source}: sets must be a non-empty list")
@@ -89,7 +90,9 @@ def _parse_sets(data: object, source: str) -> list[TestSet]:
             where = f"{source}: set {index}"
             if not isinstance(entry, dict) or not isinstance(entry.get("name"), str):
                 raise OmniqError(f'{where} must be an object {{"name": "...", "targets": [[x, y], ...]}}')
-            sets.append(TestSet(entry["name"], _pairs(entry.get("targets"), f"{where}: targets")))
+            name = check_name(entry["name"], where)  # it names the set's log file
+            sets.append(TestSet(name, _pairs(entry.get("targets"), f"{where}: targets")))
+        check_unique_names([s.name for s in sets], f"{source}: sets")
     count = sum(len(s.targets) for s in sets)
     if count > MAX_TARGETS:
         raise OmniqError(f"{source}: {count} targets, more than {MAX_TARGETS}")

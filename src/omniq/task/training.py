@@ -21,7 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
-from omniq.files import atomic_dir, atomic_path, check_format_version, json_number, read_json, write_text
+from omniq.files import OutputKind, atomic_dir, atomic_path, check_format_version, write_text
+from omniq.inputs import json_number, read_json
 from omniq.learning.agents import (
     GOAL_STATE,
     Agent,
@@ -32,7 +33,7 @@ from omniq.learning.agents import (
     make_agent,
     parse_enum,
 )
-from omniq.learning.config import check_field_types
+from omniq.learning.config import MAX_EPISODES, check_field_types
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
 from omniq.provenance import provenance
 from omniq.task.env import TaskConfig, make_env
@@ -42,6 +43,10 @@ Q_FILE = "q_table.npz"
 META_FILE = "policy.json"
 POLICY_FORMAT_VERSION = 1
 """`format_version` of policy.json; a reader refuses a newer one (older files have none: version 1)."""
+POLICY_OUTPUT = OutputKind(
+    "a policy folder", owns=(META_FILE, Q_FILE, "curve.json"), proof=(META_FILE, Q_FILE)
+)
+"""What `train --out` writes: a folder holding anything else is never replaced."""
 
 
 @dataclass(frozen=True)
@@ -65,8 +70,10 @@ class TrainingConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", parse_enum(Method, self.method, "method"))
         object.__setattr__(self, "blend", parse_enum(Blend, self.blend, "blend"))
-        if self.max_episodes < 1 or self.continuation_episodes < 0:
-            raise ConfigError("max_episodes must be at least 1 and continuation_episodes at least 0")
+        for name, low in (("max_episodes", 1), ("continuation_episodes", 0)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= MAX_EPISODES:
+                raise ConfigError(f"{name} must be a whole number in [{low}, {MAX_EPISODES}], got {value!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
         if self.n_distance < 1 or self.n_angle < 1:
@@ -268,7 +275,7 @@ def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
         "wall_time_s": result.wall_time_s,
         "history": [asdict(h) for h in result.history],
     }
-    with atomic_dir(out) as work:
+    with atomic_dir(out, POLICY_OUTPUT) as work:
         with atomic_path(work / Q_FILE) as tmp_q:
             with open(tmp_q, "wb") as f:
                 np.savez(f, q=result.q)

@@ -1,0 +1,191 @@
+"""The one reader of omniq's input files (JSON, and TOML where Python has `tomllib`), and the checks
+on the values read from them.
+
+`read_input` refuses, with one `OmniqError` line naming the file: a missing file, anything but a
+regular file (a named pipe would block forever, a device never end), a file over 64 MiB, bytes that
+are not UTF-8 (decoded as bytes, whatever the locale says), text that is not JSON (or TOML), a key
+given twice in one object, NaN and infinities (also as numbers too large for a float), integers
+longer than `MAX_INTEGER_DIGITS` digits, and nesting too deep for Python's decoder.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import stat
+from pathlib import Path
+
+from omniq.errors import OmniqError
+
+MAX_INPUT_BYTES = 64 * 1024 * 1024  # no input of omniq's comes near this (a targets file: some kB)
+MAX_INTEGER_DIGITS = 30  # far above any count, seed or size omniq takes (a seed: 10 digits)
+MAX_NAME_LENGTH = 100  # characters of a name that becomes a file name (test sets)
+
+
+def read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
+    """The content of the regular file `path` (a `what`, e.g. "plan file"); OmniqError otherwise."""
+    file = Path(path)
+    try:
+        fd = os.open(file, os.O_RDONLY | os.O_NONBLOCK)  # a named pipe opens at once, and is refused
+    except FileNotFoundError:
+        raise OmniqError(f"{what} not found: {file}") from None
+    except OSError as exc:
+        raise OmniqError(f"cannot read {what} {file}: {exc.strerror or exc}") from None
+    try:
+        info = os.fstat(fd)
+        if not stat.S_ISREG(info.st_mode):
+            kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file (a pipe or a device)"
+            raise OmniqError(f"cannot read {what} {file}: it is {kind}")
+        if info.st_size > MAX_INPUT_BYTES:
+            raise OmniqError(f"{what} {file} is {info.st_size:,} bytes, more than {MAX_INPUT_BYTES:,}")
+        with os.fdopen(fd, "rb", closefd=False) as stream:
+            return stream.read(MAX_INPUT_BYTES + 1)
+    except OSError as exc:
+        raise OmniqError(f"cannot read {what} {file}: {exc.strerror or exc}") from None
+    finally:
+        os.close(fd)
+
+
+def read_text(path: str | os.PathLike[str], what: str) -> str:
+    """The file `path` as UTF-8 text (a leading byte-order mark dropped), whatever the locale."""
+    raw = read_bytes(path, what)
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise OmniqError(
+            f"{path}: not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); save it as UTF-8"
+        ) from None
+
+
+def _integer(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INTEGER_DIGITS:
+        raise ValueError(f"an integer of {len(text.lstrip('-'))} digits (at most {MAX_INTEGER_DIGITS})")
+    return int(text)
+
+
+def _float(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):
+        raise ValueError(f"the number {text[:40]} is too large")
+    return value
+
+
+def _constant(text: str) -> float:
+    raise ValueError(f"{text} is not a number JSON has")
+
+
+def _object(pairs: list[tuple[str, object]]) -> dict[str, object]:
+    result: dict[str, object] = {}
+    for key, value in pairs:
+        if key in result:
+            raise ValueError(f"key {key[:60]!r} given twice in one object")
+        result[key] = value
+    return result
+
+
+def _check_values(value: object) -> None:
+    """ValueError for a value the JSON hooks would have refused (TOML has no such hooks)."""
+    if isinstance(value, dict):
+        for item in value.values():
+            _check_values(item)
+    elif isinstance(value, list):
+        for item in value:
+            _check_values(item)
+    elif isinstance(value, bool):
+        return
+    elif isinstance(value, int) and abs(value) >= 10**MAX_INTEGER_DIGITS:
+        raise ValueError(f"an integer of more than {MAX_INTEGER_DIGITS} digits")
+    elif isinstance(value, float) and not math.isfinite(value):
+        raise ValueError(f"{value} is not a finite number")
+
+
+def parse_json(text: str, source: str) -> object:
+    """Decoded JSON `text` (from `source`, named in the message) under the rules of the module docstring."""
+    try:
+        return json.loads(
+            text, object_pairs_hook=_object, parse_int=_integer, parse_float=_float, parse_constant=_constant
+        )
+    except json.JSONDecodeError as exc:
+        raise OmniqError(f"{source}: not valid JSON ({exc})") from None
+    except RecursionError:
+        raise OmniqError(f"{source}: too deeply nested (JSON arrays or objects inside each other)") from None
+    except ValueError as exc:
+        raise OmniqError(f"{source}: {exc}") from None
+
+
+def parse_toml(text: str, source: str) -> object:
+    """Decoded TOML `text` under the same rules (TOML itself refuses a key given twice)."""
+    try:
+        import tomllib
+    except ImportError:
+        raise OmniqError(f"{source}: TOML needs Python 3.11 or later; write it as JSON") from None
+    try:
+        data = tomllib.loads(text)
+        _check_values(data)
+    except tomllib.TOMLDecodeError as exc:
+        raise OmniqError(f"{source}: not valid TOML ({exc})") from None
+    except RecursionError:
+        raise OmniqError(f"{source}: too deeply nested") from None
+    except ValueError as exc:  # Python's own limit on integer digits, or _check_values
+        reason = "an integer too long" if "digits" in str(exc) else str(exc)
+        raise OmniqError(f"{source}: {reason}") from None
+    return data
+
+
+def read_input(path: str | os.PathLike[str], what: str) -> object:
+    """The decoded file `path` (a `what`): TOML if its name ends in .toml, JSON otherwise."""
+    text = read_text(path, what)
+    if Path(path).suffix == ".toml":
+        return parse_toml(text, str(path))
+    return parse_json(text, str(path))
+
+
+def read_json(path: str | os.PathLike[str], what: str) -> object:
+    """The decoded JSON file `path` (a `what`, e.g. "plan file"), whatever its name ends in."""
+    return parse_json(read_text(path, what), str(path))
+
+
+def json_number(value: object, where: str, *, integer: bool = False) -> float:
+    """`value` read from a JSON file as a number (a whole one with `integer`); OmniqError naming
+    `where` otherwise: `true` and `"2"` are no numbers, though Python's bool is an int."""
+    kinds = (int,) if integer else (int, float)
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        raise OmniqError(f"{where} must be {'an integer' if integer else 'a number'}, got {value!r}"[:200])
+    if not integer and isinstance(value, int) and abs(value) > 1e300:
+        raise OmniqError(f"{where} is too large, got an integer of {len(str(abs(value)))} digits")
+    return value
+
+
+def check_name(name: object, where: str) -> str:
+    """`name` (read from a file) if it can become a file name as it is: text, not empty, at most
+    `MAX_NAME_LENGTH` characters, no path separator, no `..`, no NUL or other control character, no
+    leading dot; OmniqError naming `where` and the reason otherwise."""
+    if not isinstance(name, str):
+        raise OmniqError(f"{where}: a name must be text, got {name!r}"[:200])
+    shown = repr(name[:MAX_NAME_LENGTH])
+    reason = None
+    if not name.strip():
+        reason = "is empty"
+    elif len(name) > MAX_NAME_LENGTH:
+        reason = f"is longer than {MAX_NAME_LENGTH} characters"
+    elif "/" in name or "\\" in name or os.sep in name:
+        reason = "holds a path separator"
+    elif ".." in name:
+        reason = "holds '..'"
+    elif any(ord(c) < 32 or ord(c) == 127 for c in name):
+        reason = "holds a NUL or another control character"
+    elif name.startswith("."):
+        reason = "starts with a dot"
+    if reason:
+        raise OmniqError(f"{where}: name {shown} {reason} (names become file names)")
+    return name
+
+
+def check_unique_names(names: list[str], where: str) -> None:
+    """OmniqError for a name given twice in `names` (each would overwrite the other's file)."""
+    seen: set[str] = set()
+    for name in names:
+        if name in seen:
+            raise OmniqError(f"{where}: name {name!r} given twice (each would overwrite the other's file)")
+        seen.add(name)
