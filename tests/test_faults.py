@@ -152,7 +152,7 @@ ROWS = [
         "cannot write /proc/x.png",
     ),
     ("logs recover into a folder", lambda t: ["logs", "recover", "x.mcap", str(t)], "is a folder"),
-    ("OSError with its path", lambda t: ["logs", "info", str(t)], "Is a directory"),
+    ("logs info on a folder", lambda t: ["logs", "info", str(t)], "it is a folder"),
     # -- the model: what omniq needs, gravity that points down
     (
         "model without the target",

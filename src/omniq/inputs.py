@@ -15,6 +15,7 @@ import math
 import os
 import stat
 from pathlib import Path
+from typing import BinaryIO
 
 from omniq.errors import OmniqError
 
@@ -23,28 +24,36 @@ MAX_INTEGER_DIGITS = 30  # far above any count, seed or size omniq takes (a seed
 MAX_NAME_LENGTH = 100  # characters of a name that becomes a file name (test sets)
 
 
-def read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
-    """The content of the regular file `path` (a `what`, e.g. "plan file"); OmniqError otherwise."""
+def open_regular(path: str | os.PathLike[str], what: str, missing: str | None = None) -> BinaryIO:
+    """`path` opened for reading in binary if it is a regular file (a `what`, e.g. "plan file"); OmniqError
+    (`missing`, default "WHAT not found: PATH", for a file that does not exist) otherwise. A named pipe
+    opens at once here, and is refused, instead of blocking until a writer comes."""
     file = Path(path)
     try:
-        fd = os.open(file, os.O_RDONLY | os.O_NONBLOCK)  # a named pipe opens at once, and is refused
+        fd = os.open(file, os.O_RDONLY | os.O_NONBLOCK)
     except FileNotFoundError:
-        raise OmniqError(f"{what} not found: {file}") from None
+        raise OmniqError(missing or f"{what} not found: {file}") from None
     except OSError as exc:
         raise OmniqError(f"cannot read {what} {file}: {exc.strerror or exc}") from None
-    try:
-        info = os.fstat(fd)
-        if not stat.S_ISREG(info.st_mode):
-            kind = "a folder" if stat.S_ISDIR(info.st_mode) else "not a regular file (a pipe or a device)"
-            raise OmniqError(f"cannot read {what} {file}: it is {kind}")
-        if info.st_size > MAX_INPUT_BYTES:
-            raise OmniqError(f"{what} {file} is {info.st_size:,} bytes, more than {MAX_INPUT_BYTES:,}")
-        with os.fdopen(fd, "rb", closefd=False) as stream:
-            return stream.read(MAX_INPUT_BYTES + 1)
-    except OSError as exc:
-        raise OmniqError(f"cannot read {what} {file}: {exc.strerror or exc}") from None
-    finally:
+    mode = os.fstat(fd).st_mode
+    if not stat.S_ISREG(mode):
         os.close(fd)
+        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file (a pipe or a device)"
+        raise OmniqError(f"cannot read {what} {file}: it is {kind}")
+    os.set_blocking(fd, True)
+    return os.fdopen(fd, "rb")
+
+
+def read_bytes(path: str | os.PathLike[str], what: str) -> bytes:
+    """The content of the regular file `path` (a `what`), at most `MAX_INPUT_BYTES`; OmniqError otherwise."""
+    with open_regular(path, what) as stream:
+        try:
+            raw = stream.read(MAX_INPUT_BYTES + 1)
+        except OSError as exc:
+            raise OmniqError(f"cannot read {what} {path}: {exc.strerror or exc}") from None
+    if len(raw) > MAX_INPUT_BYTES:
+        raise OmniqError(f"{what} {path} is larger than {MAX_INPUT_BYTES:,} bytes")
+    return raw
 
 
 def read_text(path: str | os.PathLike[str], what: str) -> str:

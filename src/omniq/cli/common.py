@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import argparse
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -132,3 +135,16 @@ def parse_faults(
     from omniq.sim.faults import Faults
 
     return Faults.parse(args.fault)
+
+
+@contextmanager
+def damaged_logs() -> Iterator[list[str]]:
+    """Within: a log read cut short or with a lost chunk adds its note to the list yielded (filled when
+    the block ends) instead of warning."""
+    from omniq.logs import TruncatedLogWarning
+
+    notes: list[str] = []
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TruncatedLogWarning)
+        yield notes
+    notes.extend(str(w.message) for w in caught if issubclass(w.category, TruncatedLogWarning))

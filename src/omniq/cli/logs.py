@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from omniq.cli.common import PIXELS, Parser, bounded
+from omniq.cli.common import PIXELS, Parser, bounded, damaged_logs
 from omniq.errors import OmniqError
 from omniq.files import check_writable_file
 
@@ -73,9 +73,7 @@ def add_logs(sub: argparse._SubParsersAction) -> None:
 
 # -- replay -----------------------------------------------------------------------------------
 def _cmd_replay(args: argparse.Namespace) -> int:
-    import warnings
-
-    from omniq.logs import TruncatedLogWarning, read_episode
+    from omniq.logs import read_episode
     from omniq.logs.overlay import render_video
     from omniq.logs.plots import plot_trajectories
 
@@ -86,11 +84,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     for out in (args.video, args.plot):
         if out:
             check_writable_file(out)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", TruncatedLogWarning)
+    with damaged_logs() as notes:
         logs = [read_episode(path) for path in args.logs]
-    for warning in caught:
-        print(f"omniq: warning: {warning.message}", file=sys.stderr)
+    for note in notes:
+        print(f"omniq: warning: {note}", file=sys.stderr)
     if args.video:
         frames = render_video(
             logs,

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import warnings
+import sys
+
+from omniq.cli.common import damaged_logs
+from omniq.errors import OmniqError
 
 
 def _cell(value: object, digits: int = 2) -> str:
@@ -14,12 +17,15 @@ def _cell(value: object, digits: int = 2) -> str:
 
 
 def _cmd_smoothness(args: argparse.Namespace) -> int:
-    from omniq.logs import TruncatedLogWarning
     from omniq.study.paths import measure_logs
 
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", TruncatedLogWarning)  # a crashed log is measured as far as it goes
+    with damaged_logs() as notes:
         rows = measure_logs(args.logs)
+    if notes and not args.partial:
+        more = f" (and {len(notes) - 1} more damaged logs)" if len(notes) > 1 else ""
+        raise OmniqError(f"{notes[0]}{more}; --partial measures what is there")
+    for note in notes:
+        print(f"omniq: warning: {note}; measured what is there", file=sys.stderr)
     if args.json:
         keep = ("corner_times_s", "reversal_times_s")
         print(json.dumps([{k: v for k, v in row.items() if k not in keep or args.times} for row in rows]))
@@ -56,5 +62,11 @@ def add_smoothness(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print a JSON array, one object per log")
     p.add_argument(
         "--times", action="store_true", help="with --json, also the time of each corner and reversal"
+    )
+    p.add_argument(
+        "--partial",
+        action="store_true",
+        help="measure a damaged log (cut short, or a chunk lost) as far as it reads, with a warning; "
+        "without it a damaged log is an error (exit 2)",
     )
     p.set_defaults(run=_cmd_smoothness)

@@ -47,7 +47,7 @@ def check_field_types(cls: type, data: dict, prefix: str = "") -> None:
         value, kind, where = data[field.name], str(field.type), prefix + field.name
         if kind in ("int", "float"):
             json_number(value, where, integer=kind == "int")
-        elif kind.endswith("Config") and not isinstance(value, dict):
+        elif (kind.endswith("Config") or kind == "Faults") and not isinstance(value, dict):
             raise ConfigError(f"{where} must be an object, got {value!r}")
         elif kind in ("str", "str | None", "Method", "Blend"):
             if not (isinstance(value, str) or (value is None and "None" in kind)):

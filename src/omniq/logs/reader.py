@@ -28,6 +28,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 from omniq.errors import OmniqError
 from omniq.files import check_format_version
+from omniq.inputs import open_regular
 from omniq.logs.schema import (
     EVENTS_TOPIC,
     LOG_FORMAT_VERSION,
@@ -89,12 +90,9 @@ class FileScan:
 
 def _open(path: str | Path) -> tuple[Path, IO[bytes], int]:
     p = Path(path)
-    try:
-        f = open(p, "rb")
-    except FileNotFoundError:
-        raise OmniqError(f"no such log file: {p}") from None
-    except OSError as e:
-        raise OmniqError(f"cannot read {p}: {e.strerror or e}") from None
+    f = open_regular(
+        p, "log file", missing=f"no such log file: {p}"
+    )  # a named pipe is refused, not waited on
     return p, f, os.fstat(f.fileno()).st_size
 
 

@@ -106,7 +106,7 @@ def describe(path: str | Path) -> str:
     else:
         lines.append(
             f"status: TRUNCATED ({scan.error}); the complete chunks are listed below, "
-            "recover() rewrites them as an indexed file"
+            f"`omniq logs recover {scan.path} FIXED.mcap` rewrites them as an indexed file"
         )
     if scan.header is not None and scan.header.library:
         lines.append(f"written by: {scan.header.library}")

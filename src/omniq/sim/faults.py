@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from omniq.errors import ConfigError
+from omniq.inputs import json_number
 from omniq.sim.structure import BASE_BODY, WHEEL_ACTUATORS
 
 CHASSIS_RADIUS = 0.15  # m: a payload offset must lie within the chassis disc
@@ -88,8 +89,13 @@ class Faults:
         unknown = sorted(set(data) - {f.name for f in fields(cls)})
         if unknown:
             raise ConfigError(f"unknown fault {unknown[0]!r}")
-        if "payload_offset_m" in data:
-            data["payload_offset_m"] = tuple(data["payload_offset_m"])  # type: ignore[arg-type]
+        for name, value in data.items():  # read from JSON: the kinds first, the ranges in __post_init__
+            if name == "payload_offset_m":
+                if not isinstance(value, (list, tuple)) or len(value) != 2:
+                    raise ConfigError(f"fault payload_offset_m must be a pair [x, y], got {value!r}"[:200])
+                data[name] = tuple(float(json_number(v, f"fault {name}")) for v in value)
+            else:
+                json_number(value, f"fault {name}", integer=name == "weak_wheel")
         return cls(**data)  # type: ignore[arg-type]
 
     @classmethod

@@ -311,7 +311,10 @@ def load_policy(policy_dir: str | Path) -> Policy:
         check_format_version(meta, POLICY_FORMAT_VERSION, meta_path)
         config = TrainingConfig.from_dict(meta["config"])
         with np.load(q_path, allow_pickle=False) as archive:
-            q = np.array(archive["q"], dtype=float)
+            raw = archive["q"]
+        if raw.dtype.kind not in "iuf":  # a complex table would lose its imaginary part unnoticed
+            raise OmniqError(f"{q_path}: Q table must hold real numbers, got {raw.dtype}")
+        q = np.array(raw, dtype=float)
     except OmniqError as exc:  # a field named by the config's own checks
         message = str(exc)
         raise OmniqError(message if str(meta_path) in message else f"{meta_path}: {message}") from None
