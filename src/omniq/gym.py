@@ -133,7 +133,7 @@ class TargetReachingEnv(gymnasium.Env):
     def step(self, action):
         if self._done:
             raise gymnasium.error.ResetNeeded("the episode has ended: call reset()")
-        timestep = self._env.step(np.asarray(action, dtype=np.float64))
+        timestep = self._env.step(action)  # the task checks it: 3 finite numbers (ValueError)
         last = timestep.last()
         terminated = bool(last and self.task.goal_reached())  # as omniq.episodes.run_episode
         truncated = bool(last and not terminated)

@@ -99,6 +99,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     debug = os.environ.get("OMNIQ_DEBUG", "") not in ("", "0")
     if not debug:  # MuJoCo's warnings (logged through absl) reach the user as a PhysicsFailure's one line
         logging.getLogger("absl").setLevel(logging.ERROR)
+        logging.getLogger("matplotlib").setLevel(logging.ERROR)  # e.g. its cache when HOME is not writable
     with sigterm_raises():
         return _run(argv, debug)
 

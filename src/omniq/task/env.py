@@ -111,8 +111,10 @@ def _finite_array(value: object, shape: tuple[int, ...], name: str, form: str) -
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError, OverflowError):
         array = None
-    if array is None or array.shape != shape:
+    if array is None:
         raise ConfigError(f"{name} must be {form}, got {value!r}"[:200])
+    if array.shape != shape:
+        raise ConfigError(f"{name} must be {form}, got {array.size} in shape {array.shape}")
     if not np.all(np.isfinite(array)):
         raise ConfigError(f"{name} must be finite, got {value!r}"[:200])
     return array
