@@ -469,3 +469,102 @@ def test_killed_drive_leaves_a_log_that_recovers(tmp_path) -> None:
     assert int(out.stdout.split()[1]) > 100 and fixed.is_file()
     info = omniq("logs", "info", str(fixed))
     assert info.returncode == 0 and "/state" in info.stdout
+
+
+# -- signals (issue 23): one line of ours, exit 130 or 143, no traceback, no process names, no leak ------
+TINY_SWEEP = {
+    "methods": ["conventional"],
+    "seeds": 1,
+    "test_sets": ["Test1"],
+    "fixed": {"max_episodes": 2, "continuation_episodes": 0, "target_time_limit": 2.0},
+}
+
+
+def _children(pid: int) -> set[int]:
+    """Every live descendant of `pid`."""
+    found: set[int] = set()
+    todo = [pid]
+    while todo:
+        for task in Path(f"/proc/{todo.pop()}/task").glob("*"):
+            try:
+                kids = {int(k) for k in (task / "children").read_text().split()}
+            except OSError:
+                continue
+            todo += sorted(kids - found)
+            found |= kids
+    return found
+
+
+def _workers(pid: int) -> set[int]:
+    """The spawned multiprocessing workers among the descendants of `pid` (the resource tracker aside)."""
+    workers = set()
+    for child in _children(pid):
+        try:
+            cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
+        except OSError:
+            continue
+        if b"spawn_main" in cmdline and b"resource_tracker" not in cmdline:
+            workers.add(child)
+    return workers
+
+
+def _start(argv: list[str], cwd: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "omniq", *argv],
+        env={**os.environ, "PYTHONPATH": SRC},
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group: a terminal's Ctrl-C reaches every process in it
+    )
+
+
+def _ended_cleanly(proc: subprocess.Popen, code: int, line: str) -> None:
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    assert one_line(err) == line  # no traceback, no process names, no leaked-semaphore warning
+    _wait_for(lambda: not _children(proc.pid), 10)
+
+
+@pytest.mark.slow
+def test_ctrl_c_while_sweep_workers_start_is_one_line(tmp_path) -> None:
+    (tmp_path / "spec.json").write_text(json.dumps(TINY_SWEEP))
+    proc = _start(["sweep", "spec.json", "--out", "out", "--workers", "2", "--no-log", "--quiet"], tmp_path)
+    _wait_for(lambda: len(_workers(proc.pid)) == 2)
+    time.sleep(0.5)  # the pool is started, its workers still import (mujoco, mink, dm_control: seconds)
+    os.killpg(proc.pid, signal.SIGINT)
+    _ended_cleanly(proc, 130, "omniq: interrupted")
+
+
+@pytest.mark.slow
+def test_sigterm_of_a_study_is_one_line(tmp_path) -> None:
+    proc = _start(["reproduce", "--quick", "--out", "out", "--workers", "2", "--no-log", "--quiet"], tmp_path)
+    _wait_for(lambda: any((tmp_path / "out" / "store" / "tmp").glob("*")))  # jobs are being computed
+    proc.send_signal(signal.SIGTERM)
+    _ended_cleanly(proc, 143, "omniq: terminated")
+    assert not (tmp_path / "out" / "results.json").exists()
+
+
+@pytest.mark.slow
+def test_sigterm_of_training_is_one_line_and_leaves_no_policy(tmp_path) -> None:
+    argv = ["train", "--method", "fuzzy", "--episodes", "500", "--quiet", "--out", "p", "--logdir", "logs"]
+    proc = _start(argv, tmp_path)
+    _wait_for(lambda: any((tmp_path / "logs").rglob("*.mcap")))
+    proc.send_signal(signal.SIGTERM)
+    _ended_cleanly(proc, 143, "omniq: terminated")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [".p.lock", "logs"]
+
+
+@pytest.mark.slow
+def test_local_engine_starts_no_more_workers_than_jobs(tmp_path) -> None:
+    (tmp_path / "spec.json").write_text(json.dumps(TINY_SWEEP))  # 2 jobs: one policy, the oracle
+    proc = _start(["sweep", "spec.json", "--out", "out", "--workers", "8", "--no-log", "--quiet"], tmp_path)
+    most = 0
+    while proc.poll() is None:
+        most = max(most, len(_workers(proc.pid)))
+        time.sleep(0.05)
+    _, err = proc.communicate()
+    assert proc.returncode == 0, err
+    assert most == 2
+    assert json.loads((tmp_path / "out" / "sweep.json").read_text())["engine"]["workers"] == 2

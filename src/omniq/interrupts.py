@@ -2,8 +2,8 @@
 (temporary files and folders removed, worker processes terminated), then in one line.
 
 `sigterm_raises` turns SIGTERM into `Terminated` (a KeyboardInterrupt, so every handler of Ctrl-C
-cleans up for it too); `sigint_blocked` starts child processes that never see SIGINT, which a
-terminal sends to the whole process group: only the parent stops, and terminates them.
+cleans up for it too); `sigint_blocked` starts child processes that ignore SIGINT, which a terminal
+sends to the whole process group: only the parent stops, and terminates them.
 """
 
 from __future__ import annotations
@@ -37,11 +37,17 @@ def sigterm_raises() -> Iterator[None]:
 
 @contextmanager
 def sigint_blocked() -> Iterator[None]:
-    """Within: SIGINT is blocked, and processes started here inherit it blocked for good (the mask
-    survives fork and exec; Python leaves it alone), so they never raise KeyboardInterrupt, nor print
-    its traceback while they import. Here a SIGINT is not lost: it arrives when the block ends."""
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    """Within: processes started here ignore SIGINT for good (an ignored signal stays ignored across
+    exec), so they never raise KeyboardInterrupt, nor print its traceback while they import. Keep it
+    short (starting processes): here SIGINT is blocked, and on Linux a blocked signal stays pending
+    even while ignored and arrives when the block ends, unless the kernel hands it to another thread of
+    this process, which ignores it (then a second Ctrl-C stops the command)."""
+    previous_mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        if main:
+            signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous_mask)
