@@ -231,6 +231,25 @@ def test_a_grid_of_10_to_the_8_cells_is_refused_at_once(tmp_path, capsys) -> Non
     assert "100,000,001 cells, more than 500" in one_line(capsys.readouterr().err)
 
 
+def test_a_500_cell_sweep_is_checked_in_seconds(tmp_path, monkeypatch) -> None:
+    from omniq.sim.physics import OmniPhysics
+    from omniq.study.sweep import load_sweep
+
+    loads = []
+    real = OmniPhysics.load.__func__
+    monkeypatch.setattr(
+        OmniPhysics, "load", classmethod(lambda cls, *a, **k: loads.append(1) or real(cls, *a, **k))
+    )
+    radii = [round(0.9 + 0.001 * k, 3) for k in range(499)]  # 499 tasks besides the nominal, one robot
+    spec = write(tmp_path, "s.json", {**SWEEP, "grids": [{"goal_radius": radii}]})
+    assert len(load_sweep(spec).cells()) == 500
+    assert len(loads) == 1  # the model is loaded once per set of faults, not once per cell
+    start = time.monotonic()
+    specs = load_sweep(spec).all_specs()
+    assert len({s.name for s in specs}) == len({s.key for s in specs}) == 1000  # a policy, an oracle per cell
+    assert time.monotonic() - start < 10
+
+
 def omniq_sub(*args: str, env: dict | None = None, timeout: float = 20) -> subprocess.CompletedProcess:
     """`omniq ARGS` in a fresh interpreter that must end within `timeout` seconds."""
     full = {**os.environ, "PYTHONPATH": SRC, **(env or {})}

@@ -17,7 +17,7 @@ import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from pathlib import Path
 
 from omniq.sim.model import model_path
@@ -96,7 +96,7 @@ class JobSpec:
         }
         return json.loads(json.dumps(identity))  # tuples as lists: as a job.json reads back
 
-    @property
+    @cached_property  # a sweep's --dry-run asks it of thousands of jobs, several times each
     def key(self) -> str:
         """The job's key: a prefix of the SHA-256 of its canonical identity."""
         text = json.dumps(self.identity(), sort_keys=True, separators=(",", ":"))

@@ -32,9 +32,10 @@ from omniq.errors import ConfigError, OmniqError
 from omniq.inputs import json_number, read_input
 from omniq.learning.config import QLearningConfig, check_field_types
 from omniq.sim.faults import Faults, check_qualifiers
+from omniq.sim.physics import OmniPhysics
 from omniq.study.jobs import BLENDS, GRIDS, MAIN, Variant
 from omniq.study.jobspec import JobSpec
-from omniq.task.env import TaskConfig, make_env
+from omniq.task.env import TaskConfig, check_task
 from omniq.task.evaluation import TestSet, shipped_test_sets
 from omniq.task.training import TrainingConfig
 
@@ -197,7 +198,9 @@ class SweepSpec:
         return specs
 
     def check(self) -> None:
-        """Build every cell's task once, so a setting the simulator refuses fails before any work."""
+        """Check every cell's task against the simulator (the model loaded once per set of faults),
+        so a setting it refuses fails before any work."""
+        loaded: dict[Faults, OmniPhysics] = {}
         checked: set[TaskConfig] = set()
         for cell in self.cells():
             jobs, oracle = self.cell_specs(cell)
@@ -205,7 +208,9 @@ class SweepSpec:
             for task in tasks - checked:
                 checked.add(task)
                 try:
-                    make_env(task=task, model=self.model)
+                    if task.faults not in loaded:
+                        loaded[task.faults] = OmniPhysics.load(self.model, faults=task.faults)
+                    check_task(task, loaded[task.faults])
                 except OmniqError as exc:
                     raise ConfigError(f"cell {cell.label}: {exc}") from None
 

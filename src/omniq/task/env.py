@@ -287,11 +287,19 @@ def make_env(
         )
     task = task or TaskConfig()
     physics = OmniPhysics.load(model, faults=task.faults)
+    check_task(task, physics)
     physics.ramp = TwistRamp(task.linear_accel, task.angular_accel)
     goal = partition or task.goal_partition()
     reaching = TargetReaching(targets, task, goal, start_pose, noise_seed=noise_seed)
     limit = time_limit or task.target_time_limit * len(reaching.targets) + task.control_period
+    return control.Environment(physics, reaching, time_limit=limit, control_timestep=task.control_period)
+
+
+def check_task(task: TaskConfig, physics: OmniPhysics) -> None:
+    """OmniqError for a task that `physics` (loaded with `task.faults`) cannot run: a control period
+    that is not a whole number of physics steps, a ramp or goal the simulator refuses."""
     steps = round(task.control_period / physics.model.opt.timestep)
     if abs(steps * physics.model.opt.timestep - task.control_period) > 1e-9:
         raise OmniqError("the control period must be a whole number of physics steps")
-    return control.Environment(physics, reaching, time_limit=limit, control_timestep=task.control_period)
+    TwistRamp(task.linear_accel, task.angular_accel)
+    task.goal_partition()
