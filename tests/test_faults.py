@@ -303,6 +303,20 @@ def test_full_disk_is_one_line_and_leaves_no_half_pair(tmp_path) -> None:
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
 
 
+def test_full_disk_during_a_video_is_one_line_and_leaves_no_video(tmp_path) -> None:
+    drive = omniq("drive", "--seconds", "1", "--logdir", str(tmp_path / "logs"))
+    assert drive.returncode == 0, drive.stderr
+    (log,) = tmp_path.glob("logs/drive-*/drive.mcap")
+    limit = 20_000  # bytes per file: the video does not fit, ffmpeg itself says nothing
+    out = omniq(
+        "replay", str(log), "--video", str(tmp_path / "v.mp4"), "--quiet",
+        preexec_fn=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)),
+    )  # fmt: skip
+    assert out.returncode == 2, out.stderr
+    assert "cannot write the video" in one_line(out.stderr) and "is the disk full?" in out.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["logs"]  # no video, no temporary file
+
+
 def test_broken_pipe_is_quiet() -> None:
     read, write = os.pipe()
     os.close(read)  # the reader is gone before omniq writes (as `omniq ... | head` after head exits)

@@ -12,10 +12,15 @@ geometry are unchanged.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import math
+import os
+import sys
+import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+from typing import IO
 
 import mujoco
 import numpy as np
@@ -121,6 +126,42 @@ def render_video(
     return write_video(frames, out, fps=fps, total=frame_count(log, fps, speed), progress=progress)
 
 
+@contextlib.contextmanager
+def _stderr_into(file: IO[str]) -> Iterator[None]:
+    """Within: file descriptor 2 (what a child process such as ffmpeg inherits) writes to `file`."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    os.dup2(file.fileno(), 2)
+    try:
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+def _last_line(file: IO[str]) -> str:
+    """The last line that is not empty of what ffmpeg said (its reason, e.g. "No space left on device")."""
+    file.seek(0)
+    lines = [line.strip() for line in file.read().splitlines() if line.strip()]
+    return lines[-1] if lines else ""
+
+
+def _check_complete(path: Path, frames: int, out: Path) -> None:
+    """OmniqError unless the encoded file at `path` reads back with all its `frames` (a file cut short
+    by a full disk or a file-size limit can leave ffmpeg silent and successful)."""
+    import imageio_ffmpeg
+
+    try:
+        found, _ = imageio_ffmpeg.count_frames_and_secs(str(path))
+    except (OSError, RuntimeError):
+        found = 0
+    if found != frames:
+        raise OmniqError(
+            f"cannot write the video {out}: it came out incomplete ({found} of {frames} frames readable; "
+            "is the disk full?)"
+        )
+
+
 def write_video(
     frames: Iterator[np.ndarray],
     out: str | Path,
@@ -146,25 +187,32 @@ def write_video(
         frames.close()
         raise
     written = 0
-    try:
-        with atomic_path(out) as tmp:
-            writer = imageio.get_writer(
-                tmp,
-                format="FFMPEG",
-                fps=fps,
-                codec="libx264",
-                quality=7,
-                macro_block_size=2,
-                ffmpeg_log_level="error",
-                output_params=["-preset", "superfast"],
-            )
-            with writer, tqdm(total=total, unit="frame", desc=out.name, disable=not progress) as bar:
-                for image in itertools.chain([first], frames):
-                    writer.append_data(image)
-                    written += 1
-                    bar.update()
-    except (OSError, RuntimeError) as e:  # no ffmpeg binary, ffmpeg died, disk full
-        raise OmniqError(f"cannot write the video {out}: {first_line(e)}") from None
-    finally:
-        frames.close()  # frees the GL context even when writing failed
+    with tempfile.TemporaryFile("w+", errors="replace") as ffmpeg_log:
+        try:
+            with atomic_path(out) as tmp:
+                writer = imageio.get_writer(
+                    tmp,
+                    format="FFMPEG",
+                    fps=fps,
+                    codec="libx264",
+                    quality=7,
+                    macro_block_size=2,
+                    ffmpeg_log_level="error",
+                    output_params=["-preset", "superfast"],
+                )
+                with writer, tqdm(total=total, unit="frame", desc=out.name, disable=not progress) as bar:
+                    for image in itertools.chain([first], frames):
+                        with _stderr_into(ffmpeg_log) if written == 0 else contextlib.nullcontext():
+                            writer.append_data(
+                                image
+                            )  # the first frame starts ffmpeg: its messages go to the log
+                        written += 1
+                        bar.update()
+                _check_complete(tmp, written, out)
+        except (OSError, RuntimeError) as e:  # no ffmpeg binary, ffmpeg died, disk full
+            raise OmniqError(
+                f"cannot write the video {out}: {_last_line(ffmpeg_log) or first_line(e)}"
+            ) from None
+        finally:
+            frames.close()  # frees the GL context even when writing failed
     return written
