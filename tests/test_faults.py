@@ -191,6 +191,11 @@ ROWS = [
         ],
         "gravity (0 0 9.81) m/s^2 does not point down",
     ),
+    (
+        "timestep 0",
+        lambda t: ["drive", "--no-log", "--model", bad_model(t, 'timestep="0.004"', 'timestep="0"')],
+        "the model's timestep must be positive, got 0",
+    ),
     # -- bounds of the numeric options
     ("drive --seconds 0", lambda t: ["drive", "--seconds", "0"], "--seconds: must lie in (0, 600]"),
     ("drive --seconds 1e9", lambda t: ["drive", "--seconds", "1e9"], "--seconds: must lie in (0, 600]"),

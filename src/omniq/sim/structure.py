@@ -63,6 +63,8 @@ class RobotStructure:
         `actuators` names the wheel actuators in order; None takes every actuator that drives
         a hinge, in model order (how a log writer sees any wheeled model).
         """
+        if not model.opt.timestep > 0:  # every step count divides by it
+            raise OmniqError(f"the model's timestep must be positive, got {model.opt.timestep:g}")
         if actuators is None:
             actuators = tuple(
                 model.actuator(i).name
