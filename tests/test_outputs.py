@@ -37,6 +37,7 @@ SWEEP_OUT = {
     "sweep.json": "{}",
     "sweep.md": "# Sweep",
     "sweep_1_floor_friction.png": "png",
+    "store/.omniq-store": "",
     "store/jobs/fuzzy-seed0-abc/job.json": "{}",
 }
 STUDY_OUT = {
@@ -44,6 +45,7 @@ STUDY_OUT = {
     "results.json": "{}",
     "report.md": "# report",
     "learning_curves.png": "png",
+    "store/.omniq-store": "",
     "store/jobs/fuzzy-seed0-abc/job.json": "{}",
 }
 POLICY_OUT = {OUTPUT_MARKER: "", "policy.json": "{}", "q_table.npz": "npz"}
@@ -174,3 +176,37 @@ def test_set_names_are_checked_when_read(case, names, message, tmp_path, capsys)
     assert run([*EVAL, str(tmp_path / "t.json")]) == 2
     assert message in one_line(capsys.readouterr().err)
     assert tree(tmp_path) == before
+
+
+# (case, what the folder holds, the command that may write into it): outputs of the same kind
+ACCEPTED = [
+    ("a study output, again", STUDY_OUT, ["reproduce", "--quick", "--dry-run", "--out", "OUT"]),
+    (
+        "a study output from before the job store",
+        {"results.json": "{}", "report.md": "# old", "policies/fuzzy-seed0/policy.json": "{}", "logs/x": ""},
+        ["reproduce", "--quick", "--dry-run", "--out", "OUT"],
+    ),
+    (
+        "a study interrupted before its report",
+        {
+            OUTPUT_MARKER: "",
+            "store/.omniq-store": "",
+            "store/jobs/fuzzy-seed0-abc/job.json": "{}",
+            ".report.abc123.tmp.md": "",
+        },
+        ["reproduce", "--quick", "--dry-run", "--out", "OUT"],
+    ),
+    ("a sweep output, again", SWEEP_OUT, ["sweep", "SPEC", "--dry-run", "--out", "OUT"]),
+]
+
+
+@pytest.mark.parametrize("case, files, argv", ACCEPTED, ids=[r[0] for r in ACCEPTED])
+def test_an_output_of_the_same_kind_is_accepted(case, files, argv, tmp_path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "SPEC.json").write_text(json.dumps(SWEEP_SPEC))
+    make(tmp_path / "OUT", files)
+    before = tree(tmp_path)
+    assert run([str(tmp_path / "SPEC.json") if a == "SPEC" else a for a in argv]) == 0, (
+        capsys.readouterr().err
+    )
+    assert tree(tmp_path) == before  # a dry run writes nothing

@@ -37,9 +37,10 @@ RESULTS_FORMAT_VERSION = 1
 
 STORE_FOLDER = "store"
 FIGURES = ("trajectories_*.png", "learning_curves.png", "elapsed_distribution.png")
+LEGACY = ("policies", "logs")  # what studies wrote before the job store (a rerun leaves them as they are)
 STUDY_OUTPUT = OutputKind(
     "a study output",
-    ("results.json", "report.md", STORE_FOLDER, *FIGURES, *TEMPORARIES),
+    ("results.json", "report.md", STORE_FOLDER, *FIGURES, *LEGACY, *TEMPORARIES),
     ("results.json", STORE_FOLDER),
 )
 
