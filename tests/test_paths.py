@@ -131,7 +131,7 @@ def test_smoothness_command_on_a_planned_drive_log(tmp_path) -> None:
         ('{"segments": [{"vx": true, "seconds": 1}]}', "vx must be a number"),
         ('{"segments": [{"vz": 0.5, "seconds": 1}]}', "unknown key 'vz'"),
         ('{"segments": [{"vx": 0.5}]}', "'seconds' is missing"),
-        ('{"segments": [{"vx": NaN, "seconds": 1}]}', "must be finite"),
+        ('{"segments": [{"vx": NaN, "seconds": 1}]}', "NaN is not a number JSON has"),
         ('{"segments": [], "speed": 1}', "unknown key 'speed'"),
         ("[1, 2]", "expected"),
         ("{not json", "not valid JSON"),
