@@ -7,7 +7,7 @@ from dataclasses import dataclass, fields
 from enum import Enum
 
 from omniq.errors import ConfigError
-from omniq.files import json_number
+from omniq.inputs import json_number
 
 
 class Method(str, Enum):
@@ -25,6 +25,7 @@ class Method(str, Enum):
 
 
 METHOD_NAMES: tuple[str, ...] = tuple(m.value for m in Method)
+MAX_EPISODES = 100_000  # the most episodes of a training run's phase (curriculum cap, continuation)
 
 
 def parse_enum(kind: type[Enum], value: object, what: str) -> Enum:
@@ -46,7 +47,7 @@ def check_field_types(cls: type, data: dict, prefix: str = "") -> None:
         value, kind, where = data[field.name], str(field.type), prefix + field.name
         if kind in ("int", "float"):
             json_number(value, where, integer=kind == "int")
-        elif kind.endswith("Config") and not isinstance(value, dict):
+        elif (kind.endswith("Config") or kind == "Faults") and not isinstance(value, dict):
             raise ConfigError(f"{where} must be an object, got {value!r}")
         elif kind in ("str", "str | None", "Method", "Blend"):
             if not (isinstance(value, str) or (value is None and "None" in kind)):

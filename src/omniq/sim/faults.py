@@ -22,6 +22,7 @@ import mujoco
 import numpy as np
 
 from omniq.errors import ConfigError
+from omniq.inputs import json_number
 from omniq.sim.structure import BASE_BODY, WHEEL_ACTUATORS
 
 CHASSIS_RADIUS = 0.15  # m: a payload offset must lie within the chassis disc
@@ -88,8 +89,13 @@ class Faults:
         unknown = sorted(set(data) - {f.name for f in fields(cls)})
         if unknown:
             raise ConfigError(f"unknown fault {unknown[0]!r}")
-        if "payload_offset_m" in data:
-            data["payload_offset_m"] = tuple(data["payload_offset_m"])  # type: ignore[arg-type]
+        for name, value in data.items():  # read from JSON: the kinds first, the ranges in __post_init__
+            if name == "payload_offset_m":
+                if not isinstance(value, (list, tuple)) or len(value) != 2:
+                    raise ConfigError(f"fault payload_offset_m must be a pair [x, y], got {value!r}"[:200])
+                data[name] = tuple(float(json_number(v, f"fault {name}")) for v in value)
+            else:
+                json_number(value, f"fault {name}", integer=name == "weak_wheel")
         return cls(**data)  # type: ignore[arg-type]
 
     @classmethod
@@ -101,20 +107,31 @@ class Faults:
         for item in items or ():
             name, sep, text = item.partition("=")
             name = name.strip()
-            if not sep or name not in known:
+            if name not in known:
                 raise ConfigError(
                     f"unknown fault {name!r} (known: {', '.join(sorted(known))}); use NAME=VALUE"
                 )
+            if not sep or not text.strip():
+                raise ConfigError(f"fault {name} needs a value: use {name}=VALUE")
             if name in values:
                 raise ConfigError(f"fault {name} given twice")
             values[name] = _parse_value(name, text.strip())
-        for qualifier, fault in QUALIFIERS.items():
-            if qualifier in values and fault not in values:
-                raise ConfigError(f"fault qualifier {qualifier} needs {fault} too")
+        check_qualifiers(values)
         return cls(**values)  # type: ignore[arg-type]
 
 
+def check_qualifiers(names: Iterable[str], given: Iterable[str] | None = None) -> None:
+    """ConfigError for a qualifier among `names` whose fault is neither among them nor in `given`."""
+    names = set(names)
+    present = names | set(given or ())
+    for qualifier, fault in QUALIFIERS.items():
+        if qualifier in names and fault not in present:
+            raise ConfigError(f"fault qualifier {qualifier} needs {fault} too")
+
+
 def _parse_value(name: str, text: str) -> object:
+    if name == "weak_wheel" and text not in ("1", "2", "3"):
+        raise ConfigError(f"fault weak_wheel must be 1, 2 or 3, got {text!r}")
     try:
         if name == "payload_offset_m":
             x, y = (float(part) for part in text.split(","))
