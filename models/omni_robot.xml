@@ -14,7 +14,7 @@
     wheel actuators ........... velocity servos, kv 1 N*m*s/rad, ctrl +-25 rad/s (1 m/s at the rim),
                                 torque +-1.5 N*m
     timestep .................. 0.004 s, implicitfast integrator, elliptic friction cones
-    solver .................... PGS, tolerance 1e-4: about 1.5x the reference's simulated seconds per
+    solver .................... PGS, tolerance 1e-4: about 1.6x the reference's simulated seconds per
                                 second and the same drives at the study's speeds (models/README.md)
   Contacts: no geom has contype or conaffinity bits; the <contact> section lists every contact the
   robot can make (the floor with each of the 60 rollers, the chassis and the battery), with the
