@@ -404,3 +404,13 @@ def test_gym_reset_start_pose_is_checked(env) -> None:
         env.reset(options={"start_pose": (0.0, float("nan"), 0.0)})
     obs, _ = env.reset(options={"start_pose": (0.1, 0.0, 0.0)})
     assert np.all(np.isfinite(obs["base_pose"]))
+
+
+def test_a_malformed_model_says_mujoco_s_reason_and_line(tmp_path, capsys) -> None:
+    from omniq.cli import main
+
+    model = Path(__file__).resolve().parents[1] / "models" / "omni_robot.xml"
+    cut = write(tmp_path, "cut.xml", model.read_text()[:300])  # ends inside the header comment
+    assert main(["drive", "--model", cut, "--vx", "0.5", "--seconds", "0.1", "--no-log"]) == 2
+    err = one_line(capsys.readouterr().err)
+    assert "XML parse error" in err and "XML_ERROR_PARSING_COMMENT" in err and "Line number=1" in err

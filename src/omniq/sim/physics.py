@@ -59,7 +59,8 @@ class OmniPhysics(dm_mujoco.Physics):
             else:
                 physics = cls.from_xml_path(str(chosen))
         except ValueError as exc:
-            raise OmniqError(f"cannot load model {chosen}: {str(exc).splitlines()[0]}") from exc
+            reason = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
+            raise OmniqError(f"cannot load model {chosen}: {reason}") from exc
         check_model(physics.model.opt.gravity, chosen)
         physics.xml_path = chosen
         physics.faults = faults

@@ -26,7 +26,9 @@ PairStatistic = Callable[[np.ndarray, np.ndarray], float]
 def _matrix(scores: np.ndarray, name: str) -> np.ndarray:
     array = np.asarray(scores, dtype=float)
     if array.ndim != 2 or array.size == 0 or not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be a finite, non-empty (policies, sets) array, got shape {array.shape}")
+        raise ValueError(
+            f"{name} must be a finite, non-empty (policies, sets) array, got shape {array.shape}"
+        )
     return array
 
 
