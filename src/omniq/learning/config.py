@@ -79,8 +79,12 @@ class QLearningConfig:
     Attributes:
         learning_rate: alpha of eq. (1).
         discount: gamma of eq. (1).
-        epsilon_start, epsilon_decay, epsilon_floor: epsilon-greedy schedule, decayed
-            exponentially per episode down to the floor.
+        epsilon_start, epsilon_decay, epsilon_floor: epsilon-greedy schedule of the curriculum,
+            decayed exponentially per episode down to the floor.
+        continuation_epsilon_start: where the continuation's own schedule starts; it decays
+            by `epsilon_decay` per continuation episode down to `epsilon_floor`, so it does not
+            depend on how long the curriculum ran. 0.2 is about where the curriculum's schedule
+            stands after the study's typical curriculum (150 episodes: 0.99^150 = 0.22).
         explore_among: where an exploratory action is drawn from: "all" six actions (the
             default, so the greedy one may come up), or "others", the five actions other than
             the greedy one (the paper's wording, "the other actions").
@@ -92,13 +96,16 @@ class QLearningConfig:
     epsilon_decay: float = 0.99
     epsilon_floor: float = 0.05
     explore_among: str = "all"
+    continuation_epsilon_start: float = 0.2
 
     def __post_init__(self) -> None:
         if self.explore_among not in EXPLORE_AMONG:
             raise ConfigError(
                 f"explore_among must be one of {', '.join(EXPLORE_AMONG)}, got {self.explore_among!r}"
             )
-        names = ("learning_rate", "discount", "epsilon_start", "epsilon_decay", "epsilon_floor")
+        names = (
+            "learning_rate", "discount", "epsilon_start", "epsilon_decay", "epsilon_floor", "continuation_epsilon_start",
+        )  # fmt: skip
         for name in names:
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
@@ -109,3 +116,10 @@ class QLearningConfig:
         if episode < 0:
             raise ValueError(f"episode must be non-negative, got {episode}")
         return max(self.epsilon_floor, self.epsilon_start * self.epsilon_decay**episode)
+
+    def continuation_epsilon(self, episode: int) -> float:
+        """Exploration rate of the 0-based continuation episode `episode` (counted from the
+        continuation's start): max(floor, continuation start * decay**episode)."""
+        if episode < 0:
+            raise ValueError(f"episode must be non-negative, got {episode}")
+        return max(self.epsilon_floor, self.continuation_epsilon_start * self.epsilon_decay**episode)

@@ -204,9 +204,9 @@ def train(
     start = time.perf_counter()
     total = config.max_episodes + config.continuation_episodes
 
-    def episode(phase: str, state: int, target: tuple[float, float]) -> EpisodeResult:
+    def episode(phase: str, state: int, target: tuple[float, float], continuation: int = -1) -> EpisodeResult:
         index = len(history)
-        epsilon = config.q.epsilon(index)
+        epsilon = config.q.epsilon(index) if continuation < 0 else config.q.continuation_epsilon(continuation)
         env.task.set_targets([target])
         log = log_factory(phase, index) if log_factory else None
         result = run_episode(env, agent, learn=True, epsilon=epsilon, rng=rng, log=log)
@@ -242,8 +242,8 @@ def train(
             sweeps += 1
             converged = first_try
     curriculum_q = agent.q.copy()
-    for _ in range(config.continuation_episodes):
-        episode("continuation", -1, random_target(rng, config.task.goal_partition(), config.task))
+    for k in range(config.continuation_episodes):  # exploration on its own schedule (QLearningConfig)
+        episode("continuation", -1, random_target(rng, config.task.goal_partition(), config.task), k)
     wall = time.perf_counter() - start
     return TrainingResult(config, agent.q.copy(), history, sweeps, converged, wall, curriculum_q)
 
