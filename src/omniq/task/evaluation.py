@@ -99,7 +99,8 @@ def _pairs(targets: object, where: str) -> tuple[tuple[float, float], ...]:
     return tuple(pairs)
 
 
-def _parse_sets(data: object, source: str) -> list[TestSet]:
+def parse_sets(data: object, source: str) -> list[TestSet]:
+    """The test sets of a decoded targets document (see `_EXPECTED`); OmniqError naming what is wrong."""
     if not isinstance(data, dict) or ("sets" in data) == ("targets" in data):
         both = isinstance(data, dict) and "sets" in data
         raise OmniqError(
@@ -128,12 +129,12 @@ def _parse_sets(data: object, source: str) -> list[TestSet]:
 def shipped_test_sets() -> list[TestSet]:
     """The four test sets shipped with omniq."""
     text = resources.files("omniq").joinpath("data/test_sets.json").read_text()
-    return _parse_sets(json.loads(text), "test_sets.json")
+    return parse_sets(json.loads(text), "test_sets.json")
 
 
 def load_targets_file(path: str | Path) -> list[TestSet]:
     """Test sets from a JSON file (see `_EXPECTED`); OmniqError naming what is wrong with it."""
-    return _parse_sets(read_json(path, "targets file"), str(path))
+    return parse_sets(read_json(path, "targets file"), str(path))
 
 
 def select_sets(which: str) -> list[TestSet]:

@@ -16,11 +16,14 @@ from __future__ import annotations
 
 import json
 from importlib import resources
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from omniq.errors import OmniqError
-from omniq.task.evaluation import TestSet, _parse_sets
+
+if TYPE_CHECKING:  # the evaluation imports the simulator; the command line reads this module's bounds
+    from omniq.task.evaluation import TestSet
 
 TARGETS_PER_SET = 7
 MIN_LEG, MAX_LEG = 1.0, 4.0  # m
@@ -38,6 +41,8 @@ def draw_sets(count: int, seed: int, half_size: float = ARENA_HALF_SIZE, prefix:
     bound = half_size - WALL_MARGIN
     if bound <= 0 or MIN_LEG > 2 * np.sqrt(2) * bound:
         raise OmniqError(f"an arena of half size {half_size:g} m leaves no room for {MIN_LEG:g} m legs")
+    from omniq.task.evaluation import TestSet
+
     rng = np.random.default_rng(seed)
     sets = []
     for k in range(1, count + 1):
@@ -70,7 +75,9 @@ def sets_document(sets: list[TestSet], seed: int) -> dict:
 
 def shipped_generated_sets(which: str = "test") -> list[TestSet]:
     """The shipped draw: "test" (`TEST_SEED`, what the study evaluates on) or "validation"."""
+    from omniq.task.evaluation import parse_sets
+
     document = json.loads(resources.files("omniq").joinpath("data/generated_sets.json").read_text())
     if which not in document:
         raise OmniqError(f"no shipped generated sets called {which!r} (test or validation)")
-    return _parse_sets(document[which], f"generated_sets.json: {which}")
+    return parse_sets(document[which], f"generated_sets.json: {which}")
