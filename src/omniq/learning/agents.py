@@ -1,7 +1,8 @@
 """The learners: conventional Q-learning, the paper's fuzzy weighted-action Q, and classic FQL.
 
-All three share one Q table of shape (n_states, 6) over the fuzzified states of a
-`FuzzyPartition` and the six actions of Table IV, and one interface:
+All three share one Q table of shape (n_states, n_actions) over the fuzzified states of a
+`FuzzyPartition` and an action set (`omniq.learning.actions`: Table IV's six by default), and one
+interface (the tile-coded learner of `omniq.learning.tiles` too, over tile weights):
 
     decision = agent.act(distance, angle, epsilon, rng)   # what to do now
     ... execute decision.command, observe reward and the next (distance, angle) ...
@@ -22,6 +23,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from omniq.learning.actions import DEFAULT_ACTIONS, ActionSet, action_set
 from omniq.learning.config import BLEND_NAMES, METHOD_NAMES, Blend, Method, QLearningConfig, parse_enum
 from omniq.learning.fuzzy import GOAL_STATE, FuzzyPartition, state_weights
 
@@ -45,19 +47,10 @@ __all__ = [
     "make_agent",
 ]
 
-ACTION_NAMES: tuple[str, ...] = ("FWD", "BWD", "LEFT", "RIGHT", "CW", "CCW")
-ACTIONS: np.ndarray = np.array(
-    [
-        [1.0, 0.0, 0.0],  # FWD
-        [-1.0, 0.0, 0.0],  # BWD
-        [0.0, 1.0, 0.0],  # LEFT
-        [0.0, -1.0, 0.0],  # RIGHT
-        [0.0, 0.0, -1.0],  # CW
-        [0.0, 0.0, 1.0],  # CCW
-    ]
-)
-ACTIONS.setflags(write=False)
-N_ACTIONS = len(ACTION_NAMES)
+_TABLE_IV = action_set(DEFAULT_ACTIONS)
+ACTION_NAMES: tuple[str, ...] = _TABLE_IV.names  # FWD, BWD, LEFT, RIGHT, CW, CCW
+ACTIONS: np.ndarray = _TABLE_IV.twists  # (6, 3), read-only
+N_ACTIONS = _TABLE_IV.n
 NO_ACTION = -1  # state_actions entry of an inactive state or the goal state
 
 # A blended command whose largest component is below this is treated as zero (opposite
@@ -70,7 +63,8 @@ class Decision:
     """Everything one control step decided; also what gets logged. Arrays are read-only.
 
     Attributes:
-        memberships: (n_states,) fuzzy memberships of the observed (distance, angle).
+        memberships: (n_states,) fuzzy memberships of the observed (distance, angle) (the tile-coded
+            learner: its active tiles, see `omniq.learning.tiles`).
         weights: (n_states,) state weights the command was blended with (one-hot at the
             crisp state for the conventional learner).
         dominant_state: index of the state with the largest membership.
@@ -112,8 +106,11 @@ class Decision:
         return cls(memberships, weights, dominant, action, state_actions, command)
 
 
-def blend_actions(weights: np.ndarray, state_actions: np.ndarray, blend: Blend | str) -> np.ndarray:
-    """Final action a_F = sum_i w_i ACTIONS[a_i] over states with an action, goal excluded.
+def blend_actions(
+    weights: np.ndarray, state_actions: np.ndarray, blend: Blend | str, twists: np.ndarray = ACTIONS
+) -> np.ndarray:
+    """Final action a_F = sum_i w_i twists[a_i] over states with an action, goal excluded (`twists`:
+    the learner's action set, Table IV's by default).
 
     LITERAL returns a_F. FIXED_SPEED ("the speed of the robot was fixed") rescales it to unit
     Euclidean length, the length of every action of Table IV: a pure translation moves at full
@@ -128,7 +125,7 @@ def blend_actions(weights: np.ndarray, state_actions: np.ndarray, blend: Blend |
         raise ValueError("weights and state_actions must be 1-D arrays of the same length")
     acting = state_actions >= 0
     acting[GOAL_STATE] = False
-    command = weights[acting] @ ACTIONS[state_actions[acting]]
+    command = weights[acting] @ twists[state_actions[acting]]
     peak = np.max(np.abs(command))
     if peak <= _ZERO_COMMAND:
         return np.zeros(3)
@@ -146,25 +143,25 @@ def _select_actions(
     rng: np.random.Generator | None,
     others: bool = False,
 ) -> np.ndarray:
-    """Epsilon-greedy action per row of q_rows (k, 6).
+    """Epsilon-greedy action per row of q_rows (k, n_actions).
 
     With an rng: each row explores with its own probability epsilon (a uniformly random
-    action, or with `others` one of the five other than the row's greedy action), else takes
+    action, or with `others` one of the n - 1 other than the row's greedy action), else takes
     its argmax with ties broken uniformly at random. Without an rng: plain argmax, ties to
     the first index (epsilon is ignored).
     """
     if rng is None:
         return np.argmax(q_rows, axis=1)
-    n_rows = len(q_rows)
+    n_rows, n_actions = q_rows.shape
     ties = q_rows == q_rows.max(axis=1, keepdims=True)
     tie_keys = np.where(ties, rng.random(q_rows.shape), -1.0)
     greedy = np.argmax(tie_keys, axis=1)
     explore = rng.random(n_rows) < epsilon
     if others:  # one draw per row as for "all": a draw among N - 1, shifted past the greedy action
-        drawn = rng.integers(N_ACTIONS - 1, size=n_rows)
+        drawn = rng.integers(n_actions - 1, size=n_rows)
         random_actions = drawn + (drawn >= greedy)
     else:
-        random_actions = rng.integers(N_ACTIONS, size=n_rows)
+        random_actions = rng.integers(n_actions, size=n_rows)
     return np.where(explore, random_actions, greedy)
 
 
@@ -176,7 +173,9 @@ def _best_values(q: np.ndarray) -> np.ndarray:
 
 
 class Agent(ABC):
-    """A learner over the fuzzified states of `partition`, with a Q table of zeros to start."""
+    """A learner over the fuzzified states of `partition` and the actions of `actions` (a count of
+    `omniq.learning.actions`), with its parameters `q` at zero to start: the Q table (n_states,
+    n_actions) here, another array where a subclass says so (`parameter_shape`)."""
 
     method: ClassVar[str]
 
@@ -185,11 +184,22 @@ class Agent(ABC):
         partition: FuzzyPartition | None = None,
         config: QLearningConfig | None = None,
         blend: Blend | str = Blend.FIXED_SPEED,
+        actions: int = DEFAULT_ACTIONS,
     ) -> None:
         self.partition = partition if partition is not None else FuzzyPartition()
         self.config = config if config is not None else QLearningConfig()
         self.blend = Blend(blend)
-        self.q = np.zeros((self.partition.n_states, N_ACTIONS))
+        self.actions: ActionSet = action_set(actions)
+        self.q = np.zeros(self.parameter_shape())
+
+    def parameter_shape(self) -> tuple[int, ...]:
+        """Shape of the learner's parameters `q`: its Q table (n_states, n_actions)."""
+        return (self.partition.n_states, self.actions.n)
+
+    def state_table(self) -> np.ndarray:
+        """Action values (n_states, n_actions) per state of `partition`, for the policy table: the Q
+        table itself."""
+        return self.q
 
     def act(self, distance: float, angle: float, epsilon: float, rng: np.random.Generator) -> Decision:
         """Decide one control step epsilon-greedily (argmax ties broken at random with rng)."""
@@ -255,7 +265,7 @@ class ConventionalQ(Agent):
         else:
             action = int(_select_actions(self.q[[state]], epsilon, rng, self._explore_others)[0])
             state_actions[state] = action
-            command = ACTIONS[action].copy()
+            command = self.actions.twists[action].copy()
         return Decision(memberships, weights, state, action, state_actions, command)
 
 
@@ -274,7 +284,7 @@ class _FuzzyAgent(Agent):
         state_actions[active] = _select_actions(
             self.q[active], self._exploration(active, dominant, epsilon), rng, self._explore_others
         )
-        command = blend_actions(weights, state_actions, self.blend)
+        command = blend_actions(weights, state_actions, self.blend, self.actions.twists)
         return Decision(memberships, weights, dominant, int(state_actions[dominant]), state_actions, command)
 
     @abstractmethod
@@ -336,34 +346,42 @@ def make_agent(
     partition: FuzzyPartition | None = None,
     config: QLearningConfig | None = None,
     blend: Blend | str = Blend.FIXED_SPEED,
+    actions: int = DEFAULT_ACTIONS,
 ) -> Agent:
-    """A fresh learner: method "conventional", "fuzzy" or "fql".
+    """A fresh learner: method "conventional", "fuzzy", "fql" or "tiles", over `actions` actions.
 
-    `blend` applies to the fuzzy learners; the conventional one always executes one action.
+    `blend` applies to the fuzzy learners; the conventional and tile-coded ones execute one action.
     """
     method = parse_enum(Method, method, "method")
     blend = parse_enum(Blend, blend, "blend")
-    return _AGENTS[method.value](partition, config, blend)
+    if method is Method.TILES:  # tiles.py builds on Agent, so it is imported when asked for
+        from omniq.learning.tiles import TileCodedQ
+
+        return TileCodedQ(partition, config, blend, actions)
+    return _AGENTS[method.value](partition, config, blend, actions)
 
 
-def greedy_table(q: np.ndarray) -> list[str]:
-    """Greedy action name per state ("FIN" for the goal state), as in Tables V and VI.
+def greedy_table(q: np.ndarray, action_names: tuple[str, ...] = ACTION_NAMES) -> list[str]:
+    """Greedy action name per state ("FIN" for the goal state), as in Tables V and VI; `q` is
+    (n_states, len(action_names)).
 
     Ties (e.g. a never-visited all-zero row) go to the first action.
     """
     q = np.asarray(q)
-    if q.ndim != 2 or q.shape[1] != N_ACTIONS:
-        raise ValueError(f"q must have shape (n_states, {N_ACTIONS}), got {q.shape}")
-    names = [ACTION_NAMES[a] for a in np.argmax(q, axis=1)]
+    if q.ndim != 2 or q.shape[1] != len(action_names):
+        raise ValueError(f"q must have shape (n_states, {len(action_names)}), got {q.shape}")
+    names = [action_names[a] for a in np.argmax(q, axis=1)]
     names[GOAL_STATE] = "FIN"
     return names
 
 
-def decision_names(partition: FuzzyPartition | None = None) -> dict[str, list[str]]:
-    """Names of the state and action indices a log records (S1.. of `partition`, Table IV's
-    actions), for its metadata: a replay shows them without importing the learners."""
+def decision_names(
+    partition: FuzzyPartition | None = None, actions: int = DEFAULT_ACTIONS
+) -> dict[str, list[str]]:
+    """Names of the state and action indices a log records (S1.. of `partition`, the actions of the
+    set of `actions`), for its metadata: a replay shows them without importing the learners."""
     partition = partition if partition is not None else FuzzyPartition()
     return {
         "state_names": [partition.state_name(i) for i in range(partition.n_states)],
-        "action_names": list(ACTION_NAMES),
+        "action_names": list(action_set(actions).names),
     }

@@ -22,6 +22,7 @@ class Method(str, Enum):
     CONVENTIONAL = "conventional"  # crisp states, Table I
     FUZZY = "fuzzy"  # the paper's weighted actions, dominant-state update, Table II
     FQL = "fql"  # classic fuzzy Q-learning: every active state updated
+    TILES = "tiles"  # linear Q over tile-coded (distance, angle) features (omniq.learning.tiles)
 
 
 METHOD_NAMES: tuple[str, ...] = tuple(m.value for m in Method)

@@ -6,6 +6,7 @@ measured go through the very same loop.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -61,8 +62,10 @@ def run_episode(
     epsilon: float = 0.0,
     rng: np.random.Generator | None = None,
     log: StepLog | None = None,
+    on_step: Callable[[], None] | None = None,
 ) -> EpisodeResult:
-    """Run one episode. With `learn`, the agent acts epsilon-greedily and updates after each step."""
+    """Run one episode. With `learn`, the agent acts epsilon-greedily and updates after each step;
+    `on_step` is called after every control step, once the agent has learned from it."""
     if learn and (rng is None or not isinstance(controller, Agent)):
         raise ValueError("learning needs an Agent and an rng")
     task: TargetReaching = env.task
@@ -95,6 +98,8 @@ def run_episode(
                 log.after_step(env, reward)
                 log.events(task.events[seen_events:])
             distance, angle = next_distance, next_angle
+            if on_step is not None:
+                on_step()
     finally:
         if log is not None:
             log.detach(env)

@@ -7,6 +7,8 @@ every state whose cell centre lies outside the goal (for the paper's 16 states: 
 Training stops after a sweep in which every target was reached on the first try, or at the
 episode cap. A continuation on random targets follows (100
 episodes by default): the curriculum alone passes policies whose action values barely differ.
+With `checkpoint_every`, the greedy policy is measured on validation sets along the way
+(`omniq.task.checkpoints`), which changes nothing of what is learned.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.files import atomic_dir, atomic_path, check_format_version, json_number, read_json, write_text
+from omniq.learning.actions import DEFAULT_ACTIONS, action_set
 from omniq.learning.agents import (
     GOAL_STATE,
     Agent,
@@ -29,6 +32,7 @@ from omniq.learning.agents import (
     Method,
     QLearningConfig,
     decision_names,
+    greedy_table,
     make_agent,
     parse_enum,
 )
@@ -38,10 +42,16 @@ from omniq.provenance import provenance
 from omniq.task.env import TaskConfig, make_env
 from omniq.task.episodes import EpisodeResult, StepLog, run_episode
 
-Q_FILE = "q_table.npz"
+Q_FILE = "q_table.npz"  # the tabular learners' Q table (key "q")
+TILE_FILE = "tile_weights.npz"  # the tile-coded learner's weights (key "weights")
 META_FILE = "policy.json"
-POLICY_FORMAT_VERSION = 1
-"""`format_version` of policy.json; a reader refuses a newer one (older files have none: version 1)."""
+CURVE_FILE = "curve.json"  # the checkpoints' learning curve, where training had checkpoints
+POLICY_FORMAT_VERSION = 2
+"""`format_version` of policy.json; a reader refuses a newer one (older files have none: version 1).
+2: the config names its action set (`n_actions`; a version 1 policy has Table IV's six) and the
+method may be "tiles" (weights in TILE_FILE)."""
+_ARRAY_KEYS = {Q_FILE: "q", TILE_FILE: "weights"}  # the array's name inside each file
+VALIDATION_SETS = 16  # shipped validation sets a checkpoint may evaluate on (omniq.task.target_sets)
 
 
 @dataclass(frozen=True)
@@ -61,10 +71,19 @@ class TrainingConfig:
     max_episodes: int = 600  # cap on curriculum episodes
     continuation_episodes: int = 100  # random-target episodes after the curriculum
     model: str | None = None
+    n_actions: int = DEFAULT_ACTIONS  # the learner's action set (omniq.learning.actions): 6 or 10
+    checkpoint_every: int | None = None  # control steps between checkpoints (omniq.task.checkpoints)
+    checkpoint_sets: int = 4  # validation sets (the first of the 16 shipped) each checkpoint runs
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", parse_enum(Method, self.method, "method"))
         object.__setattr__(self, "blend", parse_enum(Blend, self.blend, "blend"))
+        action_set(self.n_actions)  # ConfigError for a count with no action set
+        every, sets = self.checkpoint_every, self.checkpoint_sets
+        if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
+            raise ConfigError(f"checkpoint_every must be a positive number of control steps, got {every!r}")
+        if isinstance(sets, bool) or not isinstance(sets, int) or not 1 <= sets <= VALIDATION_SETS:
+            raise ConfigError(f"checkpoint_sets must be 1..{VALIDATION_SETS}, got {sets!r}")
         if self.max_episodes < 1 or self.continuation_episodes < 0:
             raise ConfigError("max_episodes must be at least 1 and continuation_episodes at least 0")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -91,6 +110,15 @@ class TrainingConfig:
         if (self.n_distance, self.n_angle) == (2, 8):
             return FuzzyPartition()
         return crisp_grid(self.n_distance, self.n_angle)
+
+    def agent(self) -> Agent:
+        """A fresh learner of this configuration (its parameters at zero)."""
+        return make_agent(self.method, self.partition(), self.q, self.blend, self.n_actions)
+
+    @property
+    def parameters_file(self) -> str:
+        """The file of the policy folder holding the learner's parameters."""
+        return TILE_FILE if self.method is Method.TILES else Q_FILE
 
     def to_dict(self) -> dict:
         """JSON-ready form (all nested dataclasses expanded, enums as their values)."""
@@ -135,6 +163,8 @@ class TrainingResult:
     converged: bool  # a sweep reached every target on the first try
     wall_time_s: float
     curriculum_q: np.ndarray | None = None  # the Q table at the end of the curriculum
+    curve: list[dict] | None = None  # the checkpoints' points (omniq.task.checkpoints), if it had any
+    checkpoint_steps: int = 0  # physics steps the checkpoints took (not training's)
 
     def curriculum_only(self) -> TrainingResult:
         """The policy as it stood at the end of the curriculum (the paper's protocol): what training
@@ -143,13 +173,20 @@ class TrainingResult:
             raise OmniqError("this training result holds no end-of-curriculum Q table")
         history = [h for h in self.history if h.phase == "curriculum"]
         config = replace(self.config, continuation_episodes=0)
+        curve = None if self.curve is None else [p for p in self.curve if p["episode"] < len(history)]
         return TrainingResult(
-            config, self.curriculum_q, history, self.sweeps, self.converged, self.wall_time_s
+            config, self.curriculum_q, history, self.sweeps, self.converged, self.wall_time_s, None, curve
         )
 
     @property
     def episodes(self) -> int:
         return len(self.history)
+
+    def greedy_actions(self) -> list[int]:
+        """The greedy action per state of the learner's partition (at cell centres for tiles)."""
+        agent = self.config.agent()
+        agent.q[:] = self.q
+        return np.argmax(agent.state_table(), axis=1).tolist()
 
 
 LogFactory = Callable[[str, int], StepLog | None]  # (phase, episode) -> logger or None
@@ -190,19 +227,27 @@ def train(
     """Train one policy; the same config (seed included) gives the identical Q table."""
     rng = np.random.default_rng(config.seed)
     partition = config.partition()
-    agent: Agent = make_agent(config.method, partition, config.q, config.blend)
+    agent: Agent = config.agent()
     sweep = curriculum_targets(partition, config.task)
     env = make_env(task=config.task, model=config.model, noise_seed=config.seed)
     history: list[EpisodeRecord] = []
     start = time.perf_counter()
     total = config.max_episodes + config.continuation_episodes
+    on_step = None
+    if config.checkpoint_every is not None:
+        from omniq.task.checkpoints import Checkpoints  # it runs evaluations, which import this module
+
+        checkpoints = Checkpoints(config)
+
+        def on_step() -> None:
+            checkpoints.after_step(agent, history, env)
 
     def episode(phase: str, state: int, target: tuple[float, float]) -> EpisodeResult:
         index = len(history)
         epsilon = config.q.epsilon(index)
         env.task.set_targets([target])
         log = log_factory(phase, index) if log_factory else None
-        result = run_episode(env, agent, learn=True, epsilon=epsilon, rng=rng, log=log)
+        result = run_episode(env, agent, learn=True, epsilon=epsilon, rng=rng, log=log, on_step=on_step)
         history.append(
             EpisodeRecord(
                 index,
@@ -238,7 +283,10 @@ def train(
     for _ in range(config.continuation_episodes):
         episode("continuation", -1, random_target(rng, config.task.goal_partition(), config.task))
     wall = time.perf_counter() - start
-    return TrainingResult(config, agent.q.copy(), history, sweeps, converged, wall, curriculum_q)
+    result = TrainingResult(config, agent.q.copy(), history, sweeps, converged, wall, curriculum_q)
+    if config.checkpoint_every is not None:
+        result.curve, result.checkpoint_steps = checkpoints.curve(), checkpoints.physics_steps
+    return result
 
 
 def training_metadata(config: TrainingConfig) -> dict[str, object]:
@@ -250,14 +298,15 @@ def training_metadata(config: TrainingConfig) -> dict[str, object]:
         "config": config.to_dict(),
         "faults": config.task.faults.to_dict(),  # trained under (evaluation logs: evaluated under)
         **provenance(),
-        **decision_names(config.partition()),
+        **decision_names(config.partition(), config.n_actions),
     }
 
 
 def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
-    """Write the Q table (.npz, no pickle) and its metadata (JSON) into `out_dir` as one pair: both go
-    into a temporary folder that replaces `out_dir` in one step (an existing `out_dir` only if omniq
-    wrote it), so a Q table never sits beside another training's policy.json."""
+    """Write the learner's parameters (.npz, no pickle: `TrainingConfig.parameters_file`), its
+    metadata (JSON) and, with checkpoints, the learning curve (CURVE_FILE) into `out_dir` as one set:
+    they go into a temporary folder that replaces `out_dir` in one step (an existing `out_dir` only if
+    omniq wrote it), so a Q table never sits beside another training's policy.json."""
     out = Path(out_dir)
     meta = {
         "format_version": POLICY_FORMAT_VERSION,
@@ -268,11 +317,16 @@ def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
         "wall_time_s": result.wall_time_s,
         "history": [asdict(h) for h in result.history],
     }
+    if result.curve is not None:
+        meta["checkpoint_physics_steps"] = result.checkpoint_steps
+    name = result.config.parameters_file
     with atomic_dir(out) as work:
-        with atomic_path(work / Q_FILE) as tmp_q:
+        with atomic_path(work / name) as tmp_q:
             with open(tmp_q, "wb") as f:
-                np.savez(f, q=result.q)
+                np.savez(f, **{_ARRAY_KEYS[name]: result.q})
         write_text(work / META_FILE, json.dumps(meta, indent=1))
+        if result.curve is not None:
+            write_text(work / CURVE_FILE, json.dumps(result.curve, indent=1))
     return out
 
 
@@ -287,30 +341,39 @@ class Policy:
     def agent(self, blend: Blend | str | None = None) -> Agent:
         """The learner holding this Q table (optionally with another blend)."""
         config = self.config if blend is None else replace(self.config, blend=blend)
-        agent = make_agent(config.method, config.partition(), config.q, config.blend)
+        agent = config.agent()
         agent.q[:] = self.q
         return agent
+
+    def greedy_names(self) -> list[str]:
+        """The greedy action name per state of its partition (FIN for S1), as in Tables V and VI."""
+        return greedy_table(self.agent().state_table(), self.agent().actions.names)
 
 
 def load_policy(policy_dir: str | Path) -> Policy:
     """Read a policy written by `save_policy`; OmniqError if it is missing or malformed."""
     folder = Path(policy_dir)
-    q_path, meta_path = folder / Q_FILE, folder / META_FILE
-    for path in (q_path, meta_path):
-        if not path.is_file():
-            raise OmniqError(f"policy file not found: {path}")
+    meta_path = folder / META_FILE
+    if not meta_path.is_file():
+        raise OmniqError(f"policy file not found: {meta_path}")
     meta = read_json(meta_path, "policy file")
     try:
         check_format_version(meta, POLICY_FORMAT_VERSION, meta_path)
         config = TrainingConfig.from_dict(meta["config"])
-        with np.load(q_path, allow_pickle=False) as archive:
-            q = np.array(archive["q"], dtype=float)
     except OmniqError as exc:  # a field named by the config's own checks
         message = str(exc)
         raise OmniqError(message if str(meta_path) in message else f"{meta_path}: {message}") from None
-    except (ValueError, KeyError, TypeError, OSError, EOFError, zipfile.BadZipFile) as exc:
+    except (ValueError, KeyError, TypeError) as exc:
         raise OmniqError(f"cannot read policy in {folder}: {exc}") from exc
-    expected = (config.partition().n_states, 6)
+    q_path = folder / config.parameters_file
+    if not q_path.is_file():
+        raise OmniqError(f"policy file not found: {q_path}")
+    try:
+        with np.load(q_path, allow_pickle=False) as archive:
+            q = np.array(archive[_ARRAY_KEYS[config.parameters_file]], dtype=float)
+    except (ValueError, KeyError, OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise OmniqError(f"cannot read policy in {folder}: {exc}") from exc
+    expected = config.agent().parameter_shape()
     if q.shape != expected:
         raise OmniqError(f"{q_path}: Q table has shape {q.shape}, expected {expected}")
     if not np.isfinite(q).all():

@@ -1,0 +1,110 @@
+"""Checkpoints by experience: the greedy policy measured every K control steps of training.
+
+With `TrainingConfig.checkpoint_every = K`, training stops after every K-th control step (counted
+over the whole training, curriculum and continuation, so mid-episode where it falls), and
+`Checkpoints` runs a copy of the learner's greedy policy through the first
+`TrainingConfig.checkpoint_sets` (default 4) of the 16 shipped validation sets
+(`omniq.task.target_sets`, seed 2, disjoint from the test sets): no learning, no exploration, each
+set in an environment of its own (its own physics, and its own sensor-noise stream seeded with the
+training's seed, so every checkpoint sees the same noise). Training's random streams, environment
+and parameters are untouched: a training with checkpoints learns the bit-identical parameters of
+the same training without them. Their physics steps are counted apart (`physics_steps`; training's
+own are the rest of `OmniPhysics.steps_taken`).
+
+Each checkpoint is one point of the learning curve, CURVE_FILE of the policy folder:
+``{"control_steps", "sim_seconds" (the simulated time of experience), "episode" (0-based, the
+training episode it fell in), "score" (mean SCT over the sets: `omniq.task.legs`), "success" (the
+share of the sets' targets reached)}``. A point is taken at every positive multiple of K, none at 0.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+from dm_control.rl import control
+
+from omniq.errors import OmniqError
+from omniq.files import json_number, read_json
+from omniq.learning.agents import Agent
+from omniq.sim.physics import OmniPhysics
+from omniq.task.evaluation import TestSet, evaluate
+from omniq.task.target_sets import shipped_generated_sets
+from omniq.task.training import CURVE_FILE, EpisodeRecord, TrainingConfig
+
+
+@dataclass(frozen=True)
+class CurvePoint:
+    """One checkpoint: how much experience, and how good the greedy policy was then."""
+
+    control_steps: int
+    sim_seconds: float
+    episode: int
+    score: float  # mean SCT over the validation sets
+    success: float  # share of the validation targets reached
+
+    def as_dict(self) -> dict:
+        """JSON-ready form (one entry of CURVE_FILE)."""
+        return asdict(self)
+
+
+class Checkpoints:
+    """Counts training's control steps and measures the greedy policy at every multiple of
+    `config.checkpoint_every` on `sets` (default: the first `config.checkpoint_sets` validation sets)."""
+
+    def __init__(self, config: TrainingConfig, sets: Sequence[TestSet] | None = None) -> None:
+        if config.checkpoint_every is None:
+            raise ValueError("checkpoints need checkpoint_every")
+        self.config = config
+        self.sets = tuple(sets or shipped_generated_sets("validation")[: config.checkpoint_sets])
+        self.control_steps = 0
+        self.physics_steps = 0  # taken by the checkpoints' evaluations
+        self.points: list[CurvePoint] = []
+
+    def after_step(self, agent: Agent, history: Sequence[EpisodeRecord], env: control.Environment) -> None:
+        """Training made one more control step in `env` (its episodes so far in `history`); a
+        checkpoint where the count reaches a multiple of `checkpoint_every`."""
+        self.control_steps += 1
+        if self.control_steps % self.config.checkpoint_every:
+            return
+        seconds = sum(h.elapsed_s for h in history) + float(env.physics.data.time)
+        self.points.append(self.measure(agent, len(history), seconds))
+
+    def measure(self, agent: Agent, episode: int, sim_seconds: float) -> CurvePoint:
+        """The greedy policy of a copy of `agent`'s parameters on the sets, now."""
+        policy = self.config.agent()
+        policy.q[:] = agent.q  # a copy: nothing the check does reaches the learner
+        before = OmniPhysics.steps_taken
+        results = [
+            evaluate(policy, test_set, task=self.config.task, model=self.config.model, seed=self.config.seed)
+            for test_set in self.sets
+        ]
+        self.physics_steps += OmniPhysics.steps_taken - before
+        return CurvePoint(
+            self.control_steps,
+            round(sim_seconds, 6),
+            episode,
+            round(sum(r.sct for r in results) / len(results), 6),
+            round(sum(r.reached for r in results) / sum(r.targets for r in results), 6),
+        )
+
+    def curve(self) -> list[dict]:
+        """The points so far, JSON-ready."""
+        return [point.as_dict() for point in self.points]
+
+
+def load_curve(policy_dir: str | Path) -> list[CurvePoint]:
+    """The learning curve of a policy folder (CURVE_FILE); OmniqError if it has none or it is malformed."""
+    path = Path(policy_dir) / CURVE_FILE
+    data = read_json(path, "learning curve")
+    if not isinstance(data, list):
+        raise OmniqError(f"{path}: a learning curve is a list of points, got {type(data).__name__}")
+    points, kinds = [], {f.name: str(f.type) for f in fields(CurvePoint)}
+    for index, entry in enumerate(data, start=1):
+        if not isinstance(entry, dict) or sorted(entry) != sorted(kinds):
+            raise OmniqError(f"{path}: point {index} must have exactly {', '.join(kinds)}")
+        where = f"{path}: point {index}: "
+        values = {k: json_number(entry[k], where + k, integer=kind == "int") for k, kind in kinds.items()}
+        points.append(CurvePoint(**values))
+    return points
