@@ -22,6 +22,8 @@ from omniq.learning.agents import BLEND_NAMES, METHOD_NAMES
 
 TARGET_TIME_LIMIT = bounded(float, 0.0, 3600.0, open_low=True)  # s a target may stay (--target-time-limit)
 SET_COUNT = bounded(int, 1, 1000)  # omniq targets --sets
+CHECKPOINT_EVERY = bounded(int, 1, 10**9)  # control steps between checkpoints (train --checkpoint-every)
+CHECKPOINT_SETS = bounded(int, 1, 16)  # validation sets per checkpoint (train --checkpoint-sets)
 
 
 # -- train ------------------------------------------------------------------------------------
@@ -39,7 +41,16 @@ def _cmd_train(args: argparse.Namespace) -> int:
     check_replaceable_dir(args.out)
     check_logdir(args)
     OmniPhysics.load(args.model, faults=task.faults)  # an unusable model is refused before any work
-    config = TrainingConfig(method=args.method, seed=args.seed, blend=args.blend, model=args.model, task=task)
+    config = TrainingConfig(
+        method=args.method,
+        seed=args.seed,
+        blend=args.blend,
+        model=args.model,
+        task=task,
+        n_actions=args.actions,
+        checkpoint_every=args.checkpoint_every,
+        checkpoint_sets=args.checkpoint_sets,
+    )
     if args.episodes is not None:
         config = replace(config, max_episodes=args.episodes)
     if args.continuation is not None:
@@ -69,6 +80,11 @@ def _cmd_train(args: argparse.Namespace) -> int:
         f"{args.method} seed {args.seed}: {result.episodes} episodes, {result.sweeps} curriculum sweeps "
         f"({state}), {result.wall_time_s:.1f} s -> {out}"
     )
+    if result.curve is not None:
+        last = f", the last: score {result.curve[-1]['score']:.3f}" if result.curve else ""
+        print(
+            f"{len(result.curve)} checkpoints ({result.checkpoint_steps} physics steps){last} -> {out}/curve.json"
+        )
     if not args.no_log:
         print(f"episode logs: {folder}")
     return 0
@@ -83,9 +99,23 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         description="Train a policy with the paper's curriculum (the target placed in one state relative to "
         "the robot until reached, then the next; until a sweep reaches every state's target on the first "
         "try, or the episode cap), then an optional continuation on random targets. Writes q_table.npz "
-        "and policy.json into --out. The same seed gives the identical Q table.",
+        "(tile_weights.npz for --method tiles) and policy.json into --out, and curve.json with "
+        "--checkpoint-every. The same seed gives the identical Q table, with or without checkpoints.",
     )
-    p.add_argument("--method", required=True, choices=METHOD_NAMES, help="learner")
+    p.add_argument(
+        "--method",
+        required=True,
+        choices=METHOD_NAMES,
+        help="learner: conventional (Table I), fuzzy (Table II), fql, or tiles (linear Q over tile-coded "
+        "distance and angle, README: Baselines)",
+    )
+    p.add_argument(
+        "--actions",
+        type=int,
+        default=6,
+        help="the action set: 6 (Table IV, default) or 10 (the eight unit translations 45 degrees apart "
+        "and the two rotations)",
+    )
     p.add_argument(
         "--seed", type=SEED, default=0, help=f"random seed, sensor noise included, in {SEED} (default 0)"
     )
@@ -107,6 +137,21 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         type=more,
         default=None,
         help=f"random-target episodes after the curriculum, in {more} (default 100)",
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=CHECKPOINT_EVERY,
+        default=None,
+        metavar="K",
+        help=f"every K control steps of experience, in {CHECKPOINT_EVERY}, measure the greedy policy on "
+        "validation sets without touching the training; the points go to curve.json",
+    )
+    p.add_argument(
+        "--checkpoint-sets",
+        type=CHECKPOINT_SETS,
+        default=4,
+        help=f"validation sets (of the 16 shipped, seed 2) each checkpoint runs, in {CHECKPOINT_SETS} "
+        "(default 4)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_train)

@@ -34,7 +34,12 @@ KEY_LENGTH = 16  # hex digits of the key used in folder names (64 bits)
 # their defaults, so that every job computed before they existed keeps its key.
 LATER_SETTINGS = {
     "task": {"goal_radius": TaskConfig().goal_radius},
-    "training": {"distance_breakpoints": None},
+    "training": {
+        "distance_breakpoints": None,
+        "n_actions": 6,
+        "checkpoint_every": None,
+        "checkpoint_sets": 4,
+    },
 }
 
 

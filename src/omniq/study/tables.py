@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from omniq.errors import OmniqError
-from omniq.learning.agents import ACTION_NAMES, GOAL_STATE, greedy_table
+from omniq.learning.agents import ACTION_NAMES, GOAL_STATE
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.task.training import Policy
 
@@ -13,8 +13,8 @@ from omniq.task.training import Policy
 def policy_label(policy: Policy) -> str:
     """Short column header: method, blend where it matters, seed."""
     c = policy.config
-    blend = "" if c.method == "conventional" else f"/{c.blend}"
-    return f"{c.method}{blend} s{c.seed}"
+    blend = "" if c.method in ("conventional", "tiles") else f"/{c.blend}"
+    return f"{c.method}{blend}{'' if c.n_actions == 6 else f' {c.n_actions}a'} s{c.seed}"
 
 
 def action_table(
@@ -43,5 +43,5 @@ def policy_table(policies: Sequence[Policy]) -> str:
     if len(partitions) != 1:
         raise OmniqError("policies with different state grids cannot share one table")
     partition: FuzzyPartition = partitions.pop()
-    columns = [greedy_table(p.q) for p in policies]
+    columns = [p.greedy_names() for p in policies]  # per state (tiles: at the cell centres)
     return "\n".join(action_table([policy_label(p) for p in policies], columns, partition))

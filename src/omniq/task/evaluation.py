@@ -167,7 +167,9 @@ def load_controller(spec: str, blend: Blend | str | None = None) -> LoadedContro
     agent = policy.agent(blend)
     metadata = {k: v for k, v in policy.metadata.items() if k != "history"}
     metadata["blend"] = agent.blend.value
-    metadata.update(decision_names(policy.config.partition()))  # also for policies saved without them
+    metadata.update(
+        decision_names(policy.config.partition(), policy.config.n_actions)
+    )  # also for older policies
     return LoadedController(
         agent, f"{policy.config.method.value}-seed{policy.config.seed}", metadata, policy.config.task
     )

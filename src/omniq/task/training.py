@@ -299,6 +299,7 @@ def training_metadata(config: TrainingConfig) -> dict[str, object]:
         "faults": config.task.faults.to_dict(),  # trained under (evaluation logs: evaluated under)
         **provenance(),
         **decision_names(config.partition(), config.n_actions),
+        "state_vector": "tiles" if config.method is Method.TILES else "memberships",  # /state's memberships
     }
 
 
@@ -347,7 +348,8 @@ class Policy:
 
     def greedy_names(self) -> list[str]:
         """The greedy action name per state of its partition (FIN for S1), as in Tables V and VI."""
-        return greedy_table(self.agent().state_table(), self.agent().actions.names)
+        agent = self.agent()
+        return greedy_table(agent.state_table(), agent.actions.names)
 
 
 def load_policy(policy_dir: str | Path) -> Policy:
