@@ -119,7 +119,9 @@ def add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--seed", type=SEED, default=0, help=f"random seed, sensor noise included, in {SEED} (default 0)"
     )
-    p.add_argument("--out", required=True, help="folder for q_table.npz and policy.json")
+    p.add_argument(
+        "--out", required=True, help="folder for q_table.npz (or tile_weights.npz) and policy.json"
+    )
     p.add_argument(
         "--blend",
         default="fixed-speed",

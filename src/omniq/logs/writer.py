@@ -200,7 +200,9 @@ class EpisodeLogWriter:
         self._base_adr = structure.base_qposadr
         self._wheels = _wheels(model, structure)
         self._mocap = structure.target_mocap
-        meta = metadata_strings({"format_version": LOG_FORMAT_VERSION, **metadata})
+        meta = metadata_strings(
+            {**metadata, "format_version": LOG_FORMAT_VERSION}
+        )  # the log's, not a policy's
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file: IO[bytes] | None = open(self.path, "wb")
