@@ -229,9 +229,9 @@ def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingR
             "return": [round(h.episode_return, 3) for h in result.history],
             "reached": [h.reached for h in result.history],
         },
-        greedy_actions=np.argmax(result.q, axis=1).tolist(),
+        greedy_actions=result.greedy_actions(),
         curriculum_policy=str(first),
-        curriculum_greedy_actions=np.argmax(curriculum.q, axis=1).tolist(),
+        curriculum_greedy_actions=curriculum.greedy_actions(),
     )
 
 
