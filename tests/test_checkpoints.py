@@ -109,3 +109,21 @@ def test_checkpoints_enter_a_jobs_identity_only_when_set() -> None:
     assert "checkpoint_sets" not in spec.identity()["training"]
     checked = replace(spec, training=replace(spec.training, checkpoint_every=500))
     assert checked.key != spec.key and checked.identity()["training"]["checkpoint_every"] == 500
+
+
+def test_train_checkpoint_every_writes_curve_json(tmp_path, capsys) -> None:
+    from omniq.cli import main
+
+    out = tmp_path / "policy"
+    args = ["train", "--method", "conventional", "--episodes", "3", "--continuation", "0", "--no-log"]
+    every = ["--checkpoint-every", "20", "--checkpoint-sets", "1"]
+    assert main([*args, *every, "--out", str(out), "--quiet"]) == 0
+    steps = sum(h["steps"] for h in json.loads((out / "policy.json").read_text())["history"])
+    points = load_curve(out)
+    assert [p.control_steps for p in points] == list(range(20, steps + 1, 20)) and points
+    assert "curve.json" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exit_info:
+        raise SystemExit(main([*args, "--checkpoint-sets", "2", "--out", str(tmp_path / "other")]))
+    assert exit_info.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--checkpoint-sets needs --checkpoint-every" in err

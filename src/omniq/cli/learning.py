@@ -38,6 +38,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from omniq.task.training import TrainingConfig, save_policy, train, training_metadata
 
     task = TaskConfig(faults=parse_faults(args))
+    if args.checkpoint_sets is not None and args.checkpoint_every is None:
+        raise OmniqError("--checkpoint-sets needs --checkpoint-every")
     check_replaceable_dir(args.out)
     check_logdir(args)
     OmniPhysics.load(args.model, faults=task.faults)  # an unusable model is refused before any work
@@ -49,7 +51,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         task=task,
         n_actions=args.actions,
         checkpoint_every=args.checkpoint_every,
-        checkpoint_sets=args.checkpoint_sets,
+        checkpoint_sets=args.checkpoint_sets or 4,
     )
     if args.episodes is not None:
         config = replace(config, max_episodes=args.episodes)
@@ -151,7 +153,7 @@ def add_train(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--checkpoint-sets",
         type=CHECKPOINT_SETS,
-        default=4,
+        default=None,
         help=f"validation sets (of the 16 shipped, seed 2) each checkpoint runs, in {CHECKPOINT_SETS} "
         "(default 4)",
     )
