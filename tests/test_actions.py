@@ -79,6 +79,7 @@ def test_a_diagonal_action_drives_the_robot_diagonally_at_the_fixed_speed() -> N
 def test_policies_record_their_actions_and_old_ones_load_as_six(tmp_path) -> None:
     result = train(TINY)
     assert result.q.shape == (16, 10)
+    assert result.greedy_actions() == np.argmax(result.q, axis=1).tolist()  # what a study record keeps
     folder = save_policy(result, tmp_path / "ten")
     meta = json.loads((folder / "policy.json").read_text())
     assert meta["format_version"] == 2 and meta["config"]["n_actions"] == 10
