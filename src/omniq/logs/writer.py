@@ -200,9 +200,8 @@ class EpisodeLogWriter:
         self._base_adr = structure.base_qposadr
         self._wheels = _wheels(model, structure)
         self._mocap = structure.target_mocap
-        meta = metadata_strings(
-            {**metadata, "format_version": LOG_FORMAT_VERSION}
-        )  # the log's, not a policy's
+        # the log's own format_version, whatever the caller's metadata (a policy's) carries
+        meta = metadata_strings({**metadata, "format_version": LOG_FORMAT_VERSION})
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file: IO[bytes] | None = open(self.path, "wb")
