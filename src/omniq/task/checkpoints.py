@@ -26,7 +26,7 @@ from pathlib import Path
 from dm_control.rl import control
 
 from omniq.errors import OmniqError
-from omniq.files import json_number, read_json
+from omniq.inputs import json_number, read_json
 from omniq.learning.agents import Agent
 from omniq.sim.physics import OmniPhysics
 from omniq.task.evaluation import TestSet, evaluate
