@@ -7,12 +7,12 @@ import json
 import sys
 from pathlib import Path
 
-from omniq.study.analysis import analyse
-from omniq.study.engine import run_study
-from omniq.study.figures import all_figures
-from omniq.study.jobs import StudyConfig
-from omniq.study.report import write_report
-from omniq.study.store import JobStore
+from omniq.study.analysis.summary import analyse
+from omniq.study.design.study import StudyConfig
+from omniq.study.report.figures import all_figures
+from omniq.study.report.study import write_report
+from omniq.study.run.engine import run_study
+from omniq.study.run.store import JobStore
 
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
 OUT = Path(sys.argv[2] if len(sys.argv) > 2 else "results")

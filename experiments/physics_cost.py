@@ -25,7 +25,7 @@ import mujoco
 
 import omniq.sim.physics as physics_module
 from omniq.sim.steprate import bare_step_rate
-from omniq.study.jobs import MAIN, StudyConfig, execute
+from omniq.study.design.study import MAIN, StudyConfig, execute
 
 
 class _TimedMujoco:

@@ -9,9 +9,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from omniq.study.engine import run_specs
-from omniq.study.jobspec import JobSpec
-from omniq.study.store import JobStore
+from omniq.study.base.jobspec import JobSpec
+from omniq.study.run.engine import run_specs
+from omniq.study.run.store import JobStore
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import shipped_test_sets
 from omniq.task.training import TrainingConfig

@@ -9,9 +9,9 @@ import numpy as np
 
 from omniq.learning.agents import QLearningConfig
 from omniq.learning.oracle import Oracle
-from omniq.study.tables import policy_table
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import evaluate, shipped_test_sets
+from omniq.task.policy_table import policy_table
 from omniq.task.training import Policy, TrainingConfig, train
 
 SEED = 0

@@ -9,9 +9,9 @@ import sys
 import tempfile
 from dataclasses import replace
 
-from omniq.study.engine import run_specs
-from omniq.study.jobs import MAIN, StudyConfig
-from omniq.study.store import JobStore
+from omniq.study.design.study import MAIN, StudyConfig
+from omniq.study.run.engine import run_specs
+from omniq.study.run.store import JobStore
 
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 2
 CONFIG = replace(

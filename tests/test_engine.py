@@ -17,9 +17,9 @@ import numpy as np
 import pytest
 
 from omniq.errors import ConfigError, OmniqError
-from omniq.study.engine import run_specs
-from omniq.study.jobspec import JobSpec
-from omniq.study.store import JobStore
+from omniq.study.base.jobspec import JobSpec
+from omniq.study.run.engine import run_specs
+from omniq.study.run.store import JobStore
 from omniq.task import evaluation
 from omniq.task.env import TaskConfig
 from omniq.task.training import TrainingConfig
@@ -135,8 +135,8 @@ def test_engine_options_are_checked() -> None:
 
 STUDY_SCRIPT = """
 import sys
-from omniq.study.engine import run_specs
-from omniq.study.store import JobStore
+from omniq.study.run.engine import run_specs
+from omniq.study.run.store import JobStore
 sys.path.insert(0, {tests!r})
 from test_engine import tiny_specs
 run_specs(tiny_specs(seeds=2), JobStore({store!r}), workers=2)
@@ -209,7 +209,7 @@ def test_workers_use_one_thread_per_numeric_library(tmp_path) -> None:
     code = textwrap.dedent(
         """
         import multiprocessing, os
-        from omniq.study import engine
+        from omniq.study.run import engine
         with engine._thread_limits():
             pool = multiprocessing.get_context("spawn").Pool(1)
         print(pool.apply(os.getenv, ("OPENBLAS_NUM_THREADS",)), os.getenv("OPENBLAS_NUM_THREADS"))

@@ -12,11 +12,11 @@ import pytest
 from omniq.cli import main
 from omniq.learning.oracle import Oracle
 from omniq.logs import read_episode
+from omniq.logs.measures import back_and_forth, log_measures, path_measures
 from omniq.logs.recording import evaluation_log
 from omniq.sim.driving import drive_plan
 from omniq.sim.physics import OmniPhysics
 from omniq.sim.plans import Segment, parse_plan
-from omniq.study.paths import back_and_forth, log_measures, path_measures
 from omniq.task.evaluation import evaluate, shipped_test_sets
 
 FWD, BWD, LEFT = Segment(vx=0.5, seconds=3), Segment(vx=-0.5, seconds=3), Segment(vy=0.5, seconds=3)
@@ -164,7 +164,7 @@ def test_a_missing_component_is_zero() -> None:
 
 
 def test_command_changes_count_switches_between_actions_not_blending() -> None:
-    from omniq.study.paths import command_changes
+    from omniq.logs.measures import command_changes
 
     fwd, left, bwd, ccw = [0.5, 0, 0], [0, 0.5, 0], [-0.5, 0, 0], [0, 0, np.pi / 4]
     blended = [0.5 * np.cos(np.pi / 8), 0.5 * np.sin(np.pi / 8), 0]  # 22.5 deg off FWD

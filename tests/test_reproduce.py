@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from omniq.logs import read_episode
-from omniq.study.jobs import BLENDS, GRIDS, MAIN, StudyConfig
+from omniq.study.design.study import BLENDS, GRIDS, MAIN, StudyConfig
 from omniq.study.reproduce import reproduce
 
 
@@ -138,7 +138,7 @@ def test_report_names_the_claim_each_smoothness_measure_tests(tiny_study) -> Non
 
 
 def test_old_results_without_paths_still_read(tiny_study) -> None:
-    from omniq.study.records import SetRecord
+    from omniq.study.base.records import SetRecord
 
     out, _ = tiny_study
     data = json.loads((out / "results.json").read_text())["study"]["runs"][0]["sets"][0]
@@ -148,8 +148,8 @@ def test_old_results_without_paths_still_read(tiny_study) -> None:
 
 def test_results_json_reads_back_into_records_that_give_the_same_analysis(tiny_study) -> None:
     from omniq.files import strict_json
-    from omniq.study.analysis import analyse
-    from omniq.study.records import StudyRecord
+    from omniq.study.analysis.summary import analyse
+    from omniq.study.base.records import StudyRecord
 
     out, config = tiny_study
     results = json.loads((out / "results.json").read_text())
@@ -187,7 +187,7 @@ def _refuse(constant: str) -> None:
 def test_a_study_without_logs_reports_its_path_measures_as_undefined(tmp_path) -> None:
     """--no-log: the study completes without trajectory figures, and results.json is standard JSON
     whose undefined measures are null (they read back as undefined)."""
-    from omniq.study.records import StudyRecord
+    from omniq.study.base.records import StudyRecord
 
     config = replace(StudyConfig.quick(seeds=1, workers=1), variants=MAIN[:2], log=False)
     out = reproduce(config, tmp_path / "results")

@@ -1,11 +1,11 @@
-"""Interquartile mean, stratified bootstrap intervals, probability of improvement (omniq.study.statistics)."""
+"""Interquartile mean, stratified bootstrap intervals, probability of improvement (omniq.study.analysis.statistics)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from omniq.study.statistics import (
+from omniq.study.analysis.statistics import (
     Interval,
     bootstrap_ci,
     difference_ci,

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from omniq.errors import ConfigError
-from omniq.study.store import JobStore
-from omniq.study.sweep import Cell, load_sweep, parse_sweep
-from omniq.study.sweep_results import run_sweep, write_sweep
+from omniq.study.design.sweep import Cell, load_sweep, parse_sweep
+from omniq.study.run.store import JobStore
+from omniq.study.sweeping import run_sweep, write_sweep
 
 SRC = str(Path(__file__).resolve().parents[1] / "src")
 FIXED = {"max_episodes": 3, "continuation_episodes": 1, "target_time_limit": 2.0}

@@ -143,7 +143,7 @@ def test_distance_breakpoints_set_the_learners_membership_functions() -> None:
 
 
 def test_later_settings_keep_the_keys_of_jobs_stored_before_them() -> None:
-    from omniq.study.jobs import StudyConfig
+    from omniq.study.design.study import StudyConfig
     from omniq.task.env import TaskConfig
 
     spec = StudyConfig().specs()[0]

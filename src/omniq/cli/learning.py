@@ -200,7 +200,7 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
 
 # -- policy-table -----------------------------------------------------------------------------
 def _cmd_policy_table(args: argparse.Namespace) -> int:
-    from omniq.study.tables import policy_table
+    from omniq.task.policy_table import policy_table
     from omniq.task.training import load_policy
 
     policies = [load_policy(folder) for folder in args.policies]

@@ -15,7 +15,7 @@ def _cell(value: object, digits: int = 2) -> str:
 
 def _cmd_smoothness(args: argparse.Namespace) -> int:
     from omniq.logs import TruncatedLogWarning
-    from omniq.study.paths import measure_logs
+    from omniq.logs.measures import measure_logs
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", TruncatedLogWarning)  # a crashed log is measured as far as it goes

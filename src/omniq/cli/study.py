@@ -100,9 +100,9 @@ def _describe_plan(jobs: list[dict], workers: int, model: str | None) -> str:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from omniq.study.engine import check_engine
-    from omniq.study.jobs import StudyConfig
+    from omniq.study.design.study import StudyConfig
     from omniq.study.reproduce import check_output, plan, reproduce
+    from omniq.study.run.engine import check_engine
 
     check_engine(args.engine, args.address)
     _, store = check_output(args.out, args.store)
@@ -170,10 +170,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     import os
     from dataclasses import replace
 
-    from omniq.study.engine import check_engine
+    from omniq.study.design.sweep import load_sweep
     from omniq.study.reproduce import check_output, plan, study_output
-    from omniq.study.sweep import load_sweep
-    from omniq.study.sweep_results import run_sweep, write_sweep
+    from omniq.study.run.engine import check_engine
+    from omniq.study.sweeping import run_sweep, write_sweep
 
     check_engine(args.engine, args.address)
     _, store = check_output(args.out, args.store)

@@ -16,13 +16,13 @@ from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 from omniq.files import OUTPUT_MARKER, check_replaceable_dir, output_lock, strict_json, write_text
-from omniq.study.analysis import analyse
-from omniq.study.engine import check_engine, run_study
-from omniq.study.figures import all_figures
-from omniq.study.jobs import StudyConfig
-from omniq.study.jobspec import JobSpec, with_prerequisites
-from omniq.study.report import write_report
-from omniq.study.store import JobStore
+from omniq.study.analysis.summary import analyse
+from omniq.study.base.jobspec import JobSpec, with_prerequisites
+from omniq.study.design.study import StudyConfig
+from omniq.study.report.figures import all_figures
+from omniq.study.report.study import write_report
+from omniq.study.run.engine import check_engine, run_study
+from omniq.study.run.store import JobStore
 
 RESULTS_FORMAT_VERSION = 1
 """`format_version` of results.json; a reader refuses a newer one."""

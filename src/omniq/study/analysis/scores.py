@@ -12,9 +12,9 @@ may miss every target) and because a ratio of two methods' normalised scores sti
 changes it.
 
 **Intervals**: a percentile bootstrap over whole policies (`whole_policies=True` of
-`omniq.study.statistics`): a resampled seed brings all its test sets along, because a policy that
+`omniq.study.analysis.statistics`): a resampled seed brings all its test sets along, because a policy that
 is slow on one set tends to be slow on the others. Every interval of one method (score, complete
-runs, targets reached, and the smoothness measures of `omniq.study.smoothness_summary`) uses the
+runs, targets reached, and the smoothness measures of `omniq.study.analysis.smoothness`) uses the
 same seed of the bootstrap and so the same resampled policies. Raw seconds stay in the per-set
 tables, and the ratio of means of raw seconds is kept as the line that compares with the paper's
 Tables VII and VIII.
@@ -26,8 +26,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from omniq.study import statistics as st
-from omniq.study.records import JobRecord, SetRecord
+from omniq.study.analysis import statistics as st
+from omniq.study.base.records import JobRecord, SetRecord
 
 BOOTSTRAP_REPS = 2000
 BOOTSTRAP_SEED = 0  # one seed for every interval: a method's measures share their resampled policies

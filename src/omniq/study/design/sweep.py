@@ -31,8 +31,8 @@ from omniq.errors import ConfigError, OmniqError
 from omniq.files import read_json
 from omniq.learning.config import QLearningConfig
 from omniq.sim.faults import Faults
-from omniq.study.jobs import BLENDS, GRIDS, MAIN, Variant
-from omniq.study.jobspec import JobSpec
+from omniq.study.base.jobspec import JobSpec
+from omniq.study.design.study import BLENDS, GRIDS, MAIN, Variant
 from omniq.task.env import TaskConfig, make_env
 from omniq.task.evaluation import TestSet, shipped_test_sets
 from omniq.task.training import TrainingConfig

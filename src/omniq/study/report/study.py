@@ -8,11 +8,11 @@ import numpy as np
 
 from omniq.files import write_text
 from omniq.learning.fuzzy import FuzzyPartition
-from omniq.study.analysis import PAPER
-from omniq.study.records import JobRecord, StudyRecord
-from omniq.study.scores import SUBSAMPLE_SIZE
-from omniq.study.smoothness_summary import smoothness_reading, smoothness_table
-from omniq.study.tables import action_table, greedy_names
+from omniq.study.analysis.scores import SUBSAMPLE_SIZE
+from omniq.study.analysis.smoothness import smoothness_reading, smoothness_table
+from omniq.study.analysis.summary import PAPER
+from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.task.policy_table import action_table, greedy_names
 
 TABLE_POLICIES = 5  # columns of the policy tables, as in the paper
 
@@ -249,7 +249,7 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         "Command changes and back-and-forth cycles of the dominant state test the paper's "
         '"abrupt transitions of action"; corners (forced: within 2 s of moving after a new target '
         'appeared; mid-leg: the others), reversals and turning in place test "smoother paths" '
-        "(`omniq.study.paths`, README: Smoothness along the path).",
+        "(`omniq.logs.measures`, README: Smoothness along the path).",
         "",
         *smoothness_table(variants),
         "",

@@ -19,8 +19,8 @@ from pathlib import Path
 
 from omniq.errors import OmniqError
 from omniq.files import check_format_version, check_writable_dir, write_text
-from omniq.study.jobspec import JobSpec
-from omniq.study.records import JobRecord
+from omniq.study.base.jobspec import JobSpec
+from omniq.study.base.records import JobRecord
 
 STORE_FORMAT_VERSION = 1
 JOB_FILE = "job.json"

@@ -25,10 +25,10 @@ from dataclasses import dataclass, field
 
 from omniq.errors import ConfigError, OmniqError, PhysicsFailure
 from omniq.sim.steprate import bare_step_rate
-from omniq.study.jobs import StudyConfig, config_dict, execute
-from omniq.study.jobspec import JobSpec, with_prerequisites
-from omniq.study.records import JobRecord, StudyRecord
-from omniq.study.store import JobStore
+from omniq.study.base.jobspec import JobSpec, with_prerequisites
+from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.study.design.study import StudyConfig, config_dict, execute
+from omniq.study.run.store import JobStore
 
 ENGINES = ("local", "ray")
 THREAD_LIMITS = {

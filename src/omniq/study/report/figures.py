@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from omniq.files import atomic_path
 from omniq.logs import read_episode
 from omniq.logs.plots import plot_trajectories
-from omniq.study.records import StudyRecord
+from omniq.study.base.records import StudyRecord
 
 TRAJECTORY_VARIANTS = ("conventional", "fuzzy", "fql", "oracle")
 

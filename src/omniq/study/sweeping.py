@@ -19,11 +19,11 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from omniq.files import atomic_path, strict_json, write_text
-from omniq.study.analysis import BASELINE, analyse, curriculum_runs
-from omniq.study.engine import run_specs
-from omniq.study.records import JobRecord, StudyRecord
-from omniq.study.store import JobStore
-from omniq.study.sweep import Cell, SweepSpec, sweep_identity
+from omniq.study.analysis.summary import BASELINE, analyse, curriculum_runs
+from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.study.design.sweep import Cell, SweepSpec, sweep_identity
+from omniq.study.run.engine import run_specs
+from omniq.study.run.store import JobStore
 
 SWEEP_FORMAT_VERSION = 1
 KEPT_SMOOTHNESS = ("command_changes_per_step", "midleg_corners_per_m", "back_and_forth")

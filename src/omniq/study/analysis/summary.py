@@ -1,9 +1,9 @@
 """Numbers of the study: per-variant elapsed times, statistics, ratios, smoothness, training cost.
 
 Input is the `StudyRecord` `omniq.study.jobs.run_study` returns; output is a JSON-ready dictionary that
-`omniq.study.report` prints and `results.json` stores. The headline compares methods on elapsed time
+`omniq.study.report.study` prints and `results.json` stores. The headline compares methods on elapsed time
 normalised by the oracle's on each test set, with intervals from a bootstrap over whole policies
-(`omniq.study.scores`, after Agarwal et al. 2021); smoothness comes from `omniq.study.smoothness_summary`.
+(`omniq.study.analysis.scores`, after Agarwal et al. 2021); smoothness comes from `omniq.study.analysis.smoothness`.
 Raw seconds stay per set, and their ratio of means is the line that compares with the paper.
 """
 
@@ -13,11 +13,11 @@ from dataclasses import replace
 
 import numpy as np
 
-from omniq.study import statistics as st
-from omniq.study.records import JobRecord, StudyRecord
-from omniq.study.scores import comparison, method_scores, policy_interval, score_matrix
+from omniq.study.analysis import statistics as st
+from omniq.study.analysis.scores import comparison, method_scores, policy_interval, score_matrix
+from omniq.study.analysis.smoothness import smoothness_difference, smoothness_summary
+from omniq.study.base.records import JobRecord, StudyRecord
 from omniq.study.smoothness import mean_smoothness
-from omniq.study.smoothness_summary import smoothness_difference, smoothness_summary
 
 # The paper's Tables VII and VIII: elapsed seconds per policy (5 each) and test set.
 PAPER = {

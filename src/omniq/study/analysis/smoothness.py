@@ -2,7 +2,7 @@
 
 Input: the `paths` of each `SetRecord` (`omniq.study.paths.log_measures` of its evaluation log).
 Each measure is one number per (seed, test set); a method's value is the mean over them with the
-whole-policy bootstrap interval of `omniq.study.scores`, and fuzzy is compared with conventional
+whole-policy bootstrap interval of `omniq.study.analysis.scores`, and fuzzy is compared with conventional
 by the difference of those means, with both samples resampled by whole policies.
 
 The paper makes two claims about smoothness. "Abrupt transitions of action" (of crisp states) is
@@ -22,9 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from omniq.study import statistics as st
-from omniq.study.records import JobRecord
-from omniq.study.scores import BOOTSTRAP_REPS, BOOTSTRAP_SEED, policy_interval, rounded, set_matrix
+from omniq.study.analysis import statistics as st
+from omniq.study.analysis.scores import BOOTSTRAP_REPS, BOOTSTRAP_SEED, policy_interval, rounded, set_matrix
+from omniq.study.base.records import JobRecord
 
 DECISIONS = '"abrupt transitions of action"'
 PATHS = '"smoother paths"'

@@ -4,7 +4,7 @@ A *variant* is a learner with its options (method, blend, state grid); a *job* i
 with one seed (`omniq.study.jobspec.JobSpec`). Every job trains with the curriculum and the
 continuation episodes, runs the greedy policy through the test sets with MCAP logs, both as it
 stood at the end of the curriculum (the paper's protocol) and at the end (ours), and measures the
-smoothness of the logged trajectories. `execute` does one job in a folder; `omniq.study.engine`
+smoothness of the logged trajectories. `execute` does one job in a folder; `omniq.study.run.engine`
 runs them in worker processes or on Ray and keeps their results in a job store.
 """
 
@@ -20,11 +20,11 @@ import numpy as np
 from omniq.errors import ConfigError
 from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
+from omniq.logs.measures import log_measures
 from omniq.logs.recording import evaluation_log
 from omniq.sim.physics import OmniPhysics
-from omniq.study.jobspec import JobSpec
-from omniq.study.paths import log_measures
-from omniq.study.records import JobRecord, SetRecord, TrainingRecord
+from omniq.study.base.jobspec import JobSpec
+from omniq.study.base.records import JobRecord, SetRecord, TrainingRecord
 from omniq.study.smoothness import Smoothness, trajectory_smoothness
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet, evaluate, shipped_test_sets

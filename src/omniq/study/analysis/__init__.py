@@ -1,0 +1,1 @@
+"""Measuring a study: statistics, scores, the smoothness summary and the analysis of its records."""

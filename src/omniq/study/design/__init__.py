@@ -1,0 +1,1 @@
+"""Designing a study: the variants, `StudyConfig` and `SweepSpec`, which build the JobSpecs to run."""

@@ -1,0 +1,1 @@
+"""Reporting: report.md, sweep.md and their figures, from the analysis."""
