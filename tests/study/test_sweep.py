@@ -17,7 +17,7 @@ from omniq.study.design.sweep import Cell, load_sweep, parse_sweep
 from omniq.study.run.store import JobStore
 from omniq.study.sweeping import run_sweep, write_sweep
 
-SRC = str(Path(__file__).resolve().parents[1] / "src")
+SRC = str(Path(__file__).resolve().parents[2] / "src")
 FIXED = {"max_episodes": 3, "continuation_episodes": 1, "target_time_limit": 2.0}
 
 

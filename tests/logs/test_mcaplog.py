@@ -413,7 +413,7 @@ def test_closed_writer_and_bad_level(tmp_path: Path) -> None:
 
 def test_real_robot_model_tf(tmp_path: Path) -> None:
     """On the project's robot (if present), /tf wheel frames match MuJoCo's kinematics."""
-    xml_path = Path(__file__).resolve().parents[1] / "models" / "omni_robot.xml"
+    xml_path = Path(__file__).resolve().parents[2] / "models" / "omni_robot.xml"
     if not xml_path.is_file():
         pytest.skip("models/omni_robot.xml not written yet")
     xml = xml_path.read_text()

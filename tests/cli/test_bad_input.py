@@ -20,8 +20,8 @@ from omniq.cli import main
 from omniq.files import OUTPUT_MARKER, replace_dir
 
 TRAIN = ["train", "--method", "conventional", "--episodes", "1", "--continuation", "0", "--no-log", "--quiet"]
-SRC = str(Path(__file__).resolve().parents[1] / "src")
-MODEL = Path(__file__).resolve().parents[1] / "models" / "omni_robot.xml"
+SRC = str(Path(__file__).resolve().parents[2] / "src")
+MODEL = Path(__file__).resolve().parents[2] / "models" / "omni_robot.xml"
 
 
 def omniq(*args: str, env: dict | None = None, **kw) -> subprocess.CompletedProcess:
@@ -326,7 +326,7 @@ def test_commands_that_do_not_render_ignore_mujoco_gl(backend) -> None:
 
 
 def test_recover_keeps_every_intact_chunk(tmp_path, capsys) -> None:
-    sys.path.insert(0, str(Path(__file__).parent))
+    sys.path.insert(0, str(Path(__file__).parents[1] / "logs"))
     from test_mcaplog import _chunks, _messages, simulate_log
 
     run = simulate_log(tmp_path / "episode.mcap", seconds=3.0)

@@ -24,7 +24,7 @@ from omniq.task import evaluation
 from omniq.task.env import TaskConfig
 from omniq.task.training import TrainingConfig
 
-SRC = str(Path(__file__).resolve().parents[1] / "src")
+SRC = str(Path(__file__).resolve().parents[3] / "src")
 NEAR = (evaluation.TestSet("near", ((0.7, 0.3),)),)
 
 
