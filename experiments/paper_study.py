@@ -11,7 +11,7 @@ from omniq.study.analysis.summary import analyse
 from omniq.study.design.study import StudyConfig
 from omniq.study.report.figures import all_figures
 from omniq.study.report.study import write_report
-from omniq.study.run.engine import run_study
+from omniq.study.reproduce import run_study
 from omniq.study.run.store import JobStore
 
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 5

@@ -25,7 +25,8 @@ import mujoco
 
 import omniq.sim.physics as physics_module
 from omniq.sim.steprate import bare_step_rate
-from omniq.study.design.study import MAIN, StudyConfig, execute
+from omniq.study.design.study import MAIN, StudyConfig
+from omniq.study.run.execute import execute
 
 
 class _TimedMujoco:

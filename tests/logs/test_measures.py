@@ -118,7 +118,15 @@ def test_smoothness_command_on_a_planned_drive_log(tmp_path) -> None:
     assert row["log"] == str(log)
     assert (row["corners"], row["reversals"]) == (1, 0)
     assert row["command_changes"] is None and "forced_corners" not in row  # a drive log has no /state
-    assert {"turn_in_place_s", "heading_change_rad_per_m"} <= set(row)
+    assert {"turn_in_place_s", "heading_change_rad_per_m", "rms_jerk", "yaw_change_rad"} <= set(row)
+    assert row["path_ratio"] is None  # a drive has no targets to go straight to
+    code = (
+        "import sys; from omniq.cli import main; code = main(['smoothness', sys.argv[1]]); "
+        "print(sorted(m for m in sys.modules if m.startswith('omniq.study')))"
+    )
+    out = subprocess.run([sys.executable, "-c", code, str(log)], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.splitlines()[-1] == "[]"  # the log tool needs nothing of the study
 
 
 @pytest.mark.parametrize(

@@ -9,12 +9,12 @@ import matplotlib.image
 import mujoco
 import numpy as np
 import pytest
+from test_mcaplog import FRAME_STEPS, SimRun, simulate_log
 
 import omniq  # noqa: F401  (first: sets MUJOCO_GL=egl before mujoco picks a GL backend)
 from omniq.errors import OmniqError
 from omniq.logs import EpisodeLog, plots, read_episode, replay
 from omniq.sim import rendering
-from test_mcaplog import FRAME_STEPS, SimRun, simulate_log
 
 W, H = 160, 120
 FPS = 25  # = the logged frame rate (FRAME_STEPS * 2 ms = 0.04 s), so video frame k is logged frame k

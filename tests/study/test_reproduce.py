@@ -7,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from omniq.logs import read_episode
+from omniq.logs.measures import log_measures
 from omniq.study.design.study import BLENDS, GRIDS, MAIN, StudyConfig
 from omniq.study.reproduce import reproduce
 
@@ -48,9 +49,9 @@ def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
     )
     assert engine["computed"] == len(runs) + 1 and engine["reused"] == 0 and not engine["failed"]
     assert engine["physics_steps"] == sum(r["physics_steps"] for r in [*runs, results["study"]["oracle"]])
-    assert engine["bare_steps_per_s"] > 1000 and 0.2 < engine["efficiency"] <= 1.05
-    # measured after the busy part of a short run, when the machine may still be settling
-    assert engine["bare_steps_per_s_end"] > 1000 and 0.2 < engine["efficiency_end"] <= 1.25
+    bound_s = engine["physics_steps"] / engine["workers"] / engine["wall_time_s"]
+    assert engine["efficiency"] == pytest.approx(bound_s / engine["bare_steps_per_s"], rel=1e-3)
+    assert engine["efficiency_end"] == pytest.approx(bound_s / engine["bare_steps_per_s_end"], rel=1e-3)
 
 
 def test_every_log_names_its_states_and_actions(tiny_study) -> None:
@@ -124,7 +125,7 @@ def test_results_hold_the_normalised_headline_and_intervals(tiny_study) -> None:
     for run in study["runs"]:
         paths = run["sets"][0]["paths"]
         assert paths["forced_corners"] + paths["midleg_corners"] == paths["corners"]
-        assert paths["control_steps"] > 0 and paths["back_and_forth"] >= 0
+        assert paths == log_measures(read_episode(run["sets"][0]["log"])).as_dict()  # what the log says
 
 
 def test_report_names_the_claim_each_smoothness_measure_tests(tiny_study) -> None:
@@ -143,7 +144,7 @@ def test_old_results_without_paths_still_read(tiny_study) -> None:
     out, _ = tiny_study
     data = json.loads((out / "results.json").read_text())["study"]["runs"][0]["sets"][0]
     del data["paths"]
-    assert SetRecord.from_dict(data).paths == {}
+    assert SetRecord.from_dict(data).paths is None
 
 
 def test_results_json_reads_back_into_records_that_give_the_same_analysis(tiny_study) -> None:
@@ -195,7 +196,9 @@ def test_a_study_without_logs_reports_its_path_measures_as_undefined(tmp_path) -
     results = json.loads(text, parse_constant=_refuse)
     assert not any(name.startswith("trajectories_") for name in results["figures"])
     first = results["study"]["runs"][0]["sets"][0]
-    assert first["log"] == "" and first["smoothness"]["path_ratio"] is None
+    assert first["log"] == "" and first["paths"] is None
+    assert results["analysis"]["variants"]["fuzzy"]["smoothness"] == {}
+    assert results["analysis"]["variants"]["fuzzy"]["path_shape"] == {}
     study = StudyRecord.from_dict(results["study"])
-    assert study.runs[0].sets[0].smoothness.path_ratio != study.runs[0].sets[0].smoothness.path_ratio  # nan
+    assert study.runs[0].sets[0].paths is None
     assert study.runs[0].sets[0].elapsed_s > 0

@@ -16,6 +16,7 @@ body twists (vx, vy, wz) in [-1, 1]^3: Table IV with 1 m -> 1 and pi/4 rad -> 1.
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from collections.abc import Sequence
 from dataclasses import dataclass
 from types import MappingProxyType
 from typing import ClassVar
@@ -327,17 +328,22 @@ def make_agent(
     return _AGENTS[method.value](partition, config, blend)
 
 
+def greedy_names(greedy_actions: Sequence[int]) -> list[str]:
+    """Action names of the greedy action index per state, "FIN" for the goal state (Tables V, VI)."""
+    names = [ACTION_NAMES[a] for a in greedy_actions]
+    names[GOAL_STATE] = "FIN"
+    return names
+
+
 def greedy_table(q: np.ndarray) -> list[str]:
-    """Greedy action name per state ("FIN" for the goal state), as in Tables V and VI.
+    """Greedy action name per state of a Q table ("FIN" for the goal state), as in Tables V and VI.
 
     Ties (e.g. a never-visited all-zero row) go to the first action.
     """
     q = np.asarray(q)
     if q.ndim != 2 or q.shape[1] != N_ACTIONS:
         raise ValueError(f"q must have shape (n_states, {N_ACTIONS}), got {q.shape}")
-    names = [ACTION_NAMES[a] for a in np.argmax(q, axis=1)]
-    names[GOAL_STATE] = "FIN"
-    return names
+    return greedy_names(np.argmax(q, axis=1).tolist())
 
 
 def decision_names(partition: FuzzyPartition | None = None) -> dict[str, list[str]]:

@@ -1,6 +1,7 @@
-"""Corners, reversals and turning in place of a driven path, and changes of the command.
+"""The measures of a logged trajectory: corners, reversals, turning in place, heading change per
+metre, path ratio, RMS jerk, and changes of the command and of the dominant state.
 
-These measures look at the path in the plane, parameterised by arc length, so that how fast
+The path measures look at the path in the plane, parameterised by arc length, so that how fast
 the robot went, and how long it stood, do not matter:
 
 1. **Path.** A logged sample becomes a vertex of the path once it lies `VERTEX_STEP` (1 cm) or
@@ -35,12 +36,20 @@ the robot went, and how long it stood, do not matter:
    robot crossed a state boundary and came back across the same boundary within 3 s. Consecutive
    equal states are one visit; A -> B -> A -> B holds two cycles (ABA and BAB). None where there
    are no control steps.
+9. **Path ratio**: the path length over the straight-line distance, summed over the targets, from
+   where the robot was when each target appeared to it (below 1 is possible: a target counts as
+   reached up to the goal radius short of it). None without targets or for a zero distance.
+10. **Yaw change**: the summed absolute change of the chassis yaw (unwrapped), turning in place
+   included. **RMS jerk**: the RMS of the third time-derivative of the position, after a centred
+   moving average over `JERK_WINDOW` samples (about 0.16 s at the 0.032 s logging interval; it
+   shrinks, odd, to leave four smoothed samples), from divided differences; None for fewer than
+   four samples.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -61,6 +70,7 @@ COMMAND_CHANGE = 1.0  # norm of a command change in unit actions that counts
 UNIT_SPEED = 0.5  # m/s of a unit translation (TaskConfig.max_speed)
 UNIT_YAW_RATE = np.pi / 4  # rad/s of a unit rotation (TaskConfig.max_yaw_rate)
 BACK_AND_FORTH_WITHIN = 3.0  # s: a return to the previous dominant state within this is a cycle
+JERK_WINDOW = 5  # samples of the moving average the jerk is taken from
 
 
 @dataclass(frozen=True)
@@ -81,6 +91,10 @@ class PathMeasures:
     control_steps: int | None = None
     corner_times_s: tuple[float, ...] = ()  # when each corner reached 45 deg
     reversal_times_s: tuple[float, ...] = ()
+    straight_line_m: float | None = None
+    path_ratio: float | None = None
+    yaw_change_rad: float = 0.0
+    rms_jerk: float | None = None
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready (None stays None; forced/mid-leg only where targets were known)."""
@@ -88,9 +102,20 @@ class PathMeasures:
         data["corner_times_s"] = [round(t, 3) for t in self.corner_times_s]
         data["reversal_times_s"] = [round(t, 3) for t in self.reversal_times_s]
         if self.forced_corners is None:
-            for key in ("forced_corners", "midleg_corners", "forced_reversals", "midleg_reversals"):
+            for key in FORCED_KEYS:
                 del data[key]
         return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, object]) -> PathMeasures:
+        """Inverse of `as_dict` (the corner times as rounded there)."""
+        values = {f.name: data[f.name] for f in fields(cls) if f.name in data}
+        for key in ("corner_times_s", "reversal_times_s"):
+            values[key] = tuple(values.get(key, ()))
+        return cls(**values)
+
+
+FORCED_KEYS = ("forced_corners", "midleg_corners", "forced_reversals", "midleg_reversals")
 
 
 def _vertices(t: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -145,6 +170,44 @@ def _moving_clock(t: np.ndarray, xy: np.ndarray) -> np.ndarray:
     return np.concatenate([[0.0], np.cumsum(np.where(speed >= MIN_SPEED, dt, 0.0))])
 
 
+def _moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Centred moving average along axis 0 where the whole window fits (len - window + 1 rows)."""
+    kernel = np.ones(window) / window
+    if values.ndim == 1:
+        return np.convolve(values, kernel, mode="valid")
+    return np.stack([np.convolve(col, kernel, mode="valid") for col in values.T], axis=1)
+
+
+def _derivative(times: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Divided difference of `values` over `times`, placed at the interval midpoints."""
+    return 0.5 * (times[1:] + times[:-1]), np.diff(values, axis=0) / np.diff(times)[:, None]
+
+
+def rms_jerk(t: np.ndarray, xy: np.ndarray, window: int = JERK_WINDOW) -> float | None:
+    """RMS of the third derivative of the smoothed positions `xy` (N, 2) at times `t` (N,); the
+    window shrinks (odd sizes) to leave four smoothed samples; None for fewer than four samples."""
+    limit = t.size - 3  # the widest window that leaves 4 smoothed samples (enough for one jerk value)
+    if limit < 1:
+        return None
+    window = max(1, min(window, limit if limit % 2 else limit - 1))
+    ts, ps = _moving_average(t, window), _moving_average(xy, window)
+    tv, v = _derivative(ts, ps)
+    ta, a = _derivative(tv, v)
+    jerk = _derivative(ta, a)[1]
+    return float(np.sqrt(np.mean(np.sum(jerk**2, axis=1))))
+
+
+def straight_line(t: np.ndarray, xy: np.ndarray, appeared_s: Sequence[float], targets: np.ndarray) -> float:
+    """Sum over targets of the distance from the robot's position when the target appeared
+    (interpolated, clamped to the first and last sample) to the target."""
+    starts = np.asarray(appeared_s, dtype=float).reshape(-1)
+    goals = np.asarray(targets, dtype=float).reshape(-1, 2)
+    if goals.shape[0] != starts.size:
+        raise ValueError(f"need one target per appearance, got {goals.shape[0]} and {starts.size}")
+    start_xy = np.column_stack([np.interp(starts, t, xy[:, 0]), np.interp(starts, t, xy[:, 1])])
+    return float(np.linalg.norm(goals - start_xy, axis=1).sum())
+
+
 def command_changes(
     twists: np.ndarray, unit_speed: float = UNIT_SPEED, unit_yaw_rate: float = UNIT_YAW_RATE
 ) -> int:
@@ -173,6 +236,7 @@ def path_measures(
     poses: np.ndarray,
     *,
     target_appeared_s: Sequence[float] | None = None,
+    targets: np.ndarray | None = None,
     twists: np.ndarray | None = None,
     decisions: tuple[np.ndarray, np.ndarray] | None = None,
     unit_speed: float = UNIT_SPEED,
@@ -180,7 +244,8 @@ def path_measures(
 ) -> PathMeasures:
     """The measures of `poses` (N, 3: x, y, yaw in the world) at increasing times `t` (N,).
 
-    `target_appeared_s`: when each target appeared (gives forced / mid-leg corners); `twists`:
+    `target_appeared_s`: when each target appeared (gives forced / mid-leg corners) and `targets`
+    (K, 2): where each of them was (with it, the path ratio); `twists`:
     the commanded twist of each control step (gives command_changes); `decisions`: the time and
     dominant state of each control step (gives back_and_forth and control_steps). See the module
     docstring.
@@ -214,6 +279,9 @@ def path_measures(
 
         forced = sum(map(is_forced, corners))
         forced_reversals = sum(map(is_forced, reversals))
+    straight = None
+    if target_appeared_s is not None and targets is not None:
+        straight = straight_line(t, xy, target_appeared_s, targets)
     return PathMeasures(
         path_length_m=length,
         corners=len(corners),
@@ -229,6 +297,10 @@ def path_measures(
         control_steps=None if decisions is None else len(decisions[1]),
         corner_times_s=tuple(corners),
         reversal_times_s=tuple(reversals),
+        straight_line_m=straight,
+        path_ratio=length / straight if straight else None,
+        yaw_change_rad=float(np.abs(np.diff(np.unwrap(poses[:, 2]))).sum()),
+        rms_jerk=rms_jerk(t, xy),
     )
 
 
@@ -238,6 +310,12 @@ def target_appearances(log: EpisodeLog) -> list[float]:
         return []
     moved = np.any(np.diff(log.targets, axis=0) != 0, axis=1)
     return [float(log.frame_times[0]), *log.frame_times[1:][moved].tolist()]
+
+
+def _targets_at(log: EpisodeLog, times: Sequence[float]) -> np.ndarray:
+    """The target of `log` at each of `times` (frame times of `log`), shape (K, 2)."""
+    frames = np.searchsorted(log.frame_times, np.asarray(times, dtype=float))
+    return log.targets[frames].reshape(-1, 2)
 
 
 def _unit_sizes(metadata: dict[str, object]) -> tuple[float, float]:
@@ -258,11 +336,13 @@ def log_measures(log: EpisodeLog) -> PathMeasures:
         raise OmniqError(f"{log.path}: no physics frames to measure")
     keep = np.concatenate([[True], np.diff(log.frame_times) > 0])  # a repeated frame time adds nothing
     episode = bool(log.steps)
+    appeared = target_appearances(log)
     speed, yaw_rate = _unit_sizes(log.metadata)
     return path_measures(
         log.frame_times[keep],
         log.base_poses[keep],
-        target_appeared_s=target_appearances(log) if episode else None,
+        target_appeared_s=appeared if episode else None,
+        targets=_targets_at(log, appeared) if episode else None,
         twists=log.step_field("twist_command") if episode else None,
         decisions=(log.step_field("time"), log.step_field("dominant_state")) if episode else None,
         unit_speed=speed,

@@ -11,20 +11,23 @@ so is a second omniq process writing the same `<out>` or store.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
+from omniq.errors import OmniqError
 from omniq.files import OUTPUT_MARKER, check_replaceable_dir, output_lock, strict_json, write_text
 from omniq.study.analysis.summary import analyse
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
-from omniq.study.design.study import StudyConfig
+from omniq.study.base.records import StudyRecord
+from omniq.study.design.study import StudyConfig, config_dict
 from omniq.study.report.figures import all_figures
 from omniq.study.report.study import write_report
-from omniq.study.run.engine import check_engine, run_study
+from omniq.study.run.engine import check_engine, run_specs
 from omniq.study.run.store import JobStore
 
-RESULTS_FORMAT_VERSION = 1
+RESULTS_FORMAT_VERSION = 2
 """`format_version` of results.json; a reader refuses a newer one."""
 
 STORE_FOLDER = "store"
@@ -46,6 +49,35 @@ def plan(specs: Sequence[JobSpec], store: str | Path) -> list[dict]:
         {"job": spec.name, "stored": jobs.has(spec), "estimated_steps": spec.estimated_steps()}
         for spec in unique
     ]
+
+
+def run_study(
+    config: StudyConfig,
+    store: JobStore,
+    *,
+    engine: str = "local",
+    address: str | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+) -> StudyRecord:
+    """Every job of the study from `store` (computing what it lacks), as one record."""
+    start = time.perf_counter()
+    specs = config.specs()
+    records, summary = run_specs(
+        specs, store, workers=config.workers, engine=engine, address=address, progress=progress
+    )
+    oracle_spec = specs[-1]
+    if oracle_spec.key not in records:
+        raise OmniqError(f"the oracle's job failed ({summary.failed[-1]['reason']}); nothing to compare with")
+    runs = [records[s.key] for s in specs[:-1] if s.key in records]
+    order = [v.name for v in config.variants]
+    runs.sort(key=lambda r: (order.index(r.variant), r.seed))
+    engine_info = {
+        **summary.as_dict(),
+        "store": str(store.root),
+        "physics_steps_all_jobs": sum(r.physics_steps for r in records.values()),
+    }
+    study_wall = time.perf_counter() - start
+    return StudyRecord(config_dict(config), study_wall, runs, records[oracle_spec.key], order, engine_info)
 
 
 @contextmanager

@@ -15,13 +15,13 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from omniq.files import atomic_path, strict_json, write_text
+from omniq.files import strict_json, write_text
 from omniq.study.analysis.summary import BASELINE, analyse, curriculum_runs
 from omniq.study.base.records import JobRecord, StudyRecord
 from omniq.study.design.sweep import Cell, SweepSpec, sweep_identity
+from omniq.study.report.formatting import ci, save_figure, side
 from omniq.study.run.engine import run_specs
 from omniq.study.run.store import JobStore
 
@@ -31,11 +31,7 @@ KEPT_SMOOTHNESS = ("command_changes_per_step", "midleg_corners_per_m", "back_and
 
 def decision(interval: dict[str, float]) -> str:
     """ "faster" or "slower" where a ratio's interval excludes 1, else "undecided"."""
-    if interval["high"] < 1.0:
-        return "faster"
-    if interval["low"] > 1.0:
-        return "slower"
-    return "undecided"
+    return {"below": "faster", "above": "slower"}.get(side(interval, 1.0), "undecided")
 
 
 def _cell_summary(spec: SweepSpec, cell: Cell, records: dict[str, JobRecord], failed: dict[str, str]) -> dict:
@@ -105,12 +101,6 @@ def _failures(specs, records: dict[str, JobRecord], store: JobStore) -> dict[str
 
 
 # -- sweep.md and figures --------------------------------------------------------------------------
-def _ci(interval: dict | None, digits: int = 3) -> str:
-    if not interval:
-        return "-"
-    return f"{interval['point']:.{digits}f} [{interval['low']:.{digits}f}, {interval['high']:.{digits}f}]"
-
-
 def _grid_cells(spec: SweepSpec, grid: dict, cells: list[dict]) -> list[dict]:
     """The summaries of one grid's cells (and the nominal one), in the grid's order."""
     names = set(grid)
@@ -127,13 +117,13 @@ def _table(spec: SweepSpec, rows: list[dict], protocol: str) -> list[str]:
         if cell["failed"] and not methods:
             lines.append(f"| {cell['label']} | FAILED: {'; '.join(cell['failed'])} |")
             continue
-        values = [_ci(methods.get(m, {}).get(protocol, {}).get("normalised_iqm"), 2) for m in spec.methods]
+        values = [ci(methods.get(m, {}).get(protocol, {}).get("normalised_iqm")) for m in spec.methods]
         for m in compared:
             ratio = methods.get(m, {}).get(protocol, {}).get("ratio_to_conventional")
             values.append(
-                f"{_ci(ratio)} {'**' + ratio['decision'] + '**' if ratio and ratio['decision'] != 'undecided' else ''}".strip()
+                f"{ci(ratio, 3)} {'**' + ratio['decision'] + '**' if ratio and ratio['decision'] != 'undecided' else ''}".strip()
             )
-        values += [_ci(methods.get(m, {}).get(protocol, {}).get("complete_runs"), 2) for m in spec.methods]
+        values += [ci(methods.get(m, {}).get(protocol, {}).get("complete_runs")) for m in spec.methods]
         label = cell["label"] + (f" (FAILED: {'; '.join(cell['failed'])})" if cell["failed"] else "")
         lines.append("| " + " | ".join([label, *values]) + " |")
     return lines
@@ -169,10 +159,7 @@ def _figure(spec: SweepSpec, rows: list[dict], x_name: str, series: str | None, 
     ax.set_title(f"{spec.name}: ratio to {BASELINE} (filled: interval excludes 1)", fontsize=9)
     if lines:
         ax.legend(fontsize=7)
-    FigureCanvasAgg(fig)
-    with atomic_path(out) as tmp:
-        fig.savefig(tmp, dpi=110)
-    return out
+    return save_figure(fig, out)
 
 
 def _order(text: str) -> tuple:

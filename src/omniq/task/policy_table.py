@@ -1,11 +1,11 @@
-"""Text tables in the paper's layout (Tables V-VIII)."""
+"""`omniq policy-table`: the greedy action per state of several policies side by side (Tables V, VI)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 
 from omniq.errors import OmniqError
-from omniq.learning.agents import ACTION_NAMES, GOAL_STATE, greedy_table
+from omniq.learning.agents import greedy_table
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.task.training import Policy
 
@@ -28,13 +28,6 @@ def action_table(
         for s in range(partition.n_states)
     ]
     return [header, rule, *rows]
-
-
-def greedy_names(greedy_actions: Sequence[int]) -> list[str]:
-    """Action names of a state -> greedy action index list, FIN for the goal state (Tables V, VI)."""
-    names = [ACTION_NAMES[a] for a in greedy_actions]
-    names[GOAL_STATE] = "FIN"
-    return names
 
 
 def policy_table(policies: Sequence[Policy]) -> str:

@@ -209,8 +209,8 @@ def test_workers_use_one_thread_per_numeric_library(tmp_path) -> None:
     code = textwrap.dedent(
         """
         import multiprocessing, os
-        from omniq.study.run import engine
-        with engine._thread_limits():
+        from omniq.study.run.local_pool import thread_limits
+        with thread_limits():
             pool = multiprocessing.get_context("spawn").Pool(1)
         print(pool.apply(os.getenv, ("OPENBLAS_NUM_THREADS",)), os.getenv("OPENBLAS_NUM_THREADS"))
         pool.close()

@@ -10,9 +10,9 @@ about the decisions: it is tested by the command changes per control step and by
 back-and-forth cycles of the dominant state. "Smoother paths" is about the driven path: tested by
 corners per metre (split into forced corners, within 2 s of moving after a new target appeared,
 which any method makes, and mid-leg corners, which the paper's claim is about), reversals and
-time turning in place. The older `abrupt_turns` of `omniq.study.smoothness` (45 deg within 0.5 s
-of moving samples) counted the same turn twice or not at all depending on speed, and is replaced
-here by corners along the path.
+time turning in place. A measure that is undefined for a run (per metre of a run that never
+moved, per control step of a run without any) is left out of the mean, not counted as 0; a
+measure undefined for every run of a method is None.
 """
 
 from __future__ import annotations
@@ -22,25 +22,27 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from omniq.logs.measures import PathMeasures
 from omniq.study.analysis import statistics as st
-from omniq.study.analysis.scores import BOOTSTRAP_REPS, BOOTSTRAP_SEED, policy_interval, rounded, set_matrix
+from omniq.study.analysis.scores import BOOTSTRAP_REPS, BOOTSTRAP_SEED, rounded, set_matrix
 from omniq.study.base.records import JobRecord
 
 DECISIONS = '"abrupt transitions of action"'
 PATHS = '"smoother paths"'
 
 
-def _per_metre(key: str) -> Callable[[dict], float]:
-    def value(paths: dict) -> float:
-        length = paths["path_length_m"]
-        return paths[key] / length if length > 0 else 0.0
+def _per_metre(name: str) -> Callable[[PathMeasures], float | None]:
+    def value(paths: PathMeasures) -> float | None:
+        count = getattr(paths, name)
+        return None if count is None or paths.path_length_m <= 0 else count / paths.path_length_m
 
     return value
 
 
-def _per_step(paths: dict) -> float:
-    steps = paths.get("control_steps") or 0
-    return (paths.get("command_changes") or 0) / steps if steps else 0.0
+def _per_step(paths: PathMeasures) -> float | None:
+    if not paths.control_steps or paths.command_changes is None:
+        return None
+    return paths.command_changes / paths.control_steps
 
 
 @dataclass(frozen=True)
@@ -51,7 +53,7 @@ class Measure:
     label: str
     unit: str
     claim: str
-    value: Callable[[dict], float]
+    value: Callable[[PathMeasures], float | None]
 
 
 MEASURES = (
@@ -61,91 +63,67 @@ MEASURES = (
         "back-and-forth cycles",
         "per test run",
         DECISIONS,
-        lambda p: p.get("back_and_forth") or 0,
+        lambda p: p.back_and_forth,
     ),
     Measure("corners_per_m", "corners", "per metre", PATHS, _per_metre("corners")),
     Measure("forced_corners_per_m", "forced corners", "per metre", PATHS, _per_metre("forced_corners")),
     Measure("midleg_corners_per_m", "mid-leg corners", "per metre", PATHS, _per_metre("midleg_corners")),
-    Measure("reversals", "reversals", "per test run", PATHS, lambda p: p["reversals"]),
-    Measure("turn_in_place_s", "turning in place", "s per test run", PATHS, lambda p: p["turn_in_place_s"]),
+    Measure("reversals", "reversals", "per test run", PATHS, lambda p: p.reversals),
+    Measure("turn_in_place_s", "turning in place", "s per test run", PATHS, lambda p: p.turn_in_place_s),
 )
 
 
 def _matrix(runs: list[JobRecord], measure: Measure) -> np.ndarray:
-    return set_matrix(runs, lambda s: measure.value(s.paths))
+    """(seeds, test sets) values of `measure`, nan where it is undefined."""
+
+    def value(s) -> float:
+        number = measure.value(s.paths)
+        return float("nan") if number is None else number
+
+    return set_matrix(runs, value)
 
 
 def _measured(runs: list[JobRecord]) -> bool:
-    return bool(runs) and all(s.paths for run in runs for s in run.sets)
+    return bool(runs) and all(s.paths is not None for run in runs for s in run.sets)
 
 
-def smoothness_summary(runs: list[JobRecord]) -> dict[str, dict[str, float]]:
+def _interval(estimate: Callable[..., st.Interval], *matrices: np.ndarray) -> dict[str, float] | None:
+    """`estimate` of the mean with the whole-policy bootstrap: the plain mean where every value is
+    defined, else the mean of the defined ones; None where no value is defined."""
+    undefined = any(np.isnan(m).any() for m in matrices)
+    statistic = st.defined_mean if undefined else np.mean
+    options = {"reps": BOOTSTRAP_REPS, "rng": BOOTSTRAP_SEED, "whole_policies": True}
+    interval = estimate(*matrices, statistic, undefined=undefined, **options)
+    return None if np.isnan(interval.point) else rounded(interval)
+
+
+def smoothness_summary(runs: list[JobRecord]) -> dict[str, dict[str, float] | None]:
     """Mean per (seed, test set) of every measure with its interval; empty for results without paths."""
     if not _measured(runs):
         return {}
-    return {m.key: policy_interval(_matrix(runs, m)) for m in MEASURES}
+    return {m.key: _interval(st.bootstrap_ci, _matrix(runs, m)) for m in MEASURES}
 
 
-def smoothness_difference(runs: list[JobRecord], baseline: list[JobRecord]) -> dict[str, dict[str, float]]:
+def smoothness_difference(
+    runs: list[JobRecord], baseline: list[JobRecord]
+) -> dict[str, dict[str, float] | None]:
     """Mean of `runs` minus mean of `baseline` for every measure, with a whole-policy interval."""
     if not (_measured(runs) and _measured(baseline)):
         return {}
-    return {
-        m.key: rounded(
-            st.difference_ci(
-                _matrix(runs, m),
-                _matrix(baseline, m),
-                reps=BOOTSTRAP_REPS,
-                rng=BOOTSTRAP_SEED,
-                whole_policies=True,
-            )
-        )
-        for m in MEASURES
-    }
+    return {m.key: _interval(st.difference_ci, _matrix(runs, m), _matrix(baseline, m)) for m in MEASURES}
 
 
-def _verdict(difference: dict[str, float], seeds: int) -> str:
-    if seeds < 2:
-        return "a single policy per method, so no interval"
-    if difference["high"] < 0:
-        return "lower for fuzzy: supports the claim"
-    if difference["low"] > 0:
-        return "higher for fuzzy: against the claim"
-    return "no difference at this number of seeds"
+SHAPE = ("path_ratio", "heading_change_rad_per_m", "yaw_change_rad", "rms_jerk")
 
 
-def smoothness_reading(analysis: dict, method: str = "fuzzy", baseline: str = "conventional") -> list[str]:
-    """Generated lines: per measure, the claim it tests, both methods' values and what follows."""
-    variants = analysis["variants"]
-    difference = analysis["versus_conventional"].get(method, {}).get("smoothness_difference")
-    if not difference:
-        return []
-    seeds = min(variants[method]["seeds"], variants[baseline]["seeds"])
-    lines = []
-    for m in MEASURES:
-        a, b, d = (
-            variants[method]["smoothness"][m.key],
-            variants[baseline]["smoothness"][m.key],
-            difference[m.key],
-        )
-        lines.append(
-            f"- {m.claim}, {m.label} ({m.unit}): {method} {a['point']:.3f} [{a['low']:.3f}, {a['high']:.3f}], "
-            f"{baseline} {b['point']:.3f} [{b['low']:.3f}, {b['high']:.3f}]; difference {d['point']:+.3f} "
-            f"[{d['low']:+.3f}, {d['high']:+.3f}]: {_verdict(d, seeds)}."
-        )
-    return lines
-
-
-def smoothness_table(variants: dict) -> list[str]:
-    """Markdown rows: one per method, one column per measure (mean with interval)."""
-    header = "| method | " + " | ".join(f"{m.label} ({m.unit})" for m in MEASURES) + " |"
-    lines = [header, "|---|" + "---|" * len(MEASURES)]
-    for name, v in variants.items():
-        if v.get("smoothness"):
-            cells = [v["smoothness"][m.key] for m in MEASURES]
-            lines.append(
-                f"| {name} | "
-                + " | ".join(f"{c['point']:.3f} [{c['low']:.3f}, {c['high']:.3f}]" for c in cells)
-                + " |"
-            )
-    return lines
+def path_shape(runs: list[JobRecord]) -> dict[str, float | None]:
+    """Mean over every (seed, test set) of the whole-path measures (path ratio, heading change per
+    metre, yaw change, RMS jerk), undefined values left out (None if none is defined); empty for
+    results without paths."""
+    if not _measured(runs):
+        return {}
+    shape: dict[str, float | None] = {}
+    for name in SHAPE:
+        defined = [v for run in runs for s in run.sets if (v := getattr(s.paths, name)) is not None]
+        shape[name] = round(float(np.mean(defined)), 4) if defined else None
+    return shape

@@ -37,21 +37,22 @@ class Interval:
         return {"point": self.point, "low": self.low, "high": self.high}
 
 
-def _scores(scores: np.ndarray, name: str = "scores") -> np.ndarray:
-    """`scores` as a finite float (n_seeds, n_tasks) array, or ValueError."""
+def _scores(scores: np.ndarray, name: str = "scores", undefined: bool = False) -> np.ndarray:
+    """`scores` as a finite float (n_seeds, n_tasks) array (nan allowed, as undefined entries, where
+    `undefined`), or ValueError."""
     array = np.asarray(scores, dtype=float)
     if array.ndim != 2:
         raise ValueError(f"{name} must be 2-D (n_seeds, n_tasks), got shape {array.shape}")
     if array.size == 0:
         raise ValueError(f"{name} is empty (shape {array.shape})")
-    if not np.all(np.isfinite(array)):
+    if not np.all(np.isfinite(array) | (undefined & np.isnan(array))):
         raise ValueError(f"{name} contains nan or inf")
     return array
 
 
-def _pair(x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _pair(x: np.ndarray, y: np.ndarray, undefined: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """Two score arrays over the same tasks (seed counts may differ), or ValueError."""
-    x, y = _scores(x, "x"), _scores(y, "y")
+    x, y = _scores(x, "x", undefined), _scores(y, "y", undefined)
     if x.shape[1] != y.shape[1]:
         raise ValueError(f"x and y have different task counts ({x.shape[1]} vs {y.shape[1]})")
     return x, y
@@ -69,6 +70,13 @@ def iqm(scores: np.ndarray) -> float:
         raise ValueError("iqm of an empty array")
     cut = int(0.25 * values.size)
     return float(values[cut : values.size - cut].mean())
+
+
+def defined_mean(scores: np.ndarray) -> float:
+    """Mean of the entries that are not nan (undefined); nan if none is defined."""
+    values = np.asarray(scores, dtype=float)
+    defined = values[~np.isnan(values)]
+    return float(defined.mean()) if defined.size else float("nan")
 
 
 def normalised(scores: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -103,9 +111,11 @@ def _bootstrap(
     confidence: float,
     rng: RngLike,
     whole_policies: bool = False,
+    undefined: bool = False,
 ) -> Interval:
     """Percentile interval of `estimate(*samples)` with every sample resampled independently, by
-    seeds within tasks (stratified) or by whole rows (`whole_policies`)."""
+    seeds within tasks (stratified) or by whole rows (`whole_policies`); with `undefined`, replicates
+    whose estimate is nan (every resampled entry undefined) are left out of the percentiles."""
     if reps < 1:
         raise ValueError(f"reps must be at least 1, got {reps}")
     _check_confidence(confidence)
@@ -113,7 +123,10 @@ def _bootstrap(
     resample = _policy_resample if whole_policies else _stratified_resample
     replicates = np.array([estimate(*(resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float)
     alpha = 1.0 - confidence
-    low, high = np.percentile(replicates, [100 * alpha / 2, 100 * (1 - alpha / 2)])
+    if undefined and np.isnan(replicates).all():
+        return Interval(point=float(estimate(*samples)), low=float("nan"), high=float("nan"))
+    percentile = np.nanpercentile if undefined else np.percentile
+    low, high = percentile(replicates, [100 * alpha / 2, 100 * (1 - alpha / 2)])
     return Interval(point=float(estimate(*samples)), low=float(low), high=float(high))
 
 
@@ -125,9 +138,13 @@ def bootstrap_ci(
     confidence: float = 0.95,
     rng: RngLike = 0,
     whole_policies: bool = False,
+    undefined: bool = False,
 ) -> Interval:
-    """`statistic(scores)` with a percentile bootstrap interval over seeds (see the module docstring)."""
-    return _bootstrap((_scores(scores),), statistic, reps, confidence, rng, whole_policies)
+    """`statistic(scores)` with a percentile bootstrap interval over seeds (see the module docstring);
+    `undefined`: nan entries are undefined values, which `statistic` must skip (`defined_mean`)."""
+    return _bootstrap(
+        (_scores(scores, undefined=undefined),), statistic, reps, confidence, rng, whole_policies, undefined
+    )
 
 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray, *, lower_is_better: bool = True) -> float:
@@ -190,13 +207,15 @@ def difference_ci(
     confidence: float = 0.95,
     rng: RngLike = 0,
     whole_policies: bool = False,
+    undefined: bool = False,
 ) -> Interval:
-    """statistic(x) - statistic(y) (e.g. fuzzy minus conventional corners), both resampled independently."""
+    """statistic(x) - statistic(y) (e.g. fuzzy minus conventional corners), both resampled
+    independently; `undefined` as in `bootstrap_ci`."""
 
     def difference(a: np.ndarray, b: np.ndarray) -> float:
         return float(statistic(a)) - float(statistic(b))
 
-    return _bootstrap(_pair(x, y), difference, reps, confidence, rng, whole_policies)
+    return _bootstrap(_pair(x, y, undefined), difference, reps, confidence, rng, whole_policies, undefined)
 
 
 def success_rate(reached: np.ndarray, *, confidence: float = 0.95) -> Interval:

@@ -15,9 +15,8 @@ import numpy as np
 
 from omniq.study.analysis import statistics as st
 from omniq.study.analysis.scores import comparison, method_scores, policy_interval, score_matrix
-from omniq.study.analysis.smoothness import smoothness_difference, smoothness_summary
+from omniq.study.analysis.smoothness import path_shape, smoothness_difference, smoothness_summary
 from omniq.study.base.records import JobRecord, StudyRecord
-from omniq.study.smoothness import mean_smoothness
 
 # The paper's Tables VII and VIII: elapsed seconds per policy (5 each) and test set.
 PAPER = {
@@ -44,7 +43,6 @@ def paper_scores(method: str) -> np.ndarray:
 
 def _variant_summary(runs: list[JobRecord], oracle: JobRecord) -> dict:
     elapsed = score_matrix(runs)
-    shape = mean_smoothness([s.smoothness for run in runs for s in run.sets])
     summary = {
         "seeds": len(runs),
         "elapsed_s": elapsed.round(3).tolist(),
@@ -57,7 +55,7 @@ def _variant_summary(runs: list[JobRecord], oracle: JobRecord) -> dict:
         "iqm_s": policy_interval(elapsed, st.iqm),
         **method_scores(runs, oracle),
         "smoothness": smoothness_summary(runs),
-        "path_shape": {k: round(v, 4) for k, v in shape.items()},  # the older measures
+        "path_shape": path_shape(runs),
     }
     trained = [r.training for r in runs if r.training is not None]
     if trained:

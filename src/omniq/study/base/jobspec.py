@@ -25,7 +25,7 @@ from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet
 from omniq.task.training import TrainingConfig
 
-JOB_VERSION = 1
+JOB_VERSION = 2
 """Bumped when a job's outputs change meaning, so that older stored results are not reused."""
 
 KEY_LENGTH = 16  # hex digits of the key used in folder names (64 bits)

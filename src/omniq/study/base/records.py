@@ -8,16 +8,13 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from omniq.study.smoothness import Smoothness
+from omniq.logs.measures import PathMeasures
 
 
 @dataclass(frozen=True)
 class SetRecord:
-    """One policy's run through one test set, and the measures of its logged path.
-
-    `paths` is `omniq.study.paths.log_measures(...).as_dict()` of the set's log (empty in results
-    written before it existed); `smoothness` holds the older whole-trajectory measures.
-    """
+    """One policy's run through one test set, and the measures of its logged path (`paths`: None
+    where the run was not logged, `--no-log`, or in results written before the measures existed)."""
 
     name: str
     elapsed_s: float
@@ -27,22 +24,23 @@ class SetRecord:
     missed: tuple[int, ...]
     appeared_s: tuple[float, ...]
     log: str
-    smoothness: Smoothness
-    paths: dict = field(default_factory=dict)
+    paths: PathMeasures | None = None
 
     @classmethod
     def from_dict(cls, data: dict) -> SetRecord:
         """Inverse of `to_dict`."""
-        values = dict(data)
-        smoothness = {k: float("nan") if v is None else v for k, v in values["smoothness"].items()}
-        values["smoothness"] = Smoothness(**smoothness)  # null in results.json: undefined
+        values = {k: v for k, v in data.items() if k != "smoothness"}  # the older measures, gone
         for name in ("per_target_s", "missed", "appeared_s"):
             values[name] = tuple(values.get(name, ()))
+        paths = values.get("paths")
+        values["paths"] = PathMeasures.from_dict(paths) if paths else None
         return cls(**values)
 
     def to_dict(self) -> dict:
         """JSON-ready form."""
-        return asdict(self)
+        data = asdict(self)
+        data["paths"] = None if self.paths is None else self.paths.as_dict()
+        return data
 
 
 @dataclass(frozen=True)
@@ -89,7 +87,10 @@ class JobRecord:
 
     def to_dict(self) -> dict:
         """JSON-ready form."""
-        return asdict(self)
+        data = asdict(self)
+        data["sets"] = [s.to_dict() for s in self.sets]
+        data["curriculum_sets"] = [s.to_dict() for s in self.curriculum_sets]
+        return data
 
 
 @dataclass(frozen=True)
@@ -129,4 +130,7 @@ class StudyRecord:
 
     def to_dict(self) -> dict:
         """JSON-ready form."""
-        return asdict(self)
+        data = asdict(self)
+        data["runs"] = [r.to_dict() for r in self.runs]
+        data["oracle"] = self.oracle.to_dict()
+        return data

@@ -1,42 +1,20 @@
-"""The paper's study as a set of independent jobs: train one policy, evaluate it, measure it.
+"""The paper's study: its variants (learner configurations) and `StudyConfig`, which makes the jobs.
 
 A *variant* is a learner with its options (method, blend, state grid); a *job* is one variant
-with one seed (`omniq.study.jobspec.JobSpec`). Every job trains with the curriculum and the
-continuation episodes, runs the greedy policy through the test sets with MCAP logs, both as it
-stood at the end of the curriculum (the paper's protocol) and at the end (ours), and measures the
-smoothness of the logged trajectories. `execute` does one job in a folder; `omniq.study.run.engine`
-runs them in worker processes or on Ray and keeps their results in a job store.
+with one seed (`omniq.study.base.jobspec.JobSpec`), built by `Variant.training`, the one builder a
+plain study and a sweep share (a plain study is one nominal cell). `omniq.study.run` runs them.
 """
 
 from __future__ import annotations
 
 import os
-import time
 from dataclasses import asdict, dataclass, field
-from pathlib import Path
-
-import numpy as np
 
 from omniq.errors import ConfigError
-from omniq.learning.agents import decision_names
-from omniq.learning.oracle import Oracle
-from omniq.logs.measures import log_measures
-from omniq.logs.recording import evaluation_log
-from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
-from omniq.study.base.records import JobRecord, SetRecord, TrainingRecord
-from omniq.study.smoothness import Smoothness, trajectory_smoothness
 from omniq.task.env import TaskConfig
-from omniq.task.evaluation import TestSet, evaluate, shipped_test_sets
-from omniq.task.training import (
-    Policy,
-    TrainingConfig,
-    TrainingResult,
-    load_policy,
-    save_policy,
-    train,
-    training_metadata,
-)
+from omniq.task.evaluation import TestSet, shipped_test_sets
+from omniq.task.training import TrainingConfig
 
 
 @dataclass(frozen=True)
@@ -154,117 +132,6 @@ class StudyConfig:
         """The test sets named in `test_sets`."""
         by_name = {s.name: s for s in shipped_test_sets()}
         return [by_name[name] for name in self.test_sets]
-
-
-def _evaluate(
-    controller,
-    spec: JobSpec,
-    log_dir: Path,
-    metadata: dict,
-) -> list[SetRecord]:
-    """Evaluate on each set (with an MCAP log unless `spec.log` is off) and measure the logged path."""
-    rows = []
-    for test_set in spec.test_sets:
-        recorder = evaluation_log(log_dir, metadata, test_set.name, keep=True) if spec.log else None
-        result = evaluate(
-            controller, test_set, task=spec.task, model=spec.model, log=recorder, seed=spec.seed
-        )
-        smooth, paths = Smoothness.undefined(), {}
-        if recorder is not None and recorder.episode_log is not None:
-            log = recorder.episode_log  # what read_episode of the file gives, without reading it
-            targets = np.array(test_set.targets[: len(result.appeared_s)])
-            smooth = trajectory_smoothness(log.frame_times, log.base_poses, result.appeared_s, targets)
-            paths = log_measures(log).as_dict()
-        rows.append(
-            SetRecord(
-                result.name,
-                result.elapsed_s,
-                result.reached,
-                result.targets,
-                result.per_target_s,
-                result.missed,
-                result.appeared_s,
-                str(recorder.path) if recorder is not None else "",
-                smooth,
-                paths,
-            )
-        )
-    return rows
-
-
-def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingResult, first: Path):
-    return TrainingRecord(
-        policy=str(policy),
-        episodes=result.episodes,
-        curriculum_episodes=sum(h.phase == "curriculum" for h in result.history),
-        curriculum_sweeps=result.sweeps,
-        converged=result.converged,
-        training_wall_s=result.wall_time_s,
-        learning_curve={
-            "steps": [h.steps for h in result.history],
-            "return": [round(h.episode_return, 3) for h in result.history],
-            "reached": [h.reached for h in result.history],
-        },
-        greedy_actions=np.argmax(result.q, axis=1).tolist(),
-        curriculum_policy=str(first),
-        curriculum_greedy_actions=np.argmax(curriculum.q, axis=1).tolist(),
-    )
-
-
-def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> JobRecord:
-    """Do one job, writing its policies and logs under `folder`; return its record. An evaluation
-    job evaluates the policies of `source`, the finished record of `spec.policy`."""
-    start = time.perf_counter()
-    steps_before = OmniPhysics.steps_taken
-    if spec.policy is not None:
-        if source is None or source.training is None:
-            raise ValueError("an evaluation job needs the finished record of its policy job")
-        sets, curriculum_sets = _evaluate_stored(spec, source.training, folder)
-        wall = time.perf_counter() - start
-        steps = _steps_since(steps_before)
-        return JobRecord(spec.label, spec.seed, sets, source.training, wall, curriculum_sets, steps)
-    if spec.training is None:
-        meta = {"method": "oracle", **decision_names()}
-        sets = _evaluate(Oracle(), spec, folder / "logs", meta)
-        return JobRecord("oracle", 0, sets, None, time.perf_counter() - start, [], _steps_since(steps_before))
-    training = spec.training
-    result = train(training)
-    curriculum = result.curriculum_only()
-    policy_dir = save_policy(result, folder / "policy")
-    meta = {**training_metadata(training), "variant": spec.label}
-    sets = _evaluate(Policy(training, result.q, {}).agent(), spec, folder / "logs", meta)
-    if training.continuation_episodes:
-        first_dir = save_policy(curriculum, folder / "policy-curriculum")
-        first_meta = {**training_metadata(curriculum.config), "variant": spec.label, "protocol": "curriculum"}
-        agent = Policy(curriculum.config, curriculum.q, {}).agent()
-        curriculum_sets = _evaluate(agent, spec, folder / "logs-curriculum", first_meta)
-    else:  # the curriculum is the whole training: the same policy
-        first_dir, curriculum_sets = policy_dir, sets
-    record = _training_record(result, policy_dir, curriculum, first_dir)
-    wall = time.perf_counter() - start
-    return JobRecord(spec.label, spec.seed, sets, record, wall, curriculum_sets, _steps_since(steps_before))
-
-
-def _evaluate_stored(spec: JobSpec, trained: TrainingRecord, folder: Path) -> tuple[list, list]:
-    """Evaluate a policy job's two policies (at the end, and at the end of the curriculum) under
-    `spec`'s task; the logs say what it was trained under and what it is evaluated under."""
-    runs = []
-    pairs = [(trained.policy, "logs"), (trained.curriculum_policy, "logs-curriculum")]
-    if trained.curriculum_policy == trained.policy:  # no continuation: one policy
-        pairs = pairs[:1]
-    for policy_dir, logs in pairs:
-        policy = load_policy(policy_dir)
-        meta = {
-            **training_metadata(policy.config),
-            "variant": spec.label,
-            "evaluated_faults": spec.task.faults.to_dict(),
-        }
-        runs.append(_evaluate(policy.agent(), spec, folder / logs, meta))
-    return runs[0], runs[-1]
-
-
-def _steps_since(before: int) -> int:
-    return OmniPhysics.steps_taken - before
 
 
 def config_dict(config: StudyConfig) -> dict:

@@ -5,22 +5,14 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from omniq.files import atomic_path
 from omniq.logs import read_episode
 from omniq.logs.plots import plot_trajectories
 from omniq.study.base.records import StudyRecord
+from omniq.study.report.formatting import save_figure
 
 TRAJECTORY_VARIANTS = ("conventional", "fuzzy", "fql", "oracle")
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    FigureCanvasAgg(fig)
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    return path
 
 
 def trajectory_figures(study: StudyRecord, out: Path, seed: int = 0) -> list[Path]:
@@ -63,7 +55,7 @@ def learning_curves(study: StudyRecord, out: Path, window: int = 10) -> Path:
     ax.set_title("Learning curves: median and interquartile range over seeds (up to the shortest run)")
     ax.grid(True, lw=0.5, alpha=0.5)
     ax.legend(fontsize=8)
-    return _save(fig, out / "learning_curves.png")
+    return save_figure(fig, out / "learning_curves.png")
 
 
 def elapsed_distribution(study: StudyRecord, analysis: dict, out: Path) -> Path:
@@ -93,7 +85,7 @@ def elapsed_distribution(study: StudyRecord, analysis: dict, out: Path) -> Path:
     ax.set_title("Elapsed time per run (seed x test set); lower is better")
     ax.grid(True, axis="y", lw=0.5, alpha=0.5)
     ax.legend(fontsize=8)
-    return _save(fig, out / "elapsed_distribution.png")
+    return save_figure(fig, out / "elapsed_distribution.png")
 
 
 def all_figures(study: StudyRecord, analysis: dict, out: Path) -> list[Path]:

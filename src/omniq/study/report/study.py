@@ -7,18 +7,20 @@ from pathlib import Path
 import numpy as np
 
 from omniq.files import write_text
+from omniq.learning.agents import greedy_names
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.study.analysis.scores import SUBSAMPLE_SIZE
-from omniq.study.analysis.smoothness import smoothness_reading, smoothness_table
 from omniq.study.analysis.summary import PAPER
 from omniq.study.base.records import JobRecord, StudyRecord
-from omniq.task.policy_table import action_table, greedy_names
+from omniq.study.report.formatting import ci
+from omniq.study.report.smoothness import smoothness_reading, smoothness_table
+from omniq.task.policy_table import action_table
 
 TABLE_POLICIES = 5  # columns of the policy tables, as in the paper
 
 
-def _ci(interval: dict, digits: int = 2) -> str:
-    return f"{interval['point']:.{digits}f} [{interval['low']:.{digits}f}, {interval['high']:.{digits}f}]"
+def _num(value: float | None, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
 
 
 def _policy_table(runs: list[JobRecord]) -> list[str]:
@@ -67,8 +69,8 @@ def _reading(analysis: dict) -> list[str]:
             verdict = "not distinguishable from conventional Q-learning at this number of seeds"
         lines.append(
             f"- The paper's method (fuzzy, fixed speed) is {verdict}: ratio fuzzy/conventional of the "
-            f"normalised IQM (time over the oracle's, per set) {_ci(f['ratio_normalised_iqm'], 3)}; "
-            f"P(fuzzy faster) = {_ci(f['p_better'])} (whole-policy bootstrap)."
+            f"normalised IQM (time over the oracle's, per set) {ci(f['ratio_normalised_iqm'], 3)}; "
+            f"P(fuzzy faster) = {ci(f['p_better'])} (whole-policy bootstrap)."
         )
         lines.append(
             f"- Against the paper's Tables VII-VIII (ratio of means of raw seconds): ours "
@@ -98,14 +100,14 @@ def _reading(analysis: dict) -> list[str]:
             name = f"{method}-{blend}"
             if name in vs and method in vs:
                 lines.append(
-                    f"- {name} ({how}): ratio to conventional {_ci(vs[name]['ratio_normalised_iqm'], 3)} "
-                    f"({variants[name]['seeds']} seeds), against {_ci(vs[method]['ratio_normalised_iqm'], 3)} "
+                    f"- {name} ({how}): ratio to conventional {ci(vs[name]['ratio_normalised_iqm'], 3)} "
+                    f"({variants[name]['seeds']} seeds), against {ci(vs[method]['ratio_normalised_iqm'], 3)} "
                     "with the fixed-speed blend (a_F rescaled to the length of one action)."
                 )
     if "fql" in vs:
         lines.append(
-            f"- Classic FQL (every active state updated): ratio {_ci(vs['fql']['ratio_normalised_iqm'], 3)}, "
-            f"P(faster than conventional) = {_ci(vs['fql']['p_better'])}."
+            f"- Classic FQL (every active state updated): ratio {ci(vs['fql']['ratio_normalised_iqm'], 3)}, "
+            f"P(faster than conventional) = {ci(vs['fql']['p_better'])}."
         )
     rates = {name: v["complete_runs"]["point"] for name, v in variants.items() if name != "oracle"}
     if rates:
@@ -174,10 +176,10 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         comp = vs.get(name)
         training = v.get("training")
         lines.append(
-            f"| {name} | {states.get(name, '-')} | {_ci(v['normalised_iqm'], 3)} | "
-            f"{_ci(comp['ratio_normalised_iqm'], 3) if comp else '-'} | "
-            f"{_ci(comp['p_better']) if comp else '-'} | "
-            f"{_ci(v['complete_runs'])} | {_ci(v['targets_reached'])} | {v['mean']:.1f} | "
+            f"| {name} | {states.get(name, '-')} | {ci(v['normalised_iqm'], 3)} | "
+            f"{ci(comp['ratio_normalised_iqm'], 3) if comp else '-'} | "
+            f"{ci(comp['p_better']) if comp else '-'} | "
+            f"{ci(v['complete_runs'])} | {ci(v['targets_reached'])} | {v['mean']:.1f} | "
             + (
                 f"{training['episodes_mean']:.0f} ({training['curriculum_episodes_mean']:.0f})"
                 if training
@@ -240,7 +242,7 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         lines.append(
             f"| {name} | {states[name]} | {t['curriculum_episodes_mean']:.0f} "
             f"({t['curriculum_episodes_range'][0]}-{t['curriculum_episodes_range'][1]}) | "
-            f"{t['converged']}/{variants[name]['seeds']} | {_ci(variants[name]['iqm_s'], 1)} |"
+            f"{t['converged']}/{variants[name]['seeds']} | {ci(variants[name]['iqm_s'], 1)} |"
         )
     lines += [
         "",
@@ -253,20 +255,21 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         "",
         *smoothness_table(variants),
         "",
-        "## Path shape (older whole-trajectory measures, `omniq.study.smoothness`)",
+        "## Path shape (mean over seeds x test sets)",
         "",
-        "Its abrupt turns (45 deg within 0.5 s of moving samples) are superseded by the corners above and "
-        "no longer reported.",
+        "Path ratio: path length over the straight lines from where each target appeared; heading change "
+        "per metre of path; chassis yaw change; RMS jerk of the smoothed position (`omniq.logs.measures`).",
         "",
         "| method | path / straight line | heading change (rad/m) | yaw change (rad) | RMS jerk (m/s^3) |",
         "|---|---:|---:|---:|---:|",
     ]
     for name, v in variants.items():
-        s = v["path_shape"]
-        lines.append(
-            f"| {name} | {s['path_ratio']:.2f} | {s['heading_change_per_m']:.2f} | "
-            f"{s['yaw_change_rad']:.1f} | {s['rms_jerk']:.2f} |"
-        )
+        if v["path_shape"]:
+            s = v["path_shape"]
+            lines.append(
+                f"| {name} | {_num(s['path_ratio'])} | {_num(s['heading_change_rad_per_m'])} | "
+                f"{_num(s['yaw_change_rad'], 1)} | {_num(s['rms_jerk'])} |"
+            )
     lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({Path(f).name})" for f in figures] + [""]
     path = out / "report.md"
     write_text(path, "\n".join(lines))
@@ -320,9 +323,9 @@ def protocol_lines(analysis: dict) -> list[str]:
         first = protocol["versus_conventional"].get(name)
         later = analysis["versus_conventional"].get(name)
         lines.append(
-            f"| {name} | {_ci(scores['normalised_iqm'], 3)} | "
-            f"{_ci(first['ratio_normalised_iqm'], 3) if first else '-'} | "
-            f"{_ci(ours['normalised_iqm'], 3) if ours else '-'} | "
-            f"{_ci(later['ratio_normalised_iqm'], 3) if later else '-'} | {_ci(scores['complete_runs'])} |"
+            f"| {name} | {ci(scores['normalised_iqm'], 3)} | "
+            f"{ci(first['ratio_normalised_iqm'], 3) if first else '-'} | "
+            f"{ci(ours['normalised_iqm'], 3) if ours else '-'} | "
+            f"{ci(later['ratio_normalised_iqm'], 3) if later else '-'} | {ci(scores['complete_runs'])} |"
         )
     return lines

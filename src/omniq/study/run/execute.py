@@ -1,0 +1,165 @@
+"""One job, done: train a policy and evaluate it (or evaluate stored policies, or the oracle) and
+measure the logged paths (`execute`), or the same into a job store, as a worker does (`compute`).
+
+Every policy job trains with the curriculum and the continuation episodes, runs the greedy policy
+through the test sets with MCAP logs, both as it stood at the end of the curriculum (the paper's
+protocol) and at the end (ours), and measures each logged path (`omniq.logs.measures`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from omniq.errors import PhysicsFailure
+from omniq.learning.agents import decision_names
+from omniq.learning.oracle import Oracle
+from omniq.logs.measures import log_measures
+from omniq.logs.recording import evaluation_log
+from omniq.sim.physics import OmniPhysics
+from omniq.study.base.jobspec import JobSpec
+from omniq.study.base.records import JobRecord, SetRecord, TrainingRecord
+from omniq.study.run.store import JobStore
+from omniq.task.evaluation import evaluate
+from omniq.task.training import (
+    Policy,
+    TrainingResult,
+    load_policy,
+    save_policy,
+    train,
+    training_metadata,
+)
+
+
+def _evaluate(
+    controller,
+    spec: JobSpec,
+    log_dir: Path,
+    metadata: dict,
+) -> list[SetRecord]:
+    """Evaluate on each set (with an MCAP log unless `spec.log` is off) and measure the logged path."""
+    rows = []
+    for test_set in spec.test_sets:
+        recorder = evaluation_log(log_dir, metadata, test_set.name, keep=True) if spec.log else None
+        result = evaluate(
+            controller, test_set, task=spec.task, model=spec.model, log=recorder, seed=spec.seed
+        )
+        paths = None
+        if recorder is not None and recorder.episode_log is not None:
+            paths = log_measures(recorder.episode_log)  # what read_episode of the file gives, unread
+        rows.append(
+            SetRecord(
+                result.name,
+                result.elapsed_s,
+                result.reached,
+                result.targets,
+                result.per_target_s,
+                result.missed,
+                result.appeared_s,
+                str(recorder.path) if recorder is not None else "",
+                paths,
+            )
+        )
+    return rows
+
+
+def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingResult, first: Path):
+    return TrainingRecord(
+        policy=str(policy),
+        episodes=result.episodes,
+        curriculum_episodes=sum(h.phase == "curriculum" for h in result.history),
+        curriculum_sweeps=result.sweeps,
+        converged=result.converged,
+        training_wall_s=result.wall_time_s,
+        learning_curve={
+            "steps": [h.steps for h in result.history],
+            "return": [round(h.episode_return, 3) for h in result.history],
+            "reached": [h.reached for h in result.history],
+        },
+        greedy_actions=np.argmax(result.q, axis=1).tolist(),
+        curriculum_policy=str(first),
+        curriculum_greedy_actions=np.argmax(curriculum.q, axis=1).tolist(),
+    )
+
+
+def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> JobRecord:
+    """Do one job, writing its policies and logs under `folder`; return its record. An evaluation
+    job evaluates the policies of `source`, the finished record of `spec.policy`."""
+    start = time.perf_counter()
+    steps_before = OmniPhysics.steps_taken
+    if spec.policy is not None:
+        if source is None or source.training is None:
+            raise ValueError("an evaluation job needs the finished record of its policy job")
+        sets, curriculum_sets = _evaluate_stored(spec, source.training, folder)
+        wall = time.perf_counter() - start
+        steps = _steps_since(steps_before)
+        return JobRecord(spec.label, spec.seed, sets, source.training, wall, curriculum_sets, steps)
+    if spec.training is None:
+        meta = {"method": "oracle", **decision_names()}
+        sets = _evaluate(Oracle(), spec, folder / "logs", meta)
+        return JobRecord("oracle", 0, sets, None, time.perf_counter() - start, [], _steps_since(steps_before))
+    training = spec.training
+    result = train(training)
+    curriculum = result.curriculum_only()
+    policy_dir = save_policy(result, folder / "policy")
+    meta = {**training_metadata(training), "variant": spec.label}
+    sets = _evaluate(Policy(training, result.q, {}).agent(), spec, folder / "logs", meta)
+    if training.continuation_episodes:
+        first_dir = save_policy(curriculum, folder / "policy-curriculum")
+        first_meta = {**training_metadata(curriculum.config), "variant": spec.label, "protocol": "curriculum"}
+        agent = Policy(curriculum.config, curriculum.q, {}).agent()
+        curriculum_sets = _evaluate(agent, spec, folder / "logs-curriculum", first_meta)
+    else:  # the curriculum is the whole training: the same policy
+        first_dir, curriculum_sets = policy_dir, sets
+    record = _training_record(result, policy_dir, curriculum, first_dir)
+    wall = time.perf_counter() - start
+    return JobRecord(spec.label, spec.seed, sets, record, wall, curriculum_sets, _steps_since(steps_before))
+
+
+def _evaluate_stored(spec: JobSpec, trained: TrainingRecord, folder: Path) -> tuple[list, list]:
+    """Evaluate a policy job's two policies (at the end, and at the end of the curriculum) under
+    `spec`'s task; the logs say what it was trained under and what it is evaluated under."""
+    runs = []
+    pairs = [(trained.policy, "logs"), (trained.curriculum_policy, "logs-curriculum")]
+    if trained.curriculum_policy == trained.policy:  # no continuation: one policy
+        pairs = pairs[:1]
+    for policy_dir, logs in pairs:
+        policy = load_policy(policy_dir)
+        meta = {
+            **training_metadata(policy.config),
+            "variant": spec.label,
+            "evaluated_faults": spec.task.faults.to_dict(),
+        }
+        runs.append(_evaluate(policy.agent(), spec, folder / logs, meta))
+    return runs[0], runs[-1]
+
+
+def _steps_since(before: int) -> int:
+    return OmniPhysics.steps_taken - before
+
+
+# -- in a worker: one job into the store ------------------------------------------------------
+Outcome = tuple[str, "JobRecord | str", int]  # ("done", record, steps) or ("failed", reason, 0)
+
+
+def compute(spec: JobSpec, store_root: str) -> Outcome:
+    """Compute one job into the store: ("done", its record as stored, steps) or ("failed", reason, 0)."""
+    store = JobStore(store_root)
+    source = store.load(spec.policy) if spec.policy is not None else None
+    work = store.new_work_folder(spec)
+    try:
+        record = execute(spec, work, source)
+    except PHYSICS_FAILURES as exc:
+        store.record_failure(spec, work, _reason(exc))
+        return "failed", _reason(exc), 0
+    store.commit(spec, work, record)
+    return "done", store.load(spec), record.physics_steps  # a frozen dataclass pickles as it is
+
+
+def _reason(exc: BaseException) -> str:
+    return str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+
+
+PHYSICS_FAILURES = (PhysicsFailure,)  # a job whose physics went unstable is recorded as failed

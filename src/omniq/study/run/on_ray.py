@@ -1,0 +1,53 @@
+"""The Ray engine's executor: the same jobs as Ray tasks, on a private local instance or a cluster."""
+
+from __future__ import annotations
+
+import contextlib
+import os
+from collections.abc import Iterator
+
+from omniq.sim.steprate import bare_step_rate
+from omniq.study.base.jobspec import JobSpec
+from omniq.study.run.execute import Outcome, compute
+from omniq.study.run.executor import Executor
+from omniq.study.run.local_pool import THREAD_LIMITS
+from omniq.study.run.store import JobStore
+
+
+@contextlib.contextmanager
+def on_ray(store: JobStore, workers: int, address: str | None) -> Iterator[Executor]:
+    """Ray tasks of one CPU each (the scheduler keeps at most `workers` in flight); without
+    `address` a private local instance, whatever RAY_ADDRESS or an earlier `ray start` says."""
+    import ray
+
+    runtime_env = {"env_vars": dict(THREAD_LIMITS)}
+    if address:
+        ray.init(address=address, runtime_env=runtime_env, log_to_driver=False)
+    else:
+        os.environ.pop("RAY_ADDRESS", None)
+        ray.init(
+            address="local",
+            num_cpus=workers,
+            include_dashboard=False,
+            runtime_env=runtime_env,
+            log_to_driver=False,
+        )
+    try:
+        rate_task = ray.remote(num_cpus=1)(bare_step_rate)
+        task = ray.remote(num_cpus=1, max_retries=0)(compute)
+        pending: dict = {}
+
+        def measure(model: str | None, seconds: float) -> float:
+            rates = ray.get([rate_task.remote(model, seconds) for _ in range(workers)])
+            return sum(rates) / len(rates)
+
+        def submit(spec: JobSpec) -> None:
+            pending[task.remote(spec, str(store.root))] = spec
+
+        def wait_one() -> tuple[JobSpec, Outcome]:
+            (ref,), _ = ray.wait(list(pending), num_returns=1)
+            return pending.pop(ref), ray.get(ref)
+
+        yield Executor(measure, submit, wait_one)
+    finally:
+        ray.shutdown()
