@@ -7,8 +7,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "omniq"
 MAX_LINES = 400
@@ -22,9 +20,10 @@ def test_import_layers_hold() -> None:
     assert "broken" in out.stdout and " 0 broken" in out.stdout
 
 
-@pytest.mark.parametrize("module", sorted(PACKAGE.rglob("*.py")), ids=lambda p: str(p.relative_to(PACKAGE)))
-def test_no_module_over_400_lines(module: Path) -> None:
-    assert len(module.read_text().splitlines()) <= MAX_LINES
+def test_no_module_over_400_lines() -> None:
+    lines = {str(p.relative_to(PACKAGE)): len(p.read_text().splitlines()) for p in PACKAGE.rglob("*.py")}
+    assert len(lines) > 50  # the package was found
+    assert {name: n for name, n in lines.items() if n > MAX_LINES} == {}
 
 
 def test_learning_runs_without_a_simulator() -> None:

@@ -9,9 +9,12 @@ import sys
 import zipfile
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_wheel_ships_the_model_and_drives_from_elsewhere(tmp_path: Path) -> None:
     built = subprocess.run(
         [

@@ -286,6 +286,7 @@ def _umask() -> int:
     return mask
 
 
+@pytest.mark.slow
 def test_full_disk_is_one_line_and_leaves_no_half_pair(tmp_path) -> None:
     limit = 512  # bytes per file: neither the Q table nor policy.json fits
     out = omniq(
@@ -298,6 +299,7 @@ def test_full_disk_is_one_line_and_leaves_no_half_pair(tmp_path) -> None:
     assert not [p for p in tmp_path.iterdir() if p.name.endswith(".tmp")]
 
 
+@pytest.mark.slow
 def test_broken_pipe_is_quiet() -> None:
     read, write = os.pipe()
     os.close(read)  # the reader is gone before omniq writes (as `omniq ... | head` after head exits)
@@ -308,6 +310,7 @@ def test_broken_pipe_is_quiet() -> None:
     assert out.returncode == 141 and out.stderr == ""
 
 
+@pytest.mark.slow
 def test_traceback_only_with_omniq_debug(tmp_path) -> None:
     plain = omniq("logs", "info", str(tmp_path))
     assert plain.returncode == 2 and "Traceback" not in plain.stderr
@@ -315,6 +318,7 @@ def test_traceback_only_with_omniq_debug(tmp_path) -> None:
     assert "Traceback" in debug.stderr
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backend", ["glx", "osmesa"])
 def test_commands_that_do_not_render_ignore_mujoco_gl(backend) -> None:
     env = {"MUJOCO_GL": backend}
@@ -393,6 +397,7 @@ PHYSICS_ROWS = [
 ]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case, argv, pattern", PHYSICS_ROWS, ids=[r[0] for r in PHYSICS_ROWS])
 def test_unstable_physics_is_one_line_with_the_time(case, argv, pattern, tmp_path) -> None:
     out = omniq(*argv(tmp_path), cwd=tmp_path)
@@ -401,6 +406,7 @@ def test_unstable_physics_is_one_line_with_the_time(case, argv, pattern, tmp_pat
     assert not (tmp_path / "p").exists()
 
 
+@pytest.mark.slow
 def test_too_many_video_frames_are_refused_before_rendering(tmp_path) -> None:
     drive = omniq("drive", "--seconds", "4", "--logdir", str(tmp_path), "--json")
     assert drive.returncode == 0, drive.stderr
@@ -418,6 +424,7 @@ def _wait_for(predicate, seconds: float = 60.0) -> None:
         time.sleep(0.05)
 
 
+@pytest.mark.slow
 def test_ctrl_c_in_training_leaves_no_half_written_output(tmp_path) -> None:
     logs = tmp_path / "logs"
     argv = ["train", "--method", "fuzzy", "--episodes", "500", "--quiet", "--out", str(tmp_path / "p")]
@@ -436,6 +443,7 @@ def test_ctrl_c_in_training_leaves_no_half_written_output(tmp_path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == [".p.lock", "logs"]  # no policy, no temp folder
 
 
+@pytest.mark.slow
 def test_killed_drive_leaves_a_log_that_recovers(tmp_path) -> None:
     proc = subprocess.Popen(
         [

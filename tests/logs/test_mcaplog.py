@@ -301,6 +301,7 @@ def test_damaged_chunk_reads_up_to_it(run: SimRun, tmp_path: Path) -> None:
     np.testing.assert_array_equal(log.qpos, np.array(run.qpos[: len(log.frame_times)]))
 
 
+@pytest.mark.slow
 def test_sigkill_loses_at_most_about_a_second(tmp_path: Path) -> None:
     """A logging process killed with SIGKILL leaves a file recoverable to within ~1 s of sim time."""
     path = tmp_path / "killed.mcap"

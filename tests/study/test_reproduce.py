@@ -11,12 +11,15 @@ from omniq.logs.measures import log_measures
 from omniq.study.design.study import BLENDS, GRIDS, MAIN, StudyConfig
 from omniq.study.reproduce import reproduce
 
+BARE = 0.05  # s of each bare-rate measurement (a study measures 2 s before and after its jobs)
+pytestmark = pytest.mark.slow  # real studies, each a minute or so
+
 
 @pytest.fixture(scope="module")
 def tiny_study(tmp_path_factory):
     config = replace(StudyConfig.quick(seeds=1, workers=2), variants=MAIN + BLENDS + GRIDS[:1])
     out = tmp_path_factory.mktemp("study") / "results"
-    return reproduce(config, out), config
+    return reproduce(config, out, bare_seconds=BARE), config
 
 
 def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
@@ -160,14 +163,6 @@ def test_results_json_reads_back_into_records_that_give_the_same_analysis(tiny_s
     assert json.loads(strict_json(analyse(study))) == results["analysis"]
 
 
-@pytest.mark.parametrize("field, value", [("seeds", 0), ("workers", 0), ("grid_seeds", -1), ("seeds", 2.5)])
-def test_study_config_refuses_bad_counts(field, value) -> None:
-    from omniq.errors import ConfigError
-
-    with pytest.raises(ConfigError, match=field):
-        StudyConfig(**{field: value})
-
-
 def test_the_papers_protocol_stands_beside_ours(tiny_study) -> None:
     """Every policy is also evaluated as it stood at the end of the curriculum, and reported."""
     out, config = tiny_study
@@ -191,7 +186,7 @@ def test_a_study_without_logs_reports_its_path_measures_as_undefined(tmp_path) -
     from omniq.study.base.records import StudyRecord
 
     config = replace(StudyConfig.quick(seeds=1, workers=1), variants=MAIN[:2], log=False)
-    out = reproduce(config, tmp_path / "results")
+    out = reproduce(config, tmp_path / "results", bare_seconds=BARE)
     text = (out / "results.json").read_text()
     results = json.loads(text, parse_constant=_refuse)
     assert not any(name.startswith("trajectories_") for name in results["figures"])

@@ -17,6 +17,7 @@ from omniq.study.design.sweep import Cell, load_sweep, parse_sweep
 from omniq.study.run.store import JobStore
 from omniq.study.sweeping import run_sweep, write_sweep
 
+BARE = 0.05  # s of each bare-rate measurement (a sweep measures 2 s before and after its jobs)
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 FIXED = {"max_episodes": 3, "continuation_episodes": 1, "target_time_limit": 2.0}
 
@@ -114,9 +115,10 @@ def test_deployment_cells_evaluate_the_nominal_policies() -> None:
     )
 
 
+@pytest.mark.slow
 def test_a_small_sweep_resumes_and_gives_the_same_numbers_on_ray(tmp_path) -> None:
     spec = load_sweep(write(tmp_path, small()))
-    whole = run_sweep(spec, JobStore(tmp_path / "whole"), workers=1)
+    whole = run_sweep(spec, JobStore(tmp_path / "whole"), workers=1, bare_seconds=BARE)
     assert whole["engine"]["computed"] == 6  # 2 policies, 2 evaluations on the faulty robot, 2 oracles
     nominal, faulty = whole["cells"]
     assert nominal["methods"]["fuzzy"]["continued"]["ratio_to_conventional"]["decision"] in (
@@ -133,25 +135,26 @@ def test_a_small_sweep_resumes_and_gives_the_same_numbers_on_ray(tmp_path) -> No
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(spec, interrupted, workers=1, progress=stop_after_two)
-    resumed = run_sweep(spec, interrupted, workers=1)
+        run_sweep(spec, interrupted, workers=1, progress=stop_after_two, bare_seconds=BARE)
+    resumed = run_sweep(spec, interrupted, workers=1, bare_seconds=BARE)
     assert resumed["engine"]["reused"] == 2 and resumed["engine"]["computed"] == 4
     assert numbers(resumed) == numbers(whole)
 
     pytest.importorskip("ray")
-    on_ray = run_sweep(spec, JobStore(tmp_path / "ray"), workers=2, engine="ray")
+    on_ray = run_sweep(spec, JobStore(tmp_path / "ray"), workers=2, engine="ray", bare_seconds=BARE)
     assert on_ray["engine"]["engine"] == "ray" and numbers(on_ray) == numbers(whole)
 
     figures = write_sweep(spec, whole, tmp_path / "out")
     assert (tmp_path / "out" / "sweep.md").is_file() and all(f.stat().st_size > 10_000 for f in figures)
 
 
+@pytest.mark.slow
 def test_a_cell_whose_physics_fails_is_shown_failed_and_computed_again(tmp_path) -> None:
     """3 kg 0.1 m off centre moves the centre of mass outside the wheels' triangle: the robot tips."""
     tipping = {"payload_kg": [3.0], "payload_offset_m": [[0.1, 0.05]]}
     spec = load_sweep(write(tmp_path, small(methods=["conventional"], grids=[tipping], nominal=False)))
     store = JobStore(tmp_path / "store")
-    first = run_sweep(spec, store, workers=1)
+    first = run_sweep(spec, store, workers=1, bare_seconds=BARE)
     (cell,) = first["cells"]
     (failure,) = cell["failed"]  # the learner tips over while it explores; the oracle's pursuit does not
     assert failure.startswith("conventional seed 0: physics unstable at t=") and "tilted" in failure
@@ -162,10 +165,11 @@ def test_a_cell_whose_physics_fails_is_shown_failed_and_computed_again(tmp_path)
     )
     write_sweep(spec, first, tmp_path / "out")
     assert "FAILED: conventional seed 0: physics unstable" in (tmp_path / "out" / "sweep.md").read_text()
-    again = run_sweep(spec, store, workers=1)
+    again = run_sweep(spec, store, workers=1, bare_seconds=BARE)
     assert again["engine"]["reused"] == 1 and len(again["engine"]["failed"]) == 1  # tried again
 
 
+@pytest.mark.slow
 def test_the_command_line(tmp_path) -> None:
     path = write(tmp_path, small(methods=["conventional"], nominal=True, grids=[{"latency_s": [0.1]}]))
     env = {"PYTHONPATH": SRC, "PATH": "/usr/bin:/bin"}

@@ -24,7 +24,7 @@ from omniq.study.base.records import StudyRecord
 from omniq.study.design.study import StudyConfig, config_dict
 from omniq.study.report.figures import all_figures
 from omniq.study.report.study import write_report
-from omniq.study.run.engine import check_engine, run_specs
+from omniq.study.run.engine import BARE_SECONDS, check_engine, run_specs
 from omniq.study.run.store import JobStore
 
 RESULTS_FORMAT_VERSION = 2
@@ -58,12 +58,19 @@ def run_study(
     engine: str = "local",
     address: str | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    bare_seconds: float = BARE_SECONDS,
 ) -> StudyRecord:
     """Every job of the study from `store` (computing what it lacks), as one record."""
     start = time.perf_counter()
     specs = config.specs()
     records, summary = run_specs(
-        specs, store, workers=config.workers, engine=engine, address=address, progress=progress
+        specs,
+        store,
+        workers=config.workers,
+        engine=engine,
+        address=address,
+        progress=progress,
+        bare_seconds=bare_seconds,
     )
     oracle_spec = specs[-1]
     if oracle_spec.key not in records:
@@ -101,12 +108,15 @@ def reproduce(
     store: str | Path | None = None,
     engine: str = "local",
     address: str | None = None,
+    bare_seconds: float = BARE_SECONDS,
 ) -> Path:
     """Run the study (reusing the store's finished jobs) and write report.md, results.json and
-    the figures into `out`."""
+    the figures into `out` (`bare_seconds`: each bare-rate measurement's length, which tests shorten)."""
     check_engine(engine, address)
     with study_output(out, store) as (final, jobs):
-        study = run_study(config, jobs, engine=engine, address=address, progress=progress)
+        study = run_study(
+            config, jobs, engine=engine, address=address, progress=progress, bare_seconds=bare_seconds
+        )
         analysis = analyse(study)
         figures = all_figures(study, analysis, final)
         engine_keys = (

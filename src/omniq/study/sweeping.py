@@ -22,7 +22,7 @@ from omniq.study.analysis.summary import BASELINE, analyse, curriculum_runs
 from omniq.study.base.records import JobRecord, StudyRecord
 from omniq.study.design.sweep import Cell, SweepSpec, sweep_identity
 from omniq.study.report.formatting import ci, save_figure, side
-from omniq.study.run.engine import run_specs
+from omniq.study.run.engine import BARE_SECONDS, run_specs
 from omniq.study.run.store import JobStore
 
 SWEEP_FORMAT_VERSION = 1
@@ -80,12 +80,19 @@ def run_sweep(
     engine: str = "local",
     address: str | None = None,
     progress: Callable[[int, int, str], None] | None = None,
+    bare_seconds: float = BARE_SECONDS,
 ) -> dict:
     """Every cell's jobs through the engine (reusing the store), then every cell's summary."""
     cells = spec.cells()
     specs = spec.all_specs()
     records, summary = run_specs(
-        specs, store, workers=workers, engine=engine, address=address, progress=progress
+        specs,
+        store,
+        workers=workers,
+        engine=engine,
+        address=address,
+        progress=progress,
+        bare_seconds=bare_seconds,
     )
     failed = _failures(specs, records, store)
     return {

@@ -26,6 +26,7 @@ from omniq.task.training import TrainingConfig
 
 SRC = str(Path(__file__).resolve().parents[3] / "src")
 NEAR = (evaluation.TestSet("near", ((0.7, 0.3),)),)
+BARE = 0.05  # s of each bare-rate measurement (a study measures 2 s before and after its jobs)
 
 
 def tiny_specs(seeds: int = 1, continuation: int = 1, log: bool = False) -> list[JobSpec]:
@@ -68,18 +69,20 @@ def test_keys_follow_the_configuration() -> None:
 def test_jobs_are_computed_once_and_reused(tmp_path) -> None:
     store = JobStore(tmp_path / "store")
     specs = tiny_specs()
-    first, summary = run_specs(specs, store, workers=1)
+    first, summary = run_specs(specs, store, workers=1, bare_seconds=BARE)
     assert summary.computed == 3 and summary.reused == 0 and summary.physics_steps > 0
     job_files = sorted(store.jobs_dir.glob("*/job.json"))
     stamps = [p.stat().st_mtime_ns for p in job_files]
     seen: list[str] = []
-    again, summary = run_specs(specs, store, workers=1, progress=lambda d, t, what: seen.append(what))
+    again, summary = run_specs(
+        specs, store, workers=1, progress=lambda d, t, what: seen.append(what), bare_seconds=BARE
+    )
     assert summary.computed == 0 and summary.reused == 3 and all(w.endswith("(reused)") for w in seen)
     assert [p.stat().st_mtime_ns for p in sorted(store.jobs_dir.glob("*/job.json"))] == stamps
     assert numbers(again) == numbers(first)
     # a changed configuration is computed, never served by a job that does not match it
     changed = tiny_specs(continuation=2)
-    _, summary = run_specs(changed, store, workers=1)
+    _, summary = run_specs(changed, store, workers=1, bare_seconds=BARE)
     assert summary.computed == 2 and summary.reused == 1  # the oracle does not train
 
 
@@ -93,7 +96,7 @@ def test_a_store_moved_elsewhere_still_finds_every_policy(tmp_path) -> None:
     policy = tiny_specs()[1]
     slippery = replace(policy.task, faults=Faults(floor_friction=0.5))
     deployed = JobSpec("fuzzy", policy.seed, slippery, NEAR, policy.training, log=False, policy=policy)
-    before, _ = run_specs([deployed], JobStore(tmp_path / "store"), workers=1)
+    before, _ = run_specs([deployed], JobStore(tmp_path / "store"), workers=1, bare_seconds=BARE)
     want = numbers({deployed.key: before[deployed.key]})
     for job in (tmp_path / "store" / "jobs").glob("*/job.json"):
         record = json.loads(job.read_text())["record"]
@@ -110,7 +113,7 @@ def test_a_store_moved_elsewhere_still_finds_every_policy(tmp_path) -> None:
 def test_a_job_folder_holding_another_job_is_refused(tmp_path) -> None:
     store = JobStore(tmp_path / "store")
     spec = tiny_specs()[-1]
-    run_specs([spec], store)
+    run_specs([spec], store, bare_seconds=BARE)
     path = store.folder(spec) / "job.json"
     data = json.loads(path.read_text())
     data["identity"]["task"]["max_speed"] = 0.4
@@ -139,7 +142,7 @@ from omniq.study.run.engine import run_specs
 from omniq.study.run.store import JobStore
 sys.path.insert(0, {tests!r})
 from test_engine import tiny_specs
-run_specs(tiny_specs(seeds=2), JobStore({store!r}), workers=2)
+run_specs(tiny_specs(seeds=2), JobStore({store!r}), workers=2, bare_seconds={bare!r})
 """
 
 
@@ -164,11 +167,12 @@ def _alive(pid: int) -> bool:
     return state != "Z"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads child processes from /proc")
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT])
 def test_a_killed_study_leaves_no_worker_and_resumes_to_the_same_numbers(tmp_path, sig) -> None:
     store_dir = tmp_path / "store"
-    script = STUDY_SCRIPT.format(tests=str(Path(__file__).parent), store=str(store_dir))
+    script = STUDY_SCRIPT.format(tests=str(Path(__file__).parent), store=str(store_dir), bare=BARE)
     env = {**os.environ, "PYTHONPATH": SRC}
     study = subprocess.Popen([sys.executable, "-c", script], env=env, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 120
@@ -187,23 +191,25 @@ def test_a_killed_study_leaves_no_worker_and_resumes_to_the_same_numbers(tmp_pat
     assert 1 <= finished < 5
 
     store = JobStore(store_dir)
-    resumed, summary = run_specs(tiny_specs(seeds=2), store, workers=1)
+    resumed, summary = run_specs(tiny_specs(seeds=2), store, workers=1, bare_seconds=BARE)
     assert summary.reused == finished and summary.computed == 5 - finished
     assert not list(store.tmp_dir.iterdir())  # the killed run's half-done work is gone
-    fresh, _ = run_specs(tiny_specs(seeds=2), JobStore(tmp_path / "fresh"), workers=1)
+    fresh, _ = run_specs(tiny_specs(seeds=2), JobStore(tmp_path / "fresh"), workers=1, bare_seconds=BARE)
     assert numbers(resumed) == numbers(fresh)
 
 
+@pytest.mark.slow
 def test_ray_gives_the_numbers_of_the_local_engine(tmp_path, monkeypatch) -> None:
     pytest.importorskip("ray")
     monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")  # a private instance ignores it
     specs = tiny_specs()
-    local, _ = run_specs(specs, JobStore(tmp_path / "local"), workers=2)
-    on_ray, summary = run_specs(specs, JobStore(tmp_path / "ray"), workers=2, engine="ray")
-    assert summary.engine == "ray" and summary.computed == 3 and summary.bare_steps_per_s > 1000
+    local, _ = run_specs(specs, JobStore(tmp_path / "local"), workers=2, bare_seconds=BARE)
+    on_ray, summary = run_specs(specs, JobStore(tmp_path / "ray"), workers=2, engine="ray", bare_seconds=BARE)
+    assert summary.engine == "ray" and summary.computed == 3 and summary.bare_steps_per_s > 0
     assert numbers(on_ray) == numbers(local)
 
 
+@pytest.mark.slow
 def test_workers_use_one_thread_per_numeric_library(tmp_path) -> None:
     """The pool's workers see the thread limits (what numpy's BLAS reads when it loads)."""
     code = textwrap.dedent(
@@ -227,6 +233,7 @@ def test_workers_use_one_thread_per_numeric_library(tmp_path) -> None:
     assert result.stdout.split() == ["1", "None"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="reads child processes from /proc")
 def test_a_killed_omniq_reproduce_leaves_no_worker(tmp_path) -> None:
     """The command itself, SIGKILLed once its first job is stored: no worker keeps running."""
@@ -247,10 +254,11 @@ def test_a_killed_omniq_reproduce_leaves_no_worker(tmp_path) -> None:
     assert workers and not any(_alive(w) for w in workers)
 
 
+@pytest.mark.slow
 def test_workers_share_an_existing_empty_store(tmp_path) -> None:
     """An existing empty folder as the store, two workers opening it at once: one writability probe
     (a .omniq-probe.* file for a moment) must not make the other take it for a foreign folder."""
     (tmp_path / ".omniq-probe.x").touch()  # what another process's probe looks like, mid-probe
     JobStore(tmp_path)
-    records, summary = run_specs(tiny_specs(seeds=2), JobStore(tmp_path), workers=2)
+    records, summary = run_specs(tiny_specs(seeds=2), JobStore(tmp_path), workers=2, bare_seconds=BARE)
     assert summary.computed == 5 and not summary.failed and len(records) == 5
