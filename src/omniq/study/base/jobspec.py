@@ -81,7 +81,7 @@ class JobSpec:
     def identity(self) -> dict:
         """Everything that decides the job's result, JSON-ready (what the key hashes)."""
         training = None
-        if self.training is not None and self.policy is None:
+        if self.kind == "policy":
             training = {k: v for k, v in self.training.to_dict().items() if k != "model"}
             training = _identity_part(training, "training")
         identity = {
@@ -105,7 +105,7 @@ class JobSpec:
     @property
     def name(self) -> str:
         """The job's folder name in a store: readable label and seed, then the key."""
-        who = "oracle" if self.training is None else f"{self.label}-seed{self.seed}"
+        who = "oracle" if self.kind == "oracle" else f"{self.label}-seed{self.seed}"
         return f"{who}-{self.key}"
 
     def estimated_steps(self) -> int:
@@ -116,10 +116,10 @@ class JobSpec:
         and an evaluation about 8 s per target.
         """
         dt = 0.004
-        evaluations = 1 if self.training is None else 2
+        evaluations = 1 if self.kind == "oracle" else 2
         targets = sum(len(s.targets) for s in self.test_sets)
         steps = evaluations * targets * 8.0 / dt
-        if self.training is not None and self.policy is None:
+        if self.kind == "policy":
             n_states = self.training.n_distance * self.training.n_angle
             episodes = min(self.training.max_episodes, 10 * n_states) + self.training.continuation_episodes
             steps += episodes * 10.0 / dt

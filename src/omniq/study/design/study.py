@@ -31,6 +31,29 @@ class Variant:
     def n_states(self) -> int:
         return self.n_distance * self.n_angle
 
+    def training(self, seed: int, task: TaskConfig, model: str | None, **settings: object) -> TrainingConfig:
+        """This learner's training configuration with one seed on `task` (`settings`: the curriculum
+        caps, membership functions or Q-learning settings): the one builder of a job's training."""
+        return TrainingConfig(
+            method=self.method,
+            seed=seed,
+            blend=self.blend,
+            task=task,
+            n_distance=self.n_distance,
+            n_angle=self.n_angle,
+            model=model,
+            **settings,
+        )
+
+
+TEST_SETS = ("Test1", "Test2", "Test3", "Test4")  # the shipped test sets a study runs by default
+
+
+def named_sets(names: tuple[str, ...] | list[str]) -> tuple[TestSet, ...]:
+    """The shipped test sets of these names, in their order."""
+    by_name = {s.name: s for s in shipped_test_sets()}
+    return tuple(by_name[name] for name in names)
+
 
 MAIN = (
     Variant("conventional", "conventional"),
@@ -58,7 +81,7 @@ class StudyConfig:
         1  # seeds of the finer crisp grids (capped at `seeds`; each costs about 4x a 16-state job)
     )
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
-    test_sets: tuple[str, ...] = ("Test1", "Test2", "Test3", "Test4")
+    test_sets: tuple[str, ...] = TEST_SETS
     max_episodes: int = 600
     continuation_episodes: int = 100
     task: TaskConfig = field(default_factory=TaskConfig)
@@ -99,7 +122,7 @@ class StudyConfig:
 
     def specs(self) -> list[JobSpec]:
         """Every job of the study (the policies, then the oracle), as the engine runs them."""
-        sets = tuple(self.selected_sets())
+        sets = self.selected_sets()
         policies = [
             JobSpec(v.name, s, self.task, sets, self.training_config(v, s), self.model, self.log)
             for v, s in self.jobs()
@@ -116,22 +139,17 @@ class StudyConfig:
 
     def training_config(self, variant: Variant, seed: int) -> TrainingConfig:
         """The training configuration of one job."""
-        return TrainingConfig(
-            method=variant.method,
-            seed=seed,
-            blend=variant.blend,
-            task=self.task,
-            n_distance=variant.n_distance,
-            n_angle=variant.n_angle,
+        return variant.training(
+            seed,
+            self.task,
+            self.model,
             max_episodes=self.max_episodes,
             continuation_episodes=self.continuation_episodes,
-            model=self.model,
         )
 
-    def selected_sets(self) -> list[TestSet]:
+    def selected_sets(self) -> tuple[TestSet, ...]:
         """The test sets named in `test_sets`."""
-        by_name = {s.name: s for s in shipped_test_sets()}
-        return [by_name[name] for name in self.test_sets]
+        return named_sets(self.test_sets)
 
 
 def config_dict(config: StudyConfig) -> dict:

@@ -32,7 +32,7 @@ from omniq.files import read_json
 from omniq.learning.config import QLearningConfig
 from omniq.sim.faults import Faults
 from omniq.study.base.jobspec import JobSpec
-from omniq.study.design.study import BLENDS, GRIDS, MAIN, Variant
+from omniq.study.design.study import BLENDS, GRIDS, MAIN, TEST_SETS, Variant, named_sets
 from omniq.task.env import TaskConfig, make_env
 from omniq.task.evaluation import TestSet, shipped_test_sets
 from omniq.task.training import TrainingConfig
@@ -114,7 +114,7 @@ class SweepSpec:
     name: str
     methods: tuple[str, ...]
     seeds: int
-    test_sets: tuple[str, ...] = ("Test1", "Test2", "Test3", "Test4")
+    test_sets: tuple[str, ...] = TEST_SETS
     fixed: dict[str, object] = field(default_factory=dict)
     grids: tuple[dict[str, tuple], ...] = ()
     nominal: bool = True
@@ -139,8 +139,7 @@ class SweepSpec:
 
     def selected_sets(self) -> tuple[TestSet, ...]:
         """The named test sets."""
-        by_name = {s.name: s for s in shipped_test_sets()}
-        return tuple(by_name[n] for n in self.test_sets)
+        return named_sets(self.test_sets)
 
     def cell_specs(self, cell: Cell) -> tuple[dict[str, list[JobSpec]], JobSpec]:
         """The jobs of one cell: per method its seeds' jobs, and the cell's oracle job."""
@@ -168,17 +167,7 @@ class SweepSpec:
         for variant in self.variants():
             jobs[variant.name] = []
             for seed in range(self.seeds):
-                training = TrainingConfig(
-                    method=variant.method,
-                    seed=seed,
-                    blend=variant.blend,
-                    q=q,
-                    task=task,
-                    n_distance=variant.n_distance,
-                    n_angle=variant.n_angle,
-                    model=self.model,
-                    **parts["training"],
-                )
+                training = variant.training(seed, task, self.model, q=q, **parts["training"])
                 spec = JobSpec(variant.name, seed, task, sets, training, self.model, self.log)
                 if evaluated != task:
                     spec = JobSpec(variant.name, seed, evaluated, sets, training, self.model, self.log, spec)
@@ -226,7 +215,7 @@ def parse_sweep(data: object, source: str, model: str | None = None) -> SweepSpe
     seeds = data.get("seeds")
     if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= 100:
         raise ConfigError(f"{source}: seeds must be an integer in [1, 100], got {seeds!r}")
-    sets = data.get("test_sets", ["Test1", "Test2", "Test3", "Test4"])
+    sets = data.get("test_sets", list(TEST_SETS))
     known_sets = [s.name for s in shipped_test_sets()]
     if not isinstance(sets, list) or not sets or not all(s in known_sets for s in sets):
         raise ConfigError(f"{source}: test_sets must be a list of {', '.join(known_sets)}")

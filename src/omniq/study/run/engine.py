@@ -156,7 +156,7 @@ class _Collector:
 
 
 def _what(spec: JobSpec) -> str:
-    return "oracle" if spec.training is None else f"{spec.label} seed {spec.seed}"
+    return "oracle" if spec.kind == "oracle" else f"{spec.label} seed {spec.seed}"
 
 
 def run_specs(

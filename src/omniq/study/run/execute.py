@@ -96,7 +96,7 @@ def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> Job
         wall = time.perf_counter() - start
         steps = _steps_since(steps_before)
         return JobRecord(spec.label, spec.seed, sets, source.training, wall, curriculum_sets, steps)
-    if spec.training is None:
+    if spec.kind == "oracle":
         meta = {"method": "oracle", **decision_names()}
         sets = _evaluate(Oracle(), spec, folder / "logs", meta)
         return JobRecord("oracle", 0, sets, None, time.perf_counter() - start, [], _steps_since(steps_before))

@@ -96,7 +96,7 @@ class JobStore:
             raise OmniqError(f"{path} holds another job than its name says; move it out of the store")
         record = JobRecord.from_dict(data["record"])
         record = _map_paths(record, lambda p: _absolute(p, folder))
-        return replace(record, variant=spec.label if spec.training is not None else "oracle")
+        return replace(record, variant="oracle" if spec.kind == "oracle" else spec.label)
 
     def new_work_folder(self, spec: JobSpec) -> Path:
         """An empty private folder to compute `spec` in (see `commit`)."""
