@@ -13,7 +13,7 @@ from test_mcaplog import FRAME_STEPS, SimRun, simulate_log
 
 import omniq  # noqa: F401  (first: sets MUJOCO_GL=egl before mujoco picks a GL backend)
 from omniq.errors import OmniqError
-from omniq.logs import EpisodeLog, plots, read_episode, replay
+from omniq.logs import EpisodeLog, overlay, plots, read_episode, replay
 from omniq.sim import rendering
 
 W, H = 160, 120
@@ -58,8 +58,8 @@ def test_sample_and_hold(log: EpisodeLog) -> None:
 def test_render_video_writes_mp4(log: EpisodeLog, tmp_path: Path) -> None:
     out = tmp_path / "episode.mp4"
     fps, speed = 20, 2.0
-    written = replay.render_video(
-        log, out, camera="track", fps=fps, width=W, height=H, speed=speed, progress=False
+    written = overlay.render_video(
+        [log], out, camera="track", fps=fps, width=W, height=H, speed=speed, text=False, progress=False
     )
     expected = log.duration * fps / speed
     assert abs(written - expected) <= 1
@@ -73,7 +73,7 @@ def test_render_video_writes_mp4(log: EpisodeLog, tmp_path: Path) -> None:
 
 def test_unknown_camera(run: SimRun, log: EpisodeLog, tmp_path: Path) -> None:
     with pytest.raises(OmniqError, match="unknown camera 'nope'.*track"):
-        replay.render_video(log, tmp_path / "x.mp4", camera="nope", width=W, height=H, progress=False)
+        overlay.render_video([log], tmp_path / "x.mp4", camera="nope", width=W, height=H, progress=False)
     with pytest.raises(OmniqError, match="unknown camera"):
         rendering.render_frame(run.model, mujoco.MjData(run.model), "nope", W, H)
     assert not list(tmp_path.iterdir())
@@ -83,7 +83,7 @@ def test_free_camera_and_bad_sizes(log: EpisodeLog, tmp_path: Path) -> None:
     frame = next(replay.iter_frames(log, camera=None, width=W, height=H))
     assert frame.shape == (H, W, 3)
     with pytest.raises(OmniqError, match="even"):
-        replay.render_video(log, tmp_path / "x.mp4", width=161, height=H, progress=False)
+        overlay.render_video([log], tmp_path / "x.mp4", width=161, height=H, progress=False)
     with pytest.raises(OmniqError, match="positive"):
         next(replay.iter_frames(log, fps=0))
 
@@ -99,7 +99,7 @@ def test_empty_log_cannot_be_replayed(log: EpisodeLog, tmp_path: Path) -> None:
         log.model_xml, {}, np.zeros(0), np.zeros((0, 0)), np.zeros((0, 2)), np.zeros((0, 3)), [], [], True
     )
     with pytest.raises(OmniqError, match="no physics frames"):
-        replay.render_video(empty, tmp_path / "x.mp4", progress=False)
+        overlay.render_video([empty], tmp_path / "x.mp4", progress=False)
 
 
 def test_plot_trajectories(run: SimRun, log: EpisodeLog, tmp_path: Path) -> None:

@@ -27,7 +27,7 @@ from omniq.sim.rendering import FrameRenderer, camera_id, first_line
 
 _TIME_TOLERANCE = 1e-6  # s; a logged frame this close after a video frame's time counts as <= it
 
-__all__ = ["frame_count", "iter_frames", "render_video", "write_video"]
+__all__ = ["frame_count", "iter_frames", "write_video"]
 
 
 def _model(log: EpisodeLog) -> mujoco.MjModel:
@@ -97,28 +97,6 @@ def iter_frames(
             if mocap >= 0 and np.all(np.isfinite(log.targets[i])):
                 data.mocap_pos[mocap, :2] = log.targets[i]
             yield renderer.render(data, camera)
-
-
-def render_video(
-    log: EpisodeLog,
-    out: str | Path,
-    *,
-    camera: str | None = "track",
-    fps: int = 30,
-    width: int = 640,
-    height: int = 480,
-    speed: float = 1.0,
-    progress: bool = True,
-) -> int:
-    """Render ``log`` to an H.264 mp4 at ``out``; returns the number of frames written.
-
-    At ``speed`` 1 the video lasts as long as the episode's sim time; 2 plays it twice as
-    fast. The file appears only when complete (temp file, then rename).
-    """
-    if width % 2 or height % 2:
-        raise OmniqError(f"H.264 needs an even width and height, got {width}x{height}")
-    frames = iter_frames(log, camera=camera, fps=fps, width=width, height=height, speed=speed)
-    return write_video(frames, out, fps=fps, total=frame_count(log, fps, speed), progress=progress)
 
 
 def write_video(

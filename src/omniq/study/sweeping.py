@@ -108,7 +108,7 @@ def _failures(specs, records: dict[str, JobRecord], store: JobStore) -> dict[str
 
 
 # -- sweep.md and figures --------------------------------------------------------------------------
-def _grid_cells(spec: SweepSpec, grid: dict, cells: list[dict]) -> list[dict]:
+def _grid_cells(grid: dict, cells: list[dict]) -> list[dict]:
     """The summaries of one grid's cells (and the nominal one), in the grid's order."""
     names = set(grid)
     return [c for c in cells if not c["changes"] or set(c["changes"]) <= names]
@@ -206,7 +206,7 @@ def write_sweep(spec: SweepSpec, results: dict, out: Path) -> list[Path]:
     ]
     figures = []
     for k, grid in enumerate(spec.grids or [{}]):
-        rows = _grid_cells(spec, grid, cells)
+        rows = _grid_cells(grid, cells)
         title = " x ".join(grid) or "nominal"
         for protocol, what in (
             ("continued", "after the continuation episodes"),

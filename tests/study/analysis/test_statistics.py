@@ -1,4 +1,4 @@
-"""Interquartile mean, stratified bootstrap intervals, probability of improvement (omniq.study.analysis.statistics)."""
+"""Interquartile mean, whole-policy bootstrap intervals, probability of improvement (omniq.study.analysis.statistics)."""
 
 from __future__ import annotations
 
@@ -6,17 +6,14 @@ import numpy as np
 import pytest
 
 from omniq.study.analysis.statistics import (
-    Interval,
     bootstrap_ci,
     difference_ci,
     iqm,
-    normalised,
     probability_of_improvement,
     probability_of_improvement_ci,
     ratio_ci,
     subsample_ratios,
     subsample_statistic,
-    success_rate,
 )
 
 
@@ -49,16 +46,7 @@ def test_iqm_rejects_an_empty_array() -> None:
         iqm(np.array([]))
 
 
-def test_normalised_is_per_task() -> None:
-    scores = np.array([[10.0, 200.0], [20.0, 300.0]])
-    np.testing.assert_allclose(normalised(scores, [10.0, 100.0], [20.0, 300.0]), [[0.0, 0.5], [1.0, 1.0]])
-    with pytest.raises(ValueError):
-        normalised(scores, [0.0], [1.0])
-    with pytest.raises(ValueError):
-        normalised(scores, [1.0, 1.0], [1.0, 2.0])
-
-
-# --- stratified bootstrap -----------------------------------------------------------------------
+# --- bootstrap over whole policies -------------------------------------------------------------------------
 
 
 def test_bootstrap_ci_contains_the_point_estimate() -> None:
@@ -71,22 +59,6 @@ def test_bootstrap_ci_contains_the_point_estimate() -> None:
 def test_bootstrap_ci_shrinks_with_more_seeds() -> None:
     few, many = bootstrap_ci(_scores(5), reps=500), bootstrap_ci(_scores(50), reps=500)
     assert many.high - many.low < 0.5 * (few.high - few.low)
-
-
-def test_bootstrap_resamples_seeds_within_each_task() -> None:
-    n = 6
-    scores = np.column_stack([np.arange(n), 1000.0 + np.arange(n)])  # two tasks on very different scales
-    unpaired = []
-
-    def check(replicate: np.ndarray) -> float:
-        assert replicate.shape == scores.shape
-        assert set(replicate[:, 0]) <= set(scores[:, 0])  # column 0 only ever holds task 0's values
-        assert set(replicate[:, 1]) <= set(scores[:, 1])
-        unpaired.append(np.any(replicate[:, 1] - replicate[:, 0] != 1000.0))
-        return iqm(replicate)
-
-    bootstrap_ci(scores, check, reps=200)
-    assert any(unpaired)  # seeds are drawn per task, not whole rows
 
 
 def test_same_rng_seed_gives_the_same_interval() -> None:
@@ -189,25 +161,6 @@ def test_subsample_statistic_uses_groups_without_replacement() -> None:
     assert subsample_statistic(scores, 3, draws=50).shape == (50,)
 
 
-def test_success_rate_wilson_interval_for_seven_of_ten() -> None:
-    # p = 0.7, z = 1.959964: centre (0.7 + z^2/20) / (1 + z^2/10) = 0.64449,
-    # half-width z / (1 + z^2/10) * sqrt(0.021 + z^2/400) = 0.24771.
-    ci = success_rate(np.array([True] * 7 + [False] * 3))
-    assert isinstance(ci, Interval)
-    assert ci.point == pytest.approx(0.7)
-    assert ci.low == pytest.approx(0.396778, abs=1e-6)
-    assert ci.high == pytest.approx(0.892209, abs=1e-6)
-
-
-def test_success_rate_edges() -> None:
-    assert success_rate(np.ones((2, 4), dtype=bool)).high == 1.0
-    assert success_rate(np.zeros(5, dtype=bool)).low == 0.0
-    with pytest.raises(ValueError):
-        success_rate(np.array([], dtype=bool))
-    with pytest.raises(ValueError):
-        success_rate(np.array([0.5, 1.0]))
-
-
 # --- whole-policy bootstrap ---------------------------------------------------------------------
 
 
@@ -218,34 +171,33 @@ def test_whole_policy_bootstrap_keeps_a_policys_sets_together() -> None:
         np.testing.assert_array_equal(replicate[:, 1] - replicate[:, 0], 1000.0)  # rows stay whole
         return iqm(replicate)
 
-    bootstrap_ci(scores, check, reps=200, whole_policies=True)
+    bootstrap_ci(scores, check, reps=200)
 
 
-def test_whole_policy_intervals_are_wider_where_sets_are_correlated() -> None:
-    # Each policy is equally good or bad on all 4 sets: the mean over a policy's sets is as
-    # variable as one set, so resampling whole policies gives a std of sd/sqrt(n); drawing seeds
-    # independently per set averages 4 independent draws, sd/sqrt(4n): half as wide.
+def test_a_policy_as_good_on_every_set_counts_once_not_four_times() -> None:
+    # Each policy is equally good or bad on all 4 sets: resampling whole policies, the 4 copies of a
+    # policy's number come along together, so the interval is that of the one-set matrix (a bootstrap
+    # drawing seeds independently per set would average 4 draws and be half as wide).
     policy_quality = np.random.default_rng(7).normal(0.0, 1.0, size=40)
-    scores = np.repeat(policy_quality[:, None], 4, axis=1)
-    whole = bootstrap_ci(scores, np.mean, reps=2000, whole_policies=True)
-    per_set = bootstrap_ci(scores, np.mean, reps=2000)
-    assert whole.point == per_set.point == pytest.approx(policy_quality.mean())
-    ratio = (whole.high - whole.low) / (per_set.high - per_set.low)
-    assert 1.7 < ratio < 2.3
+    four = bootstrap_ci(np.repeat(policy_quality[:, None], 4, axis=1), np.mean, reps=2000)
+    one = bootstrap_ci(policy_quality[:, None], np.mean, reps=2000)
+    assert four.point == pytest.approx(policy_quality.mean())
+    assert (four.low, four.high) == pytest.approx((one.low, one.high))
+    assert four.high - four.low > 2 * 1.96 * 0.8 / np.sqrt(40)  # sd/sqrt(n) wide, not sd/sqrt(4n)
 
 
 def test_whole_policy_bootstraps_with_one_seed_draw_the_same_policies() -> None:
     """Two measures of one method, same rng and seed count: the same resampled rows."""
     a = _scores(9)
     b = 2.0 * a + 1.0  # an affine function of a: equal rows give exactly the transformed interval
-    ia = bootstrap_ci(a, np.mean, reps=300, rng=4, whole_policies=True)
-    ib = bootstrap_ci(b, np.mean, reps=300, rng=4, whole_policies=True)
+    ia = bootstrap_ci(a, np.mean, reps=300, rng=4)
+    ib = bootstrap_ci(b, np.mean, reps=300, rng=4)
     assert (ib.low, ib.high) == pytest.approx((2 * ia.low + 1, 2 * ia.high + 1))
 
 
 def test_difference_ci() -> None:
     x = _scores(12)
-    ci = difference_ci(x + 3.0, x, reps=300, whole_policies=True)
+    ci = difference_ci(x + 3.0, x, reps=300)
     assert ci.point == pytest.approx(3.0)
     assert ci.low < 3.0 < ci.high
     assert difference_ci(x + 3.0, x, reps=300, rng=2) == difference_ci(x + 3.0, x, reps=300, rng=2)

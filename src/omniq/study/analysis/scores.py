@@ -11,8 +11,7 @@ may miss every target) and because a ratio of two methods' normalised scores sti
 "times as long". The probability of improvement compares runs within a set, so no per-set scale
 changes it.
 
-**Intervals**: a percentile bootstrap over whole policies (`whole_policies=True` of
-`omniq.study.analysis.statistics`): a resampled seed brings all its test sets along, because a policy that
+**Intervals**: a percentile bootstrap over whole policies (`omniq.study.analysis.statistics`): a resampled seed brings all its test sets along, because a policy that
 is slow on one set tends to be slow on the others. Every interval of one method (score, complete
 runs, targets reached, and the smoothness measures of `omniq.study.analysis.smoothness`) uses the
 same seed of the bootstrap and so the same resampled policies. Raw seconds stay in the per-set
@@ -56,9 +55,7 @@ def normalised_scores(runs: list[JobRecord], oracle: JobRecord) -> np.ndarray:
 
 def policy_interval(matrix: np.ndarray, statistic: st.Statistic = np.mean) -> dict[str, float]:
     """`statistic` of a (seeds, sets) matrix with the study's whole-policy bootstrap interval."""
-    return rounded(
-        st.bootstrap_ci(matrix, statistic, reps=BOOTSTRAP_REPS, rng=BOOTSTRAP_SEED, whole_policies=True)
-    )
+    return rounded(st.bootstrap_ci(matrix, statistic, reps=BOOTSTRAP_REPS, rng=BOOTSTRAP_SEED))
 
 
 def method_scores(runs: list[JobRecord], oracle: JobRecord) -> dict[str, dict[str, float]]:
@@ -75,7 +72,7 @@ def comparison(runs: list[JobRecord], baseline: list[JobRecord], oracle: JobReco
     """`runs` against `baseline` (lower time is better): the normalised headline and the paper's line."""
     x, y = normalised_scores(runs, oracle), normalised_scores(baseline, oracle)
     raw_x, raw_y = score_matrix(runs), score_matrix(baseline)
-    options = {"reps": BOOTSTRAP_REPS, "rng": BOOTSTRAP_SEED, "whole_policies": True}
+    options = {"reps": BOOTSTRAP_REPS, "rng": BOOTSTRAP_SEED}
     result = {
         "ratio_normalised_iqm": rounded(st.ratio_ci(x, y, st.iqm, **options)),
         "p_better": rounded(st.probability_of_improvement_ci(x, y, **options)),

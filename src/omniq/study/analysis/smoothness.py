@@ -92,7 +92,7 @@ def _interval(estimate: Callable[..., st.Interval], *matrices: np.ndarray) -> di
     defined, else the mean of the defined ones; None where no value is defined."""
     undefined = any(np.isnan(m).any() for m in matrices)
     statistic = st.defined_mean if undefined else np.mean
-    options = {"reps": BOOTSTRAP_REPS, "rng": BOOTSTRAP_SEED, "whole_policies": True}
+    options = {"reps": BOOTSTRAP_REPS, "rng": BOOTSTRAP_SEED}
     interval = estimate(*matrices, statistic, undefined=undefined, **options)
     return None if np.isnan(interval.point) else rounded(interval)
 

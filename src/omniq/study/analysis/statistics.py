@@ -1,22 +1,20 @@
-"""Robust aggregate statistics with stratified bootstrap intervals (after Agarwal et al. 2021, rliable).
+"""Robust aggregate statistics with bootstrap intervals over whole policies (after Agarwal et al. 2021, rliable).
 
 Scores are 2-D arrays of shape (n_seeds, n_tasks) per method: one row per trained policy (seed),
-one column per task (test set). Intervals come from a percentile bootstrap over seeds, in one of
-two ways: *stratified* (the default; seeds resampled with replacement independently within each
-task column, as rliable's `StratifiedBootstrap` does), or over *whole policies*
-(`whole_policies=True`: a resampled seed brings its row, all its tasks, along). The second keeps
-what a policy does on one set tied to what it does on the others: where a good policy is good on
-every set, a stratified bootstrap averages that away and gives too narrow an interval. With whole
-policies, two calls with the same `rng` and seed count draw the same rows, so several measures of
-one method (time, success, smoothness) share one bootstrap. Each function with randomness takes
-`rng` (a seed or a numpy Generator); the same seed always gives the same numbers. Only numpy is used.
+one column per task (test set). Intervals come from a percentile bootstrap over whole policies: a
+resampled seed brings its row, all its tasks, along. That keeps what a policy does on one set tied
+to what it does on the others: where a good policy is good on every set, resampling seeds
+independently within each task (rliable's `StratifiedBootstrap`) averages that away and gives too
+narrow an interval. Two calls with the same `rng` and seed count draw the same rows, so several
+measures of one method (time, success, smoothness) share one bootstrap. Each function with
+randomness takes `rng` (a seed or a numpy Generator); the same seed always gives the same numbers.
+Only numpy is used.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from statistics import NormalDist  # the standard library's module, not this one (absolute import)
 
 import numpy as np
 
@@ -79,26 +77,6 @@ def defined_mean(scores: np.ndarray) -> float:
     return float(defined.mean()) if defined.size else float("nan")
 
 
-def normalised(scores: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-    """Per-task min-max normalisation (x - lower) / (upper - lower); lower and upper have one entry per task."""
-    array = _scores(scores)
-    lo = np.asarray(lower, dtype=float).reshape(-1)
-    hi = np.asarray(upper, dtype=float).reshape(-1)
-    if lo.shape != (array.shape[1],) or hi.shape != (array.shape[1],):
-        raise ValueError(
-            f"lower and upper need one entry per task ({array.shape[1]}), got {lo.size} and {hi.size}"
-        )
-    if np.any(hi == lo):
-        raise ValueError("upper equals lower for some task")
-    return (array - lo) / (hi - lo)
-
-
-def _stratified_resample(scores: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """One bootstrap replicate: seeds drawn with replacement independently within each task column."""
-    rows = rng.integers(0, scores.shape[0], size=scores.shape)
-    return np.take_along_axis(scores, rows, axis=0)
-
-
 def _policy_resample(scores: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     """One bootstrap replicate: whole rows (policies, with all their tasks) drawn with replacement."""
     return scores[rng.integers(0, scores.shape[0], size=scores.shape[0])]
@@ -110,18 +88,18 @@ def _bootstrap(
     reps: int,
     confidence: float,
     rng: RngLike,
-    whole_policies: bool = False,
     undefined: bool = False,
 ) -> Interval:
     """Percentile interval of `estimate(*samples)` with every sample resampled independently, by
-    seeds within tasks (stratified) or by whole rows (`whole_policies`); with `undefined`, replicates
+    whole rows (policies); with `undefined`, replicates
     whose estimate is nan (every resampled entry undefined) are left out of the percentiles."""
     if reps < 1:
         raise ValueError(f"reps must be at least 1, got {reps}")
     _check_confidence(confidence)
     gen = np.random.default_rng(rng)
-    resample = _policy_resample if whole_policies else _stratified_resample
-    replicates = np.array([estimate(*(resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float)
+    replicates = np.array(
+        [estimate(*(_policy_resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float
+    )
     alpha = 1.0 - confidence
     if undefined and np.isnan(replicates).all():
         return Interval(point=float(estimate(*samples)), low=float("nan"), high=float("nan"))
@@ -137,14 +115,11 @@ def bootstrap_ci(
     reps: int = 2000,
     confidence: float = 0.95,
     rng: RngLike = 0,
-    whole_policies: bool = False,
     undefined: bool = False,
 ) -> Interval:
     """`statistic(scores)` with a percentile bootstrap interval over seeds (see the module docstring);
     `undefined`: nan entries are undefined values, which `statistic` must skip (`defined_mean`)."""
-    return _bootstrap(
-        (_scores(scores, undefined=undefined),), statistic, reps, confidence, rng, whole_policies, undefined
-    )
+    return _bootstrap((_scores(scores, undefined=undefined),), statistic, reps, confidence, rng, undefined)
 
 
 def probability_of_improvement(x: np.ndarray, y: np.ndarray, *, lower_is_better: bool = True) -> float:
@@ -164,14 +139,13 @@ def probability_of_improvement_ci(
     reps: int = 2000,
     confidence: float = 0.95,
     rng: RngLike = 0,
-    whole_policies: bool = False,
 ) -> Interval:
     """P(X better than Y) with both samples bootstrapped independently."""
 
     def estimate(a: np.ndarray, b: np.ndarray) -> float:
         return probability_of_improvement(a, b, lower_is_better=lower_is_better)
 
-    return _bootstrap(_pair(x, y), estimate, reps, confidence, rng, whole_policies)
+    return _bootstrap(_pair(x, y), estimate, reps, confidence, rng)
 
 
 def _ratio(statistic: Statistic) -> Callable[[np.ndarray, np.ndarray], float]:
@@ -192,10 +166,9 @@ def ratio_ci(
     reps: int = 2000,
     confidence: float = 0.95,
     rng: RngLike = 0,
-    whole_policies: bool = False,
 ) -> Interval:
     """statistic(x) / statistic(y) (e.g. fuzzy / conventional time), both resampled independently."""
-    return _bootstrap(_pair(x, y), _ratio(statistic), reps, confidence, rng, whole_policies)
+    return _bootstrap(_pair(x, y), _ratio(statistic), reps, confidence, rng)
 
 
 def difference_ci(
@@ -206,7 +179,6 @@ def difference_ci(
     reps: int = 2000,
     confidence: float = 0.95,
     rng: RngLike = 0,
-    whole_policies: bool = False,
     undefined: bool = False,
 ) -> Interval:
     """statistic(x) - statistic(y) (e.g. fuzzy minus conventional corners), both resampled
@@ -215,24 +187,7 @@ def difference_ci(
     def difference(a: np.ndarray, b: np.ndarray) -> float:
         return float(statistic(a)) - float(statistic(b))
 
-    return _bootstrap(_pair(x, y, undefined), difference, reps, confidence, rng, whole_policies, undefined)
-
-
-def success_rate(reached: np.ndarray, *, confidence: float = 0.95) -> Interval:
-    """Fraction of True entries (any shape) with a Wilson score interval."""
-    flags = np.asarray(reached).reshape(-1)
-    if flags.size == 0:
-        raise ValueError("success_rate of an empty array")
-    if not np.all((flags == 0) | (flags == 1)):
-        raise ValueError("reached must hold booleans (or 0/1)")
-    _check_confidence(confidence)
-    n = flags.size
-    p = float(np.count_nonzero(flags)) / n
-    z = NormalDist().inv_cdf(0.5 + confidence / 2)
-    denom = 1 + z**2 / n
-    centre = (p + z**2 / (2 * n)) / denom
-    half = z / denom * np.sqrt(p * (1 - p) / n + z**2 / (4 * n**2))
-    return Interval(point=p, low=float(max(0.0, centre - half)), high=float(min(1.0, centre + half)))
+    return _bootstrap(_pair(x, y, undefined), difference, reps, confidence, rng, undefined)
 
 
 def _subsets(n: int, size: int, draws: int, gen: np.random.Generator) -> np.ndarray:
