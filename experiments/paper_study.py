@@ -41,7 +41,8 @@ def main() -> None:
     figures = all_figures(study, analysis, OUT)
     (OUT / "results.json").write_text(
         json.dumps(
-            {"analysis": analysis, "study": study.to_dict(), "figures": [f.name for f in figures]}, indent=1
+            {"analysis": analysis.to_dict(), "study": study.to_dict(), "figures": [f.name for f in figures]},
+            indent=1,
         )
     )
     print(write_report(study, analysis, OUT, [f.name for f in figures]))

@@ -160,7 +160,7 @@ def test_results_json_reads_back_into_records_that_give_the_same_analysis(tiny_s
     study = StudyRecord.from_dict(results["study"])
     assert [v.name for v in config.variants] == study.variant_order
     assert set(study.by_variant()) == {v.name for v in config.variants}
-    assert json.loads(strict_json(analyse(study))) == results["analysis"]
+    assert json.loads(strict_json(analyse(study).to_dict())) == results["analysis"]
 
 
 def test_the_papers_protocol_stands_beside_ours(tiny_study) -> None:

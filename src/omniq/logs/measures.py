@@ -208,6 +208,19 @@ def straight_line(t: np.ndarray, xy: np.ndarray, appeared_s: Sequence[float], ta
     return float(np.linalg.norm(goals - start_xy, axis=1).sum())
 
 
+def _forced(t: np.ndarray, xy: np.ndarray, appeared_s: Sequence[float], times: list[float]) -> int:
+    """How many of the events at `times` come at most FORCED_WITHIN of moving time after a target appeared."""
+    clock = _moving_clock(t, xy)
+    appeared = np.sort(np.asarray(appeared_s, dtype=float))
+
+    def is_forced(when: float) -> bool:
+        earlier = appeared[appeared <= when]
+        moving = np.interp(when, t, clock) - np.interp(earlier[-1], t, clock) if earlier.size else np.inf
+        return bool(moving <= FORCED_WITHIN)
+
+    return sum(map(is_forced, times))
+
+
 def command_changes(
     twists: np.ndarray, unit_speed: float = UNIT_SPEED, unit_yaw_rate: float = UNIT_YAW_RATE
 ) -> int:
@@ -269,16 +282,8 @@ def path_measures(
 
     forced = forced_reversals = None
     if target_appeared_s is not None:
-        clock = _moving_clock(t, xy)
-        appeared = np.sort(np.asarray(target_appeared_s, dtype=float))
-
-        def is_forced(when: float) -> bool:
-            earlier = appeared[appeared <= when]
-            moving = np.interp(when, t, clock) - np.interp(earlier[-1], t, clock) if earlier.size else np.inf
-            return bool(moving <= FORCED_WITHIN)
-
-        forced = sum(map(is_forced, corners))
-        forced_reversals = sum(map(is_forced, reversals))
+        forced = _forced(t, xy, target_appeared_s, corners)
+        forced_reversals = _forced(t, xy, target_appeared_s, reversals)
     straight = None
     if target_appeared_s is not None and targets is not None:
         straight = straight_line(t, xy, target_appeared_s, targets)

@@ -44,6 +44,61 @@ def _describe_run(metadata: dict) -> str:
     return f"{method}{seed}{where}"
 
 
+def _names(logs: Sequence[EpisodeLog], labels: Sequence[str] | None) -> list[str]:
+    """The legend name of each log: its label, else what its metadata says, else its file."""
+    if labels is not None:
+        if len(labels) != len(logs):
+            raise OmniqError(f"{len(labels)} labels for {len(logs)} logs")
+        return list(labels)
+    return [
+        str(
+            log.metadata.get("label")
+            or _describe_run(log.metadata)
+            or (log.path.stem if log.path else f"episode {i + 1}")
+        )
+        for i, log in enumerate(logs)
+    ]
+
+
+def _draw_targets(ax, seq: np.ndarray, colour: str, label: str | None) -> None:
+    """Numbered circles at the targets, in the order they appeared."""
+    ax.scatter(
+        seq[:, 0],
+        seq[:, 1],
+        s=160,
+        marker="o",
+        facecolors="white",
+        edgecolors=colour,
+        linewidths=1.5,
+        zorder=4,
+        label=label,
+    )
+    for k, (x, y) in enumerate(seq, start=1):
+        ax.annotate(str(k), (x, y), ha="center", va="center", fontsize=8, color=colour, zorder=5)
+
+
+def _draw_path(ax, times: np.ndarray, poses: np.ndarray, colour: str, name: str) -> None:
+    """The path, a heading arrow every `_HEADING_EVERY_S` and a square at the start."""
+    ax.plot(poses[:, 0], poses[:, 1], color=colour, lw=1.6, label=name, zorder=2)
+    marks = np.searchsorted(times, np.arange(times[0], times[-1] + 1e-9, _HEADING_EVERY_S))
+    marks = np.unique(np.clip(marks, 0, len(times) - 1))
+    x, y, yaw = poses[marks].T
+    ax.quiver(
+        x,
+        y,
+        np.cos(yaw),
+        np.sin(yaw),
+        color=colour,
+        angles="xy",
+        scale_units="inches",
+        scale=4.0,
+        width=0.004,
+        headwidth=4,
+        zorder=3,
+    )
+    ax.plot(poses[0, 0], poses[0, 1], marker="s", ms=8, color=colour, mec="black", zorder=5)
+
+
 def plot_trajectories(
     logs: Sequence[EpisodeLog],
     out: str | Path,
@@ -61,20 +116,7 @@ def plot_trajectories(
 
     if not logs:
         raise OmniqError("no logs to plot")
-    if labels is not None and len(labels) != len(logs):
-        raise OmniqError(f"{len(labels)} labels for {len(logs)} logs")
-    names = (
-        list(labels)
-        if labels is not None
-        else [
-            str(
-                log.metadata.get("label")
-                or _describe_run(log.metadata)
-                or (log.path.stem if log.path else f"episode {i + 1}")
-            )
-            for i, log in enumerate(logs)
-        ]
-    )
+    names = _names(logs, labels)
     fig = Figure(figsize=(7, 7), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
@@ -82,47 +124,14 @@ def plot_trajectories(
     paths = [_path_of(log) for log in logs]
     sequences = [_targets_in_order(targets) for _, _, targets in paths]
     shared = all(s.shape == sequences[0].shape and np.allclose(s, sequences[0]) for s in sequences)
-
-    def draw_targets(seq: np.ndarray, colour: str, label: str | None) -> None:
-        ax.scatter(
-            seq[:, 0],
-            seq[:, 1],
-            s=160,
-            marker="o",
-            facecolors="white",
-            edgecolors=colour,
-            linewidths=1.5,
-            zorder=4,
-            label=label,
-        )
-        for k, (x, y) in enumerate(seq, start=1):
-            ax.annotate(str(k), (x, y), ha="center", va="center", fontsize=8, color=colour, zorder=5)
-
     for (times, poses, _), seq, name, colour in zip(paths, sequences, names, colours):
         if not len(times):
             continue
-        ax.plot(poses[:, 0], poses[:, 1], color=colour, lw=1.6, label=name, zorder=2)
-        marks = np.searchsorted(times, np.arange(times[0], times[-1] + 1e-9, _HEADING_EVERY_S))
-        marks = np.unique(np.clip(marks, 0, len(times) - 1))
-        x, y, yaw = poses[marks].T
-        ax.quiver(
-            x,
-            y,
-            np.cos(yaw),
-            np.sin(yaw),
-            color=colour,
-            angles="xy",
-            scale_units="inches",
-            scale=4.0,
-            width=0.004,
-            headwidth=4,
-            zorder=3,
-        )
-        ax.plot(poses[0, 0], poses[0, 1], marker="s", ms=8, color=colour, mec="black", zorder=5)
+        _draw_path(ax, times, poses, colour, name)
         if not shared and len(seq):
-            draw_targets(seq, colour, f"targets ({name})")
+            _draw_targets(ax, seq, colour, f"targets ({name})")
     if shared and len(sequences[0]):
-        draw_targets(sequences[0], "black", "targets (in order)")
+        _draw_targets(ax, sequences[0], "black", "targets (in order)")
     ax.plot([], [], marker="s", ls="none", color="grey", mec="black", label="start")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")

@@ -7,6 +7,17 @@ figures are then assembled from the store, each file replaced in one step (an ol
 until the new one is complete). `<out>` must be new, empty or an omniq output (its `.omniq-output`
 marker, or results.json and report.md); anything else is refused before the study starts, and
 so is a second omniq process writing the same `<out>` or store.
+
+results.json, the one place its schema is written down:
+
+- `format_version` (`RESULTS_FORMAT_VERSION`; a reader refuses a newer one)
+- the run summary of this run's computing, reused jobs aside: `physics_steps`, `bare_steps_per_s`,
+  `bare_steps_per_s_end`, `workers`, `wall_time_s`, `efficiency`, `efficiency_end` (where
+  BENCHMARKS.md and the scripts read them; `study.engine` holds them with the rest of the run)
+- `analysis`: `omniq.study.analysis.results.Analysis.to_dict`, field for field
+- `study`: `omniq.study.base.records.StudyRecord.to_dict` (`StudyRecord.from_dict` reads it back
+  into records that give the identical analysis)
+- `figures`: the PNG files beside it
 """
 
 from __future__ import annotations
@@ -131,7 +142,7 @@ def reproduce(
         results = {
             "format_version": RESULTS_FORMAT_VERSION,
             **{key: study.engine.get(key) for key in engine_keys},  # this run's computing (reused jobs aside)
-            "analysis": analysis,
+            "analysis": analysis.to_dict(),
             "study": study.to_dict(),
             "figures": [f.name for f in figures],
         }

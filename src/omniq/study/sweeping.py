@@ -18,6 +18,7 @@ from pathlib import Path
 from matplotlib.figure import Figure
 
 from omniq.files import strict_json, write_text
+from omniq.study.analysis.statistics import Interval
 from omniq.study.analysis.summary import BASELINE, analyse, curriculum_runs
 from omniq.study.base.records import JobRecord, StudyRecord
 from omniq.study.design.sweep import Cell, SweepSpec, sweep_identity
@@ -29,7 +30,7 @@ SWEEP_FORMAT_VERSION = 1
 KEPT_SMOOTHNESS = ("command_changes_per_step", "midleg_corners_per_m", "back_and_forth")
 
 
-def decision(interval: dict[str, float]) -> str:
+def decision(interval: Interval) -> str:
     """ "faster" or "slower" where a ratio's interval excludes 1, else "undecided"."""
     return {"below": "faster", "above": "slower"}.get(side(interval, 1.0), "undecided")
 
@@ -54,21 +55,18 @@ def _cell_summary(spec: SweepSpec, cell: Cell, records: dict[str, JobRecord], fa
     order = list(jobs)
     for protocol, chosen in (("continued", runs), ("curriculum", curriculum_runs(runs))):
         analysis = analyse(StudyRecord({"cell": cell.label}, 0.0, chosen, oracle, order))
-        for name, v in analysis["variants"].items():
-            entry = summary["methods"].setdefault(name, {"seeds": v["seeds"]})
+        for name, v in analysis.variants.items():
+            entry = summary["methods"].setdefault(name, {"seeds": v.seeds})
+            kept = {k: v.smoothness[k] for k in KEPT_SMOOTHNESS if k in v.smoothness}
             entry[protocol] = {
-                "normalised_iqm": v["normalised_iqm"],
-                "complete_runs": v["complete_runs"],
-                "targets_reached": v["targets_reached"],
-                "smoothness": {
-                    k: v["smoothness"][k] for k in KEPT_SMOOTHNESS if k in v.get("smoothness", {})
-                },
+                **v.scores.to_dict(),
+                "smoothness": {k: None if i is None else i.as_dict() for k, i in kept.items()},
             }
-            comparison = analysis["versus_conventional"].get(name)
+            comparison = analysis.versus_conventional.get(name)
             if comparison:
-                ratio = comparison["ratio_normalised_iqm"]
-                entry[protocol]["ratio_to_conventional"] = {**ratio, "decision": decision(ratio)}
-                entry[protocol]["p_better"] = comparison["p_better"]
+                ratio = comparison.ratio_normalised_iqm
+                entry[protocol]["ratio_to_conventional"] = {**ratio.as_dict(), "decision": decision(ratio)}
+                entry[protocol]["p_better"] = comparison.p_better.as_dict()
     return summary
 
 

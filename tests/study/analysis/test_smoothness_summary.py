@@ -8,26 +8,27 @@ from dataclasses import replace
 import pytest
 
 from omniq.study.analysis.smoothness import path_shape, smoothness_difference, smoothness_summary
+from omniq.study.analysis.statistics import Interval
 
 
 def test_an_undefined_value_leaves_the_mean_of_the_others(synthetic_study) -> None:
     conventional = smoothness_summary(synthetic_study.by_variant()["conventional"])
     # per metre: 1/2, 2/4 (seed 0), undefined (seed 1 never moved on Test1), 1/1: mean 2/3, not 2/4
-    assert conventional["corners_per_m"]["point"] == round(2 / 3, 4)
-    assert conventional["forced_corners_per_m"]["point"] == round((0.5 + 0.25 + 0.0) / 3, 4)
-    assert conventional["command_changes_per_step"] == {"point": 0.2, "low": 0.2, "high": 0.2}
-    assert conventional["back_and_forth"]["point"] == 1.0 and conventional["reversals"]["point"] == 0.0
+    assert conventional["corners_per_m"].point == round(2 / 3, 4)
+    assert conventional["forced_corners_per_m"].point == round((0.5 + 0.25 + 0.0) / 3, 4)
+    assert conventional["command_changes_per_step"] == Interval(0.2, 0.2, 0.2)
+    assert conventional["back_and_forth"].point == 1.0 and conventional["reversals"].point == 0.0
 
 
 def test_the_difference_is_taken_between_the_means_of_defined_values(synthetic_study) -> None:
     runs = synthetic_study.by_variant()
     fuzzy = smoothness_summary(runs["fuzzy"])
-    assert fuzzy["corners_per_m"]["point"] == round((0 + 0.25 + 0.5 + 0) / 4, 4)
+    assert fuzzy["corners_per_m"].point == round((0 + 0.25 + 0.5 + 0) / 4, 4)
     difference = smoothness_difference(runs["fuzzy"], runs["conventional"])
-    assert difference["corners_per_m"]["point"] == round(0.1875 - 2 / 3, 4)
-    assert difference["command_changes_per_step"] == {"point": 0.0, "low": 0.0, "high": 0.0}
+    assert difference["corners_per_m"].point == round(0.1875 - 2 / 3, 4)
+    assert difference["command_changes_per_step"] == Interval(0.0, 0.0, 0.0)
     interval = difference["corners_per_m"]
-    assert interval["low"] <= interval["point"] <= interval["high"] < 0
+    assert interval.low <= interval.point <= interval.high < 0
 
 
 def test_a_measure_undefined_for_every_run_is_none(synthetic_study) -> None:
@@ -37,7 +38,7 @@ def test_a_measure_undefined_for_every_run_is_none(synthetic_study) -> None:
     ]
     summary = smoothness_summary(still)
     assert summary["corners_per_m"] is None and summary["midleg_corners_per_m"] is None
-    assert summary["turn_in_place_s"]["point"] == 1.0  # defined without moving
+    assert summary["turn_in_place_s"].point == 1.0  # defined without moving
     assert smoothness_difference(still, synthetic_study.by_variant()["conventional"])["corners_per_m"] is None
 
 

@@ -5,14 +5,15 @@ from __future__ import annotations
 
 import pytest
 
+from omniq.study.analysis.statistics import Interval
 from omniq.study.report.formatting import ci, side
 from omniq.study.report.smoothness import verdict
 from omniq.study.report.study import write_report
 
 
 def test_interval_text() -> None:
-    interval = {"point": 0.1, "low": -0.2, "high": 0.3}
-    assert ci(interval) == "0.10 [-0.20, 0.30]"
+    interval = Interval(0.1, -0.2, 0.3)
+    assert ci(interval) == "0.10 [-0.20, 0.30]" == ci(interval.as_dict())  # also as sweep.json keeps it
     assert ci(interval, 3, signed=True) == "+0.100 [-0.200, +0.300]"
     assert ci(None) == "-" and ci({}) == "-"
 
@@ -23,13 +24,13 @@ def test_interval_text() -> None:
 )
 def test_side_of_the_reference(interval, expected) -> None:
     low, high = interval
-    assert side({"point": (low + high) / 2, "low": low, "high": high}, 1.0) == expected
+    assert side(Interval((low + high) / 2, low, high), 1.0) == expected
 
 
 def test_smoothness_verdicts() -> None:
-    assert verdict({"point": -1.0, "low": -2.0, "high": -0.5}, 5) == "lower for fuzzy: supports the claim"
-    assert verdict({"point": 1.0, "low": 0.5, "high": 2.0}, 5) == "higher for fuzzy: against the claim"
-    assert verdict({"point": 1.0, "low": 0.5, "high": 2.0}, 1) == "a single policy per method, so no interval"
+    assert verdict(Interval(-1.0, -2.0, -0.5), 5) == "lower for fuzzy: supports the claim"
+    assert verdict(Interval(1.0, 0.5, 2.0), 5) == "higher for fuzzy: against the claim"
+    assert verdict(Interval(1.0, 0.5, 2.0), 1) == "a single policy per method, so no interval"
     assert verdict(None, 5) == "undefined for every run"
 
 
@@ -37,13 +38,15 @@ def test_report_shows_the_analysis(synthetic_study, synthetic_analysis, tmp_path
     analysis = synthetic_analysis
     text = write_report(synthetic_study, analysis, tmp_path, ["learning_curves.png"]).read_text()
     assert text.startswith("# omniq: the paper's study on physics")
-    assert "2 seeds per main method, 2 per other blend, 1 per finer grid; test sets Test1, Test2" in text
-    fuzzy = analysis["versus_conventional"]["fuzzy"]["ratio_normalised_iqm"]
+    assert "Seeds per method: conventional 2, fuzzy 2; test sets Test1, Test2" in text
+    fuzzy = analysis.versus_conventional["fuzzy"].ratio_normalised_iqm
     assert (
-        f"| fuzzy | 16 | {ci(analysis['variants']['fuzzy']['normalised_iqm'], 3)} | {ci(fuzzy, 3)} |" in text
+        f"| fuzzy | 16 | {ci(analysis.variants['fuzzy'].scores.normalised_iqm, 3)} | {ci(fuzzy, 3)} |" in text
     )
     assert "- The paper's method (fuzzy, fixed speed) is faster than conventional Q-learning" in text
     assert f"ours {20 / 26.25:.3f}, the paper's 0.840" in text
+    assert "faster than conventional Q-learning, as in the paper" in text and "Are 2 seeds enough?" in text
+    assert "| conventional | 16 | 20 (20-21) | 1/2 | 25.0 [" in text  # the grids table
     assert "| conventional | 17.5 ± 2.5 (15.0-20.0) | 35.0 ± 5.0 (30.0-40.0) | 1 |" in text
     assert '"smoother paths", corners (per metre): fuzzy 0.188 [' in text  # the defined values' mean
     assert "| conventional | 1.20 | 0.50 | 2.0 | 3.00 |" in text  # path shape

@@ -26,6 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 from omniq.study.analysis import statistics as st
+from omniq.study.analysis.results import Comparison, FiveSeedSpread, Scores
 from omniq.study.base.records import JobRecord, SetRecord
 
 BOOTSTRAP_REPS = 2000
@@ -33,9 +34,9 @@ BOOTSTRAP_SEED = 0  # one seed for every interval: a method's measures share the
 SUBSAMPLE_SIZE = 5  # the paper's number of policies per method
 
 
-def rounded(interval: st.Interval, digits: int = 4) -> dict[str, float]:
-    """An interval as a JSON-ready dict, rounded."""
-    return {k: round(v, digits) for k, v in interval.as_dict().items()}
+def rounded(interval: st.Interval, digits: int = 4) -> st.Interval:
+    """An interval rounded for the record."""
+    return st.Interval(*(round(v, digits) for v in (interval.point, interval.low, interval.high)))
 
 
 def set_matrix(runs: list[JobRecord], value: Callable[[SetRecord], float]) -> np.ndarray:
@@ -53,37 +54,38 @@ def normalised_scores(runs: list[JobRecord], oracle: JobRecord) -> np.ndarray:
     return score_matrix(runs) / score_matrix([oracle])
 
 
-def policy_interval(matrix: np.ndarray, statistic: st.Statistic = np.mean) -> dict[str, float]:
+def policy_interval(matrix: np.ndarray, statistic: st.Statistic = np.mean) -> st.Interval:
     """`statistic` of a (seeds, sets) matrix with the study's whole-policy bootstrap interval."""
     return rounded(st.bootstrap_ci(matrix, statistic, reps=BOOTSTRAP_REPS, rng=BOOTSTRAP_SEED))
 
 
-def method_scores(runs: list[JobRecord], oracle: JobRecord) -> dict[str, dict[str, float]]:
+def method_scores(runs: list[JobRecord], oracle: JobRecord) -> Scores:
     """Normalised IQM, share of complete runs and share of targets reached, each with its interval."""
     reached = score_matrix(runs, "reached") / score_matrix(runs, "targets")
-    return {
-        "normalised_iqm": policy_interval(normalised_scores(runs, oracle), st.iqm),
-        "complete_runs": policy_interval((reached == 1.0).astype(float)),
-        "targets_reached": policy_interval(reached),
-    }
+    return Scores(
+        normalised_iqm=policy_interval(normalised_scores(runs, oracle), st.iqm),
+        complete_runs=policy_interval((reached == 1.0).astype(float)),
+        targets_reached=policy_interval(reached),
+    )
 
 
-def comparison(runs: list[JobRecord], baseline: list[JobRecord], oracle: JobRecord) -> dict:
+def comparison(runs: list[JobRecord], baseline: list[JobRecord], oracle: JobRecord) -> Comparison:
     """`runs` against `baseline` (lower time is better): the normalised headline and the paper's line."""
     x, y = normalised_scores(runs, oracle), normalised_scores(baseline, oracle)
     raw_x, raw_y = score_matrix(runs), score_matrix(baseline)
     options = {"reps": BOOTSTRAP_REPS, "rng": BOOTSTRAP_SEED}
-    result = {
-        "ratio_normalised_iqm": rounded(st.ratio_ci(x, y, st.iqm, **options)),
-        "p_better": rounded(st.probability_of_improvement_ci(x, y, **options)),
-        "ratio_of_means": round(float(raw_x.mean() / raw_y.mean()), 4),  # raw seconds, as the paper
-    }
+    spread = None
     if min(len(x), len(y)) > SUBSAMPLE_SIZE:
         ratios = st.subsample_ratios(raw_x, raw_y, SUBSAMPLE_SIZE, statistic=np.mean)
-        result["five_seed_ratio_of_means"] = {
-            "p5": round(float(np.percentile(ratios, 5)), 4),
-            "median": round(float(np.median(ratios)), 4),
-            "p95": round(float(np.percentile(ratios, 95)), 4),
-            "share_not_faster": round(float(np.mean(ratios >= 1.0)), 4),
-        }
-    return result
+        spread = FiveSeedSpread(
+            p5=round(float(np.percentile(ratios, 5)), 4),
+            median=round(float(np.median(ratios)), 4),
+            p95=round(float(np.percentile(ratios, 95)), 4),
+            share_not_faster=round(float(np.mean(ratios >= 1.0)), 4),
+        )
+    return Comparison(
+        ratio_normalised_iqm=rounded(st.ratio_ci(x, y, st.iqm, **options)),
+        p_better=rounded(st.probability_of_improvement_ci(x, y, **options)),
+        ratio_of_means=round(float(raw_x.mean() / raw_y.mean()), 4),
+        five_seed_ratio_of_means=spread,
+    )

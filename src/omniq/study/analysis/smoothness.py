@@ -24,6 +24,7 @@ import numpy as np
 
 from omniq.logs.measures import PathMeasures
 from omniq.study.analysis import statistics as st
+from omniq.study.analysis.results import Measures
 from omniq.study.analysis.scores import BOOTSTRAP_REPS, BOOTSTRAP_SEED, rounded, set_matrix
 from omniq.study.base.records import JobRecord
 
@@ -87,7 +88,7 @@ def _measured(runs: list[JobRecord]) -> bool:
     return bool(runs) and all(s.paths is not None for run in runs for s in run.sets)
 
 
-def _interval(estimate: Callable[..., st.Interval], *matrices: np.ndarray) -> dict[str, float] | None:
+def _interval(estimate: Callable[..., st.Interval], *matrices: np.ndarray) -> st.Interval | None:
     """`estimate` of the mean with the whole-policy bootstrap: the plain mean where every value is
     defined, else the mean of the defined ones; None where no value is defined."""
     undefined = any(np.isnan(m).any() for m in matrices)
@@ -97,16 +98,14 @@ def _interval(estimate: Callable[..., st.Interval], *matrices: np.ndarray) -> di
     return None if np.isnan(interval.point) else rounded(interval)
 
 
-def smoothness_summary(runs: list[JobRecord]) -> dict[str, dict[str, float] | None]:
+def smoothness_summary(runs: list[JobRecord]) -> Measures:
     """Mean per (seed, test set) of every measure with its interval; empty for results without paths."""
     if not _measured(runs):
         return {}
     return {m.key: _interval(st.bootstrap_ci, _matrix(runs, m)) for m in MEASURES}
 
 
-def smoothness_difference(
-    runs: list[JobRecord], baseline: list[JobRecord]
-) -> dict[str, dict[str, float] | None]:
+def smoothness_difference(runs: list[JobRecord], baseline: list[JobRecord]) -> Measures:
     """Mean of `runs` minus mean of `baseline` for every measure, with a whole-policy interval."""
     if not (_measured(runs) and _measured(baseline)):
         return {}

@@ -1,7 +1,7 @@
 """Numbers of the study: per-variant elapsed times, statistics, ratios, smoothness, training cost.
 
-Input is the `StudyRecord` `omniq.study.jobs.run_study` returns; output is a JSON-ready dictionary that
-`omniq.study.report.study` prints and `results.json` stores. The headline compares methods on elapsed time
+Input is the `StudyRecord` `omniq.study.reproduce.run_study` returns; output is an `Analysis`
+(`omniq.study.analysis.results`) that `omniq.study.report` prints and `results.json` stores. The headline compares methods on elapsed time
 normalised by the oracle's on each test set, with intervals from a bootstrap over whole policies
 (`omniq.study.analysis.scores`, after Agarwal et al. 2021); smoothness comes from `omniq.study.analysis.smoothness`.
 Raw seconds stay per set, and their ratio of means is the line that compares with the paper.
@@ -14,6 +14,14 @@ from dataclasses import replace
 import numpy as np
 
 from omniq.study.analysis import statistics as st
+from omniq.study.analysis.results import (
+    Analysis,
+    Paper,
+    PaperMethod,
+    Protocol,
+    TrainingCost,
+    VariantSummary,
+)
 from omniq.study.analysis.scores import comparison, method_scores, policy_interval, score_matrix
 from omniq.study.analysis.smoothness import path_shape, smoothness_difference, smoothness_summary
 from omniq.study.base.records import JobRecord, StudyRecord
@@ -41,38 +49,59 @@ def paper_scores(method: str) -> np.ndarray:
     return np.array(PAPER[method]).T
 
 
-def _variant_summary(runs: list[JobRecord], oracle: JobRecord) -> dict:
-    elapsed = score_matrix(runs)
-    summary = {
-        "seeds": len(runs),
-        "elapsed_s": elapsed.round(3).tolist(),
-        "mean_per_set": elapsed.mean(axis=0).round(3).tolist(),
-        "std_per_set": elapsed.std(axis=0).round(3).tolist(),
-        "min_per_set": elapsed.min(axis=0).round(3).tolist(),
-        "max_per_set": elapsed.max(axis=0).round(3).tolist(),
-        "missed_targets": int((score_matrix(runs, "targets") - score_matrix(runs, "reached")).sum()),
-        "mean": round(float(elapsed.mean()), 3),
-        "iqm_s": policy_interval(elapsed, st.iqm),
-        **method_scores(runs, oracle),
-        "smoothness": smoothness_summary(runs),
-        "path_shape": path_shape(runs),
-    }
+def _training_cost(runs: list[JobRecord]) -> TrainingCost | None:
     trained = [r.training for r in runs if r.training is not None]
-    if trained:
-        episodes = np.array([t.episodes for t in trained])
-        curriculum = np.array([t.curriculum_episodes for t in trained])
-        summary["training"] = {
-            "episodes_mean": round(float(episodes.mean()), 1),
-            "curriculum_episodes_mean": round(float(curriculum.mean()), 1),
-            "curriculum_episodes_range": [int(curriculum.min()), int(curriculum.max())],
-            "converged": int(sum(t.converged for t in trained)),
-            "wall_s_mean": round(float(np.mean([t.training_wall_s for t in trained])), 2),
-        }
-    return summary
+    if not trained:
+        return None
+    episodes = np.array([t.episodes for t in trained])
+    curriculum = np.array([t.curriculum_episodes for t in trained])
+    return TrainingCost(
+        episodes_mean=round(float(episodes.mean()), 1),
+        curriculum_episodes_mean=round(float(curriculum.mean()), 1),
+        curriculum_episodes_range=(int(curriculum.min()), int(curriculum.max())),
+        converged=int(sum(t.converged for t in trained)),
+        wall_s_mean=round(float(np.mean([t.training_wall_s for t in trained])), 2),
+    )
 
 
-def analyse(study: StudyRecord) -> dict:
-    """Every number the report shows, JSON-ready (the "analysis" section of results.json)."""
+def _variant_summary(runs: list[JobRecord], oracle: JobRecord) -> VariantSummary:
+    elapsed = score_matrix(runs)
+    trained = [r.training for r in runs if r.training is not None]
+    return VariantSummary(
+        seeds=len(runs),
+        elapsed_s=elapsed.round(3).tolist(),
+        mean_per_set=elapsed.mean(axis=0).round(3).tolist(),
+        std_per_set=elapsed.std(axis=0).round(3).tolist(),
+        min_per_set=elapsed.min(axis=0).round(3).tolist(),
+        max_per_set=elapsed.max(axis=0).round(3).tolist(),
+        missed_targets=int((score_matrix(runs, "targets") - score_matrix(runs, "reached")).sum()),
+        mean=round(float(elapsed.mean()), 3),
+        iqm_s=policy_interval(elapsed, st.iqm),
+        scores=method_scores(runs, oracle),
+        smoothness=smoothness_summary(runs),
+        path_shape=path_shape(runs),
+        training=_training_cost(runs),
+        n_states=len(trained[0].greedy_actions) if trained else None,
+    )
+
+
+def _paper() -> Paper:
+    means = {
+        m: PaperMethod(
+            paper_scores(m).mean(axis=0).round(2).tolist(), round(float(paper_scores(m).mean()), 2)
+        )
+        for m in PAPER
+    }
+    return Paper(
+        conventional=means["conventional"],
+        fuzzy=means["fuzzy"],
+        ratio_of_means=round(means["fuzzy"].mean / means["conventional"].mean, 4),
+        p_better=round(st.probability_of_improvement(paper_scores("fuzzy"), paper_scores("conventional")), 4),
+    )
+
+
+def analyse(study: StudyRecord) -> Analysis:
+    """Every number the report shows (results.json's "analysis" is its `to_dict`)."""
     by_variant = study.by_variant()
     oracle = study.oracle
     variants = {name: _variant_summary(runs, oracle) for name, runs in by_variant.items()}
@@ -82,32 +111,9 @@ def analyse(study: StudyRecord) -> dict:
         base = by_variant[BASELINE]
         for name, runs in by_variant.items():
             if name != BASELINE:
-                comparisons[name] = {
-                    **comparison(runs, base, oracle),
-                    "smoothness_difference": smoothness_difference(runs, base),
-                }
-    set_names = study.set_names
-    paper = {
-        method: {
-            "mean_per_set": paper_scores(method).mean(axis=0).round(2).tolist(),
-            "mean": round(float(paper_scores(method).mean()), 2),
-        }
-        for method in PAPER
-    }
-    paper_ratio = paper["fuzzy"]["mean"] / paper["conventional"]["mean"]
-    return {
-        "test_sets": set_names,
-        "variants": variants,
-        "versus_conventional": comparisons,
-        "paper_protocol": paper_protocol(study),
-        "paper": {
-            **paper,
-            "ratio_of_means": round(paper_ratio, 4),
-            "p_better": round(
-                st.probability_of_improvement(paper_scores("fuzzy"), paper_scores("conventional")), 4
-            ),
-        },
-    }
+                difference = smoothness_difference(runs, base)
+                comparisons[name] = replace(comparison(runs, base, oracle), smoothness_difference=difference)
+    return Analysis(study.set_names, variants, comparisons, paper_protocol(study), _paper())
 
 
 def curriculum_runs(runs: list[JobRecord]) -> list[JobRecord]:
@@ -115,18 +121,18 @@ def curriculum_runs(runs: list[JobRecord]) -> list[JobRecord]:
     return [replace(r, sets=r.curriculum_sets) for r in runs if r.curriculum_sets]
 
 
-def paper_protocol(study: StudyRecord) -> dict:
+def paper_protocol(study: StudyRecord) -> Protocol:
     """The headline numbers of the paper's own protocol: every policy as it stood at the end of the
     curriculum (no continuation episodes), with the same normalisation and intervals."""
     by_variant = {name: curriculum_runs(runs) for name, runs in study.by_variant().items()}
     by_variant = {name: runs for name, runs in by_variant.items() if runs}
     oracle = study.oracle
     base = by_variant.get(BASELINE)
-    return {
-        "variants": {name: method_scores(runs, oracle) for name, runs in by_variant.items()},
-        "versus_conventional": {
+    return Protocol(
+        variants={name: method_scores(runs, oracle) for name, runs in by_variant.items()},
+        versus_conventional={
             name: comparison(runs, base, oracle)
             for name, runs in by_variant.items()
             if base and name != BASELINE
         },
-    }
+    )

@@ -9,6 +9,7 @@ from matplotlib.figure import Figure
 
 from omniq.logs import read_episode
 from omniq.logs.plots import plot_trajectories
+from omniq.study.analysis.results import Analysis
 from omniq.study.base.records import StudyRecord
 from omniq.study.report.formatting import save_figure
 
@@ -58,22 +59,22 @@ def learning_curves(study: StudyRecord, out: Path, window: int = 10) -> Path:
     return save_figure(fig, out / "learning_curves.png")
 
 
-def elapsed_distribution(study: StudyRecord, analysis: dict, out: Path) -> Path:
+def elapsed_distribution(study: StudyRecord, analysis: Analysis, out: Path) -> Path:
     """Elapsed time of every (seed, test set) per variant: box plot with the points and the IQM."""
-    variants = analysis["variants"]
+    variants = analysis.variants
     names = list(variants)
     fig = Figure(figsize=(max(7, 1.2 * len(names)), 5), layout="constrained")
     ax = fig.add_subplot()
-    data = [np.ravel(variants[n]["elapsed_s"]) for n in names]
+    data = [np.ravel(variants[n].elapsed_s) for n in names]
     ax.boxplot(data, showfliers=False)
     rng = np.random.default_rng(0)
     for i, values in enumerate(data, start=1):
         ax.scatter(i + rng.uniform(-0.15, 0.15, len(values)), values, s=10, alpha=0.6, color="C0")
-        iqm = variants[names[i - 1]]["iqm_s"]
+        iqm = variants[names[i - 1]].iqm_s
         ax.errorbar(
             i + 0.3,
-            iqm["point"],
-            yerr=[[iqm["point"] - iqm["low"]], [iqm["high"] - iqm["point"]]],
+            iqm.point,
+            yerr=[[iqm.point - iqm.low], [iqm.high - iqm.point]],
             fmt="D",
             color="C3",
             ms=5,
@@ -88,7 +89,7 @@ def elapsed_distribution(study: StudyRecord, analysis: dict, out: Path) -> Path:
     return save_figure(fig, out / "elapsed_distribution.png")
 
 
-def all_figures(study: StudyRecord, analysis: dict, out: Path) -> list[Path]:
+def all_figures(study: StudyRecord, analysis: Analysis, out: Path) -> list[Path]:
     """Every figure of the report."""
     return [
         *trajectory_figures(study, out),

@@ -2,29 +2,42 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from omniq.files import atomic_path
+from omniq.study.analysis.statistics import Interval
 
 FIGURE_DPI = 110
 
 
-def ci(interval: dict[str, float] | None, digits: int = 2, *, signed: bool = False) -> str:
+def _interval(interval: Interval | Mapping[str, float]) -> Interval:
+    """An interval, also from its JSON form (as sweep.json keeps it)."""
+    return (
+        interval
+        if isinstance(interval, Interval)
+        else Interval(**{k: interval[k] for k in ("point", "low", "high")})
+    )
+
+
+def ci(interval: Interval | Mapping[str, float] | None, digits: int = 2, *, signed: bool = False) -> str:
     """ "point [low, high]" with `digits` decimals (a sign with `signed`); "-" for no interval."""
     if not interval:
         return "-"
+    i = _interval(interval)
     f = f"{{:{'+' if signed else ''}.{digits}f}}"
-    return f"{f.format(interval['point'])} [{f.format(interval['low'])}, {f.format(interval['high'])}]"
+    return f"{f.format(i.point)} [{f.format(i.low)}, {f.format(i.high)}]"
 
 
-def side(interval: dict[str, float], reference: float) -> str:
+def side(interval: Interval | Mapping[str, float], reference: float) -> str:
     """ "below" or "above" where the interval excludes `reference`, else "undecided"."""
-    if interval["high"] < reference:
+    i = _interval(interval)
+    if i.high < reference:
         return "below"
-    if interval["low"] > reference:
+    if i.low > reference:
         return "above"
     return "undecided"
 

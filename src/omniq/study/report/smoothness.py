@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from omniq.study.analysis.results import Analysis
 from omniq.study.analysis.smoothness import MEASURES
+from omniq.study.analysis.statistics import Interval
 from omniq.study.report.formatting import ci, side
 
 VERDICTS = {
@@ -12,7 +14,7 @@ VERDICTS = {
 }
 
 
-def verdict(difference: dict[str, float] | None, seeds: int) -> str:
+def verdict(difference: Interval | None, seeds: int) -> str:
     """What a difference fuzzy - conventional says about the claim (lower is smoother)."""
     if seeds < 2:
         return "a single policy per method, so no interval"
@@ -21,33 +23,29 @@ def verdict(difference: dict[str, float] | None, seeds: int) -> str:
     return VERDICTS[side(difference, 0.0)]
 
 
-def smoothness_reading(analysis: dict, method: str = "fuzzy", baseline: str = "conventional") -> list[str]:
+def smoothness_reading(
+    analysis: Analysis, method: str = "fuzzy", baseline: str = "conventional"
+) -> list[str]:
     """Generated lines: per measure, the claim it tests, both methods' values and what follows."""
-    variants = analysis["variants"]
-    difference = analysis["versus_conventional"].get(method, {}).get("smoothness_difference")
+    comparison = analysis.versus_conventional.get(method)
+    difference = comparison.smoothness_difference if comparison else None
     if not difference:
         return []
-    seeds = min(variants[method]["seeds"], variants[baseline]["seeds"])
-    lines = []
-    for m in MEASURES:
-        a, b, d = (
-            variants[method]["smoothness"][m.key],
-            variants[baseline]["smoothness"][m.key],
-            difference[m.key],
-        )
-        lines.append(
-            f"- {m.claim}, {m.label} ({m.unit}): {method} {ci(a, 3)}, {baseline} {ci(b, 3)}; "
-            f"difference {ci(d, 3, signed=True)}: {verdict(d, seeds)}."
-        )
-    return lines
+    ours, theirs = analysis.variants[method], analysis.variants[baseline]
+    seeds = min(ours.seeds, theirs.seeds)
+    return [
+        f"- {m.claim}, {m.label} ({m.unit}): {method} {ci(ours.smoothness[m.key], 3)}, "
+        f"{baseline} {ci(theirs.smoothness[m.key], 3)}; difference {ci(difference[m.key], 3, signed=True)}: "
+        f"{verdict(difference[m.key], seeds)}."
+        for m in MEASURES
+    ]
 
 
-def smoothness_table(variants: dict) -> list[str]:
+def smoothness_table(analysis: Analysis) -> list[str]:
     """Markdown rows: one per method, one column per measure (mean with interval)."""
     header = "| method | " + " | ".join(f"{m.label} ({m.unit})" for m in MEASURES) + " |"
     lines = [header, "|---|" + "---|" * len(MEASURES)]
-    for name, v in variants.items():
-        if v.get("smoothness"):
-            cells = [ci(v["smoothness"][m.key], 3) for m in MEASURES]
-            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    for name, v in analysis.variants.items():
+        if v.smoothness:
+            lines.append(f"| {name} | " + " | ".join(ci(v.smoothness[m.key], 3) for m in MEASURES) + " |")
     return lines

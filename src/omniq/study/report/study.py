@@ -9,11 +9,12 @@ import numpy as np
 from omniq.files import write_text
 from omniq.learning.agents import greedy_names
 from omniq.learning.fuzzy import FuzzyPartition
-from omniq.study.analysis.scores import SUBSAMPLE_SIZE
+from omniq.study.analysis.results import Analysis
 from omniq.study.analysis.summary import PAPER
 from omniq.study.base.records import JobRecord, StudyRecord
 from omniq.study.report.formatting import ci
-from omniq.study.report.smoothness import smoothness_reading, smoothness_table
+from omniq.study.report.reading import reading
+from omniq.study.report.smoothness import smoothness_table
 from omniq.task.policy_table import action_table
 
 TABLE_POLICIES = 5  # columns of the policy tables, as in the paper
@@ -53,111 +54,26 @@ def _elapsed_table(runs: list[JobRecord], sets: list[str], paper: list[list[floa
     return lines
 
 
-def _reading(analysis: dict) -> list[str]:
-    """A short, generated reading of what agrees with the paper and what does not."""
-    lines = []
-    variants, vs = analysis["variants"], analysis["versus_conventional"]
-    paper_ratio = analysis["paper"]["ratio_of_means"]
-    if "fuzzy" in vs:
-        f = vs["fuzzy"]
-        lo, hi = f["ratio_normalised_iqm"]["low"], f["ratio_normalised_iqm"]["high"]
-        if hi < 1.0:
-            verdict = "faster than conventional Q-learning, as in the paper"
-        elif lo > 1.0:
-            verdict = "slower than conventional Q-learning, unlike the paper"
-        else:
-            verdict = "not distinguishable from conventional Q-learning at this number of seeds"
-        lines.append(
-            f"- The paper's method (fuzzy, fixed speed) is {verdict}: ratio fuzzy/conventional of the "
-            f"normalised IQM (time over the oracle's, per set) {ci(f['ratio_normalised_iqm'], 3)}; "
-            f"P(fuzzy faster) = {ci(f['p_better'])} (whole-policy bootstrap)."
-        )
-        lines.append(
-            f"- Against the paper's Tables VII-VIII (ratio of means of raw seconds): ours "
-            f"{f['ratio_of_means']:.3f}, the paper's {paper_ratio:.3f}."
-        )
-        if "five_seed_ratio_of_means" in f:
-            five = f["five_seed_ratio_of_means"]
-            lines.append(
-                f"- With {SUBSAMPLE_SIZE} policies per method, as in the paper, the ratio of means ranges from "
-                f"{five['p5']:.3f} to {five['p95']:.3f} (5th-95th percentile of random 5-seed groups); "
-                f"{five['share_not_faster']:.0%} of such groups would not have found fuzzy faster."
-            )
-        else:
-            lines.append(
-                f"- Are {variants['fuzzy']['seeds']} seeds enough? The interval above is the answer at this size; "
-                f"how much {SUBSAMPLE_SIZE}-seed studies scatter needs more seeds (30 per method "
-                "adds the spread of random 5-seed groups here)."
-            )
-    blends = {
-        "literal": "a_F of eq. (2) used literally, so a blend of unit actions is slower than one full "
-        "action and opposite actions cancel",
-        "max-component": "a_F rescaled until its largest component is full speed, so blended diagonals "
-        "run up to 1.41 times faster than any single action",
-    }
-    for method in ("fuzzy", "fql"):
-        for blend, how in blends.items():
-            name = f"{method}-{blend}"
-            if name in vs and method in vs:
-                lines.append(
-                    f"- {name} ({how}): ratio to conventional {ci(vs[name]['ratio_normalised_iqm'], 3)} "
-                    f"({variants[name]['seeds']} seeds), against {ci(vs[method]['ratio_normalised_iqm'], 3)} "
-                    "with the fixed-speed blend (a_F rescaled to the length of one action)."
-                )
-    if "fql" in vs:
-        lines.append(
-            f"- Classic FQL (every active state updated): ratio {ci(vs['fql']['ratio_normalised_iqm'], 3)}, "
-            f"P(faster than conventional) = {ci(vs['fql']['p_better'])}."
-        )
-    rates = {name: v["complete_runs"]["point"] for name, v in variants.items() if name != "oracle"}
-    if rates:
-        worst = min(rates, key=rates.get)
-        lines.append(
-            "- Runs that reached all targets: "
-            + ", ".join(f"{n} {r:.0%}" for n, r in rates.items())
-            + f". Missed targets count with the full time limit, so {worst} pays most for them."
-        )
-    lines += smoothness_reading(analysis)
-    oracle = variants["oracle"]["mean"]
-    bounded = {
-        n: v["mean"] for n, v in variants.items() if n != "oracle" and not n.endswith("-max-component")
-    }
-    if bounded:
-        best = min(bounded, key=bounded.get)
-        relation = "below" if oracle < bounded[best] else "NOT below"
-        lines.append(
-            f"- The oracle (straight-line pursuit at full speed, turning at the same time) needs "
-            f"{oracle:.1f} s per test set on average, {relation} the best learned mean ({best}, "
-            f"{bounded[best]:.1f} s) of the variants that never translate faster than one action."
-        )
-    lines.append(
-        "- Absolute seconds differ from the paper's (another robot, another arena, other speeds); the "
-        "ratio, the smoothness and the spread over seeds are what compare."
-    )
-    return lines
-
-
-def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: list[str]) -> Path:
-    """Write report.md into `out`."""
-    out = Path(out)
-    runs = study.by_variant()
-    sets = analysis["test_sets"]
-    variants = analysis["variants"]
-    vs = analysis["versus_conventional"]
-    cfg = study.config
-    lines = [
+def _header(study: StudyRecord, analysis: Analysis) -> list[str]:
+    seeds = ", ".join(f"{n} {v.seeds}" for n, v in analysis.variants.items() if n != "oracle")
+    workers = study.engine.get("workers", study.config.get("workers"))
+    return [
         "# omniq: the paper's study on physics",
         "",
-        f"{cfg['seeds']} seeds per main method, {min(cfg['blend_seeds'], cfg['seeds'])} per other blend, "
-        f"{min(cfg['grid_seeds'], cfg['seeds'])} per finer grid; test sets {', '.join(sets)}; study wall time "
-        f"{study.wall_time_s / 60:.1f} min on {cfg['workers']} worker(s). Every number below is in "
+        f"Seeds per method: {seeds}; test sets {', '.join(analysis.test_sets)}; study wall time "
+        f"{study.wall_time_s / 60:.1f} min on {workers} worker(s). Every number below is in "
         "`results.json`, with the MCAP log of every test run.",
         *engine_lines(study.engine),
         "",
         "## Reading",
         "",
-        *_reading(analysis),
+        *reading(analysis),
         "",
+    ]
+
+
+def _methods_table(analysis: Analysis) -> list[str]:
+    lines = [
         "## Elapsed time per method (all seeds x test sets)",
         "",
         "Normalised = elapsed time over the oracle's on the same test set (1 = the oracle). IQM = "
@@ -171,44 +87,45 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         "| training episodes (curriculum) |",
         "|---|---:|---|---|---|---|---|---:|---|",
     ]
-    states = {v["name"]: v["n_distance"] * v["n_angle"] for v in cfg["variants"]}
-    for name, v in variants.items():
-        comp = vs.get(name)
-        training = v.get("training")
+    for name, v in analysis.variants.items():
+        comp, t = analysis.versus_conventional.get(name), v.training
         lines.append(
-            f"| {name} | {states.get(name, '-')} | {ci(v['normalised_iqm'], 3)} | "
-            f"{ci(comp['ratio_normalised_iqm'], 3) if comp else '-'} | "
-            f"{ci(comp['p_better']) if comp else '-'} | "
-            f"{ci(v['complete_runs'])} | {ci(v['targets_reached'])} | {v['mean']:.1f} | "
-            + (
-                f"{training['episodes_mean']:.0f} ({training['curriculum_episodes_mean']:.0f})"
-                if training
-                else "-"
-            )
+            f"| {name} | {v.n_states or '-'} | {ci(v.scores.normalised_iqm, 3)} | "
+            f"{ci(comp.ratio_normalised_iqm, 3) if comp else '-'} | {ci(comp.p_better) if comp else '-'} | "
+            f"{ci(v.scores.complete_runs)} | {ci(v.scores.targets_reached)} | {v.mean:.1f} | "
+            + (f"{t.episodes_mean:.0f} ({t.curriculum_episodes_mean:.0f})" if t else "-")
             + " |"
         )
-    lines += protocol_lines(analysis)
-    paper = analysis["paper"]
-    lines += [
+    paper = analysis.paper
+    return [
+        *lines,
+        *protocol_lines(analysis),
         "",
-        f"Paper (5 policies each): conventional {paper['conventional']['mean']:.1f} s, fuzzy "
-        f"{paper['fuzzy']['mean']:.1f} s on average; ratio {paper['ratio_of_means']:.3f}; "
-        f"P(fuzzy faster) computed from its Tables VII-VIII: {paper['p_better']:.2f}.",
+        f"Paper (5 policies each): conventional {paper.conventional.mean:.1f} s, fuzzy "
+        f"{paper.fuzzy.mean:.1f} s on average; ratio {paper.ratio_of_means:.3f}; "
+        f"P(fuzzy faster) computed from its Tables VII-VIII: {paper.p_better:.2f}.",
         "",
     ]
-    lines += [
+
+
+def _per_set_table(analysis: Analysis) -> list[str]:
+    sets = analysis.test_sets
+    lines = [
         "## Elapsed time per test set: mean ± std (min-max) over seeds",
         "",
         "| method | " + " | ".join(sets) + " | missed targets |",
         "|---|" + "---|" * (len(sets) + 1),
     ]
-    for name, v in variants.items():
-        cells = [
-            f"{m:.1f} ± {sd:.1f} ({lo:.1f}-{hi:.1f})"
-            for m, sd, lo, hi in zip(v["mean_per_set"], v["std_per_set"], v["min_per_set"], v["max_per_set"])
-        ]
-        lines.append(f"| {name} | " + " | ".join(cells) + f" | {v['missed_targets']} |")
-    lines.append("")
+    for name, v in analysis.variants.items():
+        spread = zip(v.mean_per_set, v.std_per_set, v.min_per_set, v.max_per_set)
+        cells = [f"{m:.1f} ± {sd:.1f} ({lo:.1f}-{hi:.1f})" for m, sd, lo, hi in spread]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {v.missed_targets} |")
+    return [*lines, ""]
+
+
+def _paper_tables(runs: dict[str, list[JobRecord]], sets: list[str]) -> list[str]:
+    """Tables V-VIII (policies, elapsed times) and the elapsed time of every other variant."""
+    lines: list[str] = []
     for method, title in (
         ("conventional", "Table V (conventional Q-learning)"),
         ("fuzzy", "Table VI (Q-learning with fuzzified states)"),
@@ -220,32 +137,34 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         ("fuzzy", "Table VIII: elapsed time, fuzzified policy"),
     ):
         if method in runs:
-            lines += [
-                f"## {title}",
-                "",
-                "(reached/targets where a target was missed)",
-                "",
-                *_elapsed_table(runs[method], sets, PAPER[method]),
-                "",
-            ]
+            lines += [f"## {title}", "", "(reached/targets where a target was missed)", ""]
+            lines += [*_elapsed_table(runs[method], sets, PAPER[method]), ""]
     for method in runs:
         if method not in PAPER:
             lines += [f"## Elapsed time, {method}", "", *_elapsed_table(runs[method], sets, None), ""]
-    lines += [
+    return lines
+
+
+def _grids_table(analysis: Analysis) -> list[str]:
+    lines = [
         "## More crisp states (the paper's motivation)",
         "",
         "| method | states | curriculum episodes (mean, range) | converged | elapsed IQM (s) [95 % CI] |",
         "|---|---:|---|---|---|",
     ]
-    for name in [n for n in variants if n.startswith("conventional") or n == "fuzzy"]:
-        t = variants[name]["training"]
-        lines.append(
-            f"| {name} | {states[name]} | {t['curriculum_episodes_mean']:.0f} "
-            f"({t['curriculum_episodes_range'][0]}-{t['curriculum_episodes_range'][1]}) | "
-            f"{t['converged']}/{variants[name]['seeds']} | {ci(variants[name]['iqm_s'], 1)} |"
-        )
-    lines += [
-        "",
+    for name, v in analysis.variants.items():
+        if (name.startswith("conventional") or name == "fuzzy") and v.training is not None:
+            t = v.training
+            low, high = t.curriculum_episodes_range
+            lines.append(
+                f"| {name} | {v.n_states} | {t.curriculum_episodes_mean:.0f} ({low}-{high}) | "
+                f"{t.converged}/{v.seeds} | {ci(v.iqm_s, 1)} |"
+            )
+    return [*lines, ""]
+
+
+def _smoothness_section(analysis: Analysis) -> list[str]:
+    lines = [
         "## Smoothness along the path (mean over seeds x test sets, 95 % whole-policy bootstrap interval)",
         "",
         "Command changes and back-and-forth cycles of the dominant state test the paper's "
@@ -253,7 +172,7 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         'appeared; mid-leg: the others), reversals and turning in place test "smoother paths" '
         "(`omniq.logs.measures`, README: Smoothness along the path).",
         "",
-        *smoothness_table(variants),
+        *smoothness_table(analysis),
         "",
         "## Path shape (mean over seeds x test sets)",
         "",
@@ -263,15 +182,31 @@ def write_report(study: StudyRecord, analysis: dict, out: str | Path, figures: l
         "| method | path / straight line | heading change (rad/m) | yaw change (rad) | RMS jerk (m/s^3) |",
         "|---|---:|---:|---:|---:|",
     ]
-    for name, v in variants.items():
-        if v["path_shape"]:
-            s = v["path_shape"]
+    for name, v in analysis.variants.items():
+        if v.path_shape:
+            s = v.path_shape
             lines.append(
                 f"| {name} | {_num(s['path_ratio'])} | {_num(s['heading_change_rad_per_m'])} | "
                 f"{_num(s['yaw_change_rad'], 1)} | {_num(s['rms_jerk'])} |"
             )
-    lines += ["", "## Figures", ""] + [f"![{Path(f).stem}]({Path(f).name})" for f in figures] + [""]
-    path = out / "report.md"
+    return [*lines, ""]
+
+
+def write_report(study: StudyRecord, analysis: Analysis, out: str | Path, figures: list[str]) -> Path:
+    """Write report.md into `out`."""
+    lines = [
+        *_header(study, analysis),
+        *_methods_table(analysis),
+        *_per_set_table(analysis),
+        *_paper_tables(study.by_variant(), analysis.test_sets),
+        *_grids_table(analysis),
+        *_smoothness_section(analysis),
+        "## Figures",
+        "",
+        *(f"![{Path(f).stem}]({Path(f).name})" for f in figures),
+        "",
+    ]
+    path = Path(out) / "report.md"
     write_text(path, "\n".join(lines))
     return path
 
@@ -304,10 +239,10 @@ def engine_lines(engine: dict) -> list[str]:
     return lines
 
 
-def protocol_lines(analysis: dict) -> list[str]:
+def protocol_lines(analysis: Analysis) -> list[str]:
     """The paper's protocol beside ours: the same policies at the end of the curriculum."""
-    protocol = analysis.get("paper_protocol", {})
-    if not protocol.get("variants"):
+    protocol = analysis.paper_protocol
+    if not protocol.variants:
         return []
     lines = [
         "",
@@ -318,14 +253,14 @@ def protocol_lines(analysis: dict) -> list[str]:
         "| normalised IQM, continued | ratio to conventional, continued | runs with all targets, curriculum only |",
         "|---|---|---|---|---|---|",
     ]
-    for name, scores in protocol["variants"].items():
-        ours = analysis["variants"].get(name, {})
-        first = protocol["versus_conventional"].get(name)
-        later = analysis["versus_conventional"].get(name)
+    for name, scores in protocol.variants.items():
+        ours = analysis.variants.get(name)
+        first = protocol.versus_conventional.get(name)
+        later = analysis.versus_conventional.get(name)
         lines.append(
-            f"| {name} | {ci(scores['normalised_iqm'], 3)} | "
-            f"{ci(first['ratio_normalised_iqm'], 3) if first else '-'} | "
-            f"{ci(ours['normalised_iqm'], 3) if ours else '-'} | "
-            f"{ci(later['ratio_normalised_iqm'], 3) if later else '-'} | {ci(scores['complete_runs'])} |"
+            f"| {name} | {ci(scores.normalised_iqm, 3)} | "
+            f"{ci(first.ratio_normalised_iqm, 3) if first else '-'} | "
+            f"{ci(ours.scores.normalised_iqm, 3) if ours else '-'} | "
+            f"{ci(later.ratio_normalised_iqm, 3) if later else '-'} | {ci(scores.complete_runs)} |"
         )
     return lines

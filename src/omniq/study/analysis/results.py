@@ -1,0 +1,173 @@
+"""The analysis as typed values: per-variant summaries and comparisons built on `statistics.Interval`.
+
+`omniq.study.analysis.summary.analyse` returns an `Analysis`; the report, the figures and the sweep
+read its fields. `Analysis.to_dict` is results.json's "analysis" section: these classes are its
+schema, field for field (an interval is {"point", "low", "high"}, an undefined measure null; a
+variant's `scores` sit at the top level of its entry, and `n_states` is left out).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+from omniq.study.analysis.statistics import Interval
+
+Measures = dict[str, "Interval | None"]  # a smoothness measure's key -> its interval (None: undefined)
+
+
+def _intervals(measures: Measures) -> dict[str, dict[str, float] | None]:
+    return {k: None if v is None else v.as_dict() for k, v in measures.items()}
+
+
+@dataclass(frozen=True)
+class Scores:
+    """A method's normalised IQM, share of complete runs and share of targets reached."""
+
+    normalised_iqm: Interval
+    complete_runs: Interval
+    targets_reached: Interval
+
+    def to_dict(self) -> dict[str, dict[str, float]]:
+        """JSON-ready form."""
+        return {k: v.as_dict() for k, v in vars(self).items()}
+
+
+@dataclass(frozen=True)
+class FiveSeedSpread:
+    """How random 5-seed groups (the paper's size) scatter the ratio of means."""
+
+    p5: float
+    median: float
+    p95: float
+    share_not_faster: float
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """One method against conventional Q-learning (lower time is better)."""
+
+    ratio_normalised_iqm: Interval
+    p_better: Interval
+    ratio_of_means: float  # raw seconds, as the paper compares
+    five_seed_ratio_of_means: FiveSeedSpread | None = None  # with more than 5 seeds per method
+    smoothness_difference: Measures | None = None  # not for the paper's protocol
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (absent parts left out)."""
+        data: dict = {
+            "ratio_normalised_iqm": self.ratio_normalised_iqm.as_dict(),
+            "p_better": self.p_better.as_dict(),
+            "ratio_of_means": self.ratio_of_means,
+        }
+        if self.five_seed_ratio_of_means is not None:
+            data["five_seed_ratio_of_means"] = asdict(self.five_seed_ratio_of_means)
+        if self.smoothness_difference is not None:
+            data["smoothness_difference"] = _intervals(self.smoothness_difference)
+        return data
+
+
+@dataclass(frozen=True)
+class TrainingCost:
+    """How long a variant's policies trained."""
+
+    episodes_mean: float
+    curriculum_episodes_mean: float
+    curriculum_episodes_range: tuple[int, int]
+    converged: int
+    wall_s_mean: float
+
+
+@dataclass(frozen=True)
+class VariantSummary:
+    """Every number of one variant (or the oracle)."""
+
+    seeds: int
+    elapsed_s: list[list[float]]  # (seeds, test sets)
+    mean_per_set: list[float]
+    std_per_set: list[float]
+    min_per_set: list[float]
+    max_per_set: list[float]
+    missed_targets: int
+    mean: float
+    iqm_s: Interval
+    scores: Scores
+    smoothness: Measures = field(default_factory=dict)  # empty without logged paths
+    path_shape: dict[str, float | None] = field(default_factory=dict)
+    training: TrainingCost | None = None
+    n_states: int | None = None  # of its learner's state grid (None for the oracle; not in results.json,
+    # which has the variants' grids in its "config")
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (the method scores at the top level, as results.json always had them)."""
+        data = {
+            "seeds": self.seeds,
+            "elapsed_s": self.elapsed_s,
+            "mean_per_set": self.mean_per_set,
+            "std_per_set": self.std_per_set,
+            "min_per_set": self.min_per_set,
+            "max_per_set": self.max_per_set,
+            "missed_targets": self.missed_targets,
+            "mean": self.mean,
+            "iqm_s": self.iqm_s.as_dict(),
+            **self.scores.to_dict(),
+            "smoothness": _intervals(self.smoothness),
+            "path_shape": dict(self.path_shape),
+        }
+        if self.training is not None:
+            data["training"] = asdict(self.training)
+            data["training"]["curriculum_episodes_range"] = list(self.training.curriculum_episodes_range)
+        return data
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """The paper's protocol: every policy as it stood at the end of the curriculum."""
+
+    variants: dict[str, Scores]
+    versus_conventional: dict[str, Comparison]
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return {
+            "variants": {k: v.to_dict() for k, v in self.variants.items()},
+            "versus_conventional": {k: v.to_dict() for k, v in self.versus_conventional.items()},
+        }
+
+
+@dataclass(frozen=True)
+class PaperMethod:
+    """One method's elapsed times in the paper's Tables VII and VIII."""
+
+    mean_per_set: list[float]
+    mean: float
+
+
+@dataclass(frozen=True)
+class Paper:
+    """The paper's numbers, for comparison."""
+
+    conventional: PaperMethod
+    fuzzy: PaperMethod
+    ratio_of_means: float
+    p_better: float
+
+
+@dataclass(frozen=True)
+class Analysis:
+    """Every number the report shows."""
+
+    test_sets: list[str]
+    variants: dict[str, VariantSummary]  # the study's variants in order, then "oracle"
+    versus_conventional: dict[str, Comparison]
+    paper_protocol: Protocol
+    paper: Paper
+
+    def to_dict(self) -> dict:
+        """results.json's "analysis"."""
+        return {
+            "test_sets": list(self.test_sets),
+            "variants": {k: v.to_dict() for k, v in self.variants.items()},
+            "versus_conventional": {k: v.to_dict() for k, v in self.versus_conventional.items()},
+            "paper_protocol": self.paper_protocol.to_dict(),
+            "paper": asdict(self.paper),
+        }

@@ -1,0 +1,106 @@
+"""The "Reading" of report.md: generated lines on what agrees with the paper and what does not."""
+
+from __future__ import annotations
+
+from omniq.study.analysis.results import Analysis, Comparison
+from omniq.study.analysis.scores import SUBSAMPLE_SIZE
+from omniq.study.report.formatting import ci, side
+from omniq.study.report.smoothness import smoothness_reading
+
+SPEED_VERDICTS = {
+    "below": "faster than conventional Q-learning, as in the paper",
+    "above": "slower than conventional Q-learning, unlike the paper",
+    "undecided": "not distinguishable from conventional Q-learning at this number of seeds",
+}
+BLENDS = {
+    "literal": "a_F of eq. (2) used literally, so a blend of unit actions is slower than one full "
+    "action and opposite actions cancel",
+    "max-component": "a_F rescaled until its largest component is full speed, so blended diagonals "
+    "run up to 1.41 times faster than any single action",
+}
+
+
+def _headline(analysis: Analysis, f: Comparison) -> list[str]:
+    """The paper's method against conventional: the verdict, the paper's line, enough seeds?"""
+    lines = [
+        f"- The paper's method (fuzzy, fixed speed) is {SPEED_VERDICTS[side(f.ratio_normalised_iqm, 1.0)]}: "
+        f"ratio fuzzy/conventional of the normalised IQM (time over the oracle's, per set) "
+        f"{ci(f.ratio_normalised_iqm, 3)}; P(fuzzy faster) = {ci(f.p_better)} (whole-policy bootstrap).",
+        f"- Against the paper's Tables VII-VIII (ratio of means of raw seconds): ours "
+        f"{f.ratio_of_means:.3f}, the paper's {analysis.paper.ratio_of_means:.3f}.",
+    ]
+    five = f.five_seed_ratio_of_means
+    if five is not None:
+        lines.append(
+            f"- With {SUBSAMPLE_SIZE} policies per method, as in the paper, the ratio of means ranges from "
+            f"{five.p5:.3f} to {five.p95:.3f} (5th-95th percentile of random 5-seed groups); "
+            f"{five.share_not_faster:.0%} of such groups would not have found fuzzy faster."
+        )
+    else:
+        lines.append(
+            f"- Are {analysis.variants['fuzzy'].seeds} seeds enough? The interval above is the answer at this "
+            f"size; how much {SUBSAMPLE_SIZE}-seed studies scatter needs more seeds (30 per method "
+            "adds the spread of random 5-seed groups here)."
+        )
+    return lines
+
+
+def _blends(analysis: Analysis) -> list[str]:
+    """Each other blend of fuzzy and FQL beside the fixed-speed one."""
+    vs, lines = analysis.versus_conventional, []
+    for method in ("fuzzy", "fql"):
+        for blend, how in BLENDS.items():
+            name = f"{method}-{blend}"
+            if name in vs and method in vs:
+                lines.append(
+                    f"- {name} ({how}): ratio to conventional {ci(vs[name].ratio_normalised_iqm, 3)} "
+                    f"({analysis.variants[name].seeds} seeds), against {ci(vs[method].ratio_normalised_iqm, 3)} "
+                    "with the fixed-speed blend (a_F rescaled to the length of one action)."
+                )
+    if "fql" in vs:
+        lines.append(
+            f"- Classic FQL (every active state updated): ratio {ci(vs['fql'].ratio_normalised_iqm, 3)}, "
+            f"P(faster than conventional) = {ci(vs['fql'].p_better)}."
+        )
+    return lines
+
+
+def _success_and_bound(analysis: Analysis) -> tuple[list[str], list[str]]:
+    """The share of complete runs per method; the oracle against the best bounded learner."""
+    learned = {n: v for n, v in analysis.variants.items() if n != "oracle"}
+    rates = {n: v.scores.complete_runs.point for n, v in learned.items()}
+    success = []
+    if rates:
+        worst = min(rates, key=rates.get)
+        success.append(
+            "- Runs that reached all targets: "
+            + ", ".join(f"{n} {r:.0%}" for n, r in rates.items())
+            + f". Missed targets count with the full time limit, so {worst} pays most for them."
+        )
+    oracle = analysis.variants["oracle"].mean
+    bounded = {n: v.mean for n, v in learned.items() if not n.endswith("-max-component")}
+    bound = []
+    if bounded:
+        best = min(bounded, key=bounded.get)
+        relation = "below" if oracle < bounded[best] else "NOT below"
+        bound.append(
+            f"- The oracle (straight-line pursuit at full speed, turning at the same time) needs "
+            f"{oracle:.1f} s per test set on average, {relation} the best learned mean ({best}, "
+            f"{bounded[best]:.1f} s) of the variants that never translate faster than one action."
+        )
+    return success, bound
+
+
+def reading(analysis: Analysis) -> list[str]:
+    """A short, generated reading of what agrees with the paper and what does not."""
+    fuzzy = analysis.versus_conventional.get("fuzzy")
+    success, bound = _success_and_bound(analysis)
+    return [
+        *(_headline(analysis, fuzzy) if fuzzy else []),
+        *_blends(analysis),
+        *success,
+        *smoothness_reading(analysis),
+        *bound,
+        "- Absolute seconds differ from the paper's (another robot, another arena, other speeds); the "
+        "ratio, the smoothness and the spread over seeds are what compare.",
+    ]
