@@ -14,8 +14,9 @@ import pytest
 
 from omniq.errors import ConfigError
 from omniq.study.design.sweep import Cell, load_sweep, parse_sweep
+from omniq.study.report.sweep import write_sweep
 from omniq.study.run.store import JobStore
-from omniq.study.sweeping import run_sweep, write_sweep
+from omniq.study.sweeping import run_sweep
 
 BARE = 0.05  # s of each bare-rate measurement (a sweep measures 2 s before and after its jobs)
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -144,7 +145,7 @@ def test_a_small_sweep_resumes_and_gives_the_same_numbers_on_ray(tmp_path) -> No
     on_ray = run_sweep(spec, JobStore(tmp_path / "ray"), workers=2, engine="ray", bare_seconds=BARE)
     assert on_ray["engine"]["engine"] == "ray" and numbers(on_ray) == numbers(whole)
 
-    figures = write_sweep(spec, whole, tmp_path / "out")
+    figures = write_sweep(whole, tmp_path / "out")
     assert (tmp_path / "out" / "sweep.md").is_file() and all(f.stat().st_size > 10_000 for f in figures)
 
 
@@ -163,7 +164,7 @@ def test_a_cell_whose_physics_fails_is_shown_failed_and_computed_again(tmp_path)
     assert store.failure(spec.cell_specs(spec.cells()[0])[0]["conventional"][0]).startswith(
         "physics unstable"
     )
-    write_sweep(spec, first, tmp_path / "out")
+    write_sweep(first, tmp_path / "out")
     assert "FAILED: conventional seed 0: physics unstable" in (tmp_path / "out" / "sweep.md").read_text()
     again = run_sweep(spec, store, workers=1, bare_seconds=BARE)
     assert again["engine"]["reused"] == 1 and len(again["engine"]["failed"]) == 1  # tried again

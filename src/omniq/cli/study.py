@@ -171,9 +171,10 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from omniq.study.design.sweep import load_sweep
+    from omniq.study.report.sweep import write_sweep
     from omniq.study.reproduce import check_output, plan, study_output
     from omniq.study.run.engine import check_engine
-    from omniq.study.sweeping import run_sweep, write_sweep
+    from omniq.study.sweeping import run_sweep
 
     check_engine(args.engine, args.address)
     _, store = check_output(args.out, args.store)
@@ -190,7 +191,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             results = run_sweep(
                 spec, jobs, workers=workers, engine=args.engine, address=args.address, progress=progress
             )
-            write_sweep(spec, results, out)
+            write_sweep(results, out)
     print(f"sweep: {out / 'sweep.md'}")
     return 0
 
