@@ -122,11 +122,9 @@ def test_a_small_sweep_resumes_and_gives_the_same_numbers_on_ray(tmp_path) -> No
     whole = run_sweep(spec, JobStore(tmp_path / "whole"), workers=1, bare_seconds=BARE)
     assert whole["engine"]["computed"] == 6  # 2 policies, 2 evaluations on the faulty robot, 2 oracles
     nominal, faulty = whole["cells"]
-    assert nominal["methods"]["fuzzy"]["continued"]["ratio_to_conventional"]["decision"] in (
-        "faster",
-        "slower",
-        "undecided",
-    )
+    ratio = nominal["methods"]["fuzzy"]["continued"]["ratio_to_conventional"]
+    expected = "faster" if ratio["high"] < 1 else "slower" if ratio["low"] > 1 else "undecided"
+    assert ratio["decision"] == expected and ratio["low"] <= ratio["point"] <= ratio["high"]
     assert faulty["methods"]["oracle"]["continued"]["normalised_iqm"]["point"] == 1.0
 
     interrupted = JobStore(tmp_path / "resumed")

@@ -14,9 +14,11 @@ from __future__ import annotations
 import json
 from collections.abc import Callable
 
+from omniq.study.analysis.scores import comparison, method_scores
+from omniq.study.analysis.smoothness import smoothness_summary
 from omniq.study.analysis.statistics import Interval
-from omniq.study.analysis.summary import analyse, curriculum_runs
-from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.study.analysis.summary import BASELINE, curriculum_runs
+from omniq.study.base.records import JobRecord
 from omniq.study.design.sweep import Cell, SweepSpec, sweep_identity
 from omniq.study.report.formatting import side
 from omniq.study.run.engine import BARE_SECONDS, run_specs
@@ -47,23 +49,31 @@ def _cell_summary(spec: SweepSpec, cell: Cell, records: dict[str, JobRecord], fa
     if oracle is None:
         summary["failed"].append(f"oracle: {failed.get(oracle_spec.key, 'not computed')}")
         return summary
-    runs = [records[s.key] for specs in jobs.values() for s in specs if s.key in records]
-    order = list(jobs)
-    for protocol, chosen in (("continued", runs), ("curriculum", curriculum_runs(runs))):
-        analysis = analyse(StudyRecord({"cell": cell.label}, 0.0, chosen, oracle, order))
-        for name, v in analysis.variants.items():
-            entry = summary["methods"].setdefault(name, {"seeds": v.seeds})
-            kept = {k: v.smoothness[k] for k in KEPT_SMOOTHNESS if k in v.smoothness}
-            entry[protocol] = {
-                **v.scores.to_dict(),
-                "smoothness": {k: None if i is None else i.as_dict() for k, i in kept.items()},
-            }
-            comparison = analysis.versus_conventional.get(name)
-            if comparison:
-                ratio = comparison.ratio_normalised_iqm
-                entry[protocol]["ratio_to_conventional"] = {**ratio.as_dict(), "decision": decision(ratio)}
-                entry[protocol]["p_better"] = comparison.p_better.as_dict()
+    by_method = {name: [records[s.key] for s in specs if s.key in records] for name, specs in jobs.items()}
+    for protocol, pick in (("continued", list), ("curriculum", curriculum_runs)):
+        groups = {name: chosen for name, runs in by_method.items() if (chosen := pick(runs))}
+        baseline = groups.get(BASELINE)
+        for name, runs in {**groups, "oracle": [oracle]}.items():
+            entry = summary["methods"].setdefault(name, {"seeds": len(runs)})
+            entry[protocol] = _entry(runs, oracle, baseline if name in groups and name != BASELINE else None)
     return summary
+
+
+def _entry(runs: list[JobRecord], oracle: JobRecord, baseline: list[JobRecord] | None) -> dict:
+    """What sweep.json keeps of one method in one protocol: its scores, the kept smoothness
+    measures, and against conventional (`baseline`) the ratio with its decision and P(faster)."""
+    smoothness = smoothness_summary(runs)
+    kept = {k: smoothness[k] for k in KEPT_SMOOTHNESS if k in smoothness}
+    entry = {
+        **method_scores(runs, oracle).to_dict(),
+        "smoothness": {k: None if i is None else i.as_dict() for k, i in kept.items()},
+    }
+    if baseline:
+        versus = comparison(runs, baseline, oracle)
+        ratio = versus.ratio_normalised_iqm
+        entry["ratio_to_conventional"] = {**ratio.as_dict(), "decision": decision(ratio)}
+        entry["p_better"] = versus.p_better.as_dict()
+    return entry
 
 
 def run_sweep(

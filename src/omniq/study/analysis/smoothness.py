@@ -1,6 +1,6 @@
 """Smoothness per method with whole-policy intervals, and which of the paper's claims each measure tests.
 
-Input: the `paths` of each `SetRecord` (`omniq.study.paths.log_measures` of its evaluation log).
+Input: the `paths` of each `SetRecord` (`omniq.logs.measures.PathMeasures` of its evaluation log).
 Each measure is one number per (seed, test set); a method's value is the mean over them with the
 whole-policy bootstrap interval of `omniq.study.analysis.scores`, and fuzzy is compared with conventional
 by the difference of those means, with both samples resampled by whole policies.
