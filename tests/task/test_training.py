@@ -54,6 +54,7 @@ def trained_fuzzy():
     return train(TrainingConfig(method="fuzzy", seed=1))
 
 
+@pytest.mark.slow
 def test_full_training_completes_the_curriculum(trained_fuzzy) -> None:
     assert trained_fuzzy.converged
     assert trained_fuzzy.sweeps >= 1
@@ -62,6 +63,7 @@ def test_full_training_completes_the_curriculum(trained_fuzzy) -> None:
     assert sum(h.phase == "continuation" for h in trained_fuzzy.history) == 100
 
 
+@pytest.mark.slow
 def test_trained_fuzzy_policy_completes_a_test_set_in_physics(trained_fuzzy, tmp_path) -> None:
     policy = load_policy(save_policy(trained_fuzzy, tmp_path / "policy"))
     np.testing.assert_array_equal(policy.q, trained_fuzzy.q)
