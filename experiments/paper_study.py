@@ -7,12 +7,12 @@ import json
 import sys
 from pathlib import Path
 
-from omniq.study.analysis import analyse
-from omniq.study.engine import run_study
-from omniq.study.figures import all_figures
-from omniq.study.jobs import StudyConfig
-from omniq.study.report import write_report
-from omniq.study.store import JobStore
+from omniq.study.analysis.summary import analyse
+from omniq.study.design.study import StudyConfig
+from omniq.study.report.figures import all_figures
+from omniq.study.report.study import write_report
+from omniq.study.reproduce import run_study
+from omniq.study.run.store import JobStore
 
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 5
 OUT = Path(sys.argv[2] if len(sys.argv) > 2 else "results")
@@ -41,7 +41,8 @@ def main() -> None:
     figures = all_figures(study, analysis, OUT)
     (OUT / "results.json").write_text(
         json.dumps(
-            {"analysis": analysis, "study": study.to_dict(), "figures": [f.name for f in figures]}, indent=1
+            {"analysis": analysis.to_dict(), "study": study.to_dict(), "figures": [f.name for f in figures]},
+            indent=1,
         )
     )
     print(write_report(study, analysis, OUT, [f.name for f in figures]))

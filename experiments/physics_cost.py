@@ -27,7 +27,8 @@ from mujoco import _rollout
 
 import omniq.sim.stepping as stepping_module
 from omniq.sim.steprate import bare_step_rate
-from omniq.study.jobs import MAIN, StudyConfig, execute
+from omniq.study.design.study import MAIN, StudyConfig
+from omniq.study.run.execute import execute
 
 
 class _Clock:

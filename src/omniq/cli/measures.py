@@ -17,7 +17,7 @@ def _cell(value: object, digits: int = 2) -> str:
 
 
 def _cmd_smoothness(args: argparse.Namespace) -> int:
-    from omniq.study.paths import measure_logs
+    from omniq.logs.measures import measure_logs
 
     with damaged_logs() as notes:
         rows = measure_logs(args.logs)

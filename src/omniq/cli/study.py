@@ -100,9 +100,9 @@ def _describe_plan(jobs: list[dict], workers: int, model: str | None) -> str:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from omniq.study.engine import check_engine
-    from omniq.study.jobs import StudyConfig
+    from omniq.study.design.study import StudyConfig
     from omniq.study.reproduce import check_output, plan, reproduce
+    from omniq.study.run.engine import check_engine
 
     check_engine(args.engine, args.address)
     _, store = check_output(args.out, args.store)
@@ -170,10 +170,11 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     import os
     from dataclasses import replace
 
-    from omniq.study.engine import check_engine
+    from omniq.study.design.sweep import load_sweep
+    from omniq.study.report.sweep import write_sweep
     from omniq.study.reproduce import check_output, plan, study_output
-    from omniq.study.sweep import load_sweep
-    from omniq.study.sweep_results import SWEEP_OUTPUT, run_sweep, write_sweep
+    from omniq.study.run.engine import check_engine
+    from omniq.study.sweeping import SWEEP_OUTPUT, run_sweep
 
     check_engine(args.engine, args.address)
     _, store = check_output(args.out, args.store, SWEEP_OUTPUT)
@@ -190,7 +191,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             results = run_sweep(
                 spec, jobs, workers=workers, engine=args.engine, address=args.address, progress=progress
             )
-            write_sweep(spec, results, out)
+            write_sweep(results, out)
     print(f"sweep: {out / 'sweep.md'}")
     return 0
 

@@ -4,8 +4,8 @@ MCAP log per set, scored and measured exactly as the study scores and measures i
 
 Scores: each set's elapsed time over the oracle's on the same set, task and robot (the oracle is run
 here too, or given), and the study's normalised IQM, complete runs and targets reached
-(`omniq.study.scores.method_scores`); smoothness: the study's measures of the logged paths
-(`omniq.study.smoothness_summary`). With one policy the intervals are points; `summarise` pools
+(`omniq.study.analysis.scores.method_scores`); smoothness: the study's measures of the logged paths
+(`omniq.study.analysis.smoothness`). With one policy the intervals are points; `summarise` pools
 several seeds of one method with the study's whole-policy intervals.
 """
 
@@ -19,10 +19,10 @@ from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
 from omniq.logs.recording import run_folder
 from omniq.provenance import provenance
-from omniq.study.jobs import evaluate_sets
-from omniq.study.records import JobRecord
-from omniq.study.scores import method_scores
-from omniq.study.smoothness_summary import smoothness_summary
+from omniq.study.analysis.scores import method_scores
+from omniq.study.analysis.smoothness import smoothness_summary
+from omniq.study.base.records import JobRecord
+from omniq.study.run.execute import evaluate_sets
 from omniq.task.env import TaskConfig
 from omniq.task.episodes import Controller
 from omniq.task.evaluation import TestSet, shipped_test_sets
@@ -91,7 +91,8 @@ def oracle_runs(
 def summarise(records: Sequence[JobRecord], oracle: JobRecord) -> dict[str, dict]:
     """The study's scores and smoothness of several runs of one method (e.g. seeds), whole-policy intervals."""
     runs = list(records)
-    return {"scores": method_scores(runs, oracle), "smoothness": smoothness_summary(runs)}
+    smoothness = {k: None if v is None else v.as_dict() for k, v in smoothness_summary(runs).items()}
+    return {"scores": method_scores(runs, oracle).to_dict(), "smoothness": smoothness}
 
 
 def evaluate_controller(

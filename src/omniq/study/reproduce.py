@@ -7,14 +7,27 @@ figures are then assembled from the store, each file replaced in one step (an ol
 until the new one is complete). `<out>` must be new, empty or an omniq output (its `.omniq-output`
 marker, or results.json and report.md); anything else is refused before the study starts, and
 so is a second omniq process writing the same `<out>` or store.
+
+results.json, the one place its schema is written down:
+
+- `format_version` (`RESULTS_FORMAT_VERSION`; a reader refuses a newer one)
+- the run summary of this run's computing, reused jobs aside: `physics_steps`, `bare_steps_per_s`,
+  `bare_steps_per_s_end`, `workers`, `wall_time_s`, `efficiency`, `efficiency_end` (where
+  BENCHMARKS.md and the scripts read them; `study.engine` holds them with the rest of the run)
+- `analysis`: `omniq.study.analysis.results.Analysis.to_dict`, field for field
+- `study`: `omniq.study.base.records.StudyRecord.to_dict` (`StudyRecord.from_dict` reads it back
+  into records that give the identical analysis)
+- `figures`: the PNG files beside it
 """
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
+from omniq.errors import OmniqError
 from omniq.files import (
     OUTPUT_MARKER,
     TEMPORARIES,
@@ -24,18 +37,18 @@ from omniq.files import (
     strict_json,
     write_text,
 )
-from omniq.study.analysis import analyse
-from omniq.study.engine import check_engine, run_study
-from omniq.study.figures import all_figures
-from omniq.study.jobs import StudyConfig
-from omniq.study.jobspec import JobSpec, with_prerequisites
-from omniq.study.report import write_report
-from omniq.study.store import JobStore
+from omniq.study.analysis.summary import analyse
+from omniq.study.base.jobspec import JobSpec, with_prerequisites
+from omniq.study.base.records import StudyRecord
+from omniq.study.design.study import StudyConfig, config_dict
+from omniq.study.report.figures import all_figures
+from omniq.study.report.study import write_report
+from omniq.study.run.engine import BARE_SECONDS, check_engine, run_specs
+from omniq.study.run.store import STORE_FOLDER, JobStore
 
-RESULTS_FORMAT_VERSION = 1
+RESULTS_FORMAT_VERSION = 2
 """`format_version` of results.json; a reader refuses a newer one."""
 
-STORE_FOLDER = "store"
 FIGURES = ("trajectories_*.png", "learning_curves.png", "elapsed_distribution.png")
 LEGACY = ("policies", "logs")  # what studies wrote before the job store (a rerun leaves them as they are)
 STUDY_OUTPUT = OutputKind(
@@ -65,6 +78,42 @@ def plan(specs: Sequence[JobSpec], store: str | Path) -> list[dict]:
     ]
 
 
+def run_study(
+    config: StudyConfig,
+    store: JobStore,
+    *,
+    engine: str = "local",
+    address: str | None = None,
+    progress: Callable[[int, int, str], None] | None = None,
+    bare_seconds: float = BARE_SECONDS,
+) -> StudyRecord:
+    """Every job of the study from `store` (computing what it lacks), as one record."""
+    start = time.perf_counter()
+    specs = config.specs()
+    records, summary = run_specs(
+        specs,
+        store,
+        workers=config.workers,
+        engine=engine,
+        address=address,
+        progress=progress,
+        bare_seconds=bare_seconds,
+    )
+    oracle_spec = specs[-1]
+    if oracle_spec.key not in records:
+        raise OmniqError(f"the oracle's job failed ({summary.failed[-1]['reason']}); nothing to compare with")
+    runs = [records[s.key] for s in specs[:-1] if s.key in records]
+    order = [v.name for v in config.variants]
+    runs.sort(key=lambda r: (order.index(r.variant), r.seed))
+    engine_info = {
+        **summary.as_dict(),
+        "store": str(store.root),
+        "physics_steps_all_jobs": sum(r.physics_steps for r in records.values()),
+    }
+    study_wall = time.perf_counter() - start
+    return StudyRecord(config_dict(config), study_wall, runs, records[oracle_spec.key], order, engine_info)
+
+
 @contextmanager
 def study_output(
     out: str | Path, store: str | Path | None = None, kind: OutputKind = STUDY_OUTPUT
@@ -88,12 +137,15 @@ def reproduce(
     store: str | Path | None = None,
     engine: str = "local",
     address: str | None = None,
+    bare_seconds: float = BARE_SECONDS,
 ) -> Path:
     """Run the study (reusing the store's finished jobs) and write report.md, results.json and
-    the figures into `out`."""
+    the figures into `out` (`bare_seconds`: each bare-rate measurement's length, which tests shorten)."""
     check_engine(engine, address)
     with study_output(out, store) as (final, jobs):
-        study = run_study(config, jobs, engine=engine, address=address, progress=progress)
+        study = run_study(
+            config, jobs, engine=engine, address=address, progress=progress, bare_seconds=bare_seconds
+        )
         analysis = analyse(study)
         figures = all_figures(study, analysis, final)
         engine_keys = (
@@ -108,7 +160,7 @@ def reproduce(
         results = {
             "format_version": RESULTS_FORMAT_VERSION,
             **{key: study.engine.get(key) for key in engine_keys},  # this run's computing (reused jobs aside)
-            "analysis": analysis,
+            "analysis": analysis.to_dict(),
             "study": study.to_dict(),
             "figures": [f.name for f in figures],
         }

@@ -1,0 +1,159 @@
+"""The paper's study: its variants (learner configurations) and `StudyConfig`, which makes the jobs.
+
+A *variant* is a learner with its options (method, blend, state grid); a *job* is one variant
+with one seed (`omniq.study.base.jobspec.JobSpec`), built by `Variant.training`, the one builder a
+plain study and a sweep share (a plain study is one nominal cell). `omniq.study.run` runs them.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import asdict, dataclass, field
+
+from omniq.errors import ConfigError
+from omniq.study.base.jobspec import JobSpec
+from omniq.task.env import TaskConfig
+from omniq.task.evaluation import TestSet, shipped_test_sets
+from omniq.task.training import TrainingConfig
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One learner configuration of the study."""
+
+    name: str
+    method: str
+    blend: str = "fixed-speed"
+    n_distance: int = 2
+    n_angle: int = 8
+
+    @property
+    def n_states(self) -> int:
+        return self.n_distance * self.n_angle
+
+    def training(self, seed: int, task: TaskConfig, model: str | None, **settings: object) -> TrainingConfig:
+        """This learner's training configuration with one seed on `task` (`settings`: the curriculum
+        caps, membership functions or Q-learning settings): the one builder of a job's training."""
+        return TrainingConfig(
+            method=self.method,
+            seed=seed,
+            blend=self.blend,
+            task=task,
+            n_distance=self.n_distance,
+            n_angle=self.n_angle,
+            model=model,
+            **settings,
+        )
+
+
+TEST_SETS = ("Test1", "Test2", "Test3", "Test4")  # the shipped test sets a study runs by default
+
+
+def named_sets(names: tuple[str, ...] | list[str]) -> tuple[TestSet, ...]:
+    """The shipped test sets of these names, in their order."""
+    by_name = {s.name: s for s in shipped_test_sets()}
+    return tuple(by_name[name] for name in names)
+
+
+MAIN = (
+    Variant("conventional", "conventional"),
+    Variant("fuzzy", "fuzzy"),
+    Variant("fql", "fql"),
+)
+BLENDS = (
+    Variant("fuzzy-literal", "fuzzy", blend="literal"),
+    Variant("fql-literal", "fql", blend="literal"),
+    Variant("fuzzy-max-component", "fuzzy", blend="max-component"),
+)
+GRIDS = (
+    Variant("conventional-64", "conventional", n_distance=4, n_angle=16),
+    Variant("conventional-256", "conventional", n_distance=8, n_angle=32),
+)
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Everything `omniq reproduce` runs, in one place."""
+
+    seeds: int = 5  # seeds of the main variants (conventional, fuzzy, fql)
+    blend_seeds: int = 2  # seeds of the other blends (capped at `seeds`)
+    grid_seeds: int = (
+        1  # seeds of the finer crisp grids (capped at `seeds`; each costs about 4x a 16-state job)
+    )
+    workers: int = field(default_factory=lambda: os.cpu_count() or 1)
+    test_sets: tuple[str, ...] = TEST_SETS
+    max_episodes: int = 600
+    continuation_episodes: int = 100
+    task: TaskConfig = field(default_factory=TaskConfig)
+    variants: tuple[Variant, ...] = MAIN + BLENDS + GRIDS
+    model: str | None = None
+    log: bool = True  # write an MCAP log of every evaluation (the smoothness measures read them)
+
+    def __post_init__(self) -> None:
+        for name, least in (
+            ("seeds", 1),
+            ("blend_seeds", 1),
+            ("grid_seeds", 0),
+            ("workers", 1),
+            ("max_episodes", 1),
+            ("continuation_episodes", 0),
+        ):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise ConfigError(
+                    f"study option {name} must be an integer of at least {least}, got {value!r}"
+                )
+
+    @classmethod
+    def quick(cls, seeds: int = 1, workers: int | None = None) -> StudyConfig:
+        """A tiny configuration (minutes): short caps, one test set, no finer grids beyond 64."""
+        return cls(
+            seeds=seeds,
+            workers=workers or os.cpu_count() or 1,
+            test_sets=("Test1",),
+            max_episodes=20,
+            continuation_episodes=5,
+            variants=MAIN + BLENDS + GRIDS[:1],
+        )
+
+    def jobs(self) -> list[tuple[Variant, int]]:
+        """(variant, seed) pairs in the study's order."""
+        return [(v, s) for v in self.variants for s in range(self.seeds_of(v))]
+
+    def specs(self) -> list[JobSpec]:
+        """Every job of the study (the policies, then the oracle), as the engine runs them."""
+        sets = self.selected_sets()
+        policies = [
+            JobSpec(v.name, s, self.task, sets, self.training_config(v, s), self.model, self.log)
+            for v, s in self.jobs()
+        ]
+        return [*policies, JobSpec("oracle", 0, self.task, sets, None, self.model, self.log)]
+
+    def seeds_of(self, variant: Variant) -> int:
+        """How many seeds `variant` is trained with."""
+        if variant in GRIDS:
+            return min(self.grid_seeds, self.seeds)
+        if variant in BLENDS:
+            return min(self.blend_seeds, self.seeds)
+        return self.seeds
+
+    def training_config(self, variant: Variant, seed: int) -> TrainingConfig:
+        """The training configuration of one job."""
+        return variant.training(
+            seed,
+            self.task,
+            self.model,
+            max_episodes=self.max_episodes,
+            continuation_episodes=self.continuation_episodes,
+        )
+
+    def selected_sets(self) -> tuple[TestSet, ...]:
+        """The test sets named in `test_sets`."""
+        return named_sets(self.test_sets)
+
+
+def config_dict(config: StudyConfig) -> dict:
+    """The study's configuration, JSON-ready (results.json's "config")."""
+    data = asdict(config)
+    data["variants"] = [asdict(v) for v in config.variants]
+    return data

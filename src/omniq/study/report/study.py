@@ -1,0 +1,266 @@
+"""report.md: the paper's Tables V-VIII made on physics, beside the paper's numbers, with statistics."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from omniq.files import write_text
+from omniq.learning.agents import greedy_names
+from omniq.learning.fuzzy import FuzzyPartition
+from omniq.study.analysis.results import Analysis
+from omniq.study.analysis.summary import PAPER
+from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.study.report.formatting import ci
+from omniq.study.report.reading import reading
+from omniq.study.report.smoothness import smoothness_table
+from omniq.task.policy_table import action_table
+
+TABLE_POLICIES = 5  # columns of the policy tables, as in the paper
+
+
+def _num(value: float | None, digits: int = 2) -> str:
+    return "-" if value is None else f"{value:.{digits}f}"
+
+
+def _policy_table(runs: list[JobRecord]) -> list[str]:
+    runs = [r for r in runs if r.training][:TABLE_POLICIES]
+    columns = [greedy_names(r.training.greedy_actions) for r in runs]
+    return action_table([f"seed {r.seed}" for r in runs], columns, FuzzyPartition())
+
+
+def _elapsed_table(runs: list[JobRecord], sets: list[str], paper: list[list[float]] | None) -> list[str]:
+    shown = runs[:TABLE_POLICIES]  # the average is over every seed
+    header = "| | " + " | ".join(f"seed {r.seed}" for r in shown) + " | average |"
+    if paper is not None:
+        header += " paper average |"
+    lines = [header, "|---|" + "---:|" * (len(shown) + 1 + (paper is not None))]
+    for k, name in enumerate(sets):
+        values = [r.sets[k].elapsed_s for r in runs]
+        cells = [
+            f"{r.sets[k].elapsed_s:.1f}"
+            + (
+                ""
+                if r.sets[k].reached == r.sets[k].targets
+                else f" ({r.sets[k].reached}/{r.sets[k].targets})"
+            )
+            for r in shown
+        ]
+        row = f"| {name} (s) | " + " | ".join(cells) + f" | {np.mean(values):.1f} |"
+        if paper is not None:
+            row += f" {np.mean(paper[k]):.1f} |" if k < len(paper) else " |"
+        lines.append(row)
+    return lines
+
+
+def _header(study: StudyRecord, analysis: Analysis) -> list[str]:
+    seeds = ", ".join(f"{n} {v.seeds}" for n, v in analysis.variants.items() if n != "oracle")
+    workers = study.engine.get("workers", study.config.get("workers"))
+    return [
+        "# omniq: the paper's study on physics",
+        "",
+        f"Seeds per method: {seeds}; test sets {', '.join(analysis.test_sets)}; study wall time "
+        f"{study.wall_time_s / 60:.1f} min on {workers} worker(s). Every number below is in "
+        "`results.json`, with the MCAP log of every test run.",
+        *engine_lines(study.engine),
+        "",
+        "## Reading",
+        "",
+        *reading(analysis),
+        "",
+    ]
+
+
+def _methods_table(analysis: Analysis) -> list[str]:
+    lines = [
+        "## Elapsed time per method (all seeds x test sets)",
+        "",
+        "Normalised = elapsed time over the oracle's on the same test set (1 = the oracle). IQM = "
+        "interquartile mean over seeds x test sets. Every interval is a 95 % percentile bootstrap over "
+        "whole policies (a resampled seed brings all its test sets). P(faster) = probability that a run "
+        "of the method is faster than a conventional one on the same test set. Raw seconds: the mean "
+        "here and the per-set tables below.",
+        "",
+        "| method | states | normalised IQM [95 % CI] | ratio to conventional (normalised IQM) "
+        "| P(faster than conventional) | runs with all targets | targets reached | mean (s) "
+        "| training episodes (curriculum) |",
+        "|---|---:|---|---|---|---|---|---:|---|",
+    ]
+    for name, v in analysis.variants.items():
+        comp, t = analysis.versus_conventional.get(name), v.training
+        lines.append(
+            f"| {name} | {v.n_states or '-'} | {ci(v.scores.normalised_iqm, 3)} | "
+            f"{ci(comp.ratio_normalised_iqm, 3) if comp else '-'} | {ci(comp.p_better) if comp else '-'} | "
+            f"{ci(v.scores.complete_runs)} | {ci(v.scores.targets_reached)} | {v.mean:.1f} | "
+            + (f"{t.episodes_mean:.0f} ({t.curriculum_episodes_mean:.0f})" if t else "-")
+            + " |"
+        )
+    paper = analysis.paper
+    return [
+        *lines,
+        *protocol_lines(analysis),
+        "",
+        f"Paper (5 policies each): conventional {paper.conventional.mean:.1f} s, fuzzy "
+        f"{paper.fuzzy.mean:.1f} s on average; ratio {paper.ratio_of_means:.3f}; "
+        f"P(fuzzy faster) computed from its Tables VII-VIII: {paper.p_better:.2f}.",
+        "",
+    ]
+
+
+def _per_set_table(analysis: Analysis) -> list[str]:
+    sets = analysis.test_sets
+    lines = [
+        "## Elapsed time per test set: mean ± std (min-max) over seeds",
+        "",
+        "| method | " + " | ".join(sets) + " | missed targets |",
+        "|---|" + "---|" * (len(sets) + 1),
+    ]
+    for name, v in analysis.variants.items():
+        spread = zip(v.mean_per_set, v.std_per_set, v.min_per_set, v.max_per_set)
+        cells = [f"{m:.1f} ± {sd:.1f} ({lo:.1f}-{hi:.1f})" for m, sd, lo, hi in spread]
+        lines.append(f"| {name} | " + " | ".join(cells) + f" | {v.missed_targets} |")
+    return [*lines, ""]
+
+
+def _paper_tables(runs: dict[str, list[JobRecord]], sets: list[str]) -> list[str]:
+    """Tables V-VIII (policies, elapsed times) and the elapsed time of every other variant."""
+    lines: list[str] = []
+    for method, title in (
+        ("conventional", "Table V (conventional Q-learning)"),
+        ("fuzzy", "Table VI (Q-learning with fuzzified states)"),
+    ):
+        if method in runs:
+            lines += [f"## {title}: greedy action per state", "", *_policy_table(runs[method]), ""]
+    for method, title in (
+        ("conventional", "Table VII: elapsed time, conventional policy"),
+        ("fuzzy", "Table VIII: elapsed time, fuzzified policy"),
+    ):
+        if method in runs:
+            lines += [f"## {title}", "", "(reached/targets where a target was missed)", ""]
+            lines += [*_elapsed_table(runs[method], sets, PAPER[method]), ""]
+    for method in runs:
+        if method not in PAPER:
+            lines += [f"## Elapsed time, {method}", "", *_elapsed_table(runs[method], sets, None), ""]
+    return lines
+
+
+def _grids_table(analysis: Analysis) -> list[str]:
+    lines = [
+        "## More crisp states (the paper's motivation)",
+        "",
+        "| method | states | curriculum episodes (mean, range) | converged | elapsed IQM (s) [95 % CI] |",
+        "|---|---:|---|---|---|",
+    ]
+    for name, v in analysis.variants.items():
+        if (name.startswith("conventional") or name == "fuzzy") and v.training is not None:
+            t = v.training
+            low, high = t.curriculum_episodes_range
+            lines.append(
+                f"| {name} | {v.n_states} | {t.curriculum_episodes_mean:.0f} ({low}-{high}) | "
+                f"{t.converged}/{v.seeds} | {ci(v.iqm_s, 1)} |"
+            )
+    return [*lines, ""]
+
+
+def _smoothness_section(analysis: Analysis) -> list[str]:
+    lines = [
+        "## Smoothness along the path (mean over seeds x test sets, 95 % whole-policy bootstrap interval)",
+        "",
+        "Command changes and back-and-forth cycles of the dominant state test the paper's "
+        '"abrupt transitions of action"; corners (forced: within 2 s of moving after a new target '
+        'appeared; mid-leg: the others), reversals and turning in place test "smoother paths" '
+        "(`omniq.logs.measures`, README: Smoothness along the path).",
+        "",
+        *smoothness_table(analysis),
+        "",
+        "## Path shape (mean over seeds x test sets)",
+        "",
+        "Path ratio: path length over the straight lines from where each target appeared; heading change "
+        "per metre of path; chassis yaw change; RMS jerk of the smoothed position (`omniq.logs.measures`).",
+        "",
+        "| method | path / straight line | heading change (rad/m) | yaw change (rad) | RMS jerk (m/s^3) |",
+        "|---|---:|---:|---:|---:|",
+    ]
+    for name, v in analysis.variants.items():
+        if v.path_shape:
+            s = v.path_shape
+            lines.append(
+                f"| {name} | {_num(s['path_ratio'])} | {_num(s['heading_change_rad_per_m'])} | "
+                f"{_num(s['yaw_change_rad'], 1)} | {_num(s['rms_jerk'])} |"
+            )
+    return [*lines, ""]
+
+
+def write_report(study: StudyRecord, analysis: Analysis, out: str | Path, figures: list[str]) -> Path:
+    """Write report.md into `out`."""
+    lines = [
+        *_header(study, analysis),
+        *_methods_table(analysis),
+        *_per_set_table(analysis),
+        *_paper_tables(study.by_variant(), analysis.test_sets),
+        *_grids_table(analysis),
+        *_smoothness_section(analysis),
+        "## Figures",
+        "",
+        *(f"![{Path(f).stem}]({Path(f).name})" for f in figures),
+        "",
+    ]
+    path = Path(out) / "report.md"
+    write_text(path, "\n".join(lines))
+    return path
+
+
+def engine_lines(engine: dict) -> list[str]:
+    """How the study ran: jobs reused and computed, and its efficiency against the physics bound."""
+    if not engine:
+        return []
+    lines = [
+        "",
+        f"Engine: {engine['engine']}, {engine['workers']} worker(s); {engine['jobs']} jobs, "
+        f"{engine['reused']} reused from the job store `{engine.get('store', '?')}`, "
+        f"{engine['computed']} computed, {len(engine['failed'])} failed.",
+    ]
+    if engine.get("efficiency") is not None:
+        bound = engine["physics_steps"] / (engine["bare_steps_per_s"] * engine["workers"])
+        lines.append(
+            f"Efficiency {engine['efficiency']:.2f}: {engine['physics_steps'] / 1e6:.2f} M physics steps "
+            f"computed in {engine['wall_time_s']:.0f} s, against {bound:.0f} s for bare `mj_step` at the "
+            f"{engine['bare_steps_per_s']:.0f} steps/s per worker measured at the start (all workers at once)"
+            + (
+                f"; {engine['efficiency_end']:.2f} at the {engine['bare_steps_per_s_end']:.0f} steps/s measured "
+                "at the end (the machine's speed drifts: the two bracket it)."
+                if engine.get("efficiency_end") is not None
+                else "."
+            )
+        )
+    for failure in engine["failed"]:
+        lines.append(f"- FAILED: {failure['job']}: {failure['reason']} (computed again on the next run)")
+    return lines
+
+
+def protocol_lines(analysis: Analysis) -> list[str]:
+    """The paper's protocol beside ours: the same policies at the end of the curriculum."""
+    protocol = analysis.paper_protocol
+    if not protocol.variants:
+        return []
+    lines = [
+        "",
+        "The paper's protocol (every policy as it stood at the end of the curriculum, before the "
+        "continuation episodes), beside ours (after them):",
+        "",
+        "| method | normalised IQM, curriculum only | ratio to conventional, curriculum only "
+        "| normalised IQM, continued | ratio to conventional, continued | runs with all targets, curriculum only |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, scores in protocol.variants.items():
+        ours = analysis.variants.get(name)
+        first = protocol.versus_conventional.get(name)
+        later = analysis.versus_conventional.get(name)
+        lines.append(
+            f"| {name} | {ci(scores.normalised_iqm, 3)} | "
+            f"{ci(first.ratio_normalised_iqm, 3) if first else '-'} | "
+            f"{ci(ours.scores.normalised_iqm, 3) if ours else '-'} | "
+            f"{ci(later.ratio_normalised_iqm, 3) if later else '-'} | {ci(scores.complete_runs)} |"
+        )
+    return lines

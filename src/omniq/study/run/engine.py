@@ -1,0 +1,218 @@
+"""The study engine: run the jobs a job store lacks, on local worker processes or on Ray.
+
+`run_specs` looks every job up in the store, computes only the missing ones (longest first, so
+the last job to finish is a short one), and returns every record. The jobs run through an
+executor: in this process (one worker), a pool of spawned worker processes
+(`omniq.study.run.local_pool`) or Ray tasks (`omniq.study.run.on_ray`), at most `workers` in flight.
+Either way a worker computes a job into the store's `tmp/` and renames it into place, so results
+never depend on the engine, and a killed study loses at most the jobs in flight.
+
+Before the first job and after the last, one bare `mj_step` loop per worker runs at the same time
+(`bare_seconds` long), to measure the physics bound the study is compared with.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from omniq.errors import ConfigError
+from omniq.study.base.jobspec import JobSpec, with_prerequisites
+from omniq.study.base.records import JobRecord
+from omniq.study.run.execute import Outcome
+from omniq.study.run.executor import Executor
+from omniq.study.run.local_pool import inline, local_pool
+from omniq.study.run.store import JobStore
+
+ENGINES = ("local", "ray")
+BARE_SECONDS = 2.0  # length of each bare-physics measurement, before the first job and after the last
+
+Progress = Callable[[int, int, str], None]  # (jobs done, jobs in all, what just finished)
+
+
+@dataclass
+class RunSummary:
+    """How a run of the engine went: what it reused and computed, and how close to the bound."""
+
+    engine: str
+    workers: int
+    jobs: int = 0
+    reused: int = 0
+    computed: int = 0
+    failed: list[dict] = field(default_factory=list)  # {"job", "reason"} of each failed job
+    physics_steps: int = 0  # steps of the jobs computed in this run
+    bare_steps_per_s: float = 0.0  # per worker, all workers measuring at once, at the start
+    bare_steps_per_s_end: float = 0.0  # the same measurement once every job has finished
+    wall_time_s: float = 0.0  # of the computing (from the first bare measurement's end to the second's start)
+
+    def _efficiency(self, bare: float) -> float | None:
+        if not self.physics_steps or not self.wall_time_s or not bare:
+            return None
+        return self.physics_steps / (bare * self.workers) / self.wall_time_s
+
+    @property
+    def efficiency(self) -> float | None:
+        """Physics-bound time / wall time of this run's computing, at the bare rate measured at the
+        start (None when nothing was computed)."""
+        return self._efficiency(self.bare_steps_per_s)
+
+    @property
+    def efficiency_end(self) -> float | None:
+        """The same at the bare rate measured at the end: the two bracket a machine whose speed
+        drifts during the run (these machines' bare rate moves by 10-30 % within minutes)."""
+        return self._efficiency(self.bare_steps_per_s_end)
+
+    def as_dict(self) -> dict:
+        """JSON-ready form (results.json's "engine")."""
+        efficiency, efficiency_end = self.efficiency, self.efficiency_end
+        return {
+            "engine": self.engine,
+            "workers": self.workers,
+            "jobs": self.jobs,
+            "reused": self.reused,
+            "computed": self.computed,
+            "failed": self.failed,
+            "physics_steps": self.physics_steps,
+            "bare_steps_per_s": round(self.bare_steps_per_s, 1),
+            "bare_steps_per_s_end": round(self.bare_steps_per_s_end, 1),
+            "wall_time_s": round(self.wall_time_s, 2),
+            "efficiency": None if efficiency is None else round(efficiency, 4),
+            "efficiency_end": None if efficiency_end is None else round(efficiency_end, 4),
+        }
+
+
+# -- engines -----------------------------------------------------------------------------------
+Submit = Callable[[JobSpec], None]  # start one job
+WaitOne = Callable[[], tuple[JobSpec, Outcome]]  # the next job to finish, and its outcome
+
+
+def _schedule(
+    todo: Sequence[JobSpec], workers: int, submit: Submit, wait_one: WaitOne, done: Callable
+) -> None:
+    """Keep `workers` jobs in flight: longest first, each evaluation job as soon as the policy job
+    it evaluates has finished (so evaluation overlaps with training)."""
+    keys = {spec.key for spec in todo}
+    blocked: dict[str, list[JobSpec]] = {}
+    ready: list[JobSpec] = []
+    for spec in sorted(todo, key=lambda s: -s.estimated_steps()):
+        if spec.policy is not None and spec.policy.key in keys:
+            blocked.setdefault(spec.policy.key, []).append(spec)
+        else:
+            ready.append(spec)
+    in_flight = 0
+    while ready or in_flight:
+        while ready and in_flight < workers:
+            submit(ready.pop(0))
+            in_flight += 1
+        spec, outcome = wait_one()
+        in_flight -= 1
+        done(spec, outcome)
+        dependents = blocked.pop(spec.key, [])
+        if outcome[0] == "done":
+            ready[:0] = dependents  # short jobs, next in line
+        else:
+            for dependent in dependents:
+                done(dependent, ("failed", f"its policy job failed: {outcome[1]}", 0))
+
+
+class _Collector:
+    """Gathers outcomes as they arrive and reports progress."""
+
+    def __init__(self, store: JobStore, total: int, progress: Progress | None, summary: RunSummary):
+        self.store, self.total, self.progress, self.summary = store, total, progress, summary
+        self.records: dict[str, JobRecord] = {}
+        self.started = self.stopped = time.perf_counter()
+
+    def start(self) -> None:
+        """The computing begins (after the bare measurement at the start)."""
+        self.started = time.perf_counter()
+
+    def stop(self) -> None:
+        """The computing has ended (before the bare measurement at the end)."""
+        self.stopped = time.perf_counter()
+
+    def reuse(self, spec: JobSpec) -> None:
+        self.records[spec.key] = self.store.load(spec)
+        self.summary.reused += 1
+        self._tell(f"{_what(spec)} (reused)")
+
+    def __call__(self, spec: JobSpec, outcome: Outcome) -> None:
+        status, payload, steps = outcome
+        if status == "done":
+            self.records[spec.key] = payload
+            self.summary.computed += 1
+            self.summary.physics_steps += steps
+            self._tell(_what(spec))
+        else:
+            self.summary.failed.append({"job": _what(spec), "reason": payload})
+            self._tell(f"{_what(spec)} FAILED")
+
+    def _tell(self, what: str) -> None:
+        if self.progress:
+            done = self.summary.reused + self.summary.computed + len(self.summary.failed)
+            self.progress(done, self.total, what)
+
+
+def _what(spec: JobSpec) -> str:
+    return "oracle" if spec.kind == "oracle" else f"{spec.label} seed {spec.seed}"
+
+
+def run_specs(
+    specs: Sequence[JobSpec],
+    store: JobStore,
+    *,
+    workers: int = 1,
+    engine: str = "local",
+    address: str | None = None,
+    progress: Progress | None = None,
+    bare_seconds: float = BARE_SECONDS,
+) -> tuple[dict[str, JobRecord], RunSummary]:
+    """Every job's record by key (failed jobs missing), computing what `store` lacks; the bare rate
+    is measured for `bare_seconds` before and after (tests shorten it)."""
+    check_engine(engine, address)
+    unique = with_prerequisites(specs)
+    summary = RunSummary(engine, workers, jobs=len(unique))
+    collector = _Collector(store, len(unique), progress, summary)
+    todo = []
+    for spec in unique:
+        if store.has(spec):
+            collector.reuse(spec)
+        else:
+            todo.append(spec)
+    if todo:
+        workers = summary.workers = max(1, min(workers, len(todo)))  # no idle worker for fewer jobs
+        store.clear_own_temporaries()
+        model = todo[0].model
+        with _executor(engine, store, workers, address) as executor:
+            summary.bare_steps_per_s = executor.measure(model, bare_seconds)
+            collector.start()
+            _schedule(todo, workers, executor.submit, executor.wait_one, collector)
+            collector.stop()
+            summary.bare_steps_per_s_end = executor.measure(model, bare_seconds)
+        summary.wall_time_s = collector.stopped - collector.started
+    return collector.records, summary
+
+
+def _executor(
+    engine: str, store: JobStore, workers: int, address: str | None
+) -> contextlib.AbstractContextManager[Executor]:
+    if engine == "ray":
+        from omniq.study.run.on_ray import on_ray  # Ray is an optional extra
+
+        return on_ray(store, workers, address)
+    return inline(store) if workers == 1 else local_pool(store, workers)
+
+
+def check_engine(engine: str, address: str | None) -> None:
+    """Refuse, before any work, an engine that cannot run here (ConfigError)."""
+    if engine not in ENGINES:
+        raise ConfigError(f"unknown engine {engine!r}; choose from {', '.join(ENGINES)}")
+    if address and engine != "ray":
+        raise ConfigError("--address needs --engine ray")
+    if engine == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise ConfigError('--engine ray needs Ray: pip install -e ".[ray]"') from None
