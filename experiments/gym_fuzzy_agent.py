@@ -46,9 +46,14 @@ def train_through_gym(config: TrainingConfig) -> TrainingResult:
     history: list[EpisodeRecord] = []
     start = time.perf_counter()
 
-    def episode(phase: str, state: int, target: tuple[float, float]) -> bool:
-        """One learning episode on one target; whether the robot reached it."""
-        epsilon = config.q.epsilon(len(history))
+    def episode(phase: str, state: int, target: tuple[float, float], continuation: int = -1) -> bool:
+        """One learning episode on one target (the `continuation`-th of the continuation, which explores
+        on its own schedule); whether the robot reached it."""
+        epsilon = (
+            config.q.epsilon(len(history))
+            if continuation < 0
+            else config.q.continuation_epsilon(continuation)
+        )
         obs, info = env.reset(options={"targets": [target]})
         steps, episode_return, done = 0, 0.0, False
         while not done:
@@ -84,8 +89,8 @@ def train_through_gym(config: TrainingConfig) -> TrainingResult:
             converged = first_try
 
     # The continuation: random targets around the robot, drawn from the same generator.
-    for _ in range(config.continuation_episodes):
-        episode("continuation", -1, random_target(rng, FuzzyPartition(), config.task))
+    for k in range(config.continuation_episodes):
+        episode("continuation", -1, random_target(rng, FuzzyPartition(), config.task), k)
     env.close()
     return TrainingResult(config, agent.q.copy(), history, sweeps, converged, time.perf_counter() - start)
 

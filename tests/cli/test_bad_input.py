@@ -19,6 +19,7 @@ import pytest
 from omniq.cli import main
 from omniq.files import OUTPUT_MARKER, replace_dir
 from omniq.study.reproduce import STUDY_OUTPUT
+from omniq.task.training import POLICY_FORMAT_VERSION
 
 TRAIN = ["train", "--method", "conventional", "--episodes", "1", "--continuation", "0", "--no-log", "--quiet"]
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -280,7 +281,11 @@ def test_policy_is_written_as_a_pair_and_versioned(tmp_path, capsys) -> None:
     assert main([*TRAIN, "--seed", "1", "--out", str(out)]) == 0
     assert main([*TRAIN, "--seed", "2", "--out", str(out)]) == 0  # replaces its own output whole
     meta = json.loads((out / "policy.json").read_text())
-    assert meta["seed"] == 2 and meta["format_version"] == 1 and (out / OUTPUT_MARKER).is_file()
+    assert (
+        meta["seed"] == 2
+        and meta["format_version"] == POLICY_FORMAT_VERSION
+        and (out / OUTPUT_MARKER).is_file()
+    )
     assert oct((out / "q_table.npz").stat().st_mode & 0o777) == oct(0o666 & ~_umask())
     assert [p.name for p in tmp_path.iterdir() if p.name != ".p.lock"] == ["p"]  # no temp folder left
     meta["format_version"] = 99
