@@ -199,3 +199,38 @@ def test_back_and_forth_counts_returns_to_the_previous_state_within_three_second
     assert back_and_forth(t, states, within=4.0) == 3
     assert back_and_forth(t, np.array([1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14])) == 0  # no return
     assert back_and_forth(t[:2], states[:2]) == 0
+
+
+def test_command_variation_counts_every_change_without_a_threshold() -> None:
+    from omniq.logs.measures import command_changes, command_variation
+
+    switches = np.array([[0.5, 0, 0], [0.5, 0, 0], [0, 0.5, 0], [0, 0.5, 0], [0.5, 0, 0]])
+    assert command_variation(switches) == pytest.approx(2 * np.sqrt(2))  # FWD -> LEFT -> FWD
+    # a unit command turning 6 deg per step for 10 steps: no change reaches the threshold, but it adds
+    # up to 10 chords of 2 sin(3 deg)
+    angles = np.radians(6.0) * np.arange(11)
+    swing = np.column_stack([0.5 * np.cos(angles), 0.5 * np.sin(angles), np.zeros(11)])
+    assert command_changes(swing) == 0
+    assert command_variation(swing) == pytest.approx(10 * 2 * np.sin(np.radians(3.0)))
+
+
+def test_command_variation_rates_of_a_logged_run(tmp_path) -> None:
+    test_set = shipped_test_sets()[0]
+    recorder = evaluation_log(tmp_path, {"method": "oracle"}, test_set.name)
+    evaluate(Oracle(), test_set, log=recorder)
+    log = read_episode(recorder.path)
+    m = log_measures(log)
+    from omniq.logs.measures import command_variation
+
+    total = command_variation(log.step_field("twist_command"))
+    assert total > 0 and m.command_variation_per_m == pytest.approx(total / m.path_length_m)
+    t = log.frame_times
+    assert m.command_variation_per_s == pytest.approx(total / (t[-1] - t[0]))
+    # a drive has no control steps: both rates are undefined
+    assert driven_measures_without_state().command_variation_per_m is None
+
+
+def driven_measures_without_state():
+    t = np.linspace(0.0, 2.0, 64)
+    poses = np.column_stack([0.5 * t, np.zeros_like(t), np.zeros_like(t)])
+    return path_measures(t, poses)

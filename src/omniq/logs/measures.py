@@ -26,7 +26,10 @@ the robot went, and how long it stood, do not matter:
    yaw changes faster than `MIN_YAW_RATE` (0.1 rad/s), between consecutive samples.
 6. **Heading change per metre**: the summed absolute change of the direction of travel (a
    reversal adds pi) over the path length; None for a path of length 0.
-7. **Command changes** (from the control steps of a log's `/state`): the control steps whose
+7. **Command changes** (from the control steps of a log's `/state`; a count over a threshold, so it
+   sees a switch of unit actions and not a blend that swings a little at every step; the
+   threshold-free `command_variation_per_m` / `_per_s` sum the norm of every change, in the same
+   units, over the path length and over the run's time): the control steps whose
    commanded twist differs from the previous step's by a norm of `COMMAND_CHANGE` (1.0) or more,
    with vx, vy in units of the unit speed (0.5 m/s) and wz in units of the unit yaw rate (pi/4
    rad/s): switching between two unit actions (FWD to LEFT: 1.41, FWD to BWD: 2) counts, a
@@ -95,6 +98,8 @@ class PathMeasures:
     path_ratio: float | None = None
     yaw_change_rad: float = 0.0
     rms_jerk: float | None = None
+    command_variation_per_m: float | None = None
+    command_variation_per_s: float | None = None
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready (None stays None; forced/mid-leg only where targets were known)."""
@@ -231,6 +236,17 @@ def command_changes(
     return int(np.count_nonzero(np.linalg.norm(np.diff(scaled, axis=0), axis=1) >= COMMAND_CHANGE))
 
 
+def command_variation(
+    twists: np.ndarray, unit_speed: float = UNIT_SPEED, unit_yaw_rate: float = UNIT_YAW_RATE
+) -> float:
+    """The summed norm of the command's change between consecutive control steps, in unit actions
+    (vx, vy / unit_speed, wz / unit_yaw_rate): threshold-free, so a blend that swings a little at
+    every step adds up as much as a switch of the same total size."""
+    twists = np.asarray(twists, dtype=float).reshape(-1, 3)
+    scaled = twists / np.array([unit_speed, unit_speed, unit_yaw_rate])
+    return float(np.linalg.norm(np.diff(scaled, axis=0), axis=1).sum())
+
+
 def back_and_forth(times: np.ndarray, states: np.ndarray, within: float = BACK_AND_FORTH_WITHIN) -> int:
     """Cycles A -> B -> A of the dominant state `states` (one per control step at `times`) whose
     visit to B, from its first step to the first step back in A, lasted at most `within` seconds."""
@@ -306,7 +322,22 @@ def path_measures(
         path_ratio=length / straight if straight else None,
         yaw_change_rad=float(np.abs(np.diff(np.unwrap(poses[:, 2]))).sum()),
         rms_jerk=rms_jerk(t, xy),
+        **_variation_rates(twists, length, float(t[-1] - t[0]), unit_speed, unit_yaw_rate),
     )
+
+
+def _variation_rates(
+    twists: np.ndarray | None, length: float, duration: float, unit_speed: float, unit_yaw_rate: float
+) -> dict[str, float | None]:
+    """`command_variation` per metre of path and per second of the run (None without control steps,
+    or over a path or a run of length 0)."""
+    if twists is None:
+        return {"command_variation_per_m": None, "command_variation_per_s": None}
+    total = command_variation(twists, unit_speed, unit_yaw_rate)
+    return {
+        "command_variation_per_m": total / length if length > 0 else None,
+        "command_variation_per_s": total / duration if duration > 0 else None,
+    }
 
 
 def target_appearances(log: EpisodeLog) -> list[float]:
