@@ -10,11 +10,16 @@ from dataclasses import asdict, dataclass, field
 
 from omniq.logs.measures import PathMeasures
 
+SCORE_LISTS = ("per_target_spl", "per_target_sct", "per_target_least_s")
+
 
 @dataclass(frozen=True)
 class SetRecord:
     """One policy's run through one test set, and the measures of its logged path (`paths`: None
-    where the run was not logged, `--no-log`, or in results written before the measures existed)."""
+    where the run was not logged, `--no-log`, or in results written before the measures existed).
+
+    The per-leg scores (`omniq.task.legs`) are empty in results written before they existed; `sct`,
+    `spl` and `success` are then None."""
 
     name: str
     elapsed_s: float
@@ -25,12 +30,36 @@ class SetRecord:
     appeared_s: tuple[float, ...]
     log: str
     paths: PathMeasures | None = None
+    per_target_spl: tuple[float, ...] = ()  # each leg's SPL; 0 where missed
+    per_target_sct: tuple[float, ...] = ()  # each leg's SCT; 0 where missed
+    per_target_least_s: tuple[float, ...] = ()  # each shown leg's t*
+
+    @property
+    def scored(self) -> bool:
+        """Whether the record has its per-leg scores (results before them do not)."""
+        return len(self.per_target_sct) == self.targets
+
+    @property
+    def success(self) -> float | None:
+        """The share of the set's targets reached within their time limit."""
+        return self.reached / self.targets if self.scored else None
+
+    @property
+    def spl(self) -> float | None:
+        """Mean SPL over the set's legs (a missed target counts 0)."""
+        return sum(self.per_target_spl) / self.targets if self.scored else None
+
+    @property
+    def sct(self) -> float | None:
+        """Mean SCT over the set's legs (a missed target counts 0)."""
+        return sum(self.per_target_sct) / self.targets if self.scored else None
 
     @classmethod
     def from_dict(cls, data: dict) -> SetRecord:
         """Inverse of `to_dict`."""
-        values = {k: v for k, v in data.items() if k != "smoothness"}  # the older measures, gone
-        for name in ("per_target_s", "missed", "appeared_s"):
+        derived = ("smoothness", "success", "spl", "sct")  # older measures, gone; the scores, derived
+        values = {k: v for k, v in data.items() if k not in derived}
+        for name in ("per_target_s", "missed", "appeared_s", *SCORE_LISTS):
             values[name] = tuple(values.get(name, ()))
         paths = values.get("paths")
         values["paths"] = PathMeasures.from_dict(paths) if paths else None
@@ -40,6 +69,7 @@ class SetRecord:
         """JSON-ready form."""
         data = asdict(self)
         data["paths"] = None if self.paths is None else self.paths.as_dict()
+        data.update(success=self.success, spl=self.spl, sct=self.sct)  # for readers of results.json
         return data
 
 

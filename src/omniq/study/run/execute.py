@@ -83,6 +83,9 @@ def evaluate_sets(
                 result.appeared_s,
                 str(recorder.path) if recorder is not None else "",
                 paths,
+                result.per_target_spl,
+                result.per_target_sct,
+                result.per_target_least_s,
             )
         )
     return rows
