@@ -152,3 +152,6 @@ def damaged_logs() -> Iterator[list[str]]:
         warnings.simplefilter("always", TruncatedLogWarning)
         yield notes
     notes.extend(str(w.message) for w in caught if issubclass(w.category, TruncatedLogWarning))
+
+
+TARGET_TIME_LIMIT = bounded(float, 0.0, 3600.0, open_low=True)  # s a target may stay (--target-time-limit)

@@ -9,6 +9,7 @@ from pathlib import Path
 from omniq.cli.common import (
     MAX_EPISODES,
     SEED,
+    TARGET_TIME_LIMIT,
     bounded,
     check_logdir,
     fault_option,
@@ -20,7 +21,6 @@ from omniq.errors import OmniqError
 from omniq.files import check_output_dir, check_outside, output_lock
 from omniq.learning.agents import BLEND_NAMES, METHOD_NAMES
 
-TARGET_TIME_LIMIT = bounded(float, 0.0, 3600.0, open_low=True)  # s a target may stay (--target-time-limit)
 SET_COUNT = bounded(int, 1, 1000)  # omniq targets --sets
 CHECKPOINT_EVERY = bounded(int, 1, 10**9)  # control steps between checkpoints (train --checkpoint-every)
 CHECKPOINT_SETS = bounded(int, 1, 16)  # validation sets per checkpoint (train --checkpoint-sets)

@@ -6,7 +6,7 @@ import argparse
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
-from omniq.cli.common import bounded, fault_option, model_option, parse_faults
+from omniq.cli.common import TARGET_TIME_LIMIT, bounded, fault_option, model_option, parse_faults
 
 MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
 WORKERS = bounded(int, 1, 256)
@@ -115,7 +115,17 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         config = replace(config, blend_seeds=args.blend_seeds)
     if args.grid_seeds is not None:
         config = replace(config, grid_seeds=args.grid_seeds)
-    config = replace(config, model=args.model, log=not args.no_log, task=replace(config.task, faults=faults))
+    if args.generated_sets is not None:
+        config = replace(config, generated_sets=args.generated_sets)
+    task = replace(config.task, faults=faults)
+    if args.target_time_limit is not None:
+        task = replace(task, target_time_limit=args.target_time_limit)
+    longer = (
+        config.long_target_time_limit if args.long_target_time_limit is None else args.long_target_time_limit
+    )
+    if longer is not None and longer <= task.target_time_limit:
+        longer = None  # nothing longer to run again at
+    config = replace(config, model=args.model, log=not args.no_log, task=task, long_target_time_limit=longer)
     if args.dry_run:
         print(_describe_plan(plan(config.specs(), store), config.workers, config.model))
         return 0
@@ -136,9 +146,12 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         "--blend-seeds of the other blends of the weighted action (fuzzy and fql literal, fuzzy max-component) "
         "and --grid-seeds of conventional Q-learning on finer crisp grids of 64 and 256 states; evaluate each "
         "(at the end of the curriculum, the paper's protocol, and after the continuation episodes) on the 4 test "
-        "sets with MCAP logs, run the oracle, and write report.md (Tables V-VIII beside the paper's numbers, "
-        "scores normalised by the oracle with whole-policy bootstrap intervals, probability of improvement, "
-        "success rates, smoothness), figures and results.json into --out. Every job is kept in a job store: a "
+        "sets with MCAP logs and the final policy on --generated-sets drawn sets, run again at "
+        "--long-target-time-limit the runs that missed a target, run the oracle, and write report.md (success "
+        "weighted by completion time, SCT, and by path length, SPL, with success per target: failures count; "
+        "Tables V-VIII beside the paper's numbers; scores normalised by the oracle; whole-policy bootstrap "
+        "intervals, two-way over policies and sets on the generated sets; smoothness with Holm's correction), "
+        "figures and results.json into --out. Every job is kept in a job store: a "
         "rerun of the same command reuses finished jobs, so an interrupted study continues where it stopped. "
         "The defaults take 10-30 minutes on 2 cores, depending on the machine (BENCHMARKS.md).",
     )
@@ -153,13 +166,37 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         "--blend-seeds",
         type=seeds,
         default=None,
-        help=f"policies per other blend, in {seeds} (default 2, at most --seeds)",
+        help=f"policies per other blend, in {seeds} (default 5, at most --seeds)",
     )
     p.add_argument(
         "--grid-seeds",
         type=some,
         default=None,
         help=f"policies per finer crisp grid, in {some} (default 1, at most --seeds; 0 leaves them out)",
+    )
+    p.add_argument(
+        "--generated-sets",
+        type=bounded(int, 0, 16),
+        default=None,
+        metavar="N",
+        help="the first N of the 16 shipped generated test sets (omniq targets; seed 1) that every final policy "
+        "also runs, without logs (default 16; 2 with --quick; 0 leaves them out)",
+    )
+    p.add_argument(
+        "--target-time-limit",
+        type=TARGET_TIME_LIMIT,
+        default=None,
+        metavar="SECONDS",
+        help=f"seconds a target stays before it counts as missed, in {TARGET_TIME_LIMIT} (default 20, the "
+        "paper's; not the episode's time limit)",
+    )
+    p.add_argument(
+        "--long-target-time-limit",
+        type=TARGET_TIME_LIMIT,
+        default=None,
+        metavar="SECONDS",
+        help="the longer per-target limit at which the runs that missed a target are run again, to tell "
+        "slowness from failure (default 60; a value not above --target-time-limit turns it off)",
     )
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")
     p.set_defaults(run=_cmd_reproduce)

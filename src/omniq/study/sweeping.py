@@ -26,7 +26,7 @@ from omniq.study.run.engine import BARE_SECONDS, run_specs
 from omniq.study.run.store import STORE_FOLDER, JobStore
 
 SWEEP_FORMAT_VERSION = 1
-KEPT_SMOOTHNESS = ("command_changes_per_step", "midleg_corners_per_m", "back_and_forth")
+KEPT_SMOOTHNESS = ("command_variation_per_m", "command_changes_per_step", "midleg_corners_per_m")
 
 
 SWEEP_OUTPUT = OutputKind(

@@ -5,7 +5,6 @@ import numpy as np
 import pytest
 
 from omniq.study.analysis.resampling import (
-    bootstrap_p_value,
     difference_of_means,
     holm,
     one_way_sets_interval,
@@ -13,6 +12,7 @@ from omniq.study.analysis.resampling import (
     two_way_draws,
     two_way_interval,
 )
+from omniq.study.analysis.statistics import bootstrap_p_value
 
 
 def test_holm_by_hand() -> None:

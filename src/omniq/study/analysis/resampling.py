@@ -8,7 +8,7 @@ both. On the paper's four fixed sets only the policies are resampled (`statistic
 
 A family of comparisons (the smoothness measures of one pair of methods) is corrected with Holm's
 step-down procedure on bootstrap p-values: twice the share of resampled differences on the far side
-of zero (`bootstrap_p_value`), which is the percentile interval's own test: p <= alpha exactly when
+of zero (`statistics.bootstrap_p_value`), which is the percentile interval's own test: p <= alpha exactly when
 the two-sided 1 - alpha interval of the difference excludes zero. Only numpy is used.
 """
 
@@ -81,14 +81,6 @@ def ratio_of_means(x: np.ndarray, y: np.ndarray) -> float:
 def difference_of_means(x: np.ndarray, y: np.ndarray) -> float:
     """mean(x) - mean(y)."""
     return float(np.mean(x)) - float(np.mean(y))
-
-
-def bootstrap_p_value(draws: np.ndarray, null: float = 0.0) -> float:
-    """Two-sided p-value of `null` against resampled statistics: twice the smaller of the shares of
-    draws below and above it (draws equal to it count half to each), at most 1."""
-    draws = np.asarray(draws, dtype=float)
-    below = np.mean(draws < null) + 0.5 * np.mean(draws == null)
-    return float(min(1.0, 2.0 * min(below, 1.0 - below)))
 
 
 def holm(p_values: Sequence[float]) -> list[float]:

@@ -4,6 +4,19 @@
 read its fields. `Analysis.to_dict` is results.json's "analysis" section: these classes are its
 schema, field for field (an interval is {"point", "low", "high"}, an undefined measure null; a
 variant's `scores` sit at the top level of its entry, and `n_states` is left out).
+
+The failure-inclusive scores (`omniq.task.legs`) of every variant, the oracle included, and of both
+protocols: `sct`, `spl` and `success` (mean over seeds x the paper's sets, whole-policy interval),
+`sct_iqm`, `sct_median`, `seeds` and `reliable` (false under `MIN_SEEDS` seeds: the report then prints
+"n < 5" instead of the interval), `legs`, `reached_legs` and `time_over_least` (the mean over reached
+legs of the time taken over t*: speed apart from failure) in `analysis.variants.<name>` and
+`analysis.paper_protocol.variants.<name>`; on the generated test sets `analysis.variants.<name>.generated`
+(`sets`, `sct`, `spl`, `success`, two-way intervals over policies and sets); the runs that missed a
+target re-evaluated at the longer limit in `long_limit` (`limit_s`, `runs`, `misses`, `recovered`)
+beside them. Against conventional, in `versus_conventional.<name>` and
+`paper_protocol.versus_conventional.<name>`: `sct_ratio` (ratio of mean SCT) and `sct_difference`,
+and `generated.sct_ratio` / `generated.sct_difference` (two-way); `smoothness_holm`, the
+Holm-corrected p-values of the smoothness differences.
 """
 
 from __future__ import annotations
@@ -19,17 +32,80 @@ def _intervals(measures: Measures) -> dict[str, dict[str, float] | None]:
     return {k: None if v is None else v.as_dict() for k, v in measures.items()}
 
 
+MIN_SEEDS = 5  # no interval is reported from fewer seeds (results.json keeps it, flagged)
+
+
+def _json(value: object) -> object:
+    return value.as_dict() if isinstance(value, Interval) else value
+
+
 @dataclass(frozen=True)
 class Scores:
-    """A method's normalised IQM, share of complete runs and share of targets reached."""
+    """A method's normalised IQM, share of complete runs and share of targets reached, and its
+    failure-inclusive scores (None in results written before them)."""
 
     normalised_iqm: Interval
     complete_runs: Interval
     targets_reached: Interval
+    seeds: int = 0
+    sct: Interval | None = None
+    spl: Interval | None = None
+    success: Interval | None = None
+    sct_iqm: Interval | None = None
+    sct_median: Interval | None = None
+    legs: int | None = None
+    reached_legs: int | None = None
+    time_over_least: Interval | None = None  # mean over reached legs of t / t*
 
-    def to_dict(self) -> dict[str, dict[str, float]]:
+    @property
+    def reliable(self) -> bool:
+        """Whether there are seeds enough for an interval."""
+        return self.seeds >= MIN_SEEDS
+
+    def to_dict(self) -> dict[str, object]:
         """JSON-ready form."""
-        return {k: v.as_dict() for k, v in vars(self).items()}
+        return {**{k: _json(v) for k, v in vars(self).items()}, "reliable": self.reliable}
+
+
+@dataclass(frozen=True)
+class GeneratedScores:
+    """A method's failure-inclusive scores on the generated test sets, intervals over policies and sets."""
+
+    sets: int
+    seeds: int
+    sct: Interval
+    spl: Interval
+    success: Interval
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return {k: _json(v) for k, v in vars(self).items()} | {"reliable": self.seeds >= MIN_SEEDS}
+
+
+@dataclass(frozen=True)
+class LongLimit:
+    """The runs that missed a target at the task's limit, run again at a longer one."""
+
+    limit_s: float
+    runs: int  # (seed, set) runs with a miss at the task's limit
+    misses: int  # their missed targets at the task's limit
+    recovered: int  # of those, reached at the longer limit
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return dict(vars(self))
+
+
+@dataclass(frozen=True)
+class SetsComparison:
+    """One method against conventional on the generated sets (two-way intervals)."""
+
+    sct_ratio: Interval
+    sct_difference: Interval
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return {k: _json(v) for k, v in vars(self).items()}
 
 
 @dataclass(frozen=True)
@@ -51,6 +127,11 @@ class Comparison:
     ratio_of_means: float  # raw seconds, as the paper compares
     five_seed_ratio_of_means: FiveSeedSpread | None = None  # with more than 5 seeds per method
     smoothness_difference: Measures | None = None  # not for the paper's protocol
+    sct_ratio: Interval | None = None  # mean SCT over conventional's (higher is better)
+    sct_difference: Interval | None = None
+    smoothness_holm: dict[str, float | None] | None = None  # Holm-corrected p-values of the differences
+    generated: SetsComparison | None = None  # on the generated test sets
+    seeds: int = 0  # the fewer of the two methods' seeds
 
     def to_dict(self) -> dict:
         """JSON-ready form (absent parts left out)."""
@@ -63,6 +144,14 @@ class Comparison:
             data["five_seed_ratio_of_means"] = asdict(self.five_seed_ratio_of_means)
         if self.smoothness_difference is not None:
             data["smoothness_difference"] = _intervals(self.smoothness_difference)
+        for name in ("sct_ratio", "sct_difference"):
+            if getattr(self, name) is not None:
+                data[name] = getattr(self, name).as_dict()
+        if self.smoothness_holm is not None:
+            data["smoothness_holm"] = dict(self.smoothness_holm)
+        if self.generated is not None:
+            data["generated"] = self.generated.to_dict()
+        data["reliable"] = self.seeds >= MIN_SEEDS
         return data
 
 
@@ -92,7 +181,10 @@ class VariantSummary:
     iqm_s: Interval
     scores: Scores
     smoothness: Measures = field(default_factory=dict)  # empty without logged paths
+    smoothness_missed_legs: Measures = field(default_factory=dict)  # the leg rates over missed legs
     path_shape: dict[str, float | None] = field(default_factory=dict)
+    generated: GeneratedScores | None = None
+    long_limit: LongLimit | None = None
     training: TrainingCost | None = None
     n_states: int | None = None  # of its learner's state grid (None for the oracle; not in results.json,
     # which has the variants' grids in its "config")
@@ -111,8 +203,13 @@ class VariantSummary:
             "iqm_s": self.iqm_s.as_dict(),
             **self.scores.to_dict(),
             "smoothness": _intervals(self.smoothness),
+            "smoothness_missed_legs": _intervals(self.smoothness_missed_legs),
             "path_shape": dict(self.path_shape),
         }
+        if self.generated is not None:
+            data["generated"] = self.generated.to_dict()
+        if self.long_limit is not None:
+            data["long_limit"] = self.long_limit.to_dict()
         if self.training is not None:
             data["training"] = asdict(self.training)
             data["training"]["curriculum_episodes_range"] = list(self.training.curriculum_episodes_range)
@@ -125,11 +222,15 @@ class Protocol:
 
     variants: dict[str, Scores]
     versus_conventional: dict[str, Comparison]
+    long_limit: dict[str, LongLimit] = field(default_factory=dict)
 
     def to_dict(self) -> dict:
-        """JSON-ready form."""
+        """JSON-ready form (each variant's `long_limit` inside its entry)."""
+        variants = {k: v.to_dict() for k, v in self.variants.items()}
+        for name, long in self.long_limit.items():
+            variants[name]["long_limit"] = long.to_dict()
         return {
-            "variants": {k: v.to_dict() for k, v in self.variants.items()},
+            "variants": variants,
             "versus_conventional": {k: v.to_dict() for k, v in self.versus_conventional.items()},
         }
 

@@ -17,11 +17,19 @@ runs, targets reached, and the smoothness measures of `omniq.study.analysis.smoo
 same seed of the bootstrap and so the same resampled policies. Raw seconds stay in the per-set
 tables, and the ratio of means of raw seconds is kept as the line that compares with the paper's
 Tables VII and VIII.
+
+**Failure-inclusive scores** (`omniq.task.legs`): per set the mean over its legs of SCT (success
+weighted by completion time against t*) and SPL (by path length), a missed target counting 0, and
+the share of targets reached. They need no oracle and no censoring: the headline ranks methods by
+mean SCT over seeds x sets with the whole-policy interval (IQM and median beside it). Speed apart
+from failure is the mean over *reached* legs of the time taken over t*, with the count of legs it
+rests on.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -59,13 +67,55 @@ def policy_interval(matrix: np.ndarray, statistic: st.Statistic = np.mean) -> st
     return rounded(st.bootstrap_ci(matrix, statistic, reps=BOOTSTRAP_REPS, rng=BOOTSTRAP_SEED))
 
 
+def scored(runs: list[JobRecord], which: str = "sets") -> bool:
+    """Whether every set record of `runs` (their `which` sets) has its per-leg scores."""
+    return bool(runs) and all(s.scored for run in runs for s in getattr(run, which))
+
+
+def _time_over_least(record: SetRecord) -> float:
+    """Mean over the reached legs of time taken over t* (nan without a reached leg of positive t*)."""
+    ratios = [
+        taken / least
+        for index, (taken, least) in enumerate(zip(record.per_target_s, record.per_target_least_s), start=1)
+        if index not in record.missed and least > 0
+    ]
+    return float(np.mean(ratios)) if ratios else float("nan")
+
+
 def method_scores(runs: list[JobRecord], oracle: JobRecord) -> Scores:
-    """Normalised IQM, share of complete runs and share of targets reached, each with its interval."""
+    """Normalised IQM, share of complete runs and share of targets reached, each with its interval,
+    and the failure-inclusive scores where the records have them."""
     reached = score_matrix(runs, "reached") / score_matrix(runs, "targets")
-    return Scores(
+    scores = Scores(
         normalised_iqm=policy_interval(normalised_scores(runs, oracle), st.iqm),
         complete_runs=policy_interval((reached == 1.0).astype(float)),
         targets_reached=policy_interval(reached),
+        seeds=len(runs),
+    )
+    if not scored(runs):
+        return scores
+    sct = set_matrix(runs, lambda s: s.sct)
+    speed = set_matrix(runs, _time_over_least)
+    return replace(
+        scores,
+        sct=policy_interval(sct),
+        spl=policy_interval(set_matrix(runs, lambda s: s.spl)),
+        success=policy_interval(reached),
+        sct_iqm=policy_interval(sct, st.iqm),
+        sct_median=policy_interval(sct, np.median),
+        legs=int(score_matrix(runs, "targets").sum()),
+        reached_legs=int(score_matrix(runs, "reached").sum()),
+        time_over_least=None
+        if np.isnan(speed).all()
+        else rounded(
+            st.bootstrap_ci(
+                speed,
+                st.defined_mean,
+                reps=BOOTSTRAP_REPS,
+                rng=BOOTSTRAP_SEED,
+                undefined=bool(np.isnan(speed).any()),
+            )
+        ),
     )
 
 
@@ -83,9 +133,17 @@ def comparison(runs: list[JobRecord], baseline: list[JobRecord], oracle: JobReco
             p95=round(float(np.percentile(ratios, 95)), 4),
             share_not_faster=round(float(np.mean(ratios >= 1.0)), 4),
         )
+    sct_ratio = sct_difference = None
+    if scored(runs) and scored(baseline):
+        sx, sy = set_matrix(runs, lambda s: s.sct), set_matrix(baseline, lambda s: s.sct)
+        sct_ratio = rounded(st.ratio_ci(sx, sy, np.mean, **options))
+        sct_difference = rounded(st.difference_ci(sx, sy, np.mean, **options))
     return Comparison(
         ratio_normalised_iqm=rounded(st.ratio_ci(x, y, st.iqm, **options)),
         p_better=rounded(st.probability_of_improvement_ci(x, y, **options)),
         ratio_of_means=round(float(raw_x.mean() / raw_y.mean()), 4),
         five_seed_ratio_of_means=spread,
+        sct_ratio=sct_ratio,
+        sct_difference=sct_difference,
+        seeds=min(len(runs), len(baseline)),
     )

@@ -82,6 +82,30 @@ def _policy_resample(scores: np.ndarray, rng: np.random.Generator) -> np.ndarray
     return scores[rng.integers(0, scores.shape[0], size=scores.shape[0])]
 
 
+def bootstrap_replicates(
+    samples: tuple[np.ndarray, ...], estimate: Callable[..., float], reps: int, rng: RngLike
+) -> np.ndarray:
+    """`estimate(*samples)` over `reps` replicates, each sample resampled by whole rows (policies)."""
+    if reps < 1:
+        raise ValueError(f"reps must be at least 1, got {reps}")
+    gen = np.random.default_rng(rng)
+    return np.array(
+        [estimate(*(_policy_resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float
+    )
+
+
+def bootstrap_p_value(draws: np.ndarray, null: float = 0.0) -> float:
+    """Two-sided p-value of `null` against resampled statistics: twice the smaller of the shares of
+    draws below and above it (draws equal to it count half to each), at most 1; nan draws (undefined
+    replicates) are left out, and with none defined the p-value is nan."""
+    draws = np.asarray(draws, dtype=float)
+    draws = draws[~np.isnan(draws)]
+    if not draws.size:
+        return float("nan")
+    below = np.mean(draws < null) + 0.5 * np.mean(draws == null)
+    return float(min(1.0, 2.0 * min(below, 1.0 - below)))
+
+
 def _bootstrap(
     samples: tuple[np.ndarray, ...],
     estimate: Callable[..., float],
@@ -93,13 +117,8 @@ def _bootstrap(
     """Percentile interval of `estimate(*samples)` with every sample resampled independently, by
     whole rows (policies); with `undefined`, replicates
     whose estimate is nan (every resampled entry undefined) are left out of the percentiles."""
-    if reps < 1:
-        raise ValueError(f"reps must be at least 1, got {reps}")
     _check_confidence(confidence)
-    gen = np.random.default_rng(rng)
-    replicates = np.array(
-        [estimate(*(_policy_resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float
-    )
+    replicates = bootstrap_replicates(samples, estimate, reps, rng)
     alpha = 1.0 - confidence
     if undefined and np.isnan(replicates).all():
         return Interval(point=float(estimate(*samples)), low=float("nan"), high=float("nan"))
@@ -184,10 +203,29 @@ def difference_ci(
     """statistic(x) - statistic(y) (e.g. fuzzy minus conventional corners), both resampled
     independently; `undefined` as in `bootstrap_ci`."""
 
+    return _bootstrap(_pair(x, y, undefined), _difference(statistic), reps, confidence, rng, undefined)
+
+
+def _difference(statistic: Statistic) -> Callable[[np.ndarray, np.ndarray], float]:
     def difference(a: np.ndarray, b: np.ndarray) -> float:
         return float(statistic(a)) - float(statistic(b))
 
-    return _bootstrap(_pair(x, y, undefined), difference, reps, confidence, rng, undefined)
+    return difference
+
+
+def difference_p_value(
+    x: np.ndarray,
+    y: np.ndarray,
+    statistic: Statistic = np.mean,
+    *,
+    reps: int = 2000,
+    rng: RngLike = 0,
+    undefined: bool = False,
+) -> float:
+    """The bootstrap p-value of no difference statistic(x) - statistic(y), from the replicates
+    `difference_ci` draws with the same `rng` (so p <= alpha where its 1 - alpha interval excludes 0)."""
+    draws = bootstrap_replicates(_pair(x, y, undefined), _difference(statistic), reps, rng)
+    return bootstrap_p_value(draws)
 
 
 def _subsets(n: int, size: int, draws: int, gen: np.random.Generator) -> np.ndarray:

@@ -23,7 +23,14 @@ from omniq.study.analysis.results import (
     VariantSummary,
 )
 from omniq.study.analysis.scores import comparison, method_scores, policy_interval, score_matrix
-from omniq.study.analysis.smoothness import path_shape, smoothness_difference, smoothness_summary
+from omniq.study.analysis.smoothness import (
+    missed_legs_summary,
+    path_shape,
+    smoothness_difference,
+    smoothness_holm,
+    smoothness_summary,
+)
+from omniq.study.analysis.target_sets import generated_comparison, generated_scores, long_limit
 from omniq.study.base.records import JobRecord, StudyRecord
 
 # The paper's Tables VII and VIII: elapsed seconds per policy (5 each) and test set.
@@ -64,7 +71,7 @@ def _training_cost(runs: list[JobRecord]) -> TrainingCost | None:
     )
 
 
-def _variant_summary(runs: list[JobRecord], oracle: JobRecord) -> VariantSummary:
+def _variant_summary(runs: list[JobRecord], oracle: JobRecord, longer: float | None) -> VariantSummary:
     elapsed = score_matrix(runs)
     trained = [r.training for r in runs if r.training is not None]
     return VariantSummary(
@@ -79,7 +86,10 @@ def _variant_summary(runs: list[JobRecord], oracle: JobRecord) -> VariantSummary
         iqm_s=policy_interval(elapsed, st.iqm),
         scores=method_scores(runs, oracle),
         smoothness=smoothness_summary(runs),
+        smoothness_missed_legs=missed_legs_summary(runs),
         path_shape=path_shape(runs),
+        generated=generated_scores(runs),
+        long_limit=long_limit(runs, longer),
         training=_training_cost(runs),
         n_states=len(trained[0].greedy_actions) if trained else None,
     )
@@ -104,16 +114,26 @@ def analyse(study: StudyRecord) -> Analysis:
     """Every number the report shows (results.json's "analysis" is its `to_dict`)."""
     by_variant = study.by_variant()
     oracle = study.oracle
-    variants = {name: _variant_summary(runs, oracle) for name, runs in by_variant.items()}
-    variants["oracle"] = _variant_summary([oracle], oracle)
+    longer = _long_limit(study)
+    variants = {name: _variant_summary(runs, oracle, longer) for name, runs in by_variant.items()}
+    variants["oracle"] = _variant_summary([oracle], oracle, longer)
     comparisons = {}
     if BASELINE in by_variant:
         base = by_variant[BASELINE]
         for name, runs in by_variant.items():
             if name != BASELINE:
-                difference = smoothness_difference(runs, base)
-                comparisons[name] = replace(comparison(runs, base, oracle), smoothness_difference=difference)
+                comparisons[name] = replace(
+                    comparison(runs, base, oracle),
+                    smoothness_difference=smoothness_difference(runs, base),
+                    smoothness_holm=smoothness_holm(runs, base),
+                    generated=generated_comparison(runs, base),
+                )
     return Analysis(study.set_names, variants, comparisons, paper_protocol(study), _paper())
+
+
+def _long_limit(study: StudyRecord) -> float | None:
+    """The longer per-target limit the study ran missed runs again at (None: it did not)."""
+    return study.config.get("long_target_time_limit")
 
 
 def curriculum_runs(runs: list[JobRecord]) -> list[JobRecord]:
@@ -128,11 +148,17 @@ def paper_protocol(study: StudyRecord) -> Protocol:
     by_variant = {name: runs for name, runs in by_variant.items() if runs}
     oracle = study.oracle
     base = by_variant.get(BASELINE)
+    longer = _long_limit(study)
     return Protocol(
         variants={name: method_scores(runs, oracle) for name, runs in by_variant.items()},
         versus_conventional={
             name: comparison(runs, base, oracle)
             for name, runs in by_variant.items()
             if base and name != BASELINE
+        },
+        long_limit={
+            name: limit
+            for name, runs in study.by_variant().items()
+            if (limit := long_limit(runs, longer, curriculum=True)) is not None
         },
     )

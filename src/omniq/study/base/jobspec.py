@@ -25,7 +25,8 @@ from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet
 from omniq.task.training import TrainingConfig
 
-JOB_VERSION = 2  # 2: the physics of explicit contact pairs, PGS and one rollout per step
+JOB_VERSION = 3  # 2: the physics of explicit contact pairs, PGS and one rollout per step; 3: per-leg
+# scores and leg shapes in the records, the generated sets and the longer limit
 """Bumped when a job's outputs change meaning, so that older stored results are not reused."""
 
 KEY_LENGTH = 16  # hex digits of the key used in folder names (64 bits)
@@ -75,6 +76,8 @@ class JobSpec:
     model: str | None = None
     log: bool = True
     policy: JobSpec | None = None  # an evaluation job: the policy job whose policies it evaluates
+    generated_sets: tuple[TestSet, ...] = ()  # also run (the final policy, no logs) on these
+    long_limit: float | None = None  # a set with a miss is run again with this per-target limit (s)
 
     @property
     def kind(self) -> str:
@@ -98,6 +101,8 @@ class JobSpec:
             "test_sets": [[s.name, [list(t) for t in s.targets]] for s in self.test_sets],
             "model_sha256": model_digest(self.model),
             "log": self.log,
+            "generated_sets": [[s.name, [list(t) for t in s.targets]] for s in self.generated_sets],
+            "long_limit": self.long_limit,
         }
         return json.loads(json.dumps(identity))  # tuples as lists: as a job.json reads back
 
@@ -124,6 +129,7 @@ class JobSpec:
         evaluations = 1 if self.kind == "oracle" else 2
         targets = sum(len(s.targets) for s in self.test_sets)
         steps = evaluations * targets * 8.0 / dt
+        steps += sum(len(s.targets) for s in self.generated_sets) * 6.0 / dt  # unlogged, final policy only
         if self.kind == "policy":
             n_states = self.training.n_distance * self.training.n_angle
             episodes = min(self.training.max_episodes, 10 * n_states) + self.training.continuation_episodes

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from omniq.logs.measures import PathMeasures
+from omniq.logs.measures import LegShape, PathMeasures
 
 SCORE_LISTS = ("per_target_spl", "per_target_sct", "per_target_least_s")
 
@@ -33,6 +33,8 @@ class SetRecord:
     per_target_spl: tuple[float, ...] = ()  # each leg's SPL; 0 where missed
     per_target_sct: tuple[float, ...] = ()  # each leg's SCT; 0 where missed
     per_target_least_s: tuple[float, ...] = ()  # each shown leg's t*
+    reached_legs: LegShape | None = None  # the path's totals over the reached legs (None: not logged)
+    missed_legs: LegShape | None = None  # and over the missed ones
 
     @property
     def scored(self) -> bool:
@@ -63,6 +65,8 @@ class SetRecord:
             values[name] = tuple(values.get(name, ()))
         paths = values.get("paths")
         values["paths"] = PathMeasures.from_dict(paths) if paths else None
+        for name in ("reached_legs", "missed_legs"):
+            values[name] = LegShape(**values[name]) if values.get(name) else None
         return cls(**values)
 
     def to_dict(self) -> dict:
@@ -100,6 +104,9 @@ class JobRecord:
     job_wall_s: float = 0.0
     curriculum_sets: list[SetRecord] = field(default_factory=list)  # the paper's protocol: no continuation
     physics_steps: int = 0  # mj_step calls the job made
+    generated_sets: list[SetRecord] = field(default_factory=list)  # the final policy on the generated sets
+    long_sets: list[SetRecord] = field(default_factory=list)  # sets with a miss, again at the longer limit
+    curriculum_long_sets: list[SetRecord] = field(default_factory=list)  # the same, curriculum only
 
     @classmethod
     def from_dict(cls, data: dict) -> JobRecord:
@@ -113,14 +120,18 @@ class JobRecord:
             data.get("job_wall_s", 0.0),
             [SetRecord.from_dict(s) for s in data.get("curriculum_sets", [])],
             data.get("physics_steps", 0),
+            *([SetRecord.from_dict(s) for s in data.get(name, [])] for name in EXTRA_SETS),
         )
 
     def to_dict(self) -> dict:
         """JSON-ready form."""
         data = asdict(self)
-        data["sets"] = [s.to_dict() for s in self.sets]
-        data["curriculum_sets"] = [s.to_dict() for s in self.curriculum_sets]
+        for name in ("sets", "curriculum_sets", *EXTRA_SETS):
+            data[name] = [s.to_dict() for s in getattr(self, name)]
         return data
+
+
+EXTRA_SETS = ("generated_sets", "long_sets", "curriculum_long_sets")
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,7 @@ from omniq.errors import ConfigError
 from omniq.study.base.jobspec import JobSpec
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet, shipped_test_sets
+from omniq.task.target_sets import shipped_generated_sets
 from omniq.task.training import TrainingConfig
 
 
@@ -76,7 +77,7 @@ class StudyConfig:
     """Everything `omniq reproduce` runs, in one place."""
 
     seeds: int = 5  # seeds of the main variants (conventional, fuzzy, fql)
-    blend_seeds: int = 2  # seeds of the other blends (capped at `seeds`)
+    blend_seeds: int = 5  # seeds of the other blends (capped at `seeds`)
     grid_seeds: int = (
         1  # seeds of the finer crisp grids (capped at `seeds`; each costs about 4x a 16-state job)
     )
@@ -88,6 +89,8 @@ class StudyConfig:
     variants: tuple[Variant, ...] = MAIN + BLENDS + GRIDS
     model: str | None = None
     log: bool = True  # write an MCAP log of every evaluation (the smoothness measures read them)
+    generated_sets: int = 16  # the first this many shipped generated test sets, run by every final policy
+    long_target_time_limit: float | None = 60.0  # s: a run with a miss is run again with this limit
 
     def __post_init__(self) -> None:
         for name, least in (
@@ -97,12 +100,26 @@ class StudyConfig:
             ("workers", 1),
             ("max_episodes", 1),
             ("continuation_episodes", 0),
+            ("generated_sets", 0),
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
                 raise ConfigError(
                     f"study option {name} must be an integer of at least {least}, got {value!r}"
                 )
+        available = len(shipped_generated_sets())
+        if self.generated_sets > available:
+            raise ConfigError(
+                f"study option generated_sets must be at most {available}, got {self.generated_sets}"
+            )
+        longer = self.long_target_time_limit
+        if longer is not None and not (
+            isinstance(longer, (int, float)) and longer > self.task.target_time_limit
+        ):
+            raise ConfigError(
+                f"study option long_target_time_limit must exceed the task's {self.task.target_time_limit} s, "
+                f"got {longer!r}"
+            )
 
     @classmethod
     def quick(cls, seeds: int = 1, workers: int | None = None) -> StudyConfig:
@@ -114,6 +131,7 @@ class StudyConfig:
             max_episodes=20,
             continuation_episodes=5,
             variants=MAIN + BLENDS + GRIDS[:1],
+            generated_sets=2,
         )
 
     def jobs(self) -> list[tuple[Variant, int]]:
@@ -123,11 +141,16 @@ class StudyConfig:
     def specs(self) -> list[JobSpec]:
         """Every job of the study (the policies, then the oracle), as the engine runs them."""
         sets = self.selected_sets()
+        extra = {"generated_sets": self.generated(), "long_limit": self.long_target_time_limit}
         policies = [
-            JobSpec(v.name, s, self.task, sets, self.training_config(v, s), self.model, self.log)
+            JobSpec(v.name, s, self.task, sets, self.training_config(v, s), self.model, self.log, **extra)
             for v, s in self.jobs()
         ]
-        return [*policies, JobSpec("oracle", 0, self.task, sets, None, self.model, self.log)]
+        return [*policies, JobSpec("oracle", 0, self.task, sets, None, self.model, self.log, **extra)]
+
+    def generated(self) -> tuple[TestSet, ...]:
+        """The generated test sets every final policy runs (`omniq.task.target_sets`)."""
+        return tuple(shipped_generated_sets()[: self.generated_sets])
 
     def seeds_of(self, variant: Variant) -> int:
         """How many seeds `variant` is trained with."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -9,6 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from omniq.files import atomic_path
+from omniq.study.analysis.results import MIN_SEEDS
 from omniq.study.analysis.statistics import Interval
 
 FIGURE_DPI = 110
@@ -28,8 +30,22 @@ def ci(interval: Interval | Mapping[str, float] | None, digits: int = 2, *, sign
     if not interval:
         return "-"
     i = _interval(interval)
+    if not math.isfinite(i.point):
+        return "undefined"  # e.g. a ratio to a baseline that scored 0
     f = f"{{:{'+' if signed else ''}.{digits}f}}"
     return f"{f.format(i.point)} [{f.format(i.low)}, {f.format(i.high)}]"
+
+
+def ci_n(
+    interval: Interval | Mapping[str, float] | None, seeds: int, digits: int = 3, *, signed: bool = False
+) -> str:
+    """`ci`, or with fewer than `MIN_SEEDS` seeds the point and "n < 5" instead of the interval (a
+    single deterministic run, the oracle's, prints its point alone)."""
+    if not interval or seeds >= MIN_SEEDS or not math.isfinite(_interval(interval).point):
+        return ci(interval, digits, signed=signed)
+    f = f"{{:{'+' if signed else ''}.{digits}f}}"
+    point = f.format(_interval(interval).point)
+    return point if seeds == 1 else f"{point} (n < {MIN_SEEDS})"
 
 
 def side(interval: Interval | Mapping[str, float], reference: float) -> str:

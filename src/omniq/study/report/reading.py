@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from omniq.study.analysis.results import Analysis, Comparison
+from omniq.study.analysis.results import MIN_SEEDS, Analysis, Comparison
 from omniq.study.analysis.scores import SUBSAMPLE_SIZE
-from omniq.study.report.formatting import ci, side
+from omniq.study.report.formatting import ci, ci_n, side
 from omniq.study.report.smoothness import smoothness_reading
 
 SPEED_VERDICTS = {
@@ -20,10 +20,40 @@ BLENDS = {
 }
 
 
+SCT_VERDICTS = {
+    "above": "scores higher than conventional Q-learning, as the paper claims",
+    "below": "scores lower than conventional Q-learning, unlike the paper's claim",
+    "undecided": "is not distinguishable from conventional Q-learning at this number of seeds",
+}
+
+
+def _sct_lines(analysis: Analysis, f: Comparison) -> list[str]:
+    """The failure-inclusive verdict, on the paper's sets and on the generated ones."""
+    if f.sct_ratio is None:
+        return []
+    if f.seeds < MIN_SEEDS:
+        return [
+            f"- SCT of fuzzy over conventional: {ci_n(f.sct_ratio, f.seeds)}: too few seeds for a verdict."
+        ]
+    fuzzy, conventional = analysis.variants["fuzzy"].scores, analysis.variants["conventional"].scores
+    lines = [
+        f"- Failures counted (mean SCT, success weighted by completion time): the paper's method "
+        f"{SCT_VERDICTS[side(f.sct_ratio, 1.0)]}: fuzzy {ci(fuzzy.sct, 3)}, conventional "
+        f"{ci(conventional.sct, 3)}, ratio {ci(f.sct_ratio, 3)} on the paper's four sets."
+    ]
+    if f.generated is not None:
+        lines.append(
+            f"- On the generated test sets (policies and sets resampled): ratio {ci(f.generated.sct_ratio, 3)}: "
+            f"fuzzy {SCT_VERDICTS[side(f.generated.sct_ratio, 1.0)]}."
+        )
+    return lines
+
+
 def _headline(analysis: Analysis, f: Comparison) -> list[str]:
     """The paper's method against conventional: the verdict, the paper's line, enough seeds?"""
     lines = [
-        f"- The paper's method (fuzzy, fixed speed) is {SPEED_VERDICTS[side(f.ratio_normalised_iqm, 1.0)]}: "
+        *_sct_lines(analysis, f),
+        f"- On elapsed time (a miss costs its full limit), the paper's method is {SPEED_VERDICTS[side(f.ratio_normalised_iqm, 1.0)]}: "
         f"ratio fuzzy/conventional of the normalised IQM (time over the oracle's, per set) "
         f"{ci(f.ratio_normalised_iqm, 3)}; P(fuzzy faster) = {ci(f.p_better)} (whole-policy bootstrap).",
         f"- Against the paper's Tables VII-VIII (ratio of means of raw seconds): ours "
@@ -52,9 +82,11 @@ def _blends(analysis: Analysis) -> list[str]:
         for blend, how in BLENDS.items():
             name = f"{method}-{blend}"
             if name in vs and method in vs:
+                seeds = analysis.variants[name].seeds
                 lines.append(
-                    f"- {name} ({how}): ratio to conventional {ci(vs[name].ratio_normalised_iqm, 3)} "
-                    f"({analysis.variants[name].seeds} seeds), against {ci(vs[method].ratio_normalised_iqm, 3)} "
+                    f"- {name} ({how}): SCT ratio to conventional {ci_n(vs[name].sct_ratio, seeds)}, normalised "
+                    f"time ratio {ci_n(vs[name].ratio_normalised_iqm, seeds)} ({seeds} seeds), against "
+                    f"{ci_n(vs[method].sct_ratio, vs[method].seeds)} and {ci_n(vs[method].ratio_normalised_iqm, vs[method].seeds)} "
                     "with the fixed-speed blend (a_F rescaled to the length of one action)."
                 )
     if "fql" in vs:

@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from omniq.study.analysis.results import Analysis
-from omniq.study.analysis.smoothness import MEASURES
+from omniq.study.analysis.results import MIN_SEEDS, Analysis
+from omniq.study.analysis.smoothness import ALPHA, MEASURES, Measure
 from omniq.study.analysis.statistics import Interval
-from omniq.study.report.formatting import ci, side
+from omniq.study.report.formatting import ci_n, side
 
 VERDICTS = {
     "below": "lower for fuzzy: supports the claim",
@@ -16,11 +16,20 @@ VERDICTS = {
 
 def verdict(difference: Interval | None, seeds: int) -> str:
     """What a difference fuzzy - conventional says about the claim (lower is smoother)."""
-    if seeds < 2:
-        return "a single policy per method, so no interval"
+    if seeds < MIN_SEEDS:
+        return f"fewer than {MIN_SEEDS} policies per method, so no verdict"
     if difference is None:
         return "undefined for every run"
     return VERDICTS[side(difference, 0.0)]
+
+
+def _decided(analysis: Analysis, method: str, key: str) -> str:
+    comparison = analysis.versus_conventional.get(method)
+    holm = (comparison.smoothness_holm or {}) if comparison else {}
+    p = holm.get(key)
+    if p is None:
+        return ""
+    return f" (Holm-corrected p = {p:.3f}: {'decided' if p <= ALPHA else 'not decided'})"
 
 
 def smoothness_reading(
@@ -34,18 +43,29 @@ def smoothness_reading(
     ours, theirs = analysis.variants[method], analysis.variants[baseline]
     seeds = min(ours.seeds, theirs.seeds)
     return [
-        f"- {m.claim}, {m.label} ({m.unit}): {method} {ci(ours.smoothness[m.key], 3)}, "
-        f"{baseline} {ci(theirs.smoothness[m.key], 3)}; difference {ci(difference[m.key], 3, signed=True)}: "
-        f"{verdict(difference[m.key], seeds)}."
+        f"- {m.claim}, {m.label} ({m.unit}; {'threshold-free' if m.threshold_free else 'threshold-based'}): "
+        f"{method} {ci_n(ours.smoothness[m.key], ours.seeds)}, {baseline} {ci_n(theirs.smoothness[m.key], theirs.seeds)}; "
+        f"difference {ci_n(difference[m.key], seeds, signed=True)}: {verdict(difference[m.key], seeds)}"
+        f"{_decided(analysis, method, m.key) if seeds >= MIN_SEEDS else ''}."
         for m in MEASURES
     ]
 
 
-def smoothness_table(analysis: Analysis) -> list[str]:
+def smoothness_table(
+    analysis: Analysis, measures: tuple[Measure, ...] = MEASURES, missed: bool = False
+) -> list[str]:
     """Markdown rows: one per method, one column per measure (mean with interval)."""
-    header = "| method | " + " | ".join(f"{m.label} ({m.unit})" for m in MEASURES) + " |"
-    lines = [header, "|---|" + "---|" * len(MEASURES)]
+    header = "| method | " + " | ".join(f"{m.label} ({m.unit})" for m in measures) + " |"
+    kinds = (
+        "| |"
+        + " | ".join("threshold-free" if m.threshold_free else "threshold-based" for m in measures)
+        + " |"
+    )
+    lines = [header, "|---|" + "---|" * len(measures), kinds]
     for name, v in analysis.variants.items():
-        if v.smoothness:
-            lines.append(f"| {name} | " + " | ".join(ci(v.smoothness[m.key], 3) for m in MEASURES) + " |")
+        values = v.smoothness_missed_legs if missed else v.smoothness
+        if values:
+            lines.append(
+                f"| {name} | " + " | ".join(ci_n(values.get(m.key), v.seeds, 3) for m in measures) + " |"
+            )
     return lines

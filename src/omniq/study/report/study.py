@@ -10,11 +10,13 @@ from omniq.files import write_text
 from omniq.learning.agents import greedy_names
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.study.analysis.results import Analysis
+from omniq.study.analysis.smoothness import ALPHA, MEASURES, MISSED_LEGS
 from omniq.study.analysis.summary import PAPER
 from omniq.study.base.records import JobRecord, StudyRecord
-from omniq.study.report.formatting import ci
+from omniq.study.report.formatting import ci, ci_n
 from omniq.study.report.reading import reading
 from omniq.study.report.smoothness import smoothness_table
+from omniq.study.report.verdicts import headline_table, slowness_table
 from omniq.task.policy_table import action_table
 
 TABLE_POLICIES = 5  # columns of the policy tables, as in the paper
@@ -74,7 +76,7 @@ def _header(study: StudyRecord, analysis: Analysis) -> list[str]:
 
 def _methods_table(analysis: Analysis) -> list[str]:
     lines = [
-        "## Elapsed time per method (all seeds x test sets)",
+        "## Elapsed time per method (secondary: a missed target costs its full limit; all seeds x test sets)",
         "",
         "Normalised = elapsed time over the oracle's on the same test set (1 = the oracle). IQM = "
         "interquartile mean over seeds x test sets. Every interval is a 95 % percentile bootstrap over "
@@ -89,10 +91,11 @@ def _methods_table(analysis: Analysis) -> list[str]:
     ]
     for name, v in analysis.variants.items():
         comp, t = analysis.versus_conventional.get(name), v.training
+        n = v.seeds
         lines.append(
-            f"| {name} | {v.n_states or '-'} | {ci(v.scores.normalised_iqm, 3)} | "
-            f"{ci(comp.ratio_normalised_iqm, 3) if comp else '-'} | {ci(comp.p_better) if comp else '-'} | "
-            f"{ci(v.scores.complete_runs)} | {ci(v.scores.targets_reached)} | {v.mean:.1f} | "
+            f"| {name} | {v.n_states or '-'} | {ci_n(v.scores.normalised_iqm, n)} | "
+            f"{ci_n(comp.ratio_normalised_iqm, n) if comp else '-'} | {ci_n(comp.p_better, n, 2) if comp else '-'} | "
+            f"{ci_n(v.scores.complete_runs, n, 2)} | {ci_n(v.scores.targets_reached, n, 2)} | {v.mean:.1f} | "
             + (f"{t.episodes_mean:.0f} ({t.curriculum_episodes_mean:.0f})" if t else "-")
             + " |"
         )
@@ -165,15 +168,23 @@ def _grids_table(analysis: Analysis) -> list[str]:
 
 def _smoothness_section(analysis: Analysis) -> list[str]:
     lines = [
-        "## Smoothness along the path (mean over seeds x test sets, 95 % whole-policy bootstrap interval)",
+        "## Smoothness (mean over seeds x test sets, 95 % whole-policy bootstrap interval)",
         "",
-        "Command changes and back-and-forth cycles of the dominant state test the paper's "
-        '"abrupt transitions of action"; corners (forced: within 2 s of moving after a new target '
-        'appeared; mid-leg: the others), reversals and turning in place test "smoother paths" '
-        "(`omniq.logs.measures`, README: Smoothness along the path).",
+        "Threshold-free rates over the reached legs (no method wins them by construction): the command's "
+        "variation (summed norm of every change of the command, in unit actions) per metre and per second "
+        'test "abrupt transitions of action"; heading change per metre and RMS jerk test "smoother '
+        'paths". Threshold-based measures of the whole run, marked: command changes per control step '
+        "(changes of norm 1 or more, which a fixed-speed blend makes only when it swings 60 degrees, so it "
+        "favours a blend by construction), corners and mid-leg corners per metre (45 degrees within 0.6 m). "
+        "Each method's differences from conventional are one family, Holm-corrected (README: Smoothness).",
         "",
         *smoothness_table(analysis),
         "",
+        "The same rates over the missed legs, apart (a dithering failed leg is a failure, counted in SCT):",
+        "",
+        *smoothness_table(analysis, MISSED_LEGS, missed=True),
+        "",
+        *_holm_lines(analysis),
         "## Path shape (mean over seeds x test sets)",
         "",
         "Path ratio: path length over the straight lines from where each target appeared; heading change "
@@ -192,10 +203,35 @@ def _smoothness_section(analysis: Analysis) -> list[str]:
     return [*lines, ""]
 
 
+def _holm_lines(analysis: Analysis) -> list[str]:
+    """Per method against conventional: the measures whose difference stays decided after Holm."""
+    lines = []
+    for name, comp in analysis.versus_conventional.items():
+        holm = comp.smoothness_holm
+        if not holm:
+            continue
+        if comp.seeds < 5:
+            lines.append(f"- {name}: n < 5, no verdict.")
+            continue
+        decided = [
+            f"{m.label} ({m.unit}) {'lower' if comp.smoothness_difference[m.key].point < 0 else 'higher'}"
+            for m in MEASURES
+            if holm.get(m.key) is not None and holm[m.key] <= ALPHA
+        ]
+        lines.append(
+            f"- {name} against conventional, decided at Holm-corrected {ALPHA}: "
+            + ("; ".join(decided) if decided else "none")
+            + "."
+        )
+    return [*lines, ""] if lines else []
+
+
 def write_report(study: StudyRecord, analysis: Analysis, out: str | Path, figures: list[str]) -> Path:
     """Write report.md into `out`."""
     lines = [
         *_header(study, analysis),
+        *headline_table(analysis),
+        *slowness_table(analysis),
         *_methods_table(analysis),
         *_per_set_table(analysis),
         *_paper_tables(study.by_variant(), analysis.test_sets),
@@ -257,10 +293,11 @@ def protocol_lines(analysis: Analysis) -> list[str]:
         ours = analysis.variants.get(name)
         first = protocol.versus_conventional.get(name)
         later = analysis.versus_conventional.get(name)
+        n = scores.seeds
         lines.append(
-            f"| {name} | {ci(scores.normalised_iqm, 3)} | "
-            f"{ci(first.ratio_normalised_iqm, 3) if first else '-'} | "
-            f"{ci(ours.scores.normalised_iqm, 3) if ours else '-'} | "
-            f"{ci(later.ratio_normalised_iqm, 3) if later else '-'} | {ci(scores.complete_runs)} |"
+            f"| {name} | {ci_n(scores.normalised_iqm, n)} | "
+            f"{ci_n(first.ratio_normalised_iqm, n) if first else '-'} | "
+            f"{ci_n(ours.scores.normalised_iqm, n) if ours else '-'} | "
+            f"{ci_n(later.ratio_normalised_iqm, n) if later else '-'} | {ci_n(scores.complete_runs, n, 2)} |"
         )
     return lines

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from omniq.errors import PhysicsFailure
 from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
-from omniq.logs.measures import log_measures
+from omniq.logs.measures import leg_shapes, log_measures
 from omniq.logs.recording import evaluation_log
 from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
@@ -69,9 +70,12 @@ def evaluate_sets(
     for test_set in test_sets:
         recorder = None if log_dir is None else evaluation_log(log_dir, metadata, test_set.name, keep=True)
         result = evaluate(controller, test_set, task=task, model=model, log=recorder, seed=seed)
-        paths = None
+        paths = legs = None
         if recorder is not None and recorder.episode_log is not None:
             paths = log_measures(recorder.episode_log)  # what read_episode of the file gives, unread
+            bounds = [(a, a + t) for a, t in zip(result.appeared_s, result.per_target_s)]
+            reached = [i not in result.missed for i in range(1, len(bounds) + 1)]
+            legs = leg_shapes(recorder.episode_log, bounds, reached)
         rows.append(
             SetRecord(
                 result.name,
@@ -86,9 +90,37 @@ def evaluate_sets(
                 result.per_target_spl,
                 result.per_target_sct,
                 result.per_target_least_s,
+                *(legs or (None, None)),
             )
         )
     return rows
+
+
+def _again_longer(controller, spec: JobSpec, records: list[SetRecord]) -> list[SetRecord]:
+    """The sets of `records` that missed a target, run again (no logs) at `spec.long_limit` per
+    target: the greedy policy and the physics are deterministic, so a run without a miss would be
+    the same at both limits (nothing when `spec` has no longer limit)."""
+    if spec.long_limit is None:
+        return []
+    missed = {r.name for r in records if r.missed}
+    sets = [s for s in spec.test_sets if s.name in missed]
+    task = replace(spec.task, target_time_limit=spec.long_limit)
+    return evaluate_sets(
+        controller, sets, task=task, model=spec.model, seed=spec.seed, log_dir=None, metadata={}
+    )
+
+
+def _on_generated(controller, spec: JobSpec) -> list[SetRecord]:
+    """The controller on `spec`'s generated test sets, unlogged."""
+    return evaluate_sets(
+        controller,
+        spec.generated_sets,
+        task=spec.task,
+        model=spec.model,
+        seed=spec.seed,
+        log_dir=None,
+        metadata={},
+    )
 
 
 def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingResult, first: Path):
@@ -118,33 +150,58 @@ def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> Job
     if spec.policy is not None:
         if source is None or source.training is None:
             raise ValueError("an evaluation job needs the finished record of its policy job")
-        sets, curriculum_sets = _evaluate_stored(spec, source.training, folder)
-        wall = time.perf_counter() - start
-        steps = _steps_since(steps_before)
-        return JobRecord(spec.label, spec.seed, sets, source.training, wall, curriculum_sets, steps)
-    if spec.kind == "oracle":
+        (final, sets), (first, curriculum_sets) = _evaluate_stored(spec, source.training, folder)
+        training = source.training
+    elif spec.kind == "oracle":
         meta = {"method": "oracle", **decision_names()}
-        sets = _evaluate(Oracle(), spec, folder / "logs", meta)
-        return JobRecord("oracle", 0, sets, None, time.perf_counter() - start, [], _steps_since(steps_before))
+        final = first = Oracle()
+        sets = curriculum_sets = _evaluate(final, spec, folder / "logs", meta)
+        training = None
+    else:
+        (final, sets), (first, curriculum_sets), training = _train_and_evaluate(spec, folder)
+    long_sets = _again_longer(final, spec, sets)
+    curriculum_long = long_sets if curriculum_sets is sets else _again_longer(first, spec, curriculum_sets)
+    generated = _on_generated(final, spec)
+    if spec.kind == "oracle":
+        curriculum_sets = curriculum_long = []  # the oracle has one protocol
+    return JobRecord(
+        spec.label if spec.kind != "oracle" else "oracle",
+        spec.seed,
+        sets,
+        training,
+        time.perf_counter() - start,
+        curriculum_sets,
+        _steps_since(steps_before),
+        generated,
+        long_sets,
+        curriculum_long,
+    )
+
+
+Evaluated = tuple[Controller, list[SetRecord]]  # a policy and its runs through the test sets
+
+
+def _train_and_evaluate(spec: JobSpec, folder: Path) -> tuple[Evaluated, Evaluated, TrainingRecord]:
+    """Train `spec`'s policy and evaluate it at the end and at the end of the curriculum."""
     training = spec.training
     result = train(training)
     curriculum = result.curriculum_only()
     policy_dir = save_policy(result, folder / "policy")
     meta = {**training_metadata(training), "variant": spec.label}
-    sets = _evaluate(Policy(training, result.q, {}).agent(), spec, folder / "logs", meta)
+    final = Policy(training, result.q, {}).agent()
+    sets = _evaluate(final, spec, folder / "logs", meta)
     if training.continuation_episodes:
         first_dir = save_policy(curriculum, folder / "policy-curriculum")
         first_meta = {**training_metadata(curriculum.config), "variant": spec.label, "protocol": "curriculum"}
-        agent = Policy(curriculum.config, curriculum.q, {}).agent()
-        curriculum_sets = _evaluate(agent, spec, folder / "logs-curriculum", first_meta)
+        first = Policy(curriculum.config, curriculum.q, {}).agent()
+        curriculum_sets = _evaluate(first, spec, folder / "logs-curriculum", first_meta)
     else:  # the curriculum is the whole training: the same policy
-        first_dir, curriculum_sets = policy_dir, sets
+        first_dir, first, curriculum_sets = policy_dir, final, sets
     record = _training_record(result, policy_dir, curriculum, first_dir)
-    wall = time.perf_counter() - start
-    return JobRecord(spec.label, spec.seed, sets, record, wall, curriculum_sets, _steps_since(steps_before))
+    return (final, sets), (first, curriculum_sets), record
 
 
-def _evaluate_stored(spec: JobSpec, trained: TrainingRecord, folder: Path) -> tuple[list, list]:
+def _evaluate_stored(spec: JobSpec, trained: TrainingRecord, folder: Path) -> tuple[Evaluated, Evaluated]:
     """Evaluate a policy job's two policies (at the end, and at the end of the curriculum) under
     `spec`'s task; the logs say what it was trained under and what it is evaluated under."""
     runs = []
@@ -158,7 +215,8 @@ def _evaluate_stored(spec: JobSpec, trained: TrainingRecord, folder: Path) -> tu
             "variant": spec.label,
             "evaluated_faults": spec.task.faults.to_dict(),
         }
-        runs.append(_evaluate(policy.agent(), spec, folder / logs, meta))
+        agent = policy.agent()
+        runs.append((agent, _evaluate(agent, spec, folder / logs, meta)))
     return runs[0], runs[-1]
 
 

@@ -1,0 +1,88 @@
+"""Beyond the paper's four sets and its 20 s limit: the generated test sets and the longer limit.
+
+**Generated sets.** Every final policy also runs the shipped generated test sets
+(`omniq.task.target_sets`, drawn once from a stated distribution; nobody tuned to them). Their
+intervals resample the sets as well as the policies (`omniq.study.analysis.resampling`): a verdict
+should hold for other sets from the same distribution, and on a hard set every method is slow. One
+method's interval resamples its policies and the sets; a comparison resamples each method's policies
+independently and one draw of sets shared by both.
+
+**The longer limit.** A target missed at the task's limit (the paper's 20 s) may be a slow success
+or a real failure. The runs with a miss are run again at a longer per-target limit (60 s by
+default); the greedy policy and the physics are deterministic, so a run without a miss would be the
+same at both. `LongLimit` counts the misses and how many of them the longer limit turns into
+successes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from omniq.study.analysis.resampling import (
+    difference_of_means,
+    one_way_sets_interval,
+    ratio_of_means,
+    two_way_interval,
+)
+from omniq.study.analysis.results import GeneratedScores, LongLimit, SetsComparison
+from omniq.study.analysis.scores import BOOTSTRAP_REPS, BOOTSTRAP_SEED, rounded
+from omniq.study.base.records import JobRecord, SetRecord
+
+
+def _generated(runs: list[JobRecord], value: str) -> np.ndarray:
+    return np.array([[getattr(s, value) for s in run.generated_sets] for run in runs], dtype=float)
+
+
+def _has_generated(runs: list[JobRecord]) -> bool:
+    return bool(runs) and all(
+        run.generated_sets and all(s.scored for s in run.generated_sets) for run in runs
+    )
+
+
+def generated_scores(runs: list[JobRecord]) -> GeneratedScores | None:
+    """SCT, SPL and success on the generated sets with intervals over policies and sets (None
+    where the runs have none)."""
+    if not _has_generated(runs):
+        return None
+
+    def interval(value: str):
+        return rounded(one_way_sets_interval(_generated(runs, value), BOOTSTRAP_SEED, BOOTSTRAP_REPS))
+
+    return GeneratedScores(
+        sets=len(runs[0].generated_sets),
+        seeds=len(runs),
+        sct=interval("sct"),
+        spl=interval("spl"),
+        success=interval("success"),
+    )
+
+
+def generated_comparison(runs: list[JobRecord], baseline: list[JobRecord]) -> SetsComparison | None:
+    """Mean SCT of `runs` against `baseline`'s on the generated sets, as a ratio and a difference, each
+    with its two-way interval (None where either has no generated sets)."""
+    if not (_has_generated(runs) and _has_generated(baseline)):
+        return None
+    x, y = _generated(runs, "sct"), _generated(baseline, "sct")
+    return SetsComparison(
+        sct_ratio=rounded(two_way_interval(x, y, ratio_of_means, BOOTSTRAP_SEED, BOOTSTRAP_REPS)),
+        sct_difference=rounded(two_way_interval(x, y, difference_of_means, BOOTSTRAP_SEED, BOOTSTRAP_REPS)),
+    )
+
+
+def long_limit(runs: list[JobRecord], limit_s: float | None, curriculum: bool = False) -> LongLimit | None:
+    """The misses at the task's limit and how many of them the longer limit recovered (None without
+    a longer limit); `curriculum`: of the policies as they stood at the end of the curriculum."""
+    if limit_s is None:
+        return None
+    first, again = ("curriculum_sets", "curriculum_long_sets") if curriculum else ("sets", "long_sets")
+    count = misses = recovered = 0
+    for run in runs:
+        longer: dict[str, SetRecord] = {s.name: s for s in getattr(run, again)}
+        for record in getattr(run, first):
+            if not record.missed:
+                continue
+            count += 1
+            misses += len(record.missed)
+            if record.name in longer:
+                recovered += len(record.missed) - len(longer[record.name].missed)
+    return LongLimit(limit_s=float(limit_s), runs=count, misses=misses, recovered=recovered)

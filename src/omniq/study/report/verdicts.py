@@ -1,0 +1,134 @@
+"""The verdict tables of report.md: failure-inclusive scores (SCT, SPL, success per target) on the
+paper's sets and on the generated ones, both protocols, and speed apart from failure."""
+
+from __future__ import annotations
+
+from omniq.study.analysis.results import Analysis, Comparison, Scores
+from omniq.study.report.formatting import ci_n
+
+
+def _ratio(comparison: Comparison | None, seeds: int) -> str:
+    return "-" if comparison is None or comparison.sct_ratio is None else ci_n(comparison.sct_ratio, seeds)
+
+
+def headline_table(analysis: Analysis) -> list[str]:
+    """Per variant: mean SCT with IQM and median, success per target, SPL, against conventional;
+    then the same on the generated sets."""
+    lines = [
+        "## Headline: success weighted by completion time (SCT), failures counted",
+        "",
+        "Per leg (a target from its appearance until reached or missed): SCT = S t* / max(t, t*) and "
+        "SPL = S l / max(p, l), with S success within the per-target limit, t* a lower bound on the time "
+        "to reach the goal from where the leg began (the drive's ramp and top speeds), l the distance into "
+        "the goal radius and p the path driven (`omniq.task.legs`, README: How the study scores). A missed "
+        "target scores 0, so nothing is trimmed away. Mean over seeds x the paper's four sets, 95 % "
+        'whole-policy bootstrap interval; "n < 5" where a variant has fewer than 5 seeds. The ratio to '
+        "conventional is of mean SCT (above 1: better).",
+        "",
+        "| method | seeds | SCT [95 % CI] | SCT IQM | SCT median | success per target | SPL "
+        "| SCT ratio to conventional | SCT difference |",
+        "|---|---:|---|---|---|---|---|---|---|",
+    ]
+    for name, v in analysis.variants.items():
+        s, comp = v.scores, analysis.versus_conventional.get(name)
+        if s.sct is None:
+            continue
+        n = s.seeds
+        difference = (
+            "-" if comp is None or comp.sct_difference is None else ci_n(comp.sct_difference, n, signed=True)
+        )
+        lines.append(
+            f"| {name} | {n} | {ci_n(s.sct, n)} | {ci_n(s.sct_iqm, n)} | {ci_n(s.sct_median, n)} | "
+            f"{ci_n(s.success, n)} | {ci_n(s.spl, n)} | {_ratio(comp, n)} | {difference} |"
+        )
+    return [*lines, "", *_generated_table(analysis), *_protocol_table(analysis)]
+
+
+def _generated_table(analysis: Analysis) -> list[str]:
+    rows = []
+    for name, v in analysis.variants.items():
+        g, comp = v.generated, analysis.versus_conventional.get(name)
+        if g is None:
+            continue
+        versus = comp.generated if comp is not None else None
+        rows.append(
+            f"| {name} | {g.seeds} | {ci_n(g.sct, g.seeds)} | {ci_n(g.success, g.seeds)} | {ci_n(g.spl, g.seeds)} | "
+            + ("-" if versus is None else ci_n(versus.sct_ratio, g.seeds))
+            + " |"
+        )
+    if not rows:
+        return []
+    sets = next(v.generated.sets for v in analysis.variants.values() if v.generated is not None)
+    return [
+        f"On {sets} generated test sets (`omniq targets`, seed 1; drawn once, nobody tuned to them), final "
+        "policies, 20 s limit; intervals resample the sets as well as the policies (two-way bootstrap: a "
+        "comparison draws each method's policies independently and one set of sets for both):",
+        "",
+        "| method | seeds | SCT [95 % CI] | success per target | SPL | SCT ratio to conventional |",
+        "|---|---:|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
+def _protocol_table(analysis: Analysis) -> list[str]:
+    protocol = analysis.paper_protocol
+    rows = []
+    for name, s in protocol.variants.items():
+        if s.sct is None:
+            continue
+        rows.append(
+            f"| {name} | {s.seeds} | {ci_n(s.sct, s.seeds)} | {ci_n(s.success, s.seeds)} | {ci_n(s.spl, s.seeds)} | "
+            f"{_ratio(protocol.versus_conventional.get(name), s.seeds)} |"
+        )
+    if not rows:
+        return []
+    return [
+        "The paper's protocol (the same policies at the end of the curriculum, before the continuation):",
+        "",
+        "| method | seeds | SCT [95 % CI] | success per target | SPL | SCT ratio to conventional |",
+        "|---|---:|---|---|---|---|",
+        *rows,
+        "",
+    ]
+
+
+def _slowness_row(name: str, s: Scores, long) -> str:
+    legs = "-" if s.legs is None else f"{s.reached_legs}/{s.legs}"
+    longer = (
+        "-"
+        if long is None
+        else f"{long.misses} in {long.runs} runs; {long.recovered} reached at {long.limit_s:.0f} s"
+    )
+    return f"| {name} | {legs} | {ci_n(s.time_over_least, s.seeds)} | {longer} |"
+
+
+def slowness_table(analysis: Analysis) -> list[str]:
+    """Speed over reached legs only, and what the longer limit makes of the misses, both protocols."""
+    rows = [
+        _slowness_row(name, v.scores, v.long_limit)
+        for name, v in analysis.variants.items()
+        if v.scores.legs is not None
+    ]
+    protocol = analysis.paper_protocol
+    first = [
+        _slowness_row(f"{name}, curriculum only", s, protocol.long_limit.get(name))
+        for name, s in protocol.variants.items()
+        if s.legs is not None
+    ]
+    if not rows:
+        return []
+    return [
+        "## Slowness apart from failure",
+        "",
+        "Time over t* is the mean over *reached* legs only (1 = as fast as the drive allows; a claim about "
+        "speed rests on these legs, whose count is given). The runs that missed a target at the 20 s limit "
+        "were run again with a longer per-target limit (the policy and the physics are deterministic, so a "
+        "run without a miss is the same at both): how many of the misses were slow successes.",
+        "",
+        "| method | reached legs / legs | time over t*, reached legs | misses at 20 s; reached at the longer limit |",
+        "|---|---|---|---|",
+        *rows,
+        *first,
+        "",
+    ]
