@@ -212,6 +212,17 @@ ROWS = [
     ("train --continuation -1", lambda t: [*TRAIN, "--out", "p", "--continuation", "-1"], "[0, 100000]"),
     ("reproduce --seeds 1000", lambda t: ["reproduce", "--seeds", "1000"], "--seeds: must lie in [1, 100]"),
     ("reproduce --workers 10**6", lambda t: ["reproduce", "--workers", "1000000"], "[1, 256]"),
+    ("reproduce --generated-sets 17", lambda t: ["reproduce", "--generated-sets", "17"], "[0, 16]"),
+    (
+        "reproduce --target-time-limit 0",
+        lambda t: ["reproduce", "--target-time-limit", "0"],
+        "--target-time-limit: must lie in (0, 3600]",
+    ),
+    (
+        "reproduce --long-target-time-limit nan",
+        lambda t: ["reproduce", "--long-target-time-limit", "nan"],
+        "--long-target-time-limit: must",
+    ),
     # -- malformed inputs, named
     (
         "targets file of 1001 targets",

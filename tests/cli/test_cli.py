@@ -152,3 +152,22 @@ def test_snapshot_renders_the_robot(tmp_path) -> None:
     assert image.shape == (240, 320, 3)
     blue = (image[..., 2] > 120) & (image[..., 0] < 80)  # the chassis' blue ring is in view
     assert blue.mean() > 0.005
+
+
+def test_reproduce_limits_enter_the_jobs(tmp_path, capsys) -> None:
+    """--target-time-limit changes every job's task (so its key); a --long-target-time-limit not above
+    it turns the second run off, which changes the policy jobs' keys too."""
+
+    def keys(*extra: str) -> set[str]:
+        assert main(["reproduce", "--quick", "--dry-run", "--out", str(tmp_path / "out"), *extra]) == 0
+        return {
+            line.split()[0]
+            for line in capsys.readouterr().out.splitlines()
+            if "-seed" in line or "oracle-" in line
+        }
+
+    plain = keys()
+    assert len(plain) == 8 and all(k.startswith(("oracle-", "conventional", "fuzzy", "fql")) for k in plain)
+    assert keys("--target-time-limit", "30").isdisjoint(plain)
+    assert keys("--long-target-time-limit", "20").isdisjoint(plain)  # 20 is the task's: no second run
+    assert keys("--long-target-time-limit", "60") == plain  # the default, said explicitly

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import pytest
 
-from omniq.logs.measures import PathMeasures
+from omniq.logs.measures import LegShape, PathMeasures
 from omniq.study.base.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
 
 SETS = ("Test1", "Test2")
@@ -51,8 +51,46 @@ PATHS = {
 }
 
 
+LEAST_S = 1.0  # every leg's t*: a reached leg of elapsed / 7 seconds scores SCT 7 / elapsed
+
+
+def legs(paths: PathMeasures | None, count: int, duration: float) -> LegShape | None:
+    """Leg totals matching `paths`: heading change 0.5 rad/m, RMS jerk 3, one unit of command
+    variation per command change."""
+    if paths is None:
+        return None
+    return LegShape(
+        legs=count,
+        length_m=paths.path_length_m,
+        duration_s=duration,
+        heading_change_rad=0.5 * paths.path_length_m,
+        jerk_squared_sum=9.0 * 100 if count else 0.0,
+        jerk_samples=100 if count else 0,
+        command_variation=float(paths.command_changes or 0),
+    )
+
+
 def set_record(name: str, elapsed: float, reached: int = 7, paths: PathMeasures | None = None) -> SetRecord:
-    return SetRecord(name, elapsed, reached, 7, (elapsed / 7,) * 7, (), (0.0,) * 7, "", paths)
+    """A run of 7 legs of elapsed / 7 s each (the first `reached` reached), all of its path in the
+    reached legs; each reached leg scores SPL 0.9 and SCT LEAST_S / (elapsed / 7)."""
+    leg = elapsed / 7
+    hit = [k < reached for k in range(7)]
+    return SetRecord(
+        name,
+        elapsed,
+        reached,
+        7,
+        (leg,) * 7,
+        tuple(k + 1 for k in range(7) if not hit[k]),
+        tuple(leg * k for k in range(7)),
+        "",
+        paths,
+        tuple(0.9 if h else 0.0 for h in hit),
+        tuple(min(1.0, LEAST_S / leg) if h else 0.0 for h in hit),
+        (LEAST_S,) * 7,
+        legs(paths, reached, leg * reached),
+        None if paths is None else LegShape(7 - reached, 0.0, leg * (7 - reached), 0.0, 0.0, 0, 0.0),
+    )
 
 
 def job(variant: str, seed: int) -> JobRecord:

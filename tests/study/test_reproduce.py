@@ -8,6 +8,7 @@ import pytest
 
 from omniq.logs import read_episode
 from omniq.logs.measures import log_measures
+from omniq.study.analysis.smoothness import MEASURES
 from omniq.study.design.study import BLENDS, GRIDS, MAIN, StudyConfig
 from omniq.study.reproduce import reproduce
 
@@ -91,7 +92,9 @@ def test_report_and_results_agree(tiny_study) -> None:
 
 
 def _is_interval(value: dict) -> bool:
-    return set(value) == {"point", "low", "high"} and value["low"] <= value["point"] <= value["high"]
+    if set(value) != {"point", "low", "high"} or value["point"] is None:
+        return False
+    return value["low"] <= value["point"] <= value["high"]
 
 
 def test_results_hold_the_normalised_headline_and_intervals(tiny_study) -> None:
@@ -109,19 +112,9 @@ def test_results_hold_the_normalised_headline_and_intervals(tiny_study) -> None:
                 runs[0]["sets"][0]["elapsed_s"] / oracle_s, abs=1e-4
             )
         smooth = v["smoothness"]
-        assert {
-            "corners_per_m",
-            "forced_corners_per_m",
-            "midleg_corners_per_m",
-            "reversals",
-            "back_and_forth",
-            "turn_in_place_s",
-            "command_changes_per_step",
-        } == set(smooth)
-        assert all(_is_interval(c) for c in smooth.values()), name
-        assert smooth["corners_per_m"]["point"] == pytest.approx(
-            smooth["forced_corners_per_m"]["point"] + smooth["midleg_corners_per_m"]["point"], abs=2e-4
-        )
+        assert {m.key for m in MEASURES} == set(smooth)
+        assert all(_is_interval(c) for c in smooth.values() if c is not None), name  # None: no reached leg
+        assert smooth["command_changes_per_step"] is not None
     fuzzy = analysis["versus_conventional"]["fuzzy"]
     assert _is_interval(fuzzy["ratio_normalised_iqm"]) and _is_interval(fuzzy["p_better"])
     assert set(fuzzy["smoothness_difference"]) == set(analysis["variants"]["fuzzy"]["smoothness"])
@@ -129,6 +122,43 @@ def test_results_hold_the_normalised_headline_and_intervals(tiny_study) -> None:
         paths = run["sets"][0]["paths"]
         assert paths["forced_corners"] + paths["midleg_corners"] == paths["corners"]
         assert paths == log_measures(read_episode(run["sets"][0]["log"])).as_dict()  # what the log says
+
+
+def test_results_hold_the_failure_inclusive_scores(tiny_study) -> None:
+    """SCT, SPL and success for every variant (the oracle too) and both protocols, on the paper's sets
+    and the generated ones, the longer limit's recoveries, and the comparisons with conventional."""
+    out, config = tiny_study
+    results = json.loads((out / "results.json").read_text())
+    analysis, study = results["analysis"], results["study"]
+    for name, v in analysis["variants"].items():
+        for key in ("sct", "spl", "success", "sct_iqm", "sct_median"):
+            assert _is_interval(v[key]), (name, key)
+        assert v["seeds"] == 1 and v["reliable"] is False  # one seed: kept, flagged, not printed
+        assert 0.0 <= v["sct"]["point"] <= v["success"]["point"] <= 1.0  # SCT <= S per leg
+        assert v["generated"]["sets"] == config.generated_sets == 2 and _is_interval(v["generated"]["sct"])
+        assert (
+            v["long_limit"]["limit_s"] == 60.0 and v["long_limit"]["recovered"] <= v["long_limit"]["misses"]
+        )
+        if name != "oracle":
+            assert _is_interval(analysis["paper_protocol"]["variants"][name]["sct"])
+            assert "long_limit" in analysis["paper_protocol"]["variants"][name]
+    assert analysis["variants"]["oracle"]["success"]["point"] == 1.0
+    for name, versus in analysis["versus_conventional"].items():
+        assert _is_interval(versus["sct_ratio"]) or versus["sct_ratio"]["point"] is None
+        assert set(versus["generated"]) == {"sct_ratio", "sct_difference"}
+        assert set(versus["smoothness_holm"]) == {m.key for m in MEASURES}
+        assert "sct_difference" in analysis["paper_protocol"]["versus_conventional"][name]
+    for run in [*study["runs"], study["oracle"]]:
+        assert [s["name"] for s in run["generated_sets"]] == [s.name for s in config.generated()]
+        assert all(s["log"] == "" and s["sct"] is not None for s in run["generated_sets"])  # unlogged
+        missed = {s["name"] for s in run["sets"] if s["missed"]}
+        assert {s["name"] for s in run["long_sets"]} == missed  # only the runs with a miss, again
+        for again in run["long_sets"]:
+            first = next(s for s in run["sets"] if s["name"] == again["name"])
+            assert again["reached"] >= first["reached"]  # deterministic: the same run, only longer
+    report = (out / "report.md").read_text()
+    assert "## Headline: success weighted by completion time (SCT), failures counted" in report
+    assert "## Slowness apart from failure" in report and "(n < 5)" in report
 
 
 def test_report_names_the_claim_each_smoothness_measure_tests(tiny_study) -> None:

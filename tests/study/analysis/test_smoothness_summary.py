@@ -15,9 +15,28 @@ def test_an_undefined_value_leaves_the_mean_of_the_others(synthetic_study) -> No
     conventional = smoothness_summary(synthetic_study.by_variant()["conventional"])
     # per metre: 1/2, 2/4 (seed 0), undefined (seed 1 never moved on Test1), 1/1: mean 2/3, not 2/4
     assert conventional["corners_per_m"].point == round(2 / 3, 4)
-    assert conventional["forced_corners_per_m"].point == round((0.5 + 0.25 + 0.0) / 3, 4)
+    assert conventional["midleg_corners_per_m"].point == round((0.0 + 0.25 + 1.0) / 3, 4)
     assert conventional["command_changes_per_step"] == Interval(0.2, 0.2, 0.2)
-    assert conventional["back_and_forth"].point == 1.0 and conventional["reversals"].point == 0.0
+    # the leg rates over the reached legs: 2 units of command variation per run over 2, 4, (0), 1 m
+    assert conventional["command_variation_per_m"].point == round((1.0 + 0.5 + 2.0) / 3, 4)
+    # ... and over 15, 30, 20 and 40 x 6/7 s of reached legs (seed 1 missed a leg of Test2)
+    assert conventional["command_variation_per_s"].point == round(
+        (2 / 15 + 2 / 30 + 2 / 20 + 2 / (40 * 6 / 7)) / 4, 4
+    )
+    assert conventional["heading_change_rad_per_m"].point == 0.5 and conventional["rms_jerk"].point == 3.0
+    # the per-run counts have left the study's summary (they stay in omniq smoothness)
+    assert not {"back_and_forth", "reversals", "turn_in_place_s"} & set(conventional)
+
+
+def test_missed_legs_are_summarised_apart(synthetic_study) -> None:
+    from omniq.study.analysis.smoothness import missed_legs_summary
+
+    conventional = missed_legs_summary(synthetic_study.by_variant()["conventional"])
+    # one missed leg in all (seed 1, Test2): 40 / 7 s, no path, so only the per-second rate is defined
+    assert conventional["command_variation_per_s"].point == 0.0
+    assert conventional["command_variation_per_m"] is None and conventional["rms_jerk"] is None
+    fuzzy = missed_legs_summary(synthetic_study.by_variant()["fuzzy"])
+    assert all(v is None for v in fuzzy.values())  # fuzzy missed nothing
 
 
 def test_the_difference_is_taken_between_the_means_of_defined_values(synthetic_study) -> None:
@@ -38,8 +57,23 @@ def test_a_measure_undefined_for_every_run_is_none(synthetic_study) -> None:
     ]
     summary = smoothness_summary(still)
     assert summary["corners_per_m"] is None and summary["midleg_corners_per_m"] is None
-    assert summary["turn_in_place_s"].point == 1.0  # defined without moving
+    assert summary["command_changes_per_step"].point == 0.2  # defined without moving
     assert smoothness_difference(still, synthetic_study.by_variant()["conventional"])["corners_per_m"] is None
+
+
+def test_holm_corrects_the_family_of_one_comparison(synthetic_study) -> None:
+    from omniq.study.analysis import statistics as st
+    from omniq.study.analysis.smoothness import MEASURES, _matrix, smoothness_holm
+
+    runs = synthetic_study.by_variant()
+    holm = smoothness_holm(runs["fuzzy"], runs["conventional"])
+    assert set(holm) == {m.key for m in MEASURES}
+    corners = next(m for m in MEASURES if m.key == "corners_per_m")
+    x, y = _matrix(runs["fuzzy"], corners), _matrix(runs["conventional"], corners)
+    raw = st.difference_p_value(x, y, st.defined_mean, undefined=True)
+    defined = [p for p in holm.values() if p is not None]
+    assert holm["corners_per_m"] >= raw and all(0.0 <= p <= 1.0 for p in defined)
+    assert holm["corners_per_m"] <= min(1.0, len(defined) * raw) + 1e-4
 
 
 def test_runs_without_paths_have_no_summary(synthetic_study) -> None:

@@ -30,7 +30,7 @@ def test_side_of_the_reference(interval, expected) -> None:
 def test_smoothness_verdicts() -> None:
     assert verdict(Interval(-1.0, -2.0, -0.5), 5) == "lower for fuzzy: supports the claim"
     assert verdict(Interval(1.0, 0.5, 2.0), 5) == "higher for fuzzy: against the claim"
-    assert verdict(Interval(1.0, 0.5, 2.0), 1) == "a single policy per method, so no interval"
+    assert verdict(Interval(1.0, 0.5, 2.0), 4) == "fewer than 5 policies per method, so no verdict"
     assert verdict(None, 5) == "undefined for every run"
 
 
@@ -39,15 +39,24 @@ def test_report_shows_the_analysis(synthetic_study, synthetic_analysis, tmp_path
     text = write_report(synthetic_study, analysis, tmp_path, ["learning_curves.png"]).read_text()
     assert text.startswith("# omniq: the paper's study on physics")
     assert "Seeds per method: conventional 2, fuzzy 2; test sets Test1, Test2" in text
-    fuzzy = analysis.versus_conventional["fuzzy"].ratio_normalised_iqm
+    fuzzy = analysis.versus_conventional["fuzzy"]
+    # 2 seeds: points and "n < 5", no intervals and no verdicts
+    assert f"| fuzzy | 16 | {analysis.variants['fuzzy'].scores.normalised_iqm.point:.3f} (n < 5) | " in text
     assert (
-        f"| fuzzy | 16 | {ci(analysis.variants['fuzzy'].scores.normalised_iqm, 3)} | {ci(fuzzy, 3)} |" in text
+        f"ratio fuzzy/conventional of the normalised IQM {fuzzy.ratio_normalised_iqm.point:.3f} (n < 5)"
+        in text
     )
-    assert "- The paper's method (fuzzy, fixed speed) is faster than conventional Q-learning" in text
+    assert f"- SCT of fuzzy over conventional: {fuzzy.sct_ratio.point:.3f} (n < 5): too few seeds" in text
+    sct = analysis.variants["conventional"].scores.sct.point
+    assert f"| conventional | 2 | {sct:.3f} (n < 5) |" in text  # the headline table
     assert f"ours {20 / 26.25:.3f}, the paper's 0.840" in text
-    assert "faster than conventional Q-learning, as in the paper" in text and "Are 2 seeds enough?" in text
-    assert "| conventional | 16 | 20 (20-21) | 1/2 | 25.0 [" in text  # the grids table
+    assert "Are 2 seeds enough?" in text
+    assert "| 27/28 |" in text  # conventional's reached legs
+    assert "| conventional | 16 | 20 (20-21) | 1/2 | 25.0 (n < 5) |" in text  # the grids table
     assert "| conventional | 17.5 ± 2.5 (15.0-20.0) | 35.0 ± 5.0 (30.0-40.0) | 1 |" in text
-    assert '"smoother paths", corners (per metre): fuzzy 0.188 [' in text  # the defined values' mean
+    assert (
+        '"smoother paths", corners (per metre; threshold-based): fuzzy 0.188 (n < 5)' in text
+    )  # defined values
+    assert "command variation (per metre, reached legs)" in text and "threshold-free" in text
     assert "| conventional | 1.20 | 0.50 | 2.0 | 3.00 |" in text  # path shape
     assert "![learning_curves](learning_curves.png)" in text

@@ -49,13 +49,26 @@ def _sct_lines(analysis: Analysis, f: Comparison) -> list[str]:
     return lines
 
 
+def _elapsed_line(f: Comparison) -> str:
+    """The secondary verdict, on elapsed time normalised by the oracle's."""
+    if f.seeds < MIN_SEEDS:
+        return (
+            f"- On elapsed time, ratio fuzzy/conventional of the normalised IQM {ci_n(f.ratio_normalised_iqm, f.seeds)}: "
+            "too few seeds for a verdict."
+        )
+    return (
+        f"- On elapsed time (a miss costs its full limit), the paper's method is "
+        f"{SPEED_VERDICTS[side(f.ratio_normalised_iqm, 1.0)]}: ratio fuzzy/conventional of the normalised IQM "
+        f"(time over the oracle's, per set) {ci(f.ratio_normalised_iqm, 3)}; P(fuzzy faster) = {ci(f.p_better)} "
+        "(whole-policy bootstrap)."
+    )
+
+
 def _headline(analysis: Analysis, f: Comparison) -> list[str]:
     """The paper's method against conventional: the verdict, the paper's line, enough seeds?"""
     lines = [
         *_sct_lines(analysis, f),
-        f"- On elapsed time (a miss costs its full limit), the paper's method is {SPEED_VERDICTS[side(f.ratio_normalised_iqm, 1.0)]}: "
-        f"ratio fuzzy/conventional of the normalised IQM (time over the oracle's, per set) "
-        f"{ci(f.ratio_normalised_iqm, 3)}; P(fuzzy faster) = {ci(f.p_better)} (whole-policy bootstrap).",
+        _elapsed_line(f),
         f"- Against the paper's Tables VII-VIII (ratio of means of raw seconds): ours "
         f"{f.ratio_of_means:.3f}, the paper's {analysis.paper.ratio_of_means:.3f}.",
     ]

@@ -13,7 +13,7 @@ from omniq.study.analysis.results import Analysis
 from omniq.study.analysis.smoothness import ALPHA, MEASURES, MISSED_LEGS
 from omniq.study.analysis.summary import PAPER
 from omniq.study.base.records import JobRecord, StudyRecord
-from omniq.study.report.formatting import ci, ci_n
+from omniq.study.report.formatting import ci_n
 from omniq.study.report.reading import reading
 from omniq.study.report.smoothness import smoothness_table
 from omniq.study.report.verdicts import headline_table, slowness_table
@@ -161,7 +161,7 @@ def _grids_table(analysis: Analysis) -> list[str]:
             low, high = t.curriculum_episodes_range
             lines.append(
                 f"| {name} | {v.n_states} | {t.curriculum_episodes_mean:.0f} ({low}-{high}) | "
-                f"{t.converged}/{v.seeds} | {ci(v.iqm_s, 1)} |"
+                f"{t.converged}/{v.seeds} | {ci_n(v.iqm_s, v.seeds, 1)} |"
             )
     return [*lines, ""]
 
