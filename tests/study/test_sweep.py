@@ -145,6 +145,7 @@ def test_a_small_sweep_resumes_and_gives_the_same_numbers_on_ray(tmp_path) -> No
 
     figures = write_sweep(whole, tmp_path / "out")
     assert (tmp_path / "out" / "sweep.md").is_file() and all(f.stat().st_size > 10_000 for f in figures)
+    assert "re-evaluate the same policies" in (tmp_path / "out" / "sweep.md").read_text()  # eval. cells
 
 
 @pytest.mark.slow

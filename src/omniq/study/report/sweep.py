@@ -118,6 +118,13 @@ def write_sweep(results: dict, out: Path) -> list[Path]:
     for k, grid in enumerate(spec["grids"] or [{}]):
         rows = _grid_cells(grid, cells)
         title = " x ".join(grid) or "nominal"
+        if any(name.startswith("eval.") for name in grid):
+            lines += [
+                "",
+                f"The `eval.` cells of `{title}` re-evaluate the same policies, trained once per method and seed "
+                "on the robot without the fault: its cells are conditions on one sample of policies, not "
+                "independent replications, so agreement across them is not more evidence than one cell.",
+            ]
         for protocol, what in (
             ("continued", "after the continuation episodes"),
             ("curriculum", "at the end of the curriculum (the paper's protocol)"),
