@@ -1,0 +1,119 @@
+"""trials.json, tune.json and sensitivity.png, from what `omniq.study.tuning.run_tuning` found.
+
+Everything is read from the results (their "spec" is the tuning's identity), so the report needs
+nothing of the design or the engine. The figure: per hyperparameter of the space (columns) the
+score (top row: mean SCT over seeds x validation sets) and the success (bottom row) of every
+trial, per method (colours): a seed's value as a faint dot, the trial's mean as a marker with its
+standard error over seeds, each method's best trial as a star; on a grid, a line through the best
+trial at each value of the hyperparameter (the others at their best for it).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from omniq.files import strict_json, write_text
+from omniq.study.report.formatting import save_figure
+
+FIGURE = "sensitivity.png"
+
+
+def write_tuning(results: dict, out: Path) -> list[Path]:
+    """Write trials.json, tune.json and the figure into `out`, each replaced in one step."""
+    out = Path(out)
+    trials = {k: results[k] for k in ("format_version", "spec", "engine", "trials")}
+    figure = sensitivity_figure(results, out / FIGURE)
+    tune = {
+        "format_version": results["format_version"],
+        "spec": results["spec"],
+        "note": results["note"],
+        "methods": results["methods"],
+        "figure": figure.name,
+    }
+    return [
+        write_text(out / "trials.json", strict_json(trials)),
+        write_text(out / "tune.json", strict_json(tune)),
+        figure,
+    ]
+
+
+def _log_axis(spec: dict, name: str) -> bool:
+    space = spec["space"][name]
+    if isinstance(space, dict):
+        return bool(space.get("log"))
+    positive = [v for v in space if v > 0]
+    return len(positive) == len(space) and len(space) > 1 and max(positive) / min(positive) >= 10
+
+
+def _shifted(x: float, offset: float, log: bool, span: float) -> float:
+    """`x` moved by `offset` (a fraction of the axis) so that methods at one grid value stand apart."""
+    return x * 10 ** (offset * span) if log else x + offset * span
+
+
+def sensitivity_figure(results: dict, path: Path) -> Path:
+    """Score and success against each hyperparameter, per method (see the module docstring)."""
+    spec = results["spec"]
+    names = list(spec["space"])
+    methods = spec["methods"]
+    grid = spec["sampler"] == "grid"
+    fig = Figure(figsize=(4.2 * len(names), 6.4), layout="constrained")
+    axes = fig.subplots(2, len(names), squeeze=False, sharey="row")
+    best = {m: (e["best"] or {}).get("trial") for m, e in results["methods"].items()}
+    for col, name in enumerate(names):
+        log = _log_axis(spec, name)
+        xs = [t["values"][name] for t in results["trials"]] or [0.0, 1.0]
+        low, high = min(xs), max(xs)
+        span = (math.log10(high / low) if log and low > 0 else high - low) or (1.0 if not log else 0.1)
+        for row, measure in enumerate(("score", "success")):
+            ax = axes[row][col]
+            for k, method in enumerate(methods):
+                color = f"C{k}"
+                offset = (k - (len(methods) - 1) / 2) * 0.02 if grid else 0.0
+                trials = [t for t in results["trials"] if t["method"] == method and t[measure] is not None]
+                if trials:
+                    xs = [_shifted(t["values"][name], offset, log, span) for t in trials]
+                    seeds = [[s[measure] for s in t["seeds"]] for t in trials]
+                    dots = [(x, v) for x, values in zip(xs, seeds) for v in values]
+                    ax.scatter(*zip(*dots), s=6, color=color, alpha=0.25, linewidths=0)
+                    errors = [np.std(v, ddof=1) / math.sqrt(len(v)) if len(v) > 1 else 0.0 for v in seeds]
+                    means = [t[measure] for t in trials]
+                    ax.errorbar(
+                        xs, means, yerr=errors, fmt="o", markersize=5, color=color, capsize=2, label=method
+                    )
+                    for x, mean, trial in zip(xs, means, trials):
+                        if trial["key"] == best.get(method):
+                            ax.plot(x, mean, "*", markersize=14, color=color, markeredgecolor="black")
+                if grid and trials:
+                    profile: dict[float, float] = {}
+                    for trial in trials:
+                        x = trial["values"][name]
+                        profile[x] = max(profile.get(x, -math.inf), trial[measure])
+                    line = sorted(profile.items())
+                    ax.plot(
+                        [_shifted(x, offset, log, span) for x, _ in line],
+                        [v for _, v in line],
+                        color=color,
+                        linewidth=1,
+                        alpha=0.7,
+                    )
+            if log:
+                ax.set_xscale("log")
+            ax.grid(alpha=0.3)
+            if row == 1:
+                ax.set_xlabel(name)
+            if col == 0:
+                ax.set_ylabel(
+                    "score (mean SCT, validation)" if measure == "score" else "success (targets reached)"
+                )
+    axes[0][0].legend(fontsize=8, loc="best")
+    sets = len(spec["validation_sets"])
+    fig.suptitle(
+        f"tuning {spec['name']}: {spec['sampler']}, {spec['seeds']} seeds x {sets} validation set(s) per trial "
+        "(star: each method's best)",
+        fontsize=10,
+    )
+    return save_figure(fig, path)
