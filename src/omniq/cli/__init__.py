@@ -19,7 +19,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
-from omniq.cli import learning, logs, measures, robot, study
+from omniq.cli import learning, logs, measures, robot, study, tuning
 from omniq.cli.common import Parser, check_gl_backend
 from omniq.errors import OmniqError
 from omniq.interrupts import Terminated, sigterm_raises
@@ -33,6 +33,7 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     learning.add_targets,
     study.add_reproduce,
     study.add_sweep,
+    tuning.add_tune,
     logs.add_replay,
     logs.add_logs,
     measures.add_smoothness,

@@ -1,0 +1,145 @@
+"""`omniq tune`: each method's Q-learning hyperparameters tuned on the validation sets."""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+from omniq.cli.common import model_option
+from omniq.cli.study import WORKERS, _job_bar
+
+
+def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported late: no mujoco at startup)
+    """--dry-run: every trial (grid) or the rounds (tpe), what the store holds, an estimate of the rest."""
+    from omniq.sim.steprate import bare_step_rate
+    from omniq.study.run.store import JobStore
+
+    jobs = JobStore(store)
+    rate = bare_step_rate(spec.model, seconds=1.0)
+    if spec.sampler == "grid":
+        trials = spec.grid_trials()
+        lines = [f"{'trial':<70} {'key':<16} {'stored':>7} {'est. steps':>12}"]
+        steps, stored, total = 0, 0, 0
+        seen: set[str] = set()
+        for trial in trials:
+            held = sum(jobs.has(j) for j in trial.jobs)
+            todo = sum(j.estimated_steps() for j in trial.jobs if not jobs.has(j) and j.key not in seen)
+            seen.update(j.key for j in trial.jobs)
+            steps, stored, total = steps + todo, stored + held, total + len(trial.jobs)
+            lines.append(f"{trial.label:<70} {trial.key:<16} {held:>3}/{len(trial.jobs):<3} {todo:>12,}")
+        head = f"{len(trials)} trials ({len(spec.methods)} methods x {spec.trials_per_method}), {total} jobs"
+        lines.append(
+            f"{head}, {stored} already in the store; to compute: about {steps / 1e6:.1f} M physics steps"
+        )
+    else:
+        first = spec.trial(spec.methods[0], {n: r.low for n, r in spec.space.items()})
+        per_job = first.jobs[0].estimated_steps()
+        rounds = -(-spec.trials // spec.batch)
+        total = len(spec.methods) * spec.trials * spec.seeds
+        steps = per_job * total
+        lines = [
+            f"tpe: {spec.trials} trials per method for {', '.join(spec.methods)}, proposed in {rounds} round(s) "
+            f"of {spec.batch} per method (seed {spec.seed}); each trial {spec.seeds} seeds on "
+            f"{len(spec.sets)} validation set(s)",
+            "space: "
+            + ", ".join(
+                f"{n} in [{r.low:g}, {r.high:g}]{' (log)' if r.log else ''}" for n, r in spec.space.items()
+            ),
+            f"{total} jobs at most (what the store holds of them is known once they are proposed); "
+            f"about {steps / 1e6:.1f} M physics steps",
+        ]
+    lines.append(
+        f"about {steps / (rate * workers) / 60:.1f} min at the bound ({rate:.0f} bare steps/s measured now x "
+        f"{workers} worker(s); a study runs at 0.6-0.9 of it)"
+    )
+    return "\n".join(lines)
+
+
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from omniq.study.design.tuning import load_tune
+    from omniq.study.report.tuning import write_tuning
+    from omniq.study.reproduce import check_output, study_output
+    from omniq.study.run.engine import check_engine
+    from omniq.study.tuning import TUNE_OUTPUT, check_optuna, planned_jobs, run_tuning
+
+    check_engine(args.engine, args.address)
+    _, store = check_output(args.out, args.store, TUNE_OUTPUT)
+    spec = load_tune(args.spec, args.model)
+    if spec.sampler == "tpe":
+        check_optuna()
+    workers = args.workers or os.cpu_count() or 1
+    if args.dry_run:
+        print(_describe(spec, store, workers))
+        return 0
+    with _job_bar(planned_jobs(spec), f"tune {spec.name}", args.quiet) as progress:
+        with study_output(args.out, args.store, TUNE_OUTPUT) as (out, jobs):
+            results = run_tuning(
+                spec, jobs, workers=workers, engine=args.engine, address=args.address, progress=progress
+            )
+            write_tuning(results, out)
+    for method, entry in results["methods"].items():
+        best = entry["best"]
+        if best is None:
+            print(f"{method}: no trial scored")
+            continue
+        values = ", ".join(f"{k}={v:.4g}" for k, v in best["values"].items())
+        interval = best["interval"]
+        shown = (
+            f" [{interval['low']:.3f}, {interval['high']:.3f}]" if interval else f" ({best['interval_note']})"
+        )
+        print(f"{method}: {values}: score {best['score']:.3f}{shown}, success {best['success']:.0%}")
+    print(f"tune: {out / 'tune.json'}")
+    return 0
+
+
+def add_tune(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "tune",
+        parents=[model_option()],
+        help="tune each method's learning rate, discount and exploration on the validation sets",
+        description="Tune the Q-learning hyperparameters (learning rate, discount, the epsilon schedule) of "
+        "each method SPEC names, with the same training settings (so the same budget) for every method: a trial "
+        "is one method with one set of values, trained with every seed of the spec and scored on the validation "
+        "sets (seed 2, disjoint from the test sets) by its mean SCT over seeds x sets. The grid sampler runs "
+        "every combination; the tpe sampler (Optuna, pip install -e '.[tune]') proposes trials in rounds. Every "
+        "job goes through the study's job store (an interrupted tuning resumes; the same spec gives the same "
+        "trials) and engine. Writes trials.json (every trial), tune.json (each method's best values and score) "
+        "and sensitivity.png into --out. The spec's format: omniq.study.design.tuning's docstring; shipped "
+        "specs: experiments/tune/.",
+    )
+    p.add_argument("spec", help="the tuning spec file (JSON, or TOML on Python 3.11+)")
+    p.add_argument(
+        "--out",
+        default="tune",
+        help="output folder (default tune/): trials.json, tune.json, sensitivity.png, and the job store "
+        "unless --store says otherwise",
+    )
+    p.add_argument(
+        "--store",
+        default=None,
+        help="job store to read finished jobs from and add new ones to (default <out>/store); it may be "
+        "shared with studies and sweeps",
+    )
+    p.add_argument(
+        "--workers",
+        type=WORKERS,
+        default=None,
+        help=f"worker processes, or Ray tasks in flight, in {WORKERS} (default: the CPU count)",
+    )
+    p.add_argument(
+        "--engine",
+        choices=("local", "ray"),
+        default="local",
+        help="local: a pool of worker processes on this machine (default); ray: Ray tasks (pip install "
+        "-e '.[ray]'), on a private local Ray instance or the cluster --address names",
+    )
+    p.add_argument(
+        "--address", default=None, help="with --engine ray: the Ray cluster to use (host:port, or auto)"
+    )
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the trials (the grid's; tpe's rounds), what the store holds, and an estimate; run nothing",
+    )
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=_cmd_tune)
