@@ -60,7 +60,7 @@ def sensitivity_figure(results: dict, path: Path) -> Path:
     names = list(spec["space"])
     methods = spec["methods"]
     grid = spec["sampler"] == "grid"
-    fig = Figure(figsize=(4.2 * len(names), 6.4), layout="constrained")
+    fig = Figure(figsize=(max(6.0, 4.2 * len(names)), 6.6), layout="constrained")
     axes = fig.subplots(2, len(names), squeeze=False, sharey="row")
     best = {m: (e["best"] or {}).get("trial") for m, e in results["methods"].items()}
     for col, name in enumerate(names):
@@ -112,8 +112,8 @@ def sensitivity_figure(results: dict, path: Path) -> Path:
     axes[0][0].legend(fontsize=8, loc="best")
     sets = len(spec["validation_sets"])
     fig.suptitle(
-        f"tuning {spec['name']}: {spec['sampler']}, {spec['seeds']} seeds x {sets} validation set(s) per trial "
-        "(star: each method's best)",
+        f"tuning {spec['name']}: {spec['sampler']}, {spec['seeds']} seeds x {sets} validation set(s) per trial\n"
+        "dots: seeds; markers: trial means +- s.e.; stars: each method's best",
         fontsize=10,
     )
     return save_figure(fig, path)

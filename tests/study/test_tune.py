@@ -1,0 +1,434 @@
+"""`omniq tune`: the grid sampler's trials, specs refused naming the key, the same trial keys from the
+same spec, a tuning that resumes computing nothing, the tpe sampler's ask and tell (on a stand-in study
+that records them, and on Optuna where it is installed), and each method's best being its highest score.
+
+Most tests stand a fake engine in for `run_specs` (synthetic records whose SCT is a known function of
+the trial's values); the resume test and the slow command-line test run real jobs, the smallest that
+exercise the engine: one curriculum episode, no continuation, one validation set, 1 s per target."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from omniq.cli import main
+from omniq.errors import ConfigError
+from omniq.study.base.records import JobRecord, SetRecord, TrainingRecord
+from omniq.study.design.tuning import load_tune, parse_tune
+from omniq.study.report.tuning import write_tuning
+from omniq.study.run.engine import RunSummary
+from omniq.study.run.store import JobStore
+from omniq.study.tuning import OPTUNA_MISSING, best_of, check_optuna, run_tuning
+from omniq.task.target_sets import shipped_generated_sets
+
+SRC = str(Path(__file__).resolve().parents[2] / "src")
+SPECS = Path(__file__).resolve().parents[2] / "experiments" / "tune"
+TINY = {"max_episodes": 1, "continuation_episodes": 0}
+FAST_TASK = {"target_time_limit": 1.0}
+
+
+def grid(**changes) -> dict:
+    spec = {
+        "name": "g",
+        "methods": ["conventional", "fuzzy"],
+        "seeds": 3,
+        "space": {"learning_rate": [0.1, 0.3], "discount": [0.8, 0.9, 0.95]},
+        "validation_sets": 2,
+        "training": dict(TINY),
+    }
+    return {**spec, **changes}
+
+
+def tpe(**changes) -> dict:
+    spec = {
+        "name": "t",
+        "methods": ["conventional", "fuzzy"],
+        "seeds": 3,
+        "sampler": "tpe",
+        "trials": 5,
+        "batch": 2,
+        "space": {"learning_rate": {"low": 0.01, "high": 0.5, "log": True}, "discount": [0.5, 0.99]},
+        "validation_sets": 2,
+        "training": dict(TINY),
+    }
+    return {**spec, **changes}
+
+
+# -- a fake engine: SCT a known function of the values -------------------------------------------
+def truth(spec) -> float:
+    """The synthetic SCT of a job: best at learning_rate 0.3, discount 0.9; a little noise by seed."""
+    q = spec.training.q
+    return max(0.0, 0.9 - abs(q.learning_rate - 0.3) - abs(q.discount - 0.9)) + 0.01 * spec.seed
+
+
+class FakeEngine:
+    """Stands in for `run_specs`: records every call's jobs, returns synthetic records; `fail`: keys
+    of jobs that fail."""
+
+    def __init__(self, fail: set[str] = frozenset()) -> None:
+        self.calls: list[list] = []
+        self.fail = fail
+
+    def __call__(
+        self, specs, store, *, progress=None, workers=1, engine="local", address=None, bare_seconds=0
+    ):
+        self.calls.append(list(specs))
+        summary = RunSummary(engine, workers, jobs=len(specs))
+        records = {}
+        for n, spec in enumerate(specs):
+            if spec.key in self.fail:
+                summary.failed.append({"job": spec.name, "reason": "physics unstable"})
+                continue
+            sct = truth(spec)
+            sets = [
+                SetRecord(
+                    s.name,
+                    10.0,
+                    7,
+                    7,
+                    (1.0,) * 7,
+                    (),
+                    (0.0,) * 7,
+                    "",
+                    None,
+                    (sct,) * 7,
+                    (sct,) * 7,
+                    (1.0,) * 7,
+                )
+                for s in spec.test_sets
+            ]
+            training = TrainingRecord(
+                "", 3, 3, 1, True, 0.1, {"steps": [5, 6, 7], "return": [], "reached": []}, []
+            )
+            records[spec.key] = JobRecord(spec.label, spec.seed, sets, training, 0.1, sets, 100)
+            summary.computed += 1
+            if progress:
+                progress(n + 1, len(specs), spec.name)
+        return records, summary
+
+
+class FakeTrial:
+    def __init__(self, number: int, asks: list) -> None:
+        self.number, self.asks = number, asks
+
+    def suggest_float(self, name, low, high, *, log=False):
+        value = low + (high - low) * ((self.number * 0.37 + len(name) * 0.11) % 1.0)
+        self.asks.append((self.number, name, low, high, log, value))
+        return value
+
+
+class FakeStudy:
+    """Records what the glue asks and tells, like an Optuna study's ask/tell interface."""
+
+    def __init__(self) -> None:
+        self.asks: list = []
+        self.tells: list = []
+        self.trials: list[FakeTrial] = []
+
+    def ask(self) -> FakeTrial:
+        trial = FakeTrial(len(self.trials), self.asks)
+        self.trials.append(trial)
+        return trial
+
+    def tell(self, trial, value=None, *, state=None):
+        self.tells.append((trial.number, value, state))
+
+
+def factory(studies: list):
+    def make(seed: int):
+        study = FakeStudy()
+        studies.append((seed, study))
+        return study, "FAILED"
+
+    return make
+
+
+# -- the grid sampler -------------------------------------------------------------------------
+def test_the_grid_gives_every_combination_per_method_on_the_validation_sets() -> None:
+    spec = parse_tune(grid(), "spec.json")
+    trials = spec.grid_trials()
+    assert len(trials) == 12 and spec.trials_per_method == 6
+    assert [t.label for t in trials[:3]] == [
+        "conventional learning_rate=0.1, discount=0.8",
+        "conventional learning_rate=0.1, discount=0.9",
+        "conventional learning_rate=0.1, discount=0.95",
+    ]
+    assert {t.method for t in trials[6:]} == {"fuzzy"}
+    validation = shipped_generated_sets("validation")[:2]
+    test = {s.name for s in shipped_generated_sets("test")}
+    for trial in trials:
+        assert [j.seed for j in trial.jobs] == [0, 1, 2]
+        for job in trial.jobs:
+            assert job.kind == "policy" and not job.log
+            assert list(job.test_sets) == validation and not {s.name for s in job.test_sets} & test
+            assert job.training.max_episodes == 1 and job.training.continuation_episodes == 0
+            assert job.training.q.learning_rate == dict(trial.values)["learning_rate"]
+            assert job.training.q.discount == dict(trial.values)["discount"]
+            assert job.training.q.epsilon_floor == 0.05  # not searched: the default
+            assert job.training.method.value == trial.method
+
+
+@pytest.mark.parametrize("path", sorted(SPECS.glob("*.json")), ids=lambda p: p.name)
+def test_the_shipped_specs_are_valid(path) -> None:
+    spec = load_tune(path)
+    assert spec.seeds >= 3 and spec.trials_per_method >= 2
+    if spec.sampler == "grid":
+        assert len(spec.grid_trials()) == len(spec.methods) * spec.trials_per_method
+
+
+def test_the_same_spec_gives_the_same_trial_keys() -> None:
+    keys = [t.key for t in parse_tune(grid(), "a.json").grid_trials()]
+    assert keys == [t.key for t in parse_tune(grid(), "b.json").grid_trials()]
+    assert len(set(keys)) == len(keys)
+    changed = parse_tune(grid(training={"max_episodes": 2, "continuation_episodes": 0}), "c.json")
+    assert not set(keys) & {t.key for t in changed.grid_trials()}  # another budget: other jobs
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"colour": "red"}, "unknown key 'colour'"),
+        ({"methods": ["bogus"]}, "methods must be a non-empty list"),
+        ({"methods": ["fuzzy", "fuzzy"]}, "methods names a method twice"),
+        ({"seeds": 2}, r"seeds must be an integer in \[3, 100\]"),
+        ({"seeds": True}, "seeds must be an integer"),
+        ({"space": {"alpha": [0.1]}}, "unknown hyperparameter space.alpha"),
+        ({"space": {"learning_rate": []}}, "space.learning_rate must be a non-empty list"),
+        ({"space": {"learning_rate": [0.1, 0.1]}}, "lists a value twice"),
+        ({"space": {"discount": [1.5]}}, r"space.discount must lie in \[0, 1\]"),
+        ({"space": {"discount": ["0.9"]}}, "space.discount must be a number"),
+        ({"space": {}}, "space must be a non-empty object"),
+        ({"sampler": "random"}, "sampler must be one of grid, tpe"),
+        ({"trials": 4}, "trials is for the tpe sampler"),
+        ({"validation_sets": 17}, r"validation_sets must be an integer in \[1, 16\]"),
+        ({"training": {"max_episodes": 0}}, "max_episodes must be a whole number"),
+        ({"training": {"max_episodes": "many"}}, "training.max_episodes must be an integer"),
+        ({"training": {"q": {}}}, "unknown training setting 'q'"),
+        ({"training": {"warp": 1}}, "unknown training setting 'warp'"),
+        ({"task": {"target_time_limit": -1}}, "target_time_limit must be positive"),
+        ({"log": "yes"}, "log must be true or false"),
+    ],
+)
+def test_bad_grid_specs_are_refused_naming_the_key(change, message) -> None:
+    with pytest.raises(ConfigError, match=message):
+        parse_tune(grid(**change), "spec.json")
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"trials": None}, "trials must be an integer"),
+        ({"batch": 0}, r"batch must be an integer in \[1, 1000\]"),
+        ({"space": {"learning_rate": [0.1, 0.2, 0.3]}}, "space.learning_rate must be a range"),
+        ({"space": {"learning_rate": [0.3, 0.1]}}, "low must be below high"),
+        ({"space": {"learning_rate": {"low": 0, "high": 0.5, "log": True}}}, "a log range needs low > 0"),
+        ({"space": {"learning_rate": {"low": 0.1, "hi": 0.5}}}, "must be .low, high. or"),
+    ],
+)
+def test_bad_tpe_specs_are_refused_naming_the_key(change, message) -> None:
+    data = tpe(**change)
+    if change.get("trials", 1) is None:
+        del data["trials"]
+        message = "trials is missing"
+    with pytest.raises(ConfigError, match=message):
+        parse_tune(data, "spec.json")
+
+
+def test_the_command_line_refuses_a_bad_spec_and_a_foreign_folder_in_one_line(tmp_path, capsys) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(grid(seeds=1)))
+    assert main(["tune", str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "seeds must be an integer in [3, 100]" in err
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("keep me")
+    good = tmp_path / "good.json"
+    good.write_text(json.dumps(grid()))
+    assert main(["tune", str(good), "--out", str(foreign)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "notes.txt" in err and (foreign / "notes.txt").read_text() == "keep me"
+
+
+def test_the_tpe_sampler_without_optuna_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch) -> None:
+    monkeypatch.setitem(sys.modules, "optuna", None)  # import optuna raises ImportError
+    with pytest.raises(ConfigError, match="needs Optuna"):
+        check_optuna()
+    path = tmp_path / "tpe.json"
+    path.write_text(json.dumps(tpe()))
+    assert main(["tune", str(path), "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == f"omniq: error: {OPTUNA_MISSING}\n"
+    assert not (tmp_path / "out").exists()
+
+
+# -- running (a fake engine) --------------------------------------------------------------------
+def test_grid_scores_and_the_best_is_the_highest_score(tmp_path) -> None:
+    spec = parse_tune(grid(seeds=5), "spec.json")
+    engine = FakeEngine()
+    results = run_tuning(spec, JobStore(tmp_path / "store"), workers=2, run=engine)
+    assert len(engine.calls) == 1 and len(engine.calls[0]) == 2 * 6 * 5  # the grid at once
+    trials = results["trials"]
+    assert len(trials) == 12 and all(t["failed"] == [] for t in trials)
+    first = trials[0]  # lr 0.1, discount 0.8: 0.9 - 0.2 - 0.1 = 0.6, + 0.01 seed
+    assert [s["score"] for s in first["seeds"]] == pytest.approx([0.6, 0.61, 0.62, 0.63, 0.64])
+    assert first["score"] == pytest.approx(0.62) and first["success"] == 1.0
+    assert first["seeds"][0]["training_steps"] == 18 and first["q"]["epsilon_decay"] == 0.99
+    for method, entry in results["methods"].items():
+        own = [t for t in trials if t["method"] == method]
+        best = entry["best"]
+        assert best["score"] == max(t["score"] for t in own)
+        assert best["values"] == {"learning_rate": 0.3, "discount": 0.9}
+        assert best["interval"]["low"] <= best["score"] <= best["interval"]["high"]  # 5 seeds: an interval
+    written = write_tuning(results, tmp_path / "out")
+    tune = json.loads((tmp_path / "out" / "tune.json").read_text())
+    assert tune["methods"]["fuzzy"]["best"]["score"] == results["methods"]["fuzzy"]["best"]["score"]
+    assert json.loads((tmp_path / "out" / "trials.json").read_text())["trials"] == trials
+    assert written[-1].name == "sensitivity.png" and written[-1].stat().st_size > 20_000
+
+
+def test_best_of_picks_the_first_of_equal_scores_and_skips_failed_trials() -> None:
+    def trial(key, method, score, seeds=3):
+        entry = {"key": key, "method": method, "values": {"learning_rate": 0.1}, "q": {}, "score": score}
+        return {**entry, "success": score, "seeds": [{"sets": {"A": score}}] * seeds}
+
+    trials = [
+        trial("a", "fuzzy", 0.4),
+        trial("b", "fuzzy", None),
+        trial("c", "fuzzy", 0.5),
+        trial("d", "fuzzy", 0.5),
+    ]
+    chosen = best_of(trials + [trial("e", "fql", None)], ["fuzzy", "fql"])
+    assert chosen["fuzzy"]["best"]["trial"] == "c" and chosen["fuzzy"]["trials"] == {"scored": 3, "all": 4}
+    assert (
+        chosen["fuzzy"]["best"]["interval"] is None
+        and "fewer than 5" in chosen["fuzzy"]["best"]["interval_note"]
+    )
+    assert chosen["fql"]["best"] is None
+
+
+def test_a_trial_with_a_failed_job_has_no_score(tmp_path) -> None:
+    spec = parse_tune(grid(), "spec.json")
+    doomed = spec.grid_trials()[0].jobs[1]
+    results = run_tuning(spec, JobStore(tmp_path / "store"), workers=1, run=FakeEngine({doomed.key}))
+    first = results["trials"][0]
+    assert first["score"] is None and first["failed"] == ["seed 1: not computed"] and len(first["seeds"]) == 2
+    assert results["methods"]["conventional"]["best"]["trial"] != first["key"]
+
+
+def test_tpe_asks_in_rounds_and_tells_each_trial_its_score(tmp_path) -> None:
+    spec = parse_tune(tpe(seed=7), "spec.json")
+    studies: list = []
+    engine = FakeEngine()
+    seen: list = []
+    results = run_tuning(
+        spec,
+        JobStore(tmp_path / "store"),
+        workers=2,
+        run=engine,
+        study_factory=factory(studies),
+        progress=lambda d, t, w: seen.append((d, t)),
+    )
+    assert [seed for seed, _ in studies] == [7, 7]  # one study per method, the spec's seed
+    assert [len(call) for call in engine.calls] == [2 * 2 * 3, 2 * 2 * 3, 2 * 1 * 3]  # rounds of 2, 2, 1
+    trials = results["trials"]
+    assert [(t["method"], t["round"]) for t in trials] == [
+        ("conventional", 0), ("conventional", 0), ("fuzzy", 0), ("fuzzy", 0),
+        ("conventional", 1), ("conventional", 1), ("fuzzy", 1), ("fuzzy", 1),
+        ("conventional", 2), ("fuzzy", 2),
+    ]  # fmt: skip
+    for (_, study), method in zip(studies, spec.methods):
+        own = [t for t in trials if t["method"] == method]
+        assert [(n, value) for n, value, _ in study.tells] == [(n, t["score"]) for n, t in enumerate(own)]
+        asked = {(n, name): (low, high, log, v) for n, name, low, high, log, v in study.asks}
+        assert asked[(0, "learning_rate")][:3] == (0.01, 0.5, True) and asked[(0, "discount")][:3] == (
+            0.5,
+            0.99,
+            False,
+        )
+        for n, t in enumerate(own):
+            assert t["values"] == {
+                "learning_rate": asked[(n, "learning_rate")][3],
+                "discount": asked[(n, "discount")][3],
+            }
+    # every round's asks come before its jobs run, its tells after: a told trial's score is known
+    assert seen[-1] == (30, 30)
+    assert results["methods"]["fuzzy"]["best"]["score"] == max(
+        t["score"] for t in trials if t["method"] == "fuzzy"
+    )
+
+
+def test_tpe_tells_a_failed_trial_as_failed(tmp_path) -> None:
+    spec = parse_tune(tpe(trials=2, batch=2, methods=["fuzzy"]), "spec.json")
+    studies: list = []
+    first = FakeEngine()
+    run_tuning(spec, JobStore(tmp_path / "a"), workers=1, run=first, study_factory=factory(studies))
+    doomed = first.calls[0][4]  # trial 1, seed 1
+    studies.clear()
+    run_tuning(
+        spec,
+        JobStore(tmp_path / "b"),
+        workers=1,
+        run=FakeEngine({doomed.key}),
+        study_factory=factory(studies),
+    )
+    ((_, study),) = studies
+    assert study.tells[0][2] is None and study.tells[1] == (1, None, "FAILED")
+
+
+def test_tpe_on_optuna_proposes_the_same_trials_again(tmp_path) -> None:
+    pytest.importorskip("optuna")
+    spec = parse_tune(tpe(trials=12, batch=4, methods=["fuzzy"], seed=3), "spec.json")
+    one = run_tuning(spec, JobStore(tmp_path / "a"), workers=1, run=FakeEngine())
+    two = run_tuning(spec, JobStore(tmp_path / "b"), workers=1, run=FakeEngine())
+    assert [t["key"] for t in one["trials"]] == [t["key"] for t in two["trials"]]
+    values = [tuple(t["values"].values()) for t in one["trials"]]
+    assert len(set(values)) == 12
+    for lr, discount in values:
+        assert 0.01 <= lr <= 0.5 and 0.5 <= discount <= 0.99
+    other = run_tuning(replace(spec, seed=4), JobStore(tmp_path / "c"), workers=1, run=FakeEngine())
+    assert [t["key"] for t in other["trials"]] != [t["key"] for t in one["trials"]]
+
+
+# -- the real engine ------------------------------------------------------------------------------
+def test_a_tuning_resumes_computing_nothing_the_second_time(tmp_path) -> None:
+    data = grid(methods=["conventional"], space={"learning_rate": [0.2]}, validation_sets=1, task=FAST_TASK)
+    spec = parse_tune(data, "spec.json")
+    store = JobStore(tmp_path / "store")
+    first = run_tuning(spec, store, workers=1, bare_seconds=0.01)
+    assert first["engine"]["computed"] == 3 and first["engine"]["reused"] == 0
+    again = run_tuning(parse_tune(data, "again.json"), store, workers=1, bare_seconds=0.01)
+    assert again["engine"]["computed"] == 0 and again["engine"]["reused"] == 3
+    assert again["trials"] == first["trials"]
+
+
+@pytest.mark.slow
+def test_the_command_line_runs_resumes_and_writes_its_outputs(tmp_path) -> None:
+    data = grid(space={"learning_rate": [0.1, 0.3]}, validation_sets=1, task=FAST_TASK)
+    path = tmp_path / "spec.json"
+    path.write_text(json.dumps(data))
+    env = {"PYTHONPATH": SRC, "PATH": "/usr/bin:/bin"}
+    run = [sys.executable, "-m", "omniq", "tune", str(path), "--out", str(tmp_path / "out")]
+    dry = subprocess.run([*run, "--dry-run"], capture_output=True, text=True, env=env, timeout=120)
+    assert dry.returncode == 0 and "4 trials (2 methods x 2), 12 jobs, 0 already in the store" in dry.stdout
+    done = subprocess.run(
+        [*run, "--quiet", "--workers", "2"], capture_output=True, text=True, env=env, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / "out"
+    assert {p.name for p in out.iterdir()} >= {"trials.json", "tune.json", "sensitivity.png", "store"}
+    tune = json.loads((out / "tune.json").read_text())
+    trials = json.loads((out / "trials.json").read_text())
+    assert set(tune["methods"]) == {"conventional", "fuzzy"} and trials["engine"]["computed"] == 12
+    again = subprocess.run(
+        [*run, "--quiet", "--workers", "2"], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert again.returncode == 0, again.stderr
+    assert json.loads((out / "trials.json").read_text())["engine"]["computed"] == 0
+    assert json.loads((out / "tune.json").read_text())["methods"] == tune["methods"]
+    dry = subprocess.run([*run, "--dry-run"], capture_output=True, text=True, env=env, timeout=120)
+    assert "12 jobs, 12 already in the store" in dry.stdout
