@@ -277,7 +277,11 @@ def test_grid_scores_and_the_best_is_the_highest_score(tmp_path) -> None:
     first = trials[0]  # lr 0.1, discount 0.8: 0.9 - 0.2 - 0.1 = 0.6, + 0.01 seed
     assert [s["score"] for s in first["seeds"]] == pytest.approx([0.6, 0.61, 0.62, 0.63, 0.64])
     assert first["score"] == pytest.approx(0.62) and first["success"] == 1.0
-    assert first["seeds"][0]["training_steps"] == 18 and first["q"]["epsilon_decay"] == 0.99
+    assert (
+        first["seeds"][0]["training_steps"] == 18
+        and first["training_steps"] == 18
+        and first["q"]["epsilon_decay"] == 0.99
+    )
     for method, entry in results["methods"].items():
         own = [t for t in trials if t["method"] == method]
         best = entry["best"]

@@ -19,12 +19,14 @@ trials.json, where its schema is written down: `format_version`; `spec` (the spe
 `engine` (summed over the engine's runs: jobs, reused, computed, failed, physics_steps,
 wall_time_s, rounds, and the store); `trials`, in the order proposed: `key`, `method`, `round`
 (0 for grid), `values` (the hyperparameters searched), `q` (the whole QLearningConfig), `score`,
-`success` (null where a job failed), `failed` (reasons), and `seeds`: per seed `seed`, `job`
+`success` (null where a job failed), `training_steps` (the seeds' mean control steps of experience:
+what the budget bought; the curriculum's episodes end when it converges, so the caps are equal
+across methods and trials, not the steps), `failed` (reasons), and `seeds`: per seed `seed`, `job`
 (its folder in the store), `score`, `success`, `sets` ({name: SCT}), `episodes`,
 `training_steps` (control steps of experience), `physics_steps` (the whole job's, evaluations included).
 
 tune.json: `format_version`, `spec`, `note`, and `methods`: per method `trials` (scored / in
-all) and `best`: `trial` (its key), `values`, `q`, `score`, `success`, `seeds`, `interval`
+all) and `best`: `trial` (its key), `values`, `q`, `score`, `success`, `seeds`, `training_steps`, `interval`
 ({point, low, high} of the score, or null) and `interval_note` (why there is none); null where no
 trial of the method has a score.
 """
@@ -150,6 +152,7 @@ def score_trial(
         "q": asdict(QLearningConfig(**values)),
         "score": float(np.mean([s["score"] for s in seeds])) if whole else None,
         "success": float(np.mean([s["success"] for s in seeds])) if whole else None,
+        "training_steps": float(np.mean([s["training_steps"] for s in seeds])) if seeds else None,
         "failed": failed,
         "seeds": seeds,
     }
@@ -171,6 +174,7 @@ def best_of(trials: Sequence[dict], methods: Sequence[str]) -> dict:
                 "score": best["score"],
                 "success": best["success"],
                 "seeds": len(best["seeds"]),
+                "training_steps": best.get("training_steps"),
                 **_interval(best),
             }
         chosen[method] = entry
