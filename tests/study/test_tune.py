@@ -436,3 +436,12 @@ def test_the_command_line_runs_resumes_and_writes_its_outputs(tmp_path) -> None:
     assert json.loads((out / "tune.json").read_text())["methods"] == tune["methods"]
     dry = subprocess.run([*run, "--dry-run"], capture_output=True, text=True, env=env, timeout=120)
     assert "12 jobs, 12 already in the store" in dry.stdout
+
+
+def test_the_help_explains_the_command(capsys) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(["tune", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert exit_.value.code == 0
+    for words in ("validation sets", "trials.json", "tune.json", "sensitivity.png", "--engine", "--dry-run"):
+        assert words in text
