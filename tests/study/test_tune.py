@@ -23,7 +23,7 @@ from omniq.study.design.tuning import load_tune, parse_tune
 from omniq.study.report.tuning import write_tuning
 from omniq.study.run.engine import RunSummary
 from omniq.study.run.store import JobStore
-from omniq.study.tuning import OPTUNA_MISSING, best_of, check_optuna, run_tuning
+from omniq.study.tuning import OPTUNA_MISSING, best_of, check_optuna, first_round, run_tuning
 from omniq.task.target_sets import shipped_generated_sets
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -366,6 +366,15 @@ def test_tpe_asks_in_rounds_and_tells_each_trial_its_score(tmp_path) -> None:
     )
 
 
+def test_the_first_round_is_what_a_run_proposes_first(tmp_path) -> None:
+    spec = parse_tune(tpe(), "spec.json")
+    first = first_round(spec, factory([]))
+    results = run_tuning(
+        spec, JobStore(tmp_path / "store"), workers=1, run=FakeEngine(), study_factory=factory([])
+    )
+    assert [t.key for t in first] == [t["key"] for t in results["trials"] if t["round"] == 0]
+
+
 def test_tpe_tells_a_failed_trial_as_failed(tmp_path) -> None:
     spec = parse_tune(tpe(trials=2, batch=2, methods=["fuzzy"]), "spec.json")
     studies: list = []
@@ -436,6 +445,33 @@ def test_the_command_line_runs_resumes_and_writes_its_outputs(tmp_path) -> None:
     assert json.loads((out / "tune.json").read_text())["methods"] == tune["methods"]
     dry = subprocess.run([*run, "--dry-run"], capture_output=True, text=True, env=env, timeout=120)
     assert "12 jobs, 12 already in the store" in dry.stdout
+
+
+@pytest.mark.slow
+def test_the_tpe_sampler_on_optuna_and_the_real_engine_resumes(tmp_path) -> None:
+    optuna = pytest.importorskip("optuna")
+    data = tpe(methods=["fuzzy"], trials=2, batch=1, validation_sets=1, task=FAST_TASK)
+    path = tmp_path / "spec.json"
+    path.write_text(json.dumps(data))
+    where = str(Path(optuna.__file__).resolve().parents[1])  # site-packages, or wherever it lies
+    env = {"PYTHONPATH": f"{SRC}:{where}", "PATH": "/usr/bin:/bin"}
+    run = [sys.executable, "-m", "omniq", "tune", str(path), "--out", str(tmp_path / "out")]
+    dry = subprocess.run([*run, "--dry-run"], capture_output=True, text=True, env=env, timeout=120)
+    assert dry.returncode == 0 and "the first of 2 round(s), 1 trials" in dry.stdout, dry.stderr
+    done = subprocess.run(
+        [*run, "--quiet", "--workers", "1"], capture_output=True, text=True, env=env, timeout=600
+    )
+    assert done.returncode == 0, done.stderr
+    trials = json.loads((tmp_path / "out" / "trials.json").read_text())
+    assert [t["round"] for t in trials["trials"]] == [0, 1] and trials["engine"]["computed"] == 6
+    first_key = trials["trials"][0]["key"]
+    assert first_key in dry.stdout
+    again = subprocess.run(
+        [*run, "--quiet", "--workers", "1"], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert again.returncode == 0, again.stderr
+    resumed = json.loads((tmp_path / "out" / "trials.json").read_text())
+    assert resumed["engine"]["computed"] == 0 and resumed["trials"] == trials["trials"]
 
 
 def test_the_help_explains_the_command(capsys) -> None:

@@ -18,36 +18,35 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
     rate = bare_step_rate(spec.model, seconds=1.0)
     if spec.sampler == "grid":
         trials = spec.grid_trials()
-        lines = [f"{'trial':<70} {'key':<16} {'stored':>7} {'est. steps':>12}"]
-        steps, stored, total = 0, 0, 0
-        seen: set[str] = set()
-        for trial in trials:
-            held = sum(jobs.has(j) for j in trial.jobs)
-            todo = sum(j.estimated_steps() for j in trial.jobs if not jobs.has(j) and j.key not in seen)
-            seen.update(j.key for j in trial.jobs)
-            steps, stored, total = steps + todo, stored + held, total + len(trial.jobs)
-            lines.append(f"{trial.label:<70} {trial.key:<16} {held:>3}/{len(trial.jobs):<3} {todo:>12,}")
-        head = f"{len(trials)} trials ({len(spec.methods)} methods x {spec.trials_per_method}), {total} jobs"
-        lines.append(
-            f"{head}, {stored} already in the store; to compute: about {steps / 1e6:.1f} M physics steps"
-        )
+        head = f"{len(trials)} trials ({len(spec.methods)} methods x {spec.trials_per_method})"
     else:
-        first = spec.trial(spec.methods[0], {n: r.low for n, r in spec.space.items()})
-        per_job = first.jobs[0].estimated_steps()
+        from omniq.study.tuning import first_round
+
+        trials = first_round(spec)
         rounds = -(-spec.trials // spec.batch)
-        total = len(spec.methods) * spec.trials * spec.seeds
-        steps = per_job * total
-        lines = [
-            f"tpe: {spec.trials} trials per method for {', '.join(spec.methods)}, proposed in {rounds} round(s) "
-            f"of {spec.batch} per method (seed {spec.seed}); each trial {spec.seeds} seeds on "
-            f"{len(spec.sets)} validation set(s)",
-            "space: "
-            + ", ".join(
-                f"{n} in [{r.low:g}, {r.high:g}]{' (log)' if r.log else ''}" for n, r in spec.space.items()
-            ),
-            f"{total} jobs at most (what the store holds of them is known once they are proposed); "
-            f"about {steps / 1e6:.1f} M physics steps",
-        ]
+        head = (
+            f"tpe (seed {spec.seed}): the first of {rounds} round(s), {len(trials)} trials "
+            f"({len(spec.methods)} methods x {min(spec.batch, spec.trials)}); the later rounds follow the scores"
+        )
+    lines = [f"{'trial':<70} {'key':<16} {'stored':>7} {'est. steps':>12}"]
+    steps, stored, total = 0, 0, 0
+    seen: set[str] = set()
+    for trial in trials:
+        held = sum(jobs.has(j) for j in trial.jobs)
+        todo = sum(j.estimated_steps() for j in trial.jobs if not jobs.has(j) and j.key not in seen)
+        seen.update(j.key for j in trial.jobs)
+        steps, stored, total = steps + todo, stored + held, total + len(trial.jobs)
+        lines.append(f"{trial.label:<70} {trial.key:<16} {held:>3}/{len(trial.jobs):<3} {todo:>12,}")
+    lines.append(
+        f"{head}, {total} jobs, {stored} already in the store; to compute: about {steps / 1e6:.1f} M physics steps"
+    )
+    if spec.sampler == "tpe":
+        per_job = trials[0].jobs[0].estimated_steps()
+        whole = len(spec.methods) * spec.trials * spec.seeds
+        steps = per_job * whole
+        lines.append(
+            f"all {spec.trials} trials per method: {whole} jobs at most, about {steps / 1e6:.1f} M physics steps"
+        )
     lines.append(
         f"about {steps / (rate * workers) / 60:.1f} min at the bound ({rate:.0f} bare steps/s measured now x "
         f"{workers} worker(s); a study runs at 0.6-0.9 of it)"

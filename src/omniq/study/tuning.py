@@ -275,6 +275,14 @@ def run_tuning(
     }
 
 
+def first_round(spec: TuneSpec, study_factory: StudyFactory | None = None) -> list[Trial]:
+    """The tpe sampler's first round of trials (what `run_tuning` proposes before any tell: the
+    same every run), for --dry-run."""
+    proposers = {m: Proposer(*(study_factory or optuna_study)(spec.seed), spec.space) for m in spec.methods}
+    size = min(spec.batch, spec.trials)
+    return [spec.trial(m, p.ask()[1]) for m, p in proposers.items() for _ in range(size)]
+
+
 def _tpe(spec: TuneSpec, runner: _Engine, study_factory: StudyFactory) -> list[dict]:
     """The tpe sampler's rounds: per method `batch` asks, every method's jobs at once, then the tells.
     Every method's study has the sampler's seed, so all methods start from the same random trials."""
