@@ -206,15 +206,8 @@ class _Engine:
     ) -> None:
         self.store, self.total, self.run, self.options, self.progress = store, total, run, options, progress
         self.done = 0
-        self.summary = {
-            "jobs": 0,
-            "reused": 0,
-            "computed": 0,
-            "failed": [],
-            "physics_steps": 0,
-            "wall_time_s": 0.0,
-        }
-        self.summary["rounds"] = 0
+        self.summary: dict = {"jobs": 0, "reused": 0, "computed": 0, "failed": [], "physics_steps": 0}
+        self.summary.update(wall_time_s=0.0, rounds=0)
 
     def __call__(self, specs: list[JobSpec]) -> tuple[dict[str, JobRecord], dict[str, str]]:
         offset = self.done
@@ -255,8 +248,9 @@ def run_tuning(
     run: RunSpecs = run_specs,
 ) -> dict:
     """Every trial through the engine (reusing the store); trials.json's content (see the module
-    docstring) with tune.json's `methods` and `note`. `study_factory` makes the tpe sampler's studies (default `optuna_study`); `run`
-    stands for `run_specs` in tests."""
+    docstring) with tune.json's `methods` and `note`. `study_factory` makes the tpe sampler's
+    studies (default `optuna_study`); `run` stands for `run_specs` in tests. The tpe sampler runs
+    the engine once per round (each run measures the bare rate and starts its workers, or Ray)."""
     options = {"workers": workers, "engine": engine, "address": address, "bare_seconds": bare_seconds}
     runner = _Engine(store, planned_jobs(spec), run, options, progress)
     if spec.sampler == "grid":
