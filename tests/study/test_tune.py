@@ -288,6 +288,8 @@ def test_grid_scores_and_the_best_is_the_highest_score(tmp_path) -> None:
         assert best["score"] == max(t["score"] for t in own)
         assert best["values"] == {"learning_rate": 0.3, "discount": 0.9}
         assert best["interval"]["low"] <= best["score"] <= best["interval"]["high"]  # 5 seeds: an interval
+        default = next(t for t in own if t["values"] == {"learning_rate": 0.1, "discount": 0.9})
+        assert entry["default"] == {"key": default["key"], "score": default["score"], "success": 1.0}
     written = write_tuning(results, tmp_path / "out")
     tune = json.loads((tmp_path / "out" / "tune.json").read_text())
     assert tune["methods"]["fuzzy"]["best"]["score"] == results["methods"]["fuzzy"]["best"]["score"]
@@ -312,7 +314,7 @@ def test_best_of_picks_the_first_of_equal_scores_and_skips_failed_trials() -> No
         chosen["fuzzy"]["best"]["interval"] is None
         and "fewer than 5" in chosen["fuzzy"]["best"]["interval_note"]
     )
-    assert chosen["fql"]["best"] is None
+    assert chosen["fql"]["best"] is None and chosen["fuzzy"]["default"] is None  # q {}: not the defaults
 
 
 def test_a_trial_with_a_failed_job_has_no_score(tmp_path) -> None:

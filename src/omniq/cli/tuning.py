@@ -86,7 +86,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         shown = (
             f" [{interval['low']:.3f}, {interval['high']:.3f}]" if interval else f" ({best['interval_note']})"
         )
-        print(f"{method}: {values}: score {best['score']:.3f}{shown}, success {best['success']:.0%}")
+        default = entry["default"]
+        versus = f"; at the defaults {default['score']:.3f}" if default else ""
+        print(f"{method}: {values}: score {best['score']:.3f}{shown}, success {best['success']:.0%}{versus}")
     print(f"tune: {out / 'tune.json'}")
     return 0
 

@@ -27,8 +27,9 @@ across methods and trials, not the steps), `failed` (reasons), and `seeds`: per 
 
 tune.json: `format_version`, `spec`, `note`, and `methods`: per method `trials` (scored / in
 all) and `best`: `trial` (its key), `values`, `q`, `score`, `success`, `seeds`, `training_steps`, `interval`
-({point, low, high} of the score, or null) and `interval_note` (why there is none); null where no
-trial of the method has a score.
+({point, low, high} of the score, or null) and `interval_note` (why there is none), null where no
+trial of the method has a score; and `default`: the `key`, `score` and `success` of the trial at
+`QLearningConfig`'s defaults, where the space holds it (else null).
 """
 
 from __future__ import annotations
@@ -164,7 +165,10 @@ def best_of(trials: Sequence[dict], methods: Sequence[str]) -> dict:
     for method in methods:
         own = [t for t in trials if t["method"] == method]
         scored = [t for t in own if t["score"] is not None]
-        entry: dict = {"trials": {"scored": len(scored), "all": len(own)}, "best": None}
+        entry: dict = {"trials": {"scored": len(scored), "all": len(own)}, "best": None, "default": None}
+        defaults = [t for t in scored if t["q"] == asdict(QLearningConfig())]
+        if defaults:  # the trial at omniq's defaults, where the space holds it: what tuning gained
+            entry["default"] = {k: defaults[0][k] for k in ("key", "score", "success")}
         if scored:
             best = max(scored, key=lambda t: t["score"])  # max keeps the first of equals
             entry["best"] = {
