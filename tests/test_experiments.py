@@ -30,7 +30,7 @@ def test_there_are_scripts_that_import_omniq() -> None:
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)
 def test_every_omniq_name_a_script_imports_exists(script: Path) -> None:
-    if script.name == "gym_fuzzy_agent.py":
+    if script.name in ("gym_fuzzy_agent.py", "sb3_baselines.py"):
         pytest.importorskip("gymnasium")
     for module, name in _omniq_imports(script):
         imported = importlib.import_module(module)
