@@ -78,6 +78,7 @@ HYPERPARAMETERS: dict[str, dict[str, Any]] = {
 }
 SETTINGS_FILE = "run.json"  # marks a folder as this script's
 PROGRESS_EVERY = 1_000  # control steps between progress lines
+MIN_SEEDS_FOR_INTERVALS = 5  # the pooled scores have intervals from this many seeds on
 
 
 # ---- The environment. ---------------------------------------------------------------------------------
@@ -177,20 +178,29 @@ def evaluate_model(
 
 
 def pooled(seed_reports: Sequence[dict], oracle: JobRecord) -> dict:
-    """Seeds of one method pooled: the study's whole-policy scores and smoothness (`summarise`; an
-    interval means little under 5 seeds), and the per-seed points with their mean."""
+    """Seeds of one method pooled: the per-seed points and their mean, and the study's scores and
+    smoothness over all (seed, set) runs (`summarise`), with its whole-policy intervals only from
+    `MIN_SEEDS_FOR_INTERVALS` seeds on (fewer: points only)."""
     records = [JobRecord.from_dict(r["record"]) for r in seed_reports]
     per_seed = {
         r["seed"]: {
             **{k: v["point"] for k, v in r["scores"].items()},
-            "sct": float(np.mean([s["sct"] for s in r["sets"]])),
-            "success": float(np.mean([s["success"] for s in r["sets"]])),
+            "sct": round(float(np.mean([s["sct"] for s in r["sets"]])), 4),
+            "success": round(float(np.mean([s["success"] for s in r["sets"]])), 4),
+            **{k: v["point"] for k, v in r["smoothness"].items() if v is not None},
         }
         for r in seed_reports
     }
     keys = next(iter(per_seed.values())).keys() if per_seed else ()
     mean = {k: round(float(np.mean([p[k] for p in per_seed.values()])), 4) for k in keys}
-    return {"seeds": sorted(per_seed), "per_seed": per_seed, "mean": mean, **summarise(records, oracle)}
+    summary = summarise(records, oracle)
+    if len(records) < MIN_SEEDS_FOR_INTERVALS:  # a bootstrap over 3 policies is no interval
+        summary = {
+            part: {k: None if v is None else {"point": v["point"]} for k, v in values.items()}
+            for part, values in summary.items()
+        }
+    intervals = len(records) >= MIN_SEEDS_FOR_INTERVALS
+    return {"seeds": sorted(per_seed), "per_seed": per_seed, "mean": mean, "intervals": intervals, **summary}
 
 
 # ---- Training: the only part that needs torch and SB3. ----------------------------------------------
@@ -274,6 +284,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="run seeds (default 0 1 2)")
     parser.add_argument("--steps", type=int, default=30_000, help="control steps (env steps) per seed")
     parser.add_argument("--out", required=True, type=Path, help="folder for the results (see above)")
+    parser.add_argument(
+        "--pool-only",
+        action="store_true",
+        help="train nothing: pool --seeds of --out into summary-seeds-<seeds>.json",
+    )
     args = parser.parse_args(argv)
     if args.steps < 1 or min(args.seeds) < 0:
         parser.error("--steps must be at least 1 and seeds at least 0")
@@ -285,7 +300,12 @@ def main(argv: list[str] | None = None) -> int:
     }
     settings["observation"], settings["actions"] = list(OBSERVATION), "omniq.gym.DiscreteActions (Table IV)"
     problem = check_out(args.out, json.loads(json.dumps(settings)))
-    if problem is None:
+    if args.pool_only and problem is None:
+        missing = [s for s in args.seeds if not (args.out / f"seed-{s}.json").is_file()]
+        problem = f"{args.out} holds no seed(s) {missing} to pool" if missing else None
+        if problem is None:
+            return pool(args.out, args.seeds, f"summary-seeds-{'-'.join(map(str, args.seeds))}.json")
+    elif problem is None:
         done = [s for s in args.seeds if (args.out / f"seed-{s}.json").exists()]
         problem = (
             f"{args.out} already holds seed(s) {done}: choose other seeds or another --out" if done else None
@@ -330,11 +350,18 @@ def main(argv: list[str] | None = None) -> int:
             f"{s['complete_runs']['point']}, targets reached {s['targets_reached']['point']}"
         )
 
-    reports = [json.loads(p.read_text()) for p in sorted(args.out.glob("seed-*.json"))]
+    seeds = sorted(int(p.stem.split("-")[1]) for p in args.out.glob("seed-*.json"))
+    return pool(args.out, seeds, "summary.json")
+
+
+def pool(out: Path, seeds: Sequence[int], name: str) -> int:
+    """Pool the seed JSONs of `seeds` in `out` into `out/name`."""
+    reports = [json.loads((out / f"seed-{s}.json").read_text()) for s in seeds]
+    oracle = JobRecord.from_dict(json.loads((out / "oracle.json").read_text()))
     summary = pooled(reports, oracle)
-    summary["oracle_sets"] = [{"name": s.name, "elapsed_s": s.elapsed_s} for s in oracle.sets]
-    write_text(args.out / "summary.json", strict_json(summary))
-    log(f"pooled seeds {summary['seeds']}: mean {summary['mean']} -> {args.out / 'summary.json'}")
+    summary["oracle_sets"] = [{"name": s.name, "elapsed_s": round(s.elapsed_s, 3)} for s in oracle.sets]
+    write_text(out / name, strict_json(summary))
+    print(f"pooled seeds {summary['seeds']}: mean {summary['mean']} -> {out / name}", flush=True)
     return 0
 
 

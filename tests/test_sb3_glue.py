@@ -114,7 +114,14 @@ def test_seeds_pool_into_the_study_scores_and_a_per_seed_mean(runs) -> None:
     summary = json.loads(json.dumps(sb3.pooled(reports, oracle)))
     assert summary["seeds"] == [0, 1] and summary["mean"]["targets_reached"] == 0.75
     assert summary["mean"]["success"] == 0.75
-    assert summary["scores"]["targets_reached"]["point"] == 0.75 and summary["smoothness"]
+    assert (
+        summary["per_seed"]["1"]["command_changes_per_step"]
+        == pursuit["smoothness"]["command_changes_per_step"]["point"]
+    )
+    assert (
+        summary["scores"]["targets_reached"] == {"point": 0.75} and not summary["intervals"]
+    )  # 2 seeds: no interval
+    assert set(summary["smoothness"]["reversals"]) == {"point"}
 
 
 def test_the_out_folder_must_be_empty_or_its_own(tmp_path, capsys) -> None:
@@ -130,6 +137,8 @@ def test_the_out_folder_must_be_empty_or_its_own(tmp_path, capsys) -> None:
     assert sb3.main(["--seeds", "0", "--out", str(other)]) == 2
     assert "other settings" in capsys.readouterr().err
     assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
+    assert sb3.main(["--pool-only", "--seeds", "0", "--out", str(tmp_path / "none")]) == 2  # nothing to pool
+    assert "holds no seed(s) [0] to pool" in capsys.readouterr().err
 
 
 def test_the_glue_needs_no_torch() -> None:
