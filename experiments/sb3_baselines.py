@@ -20,7 +20,9 @@ each set's SCT, SPL and success, and the smoothness measures (`omniq.study.exter
 writes into --out: run.json (the settings), seed-<N>.json (scores, smoothness, training wall time,
 env steps per second, control steps), model-seed-<N>.zip, oracle.json, logs/ (the MCAP logs) and
 summary.json, pooling every seed in the folder (two processes may share a folder with different
-seeds: each pools what is there when it ends). Only the training imports torch and SB3.
+seeds: each pools what is there when it ends; ``--pool-only --seeds ...`` pools chosen seeds again).
+Pooled scores carry the study's whole-policy intervals only from 5 seeds on; below that, the per-seed
+points and their mean. Only the training imports torch and SB3.
 """
 
 from __future__ import annotations
@@ -279,11 +281,22 @@ def load_oracle(out: Path) -> JobRecord:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--algo", choices=sorted(HYPERPARAMETERS), default="dqn")
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument(
+        "--algo", choices=sorted(HYPERPARAMETERS), default="dqn", help="SB3 learner (default dqn)"
+    )
     parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="run seeds (default 0 1 2)")
-    parser.add_argument("--steps", type=int, default=30_000, help="control steps (env steps) per seed")
-    parser.add_argument("--out", required=True, type=Path, help="folder for the results (see above)")
+    parser.add_argument(
+        "--steps", type=int, default=30_000, help="control steps (env steps) per seed (default 30000)"
+    )
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=Path,
+        help="folder for the results (see above); refused if not empty and not this script's",
+    )
     parser.add_argument(
         "--pool-only",
         action="store_true",
