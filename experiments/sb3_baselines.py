@@ -271,13 +271,18 @@ def check_out(out: Path, settings: dict) -> str | None:
 
 
 def load_oracle(out: Path) -> JobRecord:
-    """The oracle's runs through the shipped sets, logged under <out>/logs once and kept in oracle.json."""
+    """The oracle's runs through the shipped sets, logged under <out>/logs once and kept in oracle.json
+    (a second process sharing `out` waits for the first one's)."""
+    import fcntl
+
     path = out / "oracle.json"
-    if path.is_file():
-        return JobRecord.from_dict(json.loads(path.read_text()))
-    oracle = oracle_runs(log_dir=out / "logs")
-    write_text(path, strict_json(oracle.to_dict()))
-    return oracle
+    with open(out / ".oracle.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if path.is_file():
+            return JobRecord.from_dict(json.loads(path.read_text()))
+        oracle = oracle_runs(log_dir=out / "logs")
+        write_text(path, strict_json(oracle.to_dict()))
+        return oracle
 
 
 def main(argv: list[str] | None = None) -> int:
