@@ -45,7 +45,7 @@ from omniq.files import strict_json, write_text
 from omniq.study.base.records import JobRecord
 from omniq.study.external import evaluate_controller, oracle_runs, summarise
 from omniq.task.env import TaskConfig
-from omniq.task.evaluation import TestSet, evaluate, shipped_test_sets
+from omniq.task.evaluation import TestSet, shipped_test_sets
 from omniq.task.target_sets import TARGETS_PER_SET, TEST_SEED, VALIDATION_SEED, draw_sets
 
 # ---- Settings: everything that matters is here. -----------------------------------------------------
@@ -125,18 +125,11 @@ def controller_of(model: Any, env: gymnasium.Env | None = None):
     )
 
 
-def set_measures(controller: Any, record: JobRecord, oracle: JobRecord, test_sets: Sequence[TestSet]) -> list:
-    """Per set: elapsed time, over the oracle's, targets reached, success, SPL and SCT. From the
-    record where its SetRecord has them; else from `omniq.task.evaluation.evaluate` run again
-    unlogged (the task draws no random numbers, so it is the same run: checked on the elapsed time)."""
+def set_measures(record: JobRecord, oracle: JobRecord) -> list:
+    """Per set: elapsed time, over the oracle's, targets reached, success, SPL and SCT."""
     rows = []
-    for run, best, test_set in zip(record.sets, oracle.sets, test_sets):
-        if all(hasattr(run, k) for k in ("sct", "spl", "success")):
-            sct, spl, success = run.sct, run.spl, run.success
-        else:  # TODO: drop once SetRecord carries sct, spl and success (main is adding them)
-            again = evaluate(controller, test_set)
-            assert abs(again.elapsed_s - run.elapsed_s) < 1e-6, (again.elapsed_s, run.elapsed_s)
-            sct, spl, success = again.sct, again.spl, again.success
+    for run, best in zip(record.sets, oracle.sets):
+        sct, spl, success = run.sct, run.spl, run.success
         rows.append(
             {
                 "name": run.name,
@@ -173,7 +166,7 @@ def evaluate_model(
     )
     report = {
         "scores": result.scores,
-        "sets": set_measures(controller, result.record, oracle, sets),
+        "sets": set_measures(result.record, oracle),
         "smoothness": result.smoothness,
     }
     return result.record, report
@@ -186,7 +179,11 @@ def pooled(seed_reports: Sequence[dict], oracle: JobRecord) -> dict:
     records = [JobRecord.from_dict(r["record"]) for r in seed_reports]
     per_seed = {
         r["seed"]: {
-            **{k: v["point"] for k, v in r["scores"].items()},
+            **{
+                k: v["point"]
+                for k, v in r["scores"].items()
+                if isinstance(v, dict) and k not in ("sct", "success")
+            },
             "sct": round(float(np.mean([s["sct"] for s in r["sets"]])), 4),
             "success": round(float(np.mean([s["success"] for s in r["sets"]])), 4),
             **{k: v["point"] for k, v in r["smoothness"].items() if v is not None},
@@ -198,7 +195,7 @@ def pooled(seed_reports: Sequence[dict], oracle: JobRecord) -> dict:
     summary = summarise(records, oracle)
     if len(records) < MIN_SEEDS_FOR_INTERVALS:  # a bootstrap over 3 policies is no interval
         summary = {
-            part: {k: None if v is None else {"point": v["point"]} for k, v in values.items()}
+            part: {k: {"point": v["point"]} if isinstance(v, dict) else v for k, v in values.items()}
             for part, values in summary.items()
         }
     intervals = len(records) >= MIN_SEEDS_FOR_INTERVALS

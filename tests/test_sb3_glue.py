@@ -121,7 +121,7 @@ def test_seeds_pool_into_the_study_scores_and_a_per_seed_mean(runs) -> None:
     assert (
         summary["scores"]["targets_reached"] == {"point": 0.75} and not summary["intervals"]
     )  # 2 seeds: no interval
-    assert set(summary["smoothness"]["reversals"]) == {"point"}
+    assert set(summary["smoothness"]["corners_per_m"]) == {"point"}
 
 
 def test_the_out_folder_must_be_empty_or_its_own(tmp_path, capsys) -> None:
