@@ -24,6 +24,7 @@ TARGET_TIME_LIMIT = bounded(float, 0.0, 3600.0, open_low=True)  # s a target may
 SET_COUNT = bounded(int, 1, 1000)  # omniq targets --sets
 CHECKPOINT_EVERY = bounded(int, 1, 10**9)  # control steps between checkpoints (train --checkpoint-every)
 CHECKPOINT_SETS = bounded(int, 1, 16)  # validation sets per checkpoint (train --checkpoint-sets)
+BUDGET_STEPS = bounded(int, 1, 10**9)  # control steps of the whole training (train --budget-steps)
 
 
 # -- train ------------------------------------------------------------------------------------
@@ -54,6 +55,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         n_actions=args.actions,
         checkpoint_every=args.checkpoint_every,
         checkpoint_sets=args.checkpoint_sets or 4,
+        budget_steps=args.budget_steps,
     )
     if args.episodes is not None:
         config = replace(config, max_episodes=args.episodes)
@@ -65,7 +67,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         log_factory = training_log_factory(folder, training_metadata(config))
 
     with tqdm(
-        total=config.max_episodes + config.continuation_episodes,
+        total=config.max_episodes + config.continuation_episodes if config.budget_steps is None else None,
         unit="episode",
         desc=f"train {args.method} seed {args.seed}",
         disable=args.quiet,
@@ -80,9 +82,13 @@ def _cmd_train(args: argparse.Namespace) -> int:
             bar.refresh()
             out = save_policy(result, args.out)
     state = "converged" if result.converged else "hit the episode cap"
+    curriculum = sum(h.phase == "curriculum" for h in result.history)
+    if not result.converged and curriculum < config.max_episodes:
+        state = "the budget ended it"
+    budget = "" if config.budget_steps is None else f", {sum(h.steps for h in result.history)} control steps"
     print(
         f"{args.method} seed {args.seed}: {result.episodes} episodes, {result.sweeps} curriculum sweeps "
-        f"({state}), {result.wall_time_s:.1f} s -> {out}"
+        f"({state}){budget}, {result.wall_time_s:.1f} s -> {out}"
     )
     if result.curve is not None:
         last = f", the last: score {result.curve[-1]['score']:.3f}" if result.curve else ""
@@ -158,6 +164,15 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         default=None,
         help=f"validation sets (of the 16 shipped, seed 2) each checkpoint runs, in {CHECKPOINT_SETS} "
         "(default 4)",
+    )
+    p.add_argument(
+        "--budget-steps",
+        type=BUDGET_STEPS,
+        default=None,
+        metavar="N",
+        help=f"a budget of N control steps of experience, in {BUDGET_STEPS}: the curriculum until it "
+        "converges, reaches --episodes or spends the budget, then random-target episodes until exactly N "
+        "(--continuation is then ignored); the same seed gives the same Q table",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_train)

@@ -63,9 +63,11 @@ def run_episode(
     rng: np.random.Generator | None = None,
     log: StepLog | None = None,
     on_step: Callable[[], None] | None = None,
+    max_steps: int | None = None,
 ) -> EpisodeResult:
     """Run one episode. With `learn`, the agent acts epsilon-greedily and updates after each step;
-    `on_step` is called after every control step, once the agent has learned from it."""
+    `on_step` is called after every control step, once the agent has learned from it. `max_steps`
+    truncates the episode after that many control steps (as its time limit would: not terminal)."""
     if learn and (rng is None or not isinstance(controller, Agent)):
         raise ValueError("learning needs an Agent and an rng")
     task: TargetReaching = env.task
@@ -76,7 +78,7 @@ def run_episode(
     distance, angle = _observe(timestep)
     steps, total = 0, 0.0
     try:
-        while not timestep.last():
+        while not timestep.last() and (max_steps is None or steps < max_steps):
             if learn:
                 decision = controller.act(distance, angle, epsilon, rng)
             elif isinstance(controller, ObservationPolicy):  # decides from the whole observation

@@ -9,6 +9,12 @@ episode cap. A continuation on random targets follows (100
 episodes by default): the curriculum alone passes policies whose action values barely differ.
 With `checkpoint_every`, the greedy policy is measured on validation sets along the way
 (`omniq.task.checkpoints`), which changes nothing of what is learned.
+
+With `budget_steps = N`, training is a budget of experience: N control steps in all. The curriculum
+runs until it converges, reaches its episode cap or spends the budget, and the continuation then
+fills the rest of the budget with random-target episodes (`continuation_episodes` is ignored);
+training stops at exactly N control steps, mid-episode where the budget ends (that episode is
+truncated, as its time limit would truncate it). The same seed gives the same Q table.
 """
 
 from __future__ import annotations
@@ -79,6 +85,9 @@ class TrainingConfig:
     n_actions: int = DEFAULT_ACTIONS  # the learner's action set (omniq.learning.actions): 6 or 10
     checkpoint_every: int | None = None  # control steps between checkpoints (omniq.task.checkpoints)
     checkpoint_sets: int = 4  # validation sets (the first of the 16 shipped) each checkpoint runs
+    # a budget of control steps for the whole training (None: the curriculum, then
+    # `continuation_episodes`); with one, the continuation fills the budget and its count is ignored
+    budget_steps: int | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "method", parse_enum(Method, self.method, "method"))
@@ -91,6 +100,9 @@ class TrainingConfig:
         every, sets = self.checkpoint_every, self.checkpoint_sets
         if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
             raise ConfigError(f"checkpoint_every must be a positive number of control steps, got {every!r}")
+        budget = self.budget_steps
+        if budget is not None and (isinstance(budget, bool) or not isinstance(budget, int) or budget < 1):
+            raise ConfigError(f"budget_steps must be a positive number of control steps, got {budget!r}")
         if isinstance(sets, bool) or not isinstance(sets, int) or not 1 <= sets <= VALIDATION_SETS:
             raise ConfigError(f"checkpoint_sets must be 1..{VALIDATION_SETS}, got {sets!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -180,6 +192,8 @@ class TrainingResult:
             raise OmniqError("this training result holds no end-of-curriculum Q table")
         history = [h for h in self.history if h.phase == "curriculum"]
         config = replace(self.config, continuation_episodes=0)
+        if config.budget_steps is not None:  # a budget of the curriculum's own steps leaves no continuation
+            config = replace(config, budget_steps=sum(h.steps for h in history))
         curve = None if self.curve is None else [p for p in self.curve if p["episode"] < len(history)]
         return TrainingResult(
             config, self.curriculum_q, history, self.sweeps, self.converged, self.wall_time_s, None, curve
@@ -239,7 +253,13 @@ def train(
     env = make_env(task=config.task, model=config.model, noise_seed=config.seed)
     history: list[EpisodeRecord] = []
     start = time.perf_counter()
-    total = config.max_episodes + config.continuation_episodes
+    budget = config.budget_steps
+    total = config.max_episodes + (config.continuation_episodes if budget is None else 0)
+    used = 0  # control steps of training so far
+
+    def spent() -> bool:
+        return budget is not None and used >= budget
+
     on_step = None
     if config.checkpoint_every is not None:
         from omniq.task.checkpoints import Checkpoints  # it runs evaluations, which import this module
@@ -250,11 +270,16 @@ def train(
             checkpoints.after_step(agent, history, env)
 
     def episode(phase: str, state: int, target: tuple[float, float], continuation: int = -1) -> EpisodeResult:
+        nonlocal used
         index = len(history)
         epsilon = config.q.epsilon(index) if continuation < 0 else config.q.continuation_epsilon(continuation)
         env.task.set_targets([target])
         log = log_factory(phase, index) if log_factory else None
-        result = run_episode(env, agent, learn=True, epsilon=epsilon, rng=rng, log=log, on_step=on_step)
+        left = None if budget is None else budget - used
+        result = run_episode(
+            env, agent, learn=True, epsilon=epsilon, rng=rng, log=log, on_step=on_step, max_steps=left
+        )
+        used += result.steps
         history.append(
             EpisodeRecord(
                 index,
@@ -272,23 +297,25 @@ def train(
         return result
 
     sweeps, converged = 0, False
-    while len(history) < config.max_episodes and not converged:
+    while len(history) < config.max_episodes and not converged and not spent():
         first_try, complete = True, True
         for state, target in sweep:
             tries, reached = 0, False
-            while not reached and len(history) < config.max_episodes:
+            while not reached and len(history) < config.max_episodes and not spent():
                 tries += 1
                 reached = bool(episode("curriculum", state, target).reached)
             first_try &= tries == 1
-            if not reached:  # the cap stopped this sweep
+            if not reached:  # the cap (or the budget) stopped this sweep
                 complete = False
                 break
         if complete:
             sweeps += 1
             converged = first_try
     curriculum_q = agent.q.copy()
-    for k in range(config.continuation_episodes):  # exploration on its own schedule (QLearningConfig)
+    k = 0  # exploration on its own schedule (QLearningConfig)
+    while (k < config.continuation_episodes) if budget is None else not spent():
         episode("continuation", -1, random_target(rng, config.task.goal_partition(), config.task), k)
+        k += 1
     wall = time.perf_counter() - start
     result = TrainingResult(config, agent.q.copy(), history, sweeps, converged, wall, curriculum_q)
     if config.checkpoint_every is not None:

@@ -39,6 +39,7 @@ LATER_SETTINGS = {
         "n_actions": 6,
         "checkpoint_every": None,
         "checkpoint_sets": 4,
+        "budget_steps": None,
     },
 }
 
@@ -128,6 +129,11 @@ class JobSpec:
             n_states = self.training.n_distance * self.training.n_angle
             episodes = min(self.training.max_episodes, 10 * n_states) + self.training.continuation_episodes
             steps += episodes * 10.0 / dt
+            if self.training.budget_steps is not None:  # the budget, whatever the curriculum does
+                steps = (
+                    evaluations * targets * 8.0 / dt
+                    + self.training.budget_steps * self.task.control_period / dt
+                )
         return int(steps)
 
 
