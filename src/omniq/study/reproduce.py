@@ -49,7 +49,7 @@ from omniq.study.run.store import STORE_FOLDER, JobStore
 RESULTS_FORMAT_VERSION = 2
 """`format_version` of results.json; a reader refuses a newer one."""
 
-FIGURES = ("trajectories_*.png", "learning_curves.png", "elapsed_distribution.png")
+FIGURES = ("trajectories_*.png", "learning_curves.png", "elapsed_distribution.png", "learning_curves_sct.png")
 LEGACY = ("policies", "logs")  # what studies wrote before the job store (a rerun leaves them as they are)
 STUDY_OUTPUT = OutputKind(
     "a study output",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+from omniq.study.analysis.curves import CurveAnalysis
 from omniq.study.analysis.statistics import Interval
 
 Measures = dict[str, "Interval | None"]  # a smoothness measure's key -> its interval (None: undefined)
@@ -161,13 +162,17 @@ class Analysis:
     versus_conventional: dict[str, Comparison]
     paper_protocol: Protocol
     paper: Paper
+    curves: CurveAnalysis | None = None  # learning curves by experience, where jobs had checkpoints
 
     def to_dict(self) -> dict:
         """results.json's "analysis"."""
-        return {
+        data = {
             "test_sets": list(self.test_sets),
             "variants": {k: v.to_dict() for k, v in self.variants.items()},
             "versus_conventional": {k: v.to_dict() for k, v in self.versus_conventional.items()},
             "paper_protocol": self.paper_protocol.to_dict(),
             "paper": asdict(self.paper),
         }
+        if self.curves is not None:
+            data["curves"] = self.curves.to_dict()
+        return data

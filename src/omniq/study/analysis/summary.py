@@ -14,6 +14,7 @@ from dataclasses import replace
 import numpy as np
 
 from omniq.study.analysis import statistics as st
+from omniq.study.analysis.curves import learning_curves
 from omniq.study.analysis.results import (
     Analysis,
     Paper,
@@ -113,7 +114,9 @@ def analyse(study: StudyRecord) -> Analysis:
             if name != BASELINE:
                 difference = smoothness_difference(runs, base)
                 comparisons[name] = replace(comparison(runs, base, oracle), smoothness_difference=difference)
-    return Analysis(study.set_names, variants, comparisons, paper_protocol(study), _paper())
+    return Analysis(
+        study.set_names, variants, comparisons, paper_protocol(study), _paper(), learning_curves(study)
+    )
 
 
 def curriculum_runs(runs: list[JobRecord]) -> list[JobRecord]:

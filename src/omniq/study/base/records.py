@@ -87,6 +87,7 @@ class TrainingRecord:
     greedy_actions: list[int]  # argmax of the Q table per state
     curriculum_policy: str = ""  # the policy as it stood at the end of the curriculum (its folder)
     curriculum_greedy_actions: list[int] = field(default_factory=list)
+    curve: list[dict] = field(default_factory=list)  # the checkpoints' points (curve.json); empty without
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ from omniq.learning.fuzzy import FuzzyPartition
 from omniq.study.analysis.results import Analysis
 from omniq.study.analysis.summary import PAPER
 from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.study.report.curves import curves_section
 from omniq.study.report.formatting import ci
 from omniq.study.report.reading import reading
 from omniq.study.report.smoothness import smoothness_table
@@ -201,6 +202,7 @@ def write_report(study: StudyRecord, analysis: Analysis, out: str | Path, figure
         *_paper_tables(study.by_variant(), analysis.test_sets),
         *_grids_table(analysis),
         *_smoothness_section(analysis),
+        *curves_section(analysis),
         "## Figures",
         "",
         *(f"![{Path(f).stem}]({Path(f).name})" for f in figures),

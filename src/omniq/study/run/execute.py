@@ -107,6 +107,7 @@ def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingR
         greedy_actions=result.greedy_actions(),
         curriculum_policy=str(first),
         curriculum_greedy_actions=curriculum.greedy_actions(),
+        curve=list(result.curve or []),  # what save_policy wrote to the policy folder's curve.json
     )
 
 
@@ -132,7 +133,7 @@ def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> Job
     policy_dir = save_policy(result, folder / "policy")
     meta = {**training_metadata(training), "variant": spec.label}
     sets = _evaluate(Policy(training, result.q, {}).agent(), spec, folder / "logs", meta)
-    if training.continuation_episodes:
+    if any(h.phase == "continuation" for h in result.history):  # (a budget may leave none)
         first_dir = save_policy(curriculum, folder / "policy-curriculum")
         first_meta = {**training_metadata(curriculum.config), "variant": spec.label, "protocol": "curriculum"}
         agent = Policy(curriculum.config, curriculum.q, {}).agent()

@@ -1,0 +1,204 @@
+"""Learning curves by experience: per variant the IQM over seeds at each checkpoint, and how much
+experience each method needs.
+
+Each policy job trained with checkpoints (`TrainingConfig.checkpoint_every = K`) carries its curve
+(`TrainingRecord.curve`: the points of `omniq.task.checkpoints`, a validation score, the mean SCT,
+and a success rate every K control steps). Per variant, at each checkpoint: the IQM over seeds of the
+score and of the success rate, with a 95 % whole-policy bootstrap band (`statistics.bootstrap_ci`: the
+seed is the unit, and with one rng seed every checkpoint sees the same resampled seeds). Seeds share K
+and, with a budget, the budget, so they share their checkpoints; without a budget each seed's curve
+ends with its training, and the variant's curve is truncated to the shortest (`truncated`, with every
+seed's own length in `seed_points`).
+
+Per variant, on the IQM curve:
+
+- `to_score_90`: the experience (control steps) at which the IQM score first reaches 90 % of its own
+  final value (the last common checkpoint's);
+- `to_success_90`: the experience at which the IQM success rate first reaches 0.9;
+- `auc`: the area under each seed's score curve normalised by the experience it spans, the mean
+  score over the checkpoints (with checkpoints every K steps up to a budget that is a multiple of K,
+  the area over the budget), as the IQM over seeds.
+
+Each crossing has a bootstrap interval over seeds in which a resample that never gets there counts
+as censored at the last checkpoint (the budget), not dropped: `point_censored` and `high_censored`
+say where a value is only a lower bound (">= budget"). A final IQM score of 0 never reaches "90 % of
+itself": censored too.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from omniq.study.analysis.statistics import Interval, bootstrap_ci, iqm
+from omniq.study.base.records import JobRecord, StudyRecord
+
+SCORE_SHARE = 0.9  # to_score_90: this share of the variant's own final IQM score
+SUCCESS_LEVEL = 0.9  # to_success_90: this IQM success rate
+REPS = 2000
+
+
+@dataclass(frozen=True)
+class Crossing:
+    """The experience (control steps) at which a curve first reaches a level, with its interval over
+    seeds; a value that never gets there is `censored_at` (the last checkpoint's control steps)."""
+
+    steps: Interval
+    censored_at: int
+    point_censored: bool  # the IQM curve itself never gets there: `steps.point` is a lower bound
+    high_censored: bool  # some resamples never get there: `steps.high` is a lower bound
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return {
+            "steps": self.steps.as_dict(),
+            "censored_at": self.censored_at,
+            "point_censored": self.point_censored,
+            "high_censored": self.high_censored,
+        }
+
+
+@dataclass(frozen=True)
+class VariantCurve:
+    """One variant's learning curve over its seeds, and its experience to the thresholds."""
+
+    seeds: int
+    seed_points: list[int]  # each seed's own number of checkpoints
+    truncated: bool  # the seeds' curves differ in length: all cut to the shortest
+    control_steps: list[int]
+    score: list[Interval]  # IQM over seeds of the mean SCT on the validation sets, per checkpoint
+    success: list[Interval]  # IQM over seeds of the share of validation targets reached
+    to_score_90: Crossing
+    to_success_90: Crossing
+    auc: Interval  # IQM over seeds of the mean score over the checkpoints
+
+    def to_dict(self) -> dict:
+        """JSON-ready form."""
+        return {
+            "seeds": self.seeds,
+            "seed_points": list(self.seed_points),
+            "truncated": self.truncated,
+            "control_steps": list(self.control_steps),
+            "score": [i.as_dict() for i in self.score],
+            "success": [i.as_dict() for i in self.success],
+            "to_score_90": self.to_score_90.to_dict(),
+            "to_success_90": self.to_success_90.to_dict(),
+            "auc": self.auc.as_dict(),
+        }
+
+
+@dataclass(frozen=True)
+class CurveAnalysis:
+    """The learning curves of every variant that trained with checkpoints."""
+
+    budget_steps: int | None  # the study's budget (None: trainings ran to their episode counts)
+    checkpoint_every: int | None
+    variants: dict[str, VariantCurve]
+    skipped: dict[str, str]  # variants with curves left out, and why
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (results.json's analysis "curves")."""
+        return {
+            "budget_steps": self.budget_steps,
+            "checkpoint_every": self.checkpoint_every,
+            "variants": {k: v.to_dict() for k, v in self.variants.items()},
+            "skipped": dict(self.skipped),
+        }
+
+
+CENSORED = 0.5  # a resample that never gets there: the last checkpoint plus this, as a marker
+
+
+def first_crossing(curve: np.ndarray, steps: Sequence[int], level: float) -> float:
+    """The control steps of the first point of `curve` at or above `level`; where none is, the last
+    point's steps plus CENSORED (a marker above every checkpoint: the value is censored there)."""
+    hits = np.flatnonzero(np.asarray(curve, dtype=float) >= level - 1e-12)
+    return float(steps[hits[0]]) if hits.size else float(steps[-1]) + CENSORED
+
+
+def iqm_curve(matrix: np.ndarray) -> np.ndarray:
+    """The IQM over seeds (rows) at each checkpoint (column)."""
+    return np.array([iqm(matrix[:, j]) for j in range(matrix.shape[1])])
+
+
+def to_own_final(steps: Sequence[int], share: float = SCORE_SHARE) -> Callable[[np.ndarray], float]:
+    """The statistic: experience at which the IQM curve first reaches `share` of its own last value."""
+
+    def statistic(matrix: np.ndarray) -> float:
+        curve = iqm_curve(matrix)
+        if curve[-1] <= 0:  # never learned anything: a share of nothing is no threshold
+            return float(steps[-1]) + CENSORED
+        return first_crossing(curve, steps, share * curve[-1])
+
+    return statistic
+
+
+def to_level(steps: Sequence[int], level: float = SUCCESS_LEVEL) -> Callable[[np.ndarray], float]:
+    """The statistic: experience at which the IQM curve first reaches `level`."""
+
+    def statistic(matrix: np.ndarray) -> float:
+        return first_crossing(iqm_curve(matrix), steps, level)
+
+    return statistic
+
+
+def crossing(matrix: np.ndarray, steps: Sequence[int], statistic: Callable, reps: int = REPS) -> Crossing:
+    """`statistic` (to_own_final or to_level) of the (seeds, checkpoints) `matrix` with its bootstrap
+    interval over seeds; a censored resample counts at the last checkpoint, and an end of the interval
+    that censored resamples make (above the last checkpoint) is reported there, flagged."""
+    raw = bootstrap_ci(matrix, statistic, reps=reps, rng=0)
+    last = int(steps[-1])
+    interval = Interval(*(min(v, float(last)) for v in (raw.point, raw.low, raw.high)))
+    return Crossing(interval, last, raw.point > last, raw.high > last)
+
+
+def variant_curve(runs: Sequence[JobRecord], reps: int = REPS) -> VariantCurve:
+    """The learning curve of one variant's runs (each with a curve); ValueError where their
+    checkpoints disagree (different K)."""
+    curves = [r.training.curve for r in runs]
+    lengths = [len(c) for c in curves]
+    n = min(lengths)
+    steps = [int(p["control_steps"]) for p in curves[0][:n]]
+    for curve in curves[1:]:
+        if [int(p["control_steps"]) for p in curve[:n]] != steps:
+            raise ValueError("the seeds' checkpoints fall at different control steps")
+    score = np.array([[p["score"] for p in c[:n]] for c in curves], dtype=float)
+    success = np.array([[p["success"] for p in c[:n]] for c in curves], dtype=float)
+    bands = {
+        name: [bootstrap_ci(m[:, [j]], iqm, reps=reps, rng=0) for j in range(n)]
+        for name, m in (("score", score), ("success", success))
+    }
+
+    return VariantCurve(
+        seeds=len(runs),
+        seed_points=lengths,
+        truncated=len(set(lengths)) > 1,
+        control_steps=steps,
+        score=bands["score"],
+        success=bands["success"],
+        to_score_90=crossing(score, steps, to_own_final(steps), reps),
+        to_success_90=crossing(success, steps, to_level(steps), reps),
+        auc=bootstrap_ci(score.mean(axis=1, keepdims=True), iqm, reps=reps, rng=0),
+    )
+
+
+def learning_curves(study: StudyRecord, reps: int = REPS) -> CurveAnalysis | None:
+    """The curves of every variant whose runs all carry one (None where no run has a curve)."""
+    variants, skipped = {}, {}
+    for name, runs in study.by_variant().items():
+        trained = [r for r in runs if r.training is not None and r.training.curve]
+        if not trained:
+            continue
+        if len(trained) < len(runs):
+            skipped[name] = f"{len(runs) - len(trained)} of {len(runs)} seeds have no curve"
+            continue
+        try:
+            variants[name] = variant_curve(trained, reps)
+        except ValueError as exc:
+            skipped[name] = str(exc)
+    if not variants and not skipped:
+        return None
+    budget, every = study.config.get("budget_steps"), study.config.get("checkpoint_every")
+    return CurveAnalysis(budget, every, variants, skipped)

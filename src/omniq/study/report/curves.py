@@ -1,0 +1,102 @@
+"""The learning curves by experience: figure learning_curves_sct.png and report.md's section with the
+experience-to-threshold table (`omniq.study.analysis.curves`)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from omniq.study.analysis.curves import SCORE_SHARE, SUCCESS_LEVEL, Crossing
+from omniq.study.analysis.results import Analysis
+from omniq.study.analysis.statistics import Interval
+from omniq.study.report.formatting import ci, save_figure
+
+FIGURE = "learning_curves_sct.png"
+MIN_SEEDS = 5  # fewer seeds: the table gives the point and "n < 5", no interval
+
+
+def curve_figures(analysis: Analysis, out: Path) -> list[Path]:
+    """The score and success rate of the validation sets against control steps: per variant the IQM
+    over seeds and its 95 % whole-policy band (none without curves)."""
+    curves = analysis.curves
+    if curves is None or not curves.variants:
+        return []
+    fig = Figure(figsize=(11, 4.5), layout="constrained")
+    axes = fig.subplots(1, 2, sharex=True)
+    span = 1.0
+    for i, (name, v) in enumerate(curves.variants.items()):
+        x = np.array(v.control_steps, dtype=float)
+        span = max(span, x[-1] / x[0])
+        for ax, points in zip(axes, (v.score, v.success)):
+            ax.plot(
+                x, [p.point for p in points], color=f"C{i}", marker=".", label=f"{name} ({v.seeds} seeds)"
+            )
+            ax.fill_between(x, [p.low for p in points], [p.high for p in points], color=f"C{i}", alpha=0.15)
+    for ax, label in zip(axes, ("validation score (mean SCT)", "validation success rate")):
+        if span >= 20:
+            ax.set_xscale("log")
+        ax.set_xlabel("experience (control steps of training)")
+        ax.set_ylabel(label)
+        ax.set_ylim(-0.02, 1.02)
+        ax.grid(True, lw=0.5, alpha=0.5)
+    axes[0].legend(fontsize=8)
+    budget = "" if curves.budget_steps is None else f", budget {curves.budget_steps:,} steps"
+    fig.suptitle(f"Learning curves by experience: IQM over seeds, 95 % whole-policy bootstrap band{budget}")
+    return [save_figure(fig, out / FIGURE)]
+
+
+def _interval(value: Interval, seeds: int, digits: int) -> str:
+    return f"{value.point:.{digits}f} (n < {MIN_SEEDS})" if seeds < MIN_SEEDS else ci(value, digits)
+
+
+def crossing_cell(crossing: Crossing, seeds: int) -> str:
+    """Control steps to a threshold: ">= N" where censored at the last checkpoint N."""
+    steps, last = crossing.steps, crossing.censored_at
+    point = f">= {last:,}" if crossing.point_censored else f"{steps.point:,.0f}"
+    if seeds < MIN_SEEDS:
+        return f"{point} (n < {MIN_SEEDS})"
+    high = f">= {last:,}" if crossing.high_censored else f"{steps.high:,.0f}"
+    return f"{point} [{steps.low:,.0f}, {high}]"
+
+
+def curves_section(analysis: Analysis) -> list[str]:
+    """report.md's learning curves by experience (nothing where no job had checkpoints)."""
+    curves = analysis.curves
+    if curves is None:
+        return []
+    every = "" if curves.checkpoint_every is None else f" every {curves.checkpoint_every:,} control steps"
+    budget = (
+        "each training ran to its episode counts (no budget), so each seed's curve ends with it"
+        if curves.budget_steps is None
+        else f"every training had a budget of {curves.budget_steps:,} control steps"
+    )
+    lines = [
+        "## Learning curves by experience",
+        "",
+        f"Each policy's greedy policy measured{every} on validation sets (score: mean SCT; success: the "
+        f"share of targets reached); {budget}. Per variant the IQM over seeds at each checkpoint with a "
+        "95 % whole-policy bootstrap interval; experience to {:.0f} % of the variant's own final IQM "
+        "score and to an IQM success rate of {:.1f}, where a resample that never gets there is censored "
+        'at the last checkpoint (">="); AUC: the mean score over the checkpoints (the area under the '
+        "curve over the experience it spans). Figure: `{}`.".format(100 * SCORE_SHARE, SUCCESS_LEVEL, FIGURE),
+        "",
+        f"| method | seeds | last checkpoint (steps) | final score | final success | steps to "
+        f"{100 * SCORE_SHARE:.0f} % of final score | steps to success {SUCCESS_LEVEL:.1f} | AUC (score) |",
+        "|---|---:|---:|---|---|---|---|---|",
+    ]
+    notes = []
+    for name, v in curves.variants.items():
+        lines.append(
+            f"| {name} | {v.seeds} | {v.control_steps[-1]:,} | {_interval(v.score[-1], v.seeds, 3)} | "
+            f"{_interval(v.success[-1], v.seeds, 3)} | {crossing_cell(v.to_score_90, v.seeds)} | "
+            f"{crossing_cell(v.to_success_90, v.seeds)} | {_interval(v.auc, v.seeds, 3)} |"
+        )
+        if v.truncated:
+            notes.append(
+                f"- {name}: the seeds' curves have {', '.join(map(str, v.seed_points))} checkpoints; all "
+                f"are cut to the shortest ({len(v.control_steps)})."
+            )
+    notes += [f"- {name}: left out ({why})." for name, why in curves.skipped.items()]
+    return [*lines, *([""] + notes if notes else []), ""]
