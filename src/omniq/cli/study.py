@@ -10,6 +10,7 @@ from omniq.cli.common import bounded, fault_option, model_option, parse_faults
 
 MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
 WORKERS = bounded(int, 1, 256)
+STEPS = bounded(int, 1, 10**9)  # control steps (reproduce --checkpoint-every, --budget-steps)
 
 
 def _engine_options(default_out: str) -> argparse.ArgumentParser:
@@ -100,10 +101,13 @@ def _describe_plan(jobs: list[dict], workers: int, model: str | None) -> str:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
-    from omniq.study.design.study import StudyConfig
+    from omniq.errors import OmniqError
+    from omniq.study.design.study import VARIANT_SETS, StudyConfig
     from omniq.study.reproduce import check_output, plan, reproduce
     from omniq.study.run.engine import check_engine
 
+    if args.variants == "resolution" and (args.budget_steps is None or args.checkpoint_every is None):
+        raise OmniqError("--variants resolution needs --budget-steps and --checkpoint-every")
     check_engine(args.engine, args.address)
     _, store = check_output(args.out, args.store)
     faults = parse_faults(args)
@@ -115,6 +119,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         config = replace(config, blend_seeds=args.blend_seeds)
     if args.grid_seeds is not None:
         config = replace(config, grid_seeds=args.grid_seeds)
+    if args.variants != "paper":
+        config = replace(config, variants=VARIANT_SETS[args.variants])
+    config = replace(config, checkpoint_every=args.checkpoint_every, budget_steps=args.budget_steps)
     config = replace(config, model=args.model, log=not args.no_log, task=replace(config.task, faults=faults))
     if args.dry_run:
         print(_describe_plan(plan(config.specs(), store), config.workers, config.model))
@@ -160,6 +167,30 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         type=some,
         default=None,
         help=f"policies per finer crisp grid, in {some} (default 1, at most --seeds; 0 leaves them out)",
+    )
+    p.add_argument(
+        "--variants",
+        choices=("paper", "resolution"),
+        default="paper",
+        help="the variants: paper (default: the main methods, the blends and the finer crisp grids) or "
+        "resolution (crisp Q-learning on 16, 64 and 256 states and fuzzy on 16 and 64, each with --seeds "
+        "seeds; needs --budget-steps and --checkpoint-every)",
+    )
+    p.add_argument(
+        "--checkpoint-every",
+        type=STEPS,
+        default=None,
+        metavar="K",
+        help=f"every policy measured on validation sets every K control steps of training, in {STEPS} "
+        "(omniq train --checkpoint-every): the report's learning curves by experience",
+    )
+    p.add_argument(
+        "--budget-steps",
+        type=STEPS,
+        default=None,
+        metavar="N",
+        help=f"every policy trained for exactly N control steps, in {STEPS} (omniq train --budget-steps: "
+        "the curriculum, then random-target episodes up to N)",
     )
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")
     p.set_defaults(run=_cmd_reproduce)

@@ -69,6 +69,18 @@ GRIDS = (
     Variant("conventional-64", "conventional", n_distance=4, n_angle=16),
     Variant("conventional-256", "conventional", n_distance=8, n_angle=32),
 )
+# The resolution study (`omniq reproduce --variants resolution`): crisp Q-learning on 16, 64 and 256
+# states and the fuzzy method on 16 and on the 64-state 4 x 16 partition, every one with `seeds`
+# seeds, one budget of experience and checkpoints (names of their own: GRIDS' seed cap is not theirs).
+RESOLUTION = (
+    Variant("crisp-16", "conventional"),
+    Variant("crisp-64", "conventional", n_distance=4, n_angle=16),
+    Variant("crisp-256", "conventional", n_distance=8, n_angle=32),
+    Variant("fuzzy-16", "fuzzy"),
+    Variant("fuzzy-64", "fuzzy", n_distance=4, n_angle=16),
+)
+VARIANT_SETS = {"paper": MAIN + BLENDS + GRIDS, "resolution": RESOLUTION}
+"""The named variant sets of `omniq reproduce --variants` (default "paper")."""
 
 
 @dataclass(frozen=True)
@@ -88,6 +100,8 @@ class StudyConfig:
     variants: tuple[Variant, ...] = MAIN + BLENDS + GRIDS
     model: str | None = None
     log: bool = True  # write an MCAP log of every evaluation (the smoothness measures read them)
+    checkpoint_every: int | None = None  # every policy's checkpoints (TrainingConfig.checkpoint_every)
+    budget_steps: int | None = None  # every policy's budget of control steps (TrainingConfig.budget_steps)
 
     def __post_init__(self) -> None:
         for name, least in (
@@ -103,6 +117,10 @@ class StudyConfig:
                 raise ConfigError(
                     f"study option {name} must be an integer of at least {least}, got {value!r}"
                 )
+        for name in ("checkpoint_every", "budget_steps"):
+            value = getattr(self, name)
+            if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+                raise ConfigError(f"study option {name} must be a positive integer or None, got {value!r}")
 
     @classmethod
     def quick(cls, seeds: int = 1, workers: int | None = None) -> StudyConfig:
@@ -145,6 +163,8 @@ class StudyConfig:
             self.model,
             max_episodes=self.max_episodes,
             continuation_episodes=self.continuation_episodes,
+            checkpoint_every=self.checkpoint_every,
+            budget_steps=self.budget_steps,
         )
 
     def selected_sets(self) -> tuple[TestSet, ...]:
