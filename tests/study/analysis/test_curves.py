@@ -106,14 +106,13 @@ def test_no_checkpoints_no_curves(synthetic_study, synthetic_analysis) -> None:
     assert synthetic_analysis.curves is None and "curves" not in synthetic_analysis.to_dict()
 
 
-def test_report_section_and_figure(tmp_path) -> None:
-    from omniq.study.analysis.summary import analyse
+def test_report_section_and_figure(synthetic_analysis, tmp_path) -> None:
     from omniq.study.report.curves import FIGURE, curve_figures, curves_section
 
     good, bad = [0.0, 0.5, 0.9, 1.0, 1.0], [0.0] * 5
     runs = [_run("five", seed, _curve(RISING)) for seed in range(5)]
     runs += [_run("two", seed, _curve(RISING, good if seed == 0 else bad)) for seed in range(2)]
-    analysis = analyse(_study(runs))
+    analysis = replace(synthetic_analysis, curves=learning_curves(_study(runs), reps=REPS))
     assert analysis.to_dict()["curves"]["variants"]["five"]["to_score_90"]["steps"]["point"] == 400.0
     text = "\n".join(curves_section(analysis))
     assert "## Learning curves by experience" in text and "budget of 500 control steps" in text
@@ -123,3 +122,12 @@ def test_report_section_and_figure(tmp_path) -> None:
     assert two.count("n < 5") == 5 and ">= 500 (n < 5)" in two  # the IQM of 2 seeds never reaches 0.9
     [figure] = curve_figures(analysis, tmp_path)
     assert figure.name == FIGURE and figure.stat().st_size > 10_000
+
+
+def test_the_band_is_the_whole_policy_bootstrap_of_each_checkpoint() -> None:
+    from omniq.study.analysis.curves import band, iqm_curve
+    from omniq.study.analysis.statistics import bootstrap_ci, iqm
+
+    matrix = np.random.default_rng(3).random((6, 4))
+    assert iqm_curve(matrix) == pytest.approx([iqm(matrix[:, j]) for j in range(4)])
+    assert band(matrix, REPS) == [bootstrap_ci(matrix[:, [j]], iqm, reps=REPS, rng=0) for j in range(4)]

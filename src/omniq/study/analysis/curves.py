@@ -108,6 +108,18 @@ class CurveAnalysis:
         }
 
 
+def band(matrix: np.ndarray, reps: int = REPS, confidence: float = 0.95) -> list[Interval]:
+    """Per checkpoint (column), the IQM over seeds (rows) with its percentile bootstrap interval over
+    whole policies: `bootstrap_ci(matrix[:, [j]], iqm, reps=reps, rng=0)` for every j, computed at once
+    from the same resampled seeds (each replicate draws its rows as `statistics` does)."""
+    matrix = np.asarray(matrix, dtype=float)
+    gen, n = np.random.default_rng(0), matrix.shape[0]
+    replicates = np.array([iqm_curve(matrix[gen.integers(0, n, size=n)]) for _ in range(reps)])
+    alpha = 1.0 - confidence
+    low, high = np.percentile(replicates, [100 * alpha / 2, 100 * (1 - alpha / 2)], axis=0)
+    return [Interval(float(p), float(a), float(b)) for p, a, b in zip(iqm_curve(matrix), low, high)]
+
+
 CENSORED = 0.5  # a resample that never gets there: the last checkpoint plus this, as a marker
 
 
@@ -119,8 +131,10 @@ def first_crossing(curve: np.ndarray, steps: Sequence[int], level: float) -> flo
 
 
 def iqm_curve(matrix: np.ndarray) -> np.ndarray:
-    """The IQM over seeds (rows) at each checkpoint (column)."""
-    return np.array([iqm(matrix[:, j]) for j in range(matrix.shape[1])])
+    """The IQM over seeds (rows) at each checkpoint (column): `statistics.iqm` of every column at once."""
+    values = np.sort(np.asarray(matrix, dtype=float), axis=0)
+    cut = int(0.25 * values.shape[0])
+    return values[cut : values.shape[0] - cut].mean(axis=0)
 
 
 def to_own_final(steps: Sequence[int], share: float = SCORE_SHARE) -> Callable[[np.ndarray], float]:
@@ -166,10 +180,7 @@ def variant_curve(runs: Sequence[JobRecord], reps: int = REPS) -> VariantCurve:
             raise ValueError("the seeds' checkpoints fall at different control steps")
     score = np.array([[p["score"] for p in c[:n]] for c in curves], dtype=float)
     success = np.array([[p["success"] for p in c[:n]] for c in curves], dtype=float)
-    bands = {
-        name: [bootstrap_ci(m[:, [j]], iqm, reps=reps, rng=0) for j in range(n)]
-        for name, m in (("score", score), ("success", success))
-    }
+    bands = {"score": band(score, reps), "success": band(success, reps)}
 
     return VariantCurve(
         seeds=len(runs),
