@@ -77,6 +77,9 @@ def test_a_budget_enters_a_jobs_identity_only_when_set() -> None:
     budgeted = replace(spec, training=replace(spec.training, budget_steps=5000))
     assert budgeted.key != spec.key and budgeted.identity()["training"]["budget_steps"] == 5000
     assert budgeted.estimated_steps() < spec.estimated_steps()  # 5000 steps is less than a curriculum
+    checked = replace(budgeted, training=replace(budgeted.training, checkpoint_every=1000))
+    # 5 checkpoints of 4 sets x 7 targets x 14 s at 0.004 s per physics step
+    assert checked.estimated_steps() - budgeted.estimated_steps() == 5 * 4 * 7 * 14 / 0.004
 
 
 def test_train_budget_steps(tmp_path, capsys) -> None:

@@ -129,12 +129,21 @@ class JobSpec:
             n_states = self.training.n_distance * self.training.n_angle
             episodes = min(self.training.max_episodes, 10 * n_states) + self.training.continuation_episodes
             steps += episodes * 10.0 / dt
-            if self.training.budget_steps is not None:  # the budget, whatever the curriculum does
-                steps = (
-                    evaluations * targets * 8.0 / dt
-                    + self.training.budget_steps * self.task.control_period / dt
-                )
+            steps += experience_adjustment(self.training, episodes * 10.0 / dt, dt)
         return int(steps)
+
+
+def experience_adjustment(training: TrainingConfig, estimated: float, dt: float) -> float:
+    """What a budget (its control steps in place of the episode estimate `estimated`) and checkpoints
+    (each about `checkpoint_sets` x 7 targets x 14 s: between a policy that reaches its targets in 8 s
+    and one that misses them all, 20 s each) add to a policy job's estimated physics steps."""
+    period = training.task.control_period
+    training_steps = estimated if training.budget_steps is None else training.budget_steps * period / dt
+    extra = training_steps - estimated
+    if training.checkpoint_every is not None:
+        checkpoints = int(training_steps * dt / period) // training.checkpoint_every
+        extra += checkpoints * training.checkpoint_sets * 7 * 14.0 / dt
+    return extra
 
 
 def with_prerequisites(specs: Sequence[JobSpec]) -> list[JobSpec]:
