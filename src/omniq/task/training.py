@@ -187,7 +187,8 @@ class TrainingResult:
 
     def curriculum_only(self) -> TrainingResult:
         """The policy as it stood at the end of the curriculum (the paper's protocol): what training
-        with `continuation_episodes=0` gives, since the continuation comes after the curriculum."""
+        with `continuation_episodes=0` (with a budget: a budget of the curriculum's own control steps)
+        gives, since the continuation comes after the curriculum."""
         if self.curriculum_q is None:
             raise OmniqError("this training result holds no end-of-curriculum Q table")
         history = [h for h in self.history if h.phase == "curriculum"]
