@@ -14,6 +14,7 @@ from dataclasses import replace
 import numpy as np
 
 from omniq.study.analysis import statistics as st
+from omniq.study.analysis.curves import learning_curves
 from omniq.study.analysis.results import (
     Analysis,
     Paper,
@@ -128,7 +129,9 @@ def analyse(study: StudyRecord) -> Analysis:
                     smoothness_holm=smoothness_holm(runs, base),
                     generated=generated_comparison(runs, base),
                 )
-    return Analysis(study.set_names, variants, comparisons, paper_protocol(study), _paper())
+    return Analysis(
+        study.set_names, variants, comparisons, paper_protocol(study), _paper(), learning_curves(study)
+    )
 
 
 def _long_limit(study: StudyRecord) -> float | None:

@@ -13,6 +13,7 @@ from omniq.study.analysis.results import Analysis
 from omniq.study.analysis.smoothness import ALPHA, MEASURES, MISSED_LEGS
 from omniq.study.analysis.summary import PAPER
 from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.study.report.curves import curves_section
 from omniq.study.report.formatting import ci_n
 from omniq.study.report.reading import reading
 from omniq.study.report.smoothness import smoothness_table
@@ -237,6 +238,7 @@ def write_report(study: StudyRecord, analysis: Analysis, out: str | Path, figure
         *_paper_tables(study.by_variant(), analysis.test_sets),
         *_grids_table(analysis),
         *_smoothness_section(analysis),
+        *curves_section(analysis),
         "## Figures",
         "",
         *(f"![{Path(f).stem}]({Path(f).name})" for f in figures),

@@ -139,6 +139,7 @@ def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingR
         greedy_actions=result.greedy_actions(),
         curriculum_policy=str(first),
         curriculum_greedy_actions=curriculum.greedy_actions(),
+        curve=list(result.curve or []),  # what save_policy wrote to the policy folder's curve.json
     )
 
 
@@ -190,7 +191,7 @@ def _train_and_evaluate(spec: JobSpec, folder: Path) -> tuple[Evaluated, Evaluat
     meta = {**training_metadata(training), "variant": spec.label}
     final = Policy(training, result.q, {}).agent()
     sets = _evaluate(final, spec, folder / "logs", meta)
-    if training.continuation_episodes:
+    if any(h.phase == "continuation" for h in result.history):  # (a budget may leave none)
         first_dir = save_policy(curriculum, folder / "policy-curriculum")
         first_meta = {**training_metadata(curriculum.config), "variant": spec.label, "protocol": "curriculum"}
         first = Policy(curriculum.config, curriculum.q, {}).agent()
