@@ -84,4 +84,7 @@ def test_the_longer_limit_counts_the_misses_it_recovers(synthetic_study) -> None
     assert (nothing.runs, nothing.misses, nothing.recovered) == (1, 1, 0)
     again = set_record("Test2", 45.0)  # reached all 7 at 60 s
     recovered = [runs[0], replace(runs[1], long_sets=[again])]
-    assert long_limit(recovered, 60.0).recovered == 1
+    assert long_limit(recovered, 60.0).recovered == 1 and long_limit(recovered, 60.0).new_misses == 0
+    diverged = replace(set_record("Test2", 45.0, reached=5), missed=(3, 4))  # target 7 reached, 3 and 4 not
+    other = long_limit([runs[0], replace(runs[1], long_sets=[diverged])], 60.0)
+    assert (other.misses, other.recovered, other.new_misses) == (1, 1, 2)

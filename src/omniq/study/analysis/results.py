@@ -12,7 +12,7 @@ protocols: `sct`, `spl` and `success` (mean over seeds x the paper's sets, whole
 legs of the time taken over t*: speed apart from failure) in `analysis.variants.<name>` and
 `analysis.paper_protocol.variants.<name>`; on the generated test sets `analysis.variants.<name>.generated`
 (`sets`, `sct`, `spl`, `success`, two-way intervals over policies and sets); the runs that missed a
-target re-evaluated at the longer limit in `long_limit` (`limit_s`, `runs`, `misses`, `recovered`)
+target re-evaluated at the longer limit in `long_limit` (`limit_s`, `runs`, `misses`, `recovered`, `new_misses`)
 beside them. Against conventional, in `versus_conventional.<name>` and
 `paper_protocol.versus_conventional.<name>`: `sct_ratio` (ratio of mean SCT) and `sct_difference`,
 and `generated.sct_ratio` / `generated.sct_difference` (two-way); `smoothness_holm`, the
@@ -90,7 +90,8 @@ class LongLimit:
     limit_s: float
     runs: int  # (seed, set) runs with a miss at the task's limit
     misses: int  # their missed targets at the task's limit
-    recovered: int  # of those, reached at the longer limit
+    recovered: int  # of those, reached at the longer limit (the first miss's leg is the same run, longer)
+    new_misses: int = 0  # targets reached at the task's limit but missed in the longer run (it diverged)
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready form."""

@@ -10,8 +10,9 @@ independently and one draw of sets shared by both.
 **The longer limit.** A target missed at the task's limit (the paper's 20 s) may be a slow success
 or a real failure. The runs with a miss are run again at a longer per-target limit (60 s by
 default); the greedy policy and the physics are deterministic, so a run without a miss would be the
-same at both. `LongLimit` counts the misses and how many of them the longer limit turns into
-successes.
+same at both, and a run with one is the same up to its first miss. After that the longer run
+diverges (the next target appears later, from elsewhere), so `LongLimit` counts the misses, how many
+of those targets the longer run reaches, and how many targets it misses that the first run reached.
 """
 
 from __future__ import annotations
@@ -75,7 +76,7 @@ def long_limit(runs: list[JobRecord], limit_s: float | None, curriculum: bool = 
     if limit_s is None:
         return None
     first, again = ("curriculum_sets", "curriculum_long_sets") if curriculum else ("sets", "long_sets")
-    count = misses = recovered = 0
+    count = misses = recovered = new = 0
     for run in runs:
         longer: dict[str, SetRecord] = {s.name: s for s in getattr(run, again)}
         for record in getattr(run, first):
@@ -84,5 +85,7 @@ def long_limit(runs: list[JobRecord], limit_s: float | None, curriculum: bool = 
             count += 1
             misses += len(record.missed)
             if record.name in longer:
-                recovered += len(record.missed) - len(longer[record.name].missed)
-    return LongLimit(limit_s=float(limit_s), runs=count, misses=misses, recovered=recovered)
+                at_limit, at_longer = set(record.missed), set(longer[record.name].missed)
+                recovered += len(at_limit - at_longer)
+                new += len(at_longer - at_limit)
+    return LongLimit(limit_s=float(limit_s), runs=count, misses=misses, recovered=recovered, new_misses=new)

@@ -98,7 +98,8 @@ def _slowness_row(name: str, s: Scores, long) -> str:
     longer = (
         "-"
         if long is None
-        else f"{long.misses} in {long.runs} runs; {long.recovered} reached at {long.limit_s:.0f} s"
+        else f"{long.misses} in {long.runs} runs; {long.recovered} of them reached at {long.limit_s:.0f} s"
+        + (f" ({long.new_misses} others missed there)" if long.new_misses else "")
     )
     return f"| {name} | {legs} | {ci_n(s.time_over_least, s.seeds)} | {longer} |"
 
@@ -124,7 +125,9 @@ def slowness_table(analysis: Analysis) -> list[str]:
         "Time over t* is the mean over *reached* legs only (1 = as fast as the drive allows; a claim about "
         "speed rests on these legs, whose count is given). The runs that missed a target at the 20 s limit "
         "were run again with a longer per-target limit (the policy and the physics are deterministic, so a "
-        "run without a miss is the same at both): how many of the misses were slow successes.",
+        "run without a miss is the same at both, and one with a miss the same up to it): how many of the "
+        "missed targets were slow successes; after the first miss the longer run diverges and may miss "
+        "a target the first reached.",
         "",
         "| method | reached legs / legs | time over t*, reached legs | misses at 20 s; reached at the longer limit |",
         "|---|---|---|---|",
