@@ -13,6 +13,29 @@ WORKERS = bounded(int, 1, 256)
 STEPS = bounded(int, 1, 10**9)  # control steps (reproduce --checkpoint-every, --budget-steps)
 
 
+def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
+    """--workers, --engine and --address: what runs a study's, a sweep's or a tuning's jobs."""
+    parser.add_argument(
+        "--workers",
+        type=WORKERS,
+        default=None,
+        help=f"worker processes, or Ray tasks in flight, in {WORKERS} (default: the CPU count)",
+    )
+    parser.add_argument(
+        "--engine",
+        choices=("local", "ray"),
+        default="local",
+        help="local: a pool of worker processes on this machine (default); ray: Ray tasks (pip install "
+        "-e '.[ray]'), on a private local Ray instance or the cluster --address names",
+    )
+    parser.add_argument(
+        "--address",
+        default=None,
+        help="with --engine ray: the Ray cluster to use (host:port, or auto for the one `ray start` "
+        "started on this machine)",
+    )
+
+
 def _engine_options(default_out: str) -> argparse.ArgumentParser:
     """Where a study writes, where its jobs are kept, and what runs them (reproduce and sweep)."""
     parent = argparse.ArgumentParser(add_help=False)
@@ -28,25 +51,7 @@ def _engine_options(default_out: str) -> argparse.ArgumentParser:
         help="job store to read finished jobs from and add new ones to (default <out>/store); several "
         "studies and sweeps may share one, on a shared filesystem for a cluster",
     )
-    parent.add_argument(
-        "--workers",
-        type=WORKERS,
-        default=None,
-        help=f"worker processes, or Ray tasks in flight, in {WORKERS} (default: the CPU count)",
-    )
-    parent.add_argument(
-        "--engine",
-        choices=("local", "ray"),
-        default="local",
-        help="local: a pool of worker processes on this machine (default); ray: Ray tasks (pip install "
-        "-e '.[ray]'), on a private local Ray instance or the cluster --address names",
-    )
-    parent.add_argument(
-        "--address",
-        default=None,
-        help="with --engine ray: the Ray cluster to use (host:port, or auto for the one `ray start` "
-        "started on this machine)",
-    )
+    add_engine_arguments(parent)
     parent.add_argument(
         "--dry-run",
         action="store_true",

@@ -6,7 +6,7 @@ import argparse
 import os
 
 from omniq.cli.common import model_option
-from omniq.cli.study import WORKERS, _job_bar
+from omniq.cli.study import _job_bar, add_engine_arguments
 
 
 def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported late: no mujoco at startup)
@@ -121,22 +121,7 @@ def add_tune(sub: argparse._SubParsersAction) -> None:
         help="job store to read finished jobs from and add new ones to (default <out>/store); it may be "
         "shared with studies and sweeps",
     )
-    p.add_argument(
-        "--workers",
-        type=WORKERS,
-        default=None,
-        help=f"worker processes, or Ray tasks in flight, in {WORKERS} (default: the CPU count)",
-    )
-    p.add_argument(
-        "--engine",
-        choices=("local", "ray"),
-        default="local",
-        help="local: a pool of worker processes on this machine (default); ray: Ray tasks (pip install "
-        "-e '.[ray]'), on a private local Ray instance or the cluster --address names",
-    )
-    p.add_argument(
-        "--address", default=None, help="with --engine ray: the Ray cluster to use (host:port, or auto)"
-    )
+    add_engine_arguments(p)
     p.add_argument(
         "--dry-run",
         action="store_true",

@@ -110,19 +110,6 @@ def _again_longer(controller, spec: JobSpec, records: list[SetRecord]) -> list[S
     )
 
 
-def _on_generated(controller, spec: JobSpec) -> list[SetRecord]:
-    """The controller on `spec`'s generated test sets, unlogged."""
-    return evaluate_sets(
-        controller,
-        spec.generated_sets,
-        task=spec.task,
-        model=spec.model,
-        seed=spec.seed,
-        log_dir=None,
-        metadata={},
-    )
-
-
 def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingResult, first: Path):
     return TrainingRecord(
         policy=str(policy),
@@ -162,7 +149,15 @@ def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> Job
         (final, sets), (first, curriculum_sets), training = _train_and_evaluate(spec, folder)
     long_sets = _again_longer(final, spec, sets)
     curriculum_long = long_sets if curriculum_sets is sets else _again_longer(first, spec, curriculum_sets)
-    generated = _on_generated(final, spec)
+    generated = evaluate_sets(  # unlogged
+        final,
+        spec.generated_sets,
+        task=spec.task,
+        model=spec.model,
+        seed=spec.seed,
+        log_dir=None,
+        metadata={},
+    )
     if spec.kind == "oracle":
         curriculum_sets = curriculum_long = []  # the oracle has one protocol
     return JobRecord(
