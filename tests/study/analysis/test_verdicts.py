@@ -54,7 +54,8 @@ def test_fewer_than_five_seeds_print_n_below_5() -> None:
 
     assert ci_n(Interval(0.5, 0.4, 0.6), 2) == "0.500 (n < 5)"
     assert ci_n(Interval(0.5, 0.4, 0.6), 5) == "0.500 [0.400, 0.600]"
-    assert ci_n(Interval(0.5, 0.5, 0.5), 1) == "0.500"  # one deterministic run: the oracle
+    assert ci_n(Interval(0.5, 0.5, 0.5), 1) == "0.500 (n < 5)"
+    assert ci_n(Interval(0.5, 0.5, 0.5), 0) == "0.500"  # a deterministic reference: the oracle
     assert ci_n(Interval(float("inf"), 0.0, 1.0), 9) == "undefined"
 
 

@@ -39,13 +39,13 @@ def ci(interval: Interval | Mapping[str, float] | None, digits: int = 2, *, sign
 def ci_n(
     interval: Interval | Mapping[str, float] | None, seeds: int, digits: int = 3, *, signed: bool = False
 ) -> str:
-    """`ci`, or with fewer than `MIN_SEEDS` seeds the point and "n < 5" instead of the interval (a
-    single deterministic run, the oracle's, prints its point alone)."""
+    """`ci`, or with fewer than `MIN_SEEDS` seeds the point and "n < 5" instead of the interval;
+    `seeds` 0 marks a deterministic reference (the oracle), printed as its point alone."""
     if not interval or seeds >= MIN_SEEDS or not math.isfinite(_interval(interval).point):
         return ci(interval, digits, signed=signed)
     f = f"{{:{'+' if signed else ''}.{digits}f}}"
     point = f.format(_interval(interval).point)
-    return point if seeds == 1 else f"{point} (n < {MIN_SEEDS})"
+    return point if seeds == 0 else f"{point} (n < {MIN_SEEDS})"
 
 
 def side(interval: Interval | Mapping[str, float], reference: float) -> str:

@@ -66,6 +66,8 @@ def smoothness_table(
         values = v.smoothness_missed_legs if missed else v.smoothness
         if values:
             lines.append(
-                f"| {name} | " + " | ".join(ci_n(values.get(m.key), v.seeds, 3) for m in measures) + " |"
+                f"| {name} | "
+                + " | ".join(ci_n(values.get(m.key), 0 if name == "oracle" else v.seeds, 3) for m in measures)
+                + " |"
             )
     return lines

@@ -92,7 +92,7 @@ def _methods_table(analysis: Analysis) -> list[str]:
     ]
     for name, v in analysis.variants.items():
         comp, t = analysis.versus_conventional.get(name), v.training
-        n = v.seeds
+        n = 0 if name == "oracle" else v.seeds
         lines.append(
             f"| {name} | {v.n_states or '-'} | {ci_n(v.scores.normalised_iqm, n)} | "
             f"{ci_n(comp.ratio_normalised_iqm, n) if comp else '-'} | {ci_n(comp.p_better, n, 2) if comp else '-'} | "

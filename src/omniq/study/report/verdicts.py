@@ -33,7 +33,7 @@ def headline_table(analysis: Analysis) -> list[str]:
         s, comp = v.scores, analysis.versus_conventional.get(name)
         if s.sct is None:
             continue
-        n = s.seeds
+        n = 0 if name == "oracle" else s.seeds
         difference = (
             "-" if comp is None or comp.sct_difference is None else ci_n(comp.sct_difference, n, signed=True)
         )
@@ -51,9 +51,10 @@ def _generated_table(analysis: Analysis) -> list[str]:
         if g is None:
             continue
         versus = comp.generated if comp is not None else None
+        n = 0 if name == "oracle" else g.seeds
         rows.append(
-            f"| {name} | {g.seeds} | {ci_n(g.sct, g.seeds)} | {ci_n(g.success, g.seeds)} | {ci_n(g.spl, g.seeds)} | "
-            + ("-" if versus is None else ci_n(versus.sct_ratio, g.seeds))
+            f"| {name} | {g.seeds} | {ci_n(g.sct, n)} | {ci_n(g.success, n)} | {ci_n(g.spl, n)} | "
+            + ("-" if versus is None else ci_n(versus.sct_ratio, n))
             + " |"
         )
     if not rows:
@@ -101,7 +102,7 @@ def _slowness_row(name: str, s: Scores, long) -> str:
         else f"{long.misses} in {long.runs} runs; {long.recovered} of them reached at {long.limit_s:.0f} s"
         + (f" ({long.new_misses} others missed there)" if long.new_misses else "")
     )
-    return f"| {name} | {legs} | {ci_n(s.time_over_least, s.seeds)} | {longer} |"
+    return f"| {name} | {legs} | {ci_n(s.time_over_least, 0 if name == 'oracle' else s.seeds)} | {longer} |"
 
 
 def slowness_table(analysis: Analysis) -> list[str]:
