@@ -216,7 +216,11 @@ def test_pursuit_policy_scores_as_the_oracle(tmp_path: Path) -> None:
     assert run.elapsed_s == oracle.elapsed_s and run.reached == run.targets == 7
     assert run.paths == oracle.paths and run.paths.control_steps > 30
     assert exact.normalised == [1.0] and exact.scores["normalised_iqm"]["point"] == 1.0
-    assert set(exact.smoothness) >= {"command_changes_per_step", "midleg_corners_per_m", "turn_in_place_s"}
+    assert set(exact.smoothness) >= {
+        "command_changes_per_step",
+        "midleg_corners_per_m",
+        "command_variation_per_m",
+    }
     log = read_episode(run.log)
     assert Path(run.log).parent.parent == tmp_path and log.metadata["method"] == "pursuit"
     assert log.metadata["config"]["task"]["max_speed"] == 0.5 and log.metadata["test_set"] == "Test1"

@@ -9,7 +9,8 @@ import pytest
 
 from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
-from omniq.logs.measures import leg_shapes, log_measures
+from omniq.logs.legs import leg_shapes
+from omniq.logs.measures import log_measures
 from omniq.logs.recording import evaluation_log
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet, evaluate

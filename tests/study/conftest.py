@@ -10,7 +10,8 @@ from __future__ import annotations
 
 import pytest
 
-from omniq.logs.measures import LegShape, PathMeasures
+from omniq.logs.legs import LegShape
+from omniq.logs.measures import PathMeasures
 from omniq.study.base.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
 
 SETS = ("Test1", "Test2")

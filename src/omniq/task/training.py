@@ -33,7 +33,6 @@ from omniq.files import OutputKind, atomic_dir, atomic_path, check_format_versio
 from omniq.inputs import json_number, read_json
 from omniq.learning.actions import DEFAULT_ACTIONS, action_set
 from omniq.learning.agents import (
-    GOAL_STATE,
     Agent,
     Blend,
     Method,
@@ -46,6 +45,7 @@ from omniq.learning.agents import (
 from omniq.learning.config import MAX_EPISODES, check_field_types
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
 from omniq.provenance import provenance
+from omniq.task.curriculum import curriculum_targets, random_target
 from omniq.task.env import TaskConfig, make_env
 from omniq.task.episodes import EpisodeResult, StepLog, run_episode
 
@@ -212,32 +212,6 @@ class TrainingResult:
 
 
 LogFactory = Callable[[str, int], StepLog | None]  # (phase, episode) -> logger or None
-
-
-def curriculum_targets(
-    partition: FuzzyPartition, task: TaskConfig | None = None
-) -> list[tuple[int, tuple[float, float]]]:
-    """(state, target x y) of one sweep: the learner's cell centres, in state order, except those
-    the task already counts as reached (S1 of its goal partition dominant)."""
-    goal = (task or TaskConfig()).goal_partition()
-    sweep = []
-    for state in range(partition.n_states):
-        distance, angle = partition.cell_centre(state)
-        if goal.dominant_state(distance, angle) != GOAL_STATE:
-            sweep.append((state, (distance * np.cos(angle), distance * np.sin(angle))))
-    return sweep
-
-
-def random_target(
-    rng: np.random.Generator, partition: FuzzyPartition, config: TaskConfig
-) -> tuple[float, float]:
-    """A target anywhere around the robot (at the origin, facing +x) between the goal region and D_max,
-    where eq. (3)'s distance term still tells nearer from farther."""
-    d_max = config.max_reward_distance * partition.robot_radius
-    near = partition.robot_radius * float(np.mean(partition.distance_breakpoints[:2]))  # D1 = D2 = 0.5
-    distance = rng.uniform(near, d_max)
-    angle = rng.uniform(-np.pi, np.pi)
-    return float(distance * np.cos(angle)), float(distance * np.sin(angle))
 
 
 def train(

@@ -8,7 +8,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
-from omniq.logs.measures import LegShape, PathMeasures
+from omniq.logs.legs import LegShape
+from omniq.logs.measures import PathMeasures
 
 SCORE_LISTS = ("per_target_spl", "per_target_sct", "per_target_least_s")
 

@@ -16,7 +16,8 @@ from pathlib import Path
 from omniq.errors import PhysicsFailure
 from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
-from omniq.logs.measures import leg_shapes, log_measures
+from omniq.logs.legs import leg_shapes
+from omniq.logs.measures import log_measures
 from omniq.logs.recording import evaluation_log
 from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
