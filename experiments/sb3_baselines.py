@@ -249,6 +249,15 @@ def train(algo: str, seed: int, steps: int, log=print):
     return model, time.perf_counter() - start
 
 
+def load_model(algo: str, path: Path) -> Any:
+    """The SB3 `algo` model saved at `path` (imports SB3 and torch)."""
+    import torch
+    from stable_baselines3 import DQN, PPO
+
+    torch.set_num_threads(1)
+    return {"dqn": DQN, "ppo": PPO}[algo].load(path, device="cpu")
+
+
 # ---- The run. -------------------------------------------------------------------------------------------
 def check_out(out: Path, settings: dict) -> str | None:
     """Why `out` cannot take this run (None: it can): a non-empty folder that is not this script's,
@@ -267,15 +276,15 @@ def check_out(out: Path, settings: dict) -> str | None:
     return None
 
 
-def load_oracle(out: Path) -> JobRecord:
+def load_oracle(out: Path, fresh: bool = False) -> JobRecord:
     """The oracle's runs through the shipped sets, logged under <out>/logs once and kept in oracle.json
-    (a second process sharing `out` waits for the first one's)."""
+    (a second process sharing `out` waits for the first one's); `fresh`: run them again first."""
     import fcntl
 
     path = out / "oracle.json"
     with open(out / ".oracle.lock", "w") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)
-        if path.is_file():
+        if path.is_file() and not fresh:
             return JobRecord.from_dict(json.loads(path.read_text()))
         oracle = oracle_runs(log_dir=out / "logs")
         write_text(path, strict_json(oracle.to_dict()))
@@ -304,6 +313,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="train nothing: pool --seeds of --out into summary-seeds-<seeds>.json",
     )
+    parser.add_argument(
+        "--evaluate-only",
+        action="store_true",
+        help="train nothing: run the saved models of --seeds in --out (and the oracle) through the test "
+        "sets again, on this code, and pool them (their training's wall time is kept)",
+    )
     args = parser.parse_args(argv)
     if args.steps < 1 or min(args.seeds) < 0:
         parser.error("--steps must be at least 1 and seeds at least 0")
@@ -320,6 +335,14 @@ def main(argv: list[str] | None = None) -> int:
         problem = f"{args.out} holds no seed(s) {missing} to pool" if missing else None
         if problem is None:
             return pool(args.out, args.seeds, f"summary-seeds-{'-'.join(map(str, args.seeds))}.json")
+    elif args.evaluate_only and problem is None:
+        missing = [s for s in args.seeds if not (args.out / f"model-seed-{s}.zip").is_file()]
+        missing += [s for s in args.seeds if not (args.out / f"seed-{s}.json").is_file()]
+        problem = (
+            f"{args.out} holds no saved model and seed JSON of seed(s) {sorted(set(missing))}"
+            if missing
+            else None
+        )
     elif problem is None:
         done = [s for s in args.seeds if (args.out / f"seed-{s}.json").exists()]
         problem = (
@@ -330,43 +353,56 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
     write_text(args.out / SETTINGS_FILE, strict_json(settings))
-    oracle = load_oracle(args.out)
+    oracle = load_oracle(args.out, fresh=args.evaluate_only)
 
     def log(line: str) -> None:
         print(f"{time.strftime('%H:%M:%S')} {line}", flush=True)
 
     for seed in args.seeds:
-        log(f"training {args.algo} seed {seed} for {args.steps} control steps")
-        model, wall = train(args.algo, seed, args.steps, log)
-        model.save(args.out / f"model-seed-{seed}.zip")
-        log(f"trained in {wall:.0f} s ({args.steps / wall:.1f} env steps/s); evaluating on the shipped sets")
-        meta = {"method": f"sb3-{args.algo}", "algo": args.algo, "training_steps": args.steps, "seed": seed}
-        record, report = evaluate_model(
-            model,
-            label=f"sb3-{args.algo}-seed{seed}",
-            oracle=oracle,
-            log_dir=args.out / "logs",
-            metadata=meta,
-        )
-        report = {
-            "algo": args.algo,
-            "seed": seed,
-            "control_steps": int(model.num_timesteps),
-            "training_wall_s": round(wall, 2),
-            "env_steps_per_s": round(model.num_timesteps / wall, 2),
-            "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
-            **report,
-            "record": record.to_dict(),
-        }
-        write_text(args.out / f"seed-{seed}.json", strict_json(report))
-        s = report["scores"]
-        log(
-            f"seed {seed}: normalised IQM {s['normalised_iqm']['point']}, complete runs "
-            f"{s['complete_runs']['point']}, targets reached {s['targets_reached']['point']}"
-        )
+        if args.evaluate_only:
+            log(f"evaluating the saved {args.algo} model of seed {seed} again")
+            model = load_model(args.algo, args.out / f"model-seed-{seed}.zip")
+            trained = json.loads((args.out / f"seed-{seed}.json").read_text())
+            wall = trained["training_wall_s"]
+        else:
+            log(f"training {args.algo} seed {seed} for {args.steps} control steps")
+            model, wall = train(args.algo, seed, args.steps, log)
+            model.save(args.out / f"model-seed-{seed}.zip")
+            log(
+                f"trained in {wall:.0f} s ({args.steps / wall:.1f} env steps/s); evaluating on the shipped sets"
+            )
+        write_seed(args, seed, model, wall, oracle, log)
 
     seeds = sorted(int(p.stem.split("-")[1]) for p in args.out.glob("seed-*.json"))
     return pool(args.out, seeds, "summary.json")
+
+
+def write_seed(args: argparse.Namespace, seed: int, model: Any, wall: float, oracle: JobRecord, log) -> None:
+    """`model` (trained in `wall` s) through the test sets: <out>/seed-<seed>.json."""
+    meta = {"method": f"sb3-{args.algo}", "algo": args.algo, "training_steps": args.steps, "seed": seed}
+    record, report = evaluate_model(
+        model,
+        label=f"sb3-{args.algo}-seed{seed}",
+        oracle=oracle,
+        log_dir=args.out / "logs",
+        metadata=meta,
+    )
+    report = {
+        "algo": args.algo,
+        "seed": seed,
+        "control_steps": int(model.num_timesteps),
+        "training_wall_s": round(wall, 2),
+        "env_steps_per_s": round(model.num_timesteps / wall, 2),
+        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
+        **report,
+        "record": record.to_dict(),
+    }
+    write_text(args.out / f"seed-{seed}.json", strict_json(report))
+    s = report["scores"]
+    log(
+        f"seed {seed}: normalised IQM {s['normalised_iqm']['point']}, complete runs "
+        f"{s['complete_runs']['point']}, targets reached {s['targets_reached']['point']}"
+    )
 
 
 def pool(out: Path, seeds: Sequence[int], name: str) -> int:

@@ -183,6 +183,11 @@ ROWS = [
     ),
     # -- flags
     (
+        "--store the same folder as --out",
+        lambda t: ["reproduce", "--quick", "--out", "o", "--store", "o"],
+        "--store o is the --out folder: the job store needs a folder of its own",
+    ),
+    (
         "--test-set ''",
         lambda t: ["evaluate", "oracle", "--no-log", "--test-set", ""],
         "test set must be 1..4 or all, got ''",
@@ -247,7 +252,7 @@ def test_a_500_cell_sweep_is_checked_in_seconds(tmp_path, monkeypatch) -> None:
     start = time.monotonic()
     specs = load_sweep(spec).all_specs()
     assert len({s.name for s in specs}) == len({s.key for s in specs}) == 1000  # a policy, an oracle per cell
-    assert time.monotonic() - start < 10
+    assert time.monotonic() - start < 30  # about 3 s on an idle 2-core machine; 3-8x that under load
 
 
 def omniq_sub(*args: str, env: dict | None = None, timeout: float = 20) -> subprocess.CompletedProcess:
@@ -273,7 +278,7 @@ def test_a_named_pipe_is_refused_not_waited_on(argv, tmp_path) -> None:
     fifo = tmp_path / "fifo"
     os.mkfifo(fifo)
     argv = [str(fifo) if a == "FIFO" else str(tmp_path / "out") if a == "OUT" else a for a in argv]
-    out = omniq_sub(*argv, timeout=10)
+    out = omniq_sub(*argv, timeout=60)  # a read that waits on the pipe never ends; 60 s covers a loaded start
     assert out.returncode == 2, out.stderr
     assert "not a regular file (a pipe or a device)" in one_line(out.stderr)
 

@@ -297,6 +297,43 @@ def test_grid_scores_and_the_best_is_the_highest_score(tmp_path) -> None:
     assert written[-1].name == "sensitivity.png" and written[-1].stat().st_size > 20_000
 
 
+def test_a_study_at_each_methods_best_trains_with_its_best_settings(tmp_path, capsys) -> None:
+    from omniq.learning.config import QLearningConfig
+    from omniq.study.design.study import VARIANT_SETS, StudyConfig
+    from omniq.study.tuning import load_best
+
+    spec = parse_tune(grid(training={"budget_steps": 40}), "spec.json")
+    write_tuning(run_tuning(spec, JobStore(tmp_path / "store"), workers=1, run=FakeEngine()), tmp_path / "t")
+    tuned, training = load_best(tmp_path / "t" / "tune.json")
+    assert set(tuned) == {"conventional", "fuzzy"} and training["budget_steps"] == 40
+    assert (tuned["fuzzy"].learning_rate, tuned["fuzzy"].discount) == (0.3, 0.9)  # FakeEngine's optimum
+    config = StudyConfig(variants=VARIANT_SETS["main"], tuned=tuned, first_seed=100, budget_steps=40)
+    jobs = {(s.label, s.seed): s for s in config.specs()[:-1]}
+    assert sorted(jobs) == [(m, seed) for m in ("conventional", "fql", "fuzzy") for seed in range(100, 105)]
+    assert (
+        jobs["fuzzy", 100].training.q == tuned["fuzzy"] and jobs["fql", 100].training.q == QLearningConfig()
+    )
+    with pytest.raises(ConfigError, match="tuned names 'conventional-64'"):
+        StudyConfig(variants=VARIANT_SETS["main"], tuned={"conventional-64": QLearningConfig()})
+    base = ["reproduce", "--out", str(tmp_path / "out"), "--dry-run", "--variants", "main"]
+    tune_json = str(tmp_path / "t" / "tune.json")
+    unscored = json.loads(Path(tune_json).read_text())
+    unscored["methods"]["fuzzy"]["best"] = None
+    (tmp_path / "unscored.json").write_text(json.dumps(unscored))
+    for args, message in (
+        (["--tuned", tune_json], "tuned with budget_steps=40, this study trains with None"),
+        (["--tuned", str(tmp_path / "t" / "trials.json")], "not an omniq tune.json (no 'methods')"),
+        (["--tuned", str(tmp_path / "unscored.json")], "method fuzzy has no scored trial"),
+        (["--tuned", str(tmp_path / "none.json")], "none.json"),
+    ):
+        assert main([*base, *args]) == 2
+        err = capsys.readouterr().err.strip()
+        assert len(err.splitlines()) == 1 and message in err, err
+    assert main([*base, "--tuned", tune_json, "--budget-steps", "40", "--first-seed", "100"]) == 0
+    plan = capsys.readouterr().out
+    assert "fuzzy-seed100-" in plan and "-seed0-" not in plan and "fuzzy-literal" not in plan, plan
+
+
 def test_best_of_picks_the_first_of_equal_scores_and_skips_failed_trials() -> None:
     def trial(key, method, score, seeds=3):
         entry = {"key": key, "method": method, "values": {"learning_rate": 0.1}, "q": {}, "score": score}

@@ -5,8 +5,12 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
 from omniq.cli.common import TARGET_TIME_LIMIT, bounded, fault_option, model_option, parse_faults
+
+if TYPE_CHECKING:
+    from omniq.study.design.study import StudyConfig
 
 MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
 WORKERS = bounded(int, 1, 256)
@@ -127,6 +131,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.variants != "paper":
         config = replace(config, variants=VARIANT_SETS[args.variants])
     config = replace(config, checkpoint_every=args.checkpoint_every, budget_steps=args.budget_steps)
+    config = replace(config, first_seed=args.first_seed)
+    if args.tuned is not None:
+        config = _at_best(config, args.tuned)
     if args.generated_sets is not None:
         config = replace(config, generated_sets=args.generated_sets)
     task = replace(config.task, faults=faults)
@@ -147,6 +154,27 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         )
     print(f"report: {out / 'report.md'}")
     return 0
+
+
+def _at_best(config: StudyConfig, tune_json: str) -> StudyConfig:
+    """`config` with each variant `omniq tune` tuned at its best trial's Q-learning settings; refused
+    (OmniqError) where the study would train otherwise than the tuning did."""
+    from dataclasses import replace
+
+    from omniq.errors import OmniqError
+    from omniq.study.tuning import load_best
+
+    tuned, training = load_best(tune_json)
+    ours = {name: getattr(config, name) for name in training}
+    differing = [name for name in training if training[name] != ours[name]]
+    if differing:
+        name = differing[0]
+        raise OmniqError(
+            f"{tune_json} was tuned with {name}={training[name]}, this study trains with {ours[name]}: "
+            "a method's best settings hold for the training they were tuned with"
+        )
+    names = {v.name for v in config.variants}
+    return replace(config, tuned={m: q for m, q in tuned.items() if m in names})
 
 
 def add_reproduce(sub: argparse._SubParsersAction) -> None:
@@ -212,10 +240,10 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--variants",
-        choices=("paper", "resolution"),
+        choices=("paper", "main", "resolution"),
         default="paper",
-        help="the variants: paper (default: the main methods, the blends and the finer crisp grids) or "
-        "resolution (crisp Q-learning on 16, 64 and 256 states and fuzzy on 16 and 64, each with --seeds "
+        help="the variants: paper (default: the main methods, the blends and the finer crisp grids), main "
+        "(conventional, fuzzy and fql alone) or resolution (crisp Q-learning on 16, 64 and 256 states and fuzzy on 16 and 64, each with --seeds "
         "seeds; needs --budget-steps and --checkpoint-every)",
     )
     p.add_argument(
@@ -233,6 +261,20 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         metavar="N",
         help=f"every policy trained for exactly N control steps, in {STEPS} (omniq train --budget-steps: "
         "the curriculum, then random-target episodes up to N)",
+    )
+    p.add_argument(
+        "--first-seed",
+        type=bounded(int, 0, 10**6),
+        default=0,
+        metavar="S",
+        help="every variant's seeds are S, S+1, ... (default 0): e.g. seeds that no tuning trial trained",
+    )
+    p.add_argument(
+        "--tuned",
+        default=None,
+        metavar="TUNE_JSON",
+        help="train each method `omniq tune` tuned at its best trial's Q-learning settings from this tune.json "
+        "(the others at the defaults); the study's --budget-steps must be the tuning's",
     )
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")
     p.set_defaults(run=_cmd_reproduce)

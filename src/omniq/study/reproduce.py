@@ -64,6 +64,11 @@ def check_output(
     """Refuse, before any work, an `--out` (or `--store`) that `reproduce` (or another writer of a `kind`
     of output with a store) may not write; returns the output folder and the store folder."""
     final = check_output_dir(out, kind)
+    if store is not None and Path(store).resolve() == final.resolve():
+        raise OmniqError(
+            f"--store {store} is the --out folder: the job store needs a folder of its own "
+            f"(leave --store out for {final / STORE_FOLDER})"
+        )
     return final, JobStore(store or final / STORE_FOLDER).root
 
 
@@ -109,6 +114,7 @@ def run_study(
         **summary.as_dict(),
         "store": str(store.root),
         "physics_steps_all_jobs": sum(r.physics_steps for r in records.values()),
+        "job_wall_s_all_jobs": round(sum(r.job_wall_s for r in records.values()), 2),
     }
     study_wall = time.perf_counter() - start
     return StudyRecord(config_dict(config), study_wall, runs, records[oracle_spec.key], order, engine_info)
@@ -148,7 +154,9 @@ def reproduce(
         )
         analysis = analyse(study)
         figures = all_figures(study, analysis, final)
-        engine_keys = (
+        engine_keys = (  # this run's computing (a rerun that reuses every job computed nothing) ...
+            "computed",
+            "reused",
             "physics_steps",
             "bare_steps_per_s",
             "bare_steps_per_s_end",
@@ -156,10 +164,12 @@ def reproduce(
             "wall_time_s",
             "efficiency",
             "efficiency_end",
+            "physics_steps_all_jobs",  # ... and every job's, wherever and whenever it was computed
+            "job_wall_s_all_jobs",
         )
         results = {
             "format_version": RESULTS_FORMAT_VERSION,
-            **{key: study.engine.get(key) for key in engine_keys},  # this run's computing (reused jobs aside)
+            **{key: study.engine.get(key) for key in engine_keys},
             "analysis": analysis.to_dict(),
             "study": study.to_dict(),
             "figures": [f.name for f in figures],

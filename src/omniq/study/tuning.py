@@ -37,11 +37,13 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import asdict
+from pathlib import Path
 
 import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.files import TEMPORARIES, OutputKind
+from omniq.inputs import read_json
 from omniq.learning.config import QLearningConfig
 from omniq.study.analysis.statistics import bootstrap_ci
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
@@ -49,6 +51,7 @@ from omniq.study.base.records import JobRecord
 from omniq.study.design.tuning import Range, Trial, TuneSpec
 from omniq.study.run.engine import BARE_SECONDS, run_specs
 from omniq.study.run.store import STORE_FOLDER, JobStore
+from omniq.task.training import TrainingConfig
 
 TUNE_FORMAT_VERSION = 1
 MIN_INTERVAL_SEEDS = 5  # seeds a best score needs for its interval
@@ -299,3 +302,29 @@ def _tpe(spec: TuneSpec, runner: _Engine, study_factory: StudyFactory) -> list[d
             proposers[method].tell(handle, entry["score"])
             entries.append(entry)
     return entries
+
+
+# -- using the result -------------------------------------------------------------------------
+STUDY_TRAINING = ("max_episodes", "continuation_episodes", "budget_steps")  # what a study sets itself
+
+
+def load_best(path: str | Path) -> tuple[dict[str, QLearningConfig], dict[str, object]]:
+    """From a tune.json: per tuned method its best trial's Q-learning settings, and the training
+    settings the tuning trained with (those a study sets itself: `STUDY_TRAINING`, defaults filled
+    in), so a study at each method's best trains as its trials did. ConfigError (one line) on a
+    file that is not a tune.json or a method without a scored trial."""
+    data = read_json(path, "tune.json")
+    try:
+        methods, training = data["methods"], data["spec"]["training"]
+        tuned = {
+            method: QLearningConfig(**entry["best"]["q"])
+            for method, entry in methods.items()
+            if entry["best"]
+        }
+        missing = [method for method, entry in methods.items() if not entry["best"]]
+    except (KeyError, TypeError) as exc:
+        raise ConfigError(f"{path}: not an omniq tune.json (no {exc})") from None
+    if missing:
+        raise ConfigError(f"{path}: method {missing[0]} has no scored trial to take its best from")
+    defaults = TrainingConfig(method="conventional")
+    return tuned, {key: training.get(key, getattr(defaults, key)) for key in STUDY_TRAINING}

@@ -42,7 +42,7 @@ def test_the_resolution_set_trains_every_variant_with_every_seed() -> None:
     assert [config.seeds_of(v) for v in RESOLUTION] == [5] * 5  # the finer grids' seed cap is not theirs
     assert len(config.specs()) == 5 * 5 + 1
     assert StudyConfig().variants == VARIANT_SETS["paper"]  # the default study is unchanged
-    assert sorted(VARIANT_SETS) == ["paper", "resolution"]  # omniq reproduce --variants choices
+    assert sorted(VARIANT_SETS) == ["main", "paper", "resolution"]  # omniq reproduce --variants choices
 
 
 def test_reproduce_flags(tmp_path, capsys) -> None:

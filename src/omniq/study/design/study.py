@@ -11,6 +11,7 @@ import os
 from dataclasses import asdict, dataclass, field
 
 from omniq.errors import ConfigError
+from omniq.learning.config import QLearningConfig
 from omniq.study.base.jobspec import JobSpec
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet, shipped_test_sets
@@ -80,7 +81,7 @@ RESOLUTION = (
     Variant("fuzzy-16", "fuzzy"),
     Variant("fuzzy-64", "fuzzy", n_distance=4, n_angle=16),
 )
-VARIANT_SETS = {"paper": MAIN + BLENDS + GRIDS, "resolution": RESOLUTION}
+VARIANT_SETS = {"paper": MAIN + BLENDS + GRIDS, "main": MAIN, "resolution": RESOLUTION}
 """The named variant sets of `omniq reproduce --variants` (default "paper")."""
 
 
@@ -105,6 +106,10 @@ class StudyConfig:
     long_target_time_limit: float | None = 60.0  # s: a run with a miss is run again with this limit
     checkpoint_every: int | None = None  # every policy's checkpoints (TrainingConfig.checkpoint_every)
     budget_steps: int | None = None  # every policy's budget of control steps (TrainingConfig.budget_steps)
+    first_seed: int = 0  # every variant's seeds are first_seed, first_seed + 1, ...
+    tuned: dict[str, QLearningConfig] = field(
+        default_factory=dict
+    )  # per variant name its Q-learning settings
 
     def __post_init__(self) -> None:
         for name, least in (
@@ -115,6 +120,7 @@ class StudyConfig:
             ("max_episodes", 1),
             ("continuation_episodes", 0),
             ("generated_sets", 0),
+            ("first_seed", 0),
         ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < least:
@@ -133,6 +139,11 @@ class StudyConfig:
             raise ConfigError(
                 f"study option long_target_time_limit must exceed the task's {self.task.target_time_limit} s, "
                 f"got {longer!r}"
+            )
+        unknown = sorted(set(self.tuned) - {v.name for v in self.variants})
+        if unknown:
+            raise ConfigError(
+                f"study option tuned names {unknown[0]!r}, which is not one of the study's variants"
             )
         for name in ("checkpoint_every", "budget_steps"):
             value = getattr(self, name)
@@ -154,7 +165,8 @@ class StudyConfig:
 
     def jobs(self) -> list[tuple[Variant, int]]:
         """(variant, seed) pairs in the study's order."""
-        return [(v, s) for v in self.variants for s in range(self.seeds_of(v))]
+        first = self.first_seed
+        return [(v, s) for v in self.variants for s in range(first, first + self.seeds_of(v))]
 
     def specs(self) -> list[JobSpec]:
         """Every job of the study (the policies, then the oracle), as the engine runs them."""
@@ -188,6 +200,7 @@ class StudyConfig:
             continuation_episodes=self.continuation_episodes,
             checkpoint_every=self.checkpoint_every,
             budget_steps=self.budget_steps,
+            q=self.tuned.get(variant.name, QLearningConfig()),
         )
 
     def selected_sets(self) -> tuple[TestSet, ...]:

@@ -17,10 +17,14 @@ from omniq.study.report.formatting import save_figure
 TRAJECTORY_VARIANTS = ("conventional", "fuzzy", "fql", "oracle")
 
 
-def trajectory_figures(study: StudyRecord, out: Path, seed: int = 0) -> list[Path]:
-    """Per test set, the paths of each method's first policy and the oracle, overlaid (none for a
-    study run without episode logs)."""
-    chosen = {r.variant: r for r in study.runs if r.seed == seed and r.variant in TRAJECTORY_VARIANTS}
+def trajectory_figures(study: StudyRecord, out: Path) -> list[Path]:
+    """Per test set, the paths of each method's first policy (its lowest seed) and the oracle,
+    overlaid (none for a study run without episode logs)."""
+    chosen: dict = {}
+    for run in sorted(study.runs, key=lambda r: r.seed):
+        if run.variant in TRAJECTORY_VARIANTS:
+            chosen.setdefault(run.variant, run)
+    seed = min((r.seed for r in chosen.values()), default=0)
     chosen["oracle"] = study.oracle
     names = [n for n in TRAJECTORY_VARIANTS if n in chosen and all(s.log for s in chosen[n].sets)]
     paths = []
