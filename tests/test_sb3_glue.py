@@ -139,6 +139,8 @@ def test_the_out_folder_must_be_empty_or_its_own(tmp_path, capsys) -> None:
     assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
     assert sb3.main(["--pool-only", "--seeds", "0", "--out", str(tmp_path / "none")]) == 2  # nothing to pool
     assert "holds no seed(s) [0] to pool" in capsys.readouterr().err
+    assert sb3.main(["--evaluate-only", "--seeds", "0", "1", "--out", str(tmp_path / "none")]) == 2
+    assert "holds no saved model and seed JSON of seed(s) [0, 1]" in capsys.readouterr().err
 
 
 def test_the_glue_needs_no_torch() -> None:
