@@ -131,7 +131,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.variants != "paper":
         config = replace(config, variants=VARIANT_SETS[args.variants])
     config = replace(config, checkpoint_every=args.checkpoint_every, budget_steps=args.budget_steps)
-    config = replace(config, first_seed=args.first_seed)
+    if args.checkpoint_sets is not None and args.checkpoint_every is None:
+        raise OmniqError("--checkpoint-sets needs --checkpoint-every")
+    config = replace(config, first_seed=args.first_seed, checkpoint_sets=args.checkpoint_sets or 4)
     if args.tuned is not None:
         config = _at_best(config, args.tuned)
     if args.generated_sets is not None:
@@ -253,6 +255,14 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         metavar="K",
         help=f"every policy measured on validation sets every K control steps of training, in {STEPS} "
         "(omniq train --checkpoint-every): the report's learning curves by experience",
+    )
+    p.add_argument(
+        "--checkpoint-sets",
+        type=bounded(int, 1, 16),
+        default=None,
+        metavar="N",
+        help="with --checkpoint-every: the first N of the 16 shipped validation sets each checkpoint runs "
+        "(default 4; omniq train --checkpoint-sets)",
     )
     p.add_argument(
         "--budget-steps",

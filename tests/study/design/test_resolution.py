@@ -16,9 +16,10 @@ from omniq.task.env import TaskConfig
 def test_checkpoints_and_budget_reach_every_policy_and_change_no_default_key() -> None:
     plain, set_none = StudyConfig().specs(), StudyConfig(checkpoint_every=None, budget_steps=None).specs()
     assert [s.key for s in plain] == [s.key for s in set_none]
-    checked = StudyConfig(checkpoint_every=500, budget_steps=20_000)
+    checked = StudyConfig(checkpoint_every=500, checkpoint_sets=2, budget_steps=20_000)
     for spec in checked.specs()[:-1]:
         assert spec.training.checkpoint_every == 500 and spec.training.budget_steps == 20_000
+        assert spec.training.checkpoint_sets == 2
     assert not {s.key for s in checked.specs()[:-1]} & {s.key for s in plain}
     for bad in (0, True, 1.5):
         with pytest.raises(ConfigError, match="budget_steps"):
@@ -57,6 +58,8 @@ def test_reproduce_flags(tmp_path, capsys) -> None:
         (["--budget-steps", "0"], "--budget-steps"),
         (["--checkpoint-every", "x"], "--checkpoint-every"),
         (["--variants", "coarse"], "--variants"),
+        (["--checkpoint-sets", "2"], "--checkpoint-sets needs --checkpoint-every"),
+        (["--checkpoint-every", "100", "--checkpoint-sets", "17"], "--checkpoint-sets"),
     ):
         with pytest.raises(SystemExit) as exit_info:
             raise SystemExit(main([*base, *args]))
@@ -93,6 +96,8 @@ def test_a_small_study_reports_its_learning_curves(tmp_path) -> None:
     assert "learning_curves_sct.png" in results["figures"] and (out / "learning_curves_sct.png").is_file()
     report = (out / "report.md").read_text()
     assert "## Learning curves by experience" in report and "n < 5" in report
+    grids = report[report.index("## More crisp states") :].split("\n\n")[1]
+    assert "| crisp-16 | 16 |" in grids and "| fuzzy-16 | 16 |" in grids  # the resolution variants too
     study = StudyRecord.from_dict(results["study"])  # the curves read back
     assert json.loads(strict_json(analyse(study).to_dict())) == results["analysis"]
     again = reproduce(replace(config), tmp_path / "results", bare_seconds=0.05)  # every job reused

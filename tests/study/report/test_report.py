@@ -52,7 +52,9 @@ def test_report_shows_the_analysis(synthetic_study, synthetic_analysis, tmp_path
     assert f"ours {20 / 26.25:.3f}, the paper's 0.840" in text
     assert "Are 2 seeds enough?" in text
     assert "| 27/28 |" in text  # conventional's reached legs
-    assert "| conventional | 16 | 20 (20-21) | 1/2 | 25.0 (n < 5) |" in text  # the grids table
+    assert (
+        f"| conventional | 16 | 20 (20-21) | 1/2 | {sct:.3f} (n < 5) | 25.0 (n < 5) |" in text
+    )  # the grids table
     assert "| conventional | 17.5 ± 2.5 (15.0-20.0) | 35.0 ± 5.0 (30.0-40.0) | 1 |" in text
     assert (
         '"smoother paths", corners (per metre; threshold-based): fuzzy 0.188 (n < 5)' in text

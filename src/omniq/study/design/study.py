@@ -105,6 +105,7 @@ class StudyConfig:
     generated_sets: int = 16  # the first this many shipped generated test sets, run by every final policy
     long_target_time_limit: float | None = 60.0  # s: a run with a miss is run again with this limit
     checkpoint_every: int | None = None  # every policy's checkpoints (TrainingConfig.checkpoint_every)
+    checkpoint_sets: int = 4  # validation sets each checkpoint runs (TrainingConfig.checkpoint_sets)
     budget_steps: int | None = None  # every policy's budget of control steps (TrainingConfig.budget_steps)
     first_seed: int = 0  # every variant's seeds are first_seed, first_seed + 1, ...
     tuned: dict[str, QLearningConfig] = field(
@@ -199,6 +200,7 @@ class StudyConfig:
             max_episodes=self.max_episodes,
             continuation_episodes=self.continuation_episodes,
             checkpoint_every=self.checkpoint_every,
+            checkpoint_sets=self.checkpoint_sets,
             budget_steps=self.budget_steps,
             q=self.tuned.get(variant.name, QLearningConfig()),
         )

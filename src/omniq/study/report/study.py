@@ -149,20 +149,27 @@ def _paper_tables(runs: dict[str, list[JobRecord]], sets: list[str]) -> list[str
     return lines
 
 
+GRID_VARIANTS = ("conventional", "crisp-", "fuzzy")  # the crisp grids and the fuzzy partitions beside them
+
+
 def _grids_table(analysis: Analysis) -> list[str]:
+    """Per crisp grid and fuzzy partition of the fixed-speed blend (the paper's and the resolution
+    study's): states, the curriculum's length, and the scores."""
     lines = [
         "## More crisp states (the paper's motivation)",
         "",
-        "| method | states | curriculum episodes (mean, range) | converged | elapsed IQM (s) [95 % CI] |",
-        "|---|---:|---|---|---|",
+        "| method | states | curriculum episodes (mean, range) | converged | SCT [95 % CI] | elapsed IQM (s) [95 % CI] |",
+        "|---|---:|---|---|---|---|",
     ]
     for name, v in analysis.variants.items():
-        if (name.startswith("conventional") or name == "fuzzy") and v.training is not None:
+        blended = name.startswith("fuzzy") and name not in ("fuzzy", "fuzzy-16", "fuzzy-64")
+        if name.startswith(GRID_VARIANTS) and not blended and v.training is not None:
             t = v.training
             low, high = t.curriculum_episodes_range
+            sct = "-" if v.scores.sct is None else ci_n(v.scores.sct, v.seeds, 3)
             lines.append(
                 f"| {name} | {v.n_states} | {t.curriculum_episodes_mean:.0f} ({low}-{high}) | "
-                f"{t.converged}/{v.seeds} | {ci_n(v.iqm_s, v.seeds, 1)} |"
+                f"{t.converged}/{v.seeds} | {sct} | {ci_n(v.iqm_s, v.seeds, 1)} |"
             )
     return [*lines, ""]
 
