@@ -460,13 +460,13 @@ def test_a_tuning_resumes_computing_nothing_the_second_time(tmp_path) -> None:
 
 @pytest.mark.slow
 def test_the_command_line_runs_resumes_and_writes_its_outputs(tmp_path) -> None:
-    data = grid(space={"learning_rate": [0.1, 0.3]}, validation_sets=1, task=FAST_TASK)
+    data = grid(methods=["fuzzy"], space={"learning_rate": [0.1, 0.3]}, validation_sets=1, task=FAST_TASK)
     path = tmp_path / "spec.json"
     path.write_text(json.dumps(data))
     env = {"PYTHONPATH": SRC, "PATH": "/usr/bin:/bin"}
     run = [sys.executable, "-m", "omniq", "tune", str(path), "--out", str(tmp_path / "out")]
     dry = subprocess.run([*run, "--dry-run"], capture_output=True, text=True, env=env, timeout=120)
-    assert dry.returncode == 0 and "4 trials (2 methods x 2), 12 jobs, 0 already in the store" in dry.stdout
+    assert dry.returncode == 0 and "2 trials (1 method x 2), 6 jobs, 0 already in the store" in dry.stdout
     done = subprocess.run(
         [*run, "--quiet", "--workers", "2"], capture_output=True, text=True, env=env, timeout=600
     )
@@ -475,7 +475,7 @@ def test_the_command_line_runs_resumes_and_writes_its_outputs(tmp_path) -> None:
     assert {p.name for p in out.iterdir()} >= {"trials.json", "tune.json", "sensitivity.png", "store"}
     tune = json.loads((out / "tune.json").read_text())
     trials = json.loads((out / "trials.json").read_text())
-    assert set(tune["methods"]) == {"conventional", "fuzzy"} and trials["engine"]["computed"] == 12
+    assert set(tune["methods"]) == {"fuzzy"} and trials["engine"]["computed"] == 6
     again = subprocess.run(
         [*run, "--quiet", "--workers", "2"], capture_output=True, text=True, env=env, timeout=300
     )
@@ -483,7 +483,7 @@ def test_the_command_line_runs_resumes_and_writes_its_outputs(tmp_path) -> None:
     assert json.loads((out / "trials.json").read_text())["engine"]["computed"] == 0
     assert json.loads((out / "tune.json").read_text())["methods"] == tune["methods"]
     dry = subprocess.run([*run, "--dry-run"], capture_output=True, text=True, env=env, timeout=120)
-    assert "12 jobs, 12 already in the store" in dry.stdout
+    assert "6 jobs, 6 already in the store" in dry.stdout
 
 
 @pytest.mark.slow
@@ -498,7 +498,7 @@ def test_the_tpe_sampler_on_optuna_and_the_real_engine_resumes(tmp_path) -> None
     dry = subprocess.run([*run, "--dry-run"], capture_output=True, text=True, env=env, timeout=120)
     assert dry.returncode == 0 and "the first of 2 round(s), 1 trials" in dry.stdout, dry.stderr
     done = subprocess.run(
-        [*run, "--quiet", "--workers", "1"], capture_output=True, text=True, env=env, timeout=600
+        [*run, "--quiet", "--workers", "2"], capture_output=True, text=True, env=env, timeout=600
     )
     assert done.returncode == 0, done.stderr
     trials = json.loads((tmp_path / "out" / "trials.json").read_text())

@@ -16,9 +16,10 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
 
     jobs = JobStore(store)
     rate = bare_step_rate(spec.model, seconds=1.0)
+    methods = f"{len(spec.methods)} method{'s' if len(spec.methods) > 1 else ''}"
     if spec.sampler == "grid":
         trials = spec.grid_trials()
-        head = f"{len(trials)} trials ({len(spec.methods)} methods x {spec.trials_per_method})"
+        head = f"{len(trials)} trials ({methods} x {spec.trials_per_method})"
     else:
         from omniq.study.tuning import first_round
 
@@ -26,7 +27,7 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
         rounds = -(-spec.trials // spec.batch)
         head = (
             f"tpe (seed {spec.seed}): the first of {rounds} round(s), {len(trials)} trials "
-            f"({len(spec.methods)} methods x {min(spec.batch, spec.trials)}); the later rounds follow the scores"
+            f"({methods} x {min(spec.batch, spec.trials)}); the later rounds follow the scores"
         )
     lines = [f"{'trial':<70} {'key':<16} {'stored':>7} {'est. steps':>12}"]
     steps, stored, total = 0, 0, 0
