@@ -5,9 +5,9 @@ of every method at its tuned best against the shared defaults:
 
     omniq tune experiments/tune/at_best.json --out tune-at-best
     omniq reproduce --variants main --budget-steps 5000 --checkpoint-every 1000 --first-seed 100 \\
-        --seeds 5 --store store-best --out study-defaults
+        --seeds 5 --out study-defaults
     omniq reproduce --variants main --budget-steps 5000 --checkpoint-every 1000 --first-seed 100 \\
-        --seeds 5 --store store-best --out study-at-best --tuned tune-at-best/tune.json
+        --seeds 5 --out study-at-best --tuned tune-at-best/tune.json
     python experiments/compare_studies.py defaults=study-defaults at-best=study-at-best
 
 Each argument is LABEL=FOLDER (a folder holding results.json). Prints a markdown table.
