@@ -137,7 +137,8 @@ def test_results_hold_the_failure_inclusive_scores(tiny_study) -> None:
         assert 0.0 <= v["sct"]["point"] <= v["success"]["point"] <= 1.0  # SCT <= S per leg
         assert v["generated"]["sets"] == config.generated_sets == 2 and _is_interval(v["generated"]["sct"])
         assert (
-            v["long_limit"]["limit_s"] == 60.0 and v["long_limit"]["recovered"] <= v["long_limit"]["misses"]
+            v["long_limit"]["limit_s"] == config.long_target_time_limit == 30.0
+            and v["long_limit"]["recovered"] <= v["long_limit"]["misses"]
         )
         if name != "oracle":
             assert _is_interval(analysis["paper_protocol"]["variants"][name]["sct"])
@@ -155,7 +156,11 @@ def test_results_hold_the_failure_inclusive_scores(tiny_study) -> None:
         assert {s["name"] for s in run["long_sets"]} == missed  # only the runs with a miss, again
         for again in run["long_sets"]:
             first = next(s for s in run["sets"] if s["name"] == again["name"])
-            assert again["reached"] >= first["reached"]  # deterministic: the same run, only longer
+            k = min(first["missed"]) - 1  # the first missed leg (missed: 1-based target numbers)
+            # deterministic: the same run up to the first miss (after it the robot starts elsewhere)
+            assert again["per_target_sct"][:k] == first["per_target_sct"][:k]
+            assert again["per_target_s"][:k] == first["per_target_s"][:k]
+            assert again["per_target_s"][k] >= first["per_target_s"][k] - 1e-9  # not reached before 20 s
     report = (out / "report.md").read_text()
     assert "## Headline: success weighted by completion time (SCT), failures counted" in report
     assert "## Slowness apart from failure" in report and "(n < 5)" in report

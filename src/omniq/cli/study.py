@@ -238,7 +238,7 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         default=None,
         metavar="SECONDS",
         help="the longer per-target limit at which the runs that missed a target are run again, to tell "
-        "slowness from failure (default 60; a value not above --target-time-limit turns it off)",
+        "slowness from failure (default 60; 30 with --quick; a value not above --target-time-limit turns it off)",
     )
     p.add_argument(
         "--variants",

@@ -153,7 +153,9 @@ class StudyConfig:
 
     @classmethod
     def quick(cls, seeds: int = 1, workers: int | None = None) -> StudyConfig:
-        """A tiny configuration (minutes): short caps, one test set, no finer grids beyond 64."""
+        """A tiny configuration (minutes): short caps, one test set, no finer grids beyond 64, two
+        generated sets, and the runs with a miss again at 30 s per target (not 60: a barely trained
+        policy misses most targets, and those re-runs were half of the quick study's physics)."""
         return cls(
             seeds=seeds,
             workers=workers or os.cpu_count() or 1,
@@ -162,6 +164,7 @@ class StudyConfig:
             continuation_episodes=5,
             variants=MAIN + BLENDS + GRIDS[:1],
             generated_sets=2,
+            long_target_time_limit=30.0,
         )
 
     def jobs(self) -> list[tuple[Variant, int]]:
