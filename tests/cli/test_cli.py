@@ -170,4 +170,4 @@ def test_reproduce_limits_enter_the_jobs(tmp_path, capsys) -> None:
     assert len(plain) == 8 and all(k.startswith(("oracle-", "conventional", "fuzzy", "fql")) for k in plain)
     assert keys("--target-time-limit", "30").isdisjoint(plain)
     assert keys("--long-target-time-limit", "20").isdisjoint(plain)  # 20 is the task's: no second run
-    assert keys("--long-target-time-limit", "60") == plain  # the default, said explicitly
+    assert keys("--long-target-time-limit", "30") == plain  # --quick's default, said explicitly
