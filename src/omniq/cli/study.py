@@ -133,7 +133,9 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     config = replace(config, checkpoint_every=args.checkpoint_every, budget_steps=args.budget_steps)
     if args.checkpoint_sets is not None and args.checkpoint_every is None:
         raise OmniqError("--checkpoint-sets needs --checkpoint-every")
-    config = replace(config, first_seed=args.first_seed, checkpoint_sets=args.checkpoint_sets or 4)
+    config = replace(config, first_seed=args.first_seed)
+    if args.checkpoint_sets is not None:
+        config = replace(config, checkpoint_sets=args.checkpoint_sets)
     if args.tuned is not None:
         config = _at_best(config, args.tuned)
     if args.generated_sets is not None:

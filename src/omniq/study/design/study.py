@@ -108,9 +108,8 @@ class StudyConfig:
     checkpoint_sets: int = 4  # validation sets each checkpoint runs (TrainingConfig.checkpoint_sets)
     budget_steps: int | None = None  # every policy's budget of control steps (TrainingConfig.budget_steps)
     first_seed: int = 0  # every variant's seeds are first_seed, first_seed + 1, ...
-    tuned: dict[str, QLearningConfig] = field(
-        default_factory=dict
-    )  # per variant name its Q-learning settings
+    # per variant name its Q-learning settings (omniq reproduce --tuned); the others at the defaults
+    tuned: dict[str, QLearningConfig] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         for name, least in (
