@@ -9,10 +9,13 @@ this module speaks in body twists; only this module and `kinematics` know about 
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import os
 from collections.abc import Callable
 from pathlib import Path
 
+import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
 from dm_control.rl import control
@@ -30,6 +33,30 @@ FrameObserver = Callable[["OmniPhysics"], None]
 
 LINEAR_ACCEL = 0.5  # m/s^2: the ramp's limit on the commanded translation
 ANGULAR_ACCEL = 3.0  # rad/s^2: the ramp's limit on the commanded yaw rate
+
+
+_COMPILED: dict[tuple, tuple[mujoco.MjModel, str | None]] = {}  # see `_compiled`
+_COMPILED_KEPT = 8
+
+
+def _compiled(path: Path, faults: Faults) -> tuple[mujoco.MjModel, str | None]:
+    """A copy of the model compiled from `path` with the model-changing `faults`, and its MJCF text
+    where the faults changed it. Each file (its path and text) and set of model-changing faults is
+    compiled once per process (about 0.2 s, which a job's episodes and checkpoints paid tens of times);
+    every load gets its own copy. Files the MJCF includes are not part of the key. ValueError where
+    MuJoCo's compiler refuses the model."""
+    text = hashlib.blake2b(path.read_bytes(), digest_size=16).hexdigest()
+    key = (str(path.resolve()), text, faults if faults.changes_model else None)
+    if key not in _COMPILED:
+        if faults.changes_model:
+            compiled, xml = faulted_model(path, faults)
+        else:
+            compiled, xml = mujoco.MjModel.from_xml_path(str(path)), None
+        if len(_COMPILED) >= _COMPILED_KEPT:
+            _COMPILED.pop(next(iter(_COMPILED)))
+        _COMPILED[key] = (compiled, xml)
+    compiled, xml = _COMPILED[key]
+    return copy.copy(compiled), xml
 
 
 class OmniPhysics(dm_mujoco.Physics):
@@ -52,15 +79,12 @@ class OmniPhysics(dm_mujoco.Physics):
         chosen = model_path(path)
         faults = faults or Faults()
         try:
-            if faults.changes_model:
-                model, xml = faulted_model(chosen, faults)
-                physics = cls.from_model(dm_mujoco.wrapper.MjModel(model))
-                physics.faulted_xml = xml
-            else:
-                physics = cls.from_xml_path(str(chosen))
+            model, xml = _compiled(chosen, faults)
         except ValueError as exc:
             reason = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
             raise OmniqError(f"cannot load model {chosen}: {reason}") from exc
+        physics = cls.from_model(dm_mujoco.wrapper.MjModel(model))
+        physics.faulted_xml = xml
         check_model(physics.model.opt.gravity, chosen)
         physics.xml_path = chosen
         physics.faults = faults
