@@ -131,3 +131,30 @@ def test_the_band_is_the_whole_policy_bootstrap_of_each_checkpoint() -> None:
     matrix = np.random.default_rng(3).random((6, 4))
     assert iqm_curve(matrix) == pytest.approx([iqm(matrix[:, j]) for j in range(4)])
     assert band(matrix, REPS) == [bootstrap_ci(matrix[:, [j]], iqm, reps=REPS, rng=0) for j in range(4)]
+
+
+def test_learning_cost_against_states_only_where_the_curves_span_several_state_counts(tmp_path) -> None:
+    from omniq.study.analysis.summary import analyse
+    from omniq.study.report.curves import STATES_FIGURE, states_figures, states_section
+
+    slow = [0.0, 0.1, 0.2, 0.4, 0.5]  # 90 % of its final 0.5 never before 500
+    runs = []
+    for name, states, score in (("crisp-16", 16, RISING), ("crisp-256", 256, slow), ("fuzzy-16", 16, RISING)):
+        for seed in range(5):
+            run = _run(name, seed, _curve(score))
+            runs.append(replace(run, training=replace(run.training, greedy_actions=[0] * states)))
+    analysis = analyse(_study(runs))
+    text = "\n".join(states_section(analysis))
+    assert "## Learning cost against the number of states" in text
+    rows = [line for line in text.splitlines() if line.startswith("| crisp-") or line.startswith("| fuzzy-")]
+    assert [row.split(" | ")[:3] for row in rows] == [
+        ["| crisp-16", "16", "5"],
+        ["| crisp-256", "256", "5"],
+        ["| fuzzy-16", "16", "5"],
+    ]
+    assert "| 0.500 [0.500, 0.500] |" in rows[1] and "| 500 [500, 500] |" in rows[1]
+    assert "| 400 [400, 400] |" in rows[0]
+    [figure] = states_figures(analysis, tmp_path)
+    assert figure.name == STATES_FIGURE and figure.stat().st_size > 10_000
+    one_count = analyse(_study([r for r in runs if r.variant != "crisp-256"]))
+    assert states_section(one_count) == [] and states_figures(one_count, tmp_path / "none") == []

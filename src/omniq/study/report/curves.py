@@ -11,7 +11,7 @@ from matplotlib.figure import Figure
 from omniq.study.analysis.curves import SCORE_SHARE, SUCCESS_LEVEL, Crossing
 from omniq.study.analysis.results import Analysis
 from omniq.study.analysis.statistics import Interval
-from omniq.study.report.formatting import ci, save_figure
+from omniq.study.report.formatting import as_interval, ci, ci_n, save_figure
 
 FIGURE = "learning_curves_sct.png"
 MIN_SEEDS = 5  # fewer seeds: the table gives the point and "n < 5", no interval
@@ -100,3 +100,101 @@ def curves_section(analysis: Analysis) -> list[str]:
             )
     notes += [f"- {name}: left out ({why})." for name, why in curves.skipped.items()]
     return [*lines, *([""] + notes if notes else []), ""]
+
+
+STATES_FIGURE = "learning_cost_by_states.png"
+SMOOTHNESS_KEY = "command_variation_per_m"  # the threshold-free measure of "abrupt transitions of action"
+
+
+def _by_states(analysis: Analysis) -> dict[str, list[tuple[int, str]]]:
+    """The variants with curves grouped by learner ("crisp-64" and "crisp-256" are one: the name
+    before its state count), each group's (states, variant) in order of states; {} unless the curves
+    span at least two state counts (the resolution study)."""
+    curves = analysis.curves
+    if curves is None:
+        return {}
+    groups: dict[str, list[tuple[int, str]]] = {}
+    for name in curves.variants:
+        states = analysis.variants[name].n_states
+        if states is not None:
+            head, _, tail = name.rpartition("-")
+            groups.setdefault(head if tail.isdigit() else name, []).append((states, name))
+    counts = {states for group in groups.values() for states, _ in group}
+    return {k: sorted(g) for k, g in groups.items()} if len(counts) > 1 else {}
+
+
+def states_section(analysis: Analysis) -> list[str]:
+    """report.md's learning cost against the number of states (the resolution study): per variant its
+    final validation score, test-set SCT, command variation per metre and experience to the thresholds,
+    all from the same budget; nothing unless the curves span several state counts."""
+    groups = _by_states(analysis)
+    if not groups:
+        return []
+    curves = analysis.curves
+    lines = [
+        "## Learning cost against the number of states",
+        "",
+        "The paper's motivation: crisp Q-learning needs fine states to avoid abrupt actions, and learning "
+        "slows as states are added. Every variant here trained on the same budget of experience; the final "
+        "score and the thresholds are those of the learning curves above, the SCT that of the test sets, "
+        "the smoothness the threshold-free command variation per metre of the reached legs (lower is "
+        f"smoother). Figure: `{STATES_FIGURE}`.",
+        "",
+        "| method | states | seeds | final score | SCT on the test sets | command variation per metre | "
+        f"steps to {100 * SCORE_SHARE:.0f} % of final score | steps to success {SUCCESS_LEVEL:.1f} | AUC |",
+        "|---|---:|---:|---|---|---|---|---|---|",
+    ]
+    for group in groups.values():
+        for states, name in group:
+            v, curve = analysis.variants[name], curves.variants[name]
+            lines.append(
+                f"| {name} | {states} | {curve.seeds} | {_interval(curve.score[-1], curve.seeds, 3)} | "
+                f"{ci_n(v.scores.sct, v.seeds, 3)} | {ci_n(v.smoothness.get(SMOOTHNESS_KEY), v.seeds, 2)} | "
+                f"{crossing_cell(curve.to_score_90, curve.seeds)} | "
+                f"{crossing_cell(curve.to_success_90, curve.seeds)} | {_interval(curve.auc, curve.seeds, 3)} |"
+            )
+    return [*lines, ""]
+
+
+def states_figures(analysis: Analysis, out: Path) -> list[Path]:
+    """Final validation score, command variation per metre and experience to success 0.9 against the
+    number of states (log axis), a line per learner with 95 % whole-policy intervals; none unless the
+    curves span several state counts."""
+    groups = _by_states(analysis)
+    if not groups:
+        return []
+    curves = analysis.curves
+    fig = Figure(figsize=(13, 4), layout="constrained")
+    axes = fig.subplots(1, 3)
+    for i, (learner, group) in enumerate(groups.items()):
+        states = [s for s, _ in group]
+        panels = (
+            [curves.variants[n].score[-1] for _, n in group],
+            [analysis.variants[n].smoothness.get(SMOOTHNESS_KEY) for _, n in group],
+            [curves.variants[n].to_success_90.steps for _, n in group],
+        )
+        for ax, values in zip(axes, panels):
+            kept = [(s, as_interval(v)) for s, v in zip(states, values) if v]
+            if kept:
+                x = np.array([s for s, _ in kept], dtype=float)
+                point = np.array([v.point for _, v in kept])
+                bars = np.array([[v.point - v.low for _, v in kept], [v.high - v.point for _, v in kept]])
+                ax.errorbar(x, point, yerr=bars, color=f"C{i}", marker="o", capsize=3, label=learner)
+    titles = (
+        "final validation score (mean SCT)",
+        "command variation per metre (lower: smoother)",
+        f"control steps to success {SUCCESS_LEVEL:.1f} (censored at the budget)",
+    )
+    counts = sorted({s for group in groups.values() for s, _ in group})
+    for ax, title in zip(axes, titles):
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(counts, [str(c) for c in counts])
+        ax.set_xlabel("states")
+        if not ax.lines:
+            ax.text(0.5, 0.5, "no logged paths (--no-log)", ha="center", transform=ax.transAxes)
+        ax.set_title(title, fontsize=10)
+        ax.grid(True, lw=0.5, alpha=0.5)
+    axes[0].legend(fontsize=8)
+    budget = "" if curves.budget_steps is None else f" at a budget of {curves.budget_steps:,} control steps"
+    fig.suptitle(f"Learning cost against the number of states{budget}: IQM over seeds, 95 % intervals")
+    return [save_figure(fig, out / STATES_FIGURE)]

@@ -11,7 +11,7 @@ from omniq.logs import read_episode
 from omniq.logs.plots import plot_trajectories
 from omniq.study.analysis.results import Analysis
 from omniq.study.base.records import StudyRecord
-from omniq.study.report.curves import curve_figures
+from omniq.study.report.curves import curve_figures, states_figures
 from omniq.study.report.formatting import save_figure
 
 TRAJECTORY_VARIANTS = ("conventional", "fuzzy", "fql", "oracle")
@@ -101,4 +101,5 @@ def all_figures(study: StudyRecord, analysis: Analysis, out: Path) -> list[Path]
         learning_curves(study, out),
         elapsed_distribution(study, analysis, out),
         *curve_figures(analysis, out),
+        *states_figures(analysis, out),
     ]

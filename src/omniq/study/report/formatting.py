@@ -16,7 +16,7 @@ from omniq.study.analysis.statistics import Interval
 FIGURE_DPI = 110
 
 
-def _interval(interval: Interval | Mapping[str, float]) -> Interval:
+def as_interval(interval: Interval | Mapping[str, float]) -> Interval:
     """An interval, also from its JSON form (as sweep.json keeps it)."""
     return (
         interval
@@ -29,7 +29,7 @@ def ci(interval: Interval | Mapping[str, float] | None, digits: int = 2, *, sign
     """ "point [low, high]" with `digits` decimals (a sign with `signed`); "-" for no interval."""
     if not interval:
         return "-"
-    i = _interval(interval)
+    i = as_interval(interval)
     if not math.isfinite(i.point):
         return "undefined"  # e.g. a ratio to a baseline that scored 0
     f = f"{{:{'+' if signed else ''}.{digits}f}}"
@@ -41,16 +41,16 @@ def ci_n(
 ) -> str:
     """`ci`, or with fewer than `MIN_SEEDS` seeds the point and "n < 5" instead of the interval;
     `seeds` 0 marks a deterministic reference (the oracle), printed as its point alone."""
-    if not interval or seeds >= MIN_SEEDS or not math.isfinite(_interval(interval).point):
+    if not interval or seeds >= MIN_SEEDS or not math.isfinite(as_interval(interval).point):
         return ci(interval, digits, signed=signed)
     f = f"{{:{'+' if signed else ''}.{digits}f}}"
-    point = f.format(_interval(interval).point)
+    point = f.format(as_interval(interval).point)
     return point if seeds == 0 else f"{point} (n < {MIN_SEEDS})"
 
 
 def side(interval: Interval | Mapping[str, float], reference: float) -> str:
     """ "below" or "above" where the interval excludes `reference`, else "undecided"."""
-    i = _interval(interval)
+    i = as_interval(interval)
     if i.high < reference:
         return "below"
     if i.low > reference:

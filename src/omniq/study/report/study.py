@@ -13,7 +13,7 @@ from omniq.study.analysis.results import Analysis
 from omniq.study.analysis.smoothness import ALPHA, MEASURES, MISSED_LEGS
 from omniq.study.analysis.summary import PAPER
 from omniq.study.base.records import JobRecord, StudyRecord
-from omniq.study.report.curves import curves_section
+from omniq.study.report.curves import curves_section, states_section
 from omniq.study.report.formatting import ci_n
 from omniq.study.report.reading import reading
 from omniq.study.report.smoothness import smoothness_table
@@ -246,6 +246,7 @@ def write_report(study: StudyRecord, analysis: Analysis, out: str | Path, figure
         *_grids_table(analysis),
         *_smoothness_section(analysis),
         *curves_section(analysis),
+        *states_section(analysis),
         "## Figures",
         "",
         *(f"![{Path(f).stem}]({Path(f).name})" for f in figures),
