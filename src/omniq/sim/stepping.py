@@ -47,12 +47,14 @@ class Frames:
     qvel: np.ndarray  # (k, nv)
 
 
-def plan_steps(physics: OmniPhysics, nstep: int) -> StepPlan:
+def plan_steps(physics: OmniPhysics, nstep: int, *, shortcut: bool = True) -> StepPlan:
     """Advance the ramp, the latency queue and the frame clock of `physics` over `nstep` steps, as
     stepping them would, and return the controls and frames of those steps.
 
     The schedule is walked in Python floats (the ramp's own arithmetic); the IK then maps every
-    ramped twist to wheel speeds in one matrix product."""
+    ramped twist to wheel speeds in one matrix product. With `shortcut` (the default), once the ramp
+    has reached a command that no queued command will replace, the remaining frames are laid out at
+    once: the same plan as walking them (`shortcut=False`, which tests compare against)."""
     ramp, delay = physics.ramp, physics.delay
     timestep, frame_substeps, ramp_substeps = (
         physics.model.opt.timestep,
@@ -68,10 +70,19 @@ def plan_steps(physics: OmniPhysics, nstep: int) -> StepPlan:
     frame_settled: list[bool] = []
     done, since_frame = 0, physics.since_frame
     while done < nstep:
+        settled = ramp.settled(applied)
+        if settled and shortcut and delay.idle:  # nothing changes any more: frames every frame period
+            steps = range(done + frame_substeps - since_frame, nstep + 1, frame_substeps)
+            frame_steps += steps
+            frame_twists += [ramp.current_floats] * len(steps)
+            frame_settled += [ramp.settled(commanded)] * len(steps)
+            delay.advance(nstep - done)
+            since_frame = (since_frame + nstep - done) % frame_substeps
+            break
         # up to the next frame or released command; a ramping drive also stops every ramp period
         release = delay.steps_to_release()
         chunk = min(nstep - done, frame_substeps - since_frame, release)
-        if not ramp.settled(applied):
+        if not settled:
             chunk = min(chunk, ramp_substeps)
             twists.append(ramp.advance_floats(applied, chunk * timestep))
             updates.append(done)
