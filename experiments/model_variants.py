@@ -71,7 +71,7 @@ def variant(base: Path, folder: Path, name: str, xml_edit=None, **option) -> tup
 
 def variants(folder: Path) -> list[tuple[str, Path]]:
     """The variants measured, the reference first."""
-    euler = mujoco.mjtIntegrator.mjINT_EULER
+    euler, pyramidal = mujoco.mjtIntegrator.mjINT_EULER, mujoco.mjtCone.mjCONE_PYRAMIDAL
     return [
         ("reference (Newton, dynamic collision)", REFERENCE),
         variant(REFERENCE, folder, "reference + PGS", solver=PGS),
@@ -84,6 +84,8 @@ def variants(folder: Path) -> list[tuple[str, Path]]:
         variant(SHIPPED, folder, "pairs + PGS + tolerance 1e-3", tolerance=1e-3),
         variant(SHIPPED, folder, "pairs + PGS + tolerance 1e-4 + 5 iterations", iterations=5),
         variant(SHIPPED, folder, "pairs + PGS + tolerance 1e-4 + Euler", integrator=euler),
+        variant(SHIPPED, folder, "pairs + PGS + tolerance 1e-4 + pyramidal cones", cone=pyramidal),
+        variant(SHIPPED, folder, "shipped with 9 rollers per row", lambda xml: fewer_rollers(xml, 9)),
         variant(SHIPPED, folder, "shipped with 8 rollers per row", lambda xml: fewer_rollers(xml, 8)),
     ]
 
