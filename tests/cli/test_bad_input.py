@@ -3,6 +3,7 @@ each ends in one line on stderr and exit 2 (or as the row says), and destroys no
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -524,25 +525,34 @@ TINY_SWEEP = {
 }
 
 
+def _direct_children(pid: int) -> set[int]:
+    """The live children of `pid` (not their own children)."""
+    found: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").glob("*"):
+        with contextlib.suppress(OSError):
+            found |= {int(k) for k in (task / "children").read_text().split()}
+    return found
+
+
 def _children(pid: int) -> set[int]:
     """Every live descendant of `pid`."""
     found: set[int] = set()
     todo = [pid]
     while todo:
-        for task in Path(f"/proc/{todo.pop()}/task").glob("*"):
-            try:
-                kids = {int(k) for k in (task / "children").read_text().split()}
-            except OSError:
-                continue
-            todo += sorted(kids - found)
-            found |= kids
+        kids = _direct_children(todo.pop())
+        todo += sorted(kids - found)
+        found |= kids
     return found
 
 
 def _workers(pid: int) -> set[int]:
-    """The spawned multiprocessing workers among the descendants of `pid` (the resource tracker aside)."""
+    """The spawned multiprocessing workers among the children of `pid` (the resource tracker aside).
+
+    Children only: a worker's own child (the `git` of provenance) shows the worker's command line
+    between fork and exec, which under load is long enough to be counted as a worker.
+    """
     workers = set()
-    for child in _children(pid):
+    for child in _direct_children(pid):
         try:
             cmdline = Path(f"/proc/{child}/cmdline").read_bytes()
         except OSError:
