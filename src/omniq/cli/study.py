@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING
 from omniq.cli.common import TARGET_TIME_LIMIT, bounded, fault_option, model_option, parse_faults
 
 if TYPE_CHECKING:
-    from omniq.study.design.study import StudyConfig
+    from omniq.study.design.study import StudyConfig, Variant
 
 MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
 WORKERS = bounded(int, 1, 256)
@@ -130,6 +130,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         config = replace(config, grid_seeds=args.grid_seeds)
     if args.variants != "paper":
         config = replace(config, variants=VARIANT_SETS[args.variants])
+    if args.only is not None:
+        config = replace(config, variants=_only(config.variants, args.only, args.variants))
     config = replace(config, checkpoint_every=args.checkpoint_every, budget_steps=args.budget_steps)
     if args.checkpoint_sets is not None and args.checkpoint_every is None:
         raise OmniqError("--checkpoint-sets needs --checkpoint-every")
@@ -158,6 +160,22 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         )
     print(f"report: {out / 'report.md'}")
     return 0
+
+
+def _only(variants: tuple[Variant, ...], names: str, set_name: str) -> tuple[Variant, ...]:
+    """The variants of `variants` named in the comma-separated `names`, in the set's order; OmniqError
+    for a name the set does not have."""
+    from omniq.errors import OmniqError
+
+    wanted = [name.strip() for name in names.split(",") if name.strip()]
+    known = [v.name for v in variants]
+    unknown = [name for name in wanted if name not in known]
+    if not wanted or unknown:
+        raise OmniqError(
+            f"--only {names!r}: the {set_name} variants are {', '.join(known)}"
+            + (f" ({unknown[0]!r} is not one)" if unknown else "")
+        )
+    return tuple(v for v in variants if v.name in wanted)
 
 
 def _at_best(config: StudyConfig, tune_json: str) -> StudyConfig:
@@ -249,6 +267,13 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         help="the variants: paper (default: the main methods, the blends and the finer crisp grids), main "
         "(conventional, fuzzy and fql alone) or resolution (crisp Q-learning on 16, 64 and 256 states and fuzzy on 16 and 64, each with --seeds "
         "seeds; needs --budget-steps and --checkpoint-every)",
+    )
+    p.add_argument(
+        "--only",
+        default=None,
+        metavar="NAMES",
+        help="only these variants of the --variants set, comma-separated (e.g. crisp-256,fuzzy-16): their "
+        "jobs are the same as in the whole set's study, so a later run of the whole set reuses them",
     )
     p.add_argument(
         "--checkpoint-every",

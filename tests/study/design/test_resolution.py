@@ -60,12 +60,27 @@ def test_reproduce_flags(tmp_path, capsys) -> None:
         (["--variants", "coarse"], "--variants"),
         (["--checkpoint-sets", "2"], "--checkpoint-sets needs --checkpoint-every"),
         (["--checkpoint-every", "100", "--checkpoint-sets", "17"], "--checkpoint-sets"),
+        (["--variants", "main", "--only", "crisp-256"], "'crisp-256' is not one"),
+        (["--only", ","], "the paper variants are conventional, fuzzy, fql"),
     ):
         with pytest.raises(SystemExit) as exit_info:
             raise SystemExit(main([*base, *args]))
         assert exit_info.value.code == 2
         err = capsys.readouterr().err.strip()
         assert len(err.splitlines()) == 1 and message in err, err
+
+
+def test_only_keeps_the_named_variants_with_the_jobs_of_the_whole_set(tmp_path, capsys) -> None:
+    from omniq.cli import main
+
+    argv = ["reproduce", "--out", str(tmp_path / "out"), "--dry-run", "--variants", "resolution"]
+    argv += ["--budget-steps", "1000", "--checkpoint-every", "100", "--seeds", "2"]
+    assert main(argv) == 0
+    whole = [line.split()[0] for line in capsys.readouterr().out.splitlines() if "-seed" in line]
+    assert main([*argv, "--only", "fuzzy-16, crisp-256"]) == 0
+    some = [line.split()[0] for line in capsys.readouterr().out.splitlines() if "-seed" in line]
+    assert len(whole) == 10 and len(some) == 4  # in the set's order, whatever the order named
+    assert some == [job for job in whole if job.startswith(("crisp-256-", "fuzzy-16-"))]
 
 
 @pytest.mark.slow  # a real study: 2 variants x 1 seed, 2 checkpoints each, run twice: 20-45 s
