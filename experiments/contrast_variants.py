@@ -1,0 +1,125 @@
+"""Two variants of one `omniq reproduce` output against each other: A minus B on the test-set SCT,
+the final validation score, the area under the learning curve, the experience to validation success
+0.9 and the command variation per metre, each with the whole-policy 95 % bootstrap interval (the
+seed is the unit of resampling) and a Holm-corrected p-value over these five as one family. Used for
+the README's fuzzy-16 against crisp-256 of the resolution study:
+
+    omniq reproduce --variants resolution --only crisp-256,fuzzy-16 --seeds 5 \\
+        --budget-steps 200000 --checkpoint-every 10000 --out study-resolution-ends
+    python experiments/contrast_variants.py study-resolution-ends fuzzy-16 crisp-256
+
+A seed that never reaches success 0.9 counts at the budget plus one checkpoint (censored, as in the
+report's learning curves). Under 5 seeds a side it prints the differences without intervals.
+Prints a markdown table.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from omniq.study.analysis import statistics as st
+from omniq.study.analysis.resampling import holm
+from omniq.study.analysis.scores import set_matrix
+from omniq.study.analysis.smoothness import THRESHOLD_FREE
+from omniq.study.base.records import JobRecord, SetRecord, StudyRecord
+
+MIN_SEEDS = 5
+SUCCESS = 0.9
+REPS, RNG = 2000, 0
+
+
+def _steps_to_success(run: JobRecord) -> float:
+    curve = run.training.curve
+    for point in curve:
+        if point["success"] >= SUCCESS:
+            return float(point["control_steps"])
+    every = curve[1]["control_steps"] - curve[0]["control_steps"] if len(curve) > 1 else 0
+    return float(curve[-1]["control_steps"] + every)  # censored: never got there within the budget
+
+
+def _per_seed(value: Callable[[JobRecord], float]) -> Callable[[list[JobRecord]], np.ndarray]:
+    return lambda runs: np.array([[value(r)] for r in runs], dtype=float)
+
+
+_VARIATION = next(m for m in THRESHOLD_FREE if m.key == "command_variation_per_m")
+
+
+def _variation(record: SetRecord) -> float:
+    value = _VARIATION.value(record)  # over the reached legs; None where no leg was reached
+    return float("nan") if value is None else value
+
+
+MEASURES: dict[str, Callable[[list[JobRecord]], np.ndarray]] = {
+    "SCT on the test sets": lambda runs: set_matrix(runs, lambda s: s.sct),
+    "final validation score": _per_seed(lambda r: r.training.curve[-1]["score"]),
+    "AUC (validation score)": _per_seed(lambda r: float(np.mean([p["score"] for p in r.training.curve]))),
+    "control steps to success 0.9": _per_seed(_steps_to_success),
+    "command variation per metre": lambda runs: set_matrix(runs, _variation),
+}
+
+
+def _fmt(value: float) -> str:
+    return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.3f}"
+
+
+def contrast(study: StudyRecord, a: str, b: str) -> list[str]:
+    """The markdown table of `a` minus `b`."""
+    runs = study.by_variant()
+    x_runs, y_runs = runs[a], runs[b]
+    seeds = min(len(x_runs), len(y_runs))
+    rows, raw = [], {}
+    for name, matrix in MEASURES.items():
+        x, y = matrix(x_runs), matrix(y_runs)
+        undefined = bool(np.isnan(x).any() or np.isnan(y).any())
+        mean = st.defined_mean if undefined else np.mean
+        options = {"reps": REPS, "rng": RNG, "undefined": undefined}
+        interval = st.difference_ci(x, y, mean, **options)
+        raw[name] = st.difference_p_value(x, y, mean, **options)
+        rows.append((name, float(mean(x)), float(mean(y)), interval))
+    adjusted = dict(zip(raw, holm(list(raw.values()))))
+    lines = [
+        f"| measure | {a} | {b} | {a} minus {b} | Holm p |",
+        "|---|---:|---:|---|---:|",
+    ]
+    for name, mx, my, interval in rows:
+        if seeds < MIN_SEEDS:
+            cells = f"{_fmt(interval.point)} (n < {MIN_SEEDS})", "-"
+        else:
+            span = f"{_fmt(interval.point)} [{_fmt(interval.low)}, {_fmt(interval.high)}]"
+            cells = span, f"{adjusted[name]:.3f}"
+        lines.append(f"| {name} | {_fmt(mx)} | {_fmt(my)} | {cells[0]} | {cells[1]} |")
+    return [
+        f"{seeds} seeds a side; whole-policy 95 % intervals, Holm over the {len(MEASURES)} measures.",
+        "",
+        *lines,
+    ]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("out", help="an omniq reproduce output folder (with results.json)")
+    parser.add_argument("a", help="a variant of that study")
+    parser.add_argument("b", help="another variant of that study, the reference")
+    args = parser.parse_args(argv)
+    path = Path(args.out) / "results.json"
+    if not path.is_file():
+        print(f"contrast_variants: {path} does not exist", file=sys.stderr)
+        return 2
+    study = StudyRecord.from_dict(json.loads(path.read_text())["study"])
+    missing = [name for name in (args.a, args.b) if name not in study.by_variant()]
+    if missing:
+        known = ", ".join(study.variant_order)
+        print(f"contrast_variants: no variant {missing[0]!r} in {path} (it has {known})", file=sys.stderr)
+        return 2
+    print("\n".join(contrast(study, args.a, args.b)))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
