@@ -8,8 +8,8 @@ the README's fuzzy-16 against crisp-256 of the resolution study:
         --budget-steps 200000 --checkpoint-every 10000 --out study-resolution-ends
     python experiments/contrast_variants.py study-resolution-ends fuzzy-16 crisp-256
 
-A seed that never reaches success 0.9 counts at the budget plus one checkpoint (censored, as in the
-report's learning curves). Under 5 seeds a side it prints the differences without intervals.
+A seed that never reaches success 0.9 counts at the budget (censored, as in the report's learning
+curves). Under 5 seeds a side it prints the differences without intervals.
 Prints a markdown table.
 """
 
@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from omniq.study.analysis import statistics as st
+from omniq.study.analysis.curves import first_crossing
 from omniq.study.analysis.resampling import holm
 from omniq.study.analysis.scores import set_matrix
 from omniq.study.analysis.smoothness import THRESHOLD_FREE
@@ -36,11 +37,9 @@ REPS, RNG = 2000, 0
 
 def _steps_to_success(run: JobRecord) -> float:
     curve = run.training.curve
-    for point in curve:
-        if point["success"] >= SUCCESS:
-            return float(point["control_steps"])
-    every = curve[1]["control_steps"] - curve[0]["control_steps"] if len(curve) > 1 else 0
-    return float(curve[-1]["control_steps"] + every)  # censored: never got there within the budget
+    steps = [int(point["control_steps"]) for point in curve]
+    reached = first_crossing(np.array([point["success"] for point in curve]), steps, SUCCESS)
+    return min(reached, float(steps[-1]))  # censored at the budget, as in the report's curves
 
 
 def _per_seed(value: Callable[[JobRecord], float]) -> Callable[[list[JobRecord]], np.ndarray]:

@@ -40,3 +40,58 @@ def test_every_omniq_name_a_script_imports_exists(script: Path) -> None:
                 module,
                 name,
             )
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, EXPERIMENTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _contrast_study(seeds: int):
+    """Variant "a" reaches validation success 0.9 at 200 control steps on every seed; "b" at 400,
+    except seed 0, which never does (censored at the budget, 500). Each leg of a run scores SCT
+    `sct` and varies its command by `variation` over 1 m."""
+    from omniq.logs.legs import LegShape
+    from omniq.study.base.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
+
+    def run(variant: str, seed: int, reach_at: int | None, sct: float, variation: float) -> JobRecord:
+        success = [0.95 if reach_at is not None and s >= reach_at else 0.5 for s in (100, 200, 300, 400, 500)]
+        curve = [
+            {"control_steps": s, "sim_seconds": s / 2, "episode": k, "score": sct, "success": p}
+            for k, (s, p) in enumerate(zip((100, 200, 300, 400, 500), success))
+        ]
+        legs = LegShape(1, 1.0, 2.0, 0.5, 9.0, 1, variation)
+        sets = [SetRecord("Test1", 2.0, 1, 1, (2.0,), (), (0.0,), "", None, (0.9,), (sct,), (1.0,), legs)]
+        training = TrainingRecord("", 10, 10, 1, True, 1.0, {}, [0] * 16, curve=curve)
+        return JobRecord(variant, seed, sets, training)
+
+    runs = [run("a", s, 200, 0.8, 1.0) for s in range(seeds)]
+    runs += [run("b", s, None if s == 0 else 400, 0.6, 3.0) for s in range(seeds)]
+    oracle = JobRecord("oracle", 0, runs[0].sets)
+    return StudyRecord({"budget_steps": 500, "checkpoint_every": 100}, 1.0, runs, oracle, ["a", "b"])
+
+
+def test_contrast_variants_gives_the_known_differences_and_counts_a_censored_seed_at_the_budget() -> None:
+    table = "\n".join(_script("contrast_variants").contrast(_contrast_study(5), "a", "b"))
+    rows = {line.split(" | ")[0].lstrip("| "): line.split(" | ")[1:] for line in table.splitlines()[2:]}
+    assert rows["SCT on the test sets"][:3] == ["0.800", "0.600", "0.200 [0.200, 0.200]"]
+    # b: seeds 1-4 at 400, seed 0 censored at 500 -> mean 420; a: 200 on every seed
+    assert rows["control steps to success 0.9"][:2] == ["200.000", "420.000"]
+    assert rows["control steps to success 0.9"][2].startswith("-220.000 [")
+    assert rows["command variation per metre"][2] == "-2.000 [-2.000, -2.000]"
+
+
+def test_contrast_variants_gives_no_interval_under_5_seeds_and_refuses_an_unknown_variant(
+    tmp_path, capsys
+) -> None:
+    script = _script("contrast_variants")
+    table = script.contrast(_contrast_study(4), "a", "b")
+    assert "(n < 5)" in table[-1] and table[-1].endswith("| - |")
+    import json
+
+    (tmp_path / "results.json").write_text(json.dumps({"study": _contrast_study(5).to_dict()}))
+    assert script.main([str(tmp_path), "a", "c"]) == 2
+    assert "no variant 'c'" in capsys.readouterr().err
+    assert script.main([str(tmp_path / "missing"), "a", "b"]) == 2
