@@ -1,7 +1,10 @@
 """Two variants of one `omniq reproduce` output against each other: A minus B on the test-set SCT,
-the final validation score, the area under the learning curve, the experience to validation success
-0.9 and the command variation per metre, each with the whole-policy 95 % bootstrap interval (the
-seed is the unit of resampling) and a Holm-corrected p-value over these five as one family. Used for
+the final validation score, the area under the learning curve, the mean validation score over the
+last quarter of the checkpoints and the worst one of their second half (how steady the greedy policy
+stays while it keeps learning: the last checkpoint alone can fall in a dip), the experience to
+validation success 0.9 and the command variation per metre, each with the whole-policy 95 % bootstrap
+interval (the seed is the unit of resampling) and a Holm-corrected p-value over these seven as one
+family. Used for
 the README's fuzzy-16 against crisp-256 of the resolution study:
 
     omniq reproduce --variants resolution --only crisp-256,fuzzy-16 --seeds 5 \\
@@ -42,6 +45,15 @@ def _steps_to_success(run: JobRecord) -> float:
     return min(reached, float(steps[-1]))  # censored at the budget, as in the report's curves
 
 
+def _scores(run: JobRecord) -> list[float]:
+    return [point["score"] for point in run.training.curve]
+
+
+def _late(scores: list[float], part: int) -> list[float]:
+    """The last 1/part of the checkpoints (at least one)."""
+    return scores[-max(1, len(scores) // part) :]
+
+
 def _per_seed(value: Callable[[JobRecord], float]) -> Callable[[list[JobRecord]], np.ndarray]:
     return lambda runs: np.array([[value(r)] for r in runs], dtype=float)
 
@@ -57,7 +69,9 @@ def _variation(record: SetRecord) -> float:
 MEASURES: dict[str, Callable[[list[JobRecord]], np.ndarray]] = {
     "SCT on the test sets": lambda runs: set_matrix(runs, lambda s: s.sct),
     "final validation score": _per_seed(lambda r: r.training.curve[-1]["score"]),
-    "AUC (validation score)": _per_seed(lambda r: float(np.mean([p["score"] for p in r.training.curve]))),
+    "AUC (validation score)": _per_seed(lambda r: float(np.mean(_scores(r)))),
+    "late validation score (last quarter)": _per_seed(lambda r: float(np.mean(_late(_scores(r), 4)))),
+    "worst validation score (second half)": _per_seed(lambda r: float(np.min(_late(_scores(r), 2)))),
     "control steps to success 0.9": _per_seed(_steps_to_success),
     "command variation per metre": lambda runs: set_matrix(runs, _variation),
 }
@@ -111,6 +125,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"contrast_variants: {path} does not exist", file=sys.stderr)
         return 2
     study = StudyRecord.from_dict(json.loads(path.read_text())["study"])
+    if args.a == args.b:
+        print(f"contrast_variants: {args.a!r} against itself: name two different variants", file=sys.stderr)
+        return 2
     missing = [name for name in (args.a, args.b) if name not in study.by_variant()]
     if missing:
         known = ", ".join(study.variant_order)

@@ -51,15 +51,16 @@ def _script(name: str):
 
 def _contrast_study(seeds: int):
     """Variant "a" reaches validation success 0.9 at 200 control steps on every seed; "b" at 400,
-    except seed 0, which never does (censored at the budget, 500). Each leg of a run scores SCT
+    except seed 0, which never does (censored at the budget, 500); b's seed 1 scores 0 at 400. Each leg of a run scores SCT
     `sct` and varies its command by `variation` over 1 m."""
     from omniq.logs.legs import LegShape
     from omniq.study.base.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
 
     def run(variant: str, seed: int, reach_at: int | None, sct: float, variation: float) -> JobRecord:
+        dip = {400: 0.0} if (variant, seed) == ("b", 1) else {}  # b's seed 1 collapses once, at 400
         success = [0.95 if reach_at is not None and s >= reach_at else 0.5 for s in (100, 200, 300, 400, 500)]
         curve = [
-            {"control_steps": s, "sim_seconds": s / 2, "episode": k, "score": sct, "success": p}
+            {"control_steps": s, "sim_seconds": s / 2, "episode": k, "score": dip.get(s, sct), "success": p}
             for k, (s, p) in enumerate(zip((100, 200, 300, 400, 500), success))
         ]
         legs = LegShape(1, 1.0, 2.0, 0.5, 9.0, 1, variation)
@@ -81,6 +82,8 @@ def test_contrast_variants_gives_the_known_differences_and_counts_a_censored_see
     assert rows["control steps to success 0.9"][:2] == ["200.000", "420.000"]
     assert rows["control steps to success 0.9"][2].startswith("-220.000 [")
     assert rows["command variation per metre"][2] == "-2.000 [-2.000, -2.000]"
+    assert rows["late validation score (last quarter)"][:2] == ["0.800", "0.600"]  # the last point
+    assert rows["worst validation score (second half)"][:2] == ["0.800", "0.480"]  # (4 x 0.6 + 0) / 5
 
 
 def test_contrast_variants_gives_no_interval_under_5_seeds_and_refuses_an_unknown_variant(
@@ -94,4 +97,5 @@ def test_contrast_variants_gives_no_interval_under_5_seeds_and_refuses_an_unknow
     (tmp_path / "results.json").write_text(json.dumps({"study": _contrast_study(5).to_dict()}))
     assert script.main([str(tmp_path), "a", "c"]) == 2
     assert "no variant 'c'" in capsys.readouterr().err
+    assert script.main([str(tmp_path), "a", "a"]) == 2
     assert script.main([str(tmp_path / "missing"), "a", "b"]) == 2
