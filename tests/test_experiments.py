@@ -7,6 +7,7 @@ import importlib
 import importlib.util
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
@@ -99,3 +100,40 @@ def test_contrast_variants_gives_no_interval_under_5_seeds_and_refuses_an_unknow
     assert "no variant 'c'" in capsys.readouterr().err
     assert script.main([str(tmp_path), "a", "a"]) == 2
     assert script.main([str(tmp_path / "missing"), "a", "b"]) == 2
+
+
+def _hand_made_policy(folder: Path, spoiled_state: int | None = None) -> Path:
+    """A fuzzy-16 policy written by hand: in every state, the translation toward its cell's angle
+    (FWD ahead and at 45 degrees, LEFT, BWD, RIGHT); `spoiled_state` (0-based) drives away (BWD)."""
+    from omniq.task.training import TrainingConfig, TrainingResult, save_policy
+
+    config = TrainingConfig(method="fuzzy", seed=0)
+    agent = config.agent()
+    names = agent.actions.names
+    q = np.zeros(agent.parameter_shape())
+    for state in range(agent.partition.n_states):
+        angle = agent.partition.cell_centre(state)[1]
+        toward = {"FWD": 0.0, "LEFT": np.pi / 2, "BWD": np.pi, "RIGHT": -np.pi / 2}
+        best = max(toward, key=lambda name: (round(np.cos(angle - toward[name]), 6), name == "FWD"))
+        q[state, names.index("BWD" if state == spoiled_state else best)] = 1.0
+    return save_policy(TrainingResult(config, q, [], 1, True, 0.0), folder)
+
+
+def test_swap_rows_finds_the_one_state_that_makes_a_policy_fail(tmp_path, capsys) -> None:
+    from omniq.task.target_sets import shipped_generated_sets
+    from omniq.task.training import load_policy
+
+    script = _script("swap_rows")
+    working = load_policy(_hand_made_policy(tmp_path / "working"))
+    failing = load_policy(_hand_made_policy(tmp_path / "failing", spoiled_state=8))  # S9: far, ahead
+    table = script.swap_table(failing, working, shipped_generated_sets("validation")[:1])
+    cells = [[cell.strip() for cell in line.strip("|").split("|")] for line in table[2:]]
+    rows = {row[0]: row for row in cells}
+    assert list(rows) == ["working", "failing", "working with S9's failing row"]  # the one differing row
+    score = {name: float(row[3]) for name, row in rows.items()}
+    assert score["working"] > score["failing"] + 0.2  # driving away from far targets ahead misses them
+    assert score["working with S9's failing row"] == score["failing"]  # that row is the whole failure
+    assert rows["working with S9's failing row"][1] == "FWD -> BWD"
+    assert script.main([str(tmp_path / "working"), str(tmp_path / "failing"), "--sets", "0"]) == 2
+    assert script.main([str(tmp_path / "none"), str(tmp_path / "failing")]) == 2
+    assert "policy file not found" in capsys.readouterr().err
