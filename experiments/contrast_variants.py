@@ -1,19 +1,20 @@
-"""Two variants of one `omniq reproduce` output against each other: A minus B on the test-set SCT,
-the final validation score, the area under the learning curve, the mean validation score over the
-last quarter of the checkpoints and the worst one of their second half (how steady the greedy policy
-stays while it keeps learning: the last checkpoint alone can fall in a dip), the experience to
-validation success 0.9 and the command variation per metre, each with the whole-policy 95 % bootstrap
-interval (the seed is the unit of resampling) and a Holm-corrected p-value over these seven as one
-family. Used for
-the README's fuzzy-16 against crisp-256 of the resolution study:
+"""Pairs of variants of one `omniq reproduce` output against each other: A minus B on the test-set
+SCT, the final validation score, the area under the learning curve, the mean validation score over
+the last quarter of the checkpoints and the worst one of their second half (how steady the greedy
+policy stays while it keeps learning: the last checkpoint alone can fall in a dip), the experience
+to validation success 0.9 and the command variation per metre. Each difference of means over seeds
+has its whole-policy 95 % bootstrap interval (the seed is the unit of resampling) and a Holm-adjusted
+p-value, with every named pair's seven measures as one family (a bootstrap p-value is at least
+1 / 2000, its resolution, before the adjustment). Used for the README's resolution
+study:
 
-    omniq reproduce --variants resolution --only crisp-256,fuzzy-16 --seeds 5 \\
-        --budget-steps 200000 --checkpoint-every 10000 --out study-resolution-ends
-    python experiments/contrast_variants.py study-resolution-ends fuzzy-16 crisp-256
+    omniq reproduce --variants resolution --seeds 5 --budget-steps 200000 \\
+        --checkpoint-every 10000 --out study-resolution
+    python experiments/contrast_variants.py study-resolution fuzzy-16 crisp-256 \\
+        fuzzy-16 crisp-16 fuzzy-64 crisp-64 fuzzy-16 fuzzy-64
 
 A seed that never reaches success 0.9 counts at the budget (censored, as in the report's learning
-curves). Under 5 seeds a side it prints the differences without intervals.
-Prints a markdown table.
+curves). Under 5 seeds a side it prints the differences without intervals. Prints markdown tables.
 """
 
 from __future__ import annotations
@@ -81,59 +82,76 @@ def _fmt(value: float) -> str:
     return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.3f}"
 
 
-def contrast(study: StudyRecord, a: str, b: str) -> list[str]:
-    """The markdown table of `a` minus `b`."""
+def _p(value: float) -> str:
+    return "< 0.001" if value < 0.001 else f"{value:.3f}"
+
+
+def contrast(study: StudyRecord, pairs: list[tuple[str, str]]) -> list[str]:
+    """One markdown table of A minus B per pair, Holm over every pair's measures as one family."""
     runs = study.by_variant()
-    x_runs, y_runs = runs[a], runs[b]
-    seeds = min(len(x_runs), len(y_runs))
-    rows, raw = [], {}
-    for name, matrix in MEASURES.items():
-        x, y = matrix(x_runs), matrix(y_runs)
-        undefined = bool(np.isnan(x).any() or np.isnan(y).any())
-        mean = st.defined_mean if undefined else np.mean
-        options = {"reps": REPS, "rng": RNG, "undefined": undefined}
-        interval = st.difference_ci(x, y, mean, **options)
-        raw[name] = st.difference_p_value(x, y, mean, **options)
-        rows.append((name, float(mean(x)), float(mean(y)), interval))
-    adjusted = dict(zip(raw, holm(list(raw.values()))))
+    tables, raw = [], []
+    for a, b in pairs:
+        x_runs, y_runs = runs[a], runs[b]
+        rows = []
+        for name, matrix in MEASURES.items():
+            x, y = matrix(x_runs), matrix(y_runs)
+            undefined = bool(np.isnan(x).any() or np.isnan(y).any())
+            mean = st.defined_mean if undefined else np.mean
+            options = {"reps": REPS, "rng": RNG, "undefined": undefined}
+            rows.append((name, float(mean(x)), float(mean(y)), st.difference_ci(x, y, mean, **options)))
+            # a p-value of 0 (no replicate crossed) means below the bootstrap's resolution, 1 / REPS
+            raw.append(max(st.difference_p_value(x, y, mean, **options), 1.0 / REPS))
+        tables.append((a, b, min(len(x_runs), len(y_runs)), rows))
+    adjusted = iter(holm(raw))
+    family = len(raw)
     lines = [
-        f"| measure | {a} | {b} | {a} minus {b} | Holm p |",
-        "|---|---:|---:|---|---:|",
+        f"Whole-policy 95 % intervals; Holm over the {family} comparisons below ({len(MEASURES)} measures x {len(pairs)} pairs)."
     ]
-    for name, mx, my, interval in rows:
-        if seeds < MIN_SEEDS:
-            cells = f"{_fmt(interval.point)} (n < {MIN_SEEDS})", "-"
-        else:
-            span = f"{_fmt(interval.point)} [{_fmt(interval.low)}, {_fmt(interval.high)}]"
-            cells = span, f"{adjusted[name]:.3f}"
-        lines.append(f"| {name} | {_fmt(mx)} | {_fmt(my)} | {cells[0]} | {cells[1]} |")
-    return [
-        f"{seeds} seeds a side; whole-policy 95 % intervals, Holm over the {len(MEASURES)} measures.",
-        "",
-        *lines,
-    ]
+    for a, b, seeds, rows in tables:
+        lines += ["", f"{a} against {b}, {seeds} seeds a side:", ""]
+        lines += [f"| measure | {a} | {b} | {a} minus {b} | Holm p |", "|---|---:|---:|---|---:|"]
+        for name, mx, my, interval in rows:
+            p_value = next(adjusted)
+            if seeds < MIN_SEEDS:
+                cells = f"{_fmt(interval.point)} (n < {MIN_SEEDS})", "-"
+            else:
+                cells = f"{_fmt(interval.point)} [{_fmt(interval.low)}, {_fmt(interval.high)}]", _p(p_value)
+            lines.append(f"| {name} | {_fmt(mx)} | {_fmt(my)} | {cells[0]} | {cells[1]} |")
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("out", help="an omniq reproduce output folder (with results.json)")
-    parser.add_argument("a", help="a variant of that study")
-    parser.add_argument("b", help="another variant of that study, the reference")
+    parser.add_argument(
+        "variants",
+        nargs="+",
+        metavar="A B",
+        help="pairs of its variants: each A against its B (the reference)",
+    )
     args = parser.parse_args(argv)
+    if len(args.variants) % 2:
+        print(
+            f"contrast_variants: variants come in pairs (A B ...), got {len(args.variants)}", file=sys.stderr
+        )
+        return 2
     path = Path(args.out) / "results.json"
     if not path.is_file():
         print(f"contrast_variants: {path} does not exist", file=sys.stderr)
         return 2
     study = StudyRecord.from_dict(json.loads(path.read_text())["study"])
-    if args.a == args.b:
-        print(f"contrast_variants: {args.a!r} against itself: name two different variants", file=sys.stderr)
-        return 2
-    missing = [name for name in (args.a, args.b) if name not in study.by_variant()]
-    if missing:
-        known = ", ".join(study.variant_order)
-        print(f"contrast_variants: no variant {missing[0]!r} in {path} (it has {known})", file=sys.stderr)
-        return 2
-    print("\n".join(contrast(study, args.a, args.b)))
+    pairs = list(zip(args.variants[::2], args.variants[1::2]))
+    known = study.by_variant()
+    for a, b in pairs:
+        if a == b:
+            print(f"contrast_variants: {a!r} against itself: name two different variants", file=sys.stderr)
+            return 2
+        for name in (a, b):
+            if name not in known:
+                have = ", ".join(study.variant_order)
+                print(f"contrast_variants: no variant {name!r} in {path} (it has {have})", file=sys.stderr)
+                return 2
+    print("\n".join(contrast(study, pairs)))
     return 0
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import ast
 import importlib
 import importlib.util
+import json
 from pathlib import Path
 
 import numpy as np
@@ -50,6 +51,12 @@ def _script(name: str):
     return module
 
 
+def _table_rows(lines: list[str]) -> dict[str, list[str]]:
+    """The body rows of markdown tables, by their first cell (a later table's row replaces an earlier)."""
+    cells = [[c.strip() for c in line.strip("|").split("|")] for line in lines if line.startswith("| ")]
+    return {row[0]: row[1:] for row in cells if row[0] != "measure"}
+
+
 def _contrast_study(seeds: int):
     """Variant "a" reaches validation success 0.9 at 200 control steps on every seed; "b" at 400,
     except seed 0, which never does (censored at the budget, 500); b's seed 1 scores 0 at 400. Each leg of a run scores SCT
@@ -76,8 +83,7 @@ def _contrast_study(seeds: int):
 
 
 def test_contrast_variants_gives_the_known_differences_and_counts_a_censored_seed_at_the_budget() -> None:
-    table = "\n".join(_script("contrast_variants").contrast(_contrast_study(5), "a", "b"))
-    rows = {line.split(" | ")[0].lstrip("| "): line.split(" | ")[1:] for line in table.splitlines()[2:]}
+    rows = _table_rows(_script("contrast_variants").contrast(_contrast_study(5), [("a", "b")]))
     assert rows["SCT on the test sets"][:3] == ["0.800", "0.600", "0.200 [0.200, 0.200]"]
     # b: seeds 1-4 at 400, seed 0 censored at 500 -> mean 420; a: 200 on every seed
     assert rows["control steps to success 0.9"][:2] == ["200.000", "420.000"]
@@ -91,9 +97,12 @@ def test_contrast_variants_gives_no_interval_under_5_seeds_and_refuses_an_unknow
     tmp_path, capsys
 ) -> None:
     script = _script("contrast_variants")
-    table = script.contrast(_contrast_study(4), "a", "b")
+    table = script.contrast(_contrast_study(4), [("a", "b")])
     assert "(n < 5)" in table[-1] and table[-1].endswith("| - |")
-    import json
+    both = script.contrast(_contrast_study(5), [("a", "b"), ("b", "a")])
+    assert "Holm over the 14 comparisons" in both[0] and "b against a, 5 seeds a side:" in both
+    assert _table_rows(both)["SCT on the test sets"][2] == "-0.200 [-0.200, -0.200]"  # the last pair's row
+    assert script.main([str(tmp_path), "a"]) == 2  # not a pair
 
     (tmp_path / "results.json").write_text(json.dumps({"study": _contrast_study(5).to_dict()}))
     assert script.main([str(tmp_path), "a", "c"]) == 2
