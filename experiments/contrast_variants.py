@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from omniq.study.analysis import statistics as st
-from omniq.study.analysis.curves import first_crossing
+from omniq.study.analysis.curves import LATE_SHARE, first_crossing, late_window
 from omniq.study.analysis.resampling import holm
 from omniq.study.analysis.scores import set_matrix
 from omniq.study.analysis.smoothness import THRESHOLD_FREE
@@ -50,9 +50,9 @@ def _scores(run: JobRecord) -> list[float]:
     return [point["score"] for point in run.training.curve]
 
 
-def _late(scores: list[float], part: int) -> list[float]:
-    """The last 1/part of the checkpoints (at least one)."""
-    return scores[-max(1, len(scores) // part) :]
+def _late(scores: list[float], share: float) -> np.ndarray:
+    """The last `share` of the checkpoints (at least one), as the report's late score takes them."""
+    return late_window(np.array([scores]), share)
 
 
 def _per_seed(value: Callable[[JobRecord], float]) -> Callable[[list[JobRecord]], np.ndarray]:
@@ -71,8 +71,10 @@ MEASURES: dict[str, Callable[[list[JobRecord]], np.ndarray]] = {
     "SCT on the test sets": lambda runs: set_matrix(runs, lambda s: s.sct),
     "final validation score": _per_seed(lambda r: r.training.curve[-1]["score"]),
     "AUC (validation score)": _per_seed(lambda r: float(np.mean(_scores(r)))),
-    "late validation score (last quarter)": _per_seed(lambda r: float(np.mean(_late(_scores(r), 4)))),
-    "worst validation score (second half)": _per_seed(lambda r: float(np.min(_late(_scores(r), 2)))),
+    "late validation score (last quarter)": _per_seed(
+        lambda r: float(np.mean(_late(_scores(r), LATE_SHARE)))
+    ),
+    "worst validation score (second half)": _per_seed(lambda r: float(np.min(_late(_scores(r), 0.5)))),
     "control steps to success 0.9": _per_seed(_steps_to_success),
     "command variation per metre": lambda runs: set_matrix(runs, _variation),
 }

@@ -46,6 +46,34 @@ def test_identical_seeds_give_their_curve_exactly_and_the_known_crossings() -> N
     assert curve.to_success_90.steps.point == 400.0  # success RISING: 0.95 >= 0.9 first at 400
     assert not curve.to_score_90.point_censored and not curve.to_score_90.high_censored
     assert curve.auc.point == pytest.approx(np.mean(RISING))
+    assert curve.late.point == pytest.approx(1.0)  # the last quarter of 5 checkpoints: the last one
+
+
+def test_the_late_score_is_the_last_quarter_and_a_collapse_at_the_end_moves_it_less_than_the_final() -> None:
+    from omniq.study.analysis.curves import late_window
+
+    matrix = np.arange(40, dtype=float).reshape(2, 20)
+    assert late_window(matrix).tolist() == [list(range(15, 20)), list(range(35, 40))]
+    assert late_window(matrix[:, :3]).tolist() == [[2.0], [22.0]]  # at least one checkpoint
+
+    def long_curve(last: float) -> list[dict]:  # 20 checkpoints at 0.7, the last one at `last`
+        scores = [0.7] * 19 + [last]
+        return [
+            {
+                "control_steps": 100 * (k + 1),
+                "sim_seconds": 50.0 * (k + 1),
+                "episode": k,
+                "score": a,
+                "success": 1.0,
+            }
+            for k, a in enumerate(scores)
+        ]
+
+    runs = [_run("dips", seed, long_curve(0.0 if seed < 3 else 0.7)) for seed in range(5)]
+    curve = variant_curve(runs, reps=REPS)  # three of five seeds collapse at the last checkpoint
+    assert curve.score[-1].point == pytest.approx(0.7 / 3)  # the IQM of 0, 0, 0, 0.7, 0.7
+    # each collapsed seed's last 5: (4 x 0.7 + 0) / 5 = 0.56; the IQM of 0.56 x 3, 0.7 x 2
+    assert curve.late.point == pytest.approx((0.56 + 0.56 + 0.7) / 3)
 
 
 def test_the_iqm_drops_the_best_and_the_worst_seed_and_the_band_holds_it() -> None:
@@ -119,7 +147,7 @@ def test_report_section_and_figure(synthetic_analysis, tmp_path) -> None:
     five = next(line for line in text.splitlines() if line.startswith("| five |"))
     assert "| 400 [400, 400] |" in five and "n < 5" not in five
     two = next(line for line in text.splitlines() if line.startswith("| two |"))
-    assert two.count("n < 5") == 5 and ">= 500 (n < 5)" in two  # the IQM of 2 seeds never reaches 0.9
+    assert two.count("n < 5") == 6 and ">= 500 (n < 5)" in two  # the IQM of 2 seeds never reaches 0.9
     [figure] = curve_figures(analysis, tmp_path)
     assert figure.name == FIGURE and figure.stat().st_size > 10_000
 

@@ -17,7 +17,10 @@ Per variant, on the IQM curve:
 - `to_success_90`: the experience at which the IQM success rate first reaches 0.9;
 - `auc`: the area under each seed's score curve normalised by the experience it spans, the mean
   score over the checkpoints (with checkpoints every K steps up to a budget that is a multiple of K,
-  the area over the budget), as the IQM over seeds.
+  the area over the budget), as the IQM over seeds;
+- `late`: each seed's mean score over the last quarter of the checkpoints (LATE_SHARE, at least one),
+  as the IQM over seeds: what training that keeps learning gives at a random late moment, where the
+  last checkpoint alone can fall into a single checkpoint's collapse (README, "The dips").
 
 Each crossing has a bootstrap interval over seeds in which a resample that never gets there counts
 as censored at the last checkpoint (the budget), not dropped: `point_censored` and `high_censored`
@@ -37,6 +40,7 @@ from omniq.study.base.records import JobRecord, StudyRecord
 
 SCORE_SHARE = 0.9  # to_score_90: this share of the variant's own final IQM score
 SUCCESS_LEVEL = 0.9  # to_success_90: this IQM success rate
+LATE_SHARE = 0.25  # late: the mean over this last share of the checkpoints
 REPS = 2000
 
 
@@ -73,6 +77,7 @@ class VariantCurve:
     to_score_90: Crossing
     to_success_90: Crossing
     auc: Interval  # IQM over seeds of the mean score over the checkpoints
+    late: Interval  # IQM over seeds of the mean score over the last LATE_SHARE of the checkpoints
 
     def to_dict(self) -> dict:
         """JSON-ready form."""
@@ -86,6 +91,7 @@ class VariantCurve:
             "to_score_90": self.to_score_90.to_dict(),
             "to_success_90": self.to_success_90.to_dict(),
             "auc": self.auc.as_dict(),
+            "late": self.late.as_dict(),
         }
 
 
@@ -128,6 +134,11 @@ def first_crossing(curve: np.ndarray, steps: Sequence[int], level: float) -> flo
     point's steps plus CENSORED (a marker above every checkpoint: the value is censored there)."""
     hits = np.flatnonzero(np.asarray(curve, dtype=float) >= level - 1e-12)
     return float(steps[hits[0]]) if hits.size else float(steps[-1]) + CENSORED
+
+
+def late_window(matrix: np.ndarray, share: float = LATE_SHARE) -> np.ndarray:
+    """The last `share` of the checkpoints (columns) of a (seeds, checkpoints) matrix, at least one."""
+    return matrix[:, -max(1, int(round(share * matrix.shape[1]))) :]
 
 
 def iqm_curve(matrix: np.ndarray) -> np.ndarray:
@@ -192,6 +203,7 @@ def variant_curve(runs: Sequence[JobRecord], reps: int = REPS) -> VariantCurve:
         to_score_90=crossing(score, steps, to_own_final(steps), reps),
         to_success_90=crossing(success, steps, to_level(steps), reps),
         auc=bootstrap_ci(score.mean(axis=1, keepdims=True), iqm, reps=reps, rng=0),
+        late=bootstrap_ci(late_window(score).mean(axis=1, keepdims=True), iqm, reps=reps, rng=0),
     )
 
 

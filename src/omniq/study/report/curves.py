@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from omniq.study.analysis.curves import SCORE_SHARE, SUCCESS_LEVEL, Crossing
+from omniq.study.analysis.curves import LATE_SHARE, SCORE_SHARE, SUCCESS_LEVEL, Crossing
 from omniq.study.analysis.results import Analysis
 from omniq.study.analysis.statistics import Interval
 from omniq.study.report.formatting import as_interval, ci, ci_n, save_figure
@@ -80,18 +80,22 @@ def curves_section(analysis: Analysis) -> list[str]:
         "95 % whole-policy bootstrap interval; experience to {:.0f} % of the variant's own final IQM "
         "score and to an IQM success rate of {:.1f}, where a resample that never gets there is censored "
         'at the last checkpoint (">="); AUC: the mean score over the checkpoints (the area under the '
-        "curve over the experience it spans). Figure: `{}`.".format(100 * SCORE_SHARE, SUCCESS_LEVEL, FIGURE),
+        "curve over the experience it spans); late score: each seed's mean over the last {:.0f} % of the "
+        "checkpoints (steadier than the last checkpoint alone while training keeps learning). Figure: "
+        "`{}`.".format(100 * SCORE_SHARE, SUCCESS_LEVEL, 100 * LATE_SHARE, FIGURE),
         "",
         f"| method | seeds | last checkpoint (steps) | final score | final success | steps to "
-        f"{100 * SCORE_SHARE:.0f} % of final score | steps to success {SUCCESS_LEVEL:.1f} | AUC (score) |",
-        "|---|---:|---:|---|---|---|---|---|",
+        f"{100 * SCORE_SHARE:.0f} % of final score | steps to success {SUCCESS_LEVEL:.1f} | AUC (score) | "
+        "late score |",
+        "|---|---:|---:|---|---|---|---|---|---|",
     ]
     notes = []
     for name, v in curves.variants.items():
         lines.append(
             f"| {name} | {v.seeds} | {v.control_steps[-1]:,} | {_interval(v.score[-1], v.seeds, 3)} | "
             f"{_interval(v.success[-1], v.seeds, 3)} | {crossing_cell(v.to_score_90, v.seeds)} | "
-            f"{crossing_cell(v.to_success_90, v.seeds)} | {_interval(v.auc, v.seeds, 3)} |"
+            f"{crossing_cell(v.to_success_90, v.seeds)} | {_interval(v.auc, v.seeds, 3)} | "
+            f"{_interval(v.late, v.seeds, 3)} |"
         )
         if v.truncated:
             notes.append(
@@ -141,8 +145,9 @@ def states_section(analysis: Analysis) -> list[str]:
         f"smoother). Figure: `{STATES_FIGURE}`.",
         "",
         "| method | states | seeds | final score | SCT on the test sets | command variation per metre | "
-        f"steps to {100 * SCORE_SHARE:.0f} % of final score | steps to success {SUCCESS_LEVEL:.1f} | AUC |",
-        "|---|---:|---:|---|---|---|---|---|---|",
+        f"steps to {100 * SCORE_SHARE:.0f} % of final score | steps to success {SUCCESS_LEVEL:.1f} | AUC | "
+        "late score |",
+        "|---|---:|---:|---|---|---|---|---|---|---|",
     ]
     for group in groups.values():
         for states, name in group:
@@ -151,7 +156,8 @@ def states_section(analysis: Analysis) -> list[str]:
                 f"| {name} | {states} | {curve.seeds} | {_interval(curve.score[-1], curve.seeds, 3)} | "
                 f"{ci_n(v.scores.sct, v.seeds, 3)} | {ci_n(v.smoothness.get(SMOOTHNESS_KEY), v.seeds, 2)} | "
                 f"{crossing_cell(curve.to_score_90, curve.seeds)} | "
-                f"{crossing_cell(curve.to_success_90, curve.seeds)} | {_interval(curve.auc, curve.seeds, 3)} |"
+                f"{crossing_cell(curve.to_success_90, curve.seeds)} | {_interval(curve.auc, curve.seeds, 3)} | "
+                f"{_interval(curve.late, curve.seeds, 3)} |"
             )
     return [*lines, ""]
 
