@@ -4,14 +4,14 @@ the last quarter of the checkpoints and the worst one of their second half (how 
 policy stays while it keeps learning: the last checkpoint alone can fall in a dip), the experience
 to validation success 0.9 and the command variation per metre. Each difference of means over seeds
 has its whole-policy 95 % bootstrap interval (the seed is the unit of resampling) and a Holm-adjusted
-p-value, with every named pair's seven measures as one family (a bootstrap p-value is at least
-1 / 2000, its resolution, before the adjustment). Used for the README's resolution
-study:
+p-value; the seven measures of all the named pairs together make one family (a bootstrap p-value is
+at least 2 / 2001, what 2,000 replicates can resolve, before the adjustment). Used for the README's
+resolution study (5 pairs, a family of 35):
 
     omniq reproduce --variants resolution --seeds 5 --budget-steps 200000 \\
-        --checkpoint-every 10000 --out study-resolution
+        --checkpoint-every 10000 --workers 2 --out study-resolution
     python experiments/contrast_variants.py study-resolution fuzzy-16 crisp-256 \\
-        fuzzy-16 crisp-16 fuzzy-64 crisp-64 fuzzy-16 fuzzy-64
+        fuzzy-16 crisp-16 fuzzy-64 crisp-64 fuzzy-16 fuzzy-64 crisp-256 crisp-16
 
 A seed that never reaches success 0.9 counts at the budget (censored, as in the report's learning
 curves). Under 5 seeds a side it prints the differences without intervals. Prints markdown tables.
@@ -101,8 +101,7 @@ def contrast(study: StudyRecord, pairs: list[tuple[str, str]]) -> list[str]:
             mean = st.defined_mean if undefined else np.mean
             options = {"reps": REPS, "rng": RNG, "undefined": undefined}
             rows.append((name, float(mean(x)), float(mean(y)), st.difference_ci(x, y, mean, **options)))
-            # a p-value of 0 (no replicate crossed) means below the bootstrap's resolution, 1 / REPS
-            raw.append(max(st.difference_p_value(x, y, mean, **options), 1.0 / REPS))
+            raw.append(st.difference_p_value(x, y, mean, **options))  # at least 2 / (REPS + 1)
         tables.append((a, b, min(len(x_runs), len(y_runs)), rows))
     adjusted = iter(holm(raw))
     family = len(raw)

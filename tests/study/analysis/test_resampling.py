@@ -23,10 +23,12 @@ def test_holm_by_hand() -> None:
 
 
 def test_p_values_from_draws() -> None:
-    assert bootstrap_p_value(np.array([0.1, 0.2, 0.3])) == 0.0
+    assert bootstrap_p_value(np.array([0.1, 0.2, 0.3])) == 0.5  # no draw crossed: the floor 2 / (3 + 1)
+    assert bootstrap_p_value(np.full(1999, 0.1)) == 0.001  # 1,999 draws that all lie above 0
     assert bootstrap_p_value(np.array([-1.0, 1.0])) == 1.0
     assert bootstrap_p_value(np.array([-1.0, 1.0, 2.0, 3.0])) == pytest.approx(0.5)
-    assert bootstrap_p_value(np.array([0.0, 1.0, 1.0, 1.0])) == pytest.approx(0.25)  # a tie counts half
+    ties = np.array([-1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # below: 1 + half of 1, of 8
+    assert bootstrap_p_value(ties) == pytest.approx(0.375)  # a tie counts half
 
 
 def test_sets_are_resampled_and_shared_by_both_methods() -> None:

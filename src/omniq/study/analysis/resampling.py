@@ -8,8 +8,9 @@ both. On the paper's four fixed sets only the policies are resampled (`statistic
 
 A family of comparisons (the smoothness measures of one pair of methods) is corrected with Holm's
 step-down procedure on bootstrap p-values: twice the share of resampled differences on the far side
-of zero (`statistics.bootstrap_p_value`), which is the percentile interval's own test: p <= alpha exactly when
-the two-sided 1 - alpha interval of the difference excludes zero. Only numpy is used.
+of zero (`statistics.bootstrap_p_value`, never below 2 / (B + 1) for B replicates), which is the percentile
+interval's own test: p <= alpha exactly when the two-sided 1 - alpha interval of the difference excludes
+zero (for alpha above that floor). Only numpy is used.
 """
 
 from __future__ import annotations

@@ -97,13 +97,15 @@ def bootstrap_replicates(
 def bootstrap_p_value(draws: np.ndarray, null: float = 0.0) -> float:
     """Two-sided p-value of `null` against resampled statistics: twice the smaller of the shares of
     draws below and above it (draws equal to it count half to each), at most 1; nan draws (undefined
-    replicates) are left out, and with none defined the p-value is nan."""
+    replicates) are left out, and with none defined the p-value is nan. B draws cannot show a
+    p-value below 2 / (B + 1) (where none crosses, the next one might): that is its floor, so a
+    Holm-adjusted family never reports 0."""
     draws = np.asarray(draws, dtype=float)
     draws = draws[~np.isnan(draws)]
     if not draws.size:
         return float("nan")
     below = np.mean(draws < null) + 0.5 * np.mean(draws == null)
-    return float(min(1.0, 2.0 * min(below, 1.0 - below)))
+    return float(min(1.0, max(2.0 * min(below, 1.0 - below), 2.0 / (draws.size + 1))))
 
 
 def _bootstrap(
@@ -223,7 +225,8 @@ def difference_p_value(
     undefined: bool = False,
 ) -> float:
     """The bootstrap p-value of no difference statistic(x) - statistic(y), from the replicates
-    `difference_ci` draws with the same `rng` (so p <= alpha where its 1 - alpha interval excludes 0)."""
+    `difference_ci` draws with the same `rng` (so p <= alpha where its 1 - alpha interval excludes 0,
+    for any alpha above the floor of `bootstrap_p_value`, 0.001 with 2,000 replicates)."""
     draws = bootstrap_replicates(_pair(x, y, undefined), _difference(statistic), reps, rng)
     return bootstrap_p_value(draws)
 
