@@ -84,10 +84,6 @@ def _fmt(value: float) -> str:
     return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.3f}"
 
 
-def _p(value: float) -> str:
-    return "< 0.001" if value < 0.001 else f"{value:.3f}"
-
-
 def contrast(study: StudyRecord, pairs: list[tuple[str, str]]) -> list[str]:
     """One markdown table of A minus B per pair, Holm over every pair's measures as one family."""
     runs = study.by_variant()
@@ -116,7 +112,10 @@ def contrast(study: StudyRecord, pairs: list[tuple[str, str]]) -> list[str]:
             if seeds < MIN_SEEDS:
                 cells = f"{_fmt(interval.point)} (n < {MIN_SEEDS})", "-"
             else:
-                cells = f"{_fmt(interval.point)} [{_fmt(interval.low)}, {_fmt(interval.high)}]", _p(p_value)
+                cells = (
+                    f"{_fmt(interval.point)} [{_fmt(interval.low)}, {_fmt(interval.high)}]",
+                    f"{p_value:.3f}",
+                )
             lines.append(f"| {name} | {_fmt(mx)} | {_fmt(my)} | {cells[0]} | {cells[1]} |")
     return lines
 
