@@ -17,7 +17,8 @@ import time
 
 from omniq.sim.physics import OmniPhysics
 from omniq.task import checkpoints
-from omniq.task.training import TrainingConfig, train
+from omniq.task.trainer import train
+from omniq.task.training import TrainingConfig
 
 EVALUATION_STEPS = 2 * 4 * 7 * 14.0 / 0.004  # a job's two runs through the 4 test sets, 14 s a target
 

@@ -11,7 +11,8 @@ import time
 from dataclasses import replace
 
 from omniq.sim.physics import OmniPhysics
-from omniq.task.training import TrainingConfig, train
+from omniq.task.trainer import train
+from omniq.task.training import TrainingConfig
 
 RUNS = {
     "conventional (6 actions)": TrainingConfig(method="conventional"),

@@ -2,7 +2,7 @@
 
 The agent only sees what any Gymnasium agent sees: observations, rewards and the
 terminated/truncated flags of `omniq/TargetReaching-v0`. The curriculum, the epsilon schedule
-and the use of the random generator are those of `omniq.task.training.train` (one generator for
+and the use of the random generator are those of `omniq.task.trainer.train` (one generator for
 everything, drawn from in the same order), so the same seed gives the bit-identical Q table:
 
     python experiments/gym_fuzzy_agent.py --method fuzzy --seed 0 --out gym-fuzzy-0
@@ -23,18 +23,12 @@ import numpy as np
 import omniq.gym  # registers omniq/TargetReaching-v0
 from omniq.learning.agents import METHOD_NAMES, make_agent
 from omniq.learning.fuzzy import FuzzyPartition
-from omniq.task.training import (
-    EpisodeRecord,
-    TrainingConfig,
-    TrainingResult,
-    curriculum_targets,
-    random_target,
-    save_policy,
-)
+from omniq.task.curriculum import curriculum_targets, random_target
+from omniq.task.training import EpisodeRecord, TrainingConfig, TrainingResult, save_policy
 
 
 def train_through_gym(config: TrainingConfig) -> TrainingResult:
-    """`omniq.task.training.train`, with every episode run through the Gymnasium env (the config
+    """`omniq.task.trainer.train`, with every episode run through the Gymnasium env (the config
     validated itself when it was made)."""
     rng = np.random.default_rng(config.seed)  # the only source of randomness: exploration and targets
     partition = config.partition()  # the learner's states (the task's goal always uses the paper's 16)

@@ -12,7 +12,8 @@ from omniq.learning.oracle import Oracle
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import evaluate, shipped_test_sets
 from omniq.task.policy_table import policy_table
-from omniq.task.training import Policy, TrainingConfig, train
+from omniq.task.trainer import train
+from omniq.task.training import Policy, TrainingConfig
 
 SEED = 0
 METHODS = ("conventional", "fuzzy", "fql")

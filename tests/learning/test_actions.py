@@ -15,7 +15,8 @@ from omniq.errors import ConfigError, OmniqError
 from omniq.learning.actions import action_set
 from omniq.learning.agents import ACTION_NAMES, ACTIONS, blend_actions, decision_names, make_agent
 from omniq.task.env import TaskConfig, make_env
-from omniq.task.training import TrainingConfig, load_policy, save_policy, train
+from omniq.task.trainer import train
+from omniq.task.training import TrainingConfig, load_policy, save_policy
 
 TINY = TrainingConfig(method="conventional", seed=4, max_episodes=3, continuation_episodes=0, n_actions=10)
 

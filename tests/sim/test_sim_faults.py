@@ -20,7 +20,8 @@ from omniq.task.env import TaskConfig, eq3_reward, make_env
 from omniq.task.episodes import run_episode
 from omniq.task.evaluation import TestSet as TargetSet
 from omniq.task.evaluation import evaluate
-from omniq.task.training import TrainingConfig, train, training_metadata
+from omniq.task.trainer import train
+from omniq.task.training import TrainingConfig, training_metadata
 
 FORWARD = np.array([0.5, 0.0, 0.0])
 LEFT = np.array([0.0, 0.5, 0.0])

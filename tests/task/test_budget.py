@@ -11,7 +11,8 @@ import pytest
 
 from omniq.errors import OmniqError
 from omniq.task.env import TaskConfig
-from omniq.task.training import TrainingConfig, train
+from omniq.task.trainer import train
+from omniq.task.training import TrainingConfig
 
 # Short target time limits keep every episode a few control steps long (at most 9).
 FAST = TaskConfig(target_time_limit=4.0)

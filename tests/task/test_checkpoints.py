@@ -16,7 +16,8 @@ from omniq.task.checkpoints import CurvePoint, load_curve
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import evaluate
 from omniq.task.target_sets import shipped_generated_sets
-from omniq.task.training import CURVE_FILE, TrainingConfig, load_policy, save_policy, train
+from omniq.task.trainer import train
+from omniq.task.training import CURVE_FILE, TrainingConfig, load_policy, save_policy
 
 # Short target time limits keep every episode and every checkpoint run a few simulated seconds long.
 FAST = TaskConfig(target_time_limit=4.0)

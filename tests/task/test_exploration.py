@@ -4,7 +4,8 @@ import pytest
 
 from omniq.errors import ConfigError
 from omniq.learning.config import QLearningConfig
-from omniq.task.training import TrainingConfig, train
+from omniq.task.trainer import train
+from omniq.task.training import TrainingConfig
 
 
 def test_the_continuation_schedule_by_hand() -> None:

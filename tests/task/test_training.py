@@ -7,8 +7,10 @@ import pytest
 
 from omniq.errors import OmniqError
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
+from omniq.task.curriculum import curriculum_targets
 from omniq.task.evaluation import evaluate, shipped_test_sets
-from omniq.task.training import TrainingConfig, curriculum_targets, load_policy, save_policy, train
+from omniq.task.trainer import train
+from omniq.task.training import TrainingConfig, load_policy, save_policy
 
 TINY = TrainingConfig(method="fuzzy", seed=3, max_episodes=6, continuation_episodes=2)
 

@@ -36,7 +36,8 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from omniq.logs.recording import run_folder, training_log_factory
     from omniq.sim.physics import OmniPhysics
     from omniq.task.env import TaskConfig
-    from omniq.task.training import POLICY_OUTPUT, TrainingConfig, save_policy, train, training_metadata
+    from omniq.task.trainer import train
+    from omniq.task.training import POLICY_OUTPUT, TrainingConfig, save_policy, training_metadata
 
     task = TaskConfig(faults=parse_faults(args))
     if args.checkpoint_sets is not None and args.checkpoint_every is None:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from omniq.learning.actions import DEFAULT_ACTIONS
-from omniq.learning.agents import GOAL_STATE, NO_ACTION, Agent, Decision, _select_actions
+from omniq.learning.base import GOAL_STATE, NO_ACTION, Agent, Decision, select_actions
 from omniq.learning.config import Blend, Method, QLearningConfig
 from omniq.learning.fuzzy import FuzzyPartition
 
@@ -125,7 +125,7 @@ class TileCodedQ(Agent):
             action, command = NO_ACTION, np.zeros(3)
         else:
             values = self.values(distance, angle)
-            action = int(_select_actions(values[None], epsilon, rng, self._explore_others)[0])
+            action = int(select_actions(values[None], epsilon, rng, self._explore_others)[0])
             state_actions[cell] = action
             command = self.actions.twists[action].copy()
         return Decision(tiles, tiles / self.coding.n_tilings, cell, action, state_actions, command)

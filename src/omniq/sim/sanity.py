@@ -10,19 +10,25 @@ Each raises `PhysicsFailure` with the simulated time and one line saying what we
 from __future__ import annotations
 
 import math
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import numpy as np
 
 from omniq.errors import OmniqError, PhysicsFailure
-
-if TYPE_CHECKING:
-    from omniq.sim.physics import OmniPhysics
+from omniq.sim.structure import RobotStructure
 
 MAX_TILT_DEG = 30.0  # chassis tilt past this: it has tipped over (a healthy drive stays under 1 deg)
 MAX_LIFT_M = 0.1  # chassis this far above its start height: it has left the floor
 _MIN_UP_Z = float(np.cos(np.radians(MAX_TILT_DEG)))  # the chassis' up axis' world z at MAX_TILT_DEG
 _GRAVITY_TOLERANCE_DEG = 1.0
+
+
+class CheckedPhysics(Protocol):
+    """What the checks read of an `OmniPhysics`: its model, its data and where the chassis sits in them."""
+
+    model: Any  # the (dm_control-wrapped) mujoco.MjModel
+    data: Any  # the (dm_control-wrapped) mujoco.MjData
+    structure: RobotStructure
 
 
 def check_model(gravity: np.ndarray, source: object) -> None:
@@ -34,7 +40,7 @@ def check_model(gravity: np.ndarray, source: object) -> None:
         raise OmniqError(f"model {source}: gravity ({shown}) m/s^2 does not point down (-z)")
 
 
-def check_sane(physics: OmniPhysics) -> None:
+def check_sane(physics: CheckedPhysics) -> None:
     """PhysicsFailure if the state is non-finite, the chassis has tipped past `MAX_TILT_DEG` or has
     risen `MAX_LIFT_M` above its start height."""
     data = physics.data
@@ -56,7 +62,7 @@ def check_sane(physics: OmniPhysics) -> None:
         raise PhysicsFailure(data.time, f"chassis tilted {tilt:.0f} deg (more than {MAX_TILT_DEG:g})")
 
 
-def suspect_frames(physics: OmniPhysics, qpos: np.ndarray, qvel: np.ndarray) -> list[bool]:
+def suspect_frames(physics: CheckedPhysics, qpos: np.ndarray, qvel: np.ndarray) -> list[bool]:
     """For frames of `physics` given as rows of `qpos` and `qvel`: whether `check_sane` could fail
     there (the same tests as it makes, on every row at once; it decides on those that are suspect)."""
     start = physics.structure.base_qposadr

@@ -12,19 +12,33 @@ every step's state, from which the frames are read.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Any, Protocol
 
 import mujoco
 import numpy as np
 from mujoco import _rollout
 
-from omniq.sim.kinematics import Twist, as_twist
-
-if TYPE_CHECKING:
-    from omniq.sim.physics import OmniPhysics
+from omniq.sim.faults import CommandDelay
+from omniq.sim.kinematics import Twist, TwistRamp, WheelIK, as_twist
 
 STATE_SPEC = int(mujoco.mjtState.mjSTATE_FULLPHYSICS)  # time, qpos, qvel, act, mocap, ... (no warm start)
 CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_CTRL)
+
+
+class DrivenPhysics(Protocol):
+    """What planning reads of an `OmniPhysics` (its drive, its model and data), and `since_frame`, which
+    it advances."""
+
+    model: Any  # the (dm_control-wrapped) mujoco.MjModel
+    data: Any  # the (dm_control-wrapped) mujoco.MjData
+    ramp: TwistRamp
+    delay: CommandDelay
+    ik: WheelIK
+    twist_command: np.ndarray  # the latest decision
+    wheel_actuators: np.ndarray  # (n,) the wheel actuators' indices into ctrl
+    frame_substeps: int
+    ramp_substeps: int
+    since_frame: int  # physics steps since the last frame
 
 
 @dataclass(frozen=True)
@@ -47,7 +61,7 @@ class Frames:
     qvel: np.ndarray  # (k, nv)
 
 
-def plan_steps(physics: OmniPhysics, nstep: int, *, shortcut: bool = True) -> StepPlan:
+def plan_steps(physics: DrivenPhysics, nstep: int, *, shortcut: bool = True) -> StepPlan:
     """Advance the ramp, the latency queue and the frame clock of `physics` over `nstep` steps, as
     stepping them would, and return the controls and frames of those steps.
 
@@ -105,7 +119,7 @@ def plan_steps(physics: OmniPhysics, nstep: int, *, shortcut: bool = True) -> St
     )
 
 
-def _controls(physics: OmniPhysics, nstep: int, updates: list[int], twists: list[Twist]) -> np.ndarray:
+def _controls(physics: DrivenPhysics, nstep: int, updates: list[int], twists: list[Twist]) -> np.ndarray:
     """(nstep, nu) controls: the data's until the first update, then each update's wheel speeds."""
     ctrl = np.empty((nstep, physics.model.nu))
     ctrl[:] = physics.data.ctrl

@@ -27,12 +27,12 @@ from omniq.task.env import TaskConfig
 from omniq.task.episodes import Controller
 from omniq.task.evaluation import TestSet, evaluate
 from omniq.task.policies import ObservationPolicy
+from omniq.task.trainer import train
 from omniq.task.training import (
     Policy,
     TrainingResult,
     load_policy,
     save_policy,
-    train,
     training_metadata,
 )
 
