@@ -20,7 +20,7 @@ import json
 import sys
 from pathlib import Path
 
-from omniq.study.report.formatting import ci_n
+from omniq.study.report.formatting import format_seeded_interval
 
 COLUMNS = (
     "study",
@@ -46,11 +46,11 @@ def rows(label: str, results: dict) -> list[str]:
             label,
             name,
             str(v["seeds"]) if seeds else "-",
-            ci_n(v["sct"], seeds),
-            ci_n(v["success"], seeds, 2),
-            ci_n(v["spl"], seeds),
-            ci_n(ratio, seeds, 2) if ratio else "-",
-            ci_n(variation, seeds, 2) if variation else "-",
+            format_seeded_interval(v["sct"], seeds),
+            format_seeded_interval(v["success"], seeds, 2),
+            format_seeded_interval(v["spl"], seeds),
+            format_seeded_interval(ratio, seeds, 2) if ratio else "-",
+            format_seeded_interval(variation, seeds, 2) if variation else "-",
         ]
         lines.append("| " + " | ".join(cells) + " |")
     return lines

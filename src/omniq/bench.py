@@ -42,7 +42,7 @@ class Measurement:
         return self.per_second * self.timestep
 
 
-def best_of(repeats: int, work: Callable[[], None]) -> float:
+def fastest_of(repeats: int, work: Callable[[], None]) -> float:
     """Wall time of the fastest of `repeats` calls of `work`."""
     times = []
     for _ in range(repeats):
@@ -81,9 +81,9 @@ def bench_control_loop(
             physics.step(substeps)
 
     return [
-        Measurement("bare mj_step, one call per step", best_of(repeats, bare_single), total),
-        Measurement("bare mj_step, nstep per call", best_of(repeats, bare_batched), total),
-        Measurement("control step (ramp + IK + actuators + physics)", best_of(repeats, control), total),
+        Measurement("bare mj_step, one call per step", fastest_of(repeats, bare_single), total),
+        Measurement("bare mj_step, nstep per call", fastest_of(repeats, bare_batched), total),
+        Measurement("control step (ramp + IK + actuators + physics)", fastest_of(repeats, control), total),
     ]
 
 
@@ -214,9 +214,9 @@ def bench_logging(model_path: str | None = None, periods: int = 120, repeats: in
     with tempfile.TemporaryDirectory() as folder:
         # a frame observer that does nothing: the loop cost of observing alone
         physics.frame_observers.append(lambda p: None)
-        plain = best_of(repeats, lambda: loop(None))
+        plain = fastest_of(repeats, lambda: loop(None))
         physics.frame_observers.clear()
-        with_log = best_of(repeats, logged)
+        with_log = fastest_of(repeats, logged)
         size = (Path(folder) / "bench.mcap").stat().st_size
     minutes = periods * CONTROL_PERIOD / 60.0
     return {
@@ -241,7 +241,7 @@ def bench_replay(width: int = 640, height: int = 480, frames: int = 150) -> floa
                 physics.step(8)
                 renderer.render(physics.data.ptr)
 
-        return frames / best_of(2, render)
+        return frames / fastest_of(2, render)
 
 
 def bench_ik(model_path: str | None = None, repeats: int = 5, count: int = 200) -> list[Measurement]:
@@ -259,8 +259,8 @@ def bench_ik(model_path: str | None = None, repeats: int = 5, count: int = 200) 
             physics.ik.wheel_speeds(twist)
 
     return [
-        Measurement("IK: one mink QP solve", best_of(repeats, solve), count),
-        Measurement("IK: precomputed map + saturation", best_of(repeats, matrix), count),
+        Measurement("IK: one mink QP solve", fastest_of(repeats, solve), count),
+        Measurement("IK: precomputed map + saturation", fastest_of(repeats, matrix), count),
     ]
 
 

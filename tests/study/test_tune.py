@@ -23,7 +23,7 @@ from omniq.study.design.tuning import load_tune, parse_tune
 from omniq.study.report.tuning import write_tuning
 from omniq.study.run.engine import RunSummary
 from omniq.study.run.store import JobStore
-from omniq.study.tuning import OPTUNA_MISSING, best_of, check_optuna, first_round, run_tuning
+from omniq.study.tuning import OPTUNA_MISSING, best_trials, check_optuna, first_round, run_tuning
 from omniq.task.target_sets import shipped_generated_sets
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -334,7 +334,7 @@ def test_a_study_at_each_methods_best_trains_with_its_best_settings(tmp_path, ca
     assert "fuzzy-seed100-" in plan and "-seed0-" not in plan and "fuzzy-literal" not in plan, plan
 
 
-def test_best_of_picks_the_first_of_equal_scores_and_skips_failed_trials() -> None:
+def test_best_trials_picks_the_first_of_equal_scores_and_skips_failed_trials() -> None:
     def trial(key, method, score, seeds=3):
         entry = {"key": key, "method": method, "values": {"learning_rate": 0.1}, "q": {}, "score": score}
         return {**entry, "success": score, "seeds": [{"sets": {"A": score}}] * seeds}
@@ -345,7 +345,7 @@ def test_best_of_picks_the_first_of_equal_scores_and_skips_failed_trials() -> No
         trial("c", "fuzzy", 0.5),
         trial("d", "fuzzy", 0.5),
     ]
-    chosen = best_of(trials + [trial("e", "fql", None)], ["fuzzy", "fql"])
+    chosen = best_trials(trials + [trial("e", "fql", None)], ["fuzzy", "fql"])
     assert chosen["fuzzy"]["best"]["trial"] == "c" and chosen["fuzzy"]["trials"] == {"scored": 3, "all": 4}
     assert (
         chosen["fuzzy"]["best"]["interval"] is None

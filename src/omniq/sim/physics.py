@@ -181,14 +181,6 @@ class OmniPhysics(dm_mujoco.Physics):
             qvel[:] = last[rollout.qvel]
 
     # -- named accessors ----------------------------------------------------------------------
-    def base_position(self) -> np.ndarray:
-        """(x, y, z) of the chassis in the world."""
-        return self.data.xpos[self.structure.base_body].copy()
-
-    def base_quaternion(self) -> np.ndarray:
-        """(w, x, y, z) orientation of the chassis in the world."""
-        return self.data.xquat[self.structure.base_body].copy()
-
     def _free_qpos(self) -> np.ndarray:
         start = self.structure.base_qposadr
         return self.data.qpos[start : start + 7]
@@ -219,18 +211,6 @@ class OmniPhysics(dm_mujoco.Physics):
         w, x, y, z = self._free_qpos()[3:7]
         up_z = 1.0 - 2.0 * (x * x + y * y)
         return float(np.degrees(np.arccos(np.clip(up_z, -1.0, 1.0))))
-
-    def imu_quaternion(self) -> np.ndarray:
-        """The chassis IMU's orientation sensor `base_quat` (w, x, y, z)."""
-        return self.named.data.sensordata["base_quat"].copy()
-
-    def imu_gyro(self) -> np.ndarray:
-        """The chassis IMU's gyro `base_gyro`: angular velocity in the IMU frame, rad/s."""
-        return self.named.data.sensordata["base_gyro"].copy()
-
-    def imu_velocity(self) -> np.ndarray:
-        """The chassis IMU's velocimeter `base_velocity`: linear velocity in the IMU frame, m/s."""
-        return self.named.data.sensordata["base_velocity"].copy()
 
     def wheel_commands(self) -> np.ndarray:
         """Wheel speeds currently sent to the actuators, rad/s."""

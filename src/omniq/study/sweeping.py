@@ -21,7 +21,7 @@ from omniq.study.analysis.statistics import Interval
 from omniq.study.analysis.summary import BASELINE, curriculum_runs
 from omniq.study.base.records import JobRecord
 from omniq.study.design.sweep import Cell, SweepSpec, sweep_identity
-from omniq.study.report.formatting import side
+from omniq.study.report.formatting import interval_side
 from omniq.study.run.engine import BARE_SECONDS, run_specs
 from omniq.study.run.store import STORE_FOLDER, JobStore
 
@@ -37,9 +37,9 @@ SWEEP_OUTPUT = OutputKind(
 """What `omniq sweep --out` writes (a sweep interrupted before sweep.json holds its store)."""
 
 
-def decision(interval: Interval) -> str:
+def ratio_verdict(interval: Interval) -> str:
     """ "faster" or "slower" where a ratio's interval excludes 1, else "undecided"."""
-    return {"below": "faster", "above": "slower"}.get(side(interval, 1.0), "undecided")
+    return {"below": "faster", "above": "slower"}.get(interval_side(interval, 1.0), "undecided")
 
 
 def _cell_summary(spec: SweepSpec, cell: Cell, records: dict[str, JobRecord], failed: dict[str, str]) -> dict:
@@ -80,7 +80,7 @@ def _entry(runs: list[JobRecord], oracle: JobRecord, baseline: list[JobRecord] |
     if baseline:
         versus = comparison(runs, baseline, oracle)
         ratio = versus.ratio_normalised_iqm
-        entry["ratio_to_conventional"] = {**ratio.as_dict(), "decision": decision(ratio)}
+        entry["ratio_to_conventional"] = {**ratio.as_dict(), "decision": ratio_verdict(ratio)}
         entry["p_better"] = versus.p_better.as_dict()
     return entry
 

@@ -118,7 +118,7 @@ class Proposer:
 # -- scores -----------------------------------------------------------------------------------
 def _seed_entry(job: JobSpec, record: JobRecord) -> dict:
     for s in record.sets:
-        if not s.scored:
+        if not s.has_leg_scores:
             raise OmniqError(
                 f"job {job.name} has no per-leg scores (computed before they existed); use another store"
             )
@@ -162,7 +162,7 @@ def score_trial(
     }
 
 
-def best_of(trials: Sequence[dict], methods: Sequence[str]) -> dict:
+def best_trials(trials: Sequence[dict], methods: Sequence[str]) -> dict:
     """tune.json's `methods`: per method its best scored trial (the first among equal scores)."""
     chosen: dict[str, dict] = {}
     for method in methods:
@@ -182,13 +182,13 @@ def best_of(trials: Sequence[dict], methods: Sequence[str]) -> dict:
                 "success": best["success"],
                 "seeds": len(best["seeds"]),
                 "training_steps": best.get("training_steps"),
-                **_interval(best),
+                **_best_interval(best),
             }
         chosen[method] = entry
     return chosen
 
 
-def _interval(trial: dict) -> dict:
+def _best_interval(trial: dict) -> dict:
     seeds = trial["seeds"]
     if len(seeds) < MIN_INTERVAL_SEEDS:
         note = f"{len(seeds)} seeds, fewer than {MIN_INTERVAL_SEEDS}: no interval"
@@ -271,7 +271,7 @@ def run_tuning(
         "spec": spec.identity(),
         "engine": {**runner.summary, "engine": engine, "workers": workers, "store": str(store.root)},
         "trials": entries,
-        "methods": best_of(entries, spec.methods),
+        "methods": best_trials(entries, spec.methods),
         "note": SELECTION_NOTE,
     }
 

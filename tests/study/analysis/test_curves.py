@@ -153,12 +153,14 @@ def test_report_section_and_figure(synthetic_analysis, tmp_path) -> None:
 
 
 def test_the_band_is_the_whole_policy_bootstrap_of_each_checkpoint() -> None:
-    from omniq.study.analysis.curves import band, iqm_curve
+    from omniq.study.analysis.curves import checkpoint_intervals, iqm_curve
     from omniq.study.analysis.statistics import bootstrap_ci, iqm
 
     matrix = np.random.default_rng(3).random((6, 4))
     assert iqm_curve(matrix) == pytest.approx([iqm(matrix[:, j]) for j in range(4)])
-    assert band(matrix, REPS) == [bootstrap_ci(matrix[:, [j]], iqm, reps=REPS, rng=0) for j in range(4)]
+    assert checkpoint_intervals(matrix, REPS) == [
+        bootstrap_ci(matrix[:, [j]], iqm, reps=REPS, rng=0) for j in range(4)
+    ]
 
 
 def test_learning_cost_against_states_only_where_the_curves_span_several_state_counts(tmp_path) -> None:

@@ -11,7 +11,7 @@ import pytest
 from conftest import set_record  # tests/study/conftest.py, on sys.path as pytest loads it
 from omniq.study.analysis.scores import comparison, method_scores
 from omniq.study.analysis.target_sets import generated_comparison, generated_scores, long_limit
-from omniq.study.report.formatting import ci_n
+from omniq.study.report.formatting import format_seeded_interval
 
 # SCT per leg is t* / t = 1 / (elapsed / 7) on a reached leg and 0 on a missed one (conftest)
 CONVENTIONAL_SCT = (7 / 15 + 7 / 30 + 7 / 20 + 6 / 7 * 7 / 40) / 4
@@ -52,11 +52,13 @@ def test_records_without_per_leg_scores_have_none(synthetic_study) -> None:
 def test_fewer_than_five_seeds_print_n_below_5() -> None:
     from omniq.study.analysis.statistics import Interval
 
-    assert ci_n(Interval(0.5, 0.4, 0.6), 2) == "0.500 (n < 5)"
-    assert ci_n(Interval(0.5, 0.4, 0.6), 5) == "0.500 [0.400, 0.600]"
-    assert ci_n(Interval(0.5, 0.5, 0.5), 1) == "0.500 (n < 5)"
-    assert ci_n(Interval(0.5, 0.5, 0.5), 0) == "0.500"  # a deterministic reference: the oracle
-    assert ci_n(Interval(float("inf"), 0.0, 1.0), 9) == "undefined"
+    assert format_seeded_interval(Interval(0.5, 0.4, 0.6), 2) == "0.500 (n < 5)"
+    assert format_seeded_interval(Interval(0.5, 0.4, 0.6), 5) == "0.500 [0.400, 0.600]"
+    assert format_seeded_interval(Interval(0.5, 0.5, 0.5), 1) == "0.500 (n < 5)"
+    assert (
+        format_seeded_interval(Interval(0.5, 0.5, 0.5), 0) == "0.500"
+    )  # a deterministic reference: the oracle
+    assert format_seeded_interval(Interval(float("inf"), 0.0, 1.0), 9) == "undefined"
 
 
 def with_generated(runs, scale: float):

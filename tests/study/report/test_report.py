@@ -6,16 +6,18 @@ from __future__ import annotations
 import pytest
 
 from omniq.study.analysis.statistics import Interval
-from omniq.study.report.formatting import ci, side
+from omniq.study.report.formatting import format_interval, interval_side
 from omniq.study.report.smoothness import verdict
 from omniq.study.report.study import write_report
 
 
 def test_interval_text() -> None:
     interval = Interval(0.1, -0.2, 0.3)
-    assert ci(interval) == "0.10 [-0.20, 0.30]" == ci(interval.as_dict())  # also as sweep.json keeps it
-    assert ci(interval, 3, signed=True) == "+0.100 [-0.200, +0.300]"
-    assert ci(None) == "-" and ci({}) == "-"
+    assert (
+        format_interval(interval) == "0.10 [-0.20, 0.30]" == format_interval(interval.as_dict())
+    )  # also as sweep.json keeps it
+    assert format_interval(interval, 3, signed=True) == "+0.100 [-0.200, +0.300]"
+    assert format_interval(None) == "-" and format_interval({}) == "-"
 
 
 @pytest.mark.parametrize(
@@ -24,7 +26,7 @@ def test_interval_text() -> None:
 )
 def test_side_of_the_reference(interval, expected) -> None:
     low, high = interval
-    assert side(Interval((low + high) / 2, low, high), 1.0) == expected
+    assert interval_side(Interval((low + high) / 2, low, high), 1.0) == expected
 
 
 def test_smoothness_verdicts() -> None:

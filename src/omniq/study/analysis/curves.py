@@ -114,7 +114,7 @@ class CurveAnalysis:
         }
 
 
-def band(matrix: np.ndarray, reps: int = REPS, confidence: float = 0.95) -> list[Interval]:
+def checkpoint_intervals(matrix: np.ndarray, reps: int = REPS, confidence: float = 0.95) -> list[Interval]:
     """Per checkpoint (column), the IQM over seeds (rows) with its percentile bootstrap interval over
     whole policies: `bootstrap_ci(matrix[:, [j]], iqm, reps=reps, rng=0)` for every j, computed at once
     from the same resampled seeds (each replicate draws its rows as `statistics` does)."""
@@ -191,7 +191,7 @@ def variant_curve(runs: Sequence[JobRecord], reps: int = REPS) -> VariantCurve:
             raise ValueError("the seeds' checkpoints fall at different control steps")
     score = np.array([[p["score"] for p in c[:n]] for c in curves], dtype=float)
     success = np.array([[p["success"] for p in c[:n]] for c in curves], dtype=float)
-    bands = {"score": band(score, reps), "success": band(success, reps)}
+    bands = {"score": checkpoint_intervals(score, reps), "success": checkpoint_intervals(success, reps)}
 
     return VariantCurve(
         seeds=len(runs),

@@ -67,9 +67,9 @@ def policy_interval(matrix: np.ndarray, statistic: st.Statistic = np.mean) -> st
     return rounded(st.bootstrap_ci(matrix, statistic, reps=BOOTSTRAP_REPS, rng=BOOTSTRAP_SEED))
 
 
-def scored(runs: list[JobRecord], which: str = "sets") -> bool:
+def have_leg_scores(runs: list[JobRecord], which: str = "sets") -> bool:
     """Whether every set record of `runs` (their `which` sets) has its per-leg scores."""
-    return bool(runs) and all(s.scored for run in runs for s in getattr(run, which))
+    return bool(runs) and all(s.has_leg_scores for run in runs for s in getattr(run, which))
 
 
 def _time_over_least(record: SetRecord) -> float:
@@ -92,7 +92,7 @@ def method_scores(runs: list[JobRecord], oracle: JobRecord) -> Scores:
         targets_reached=policy_interval(reached),
         seeds=len(runs),
     )
-    if not scored(runs):
+    if not have_leg_scores(runs):
         return scores
     sct = set_matrix(runs, lambda s: s.sct)
     speed = set_matrix(runs, _time_over_least)
@@ -134,7 +134,7 @@ def comparison(runs: list[JobRecord], baseline: list[JobRecord], oracle: JobReco
             share_not_faster=round(float(np.mean(ratios >= 1.0)), 4),
         )
     sct_ratio = sct_difference = None
-    if scored(runs) and scored(baseline):
+    if have_leg_scores(runs) and have_leg_scores(baseline):
         sx, sy = set_matrix(runs, lambda s: s.sct), set_matrix(baseline, lambda s: s.sct)
         sct_ratio = rounded(st.ratio_ci(sx, sy, np.mean, **options))
         sct_difference = rounded(st.difference_ci(sx, sy, np.mean, **options))

@@ -130,7 +130,7 @@ def _options(*matrices: np.ndarray) -> dict:
     return {"statistic": statistic, "undefined": undefined, "reps": BOOTSTRAP_REPS, "rng": BOOTSTRAP_SEED}
 
 
-def _interval(estimate: Callable[..., st.Interval], *matrices: np.ndarray) -> st.Interval | None:
+def _mean_interval(estimate: Callable[..., st.Interval], *matrices: np.ndarray) -> st.Interval | None:
     """`estimate` of the mean with the whole-policy bootstrap: the plain mean where every value is
     defined, else the mean of the defined ones; None where no value is defined."""
     options = _options(*matrices)
@@ -143,7 +143,7 @@ def smoothness_summary(runs: list[JobRecord], measures: tuple[Measure, ...] = ME
     """Mean per (seed, test set) of every measure with its interval; empty for results without paths."""
     if not _measured(runs):
         return {}
-    return {m.key: _interval(st.bootstrap_ci, _matrix(runs, m)) for m in measures}
+    return {m.key: _mean_interval(st.bootstrap_ci, _matrix(runs, m)) for m in measures}
 
 
 def missed_legs_summary(runs: list[JobRecord]) -> Measures:
@@ -155,7 +155,7 @@ def smoothness_difference(runs: list[JobRecord], baseline: list[JobRecord]) -> M
     """Mean of `runs` minus mean of `baseline` for every measure, with a whole-policy interval."""
     if not (_measured(runs) and _measured(baseline)):
         return {}
-    return {m.key: _interval(st.difference_ci, _matrix(runs, m), _matrix(baseline, m)) for m in MEASURES}
+    return {m.key: _mean_interval(st.difference_ci, _matrix(runs, m), _matrix(baseline, m)) for m in MEASURES}
 
 
 def smoothness_holm(runs: list[JobRecord], baseline: list[JobRecord]) -> dict[str, float | None]:

@@ -36,7 +36,7 @@ def _generated(runs: list[JobRecord], value: str) -> np.ndarray:
 
 def _has_generated(runs: list[JobRecord]) -> bool:
     return bool(runs) and all(
-        run.generated_sets and all(s.scored for s in run.generated_sets) for run in runs
+        run.generated_sets and all(s.has_leg_scores for s in run.generated_sets) for run in runs
     )
 
 

@@ -120,11 +120,12 @@ class JobSpec:
         return f"{who}-{self.key}"
 
     def estimated_steps(self) -> int:
-        """A rough count of the physics steps the job takes (for scheduling and --dry-run).
+        """A rough count of the physics steps the job takes, for the order jobs start in and --dry-run's
+        estimate only (no result depends on it).
 
-        Calibrated on the default study (2026-12-13): a curriculum costs about 10 episodes per state
-        of the learner's grid (capped by `max_episodes`), an episode about 10 s of simulated time,
-        and an evaluation about 8 s per target.
+        The model, of the default study's jobs: a curriculum costs about 10 episodes per state of the
+        learner's grid (capped by `max_episodes`), an episode about 10 s of simulated time, and an
+        evaluation about 8 s per target.
         """
         dt = 0.004
         evaluations = 1 if self.kind == "oracle" else 2

@@ -38,24 +38,24 @@ class SetRecord:
     missed_legs: LegShape | None = None  # and over the missed ones
 
     @property
-    def scored(self) -> bool:
+    def has_leg_scores(self) -> bool:
         """Whether the record has its per-leg scores (results before them do not)."""
         return len(self.per_target_sct) == self.targets
 
     @property
     def success(self) -> float | None:
         """The share of the set's targets reached within their time limit."""
-        return self.reached / self.targets if self.scored else None
+        return self.reached / self.targets if self.has_leg_scores else None
 
     @property
     def spl(self) -> float | None:
         """Mean SPL over the set's legs (a missed target counts 0)."""
-        return sum(self.per_target_spl) / self.targets if self.scored else None
+        return sum(self.per_target_spl) / self.targets if self.has_leg_scores else None
 
     @property
     def sct(self) -> float | None:
         """Mean SCT over the set's legs (a missed target counts 0)."""
-        return sum(self.per_target_sct) / self.targets if self.scored else None
+        return sum(self.per_target_sct) / self.targets if self.has_leg_scores else None
 
     @classmethod
     def from_dict(cls, data: dict) -> SetRecord:

@@ -9,12 +9,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from omniq.study.analysis.curves import LATE_SHARE, SCORE_SHARE, SUCCESS_LEVEL, Crossing
-from omniq.study.analysis.results import Analysis
-from omniq.study.analysis.statistics import Interval
-from omniq.study.report.formatting import as_interval, ci, ci_n, save_figure
+from omniq.study.analysis.results import MIN_SEEDS, Analysis
+from omniq.study.report.formatting import as_interval, format_seeded_interval, save_figure
 
 FIGURE = "learning_curves_sct.png"
-MIN_SEEDS = 5  # fewer seeds: the table gives the point and "n < 5", no interval
 
 
 def curve_figures(analysis: Analysis, out: Path) -> list[Path]:
@@ -45,10 +43,6 @@ def curve_figures(analysis: Analysis, out: Path) -> list[Path]:
     budget = "" if curves.budget_steps is None else f", budget {curves.budget_steps:,} steps"
     fig.suptitle(f"Learning curves by experience: IQM over seeds, 95 % whole-policy bootstrap band{budget}")
     return [save_figure(fig, out / FIGURE)]
-
-
-def _interval(value: Interval, seeds: int, digits: int) -> str:
-    return f"{value.point:.{digits}f} (n < {MIN_SEEDS})" if seeds < MIN_SEEDS else ci(value, digits)
 
 
 def crossing_cell(crossing: Crossing, seeds: int) -> str:
@@ -92,10 +86,10 @@ def curves_section(analysis: Analysis) -> list[str]:
     notes = []
     for name, v in curves.variants.items():
         lines.append(
-            f"| {name} | {v.seeds} | {v.control_steps[-1]:,} | {_interval(v.score[-1], v.seeds, 3)} | "
-            f"{_interval(v.success[-1], v.seeds, 3)} | {crossing_cell(v.to_score_90, v.seeds)} | "
-            f"{crossing_cell(v.to_success_90, v.seeds)} | {_interval(v.auc, v.seeds, 3)} | "
-            f"{_interval(v.late, v.seeds, 3)} |"
+            f"| {name} | {v.seeds} | {v.control_steps[-1]:,} | {format_seeded_interval(v.score[-1], v.seeds, 3)} | "
+            f"{format_seeded_interval(v.success[-1], v.seeds, 3)} | {crossing_cell(v.to_score_90, v.seeds)} | "
+            f"{crossing_cell(v.to_success_90, v.seeds)} | {format_seeded_interval(v.auc, v.seeds, 3)} | "
+            f"{format_seeded_interval(v.late, v.seeds, 3)} |"
         )
         if v.truncated:
             notes.append(
@@ -153,11 +147,11 @@ def states_section(analysis: Analysis) -> list[str]:
         for states, name in group:
             v, curve = analysis.variants[name], curves.variants[name]
             lines.append(
-                f"| {name} | {states} | {curve.seeds} | {_interval(curve.score[-1], curve.seeds, 3)} | "
-                f"{ci_n(v.scores.sct, v.seeds, 3)} | {ci_n(v.smoothness.get(SMOOTHNESS_KEY), v.seeds, 2)} | "
+                f"| {name} | {states} | {curve.seeds} | {format_seeded_interval(curve.score[-1], curve.seeds, 3)} | "
+                f"{format_seeded_interval(v.scores.sct, v.seeds, 3)} | {format_seeded_interval(v.smoothness.get(SMOOTHNESS_KEY), v.seeds, 2)} | "
                 f"{crossing_cell(curve.to_score_90, curve.seeds)} | "
-                f"{crossing_cell(curve.to_success_90, curve.seeds)} | {_interval(curve.auc, curve.seeds, 3)} | "
-                f"{_interval(curve.late, curve.seeds, 3)} |"
+                f"{crossing_cell(curve.to_success_90, curve.seeds)} | {format_seeded_interval(curve.auc, curve.seeds, 3)} | "
+                f"{format_seeded_interval(curve.late, curve.seeds, 3)} |"
             )
     return [*lines, ""]
 

@@ -42,7 +42,7 @@ def trajectory_figures(study: StudyRecord, out: Path) -> list[Path]:
     return paths
 
 
-def learning_curves(study: StudyRecord, out: Path, window: int = 10) -> Path:
+def learning_curves_figure(study: StudyRecord, out: Path, window: int = 10) -> Path:
     """Steps per training episode (moving average), median and quartiles over seeds, per variant."""
     fig = Figure(figsize=(9, 5), layout="constrained")
     ax = fig.add_subplot()
@@ -98,7 +98,7 @@ def all_figures(study: StudyRecord, analysis: Analysis, out: Path) -> list[Path]
     """Every figure of the report."""
     return [
         *trajectory_figures(study, out),
-        learning_curves(study, out),
+        learning_curves_figure(study, out),
         elapsed_distribution(study, analysis, out),
         *curve_figures(analysis, out),
         *states_figures(analysis, out),

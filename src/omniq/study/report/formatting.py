@@ -25,7 +25,9 @@ def as_interval(interval: Interval | Mapping[str, float]) -> Interval:
     )
 
 
-def ci(interval: Interval | Mapping[str, float] | None, digits: int = 2, *, signed: bool = False) -> str:
+def format_interval(
+    interval: Interval | Mapping[str, float] | None, digits: int = 2, *, signed: bool = False
+) -> str:
     """ "point [low, high]" with `digits` decimals (a sign with `signed`); "-" for no interval."""
     if not interval:
         return "-"
@@ -36,19 +38,19 @@ def ci(interval: Interval | Mapping[str, float] | None, digits: int = 2, *, sign
     return f"{f.format(i.point)} [{f.format(i.low)}, {f.format(i.high)}]"
 
 
-def ci_n(
+def format_seeded_interval(
     interval: Interval | Mapping[str, float] | None, seeds: int, digits: int = 3, *, signed: bool = False
 ) -> str:
-    """`ci`, or with fewer than `MIN_SEEDS` seeds the point and "n < 5" instead of the interval;
+    """`format_interval`, or with fewer than `MIN_SEEDS` seeds the point and "n < 5" instead of the interval;
     `seeds` 0 marks a deterministic reference (the oracle), printed as its point alone."""
     if not interval or seeds >= MIN_SEEDS or not math.isfinite(as_interval(interval).point):
-        return ci(interval, digits, signed=signed)
+        return format_interval(interval, digits, signed=signed)
     f = f"{{:{'+' if signed else ''}.{digits}f}}"
     point = f.format(as_interval(interval).point)
     return point if seeds == 0 else f"{point} (n < {MIN_SEEDS})"
 
 
-def side(interval: Interval | Mapping[str, float], reference: float) -> str:
+def interval_side(interval: Interval | Mapping[str, float], reference: float) -> str:
     """ "below" or "above" where the interval excludes `reference`, else "undecided"."""
     i = as_interval(interval)
     if i.high < reference:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from omniq.study.analysis.results import MIN_SEEDS, Analysis, Comparison
 from omniq.study.analysis.scores import SUBSAMPLE_SIZE
-from omniq.study.report.formatting import ci, ci_n, side
+from omniq.study.report.formatting import format_interval, format_seeded_interval, interval_side
 from omniq.study.report.smoothness import smoothness_reading
 
 SPEED_VERDICTS = {
@@ -33,18 +33,18 @@ def _sct_lines(analysis: Analysis, f: Comparison) -> list[str]:
         return []
     if f.seeds < MIN_SEEDS:
         return [
-            f"- SCT of fuzzy over conventional: {ci_n(f.sct_ratio, f.seeds)}: too few seeds for a verdict."
+            f"- SCT of fuzzy over conventional: {format_seeded_interval(f.sct_ratio, f.seeds)}: too few seeds for a verdict."
         ]
     fuzzy, conventional = analysis.variants["fuzzy"].scores, analysis.variants["conventional"].scores
     lines = [
         f"- Failures counted (mean SCT, success weighted by completion time): the paper's method "
-        f"{SCT_VERDICTS[side(f.sct_ratio, 1.0)]}: fuzzy {ci(fuzzy.sct, 3)}, conventional "
-        f"{ci(conventional.sct, 3)}, ratio {ci(f.sct_ratio, 3)} on the paper's four sets."
+        f"{SCT_VERDICTS[interval_side(f.sct_ratio, 1.0)]}: fuzzy {format_interval(fuzzy.sct, 3)}, conventional "
+        f"{format_interval(conventional.sct, 3)}, ratio {format_interval(f.sct_ratio, 3)} on the paper's four sets."
     ]
     if f.generated is not None:
         lines.append(
-            f"- On the generated test sets (policies and sets resampled): ratio {ci(f.generated.sct_ratio, 3)}: "
-            f"fuzzy {SCT_VERDICTS[side(f.generated.sct_ratio, 1.0)]}."
+            f"- On the generated test sets (policies and sets resampled): ratio {format_interval(f.generated.sct_ratio, 3)}: "
+            f"fuzzy {SCT_VERDICTS[interval_side(f.generated.sct_ratio, 1.0)]}."
         )
     return lines
 
@@ -53,13 +53,13 @@ def _elapsed_line(f: Comparison) -> str:
     """The secondary verdict, on elapsed time normalised by the oracle's."""
     if f.seeds < MIN_SEEDS:
         return (
-            f"- On elapsed time, ratio fuzzy/conventional of the normalised IQM {ci_n(f.ratio_normalised_iqm, f.seeds)}: "
+            f"- On elapsed time, ratio fuzzy/conventional of the normalised IQM {format_seeded_interval(f.ratio_normalised_iqm, f.seeds)}: "
             "too few seeds for a verdict."
         )
     return (
         f"- On elapsed time (a miss costs its full limit), the paper's method is "
-        f"{SPEED_VERDICTS[side(f.ratio_normalised_iqm, 1.0)]}: ratio fuzzy/conventional of the normalised IQM "
-        f"(time over the oracle's, per set) {ci(f.ratio_normalised_iqm, 3)}; P(fuzzy faster) = {ci(f.p_better)} "
+        f"{SPEED_VERDICTS[interval_side(f.ratio_normalised_iqm, 1.0)]}: ratio fuzzy/conventional of the normalised IQM "
+        f"(time over the oracle's, per set) {format_interval(f.ratio_normalised_iqm, 3)}; P(fuzzy faster) = {format_interval(f.p_better)} "
         "(whole-policy bootstrap)."
     )
 
@@ -97,15 +97,15 @@ def _blends(analysis: Analysis) -> list[str]:
             if name in vs and method in vs:
                 seeds = analysis.variants[name].seeds
                 lines.append(
-                    f"- {name} ({how}): SCT ratio to conventional {ci_n(vs[name].sct_ratio, seeds)}, normalised "
-                    f"time ratio {ci_n(vs[name].ratio_normalised_iqm, seeds)} ({seeds} seeds), against "
-                    f"{ci_n(vs[method].sct_ratio, vs[method].seeds)} and {ci_n(vs[method].ratio_normalised_iqm, vs[method].seeds)} "
+                    f"- {name} ({how}): SCT ratio to conventional {format_seeded_interval(vs[name].sct_ratio, seeds)}, normalised "
+                    f"time ratio {format_seeded_interval(vs[name].ratio_normalised_iqm, seeds)} ({seeds} seeds), against "
+                    f"{format_seeded_interval(vs[method].sct_ratio, vs[method].seeds)} and {format_seeded_interval(vs[method].ratio_normalised_iqm, vs[method].seeds)} "
                     "with the fixed-speed blend (a_F rescaled to the length of one action)."
                 )
     if "fql" in vs:
         lines.append(
-            f"- Classic FQL (every active state updated): ratio {ci(vs['fql'].ratio_normalised_iqm, 3)}, "
-            f"P(faster than conventional) = {ci(vs['fql'].p_better)}."
+            f"- Classic FQL (every active state updated): ratio {format_interval(vs['fql'].ratio_normalised_iqm, 3)}, "
+            f"P(faster than conventional) = {format_interval(vs['fql'].p_better)}."
         )
     return lines
 

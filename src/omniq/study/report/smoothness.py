@@ -5,7 +5,7 @@ from __future__ import annotations
 from omniq.study.analysis.results import MIN_SEEDS, Analysis
 from omniq.study.analysis.smoothness import ALPHA, MEASURES, Measure
 from omniq.study.analysis.statistics import Interval
-from omniq.study.report.formatting import ci_n, side
+from omniq.study.report.formatting import format_seeded_interval, interval_side
 
 VERDICTS = {
     "below": "lower for fuzzy: supports the claim",
@@ -20,7 +20,7 @@ def verdict(difference: Interval | None, seeds: int) -> str:
         return f"fewer than {MIN_SEEDS} policies per method, so no verdict"
     if difference is None:
         return "undefined for every run"
-    return VERDICTS[side(difference, 0.0)]
+    return VERDICTS[interval_side(difference, 0.0)]
 
 
 def _decided(analysis: Analysis, method: str, key: str) -> str:
@@ -44,8 +44,8 @@ def smoothness_reading(
     seeds = min(ours.seeds, theirs.seeds)
     return [
         f"- {m.claim}, {m.label} ({m.unit}; {'threshold-free' if m.threshold_free else 'threshold-based'}): "
-        f"{method} {ci_n(ours.smoothness[m.key], ours.seeds)}, {baseline} {ci_n(theirs.smoothness[m.key], theirs.seeds)}; "
-        f"difference {ci_n(difference[m.key], seeds, signed=True)}: {verdict(difference[m.key], seeds)}"
+        f"{method} {format_seeded_interval(ours.smoothness[m.key], ours.seeds)}, {baseline} {format_seeded_interval(theirs.smoothness[m.key], theirs.seeds)}; "
+        f"difference {format_seeded_interval(difference[m.key], seeds, signed=True)}: {verdict(difference[m.key], seeds)}"
         f"{_decided(analysis, method, m.key) if seeds >= MIN_SEEDS else ''}."
         for m in MEASURES
     ]
@@ -67,7 +67,10 @@ def smoothness_table(
         if values:
             lines.append(
                 f"| {name} | "
-                + " | ".join(ci_n(values.get(m.key), 0 if name == "oracle" else v.seeds, 3) for m in measures)
+                + " | ".join(
+                    format_seeded_interval(values.get(m.key), 0 if name == "oracle" else v.seeds, 3)
+                    for m in measures
+                )
                 + " |"
             )
     return lines

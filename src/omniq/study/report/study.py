@@ -14,7 +14,7 @@ from omniq.study.analysis.smoothness import ALPHA, MEASURES, MISSED_LEGS
 from omniq.study.analysis.summary import PAPER
 from omniq.study.base.records import JobRecord, StudyRecord
 from omniq.study.report.curves import curves_section, states_section
-from omniq.study.report.formatting import ci_n
+from omniq.study.report.formatting import format_seeded_interval
 from omniq.study.report.reading import reading
 from omniq.study.report.smoothness import smoothness_table
 from omniq.study.report.verdicts import headline_table, slowness_table
@@ -94,9 +94,9 @@ def _methods_table(analysis: Analysis) -> list[str]:
         comp, t = analysis.versus_conventional.get(name), v.training
         n = 0 if name == "oracle" else v.seeds
         lines.append(
-            f"| {name} | {v.n_states or '-'} | {ci_n(v.scores.normalised_iqm, n)} | "
-            f"{ci_n(comp.ratio_normalised_iqm, n) if comp else '-'} | {ci_n(comp.p_better, n, 2) if comp else '-'} | "
-            f"{ci_n(v.scores.complete_runs, n, 2)} | {ci_n(v.scores.targets_reached, n, 2)} | {v.mean:.1f} | "
+            f"| {name} | {v.n_states or '-'} | {format_seeded_interval(v.scores.normalised_iqm, n)} | "
+            f"{format_seeded_interval(comp.ratio_normalised_iqm, n) if comp else '-'} | {format_seeded_interval(comp.p_better, n, 2) if comp else '-'} | "
+            f"{format_seeded_interval(v.scores.complete_runs, n, 2)} | {format_seeded_interval(v.scores.targets_reached, n, 2)} | {v.mean:.1f} | "
             + (f"{t.episodes_mean:.0f} ({t.curriculum_episodes_mean:.0f})" if t else "-")
             + " |"
         )
@@ -166,10 +166,10 @@ def _grids_table(analysis: Analysis) -> list[str]:
         if name.startswith(GRID_VARIANTS) and not blended and v.training is not None:
             t = v.training
             low, high = t.curriculum_episodes_range
-            sct = "-" if v.scores.sct is None else ci_n(v.scores.sct, v.seeds, 3)
+            sct = "-" if v.scores.sct is None else format_seeded_interval(v.scores.sct, v.seeds, 3)
             lines.append(
                 f"| {name} | {v.n_states} | {t.curriculum_episodes_mean:.0f} ({low}-{high}) | "
-                f"{t.converged}/{v.seeds} | {sct} | {ci_n(v.iqm_s, v.seeds, 1)} |"
+                f"{t.converged}/{v.seeds} | {sct} | {format_seeded_interval(v.iqm_s, v.seeds, 1)} |"
             )
     return [*lines, ""]
 
@@ -305,9 +305,9 @@ def protocol_lines(analysis: Analysis) -> list[str]:
         later = analysis.versus_conventional.get(name)
         n = scores.seeds
         lines.append(
-            f"| {name} | {ci_n(scores.normalised_iqm, n)} | "
-            f"{ci_n(first.ratio_normalised_iqm, n) if first else '-'} | "
-            f"{ci_n(ours.scores.normalised_iqm, n) if ours else '-'} | "
-            f"{ci_n(later.ratio_normalised_iqm, n) if later else '-'} | {ci_n(scores.complete_runs, n, 2)} |"
+            f"| {name} | {format_seeded_interval(scores.normalised_iqm, n)} | "
+            f"{format_seeded_interval(first.ratio_normalised_iqm, n) if first else '-'} | "
+            f"{format_seeded_interval(ours.scores.normalised_iqm, n) if ours else '-'} | "
+            f"{format_seeded_interval(later.ratio_normalised_iqm, n) if later else '-'} | {format_seeded_interval(scores.complete_runs, n, 2)} |"
         )
     return lines

@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 
 from omniq.files import strict_json, write_text
 from omniq.study.analysis.summary import BASELINE
-from omniq.study.report.formatting import ci, save_figure
+from omniq.study.report.formatting import format_interval, save_figure
 
 
 def _grid_cells(grid: dict, cells: list[dict]) -> list[dict]:
@@ -33,13 +33,19 @@ def _table(spec: dict, rows: list[dict], protocol: str) -> list[str]:
         if cell["failed"] and not methods:
             lines.append(f"| {cell['label']} | FAILED: {'; '.join(cell['failed'])} |")
             continue
-        values = [ci(methods.get(m, {}).get(protocol, {}).get("normalised_iqm")) for m in spec["methods"]]
+        values = [
+            format_interval(methods.get(m, {}).get(protocol, {}).get("normalised_iqm"))
+            for m in spec["methods"]
+        ]
         for m in compared:
             ratio = methods.get(m, {}).get(protocol, {}).get("ratio_to_conventional")
             values.append(
-                f"{ci(ratio, 3)} {'**' + ratio['decision'] + '**' if ratio and ratio['decision'] != 'undecided' else ''}".strip()
+                f"{format_interval(ratio, 3)} {'**' + ratio['decision'] + '**' if ratio and ratio['decision'] != 'undecided' else ''}".strip()
             )
-        values += [ci(methods.get(m, {}).get(protocol, {}).get("complete_runs")) for m in spec["methods"]]
+        values += [
+            format_interval(methods.get(m, {}).get(protocol, {}).get("complete_runs"))
+            for m in spec["methods"]
+        ]
         label = cell["label"] + (f" (FAILED: {'; '.join(cell['failed'])})" if cell["failed"] else "")
         lines.append("| " + " | ".join([label, *values]) + " |")
     return lines

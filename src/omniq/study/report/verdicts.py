@@ -4,11 +4,15 @@ paper's sets and on the generated ones, both protocols, and speed apart from fai
 from __future__ import annotations
 
 from omniq.study.analysis.results import Analysis, Comparison, Scores
-from omniq.study.report.formatting import ci_n
+from omniq.study.report.formatting import format_seeded_interval
 
 
 def _ratio(comparison: Comparison | None, seeds: int) -> str:
-    return "-" if comparison is None or comparison.sct_ratio is None else ci_n(comparison.sct_ratio, seeds)
+    return (
+        "-"
+        if comparison is None or comparison.sct_ratio is None
+        else format_seeded_interval(comparison.sct_ratio, seeds)
+    )
 
 
 def headline_table(analysis: Analysis) -> list[str]:
@@ -35,11 +39,13 @@ def headline_table(analysis: Analysis) -> list[str]:
             continue
         n = 0 if name == "oracle" else s.seeds
         difference = (
-            "-" if comp is None or comp.sct_difference is None else ci_n(comp.sct_difference, n, signed=True)
+            "-"
+            if comp is None or comp.sct_difference is None
+            else format_seeded_interval(comp.sct_difference, n, signed=True)
         )
         lines.append(
-            f"| {name} | {n} | {ci_n(s.sct, n)} | {ci_n(s.sct_iqm, n)} | {ci_n(s.sct_median, n)} | "
-            f"{ci_n(s.success, n)} | {ci_n(s.spl, n)} | {_ratio(comp, n)} | {difference} |"
+            f"| {name} | {n} | {format_seeded_interval(s.sct, n)} | {format_seeded_interval(s.sct_iqm, n)} | {format_seeded_interval(s.sct_median, n)} | "
+            f"{format_seeded_interval(s.success, n)} | {format_seeded_interval(s.spl, n)} | {_ratio(comp, n)} | {difference} |"
         )
     return [*lines, "", *_generated_table(analysis), *_protocol_table(analysis)]
 
@@ -53,8 +59,8 @@ def _generated_table(analysis: Analysis) -> list[str]:
         versus = comp.generated if comp is not None else None
         n = 0 if name == "oracle" else g.seeds
         rows.append(
-            f"| {name} | {g.seeds} | {ci_n(g.sct, n)} | {ci_n(g.success, n)} | {ci_n(g.spl, n)} | "
-            + ("-" if versus is None else ci_n(versus.sct_ratio, n))
+            f"| {name} | {g.seeds} | {format_seeded_interval(g.sct, n)} | {format_seeded_interval(g.success, n)} | {format_seeded_interval(g.spl, n)} | "
+            + ("-" if versus is None else format_seeded_interval(versus.sct_ratio, n))
             + " |"
         )
     if not rows:
@@ -79,7 +85,7 @@ def _protocol_table(analysis: Analysis) -> list[str]:
         if s.sct is None:
             continue
         rows.append(
-            f"| {name} | {s.seeds} | {ci_n(s.sct, s.seeds)} | {ci_n(s.success, s.seeds)} | {ci_n(s.spl, s.seeds)} | "
+            f"| {name} | {s.seeds} | {format_seeded_interval(s.sct, s.seeds)} | {format_seeded_interval(s.success, s.seeds)} | {format_seeded_interval(s.spl, s.seeds)} | "
             f"{_ratio(protocol.versus_conventional.get(name), s.seeds)} |"
         )
     if not rows:
@@ -102,7 +108,7 @@ def _slowness_row(name: str, s: Scores, long) -> str:
         else f"{long.misses} in {long.runs} runs; {long.recovered} of them reached at {long.limit_s:.0f} s"
         + (f" ({long.new_misses} others missed there)" if long.new_misses else "")
     )
-    return f"| {name} | {legs} | {ci_n(s.time_over_least, 0 if name == 'oracle' else s.seeds)} | {longer} |"
+    return f"| {name} | {legs} | {format_seeded_interval(s.time_over_least, 0 if name == 'oracle' else s.seeds)} | {longer} |"
 
 
 def slowness_table(analysis: Analysis) -> list[str]:

@@ -23,7 +23,7 @@ from omniq.study.base.jobspec import JobSpec, with_prerequisites
 from omniq.study.base.records import JobRecord
 from omniq.study.run.execute import Outcome
 from omniq.study.run.executor import Executor
-from omniq.study.run.local_pool import inline, local_pool
+from omniq.study.run.local_pool import in_process, local_pool
 from omniq.study.run.store import JobStore
 
 ENGINES = ("local", "ray")
@@ -202,7 +202,7 @@ def _executor(
         from omniq.study.run.on_ray import on_ray  # Ray is an optional extra
 
         return on_ray(store, workers, address)
-    return inline(store) if workers == 1 else local_pool(store, workers)
+    return in_process(store) if workers == 1 else local_pool(store, workers)
 
 
 def check_engine(engine: str, address: str | None) -> None:

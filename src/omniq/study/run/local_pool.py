@@ -71,7 +71,7 @@ def thread_limits() -> Iterator[None]:
 
 
 @contextlib.contextmanager
-def inline(store: JobStore) -> Iterator[Executor]:
+def in_process(store: JobStore) -> Iterator[Executor]:
     """One worker: every job computed in this process, one after the other."""
     finished: list[tuple[JobSpec, Outcome]] = []
 
