@@ -197,6 +197,7 @@ def pooled(seed_reports: Sequence[dict], oracle: JobRecord) -> dict:
         summary = {
             part: {k: {"point": v["point"]} if isinstance(v, dict) else v for k, v in values.items()}
             for part, values in summary.items()
+            if values is not None
         }
     intervals = len(records) >= MIN_SEEDS_FOR_INTERVALS
     return {"seeds": sorted(per_seed), "per_seed": per_seed, "mean": mean, "intervals": intervals, **summary}

@@ -1,5 +1,6 @@
-"""The Gymnasium environment: check_env, semantics of terminated/truncated, options, rendering,
-the fuzzy observation wrapper, and the example that reproduces `omniq train`'s Q table."""
+"""The Gymnasium environment, v0 (deprecated, kept as it was; v1 and the sequence: test_gym_v1.py):
+check_env, semantics of terminated/truncated, options, rendering, the fuzzy observation wrapper, and
+the example that reproduces `omniq train`'s Q table."""
 
 from __future__ import annotations
 
@@ -26,6 +27,8 @@ EXPECTED_WARNINGS = (
     "minimum value is -infinity",  # unbounded distances and twists, as Gymnasium's MuJoCo envs have
     "maximum value is infinity",
     "is different from the unwrapped version",  # checking a wrapper, which is the point
+    "TargetReaching-v0 is deprecated",  # check_env makes the id again from its spec: v0 (tests/test_gym_v1.py)
+    "TargetReaching-v0 is out of date",
 )
 
 
@@ -109,7 +112,7 @@ def test_reset_is_reproducible_and_checks_its_options() -> None:
         env.reset(options={"targets": [(5.0, 0.0)]})
     with pytest.raises(OmniqError, match="unknown reset option"):
         env.reset(options={"target": [(1.0, 0.0)]})
-    with pytest.raises(OmniqError, match="unknown environment option"):
+    with pytest.raises(TypeError, match=r"unknown option\(s\) 'faults'"):
         gymnasium.make(omniq.gym.ENV_ID, faults=True)
 
 
@@ -211,7 +214,9 @@ def test_pursuit_policy_scores_as_the_oracle(tmp_path: Path) -> None:
     from omniq.task.evaluation import shipped_test_sets
 
     test1 = shipped_test_sets()[:1]
-    exact = omniq.evaluate_policy(pursuit, label="pursuit", test_sets=test1, log_dir=tmp_path)
+    exact = omniq.evaluate_policy(
+        pursuit, label="pursuit", test_sets=test1, generated_sets=(), log_dir=tmp_path
+    )
     (run,), (oracle,) = exact.record.sets, exact.oracle.sets
     assert run.elapsed_s == oracle.elapsed_s and run.reached == run.targets == 7
     assert run.paths == oracle.paths and run.paths.control_steps > 30
@@ -227,7 +232,11 @@ def test_pursuit_policy_scores_as_the_oracle(tmp_path: Path) -> None:
     assert len(log.steps) == run.paths.control_steps and set(log.step_field("dominant_action")) == {-1}
 
     rounded = omniq.evaluate_policy(
-        lambda obs: pursuit(obs).astype(np.float32), test_sets=test1, log_dir=None, oracle=exact.oracle
+        lambda obs: pursuit(obs).astype(np.float32),
+        test_sets=test1,
+        generated_sets=(),
+        log_dir=None,
+        oracle=exact.oracle,
     )
     (run32,) = rounded.record.sets
     assert run32.reached == 7 and abs(run32.elapsed_s - oracle.elapsed_s) <= 4 * 0.032
@@ -247,7 +256,9 @@ def test_discrete_policy_on_fuzzy_observations_is_logged_like_a_learner(tmp_path
 
     env = omniq.gym.DiscreteActions(omniq.gym.FuzzyObservation(gymnasium.make(omniq.gym.ENV_ID)))
     sets = [TestSet("Short", ((1.0, 0.5), (0.0, 1.0)))]
-    result = omniq.evaluate_policy(turn_then_go, env, label="turner", test_sets=sets, log_dir=tmp_path)
+    result = omniq.evaluate_policy(
+        turn_then_go, env, label="turner", test_sets=sets, generated_sets=(), log_dir=tmp_path
+    )
     (run,) = result.record.sets
     assert run.reached == 2 and result.normalised[0] > 1.0  # slower than the oracle: it stops to turn
     log = read_episode(run.log)
@@ -285,7 +296,12 @@ def test_the_task_comes_from_the_env() -> None:
 
     env = gymnasium.make(omniq.gym.ENV_ID, task=TaskConfig(target_time_limit=3.0))
     sets = [TestSet("Far", ((-1.5, 1.5), (1.5, -1.5)))]
-    result = omniq.evaluate_policy(lambda obs: np.zeros(3, np.float32), env, test_sets=sets, log_dir=None)
+    result = omniq.evaluate_policy(
+        lambda obs: np.zeros(3, np.float32), env, test_sets=sets, generated_sets=(), log_dir=None
+    )
     (run,) = result.record.sets
     assert run.reached == 0 and run.missed == (1, 2)
     assert run.elapsed_s == pytest.approx(6.0, abs=0.04)  # two 3 s limits, not the default 20 s
+    (again,) = result.record.long_sets  # the run with a miss, again at 60 s per target: still missed
+    assert again.missed == (1, 2) and again.elapsed_s == pytest.approx(120.0, abs=0.04)
+    assert result.long_limit == {"limit_s": 60.0, "runs": 1, "misses": 2, "recovered": 0, "new_misses": 0}

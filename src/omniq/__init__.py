@@ -21,12 +21,15 @@ if TYPE_CHECKING:
 
 def evaluate_policy(policy: Callable[[Any], Any], env: Any = None, **options: Any) -> PolicyEvaluation:
     """Run a Gymnasium policy (a callable from `env`'s observation to its action; `env` default: the
-    plain ``omniq/TargetReaching-v0``, or e.g. ``DiscreteActions(...)``) through the study's test
-    protocol, with MCAP logs, the oracle beside it, and the study's scores and smoothness measures.
+    plain ``omniq/TargetReaching-v1``, or e.g. ``DiscreteActions(...)`` of it: a policy trained on v1 runs
+    as it is) through the study's test protocol, with MCAP logs, the oracle beside it, and the study's
+    scores and smoothness measures; then, as the study's final policies, through the 16 shipped
+    generated test sets and, where a test set had a miss, through it again at 60 s per target.
 
     Returns `omniq.study.external.PolicyEvaluation`; `options` go to
-    `omniq.study.external.evaluate_controller` (``label``, ``test_sets``, ``log_dir``, ``seed``, ...).
-    The task and robot model default to `env`'s. Needs the gym extra (``pip install -e ".[gym]"``)."""
+    `omniq.study.external.evaluate_controller` (``label``, ``test_sets``, ``generated_sets`` (``()``:
+    none), ``long_target_time_limit`` (None: no re-runs), ``log_dir``, ``seed``, ...). The task and
+    robot model default to `env`'s. Needs the gym extra (``pip install -e ".[gym]"``)."""
     from omniq.gym import policy_controller
     from omniq.study.external import evaluate_controller
 
