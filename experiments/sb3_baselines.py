@@ -1,28 +1,32 @@
-"""Deep baselines: Stable-Baselines3 DQN (or PPO) on Table IV's six actions, scored by the study's protocol.
+"""Deep baselines on the right problem: Stable-Baselines3 DQN, PPO (and SAC) on omniq/TargetReaching-v1.
 
-The agent acts in ``omniq/TargetReaching-v0`` through `omniq.gym.DiscreteActions` (Discrete(6): FWD,
-BWD, LEFT, RIGHT, CW, CCW, as the paper's learners) and sees what they see, the target's distance
-and bearing: the Dict observation is cut to those two keys (FilterObservation) and flattened
-(FlattenObservation) into a Box(2), so SB3's plain ``MlpPolicy`` fits. MultiInputPolicy on the whole
-Dict would only concatenate the same boxes, and would add the world pose, the twist and the
-target's world position, which the tabular learners never see: the comparison is then of the
-learner, not of its inputs. Each training episode is a set of 7 targets shown one after another,
-drawn like the study's generated sets (`omniq.task.target_sets.draw_sets`) from seeds no test or
-validation draw uses. The reward is the task's eq. (3); gamma is the tabular learners' 0.9.
+Each training episode is one target around the robot at rest, drawn as the tabular learners'
+random-target episodes are (`omniq.gym.RandomTarget`, from the env's seeded ``np_random``), and
+terminated when reached: the MDP the paper's learners solve. DQN and PPO act with Table IV's six
+actions (`omniq.gym.DiscreteActions`), SAC with the continuous Box twist; all see what the tabular
+learners see, the target's distance and bearing (FilterObservation + FlattenObservation: a Box(2)).
 
-Each trained model then runs greedily through the four shipped test sets with an MCAP log per set,
-beside the oracle, and gets the study's scores (normalised IQM, complete runs, targets reached),
-each set's SCT, SPL and success, and the smoothness measures (`omniq.study.external`).
+    pip install -e ".[sb3]"
+    export OMP_NUM_THREADS=1
+    python experiments/sb3_baselines.py tune --algo dqn --out findings/deep-baselines    # SEARCH x TUNE_SEEDS
+    python experiments/sb3_baselines.py final --algo dqn --out findings/deep-baselines   # best, FINAL_SEEDS
+    python experiments/sb3_baselines.py pool --out findings/deep-baselines               # results.json, RUN.md
 
-    pip install -e ".[sb3]"        # stable-baselines3 and gymnasium; torch comes with SB3
-    OMP_NUM_THREADS=1 python experiments/sb3_baselines.py --algo dqn --seeds 0 1 2 --steps 30000 --out sb3-dqn
+The search (`SEARCH`, stated here before any run): per algorithm at least 6 configurations, SB3's
+defaults among them, each trained with seeds 0 and 1 for 30,000 control steps; the best is the one
+with the highest mean late validation score (each seed's mean SCT over the last quarter of its
+checkpoints, as the tabular learning curves' late score). `final` trains it with the 5 fresh seeds
+100-104 for 150,000 control steps and runs each through `omniq.evaluate_policy` (the four test sets
+beside the oracle, with MCAP logs; the 16 generated test sets; the runs with a miss again at 60 s).
 
-writes into --out: run.json (the settings), seed-<N>.json (scores, smoothness, training wall time,
-env steps per second, control steps), model-seed-<N>.zip, oracle.json, logs/ (the MCAP logs) and
-summary.json, pooling every seed in the folder (two processes may share a folder with different
-seeds: each pools what is there when it ends; ``--pool-only --seeds ...`` pools chosen seeds again).
-Pooled scores carry the study's whole-policy intervals only from 5 seeds on; below that, the per-seed
-points and their mean. Only the training imports torch and SB3.
+Checkpoints follow the tabular learners' protocol (`omniq.task.checkpoints`): the greedy policy,
+untouched by the check, runs the first 4 shipped validation sets, each in an environment of its own,
+and the point is the mean SCT and the share of targets reached; here at log-spaced control steps
+(`checkpoint_steps`). Every seed is resumable: its results go into one JSON file, written atomically
+when the seed is done, and a rerun skips every seed whose file exists. Folder layout (--out):
+run.json (this script's marker), oracle.json, tune/<algo>/<config>/seed-<N>.json,
+final/<algo>/seed-<N>.json and model-seed-<N>.zip, results.json and RUN.md (`pool`); the MCAP logs
+go to --logs (default <out>/logs, not for committing). Only `train` imports torch and SB3.
 """
 
 from __future__ import annotations
@@ -32,7 +36,7 @@ import json
 import os
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -40,380 +44,388 @@ import gymnasium
 import numpy as np
 from gymnasium.wrappers import FilterObservation, FlattenObservation
 
-import omniq.gym  # registers omniq/TargetReaching-v0
+import omniq
+import omniq.gym  # registers omniq/TargetReaching-v1
 from omniq.files import strict_json, write_text
 from omniq.study.base.records import JobRecord
-from omniq.study.external import evaluate_controller, oracle_runs, summarise
-from omniq.task.env import TaskConfig
-from omniq.task.evaluation import TestSet, shipped_test_sets
-from omniq.task.target_sets import TARGETS_PER_SET, TEST_SEED, VALIDATION_SEED, draw_sets
+from omniq.study.external import LONG_TARGET_TIME_LIMIT, oracle_runs, summarise
+from omniq.task.evaluation import TestSet, evaluate
+from omniq.task.target_sets import shipped_generated_sets
 
-# ---- Settings: everything that matters is here. -----------------------------------------------------
 OBSERVATION = ("target_distance", "target_angle")  # what the paper's learners see
-HYPERPARAMETERS: dict[str, dict[str, Any]] = {
-    # For a 30k-step budget: the whole run fits the buffer; learning from step 1000; epsilon from 1 to
-    # the tabular learners' floor 0.05 over the first 30 %; gamma as the tabular learners (0.9).
+DISCRETE = {"dqn": True, "ppo": True, "sac": False}  # Table IV's six actions, or the Box twist
+NET = {"policy_kwargs": {"net_arch": [64, 64]}}
+# The former baselines' settings: gamma as the tabular learners', DQN's epsilon 1 -> 0.05 over 30 %.
+DQN_STUDY = {
+    "learning_rate": 5e-4,
+    "buffer_size": 30_000,
+    "learning_starts": 1_000,
+    "batch_size": 64,
+    "gamma": 0.9,
+    "target_update_interval": 1_000,
+    "exploration_fraction": 0.3,
+    **NET,
+}
+PPO_STUDY = {"n_steps": 1_024, "batch_size": 64, "gamma": 0.9, "ent_coef": 0.01, **NET}
+# The search space, per algorithm: name -> SB3 keywords ({} = SB3's defaults, gamma 0.99 included).
+SEARCH: dict[str, dict[str, dict[str, Any]]] = {
     "dqn": {
-        "learning_rate": 5e-4,
-        "buffer_size": 30_000,
-        "learning_starts": 1_000,
-        "batch_size": 64,
-        "gamma": 0.9,
-        "train_freq": 4,
-        "gradient_steps": 1,
-        "target_update_interval": 1_000,
-        "exploration_fraction": 0.3,
-        "exploration_initial_eps": 1.0,
-        "exploration_final_eps": 0.05,
-        "policy_kwargs": {"net_arch": [64, 64]},
+        "defaults": {},
+        "study": DQN_STUDY,
+        "study-gamma0.99": {**DQN_STUDY, "gamma": 0.99},
+        "study-lr1e-3": {**DQN_STUDY, "learning_rate": 1e-3},
+        "study-target250": {**DQN_STUDY, "target_update_interval": 250},
+        "study-explore0.5": {**DQN_STUDY, "exploration_fraction": 0.5},
+        "study-net128": {**DQN_STUDY, "policy_kwargs": {"net_arch": [128, 128]}},
     },
     "ppo": {
-        "learning_rate": 3e-4,
-        "n_steps": 1_024,
-        "batch_size": 64,
-        "n_epochs": 10,
-        "gamma": 0.9,
-        "gae_lambda": 0.95,
-        "ent_coef": 0.01,
-        "policy_kwargs": {"net_arch": [64, 64]},
+        "defaults": {},
+        "study": PPO_STUDY,
+        "study-gamma0.99": {**PPO_STUDY, "gamma": 0.99},
+        "study-ent0": {**PPO_STUDY, "ent_coef": 0.0},
+        "study-lr1e-3": {**PPO_STUDY, "learning_rate": 1e-3},
+        "study-nsteps256": {**PPO_STUDY, "n_steps": 256},
+        "study-nsteps2048": {**PPO_STUDY, "n_steps": 2_048},
+    },
+    "sac": {  # the third, where the budget allows
+        "defaults": {},
+        "gamma0.9": {"gamma": 0.9},
+        "gamma0.9-lr1e-3": {"gamma": 0.9, "learning_rate": 1e-3},
+        "gamma0.9-batch64": {"gamma": 0.9, "batch_size": 64},
+        "gamma0.9-starts1000": {"gamma": 0.9, "learning_starts": 1_000},
+        "gamma0.9-net64": {"gamma": 0.9, **NET},
     },
 }
+TUNE_SEEDS, TUNE_STEPS = (0, 1), 30_000
+FINAL_SEEDS, FINAL_STEPS = (100, 101, 102, 103, 104), 150_000
+CHECKPOINT_SETS = 4  # the first validation sets, as TrainingConfig.checkpoint_sets
+FIRST_CHECKPOINT = 1_000  # control steps
 SETTINGS_FILE = "run.json"  # marks a folder as this script's
-PROGRESS_EVERY = 1_000  # control steps between progress lines
-MIN_SEEDS_FOR_INTERVALS = 5  # the pooled scores have intervals from this many seeds on
+SETTINGS = {"script": "sb3_baselines", "format": 2, "env": omniq.gym.REACHING_ID, "observation": OBSERVATION}
 
 
-# ---- The environment. ---------------------------------------------------------------------------------
-def training_targets(seed: int, episode: int) -> TestSet:
-    """Episode `episode`'s targets for run seed `seed`: one set drawn as the study's generated sets,
-    from a seed (10,000 (seed + 1) + episode) that neither the test nor the validation draw uses."""
-    draw = 10_000 * (seed + 1) + episode
-    assert draw not in (TEST_SEED, VALIDATION_SEED)
-    return draw_sets(1, draw, prefix="T")[0]
+# ---- The environment and a model as a policy. -------------------------------------------------------
+def make_env(algo: str) -> gymnasium.Env:
+    """v1 as the agent sees it: a Box(2) of (target_angle, target_distance); DiscreteActions for DQN/PPO."""
+    env = FlattenObservation(FilterObservation(gymnasium.make(omniq.gym.REACHING_ID), list(OBSERVATION)))
+    return omniq.gym.DiscreteActions(env) if DISCRETE[algo] else env
 
 
-class TrainingTargets(gymnasium.Wrapper):
-    """Each reset shows the next of `training_targets(seed, 0)`, `(seed, 1)`, ... (changes no space)."""
-
-    def __init__(self, env: gymnasium.Env, seed: int) -> None:
-        super().__init__(env)
-        self.seed, self.episodes = seed, 0
-
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
-        targets = training_targets(self.seed, self.episodes).targets
-        self.episodes += 1
-        return self.env.reset(seed=seed, options={"targets": [list(t) for t in targets], **(options or {})})
+def greedy(model: Any, algo: str) -> Callable[[np.ndarray], Any]:
+    """The deterministic policy of anything with SB3's ``predict(obs, deterministic=True) -> (action, _)``."""
+    if DISCRETE[algo]:
+        return lambda obs: int(model.predict(obs, deterministic=True)[0])
+    return lambda obs: np.asarray(model.predict(obs, deterministic=True)[0], dtype=np.float32)
 
 
-def make_env(training_seed: int | None = None) -> gymnasium.Env:
-    """The env the agent acts in: Discrete(6) actions, a Box(2) of (target_angle, target_distance);
-    with `training_seed`, each episode on fresh training targets (`TrainingTargets`), with the time
-    limit of a whole set (the env's default is that of its default single target)."""
-    task = TaskConfig()
-    limit = TARGETS_PER_SET * task.target_time_limit + task.control_period
-    env = gymnasium.make(omniq.gym.ENV_ID, task=task, time_limit=limit)
-    env = omniq.gym.DiscreteActions(FlattenObservation(FilterObservation(env, list(OBSERVATION))))
-    return env if training_seed is None else TrainingTargets(env, training_seed)
+# ---- Checkpoints: the tabular learners' protocol at log-spaced steps. ----------------------------------
+def checkpoint_steps(budget: int, per_decade: int = 4) -> list[int]:
+    """Log-spaced control steps from FIRST_CHECKPOINT to `budget` (`per_decade` a factor of 10), the
+    budget always last, rounded to hundreds."""
+    if budget <= FIRST_CHECKPOINT:
+        return [budget]
+    count = max(2, round(np.log10(budget / FIRST_CHECKPOINT) * per_decade) + 1)
+    steps = np.geomspace(FIRST_CHECKPOINT, budget, count)
+    return sorted({*(int(round(s, -2)) for s in steps[:-1]), budget})
 
 
-# ---- A model as the study's controller, and its scores. ---------------------------------------------
-def controller_of(model: Any, env: gymnasium.Env | None = None):
-    """The study's controller acting as `model` does: anything with SB3's ``predict(obs,
-    deterministic=True) -> (action, state)``, greedily."""
-    return omniq.gym.policy_controller(
-        lambda obs: int(model.predict(obs, deterministic=True)[0]), env if env is not None else make_env()
-    )
+def validation_sets() -> list[TestSet]:
+    return shipped_generated_sets("validation")[:CHECKPOINT_SETS]
 
 
-def set_measures(record: JobRecord, oracle: JobRecord) -> list:
-    """Per set: elapsed time, over the oracle's, targets reached, success, SPL and SCT."""
-    rows = []
-    for run, best in zip(record.sets, oracle.sets):
-        sct, spl, success = run.sct, run.spl, run.success
-        rows.append(
-            {
-                "name": run.name,
-                "elapsed_s": round(run.elapsed_s, 3),
-                "normalised": round(run.elapsed_s / best.elapsed_s, 4),
-                "reached": run.reached,
-                "targets": run.targets,
-                "success": round(success, 4),
-                "spl": round(spl, 4),
-                "sct": round(sct, 4),
-                "log": run.log,
-            }
-        )
-    return rows
-
-
-def evaluate_model(
-    model: Any,
-    *,
-    label: str,
-    oracle: JobRecord,
-    test_sets: Sequence[TestSet] | None = None,
-    log_dir: str | Path | None = "logs",
-    seed: int = 0,
-    metadata: dict | None = None,
-) -> tuple[JobRecord, dict]:
-    """`model` through the test sets (default: the four shipped ones) beside `oracle` (on the same
-    sets), each set logged under `log_dir`: its record and a JSON-ready report (scores, per-set
-    measures, smoothness)."""
-    sets = list(test_sets) if test_sets is not None else shipped_test_sets()
-    controller = controller_of(model)
-    result = evaluate_controller(
-        controller, label=label, test_sets=sets, log_dir=log_dir, seed=seed, metadata=metadata, oracle=oracle
-    )
-    report = {
-        "scores": result.scores,
-        "sets": set_measures(result.record, oracle),
-        "smoothness": result.smoothness,
+def validation_point(model: Any, algo: str, steps: int, sets: Sequence[TestSet] | None = None) -> dict:
+    """The greedy policy on the validation sets now: mean SCT (`score`) and share of targets reached."""
+    controller = omniq.gym.policy_controller(greedy(model, algo), make_env(algo))
+    results = [evaluate(controller, s) for s in (sets or validation_sets())]
+    return {
+        "control_steps": steps,
+        "score": round(sum(r.sct for r in results) / len(results), 6),
+        "success": round(sum(r.reached for r in results) / sum(r.targets for r in results), 6),
     }
-    return result.record, report
 
 
-def pooled(seed_reports: Sequence[dict], oracle: JobRecord) -> dict:
-    """Seeds of one method pooled: the per-seed points and their mean, and the study's scores and
-    smoothness over all (seed, set) runs (`summarise`), with its whole-policy intervals only from
-    `MIN_SEEDS_FOR_INTERVALS` seeds on (fewer: points only)."""
-    records = [JobRecord.from_dict(r["record"]) for r in seed_reports]
-    per_seed = {
-        r["seed"]: {
-            **{
-                k: v["point"]
-                for k, v in r["scores"].items()
-                if isinstance(v, dict) and k not in ("sct", "success")
-            },
-            "sct": round(float(np.mean([s["sct"] for s in r["sets"]])), 4),
-            "success": round(float(np.mean([s["success"] for s in r["sets"]])), 4),
-            **{k: v["point"] for k, v in r["smoothness"].items() if v is not None},
-        }
-        for r in seed_reports
-    }
-    keys = next(iter(per_seed.values())).keys() if per_seed else ()
-    mean = {k: round(float(np.mean([p[k] for p in per_seed.values()])), 4) for k in keys}
-    summary = summarise(records, oracle)
-    if len(records) < MIN_SEEDS_FOR_INTERVALS:  # a bootstrap over 3 policies is no interval
-        summary = {
-            part: {k: {"point": v["point"]} if isinstance(v, dict) else v for k, v in values.items()}
-            for part, values in summary.items()
-            if values is not None
-        }
-    intervals = len(records) >= MIN_SEEDS_FOR_INTERVALS
-    return {"seeds": sorted(per_seed), "per_seed": per_seed, "mean": mean, "intervals": intervals, **summary}
+def late_score(curve: Sequence[dict]) -> float:
+    """The mean score over the last quarter of the checkpoints (at least one)."""
+    tail = curve[-max(1, len(curve) // 4) :]
+    return float(np.mean([p["score"] for p in tail]))
 
 
 # ---- Training: the only part that needs torch and SB3. ----------------------------------------------
-def train(algo: str, seed: int, steps: int, log=print):
-    """An SB3 `algo` model trained for `steps` control steps on `make_env(seed)`; (model, wall s)."""
-    import torch  # torch and SB3 only here: the glue above runs without them
-    from stable_baselines3 import DQN, PPO
+Trainer = Callable[[str, dict, int, int, Callable[[Any, int], None]], tuple[Any, float]]
+
+
+def train(algo: str, config: dict, seed: int, steps: int, checkpoint: Callable[[Any, int], None]):
+    """An SB3 `algo` model with `config` trained for `steps` control steps on `make_env(algo)` (seeded
+    with `seed`, the env's targets too), `checkpoint(model, steps)` called at `checkpoint_steps`; (model,
+    training wall s, the checkpoints excluded)."""
+    import torch  # torch and SB3 only here: the glue runs without them
+    from stable_baselines3 import DQN, PPO, SAC
     from stable_baselines3.common.callbacks import BaseCallback
 
     torch.set_num_threads(1)
+    due = set(checkpoint_steps(steps))
 
-    class Progress(BaseCallback):
-        def _on_training_start(self) -> None:
-            self.start, self.reached, self.targets, self.returns, self.ret = (
-                time.perf_counter(),
-                0,
-                0,
-                [],
-                0.0,
-            )
+    class Checkpoints(BaseCallback):
+        spent = 0.0
 
         def _on_step(self) -> bool:
-            self.ret += float(self.locals["rewards"][0])
-            if self.locals["dones"][0]:
-                info = self.locals["infos"][0]
-                self.reached, self.targets = (
-                    self.reached + info["targets_reached"],
-                    self.targets + info["targets"],
-                )
-                self.returns, self.ret = [*self.returns, self.ret], 0.0
-            if self.num_timesteps % PROGRESS_EVERY == 0:
-                rate = self.num_timesteps / (time.perf_counter() - self.start)
-                recent = f"{np.mean(self.returns[-10:]):.1f}" if self.returns else "-"
-                log(
-                    f"[{algo} seed {seed}] {self.num_timesteps}/{steps} steps, {rate:.0f} steps/s, "
-                    f"episodes {len(self.returns)}, return (last 10) {recent}, "
-                    f"targets reached {self.reached}/{self.targets}"
-                )
-                self.reached = self.targets = 0
+            if self.num_timesteps in due:
+                start = time.perf_counter()
+                checkpoint(self.model, self.num_timesteps)
+                self.spent += time.perf_counter() - start
             return True
 
-    cls = {"dqn": DQN, "ppo": PPO}[algo]
-    policy = "MlpPolicy"
-    model = cls(policy, make_env(seed), seed=seed, device="cpu", verbose=0, **HYPERPARAMETERS[algo])
-    start = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=Progress())
-    return model, time.perf_counter() - start
+    env = make_env(algo)  # SB3 seeds its first reset with `seed`: the targets' stream
+    model = {"dqn": DQN, "ppo": PPO, "sac": SAC}[algo]("MlpPolicy", env, seed=seed, device="cpu", **config)
+    callback, start = Checkpoints(), time.perf_counter()
+    model.learn(total_timesteps=steps, callback=callback)
+    return model, time.perf_counter() - start - callback.spent
 
 
-def load_model(algo: str, path: Path) -> Any:
-    """The SB3 `algo` model saved at `path` (imports SB3 and torch)."""
-    import torch
-    from stable_baselines3 import DQN, PPO
+def run_seed(
+    algo: str, name: str, seed: int, steps: int, trainer: Trainer, log: Callable[[str], None]
+) -> tuple[Any, dict]:
+    """Train one seed with checkpoints: (model, its JSON-ready report: curve, late score, wall time)."""
+    curve: list[dict] = []
 
-    torch.set_num_threads(1)
-    return {"dqn": DQN, "ppo": PPO}[algo].load(path, device="cpu")
+    def checkpoint(model: Any, at: int) -> None:
+        curve.append(validation_point(model, algo, at))
+        log(f"[{algo} {name} seed {seed}] {at} steps: validation SCT {curve[-1]['score']:.3f}")
+
+    model, wall = trainer(algo, SEARCH[algo][name], seed, steps, checkpoint)
+    report = {
+        "algo": algo,
+        "config": name,
+        "hyperparameters": SEARCH[algo][name],
+        "seed": seed,
+        "control_steps": steps,
+        "training_wall_s": round(wall, 2),
+        "env_steps_per_s": round(steps / wall, 2) if wall > 0 else None,
+        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
+        "curve": curve,
+        "late_score": round(late_score(curve), 6) if curve else None,
+    }
+    return model, report
 
 
-# ---- The run. -------------------------------------------------------------------------------------------
-def check_out(out: Path, settings: dict) -> str | None:
-    """Why `out` cannot take this run (None: it can): a non-empty folder that is not this script's,
-    or this script's with other settings."""
+# ---- The stages. -------------------------------------------------------------------------------------
+def check_out(out: Path) -> str | None:
+    """Why `out` cannot take this run (None: it can): a non-empty folder that is not this script's."""
     if not out.exists() or not any(out.iterdir()):
         return None
     marker = out / SETTINGS_FILE
-    if not marker.is_file():
-        return f"{out} is not empty and not an sb3_baselines folder ({SETTINGS_FILE} missing): choose another --out"
     try:
-        theirs = json.loads(marker.read_text())
+        theirs = json.loads(marker.read_text()) if marker.is_file() else None
     except (OSError, ValueError):
-        return f"{marker} is unreadable: choose another --out"
-    if theirs != settings:
-        return f"{out} holds an sb3_baselines run with other settings (see {marker}): choose another --out"
+        theirs = None
+    if not isinstance(theirs, dict) or theirs.get("script") != SETTINGS["script"]:
+        return f"{out} is not empty and not an sb3_baselines folder ({SETTINGS_FILE}): choose another --out"
+    if theirs.get("format") != SETTINGS["format"]:
+        return f"{out} holds an sb3_baselines run of another format (see {marker}): choose another --out"
     return None
 
 
-def load_oracle(out: Path, fresh: bool = False) -> JobRecord:
-    """The oracle's runs through the shipped sets, logged under <out>/logs once and kept in oracle.json
-    (a second process sharing `out` waits for the first one's); `fresh`: run them again first."""
-    import fcntl
+def tune(
+    out: Path, algo: str, configs: Sequence[str], seeds: Sequence[int], steps: int, trainer, log
+) -> None:
+    """Each configuration x seed, skipping those already written."""
+    for name in configs:
+        for seed in seeds:
+            path = out / "tune" / algo / name / f"seed-{seed}.json"
+            if path.is_file():
+                log(f"[{algo} {name} seed {seed}] done already: {path}")
+                continue
+            _, report = run_seed(algo, name, seed, steps, trainer, log)
+            path.parent.mkdir(parents=True, exist_ok=True)
+            write_text(path, strict_json(report))
 
+
+def tuning_table(out: Path, algo: str) -> dict[str, dict]:
+    """Per configuration with results: its seeds' late scores and their mean."""
+    table = {}
+    for name in SEARCH[algo]:
+        reports = [
+            json.loads(p.read_text()) for p in sorted((out / "tune" / algo / name).glob("seed-*.json"))
+        ]
+        if reports:
+            scores = {r["seed"]: r["late_score"] for r in reports}
+            table[name] = {"late_scores": scores, "mean": round(float(np.mean(list(scores.values()))), 6)}
+    return table
+
+
+def best_config(out: Path, algo: str) -> str | None:
+    """The configuration with the highest mean late score over the tuning seeds (None: none tuned)."""
+    table = tuning_table(out, algo)
+    return max(table, key=lambda name: table[name]["mean"]) if table else None
+
+
+def load_oracle(out: Path, test_sets: Sequence[TestSet] | None = None) -> JobRecord:
+    """The oracle through the test sets (default the shipped ones; no logs), run once, kept in oracle.json."""
     path = out / "oracle.json"
-    with open(out / ".oracle.lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
-        if path.is_file() and not fresh:
-            return JobRecord.from_dict(json.loads(path.read_text()))
-        oracle = oracle_runs(log_dir=out / "logs")
-        write_text(path, strict_json(oracle.to_dict()))
-        return oracle
+    if path.is_file():
+        return JobRecord.from_dict(json.loads(path.read_text()))
+    oracle = oracle_runs(test_sets=test_sets, log_dir=None)
+    write_text(path, strict_json(oracle.to_dict()))
+    return oracle
 
 
-def main(argv: list[str] | None = None) -> int:
+def final(
+    out: Path,
+    algo: str,
+    name: str,
+    seeds: Sequence[int],
+    steps: int,
+    trainer,
+    log,
+    logs: Path | None,
+    evaluation: dict | None = None,
+) -> None:
+    """`name` trained with each of `seeds` and evaluated by `omniq.evaluate_policy`, skipping seeds done."""
+    evaluation = evaluation or {}
+    oracle = load_oracle(out, evaluation.get("test_sets"))
+    for seed in seeds:
+        path = out / "final" / algo / f"seed-{seed}.json"
+        if path.is_file():
+            log(f"[{algo} final seed {seed}] done already: {path}")
+            continue
+        model, report = run_seed(algo, name, seed, steps, trainer, log)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if hasattr(model, "save"):
+            model.save(path.parent / f"model-seed-{seed}.zip")
+        result = omniq.evaluate_policy(
+            greedy(model, algo),
+            make_env(algo),
+            label=f"sb3-{algo}-seed{seed}",
+            oracle=oracle,
+            log_dir=logs,
+            metadata={"method": f"sb3-{algo}", "config": name, "seed": seed},
+            **evaluation,
+        )
+        report.update(evaluation=result.as_dict(), sct=[round(s.sct, 6) for s in result.record.sets])
+        write_text(path, strict_json(report))
+        log(f"[{algo} final seed {seed}] test normalised IQM {result.scores['normalised_iqm']['point']}")
+
+
+def pool(out: Path) -> dict:
+    """results.json (tuning tables, final seeds' scores pooled with the study's intervals, curves,
+    wall times) and RUN.md in `out`."""
+    oracle = load_oracle(out)
+    results: dict[str, Any] = {
+        **SETTINGS,
+        "search": SEARCH,
+        "tune_seeds": TUNE_SEEDS,
+        "final_seeds": FINAL_SEEDS,
+    }
+    results["algorithms"] = {}
+    for algo in SEARCH:
+        finals = [json.loads(p.read_text()) for p in sorted((out / "final" / algo).glob("seed-*.json"))]
+        table = tuning_table(out, algo)
+        if not (finals or table):
+            continue
+        entry: dict[str, Any] = {"tuning": table, "best": best_config(out, algo)}
+        if finals:
+            records = [JobRecord.from_dict(r["evaluation"]["policy"]) for r in finals]
+            entry["final"] = {
+                "config": finals[0]["config"],
+                "seeds": [r["seed"] for r in finals],
+                "control_steps": finals[0]["control_steps"],
+                "training_wall_s": [r["training_wall_s"] for r in finals],
+                "env_steps_per_s": [r["env_steps_per_s"] for r in finals],
+                "test_sct_mean": round(float(np.mean([np.mean(r["sct"]) for r in finals])), 6),
+                "curves": {r["seed"]: r["curve"] for r in finals},
+                **summarise(records, oracle, LONG_TARGET_TIME_LIMIT),
+            }
+        results["algorithms"][algo] = entry
+    write_text(out / "results.json", strict_json(results))
+    write_text(out / "RUN.md", run_md(results))
+    return results
+
+
+def run_md(results: dict) -> str:
+    """How the results were made, and their headline numbers."""
+    lines = ["# Deep baselines on omniq/TargetReaching-v1", "", "Made by `experiments/sb3_baselines.py`:", ""]
+    lines += ["    export OMP_NUM_THREADS=1"]
+    for algo in results["algorithms"]:
+        lines += [
+            f"    python experiments/sb3_baselines.py {stage} --algo {algo} --out OUT"
+            for stage in ("tune", "final")
+        ]
+    lines += ["    python experiments/sb3_baselines.py pool --out OUT", ""]
+    lines += [
+        "| algorithm | configuration | seeds | control steps | test SCT (mean) | normalised IQM | "
+        "generated-set SCT | training wall s (mean) | env steps/s (mean) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for algo, entry in results["algorithms"].items():
+        f = entry.get("final")
+        if f is None:
+            lines.append(f"| {algo} | tuning only (best: {entry['best']}) | | | | | | | |")
+            continue
+        gen = f["generated"]["sct"]["point"] if f.get("generated") else "-"
+        lines.append(
+            f"| {algo} | {f['config']} | {len(f['seeds'])} | {f['control_steps']:,} | {f['test_sct_mean']:.3f} | "
+            f"{f['scores']['normalised_iqm']['point']} | {gen} | {np.mean(f['training_wall_s']):.0f} | "
+            f"{np.mean(f['env_steps_per_s']):.1f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None, trainer: Trainer = train) -> int:
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
     )
-    parser.add_argument(
-        "--algo", choices=sorted(HYPERPARAMETERS), default="dqn", help="SB3 learner (default dqn)"
-    )
-    parser.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2], help="run seeds (default 0 1 2)")
-    parser.add_argument(
-        "--steps", type=int, default=30_000, help="control steps (env steps) per seed (default 30000)"
-    )
-    parser.add_argument(
-        "--out",
-        required=True,
-        type=Path,
-        help="folder for the results (see above); refused if not empty and not this script's",
-    )
-    parser.add_argument(
-        "--pool-only",
-        action="store_true",
-        help="train nothing: pool --seeds of --out into summary-seeds-<seeds>.json",
-    )
-    parser.add_argument(
-        "--evaluate-only",
-        action="store_true",
-        help="train nothing: run the saved models of --seeds in --out (and the oracle) through the test "
-        "sets again, on this code, and pool them (their training's wall time is kept)",
-    )
+    parser.add_argument("stage", choices=("tune", "final", "pool"))
+    parser.add_argument("--algo", choices=sorted(SEARCH), default="dqn")
+    parser.add_argument("--out", required=True, type=Path, help="the results folder (see above)")
+    parser.add_argument("--configs", nargs="+", help="tune: these configurations only (default all)")
+    parser.add_argument("--config", help="final: this configuration (default: the best tuned)")
+    parser.add_argument("--seeds", type=int, nargs="+", help="default: 0 1 (tune), 100-104 (final)")
+    parser.add_argument("--steps", type=int, help="control steps per seed (default 30000 tune, 150000 final)")
+    parser.add_argument("--logs", type=Path, help="final: the MCAP logs' folder (default OUT/logs)")
     args = parser.parse_args(argv)
-    if args.steps < 1 or min(args.seeds) < 0:
-        parser.error("--steps must be at least 1 and seeds at least 0")
-    settings = {
-        "script": "sb3_baselines",
-        "algo": args.algo,
-        "steps": args.steps,
-        **HYPERPARAMETERS[args.algo],
-    }
-    settings["observation"], settings["actions"] = list(OBSERVATION), "omniq.gym.DiscreteActions (Table IV)"
-    problem = check_out(args.out, json.loads(json.dumps(settings)))
-    if args.pool_only and problem is None:
-        missing = [s for s in args.seeds if not (args.out / f"seed-{s}.json").is_file()]
-        problem = f"{args.out} holds no seed(s) {missing} to pool" if missing else None
-        if problem is None:
-            return pool(args.out, args.seeds, f"summary-seeds-{'-'.join(map(str, args.seeds))}.json")
-    elif args.evaluate_only and problem is None:
-        missing = [s for s in args.seeds if not (args.out / f"model-seed-{s}.zip").is_file()]
-        missing += [s for s in args.seeds if not (args.out / f"seed-{s}.json").is_file()]
-        problem = (
-            f"{args.out} holds no saved model and seed JSON of seed(s) {sorted(set(missing))}"
-            if missing
-            else None
-        )
-    elif problem is None:
-        done = [s for s in args.seeds if (args.out / f"seed-{s}.json").exists()]
-        problem = (
-            f"{args.out} already holds seed(s) {done}: choose other seeds or another --out" if done else None
-        )
+    problem = check_out(args.out)
+    names = args.configs or ([args.config] if args.config else [])
+    if problem is None and [n for n in names if n not in SEARCH[args.algo]]:
+        problem = f"{args.algo} has no configuration {names}; it has {', '.join(SEARCH[args.algo])}"
+    if problem is None and (args.steps is not None and args.steps < 1 or min(args.seeds or [0]) < 0):
+        problem = "--steps must be at least 1 and seeds at least 0"
+    if (
+        problem is None
+        and args.stage == "final"
+        and not args.config
+        and best_config(args.out, args.algo) is None
+    ):
+        problem = f"{args.out} holds no tuning of {args.algo}: run tune first, or name --config"
+    if problem is None and args.stage == "pool" and not (args.out / SETTINGS_FILE).is_file():
+        problem = f"{args.out} holds no sb3_baselines results to pool"
     if problem is not None:
         print(problem, file=sys.stderr)
         return 2
     args.out.mkdir(parents=True, exist_ok=True)
-    write_text(args.out / SETTINGS_FILE, strict_json(settings))
-    oracle = load_oracle(args.out, fresh=args.evaluate_only)
+    write_text(args.out / SETTINGS_FILE, strict_json(SETTINGS))
 
     def log(line: str) -> None:
         print(f"{time.strftime('%H:%M:%S')} {line}", flush=True)
 
-    for seed in args.seeds:
-        if args.evaluate_only:
-            log(f"evaluating the saved {args.algo} model of seed {seed} again")
-            model = load_model(args.algo, args.out / f"model-seed-{seed}.zip")
-            trained = json.loads((args.out / f"seed-{seed}.json").read_text())
-            wall = trained["training_wall_s"]
-        else:
-            log(f"training {args.algo} seed {seed} for {args.steps} control steps")
-            model, wall = train(args.algo, seed, args.steps, log)
-            model.save(args.out / f"model-seed-{seed}.zip")
-            log(
-                f"trained in {wall:.0f} s ({args.steps / wall:.1f} env steps/s); evaluating on the shipped sets"
-            )
-        write_seed(args, seed, model, wall, oracle, log)
-
-    seeds = sorted(int(p.stem.split("-")[1]) for p in args.out.glob("seed-*.json"))
-    return pool(args.out, seeds, "summary.json")
-
-
-def write_seed(args: argparse.Namespace, seed: int, model: Any, wall: float, oracle: JobRecord, log) -> None:
-    """`model` (trained in `wall` s) through the test sets: <out>/seed-<seed>.json."""
-    meta = {"method": f"sb3-{args.algo}", "algo": args.algo, "training_steps": args.steps, "seed": seed}
-    record, report = evaluate_model(
-        model,
-        label=f"sb3-{args.algo}-seed{seed}",
-        oracle=oracle,
-        log_dir=args.out / "logs",
-        metadata=meta,
-    )
-    report = {
-        "algo": args.algo,
-        "seed": seed,
-        "control_steps": int(model.num_timesteps),
-        "training_wall_s": round(wall, 2),
-        "env_steps_per_s": round(model.num_timesteps / wall, 2),
-        "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
-        **report,
-        "record": record.to_dict(),
-    }
-    write_text(args.out / f"seed-{seed}.json", strict_json(report))
-    s = report["scores"]
-    log(
-        f"seed {seed}: normalised IQM {s['normalised_iqm']['point']}, complete runs "
-        f"{s['complete_runs']['point']}, targets reached {s['targets_reached']['point']}"
-    )
-
-
-def pool(out: Path, seeds: Sequence[int], name: str) -> int:
-    """Pool the seed JSONs of `seeds` in `out` into `out/name`."""
-    reports = [json.loads((out / f"seed-{s}.json").read_text()) for s in seeds]
-    oracle = JobRecord.from_dict(json.loads((out / "oracle.json").read_text()))
-    summary = pooled(reports, oracle)
-    summary["oracle_sets"] = [{"name": s.name, "elapsed_s": round(s.elapsed_s, 3)} for s in oracle.sets]
-    write_text(out / name, strict_json(summary))
-    print(f"pooled seeds {summary['seeds']}: mean {summary['mean']} -> {out / name}", flush=True)
+    if args.stage == "tune":
+        seeds, steps = args.seeds or TUNE_SEEDS, args.steps or TUNE_STEPS
+        tune(args.out, args.algo, args.configs or list(SEARCH[args.algo]), seeds, steps, trainer, log)
+    elif args.stage == "final":
+        name = args.config or best_config(args.out, args.algo)
+        logs = args.logs or args.out / "logs"
+        final(
+            args.out,
+            args.algo,
+            name,
+            args.seeds or FINAL_SEEDS,
+            args.steps or FINAL_STEPS,
+            trainer,
+            log,
+            logs,
+        )
+    else:
+        pool(args.out)
+        log(f"pooled -> {args.out / 'results.json'}, {args.out / 'RUN.md'}")
     return 0
 
 

@@ -1,5 +1,6 @@
-"""experiments/sb3_baselines.py's glue (the env, a model as the study's controller, its scores, the
-pooling, the output folder), driven by hand-written stand-ins for an SB3 model: no torch, no SB3."""
+"""experiments/sb3_baselines.py's glue (the v1 env as the agents see it, log-spaced validation checkpoints,
+the search and the choice of the best, resumable seeds, the final evaluation, results.json and RUN.md),
+driven by hand-written stand-ins for an SB3 model and its training: no torch, no SB3."""
 
 from __future__ import annotations
 
@@ -14,8 +15,6 @@ import pytest
 gymnasium = pytest.importorskip("gymnasium")  # the gym extra; SB3 and torch are not needed
 
 from omniq.learning.agents import ACTION_NAMES  # noqa: E402
-from omniq.logs.reader import read_episode  # noqa: E402
-from omniq.study.external import oracle_runs  # noqa: E402
 from omniq.task import evaluation  # noqa: E402 - not TestSet itself, which pytest would try to collect
 
 SCRIPT = Path(__file__).resolve().parents[1] / "experiments" / "sb3_baselines.py"
@@ -26,121 +25,108 @@ _spec.loader.exec_module(sb3)
 SETS = [evaluation.TestSet("Ahead", ((1.0, 0.0),)), evaluation.TestSet("Left", ((0.0, 1.0),))]
 
 
-class Fixed:
-    """A stand-in model that always chooses one of Table IV's actions."""
+class Pursuit:
+    """A stand-in model that turns towards the target, then drives forward; `skill` 0 only drives forward."""
 
-    def __init__(self, name: str) -> None:
-        self.index = ACTION_NAMES.index(name)
+    def __init__(self, skill: float = 1.0) -> None:
+        self.skill = skill
 
     def predict(self, obs: np.ndarray, deterministic: bool = False):
         assert deterministic and obs.shape == (2,)
-        return np.array(self.index), None  # as SB3: an action array and a (recurrent) state
-
-
-class Pursuit:
-    """A stand-in model that turns towards the target, then drives forward."""
-
-    def predict(self, obs: np.ndarray, deterministic: bool = False):
         angle, _distance = obs  # FlattenObservation's sorted keys: target_angle, target_distance
-        name = "FWD" if abs(angle) < np.pi / 8 else "CCW" if angle > 0 else "CW"
-        return np.array(ACTION_NAMES.index(name)), None
+        turn = self.skill > 0 and abs(angle) >= np.pi / 8
+        name = "FWD" if not turn else "CCW" if angle > 0 else "CW"
+        return np.array(ACTION_NAMES.index(name)), None  # as SB3: an action array and a (recurrent) state
 
 
-@pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    """The oracle, a forward-only stand-in and a pursuing one through the two short sets, logged."""
-    logs = tmp_path_factory.mktemp("logs")
-    oracle = oracle_runs(test_sets=SETS, log_dir=logs)
-    forward = sb3.evaluate_model(Fixed("FWD"), label="fwd", oracle=oracle, test_sets=SETS, log_dir=logs)
-    pursuit = sb3.evaluate_model(Pursuit(), label="pursuit", oracle=oracle, test_sets=SETS, log_dir=logs)
-    return oracle, forward, pursuit
+def fake_trainer(calls: list):
+    """A trainer as `sb3.train`: a stand-in model (pursuing where the config's gamma is 0.9), the
+    checkpoints called at the log-spaced steps, a made-up wall time."""
+
+    def trainer(algo, config, seed, steps, checkpoint):
+        calls.append((algo, config, seed, steps))
+        model = Pursuit(1.0 if config.get("gamma") == 0.9 else 0.0)
+        for at in sb3.checkpoint_steps(steps):
+            checkpoint(model, at)
+        return model, 10.0
+
+    return trainer
 
 
-def test_the_agent_sees_what_the_paper_learners_see_and_acts_with_table_iv() -> None:
-    env = sb3.make_env()
+@pytest.fixture(autouse=True)
+def short_validation(monkeypatch):
+    monkeypatch.setattr(sb3, "validation_sets", lambda: SETS)
+
+
+def test_agents_see_what_the_paper_learners_see_on_one_target_episodes() -> None:
+    env = sb3.make_env("dqn")
     assert env.observation_space.shape == (2,) and env.action_space == gymnasium.spaces.Discrete(6)
-    obs, _ = env.reset()
-    np.testing.assert_allclose(obs, [0.0, 1.0], atol=1e-6)  # the default target: 1 m straight ahead
+    assert sb3.make_env("sac").action_space == gymnasium.spaces.Box(-1.0, 1.0, (3,), np.float32)
+    obs, info = env.reset(seed=5)
+    assert info["targets"] == 1 and 0.5 <= obs[1] <= 1.5  # the random-target distribution
+    assert env.unwrapped.spec.id == "omniq/TargetReaching-v1"
 
 
-def test_training_episodes_are_fresh_seven_target_sets_with_a_whole_set_time_limit() -> None:
-    env = sb3.make_env(training_seed=3)
-    firsts = []
-    for episode in range(2):
-        obs, info = env.reset()
-        target = sb3.training_targets(3, episode).targets[0]
-        assert info["targets"] == 7 and obs[1] == pytest.approx(np.hypot(*target), abs=1e-3)
-        firsts.append(target)
-    assert firsts[0] != firsts[1] and sb3.training_targets(3, 0) == sb3.training_targets(3, 0)
-    assert sb3.training_targets(3, 0) != sb3.training_targets(4, 0)  # each run seed its own targets
-    env.reset()
-    for _ in range(84):  # turning on the spot: targets are missed every 20 s, the episode goes on
-        *_, terminated, truncated, info = env.step(ACTION_NAMES.index("CW"))
-        assert not (terminated or truncated)
-    assert info["targets_missed"] >= 2
+def test_the_search_is_stated_with_the_defaults_and_checkpoints_are_log_spaced() -> None:
+    for algo in ("dqn", "ppo"):
+        assert len(sb3.SEARCH[algo]) >= 6 and sb3.SEARCH[algo]["defaults"] == {}
+    assert sb3.TUNE_SEEDS == (0, 1) and sb3.TUNE_STEPS == 30_000
+    assert len(sb3.FINAL_SEEDS) == 5 and not set(sb3.FINAL_SEEDS) & set(sb3.TUNE_SEEDS)
+    assert sb3.FINAL_STEPS >= 150_000
+    steps = sb3.checkpoint_steps(150_000)
+    assert steps[0] == 1_000 and steps[-1] == 150_000 and len(steps) >= 8
+    ratios = np.diff(np.log(steps))
+    assert np.allclose(ratios, ratios.mean(), atol=0.05)  # evenly spaced in log steps
 
 
-def test_a_record_and_a_log_per_set_scored_against_the_oracle(runs) -> None:
-    oracle, (record, report), _ = runs
-    assert [s.name for s in record.sets] == ["Ahead", "Left"] and [s.reached for s in record.sets] == [1, 0]
-    for run in record.sets:
-        actions = read_episode(run.log).step_field("dominant_action").astype(int)
-        assert set(actions) == {ACTION_NAMES.index("FWD")}  # the model's index, logged as the learners'
-    ahead, left = report["sets"]
-    assert ahead["success"] == 1.0 and 0.0 < ahead["sct"] <= 1.0 and 0.0 < ahead["spl"] <= 1.0
-    assert ahead["normalised"] == pytest.approx(1.0, abs=0.1)  # driving ahead is what the oracle does
-    assert left["success"] == 0.0 and left["sct"] == 0.0 and left["elapsed_s"] == pytest.approx(20.0, abs=0.1)
-    assert (
-        report["scores"]["targets_reached"]["point"] == 0.5
-        and report["scores"]["complete_runs"]["point"] == 0.5
-    )
-    assert "command_changes_per_step" in report["smoothness"]
+def test_a_validation_point_is_the_tabular_protocol() -> None:
+    good, bad = (sb3.validation_point(Pursuit(s), "dqn", 500) for s in (1.0, 0.0))
+    assert good["control_steps"] == 500 and good["success"] == 1.0 and 0 < good["score"] <= 1
+    assert bad["success"] == 0.5 and bad["score"] < good["score"]  # forward only misses "Left"
+    assert sb3.late_score([{"score": s} for s in (0.0, 0.0, 0.0, 0.4, 0.8, 0.6, 0.9, 1.0)]) == 0.95
 
 
-def test_the_pursuer_scores_better_than_driving_forward(runs) -> None:
-    _, (_, forward), (record, pursuit) = runs
-    assert [s.reached for s in record.sets] == [1, 1]
-    assert pursuit["scores"]["targets_reached"]["point"] == 1.0
-    assert pursuit["scores"]["normalised_iqm"]["point"] < forward["scores"]["normalised_iqm"]["point"]
-    assert pursuit["sets"][1]["sct"] > 0.0
+def test_tuning_resumes_picks_the_best_and_final_evaluates_each_fresh_seed(tmp_path: Path) -> None:
+    calls: list = []
+    out, log = tmp_path / "deep", lambda line: None
+    out.mkdir()
+    configs = ["defaults", "study"]
+    sb3.tune(out, "dqn", configs, (0, 1), 2_000, fake_trainer(calls), log)
+    assert len(calls) == 4 and {c[3] for c in calls} == {2_000}
+    sb3.tune(out, "dqn", configs, (0, 1), 2_000, fake_trainer(calls), log)  # a rerun: every seed done
+    assert len(calls) == 4
+    report = json.loads((out / "tune" / "dqn" / "study" / "seed-1.json").read_text())
+    assert [p["control_steps"] for p in report["curve"]] == [1_000, 2_000] and report[
+        "env_steps_per_s"
+    ] == 200.0
+    assert sb3.best_config(out, "dqn") == "study"  # the pursuing stand-in (gamma 0.9)
+    evaluation = {"test_sets": SETS, "generated_sets": SETS[:1]}
+    sb3.final(out, "dqn", "study", (100,), 1_000, fake_trainer(calls), log, tmp_path / "logs", evaluation)
+    assert [c[2] for c in calls[4:]] == [100]
+    seed = json.loads((out / "final" / "dqn" / "seed-100.json").read_text())
+    assert seed["config"] == "study" and seed["sct"][0] > 0 and seed["evaluation"]["generated"]["sets"] == 1
+    assert len(list((tmp_path / "logs").rglob("*.mcap"))) == 2  # the seed's test sets, logged
+    results = sb3.pool(out)
+    final = results["algorithms"]["dqn"]["final"]
+    assert final["seeds"] == [100] and final["scores"]["targets_reached"]["point"] == 1.0
+    assert results["algorithms"]["dqn"]["tuning"]["defaults"]["mean"] < final["test_sct_mean"] + 1
+    md = (out / "RUN.md").read_text()
+    assert "| dqn | study | 1 | 1,000 |" in md and "sb3_baselines.py final --algo dqn" in md
 
 
-def test_seeds_pool_into_the_study_scores_and_a_per_seed_mean(runs) -> None:
-    oracle, (forward_record, forward), (pursuit_record, pursuit) = runs
-    reports = [
-        {"seed": 0, **forward, "record": forward_record.to_dict()},
-        {"seed": 1, **pursuit, "record": pursuit_record.to_dict()},
-    ]
-    summary = json.loads(json.dumps(sb3.pooled(reports, oracle)))
-    assert summary["seeds"] == [0, 1] and summary["mean"]["targets_reached"] == 0.75
-    assert summary["mean"]["success"] == 0.75
-    assert (
-        summary["per_seed"]["1"]["command_changes_per_step"]
-        == pursuit["smoothness"]["command_changes_per_step"]["point"]
-    )
-    assert (
-        summary["scores"]["targets_reached"] == {"point": 0.75} and not summary["intervals"]
-    )  # 2 seeds: no interval
-    assert set(summary["smoothness"]["corners_per_m"]) == {"point"}
-
-
-def test_the_out_folder_must_be_empty_or_its_own(tmp_path, capsys) -> None:
+def test_bad_input_is_one_line_and_exit_2(tmp_path: Path, capsys) -> None:
     foreign = tmp_path / "foreign"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("mine")
-    assert sb3.main(["--seeds", "0", "--out", str(foreign)]) == 2
-    message = capsys.readouterr().err
-    assert message.count("\n") == 1 and "not an sb3_baselines folder" in message
-    other = tmp_path / "other"
-    other.mkdir()
-    (other / sb3.SETTINGS_FILE).write_text(json.dumps({"script": "sb3_baselines", "steps": 5}))
-    assert sb3.main(["--seeds", "0", "--out", str(other)]) == 2
-    assert "other settings" in capsys.readouterr().err
+    assert sb3.main(["tune", "--out", str(foreign)]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
     assert sorted(p.name for p in foreign.iterdir()) == ["notes.txt"]
-    assert sb3.main(["--pool-only", "--seeds", "0", "--out", str(tmp_path / "none")]) == 2  # nothing to pool
-    assert "holds no seed(s) [0] to pool" in capsys.readouterr().err
-    assert sb3.main(["--evaluate-only", "--seeds", "0", "1", "--out", str(tmp_path / "none")]) == 2
-    assert "holds no saved model and seed JSON of seed(s) [0, 1]" in capsys.readouterr().err
+    assert sb3.main(["final", "--out", str(tmp_path / "none")]) == 2
+    assert "holds no tuning of dqn" in capsys.readouterr().err
+    assert sb3.main(["tune", "--configs", "nope", "--out", str(tmp_path / "none")]) == 2
+    assert "no configuration" in capsys.readouterr().err
+    assert sb3.main(["pool", "--out", str(tmp_path / "none")]) == 2
+    assert not (tmp_path / "none").exists()
 
 
 def test_the_glue_needs_no_torch() -> None:
