@@ -1,8 +1,8 @@
 """Train omniq's own fuzzy agent through the Gymnasium interface and get `omniq train`'s Q table.
 
 The agent only sees what any Gymnasium agent sees: observations, rewards and the
-terminated/truncated flags of `omniq/TargetReaching-v0`. The curriculum, the epsilon schedule
-and the use of the random generator are those of `omniq.task.trainer.train` (one generator for
+terminated/truncated flags of `omniq/TargetReaching-v1` (one target per episode). The curriculum,
+the epsilon schedule and the use of the random generator are those of `omniq.task.trainer.train` (one generator for
 everything, drawn from in the same order), so the same seed gives the bit-identical Q table:
 
     python experiments/gym_fuzzy_agent.py --method fuzzy --seed 0 --out gym-fuzzy-0
@@ -20,7 +20,7 @@ import time
 import gymnasium
 import numpy as np
 
-import omniq.gym  # registers omniq/TargetReaching-v0
+import omniq.gym  # registers omniq/TargetReaching-v1
 from omniq.learning.agents import METHOD_NAMES, make_agent
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.task.curriculum import curriculum_targets, random_target
@@ -35,7 +35,7 @@ def train_through_gym(config: TrainingConfig) -> TrainingResult:
     agent = make_agent(config.method, partition, config.q, config.blend)
     sweep = curriculum_targets(partition)  # (state, target) for S2..S16
     env = omniq.gym.FuzzyObservation(
-        gymnasium.make(omniq.gym.ENV_ID, task=config.task, model=config.model), partition
+        gymnasium.make(omniq.gym.REACHING_ID, task=config.task, model=config.model), partition
     )
     history: list[EpisodeRecord] = []
     start = time.perf_counter()
@@ -48,7 +48,7 @@ def train_through_gym(config: TrainingConfig) -> TrainingResult:
             if continuation < 0
             else config.q.continuation_epsilon(continuation)
         )
-        obs, info = env.reset(options={"targets": [target]})
+        obs, info = env.reset(options={"target": target})
         steps, episode_return, done = 0, 0.0, False
         while not done:
             decision = agent.act(obs["target_distance"][0], obs["target_angle"][0], epsilon, rng)

@@ -19,14 +19,12 @@ checkpoints, as the tabular learning curves' late score). `final` trains it with
 100-104 for 150,000 control steps and runs each through `omniq.evaluate_policy` (the four test sets
 beside the oracle, with MCAP logs; the 16 generated test sets; the runs with a miss again at 60 s).
 
-Checkpoints follow the tabular learners' protocol (`omniq.task.checkpoints`): the greedy policy,
-untouched by the check, runs the first 4 shipped validation sets, each in an environment of its own,
-and the point is the mean SCT and the share of targets reached; here at log-spaced control steps
-(`checkpoint_steps`). Every seed is resumable: its results go into one JSON file, written atomically
-when the seed is done, and a rerun skips every seed whose file exists. Folder layout (--out):
-run.json (this script's marker), oracle.json, tune/<algo>/<config>/seed-<N>.json,
-final/<algo>/seed-<N>.json and model-seed-<N>.zip, results.json and RUN.md (`pool`); the MCAP logs
-go to --logs (default <out>/logs, not for committing). Only `train` imports torch and SB3.
+Checkpoints as the tabular learners' (`omniq.task.checkpoints`: the greedy policy on the first 4
+validation sets, mean SCT and share reached), at log-spaced control steps (`checkpoint_steps`). Each
+seed is resumable: its results go into one JSON file, written atomically when it is done; a rerun
+skips the seeds written. --out holds run.json (the marker), oracle.json, tune/<algo>/<config>/
+seed-<N>.json, final/<algo>/seed-<N>.json and model-seed-<N>.zip, results.json and RUN.md (`pool`);
+MCAP logs go to --logs (default <out>/logs: not for committing). Only `train` imports torch and SB3.
 """
 
 from __future__ import annotations
@@ -56,16 +54,8 @@ OBSERVATION = ("target_distance", "target_angle")  # what the paper's learners s
 DISCRETE = {"dqn": True, "ppo": True, "sac": False}  # Table IV's six actions, or the Box twist
 NET = {"policy_kwargs": {"net_arch": [64, 64]}}
 # The former baselines' settings: gamma as the tabular learners', DQN's epsilon 1 -> 0.05 over 30 %.
-DQN_STUDY = {
-    "learning_rate": 5e-4,
-    "buffer_size": 30_000,
-    "learning_starts": 1_000,
-    "batch_size": 64,
-    "gamma": 0.9,
-    "target_update_interval": 1_000,
-    "exploration_fraction": 0.3,
-    **NET,
-}
+DQN_STUDY = {"learning_rate": 5e-4, "buffer_size": 30_000, "learning_starts": 1_000, "batch_size": 64}
+DQN_STUDY |= {"gamma": 0.9, "target_update_interval": 1_000, "exploration_fraction": 0.3, **NET}
 PPO_STUDY = {"n_steps": 1_024, "batch_size": 64, "gamma": 0.9, "ent_coef": 0.01, **NET}
 # The search space, per algorithm: name -> SB3 keywords ({} = SB3's defaults, gamma 0.99 included).
 SEARCH: dict[str, dict[str, dict[str, Any]]] = {
@@ -269,19 +259,9 @@ def load_oracle(out: Path, test_sets: Sequence[TestSet] | None = None) -> JobRec
     return oracle
 
 
-def final(
-    out: Path,
-    algo: str,
-    name: str,
-    seeds: Sequence[int],
-    steps: int,
-    trainer,
-    log,
-    logs: Path | None,
-    evaluation: dict | None = None,
-) -> None:
-    """`name` trained with each of `seeds` and evaluated by `omniq.evaluate_policy`, skipping seeds done."""
-    evaluation = evaluation or {}
+def final(out: Path, algo: str, name: str, seeds: Sequence[int], steps: int, trainer, log, evaluation: dict):
+    """`name` trained with each of `seeds` and evaluated by `omniq.evaluate_policy` (with `evaluation`,
+    ``log_dir`` included), skipping the seeds done."""
     oracle = load_oracle(out, evaluation.get("test_sets"))
     for seed in seeds:
         path = out / "final" / algo / f"seed-{seed}.json"
@@ -297,7 +277,6 @@ def final(
             make_env(algo),
             label=f"sb3-{algo}-seed{seed}",
             oracle=oracle,
-            log_dir=logs,
             metadata={"method": f"sb3-{algo}", "config": name, "seed": seed},
             **evaluation,
         )
@@ -345,11 +324,8 @@ def run_md(results: dict) -> str:
     """How the results were made, and their headline numbers."""
     lines = ["# Deep baselines on omniq/TargetReaching-v1", "", "Made by `experiments/sb3_baselines.py`:", ""]
     lines += ["    export OMP_NUM_THREADS=1"]
-    for algo in results["algorithms"]:
-        lines += [
-            f"    python experiments/sb3_baselines.py {stage} --algo {algo} --out OUT"
-            for stage in ("tune", "final")
-        ]
+    for algo, stage in ((a, s) for a in results["algorithms"] for s in ("tune", "final")):
+        lines.append(f"    python experiments/sb3_baselines.py {stage} --algo {algo} --out OUT")
     lines += ["    python experiments/sb3_baselines.py pool --out OUT", ""]
     lines += [
         "| algorithm | configuration | seeds | control steps | test SCT (mean) | normalised IQM | "
@@ -389,12 +365,8 @@ def main(argv: list[str] | None = None, trainer: Trainer = train) -> int:
         problem = f"{args.algo} has no configuration {names}; it has {', '.join(SEARCH[args.algo])}"
     if problem is None and (args.steps is not None and args.steps < 1 or min(args.seeds or [0]) < 0):
         problem = "--steps must be at least 1 and seeds at least 0"
-    if (
-        problem is None
-        and args.stage == "final"
-        and not args.config
-        and best_config(args.out, args.algo) is None
-    ):
+    untuned = args.stage == "final" and not args.config and best_config(args.out, args.algo) is None
+    if problem is None and untuned:
         problem = f"{args.out} holds no tuning of {args.algo}: run tune first, or name --config"
     if problem is None and args.stage == "pool" and not (args.out / SETTINGS_FILE).is_file():
         problem = f"{args.out} holds no sb3_baselines results to pool"
@@ -412,16 +384,9 @@ def main(argv: list[str] | None = None, trainer: Trainer = train) -> int:
         tune(args.out, args.algo, args.configs or list(SEARCH[args.algo]), seeds, steps, trainer, log)
     elif args.stage == "final":
         name = args.config or best_config(args.out, args.algo)
-        logs = args.logs or args.out / "logs"
+        seeds, steps = args.seeds or FINAL_SEEDS, args.steps or FINAL_STEPS
         final(
-            args.out,
-            args.algo,
-            name,
-            args.seeds or FINAL_SEEDS,
-            args.steps or FINAL_STEPS,
-            trainer,
-            log,
-            logs,
+            args.out, args.algo, name, seeds, steps, trainer, log, {"log_dir": args.logs or args.out / "logs"}
         )
     else:
         pool(args.out)

@@ -100,8 +100,8 @@ def test_tuning_resumes_picks_the_best_and_final_evaluates_each_fresh_seed(tmp_p
         "env_steps_per_s"
     ] == 200.0
     assert sb3.best_config(out, "dqn") == "study"  # the pursuing stand-in (gamma 0.9)
-    evaluation = {"test_sets": SETS, "generated_sets": SETS[:1]}
-    sb3.final(out, "dqn", "study", (100,), 1_000, fake_trainer(calls), log, tmp_path / "logs", evaluation)
+    evaluation = {"test_sets": SETS, "generated_sets": SETS[:1], "log_dir": tmp_path / "logs"}
+    sb3.final(out, "dqn", "study", (100,), 1_000, fake_trainer(calls), log, evaluation)
     assert [c[2] for c in calls[4:]] == [100]
     seed = json.loads((out / "final" / "dqn" / "seed-100.json").read_text())
     assert seed["config"] == "study" and seed["sct"][0] > 0 and seed["evaluation"]["generated"]["sets"] == 1
