@@ -2,8 +2,9 @@
 
 The agent only sees what any Gymnasium agent sees: observations, rewards and the
 terminated/truncated flags of `omniq/TargetReaching-v1` (one target per episode). The curriculum,
-the epsilon schedule and the use of the random generator are those of `omniq.task.trainer.train` (one generator for
-everything, drawn from in the same order), so the same seed gives the bit-identical Q table:
+the epsilon schedule and the use of the random generator are those of `omniq.task.trainer.train`
+(one generator for everything, drawn from in the same order), so the same seed gives the
+bit-identical Q table:
 
     python experiments/gym_fuzzy_agent.py --method fuzzy --seed 0 --out gym-fuzzy-0
     omniq train --method fuzzy --seed 0 --out cli-fuzzy-0 --no-log
