@@ -211,3 +211,23 @@ def test_evaluate_policy_takes_a_v1_policy_and_runs_generated_sets_and_the_longe
         g.success, abs=1e-4
     )
     assert len(shipped_generated_sets()) == 16  # the default
+
+
+def test_v1_vectorised_each_env_draws_its_own_targets_and_resets_itself() -> None:
+    envs = gymnasium.make_vec(V1, num_envs=2, vectorization_mode="sync")
+    try:
+        obs, _ = envs.reset(seed=0)  # seeds 0 and 1
+        assert not np.array_equal(obs["target_position"][0], obs["target_position"][1])
+        task = envs.envs[0].unwrapped.task
+        expected = random_target(np.random.default_rng(1), task.partition, task.config)
+        np.testing.assert_array_equal(obs["target_position"][1], expected)
+        oracle, reached = Oracle(), np.zeros(2, int)
+        for _ in range(30):  # the oracle reaches each target, and the next episode has a new one
+            polar = zip(obs["target_distance"][:, 0], obs["target_angle"][:, 0])
+            commands = np.array([oracle.greedy(d, a).command for d, a in polar], dtype=np.float32)
+            obs, _, terminated, truncated, _ = envs.step(commands)
+            reached += terminated
+            assert not truncated.any()
+        assert reached.min() >= 2  # 15 s of driving: several targets each
+    finally:
+        envs.close()
