@@ -21,11 +21,11 @@ def policy_controller(policy: Callable[[Any], Any], env: gymnasium.Env | None = 
     `policy`, a callable from `env`'s observation to an action in `env`'s action space (an SB3 model:
     ``lambda obs: model.predict(obs, deterministic=True)[0]``).
 
-    `env` (default: the plain environment, Box actions) is the environment the policy acts in, wrapped
-    as it was in training: its ``ObservationWrapper`` s build the policy's observation from the
-    task's, its ``ActionWrapper`` s (`DiscreteActions`) turn the policy's action into the twist. Other
-    wrappers must change neither space (TimeLimit, OrderEnforcing, the env checker); one that does is
-    refused. A `DiscreteActions` index is logged as the decision's action, as the tabular learners'."""
+    `env` (default: a plain ``omniq/TargetReaching-v1``, Box actions; any of omniq's ids) is the env the
+    policy acts in, wrapped as it was in training: its ``ObservationWrapper`` s build the policy's
+    observation from the task's, its ``ActionWrapper`` s (`DiscreteActions`) turn the policy's action
+    into the twist. Other wrappers must change neither space (TimeLimit, OrderEnforcing, the env
+    checker); one that does is refused. A `DiscreteActions` index is logged as the decision's action, as the tabular learners'."""
     env = env if env is not None else OneTargetEnv()
     chain: list[gymnasium.Wrapper] = []  # outermost first
     inner: gymnasium.Env = env
