@@ -27,10 +27,11 @@ from dm_env import specs
 
 from omniq.angles import wrap_angle
 from omniq.errors import ConfigError, OmniqError
-from omniq.learning.fuzzy import GOAL_STATE, FuzzyPartition
+from omniq.learning.fuzzy import FuzzyPartition
 from omniq.sim.faults import Faults
 from omniq.sim.kinematics import TwistRamp
 from omniq.sim.physics import ANGULAR_ACCEL, LINEAR_ACCEL, OmniPhysics
+from omniq.task import rules
 from omniq.task.legs import LegLimits, LegStart
 
 GOAL_RADIUS = 0.6  # m: where D1 and D2 of the paper's partition cross (4 robot radii)
@@ -118,7 +119,8 @@ def leg_limits(config: TaskConfig, partition: FuzzyPartition) -> LegLimits:
 def eq3_reward(distance: float, angle: float, config: TaskConfig, robot_radius: float) -> float:
     """The paper's eq. (3): -alpha * min(d, Dmax) - beta * |theta|."""
     d_max = config.max_reward_distance * robot_radius
-    return -config.reward_distance_weight * min(distance, d_max) - config.reward_angle_weight * abs(angle)
+    weights = (config.reward_distance_weight, config.reward_angle_weight)
+    return rules.eq3_reward(distance, angle, weights, d_max)
 
 
 def _finite_array(value: object, shape: tuple[int, ...], name: str, form: str) -> np.ndarray:
@@ -170,7 +172,7 @@ class TargetReaching(base.Task):
         self._reach_key: tuple[int, int] = (-1, -1)  # (frames, target) `_reach` was computed for
         self._reach: list[bool] = []
         self._steps_key, self._steps = -1, []  # frames `_steps` (path per frame) were computed for
-        self._last_xy = np.zeros(2)  # the chassis at the latest frame seen
+        self.last_xy = np.zeros(2)  # the chassis at the latest frame seen (`rules.path_steps` starts there)
 
     # -- configuration -----------------------------------------------------------------------
     def set_targets(
@@ -197,7 +199,7 @@ class TargetReaching(base.Task):
 
     def initialize_episode(self, physics: OmniPhysics) -> None:
         physics.place_robot(*self.start_pose)
-        self._last_xy = physics.base_pose()[:2]
+        self.last_xy = physics.base_pose()[:2]
         if self._watch_targets not in physics.frame_observers:
             physics.frame_observers.append(self._watch_targets)
         self.outcomes = []
@@ -219,17 +221,24 @@ class TargetReaching(base.Task):
         control steps, and the next one appears at once."""
         if self.finished:
             return
-        now = physics.data.time
         current = self.outcomes[-1]
         current.path_m += self._path_step(physics)
-        if self._may_reach(physics) and self.partition.dominant_state(*physics.target_polar()) == GOAL_STATE:
-            current.reached, current.ended_s = True, now
+        if self._may_reach(physics) and rules.goal_reached(self.partition, *physics.target_polar()):
+            self.end_target(physics, reached=True)
+        elif rules.time_up(physics.data.time, current.appeared_s, self.config.target_time_limit):
+            self.end_target(physics, reached=False)
+
+    def end_target(self, physics: OmniPhysics, reached: bool) -> None:
+        """The current target ends now (`physics` at the frame where it does), reached or missed;
+        the next one appears at once."""
+        now = physics.data.time
+        current = self.outcomes[-1]
+        current.reached, current.ended_s = reached, now
+        if reached:
             self.events.append((now, f"target {len(self.outcomes)} reached after {current.duration_s:.2f} s"))
-            self._show_target(physics, len(self.outcomes))
-        elif now - current.appeared_s >= self.config.target_time_limit - 1e-9:
-            current.ended_s = now
+        else:
             self.events.append((now, f"target {len(self.outcomes)} missed (time limit)"))
-            self._show_target(physics, len(self.outcomes))
+        self._show_target(physics, len(self.outcomes))
 
     def _may_reach(self, physics: OmniPhysics) -> bool:
         """Whether the goal state can be dominant at this frame: false where the target lies beyond
@@ -237,10 +246,7 @@ class TargetReaching(base.Task):
         from one vectorised pass over the step's frames per target; the scalar test decides the rest."""
         key = (physics.frames.number, len(self.outcomes))
         if key != self._reach_key:
-            far, wide = self.partition.support(GOAL_STATE)
-            distance, angle = physics.frames_target_polar()
-            margin = 1e-9
-            self._reach = ((distance <= far + margin) & (np.abs(angle) <= wide + margin)).tolist()
+            self._reach = rules.may_reach(*physics.frames_target_polar(), self.partition).tolist()
             self._reach_key = key
         return self._reach[physics.frame_index]
 
@@ -251,9 +257,8 @@ class TargetReaching(base.Task):
         if frames.number != self._steps_key:
             start = physics.structure.base_qposadr
             xy = frames.qpos[:, start : start + 2]
-            moves = np.diff(np.vstack([self._last_xy, xy]), axis=0)
-            self._steps = np.hypot(moves[:, 0], moves[:, 1]).tolist()
-            self._last_xy, self._steps_key = xy[-1].copy(), frames.number
+            self._steps = rules.path_steps(self.last_xy, xy).tolist()
+            self.last_xy, self._steps_key = xy[-1].copy(), frames.number
         return self._steps[physics.frame_index]
 
     def get_observation(self, physics: OmniPhysics) -> collections.OrderedDict:

@@ -1,0 +1,118 @@
+"""Many worlds in lockstep: one physics call per control period for N robots of one model.
+
+`step_worlds` advances N `OmniPhysics` worlds by the same number of steps. Each world keeps its own
+drive (ramp, latency queue, frame clock: `plan_steps` walks each world's schedule exactly as its
+own `OmniPhysics.step` would, so every control value is the same float), and all N plans go to
+MuJoCo in one `BatchRollout.run`, which hands back each world's states; the frames of every world
+are returned as rows (`WorldFrames`), already checked for sanity, for the task layer's rules to read
+at once. No frame observer is called: the batch's rules replace them.
+
+Why each world's rollout is its own C call inside `BatchRollout.run`: `mujoco.rollout` over nbatch
+initial states returns each world's `mjSTATE_FULLPHYSICS` states but not its solver warm start
+(`qacc_warmstart` is no part of that state, and the rollout's scratch data keeps only the last
+world's), and the warm start is what the next period starts from. Chaining each world through its
+own data keeps every world's state bit-identical to stepping it alone (a test checks it); a world's
+result never depends on which others share its batch, since no array is shared between worlds.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from dm_control.rl import control
+
+from omniq.errors import PhysicsFailure
+from omniq.sim.kinematics import Twist
+from omniq.sim.physics import OmniPhysics
+from omniq.sim.sanity import check_sane, diverged_at, suspect_frames
+from omniq.sim.stepping import Rollout, StepPlan, plan_steps
+
+
+@dataclass(frozen=True)
+class WorldFrames:
+    """The physics frames of one world over one batched step, as rows (one per frame, in order)."""
+
+    time: np.ndarray  # (k,)
+    qpos: np.ndarray  # (k, nq)
+    qvel: np.ndarray  # (k, nv)
+    twists: tuple[Twist, ...]  # the ramped twist in force at each frame
+    settled: tuple[bool, ...]  # whether the ramp had reached the latest decision at each frame
+
+    def __len__(self) -> int:
+        return len(self.time)
+
+
+class BatchRollout:
+    """One `Rollout` per world (its buffers and warm start kept between calls), run as one call."""
+
+    def __init__(self, worlds: Sequence[OmniPhysics]) -> None:
+        self.worlds = tuple(worlds)
+        self._runners = [Rollout(w.model.ptr, w.data.ptr) for w in self.worlds]
+        self.qpos, self.qvel = self._runners[0].qpos, self._runners[0].qvel
+
+    def run(self, which: Sequence[int], ctrl: Sequence[np.ndarray]) -> list[np.ndarray | PhysicsFailure]:
+        """Step worlds `which` through their controls `ctrl` (one (nstep, nu) array each); each world's
+        data is left as `mj_step` would leave it. Returns each world's states (nstep, state size), or
+        the PhysicsFailure of a world whose simulation diverged (the others are unaffected)."""
+        out: list[np.ndarray | PhysicsFailure] = []
+        for index, controls in zip(which, ctrl):
+            world, started = self.worlds[index], float(self.worlds[index].data.time)
+            states = np.empty((0, 1))
+            try:
+                with world.check_invalid_state():
+                    states = self._runners[index].run(controls)
+                out.append(states)
+            except control.PhysicsError as exc:
+                reason = str(exc).strip().splitlines()[0].rstrip(".")
+                out.append(PhysicsFailure(diverged_at(states[:, 0], started), f"MuJoCo: {reason}"))
+        return out
+
+
+def _frames(world: OmniPhysics, states: np.ndarray, plan: StepPlan, rollout: BatchRollout) -> WorldFrames:
+    """The frame rows of `plan` from `states`, checked with `check_sane` where `suspect_frames` says
+    it could fail (PhysicsFailure, with the frame's time); the world's data is left at the last step."""
+    rows = states[np.asarray(plan.frame_steps, dtype=int) - 1]
+    frames = WorldFrames(
+        rows[:, 0], rows[:, rollout.qpos], rows[:, rollout.qvel], plan.frame_twists, plan.frame_settled
+    )
+    suspect = np.flatnonzero(suspect_frames(world, frames.qpos, frames.qvel)) if len(rows) else []
+    if len(suspect):
+        data = world.data
+        try:
+            for k in suspect:  # in order: the first failing frame is the one reported
+                data.time, data.qpos[:], data.qvel[:] = frames.time[k], frames.qpos[k], frames.qvel[k]
+                check_sane(world)
+        finally:
+            last = states[-1]
+            data.time, data.qpos[:], data.qvel[:] = last[0], last[rollout.qpos], last[rollout.qvel]
+    return frames
+
+
+def step_worlds(
+    rollout: BatchRollout, which: Sequence[int], nstep: int
+) -> list[WorldFrames | PhysicsFailure]:
+    """Advance worlds `which` of `rollout` by `nstep` steps each, following each one's twist command
+    through its ramp, latency and IK, in one batched rollout; returns each world's frames (or its
+    PhysicsFailure). Each world's `since_frame`, `frame_twist` and `frame_settled` end as its own
+    `OmniPhysics.step` would leave them."""
+    worlds = rollout.worlds
+    plans = [plan_steps(worlds[i], nstep) for i in which]
+    OmniPhysics.steps_taken += nstep * len(plans)
+    results = rollout.run(which, [plan.ctrl for plan in plans])
+    out: list[WorldFrames | PhysicsFailure] = []
+    for i, plan, states in zip(which, plans, results):
+        if isinstance(states, PhysicsFailure):
+            out.append(states)
+            continue
+        world = worlds[i]
+        try:
+            out.append(_frames(world, states, plan, rollout))
+        except PhysicsFailure as failure:
+            out.append(failure)
+            continue
+        if plan.frame_steps:
+            OmniPhysics.frame_batches += 1
+            world.frame_twist, world.frame_settled = plan.frame_twists[-1], plan.frame_settled[-1]
+    return out
