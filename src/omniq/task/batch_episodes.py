@@ -1,0 +1,140 @@
+"""Episodes of many worlds in lockstep: the task's rules applied to each world's frames at once.
+
+A batched episode is a dm_control episode of `TargetReaching` (`omniq.task.env`) whose physics
+frames are not told to observers one by one: the batch steps every world's control period in one
+call (`omniq.sim.batch.step_worlds`) and `apply_frames` then applies the frame rules of
+`omniq.task.rules` to each world's frames of that period (the path length, the goal check at frame
+resolution, the per-target time limit, the switch to the next target), through the task's own
+bookkeeping (`TargetReaching.end_target`). `BatchWorld` holds one world: its environment (built by
+`make_env`, reset by its own `reset`), and the step count that dm_control's time limit counts.
+A world's episode gives the observations, rewards and outcomes of the same episode run through
+`dm_control` (a test checks it).
+
+Batch independence (what makes a seed's numbers the same alone or in a batch of any size):
+- each world owns its physics, its data, its task, its random streams and its rows of the stacked
+  parameters (contiguous, `omniq.learning.batch`): nothing of one world is an operand of another's;
+- every vectorised operation is elementwise, or runs along one world's frames in order (path
+  lengths, the goal's rule-out); there is no BLAS product and no reduction across worlds;
+- arrays are computed per world with the shapes the single-world code used, so numpy picks the
+  same loops for them; the scalar checks that decide (the goal state, the sanity check) are the
+  single-world code's own.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from dm_control.rl import control
+
+from omniq.sim.batch import WorldFrames
+from omniq.sim.physics import OmniPhysics
+from omniq.task import rules
+from omniq.task.env import TargetReaching
+
+
+def _put_frame(physics: OmniPhysics, frames: WorldFrames, k: int) -> None:
+    """The world's data at frame `k` (time, qpos, qvel; derived quantities stay the last step's)."""
+    data = physics.data
+    data.time, data.qpos[:], data.qvel[:] = frames.time[k], frames.qpos[k], frames.qvel[k]
+
+
+def _first_event(
+    task: TargetReaching, physics: OmniPhysics, frames: WorldFrames, first: int
+) -> tuple[int | None, bool]:
+    """The first frame from `first` on where the current target ends, and whether it was reached
+    there (None where it goes on past the period): `rules.may_reach` rules frames out at once,
+    `rules.goal_reached` decides the rest, `rules.time_up` ends it where the goal did not."""
+    start = physics.structure.base_qposadr
+    qpos = frames.qpos[first:]
+    tx, ty = physics.data.mocap_pos[physics.structure.target_mocap, :2].tolist()
+    distance, angle = rules.frames_polar(qpos[:, start : start + 2], qpos[:, start + 3 : start + 7], (tx, ty))
+    near = rules.may_reach(distance, angle, task.partition)
+    late = rules.time_up(frames.time[first:], task.outcomes[-1].appeared_s, task.config.target_time_limit)
+    for j in np.flatnonzero(near | late).tolist():
+        if near[j]:
+            _put_frame(physics, frames, first + j)
+            if rules.goal_reached(task.partition, *physics.target_polar()):
+                return first + j, True
+        if late[j]:
+            return first + j, False
+    return None, False
+
+
+def apply_frames(task: TargetReaching, physics: OmniPhysics, frames: WorldFrames) -> None:
+    """The frame rules of one world over its frames of one control period, in order: each frame's
+    path step goes to the target chased there, a target ends at the first frame where it is reached
+    or its time is up, and the next one is chased from the frame after. `physics` is left at the
+    period's last step."""
+    if task.finished or not len(frames):
+        return
+    start = physics.structure.base_qposadr
+    xy = frames.qpos[:, start : start + 2]
+    steps = rules.path_steps(task.last_xy, xy).tolist()
+    task.last_xy = xy[-1].copy()
+    data = physics.data
+    last = (float(data.time), data.qpos.copy(), data.qvel.copy())
+    try:
+        first = 0
+        while first < len(frames) and not task.finished:
+            current = task.outcomes[-1]
+            event, reached = _first_event(task, physics, frames, first)
+            end = len(frames) if event is None else event + 1
+            for step in steps[first:end]:  # in order, as the frame-by-frame sum
+                current.path_m += step
+            if event is None:
+                break
+            _put_frame(physics, frames, event)
+            physics.frame_twist, physics.frame_settled = frames.twists[event], frames.settled[event]
+            task.end_target(physics, reached)
+            first = event + 1
+    finally:
+        data.time, data.qpos[:], data.qvel[:] = last
+
+
+@dataclass
+class BatchWorld:
+    """One world of a batch: its dm_control environment, stepped by the batch, and its episode clock."""
+
+    env: control.Environment
+    step_count: int = 0  # control steps of the episode (dm_control's time limit counts them)
+
+    @property
+    def physics(self) -> OmniPhysics:
+        return self.env.physics
+
+    @property
+    def task(self) -> TargetReaching:
+        return self.env.task
+
+    @property
+    def n_sub_steps(self) -> int:
+        """Physics steps per control step (the environment's)."""
+        return self.env._n_sub_steps  # dm_control keeps it private; the batch steps it for the env
+
+    def reset(self) -> tuple[float, float]:
+        """A new episode (`control.Environment.reset`); the observed (distance, angle)."""
+        self.step_count = 0
+        return _observed(self.env.reset())
+
+    def before_step(self, command: np.ndarray) -> None:
+        """The command of the coming control step (the task's `before_step`)."""
+        self.task.before_step(command, self.physics)
+
+    def after_step(self, frames: WorldFrames) -> tuple[float, float, float, bool]:
+        """After the batch stepped this world's control period with these frames: the rules applied,
+        the reward, the observed (distance, angle) and whether the episode is over (every target had
+        its turn, or dm_control's time limit), as `control.Environment.step` gives them."""
+        task, physics = self.task, self.physics
+        apply_frames(task, physics, frames)
+        task.after_step(physics)
+        reward = float(task.get_reward(physics))
+        distance, angle = task.observed_polar(physics)
+        self.step_count += 1
+        last = self.step_count >= self.env._step_limit or task.finished
+        return reward, distance, angle, last
+
+
+def _observed(timestep) -> tuple[float, float]:
+    obs = timestep.observation
+    return float(obs["target_distance"][0]), float(obs["target_angle"][0])

@@ -1,0 +1,168 @@
+"""Training many seeds in one process, in lockstep: one physics call per control period for all.
+
+`train_batch` trains N configurations that share a robot and a task (`batch_key`: the model, the
+task with its faults, the learner's kind) as `omniq.task.trainer.train` trains each alone: every world follows its
+own `training_schedule`, learns with its own random stream and its own sensor-noise stream, and
+keeps its own checkpoints, while the batch steps every world that is still training through one
+`step_worlds` call per control period (`omniq.task.batch_episodes` applies the task's rules to each
+world's frames). A world whose episode ends starts its next one at the next period; a world whose
+training ends leaves the batch. A seed's Q table, history, curve and elapsed times are bit-identical
+to `train`'s for the same configuration, alone or in a batch of any size (tests check both; the
+rules that make it hold are in `omniq.task.batch_episodes`). Training logs are not batched:
+`train(config, log_factory=...)` writes them.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from omniq.errors import ConfigError, PhysicsFailure
+from omniq.learning.base import Decision
+from omniq.learning.batch import StackedAgents
+from omniq.sim.batch import BatchRollout, step_worlds
+from omniq.task.batch_episodes import BatchWorld
+from omniq.task.checkpoints import Checkpoints
+from omniq.task.env import make_env
+from omniq.task.episodes import EpisodeResult
+from omniq.task.schedule import EpisodeRecord, EpisodeRequest, ScheduleEnd, training_schedule
+from omniq.task.training import TrainingConfig, TrainingResult
+
+BatchProgress = Callable[[int, int, int], None]  # (world, episodes done, episodes at most)
+
+
+def batch_key(config: TrainingConfig) -> tuple:
+    """What configurations trained in one batch must share: the model, the task (its faults too)
+    and the learner's kind and shape (the method, the state grid, the action set)."""
+    return (
+        config.model,
+        config.task,
+        config.method,
+        config.n_distance,
+        config.n_angle,
+        config.distance_breakpoints,
+        config.n_actions,
+    )
+
+
+@dataclass
+class _Training:
+    """One world's training in progress."""
+
+    config: TrainingConfig
+    world: BatchWorld
+    rng: np.random.Generator
+    history: list[EpisodeRecord] = field(default_factory=list)
+    request: EpisodeRequest | None = None
+    end: ScheduleEnd | None = None
+    failure: PhysicsFailure | None = None
+    observed: tuple[float, float] = (0.0, 0.0)
+    steps: int = 0  # of the episode
+    total: float = 0.0  # its return
+    checkpoints: Checkpoints | None = None  # with checkpoints
+    schedule: object = None
+
+    def start(self, request: EpisodeRequest | None) -> None:
+        """The next episode of the schedule (None: the training is over)."""
+        self.request = request
+        if request is not None:
+            self.world.task.set_targets([request.target])
+            self.observed = self.world.reset()
+            self.steps, self.total = 0, 0.0
+
+    def finish_episode(self) -> None:
+        """Tell the schedule what the episode did, and start the next one."""
+        task = self.world.task
+        result = EpisodeResult(
+            self.steps, float(self.world.physics.data.time), self.total, tuple(task.outcomes), task.finished
+        )
+        try:
+            self.start(self.schedule.send(result))
+        except StopIteration as stop:
+            self.end, self.request = stop.value, None
+
+
+def _check(configs: Sequence[TrainingConfig]) -> None:
+    if not configs:
+        raise ConfigError("a batch needs at least one configuration")
+    if len({batch_key(c) for c in configs}) != 1:
+        raise ConfigError("a batch's configurations must share the model, the task and the learner's kind")
+
+
+def train_batch(
+    configs: Sequence[TrainingConfig], *, progress: BatchProgress | None = None
+) -> list[TrainingResult | PhysicsFailure]:
+    """Train every configuration of `configs` (one `batch_key`) in lockstep; each one's result, as
+    `train` gives it, or the PhysicsFailure that ended its training (the others go on)."""
+    _check(configs)
+    start = time.perf_counter()
+    runs = [
+        _Training(
+            c,
+            BatchWorld(make_env(task=c.task, model=c.model, noise_seed=c.seed)),
+            np.random.default_rng(c.seed),
+        )
+        for c in configs
+    ]
+    agents = StackedAgents([c.agent() for c in configs])
+    for i, run in enumerate(runs):
+        tell = None if progress is None else (lambda done, total, i=i: progress(i, done, total))
+        agent = agents.agents[i]
+        run.schedule = training_schedule(run.config, run.rng, lambda agent=agent: agent.q, run.history, tell)
+        if run.config.checkpoint_every is not None:
+            run.checkpoints = Checkpoints(run.config)
+        run.start(next(run.schedule))
+    rollout = BatchRollout([run.world.physics for run in runs])
+    walls = [0.0] * len(runs)
+    while True:
+        which = [i for i, run in enumerate(runs) if run.request is not None]
+        if not which:
+            break
+        _period(runs, which, agents, rollout)
+        for i in which:
+            if runs[i].request is None:
+                walls[i] = time.perf_counter() - start
+    return [_result(run, agents.agents[i].q, walls[i]) for i, run in enumerate(runs)]
+
+
+def _period(runs: list[_Training], which: list[int], agents: StackedAgents, rollout: BatchRollout) -> None:
+    """One control period of every world in `which`: decide, step them all at once, learn."""
+    decisions: list[Decision] = agents.act(
+        which,
+        [runs[i].observed for i in which],
+        [runs[i].request.epsilon for i in which],
+        [run.rng for run in runs],
+    )
+    for i, decision in zip(which, decisions):
+        runs[i].steps += 1
+        runs[i].world.before_step(decision.command)
+    frames = step_worlds(rollout, which, runs[which[0]].world.n_sub_steps)
+    for i, decision, world_frames in zip(which, decisions, frames):
+        run = runs[i]
+        if isinstance(world_frames, PhysicsFailure):
+            run.failure, run.request = world_frames, None
+            continue
+        reward, distance, angle, last = run.world.after_step(world_frames)
+        run.total += reward
+        terminal = last and run.world.task.goal_reached()  # a missed target only truncates
+        agents.update([i], [decision], [reward], [(distance, angle)], [terminal])
+        run.observed = (distance, angle)
+        if run.checkpoints is not None:
+            run.checkpoints.after_step(agents.agents[i], run.history, run.world.env)
+        if last or (run.request.max_steps is not None and run.steps >= run.request.max_steps):
+            run.finish_episode()
+
+
+def _result(run: _Training, q: np.ndarray, wall: float) -> TrainingResult | PhysicsFailure:
+    if run.failure is not None:
+        return run.failure
+    end = run.end
+    result = TrainingResult(
+        run.config, q.copy(), run.history, end.sweeps, end.converged, wall, end.curriculum_q
+    )
+    if run.checkpoints is not None:
+        result.curve, result.checkpoint_steps = run.checkpoints.curve(), run.checkpoints.physics_steps
+    return result
