@@ -213,6 +213,9 @@ ROWS = [
     ("train --continuation -1", lambda t: [*TRAIN, "--out", "p", "--continuation", "-1"], "[0, 100000]"),
     ("reproduce --seeds 1000", lambda t: ["reproduce", "--seeds", "1000"], "--seeds: must lie in [1, 100]"),
     ("reproduce --workers 10**6", lambda t: ["reproduce", "--workers", "1000000"], "[1, 256]"),
+    ("reproduce --worlds 0", lambda t: ["reproduce", "--worlds", "0"], "--worlds: must lie in [1, 256]"),
+    ("sweep --worlds -1", lambda t: ["sweep", "s.json", "--worlds", "-1"], "--worlds: must lie in [1, 256]"),
+    ("tune --worlds 0", lambda t: ["tune", "t.json", "--worlds", "0"], "--worlds: must lie in [1, 256]"),
     ("reproduce --generated-sets 17", lambda t: ["reproduce", "--generated-sets", "17"], "[0, 16]"),
     (
         "reproduce --target-time-limit 0",

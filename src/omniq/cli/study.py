@@ -14,6 +14,7 @@ if TYPE_CHECKING:
 
 MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
 WORKERS = bounded(int, 1, 256)
+WORLDS = bounded(int, 1, 256)  # policy jobs a worker trains at once
 STEPS = bounded(int, 1, 10**9)  # control steps (reproduce --checkpoint-every, --budget-steps)
 
 
@@ -24,6 +25,13 @@ def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
         type=WORKERS,
         default=None,
         help=f"worker processes, or Ray tasks in flight, in {WORKERS} (default: the CPU count)",
+    )
+    parser.add_argument(
+        "--worlds",
+        type=WORLDS,
+        default=1,
+        help=f"policy jobs each worker trains at once, in lockstep, in {WORLDS} (default 1: one at a time); "
+        "a job's numbers do not depend on it",
     )
     parser.add_argument(
         "--engine",
@@ -124,6 +132,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     config = StudyConfig.quick(seeds) if args.quick else StudyConfig(seeds=seeds)
     if args.workers:
         config = replace(config, workers=args.workers)
+    config = replace(config, worlds=args.worlds)
     if args.blend_seeds is not None:
         config = replace(config, blend_seeds=args.blend_seeds)
     if args.grid_seeds is not None:
@@ -341,7 +350,13 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     with _job_bar(len({s.key for s in specs}), f"sweep {spec.name}", args.quiet) as progress:
         with study_output(args.out, args.store, SWEEP_OUTPUT) as (out, jobs):
             results = run_sweep(
-                spec, jobs, workers=workers, engine=args.engine, address=args.address, progress=progress
+                spec,
+                jobs,
+                workers=workers,
+                engine=args.engine,
+                address=args.address,
+                progress=progress,
+                worlds=args.worlds,
             )
             write_sweep(results, out)
     print(f"sweep: {out / 'sweep.md'}")

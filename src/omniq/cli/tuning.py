@@ -74,7 +74,13 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     with _job_bar(planned_jobs(spec), f"tune {spec.name}", args.quiet) as progress:
         with study_output(args.out, args.store, TUNE_OUTPUT) as (out, jobs):
             results = run_tuning(
-                spec, jobs, workers=workers, engine=args.engine, address=args.address, progress=progress
+                spec,
+                jobs,
+                workers=workers,
+                engine=args.engine,
+                address=args.address,
+                progress=progress,
+                worlds=args.worlds,
             )
             write_tuning(results, out)
     for method, entry in results["methods"].items():

@@ -94,6 +94,7 @@ def run_sweep(
     address: str | None = None,
     progress: Callable[[int, int, str], None] | None = None,
     bare_seconds: float = BARE_SECONDS,
+    worlds: int = 1,
 ) -> dict:
     """Every cell's jobs through the engine (reusing the store), then every cell's summary."""
     cells = spec.cells()
@@ -102,6 +103,7 @@ def run_sweep(
         specs,
         store,
         workers=workers,
+        worlds=worlds,
         engine=engine,
         address=address,
         progress=progress,

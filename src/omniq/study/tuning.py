@@ -253,12 +253,15 @@ def run_tuning(
     bare_seconds: float = BARE_SECONDS,
     study_factory: StudyFactory | None = None,
     run: RunSpecs = run_specs,
+    worlds: int = 1,
 ) -> dict:
     """Every trial through the engine (reusing the store); trials.json's content (see the module
     docstring) with tune.json's `methods` and `note`. `study_factory` makes the tpe sampler's
     studies (default `optuna_study`); `run` stands for `run_specs` in tests. The tpe sampler runs
     the engine once per round (each run measures the bare rate and starts its workers, or Ray)."""
     options = {"workers": workers, "engine": engine, "address": address, "bare_seconds": bare_seconds}
+    if worlds != 1:  # policy jobs per worker (`run_specs`)
+        options["worlds"] = worlds
     runner = _Engine(store, planned_jobs(spec), run, options, progress)
     if spec.sampler == "grid":
         trials = spec.grid_trials()

@@ -165,4 +165,6 @@ def _result(run: _Training, q: np.ndarray, wall: float) -> TrainingResult | Phys
     )
     if run.checkpoints is not None:
         result.curve, result.checkpoint_steps = run.checkpoints.curve(), run.checkpoints.physics_steps
+    control_steps = sum(h.steps for h in run.history)
+    result.physics_steps = control_steps * run.world.n_sub_steps + result.checkpoint_steps
     return result

@@ -166,6 +166,7 @@ class TrainingResult:
     curriculum_q: np.ndarray | None = None  # the Q table at the end of the curriculum
     curve: list[dict] | None = None  # the checkpoints' points (omniq.task.checkpoints), if it had any
     checkpoint_steps: int = 0  # physics steps the checkpoints took (not training's)
+    physics_steps: int | None = None  # the training's own and its checkpoints' (where counted: batches)
 
     def curriculum_only(self) -> TrainingResult:
         """The policy as it stood at the end of the curriculum (the paper's protocol): what training

@@ -109,6 +109,7 @@ class JobRecord:
     generated_sets: list[SetRecord] = field(default_factory=list)  # the final policy on the generated sets
     long_sets: list[SetRecord] = field(default_factory=list)  # sets with a miss, again at the longer limit
     curriculum_long_sets: list[SetRecord] = field(default_factory=list)  # the same, curriculum only
+    batch_size: int = 1  # worlds its training ran beside (omniq.task.batch_training); 1: alone
 
     @classmethod
     def from_dict(cls, data: dict) -> JobRecord:
@@ -123,6 +124,7 @@ class JobRecord:
             [SetRecord.from_dict(s) for s in data.get("curriculum_sets", [])],
             data.get("physics_steps", 0),
             *([SetRecord.from_dict(s) for s in data.get(name, [])] for name in EXTRA_SETS),
+            data.get("batch_size", 1),  # records before batches trained alone
         )
 
     def to_dict(self) -> dict:

@@ -95,6 +95,7 @@ class StudyConfig:
         1  # seeds of the finer crisp grids (capped at `seeds`; each costs about 4x a 16-state job)
     )
     workers: int = field(default_factory=lambda: os.cpu_count() or 1)
+    worlds: int = 1  # policy jobs each worker trains at once (omniq.study.run.batches)
     test_sets: tuple[str, ...] = TEST_SETS
     max_episodes: int = 600
     continuation_episodes: int = 100
@@ -117,6 +118,7 @@ class StudyConfig:
             ("blend_seeds", 1),
             ("grid_seeds", 0),
             ("workers", 1),
+            ("worlds", 1),
             ("max_episodes", 1),
             ("continuation_episodes", 0),
             ("generated_sets", 0),

@@ -5,7 +5,9 @@ the last job to finish is a short one), and returns every record. The jobs run t
 executor: in this process (one worker), a pool of spawned worker processes
 (`omniq.study.run.local_pool`) or Ray tasks (`omniq.study.run.on_ray`), at most `workers` in flight.
 Either way a worker computes a job into the store's `tmp/` and renames it into place, so results
-never depend on the engine, and a killed study loses at most the jobs in flight.
+never depend on the engine, and a killed study loses at most the jobs in flight. With `worlds` K > 1,
+a worker trains up to K compatible policy jobs at once (`omniq.study.run.batches`): the unit in
+flight is a batch, whose jobs are stored one by one as each one's evaluation finishes.
 
 Before the first job and after the last, one bare `mj_step` loop per worker runs at the same time
 (`bare_seconds` long), to measure the physics bound the study is compared with.
@@ -21,6 +23,7 @@ from dataclasses import dataclass, field
 from omniq.errors import ConfigError
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
 from omniq.study.base.records import JobRecord
+from omniq.study.run.batches import Batch, group_jobs
 from omniq.study.run.execute import Outcome
 from omniq.study.run.executor import Executor
 from omniq.study.run.local_pool import in_process, local_pool
@@ -38,6 +41,7 @@ class RunSummary:
 
     engine: str
     workers: int
+    worlds: int = 1  # policy jobs a worker trains at once
     jobs: int = 0
     reused: int = 0
     computed: int = 0
@@ -70,6 +74,7 @@ class RunSummary:
         return {
             "engine": self.engine,
             "workers": self.workers,
+            "worlds": self.worlds,
             "jobs": self.jobs,
             "reused": self.reused,
             "computed": self.computed,
@@ -84,37 +89,40 @@ class RunSummary:
 
 
 # -- engines -----------------------------------------------------------------------------------
-Submit = Callable[[JobSpec], None]  # start one job
-WaitOne = Callable[[], tuple[JobSpec, Outcome]]  # the next job to finish, and its outcome
+Submit = Callable[[Batch], None]  # start one batch of jobs
+WaitOne = Callable[[], tuple[Batch, list[Outcome]]]  # the next batch to finish, its jobs' outcomes
 
 
 def _schedule(
-    todo: Sequence[JobSpec], workers: int, submit: Submit, wait_one: WaitOne, done: Callable
+    todo: Sequence[JobSpec], workers: int, submit: Submit, wait_one: WaitOne, done: Callable, worlds: int = 1
 ) -> None:
-    """Keep `workers` jobs in flight: longest first, each evaluation job as soon as the policy job
-    it evaluates has finished (so evaluation overlaps with training)."""
+    """Keep `workers` batches in flight (`group_jobs`: up to `worlds` policy jobs each): longest
+    first, each evaluation job as soon as the policy job it evaluates has finished (so evaluation
+    overlaps with training)."""
     keys = {spec.key for spec in todo}
     blocked: dict[str, list[JobSpec]] = {}
-    ready: list[JobSpec] = []
+    first: list[JobSpec] = []
     for spec in sorted(todo, key=lambda s: -s.estimated_steps()):
         if spec.policy is not None and spec.policy.key in keys:
             blocked.setdefault(spec.policy.key, []).append(spec)
         else:
-            ready.append(spec)
+            first.append(spec)
+    ready = group_jobs(first, worlds)
     in_flight = 0
     while ready or in_flight:
         while ready and in_flight < workers:
             submit(ready.pop(0))
             in_flight += 1
-        spec, outcome = wait_one()
+        batch, outcomes = wait_one()
         in_flight -= 1
-        done(spec, outcome)
-        dependents = blocked.pop(spec.key, [])
-        if outcome[0] == "done":
-            ready[:0] = dependents  # short jobs, next in line
-        else:
-            for dependent in dependents:
-                done(dependent, ("failed", f"its policy job failed: {outcome[1]}", 0))
+        for spec, outcome in zip(batch, outcomes):
+            done(spec, outcome)
+            dependents = blocked.pop(spec.key, [])
+            if outcome[0] == "done":
+                ready[:0] = [(dependent,) for dependent in dependents]  # short jobs, next in line
+            else:
+                for dependent in dependents:
+                    done(dependent, ("failed", f"its policy job failed: {outcome[1]}", 0))
 
 
 class _Collector:
@@ -168,12 +176,15 @@ def run_specs(
     address: str | None = None,
     progress: Progress | None = None,
     bare_seconds: float = BARE_SECONDS,
+    worlds: int = 1,
 ) -> tuple[dict[str, JobRecord], RunSummary]:
-    """Every job's record by key (failed jobs missing), computing what `store` lacks; the bare rate
-    is measured for `bare_seconds` before and after (tests shorten it)."""
+    """Every job's record by key (failed jobs missing), computing what `store` lacks, each worker
+    training up to `worlds` compatible policy jobs at once; the bare rate is measured for
+    `bare_seconds` before and after (tests shorten it)."""
     check_engine(engine, address)
+    check_worlds(worlds)
     unique = with_prerequisites(specs)
-    summary = RunSummary(engine, workers, jobs=len(unique))
+    summary = RunSummary(engine, workers, worlds, jobs=len(unique))
     collector = _Collector(store, len(unique), progress, summary)
     todo = []
     for spec in unique:
@@ -188,7 +199,7 @@ def run_specs(
         with _executor(engine, store, workers, address) as executor:
             summary.bare_steps_per_s = executor.measure(model, bare_seconds)
             collector.start()
-            _schedule(todo, workers, executor.submit, executor.wait_one, collector)
+            _schedule(todo, workers, executor.submit, executor.wait_one, collector, worlds)
             collector.stop()
             summary.bare_steps_per_s_end = executor.measure(model, bare_seconds)
         summary.wall_time_s = collector.stopped - collector.started
@@ -203,6 +214,12 @@ def _executor(
 
         return on_ray(store, workers, address)
     return in_process(store) if workers == 1 else local_pool(store, workers)
+
+
+def check_worlds(worlds: object) -> None:
+    """Refuse, before any work, a number of worlds per worker that is not a positive integer."""
+    if isinstance(worlds, bool) or not isinstance(worlds, int) or worlds < 1:
+        raise ConfigError(f"worlds must be a positive whole number of policy jobs per worker, got {worlds!r}")
 
 
 def check_engine(engine: str, address: str | None) -> None:

@@ -131,11 +131,14 @@ def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingR
     )
 
 
-def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> JobRecord:
+def execute(
+    spec: JobSpec, folder: Path, source: JobRecord | None = None, trained: Trained | None = None
+) -> JobRecord:
     """Do one job, writing its policies and logs under `folder`; return its record. An evaluation
-    job evaluates the policies of `source`, the finished record of `spec.policy`."""
+    job evaluates the policies of `source`, the finished record of `spec.policy`; a policy job whose
+    training a batch has done (`trained`: its result and the physics steps it took) only evaluates."""
     start = time.perf_counter()
-    steps_before = OmniPhysics.steps_taken
+    steps_before = OmniPhysics.steps_taken - (0 if trained is None else trained[1])
     if spec.policy is not None:
         if source is None or source.training is None:
             raise ValueError("an evaluation job needs the finished record of its policy job")
@@ -147,7 +150,8 @@ def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> Job
         sets = curriculum_sets = _evaluate(final, spec, folder / "logs", meta)
         training = None
     else:
-        (final, sets), (first, curriculum_sets), training = _train_and_evaluate(spec, folder)
+        done = None if trained is None else trained[0]
+        (final, sets), (first, curriculum_sets), training = _train_and_evaluate(spec, folder, done)
     long_sets = _again_longer(final, spec, sets)
     curriculum_long = long_sets if curriculum_sets is sets else _again_longer(first, spec, curriculum_sets)
     generated = evaluate_sets(  # unlogged
@@ -172,16 +176,21 @@ def execute(spec: JobSpec, folder: Path, source: JobRecord | None = None) -> Job
         generated,
         long_sets,
         curriculum_long,
+        batch_size=1 if trained is None else trained[2],
     )
 
 
 Evaluated = tuple[Controller, list[SetRecord]]  # a policy and its runs through the test sets
+Trained = tuple[TrainingResult, int, int]  # a batch's training of a job: result, physics steps, batch size
 
 
-def _train_and_evaluate(spec: JobSpec, folder: Path) -> tuple[Evaluated, Evaluated, TrainingRecord]:
-    """Train `spec`'s policy and evaluate it at the end and at the end of the curriculum."""
+def _train_and_evaluate(
+    spec: JobSpec, folder: Path, result: TrainingResult | None = None
+) -> tuple[Evaluated, Evaluated, TrainingRecord]:
+    """Train `spec`'s policy (unless `result` holds its training) and evaluate it at the end and at
+    the end of the curriculum."""
     training = spec.training
-    result = train(training)
+    result = result or train(training)
     curriculum = result.curriculum_only()
     policy_dir = save_policy(result, folder / "policy")
     meta = {**training_metadata(training), "variant": spec.label}

@@ -16,8 +16,8 @@ from collections.abc import Iterator
 
 from omniq.interrupts import sigint_blocked
 from omniq.sim.steprate import bare_step_rate
-from omniq.study.base.jobspec import JobSpec
-from omniq.study.run.execute import Outcome, compute
+from omniq.study.run.batches import Batch, compute_batch
+from omniq.study.run.execute import Outcome
 from omniq.study.run.executor import Executor
 from omniq.study.run.store import JobStore
 
@@ -46,9 +46,9 @@ def _watch_parent(parent: int) -> None:
     threading.Thread(target=watch, daemon=True, name="omniq-parent-watch").start()
 
 
-def _compute_item(item: tuple[int, JobSpec, str]) -> tuple[int, Outcome]:
-    index, spec, root = item
-    return index, compute(spec, root)
+def _compute_item(item: tuple[int, Batch, str]) -> tuple[int, list[Outcome]]:
+    index, batch, root = item
+    return index, compute_batch(batch, root)
 
 
 def _bare_rate(item: tuple[str | None, float]) -> float:
@@ -72,11 +72,11 @@ def thread_limits() -> Iterator[None]:
 
 @contextlib.contextmanager
 def in_process(store: JobStore) -> Iterator[Executor]:
-    """One worker: every job computed in this process, one after the other."""
-    finished: list[tuple[JobSpec, Outcome]] = []
+    """One worker: every batch computed in this process, one after the other."""
+    finished: list[tuple[Batch, list[Outcome]]] = []
 
-    def submit(spec: JobSpec) -> None:
-        finished.append((spec, compute(spec, str(store.root))))
+    def submit(batch: Batch) -> None:
+        finished.append((batch, compute_batch(batch, str(store.root))))
 
     yield Executor(lambda model, seconds: bare_step_rate(model, seconds), submit, finished.pop)
 
@@ -88,14 +88,14 @@ def local_pool(store: JobStore, workers: int) -> Iterator[Executor]:
     with thread_limits(), sigint_blocked():  # workers never see Ctrl-C: the study stops them
         pool = context.Pool(workers, initializer=_watch_parent, initargs=(os.getpid(),))
     finished: queue.Queue = queue.Queue()
-    by_index: list[JobSpec] = []
+    by_index: list[Batch] = []
 
-    def submit(spec: JobSpec) -> None:
-        by_index.append(spec)
-        item = (len(by_index) - 1, spec, str(store.root))
+    def submit(batch: Batch) -> None:
+        by_index.append(batch)
+        item = (len(by_index) - 1, batch, str(store.root))
         pool.apply_async(_compute_item, (item,), callback=finished.put, error_callback=finished.put)
 
-    def wait_one() -> tuple[JobSpec, Outcome]:
+    def wait_one() -> tuple[Batch, list[Outcome]]:
         result = finished.get()
         if isinstance(result, BaseException):
             raise result

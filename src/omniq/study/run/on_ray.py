@@ -7,8 +7,8 @@ import os
 from collections.abc import Iterator
 
 from omniq.sim.steprate import bare_step_rate
-from omniq.study.base.jobspec import JobSpec
-from omniq.study.run.execute import Outcome, compute
+from omniq.study.run.batches import Batch, compute_batch
+from omniq.study.run.execute import Outcome
 from omniq.study.run.executor import Executor
 from omniq.study.run.local_pool import THREAD_LIMITS
 from omniq.study.run.store import JobStore
@@ -34,17 +34,17 @@ def on_ray(store: JobStore, workers: int, address: str | None) -> Iterator[Execu
         )
     try:
         rate_task = ray.remote(num_cpus=1)(bare_step_rate)
-        task = ray.remote(num_cpus=1, max_retries=0)(compute)
+        task = ray.remote(num_cpus=1, max_retries=0)(compute_batch)
         pending: dict = {}
 
         def measure(model: str | None, seconds: float) -> float:
             rates = ray.get([rate_task.remote(model, seconds) for _ in range(workers)])
             return sum(rates) / len(rates)
 
-        def submit(spec: JobSpec) -> None:
-            pending[task.remote(spec, str(store.root))] = spec
+        def submit(batch: Batch) -> None:
+            pending[task.remote(batch, str(store.root))] = batch
 
-        def wait_one() -> tuple[JobSpec, Outcome]:
+        def wait_one() -> tuple[Batch, list[Outcome]]:
             (ref,), _ = ray.wait(list(pending), num_returns=1)
             return pending.pop(ref), ray.get(ref)
 

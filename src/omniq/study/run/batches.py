@@ -1,0 +1,81 @@
+"""Jobs packed into batches: the policy jobs that can train side by side, trained in one process.
+
+`group_jobs` packs the policy jobs that share what a batch needs (`omniq.task.batch_training
+.batch_key`: the model, the task with its faults, the learner's kind) and the shape of their
+budget (the budget, the episode caps, the checkpoints, so that the worlds of a batch train about
+equally long) into batches of at most `worlds` jobs, in the order given (longest first); every
+other job (the oracle, evaluation jobs) is a batch of one. `compute_batch` trains a batch's jobs
+with `train_batch` (a batch of one with `train`, as always) and then evaluates and stores each job
+in turn: a killed batch leaves every job whose evaluation had finished stored, and none of the
+others; a rerun recomputes only those. A job's record is the record it has computed alone (a
+seed's training does not depend on its batch), but for its wall times and `batch_size`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from omniq.errors import PhysicsFailure
+from omniq.study.base.jobspec import JobSpec
+from omniq.study.run.execute import PHYSICS_FAILURES, Outcome, _reason, compute, execute
+from omniq.study.run.store import JobStore
+from omniq.task.batch_training import batch_key, train_batch
+
+Batch = tuple[JobSpec, ...]
+
+
+def _key(spec: JobSpec) -> tuple | None:
+    """What `spec` must share with the jobs of its batch; None for a job that trains nothing."""
+    training = spec.training
+    if spec.policy is not None or training is None:
+        return None
+    shape = (
+        training.budget_steps,
+        training.max_episodes,
+        training.continuation_episodes,
+        training.checkpoint_every,
+        training.checkpoint_sets,
+    )
+    return (batch_key(training), shape)
+
+
+def group_jobs(specs: Sequence[JobSpec], worlds: int) -> list[Batch]:
+    """`specs` in batches of at most `worlds` compatible policy jobs, each batch where its first job
+    stood in `specs`; every other job alone."""
+    batches: list[list[JobSpec]] = []
+    open_batches: dict[tuple, list[JobSpec]] = {}
+    for spec in specs:
+        key = _key(spec) if worlds > 1 else None
+        if key is None:
+            batches.append([spec])
+            continue
+        batch = open_batches.get(key)
+        if batch is None or len(batch) >= worlds:
+            batch = open_batches[key] = []
+            batches.append(batch)
+        batch.append(spec)
+    return [tuple(batch) for batch in batches]
+
+
+def compute_batch(batch: Batch, store_root: str) -> list[Outcome]:
+    """Compute every job of `batch` into the store, as `compute` does one job; their outcomes."""
+    if len(batch) == 1:
+        return [compute(batch[0], store_root)]
+    store = JobStore(store_root)
+    results = train_batch([spec.training for spec in batch])
+    outcomes: list[Outcome] = []
+    for spec, result in zip(batch, results):
+        work = store.new_work_folder(spec)
+        if isinstance(result, PhysicsFailure):
+            store.record_failure(spec, work, _reason(result))
+            outcomes.append(("failed", _reason(result), 0))
+            continue
+        try:
+            record = execute(spec, work, trained=(result, result.physics_steps, len(batch)))
+        except PHYSICS_FAILURES as exc:
+            store.record_failure(spec, work, _reason(exc))
+            outcomes.append(("failed", _reason(exc), 0))
+            continue
+        store.commit(spec, work, record)
+        outcomes.append(("done", store.load(spec), record.physics_steps))
+    return outcomes

@@ -1,0 +1,75 @@
+"""Jobs packed into batches (`--worlds`): the same records as one job at a time, `batch_size` in
+each, grouping by what a batch must share, and a store that a batch fills job by job."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import pytest
+from test_engine import BARE, numbers, tiny_specs  # the engine tests' smallest jobs (same folder)
+
+from omniq.errors import ConfigError
+from omniq.study.run.batches import group_jobs
+from omniq.study.run.engine import run_specs
+from omniq.study.run.store import JobStore
+
+
+def test_worlds_give_the_numbers_of_one_job_at_a_time(tmp_path) -> None:
+    specs = tiny_specs(seeds=3, continuation=0)
+    alone, _ = run_specs(specs, JobStore(tmp_path / "alone"), bare_seconds=BARE)
+    batched, summary = run_specs(specs, JobStore(tmp_path / "batched"), bare_seconds=BARE, worlds=2)
+    assert numbers(batched) == numbers(alone)
+    assert summary.as_dict()["worlds"] == 2 and summary.computed == len(specs)
+    sizes = sorted(record.batch_size for record in batched.values())
+    assert sizes == [1, 1, 1, 2, 2, 2, 2]  # the oracle and one seed of each method alone
+    for key, record in batched.items():
+        assert record.physics_steps == alone[key].physics_steps
+    reused, again = run_specs(specs, JobStore(tmp_path / "batched"), bare_seconds=BARE, worlds=2)
+    assert again.computed == 0 and numbers(reused) == numbers(alone)
+
+
+def test_only_compatible_policy_jobs_share_a_batch() -> None:
+    specs = tiny_specs(seeds=3)
+    fast = replace(specs[0], training=replace(specs[0].training, budget_steps=7))
+    batches = group_jobs([*specs, fast], worlds=4)
+    assert [[s.label for s in b] for b in batches] == [
+        ["conventional"] * 3,
+        ["fuzzy"] * 3,
+        ["oracle"],
+        ["conventional"],  # another budget: another batch
+    ]
+    assert [len(b) for b in group_jobs(specs, worlds=2)] == [2, 1, 2, 1, 1]
+    assert all(len(b) == 1 for b in group_jobs(specs, worlds=1))
+
+
+@pytest.mark.parametrize("worlds", [0, -1, 1.5, True])
+def test_bad_worlds_are_refused_before_any_work(tmp_path, worlds) -> None:
+    with pytest.raises(ConfigError, match="worlds"):
+        run_specs(tiny_specs(), JobStore(tmp_path / "store"), bare_seconds=BARE, worlds=worlds)
+    assert not (tmp_path / "store").exists()
+
+
+def test_a_batch_killed_midway_leaves_its_evaluated_jobs_stored(tmp_path, monkeypatch) -> None:
+    """The second job's evaluation dies: the first job of the batch is stored, the rerun computes
+    only the others, and every number is what one job at a time gives."""
+    import omniq.study.run.batches as batches
+
+    specs = [s for s in tiny_specs(seeds=2, continuation=0) if s.label == "fuzzy"]
+    real, calls = batches.execute, []
+
+    def dying(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(batches, "execute", dying)
+    store = JobStore(tmp_path / "store")
+    with pytest.raises(KeyboardInterrupt):
+        run_specs(specs, store, bare_seconds=BARE, worlds=2)
+    assert [store.has(s) for s in specs] == [True, False]
+    monkeypatch.setattr(batches, "execute", real)
+    records, summary = run_specs(specs, store, bare_seconds=BARE, worlds=2)
+    assert (summary.reused, summary.computed) == (1, 1)
+    alone, _ = run_specs(specs, JobStore(tmp_path / "alone"), bare_seconds=BARE)
+    assert numbers(records) == numbers(alone)
