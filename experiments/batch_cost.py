@@ -20,7 +20,8 @@ from mujoco import _rollout
 import omniq.sim.stepping as stepping_module
 from omniq.sim.physics import OmniPhysics
 from omniq.task.batch_training import train_batch
-from omniq.task.training import TrainingConfig, train
+from omniq.task.trainer import train
+from omniq.task.training import TrainingConfig
 
 
 class _Clock:
@@ -64,8 +65,12 @@ def main() -> None:
     base = TrainingConfig(method=args.method, budget_steps=args.budget)
     for k in sizes:
         configs = [replace(base, seed=3 + i) for i in range(k)]
-        print(json.dumps(_timed(f"train, {k} seeds one by one", lambda: [train(c) for c in configs])))
-        print(json.dumps(_timed(f"train_batch, {k} worlds", lambda: train_batch(configs))))
+        print(
+            json.dumps(
+                _timed(f"train, {k} seeds one by one", lambda configs=configs: [train(c) for c in configs])
+            )
+        )
+        print(json.dumps(_timed(f"train_batch, {k} worlds", lambda configs=configs: train_batch(configs))))
 
 
 if __name__ == "__main__":
