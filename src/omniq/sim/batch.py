@@ -70,14 +70,19 @@ class BatchRollout:
         return out
 
 
-def _frames(world: OmniPhysics, states: np.ndarray, plan: StepPlan, rollout: BatchRollout) -> WorldFrames:
-    """The frame rows of `plan` from `states`, checked with `check_sane` where `suspect_frames` says
-    it could fail (PhysicsFailure, with the frame's time); the world's data is left at the last step."""
+def _frames(states: np.ndarray, plan: StepPlan, rollout: BatchRollout) -> WorldFrames:
+    """The frame rows of `plan` from `states`."""
     rows = states[np.asarray(plan.frame_steps, dtype=int) - 1]
-    frames = WorldFrames(
+    return WorldFrames(
         rows[:, 0], rows[:, rollout.qpos], rows[:, rollout.qvel], plan.frame_twists, plan.frame_settled
     )
-    suspect = np.flatnonzero(suspect_frames(world, frames.qpos, frames.qvel)) if len(rows) else []
+
+
+def _check(
+    world: OmniPhysics, frames: WorldFrames, suspect: np.ndarray, states: np.ndarray, rollout: BatchRollout
+) -> None:
+    """`check_sane` at the `suspect` frames, in order (PhysicsFailure, with the first failing frame's
+    time); the world's data is left at the last step."""
     if len(suspect):
         data = world.data
         try:
@@ -87,7 +92,16 @@ def _frames(world: OmniPhysics, states: np.ndarray, plan: StepPlan, rollout: Bat
         finally:
             last = states[-1]
             data.time, data.qpos[:], data.qvel[:] = last[0], last[rollout.qpos], last[rollout.qvel]
-    return frames
+
+
+def _suspect(world: OmniPhysics, frames: list[WorldFrames]) -> list[np.ndarray]:
+    """`suspect_frames` over every world's frames in one pass (a rule-out far from rounding: the
+    checks that decide are `check_sane`'s), split back into each world's suspect frame indices."""
+    lengths = [len(f) for f in frames]
+    qpos = np.concatenate([f.qpos for f in frames])
+    qvel = np.concatenate([f.qvel for f in frames])
+    flags = np.asarray(suspect_frames(world, qpos, qvel), dtype=bool)
+    return [np.flatnonzero(part) for part in np.split(flags, np.cumsum(lengths)[:-1])]
 
 
 def step_worlds(
@@ -101,17 +115,23 @@ def step_worlds(
     plans = [plan_steps(worlds[i], nstep) for i in which]
     OmniPhysics.steps_taken += nstep * len(plans)
     results = rollout.run(which, [plan.ctrl for plan in plans])
+    frames = [
+        None if isinstance(s, PhysicsFailure) else _frames(s, p, rollout) for s, p in zip(results, plans)
+    ]
+    stepped = [f for f in frames if f is not None]
+    suspect = _suspect(worlds[which[0]], stepped) if stepped else []
     out: list[WorldFrames | PhysicsFailure] = []
-    for i, plan, states in zip(which, plans, results):
-        if isinstance(states, PhysicsFailure):
+    for i, plan, states, world_frames in zip(which, plans, results, frames):
+        if world_frames is None:
             out.append(states)
             continue
         world = worlds[i]
         try:
-            out.append(_frames(world, states, plan, rollout))
+            _check(world, world_frames, suspect.pop(0), states, rollout)
         except PhysicsFailure as failure:
             out.append(failure)
             continue
+        out.append(world_frames)
         if plan.frame_steps:
             OmniPhysics.frame_batches += 1
             world.frame_twist, world.frame_settled = plan.frame_twists[-1], plan.frame_settled[-1]

@@ -22,6 +22,7 @@ Batch independence (what makes a seed's numbers the same alone or in a batch of 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -92,6 +93,44 @@ def apply_frames(task: TargetReaching, physics: OmniPhysics, frames: WorldFrames
         data.time, data.qpos[:], data.qvel[:] = last
 
 
+def apply_frames_batch(
+    tasks: Sequence[TargetReaching], physics: Sequence[OmniPhysics], frames: Sequence[WorldFrames]
+) -> None:
+    """`apply_frames` for every world at once: the rule-outs (`rules.may_reach`, `rules.time_up`)
+    and the path steps run over all worlds' frames in one pass (elementwise: each frame's values are
+    those of its own world's pass), and only a world with a frame that could end its target goes
+    through `apply_frames`; the others add their path steps, in order, to the target they chase."""
+    live = [k for k, (task, rows) in enumerate(zip(tasks, frames)) if not task.finished and len(rows)]
+    if not live:
+        return
+    structure = physics[live[0]].structure  # one model: the same layout in every world
+    start, mocap = structure.base_qposadr, structure.target_mocap
+    lengths = [len(frames[k]) for k in live]
+    offsets = np.cumsum([0, *lengths])
+    qpos = np.concatenate([frames[k].qpos[:, start : start + 7] for k in live])
+    xy, quat = qpos[:, :2], qpos[:, 3:7]
+    targets = np.array([physics[k].data.mocap_pos[mocap, :2] for k in live]).repeat(lengths, axis=0)
+    appeared = np.array([tasks[k].outcomes[-1].appeared_s for k in live]).repeat(lengths)
+    distance, angle = rules.frames_polar(xy, quat, (targets[:, 0], targets[:, 1]))
+    limit = tasks[live[0]].config.target_time_limit
+    times = np.concatenate([frames[k].time for k in live])
+    ends = rules.may_reach(distance, angle, tasks[live[0]].partition) | rules.time_up(times, appeared, limit)
+    previous = np.empty_like(xy)
+    previous[1:] = xy[:-1]
+    previous[offsets[:-1]] = [tasks[k].last_xy for k in live]
+    moves = xy - previous
+    steps = np.hypot(moves[:, 0], moves[:, 1]).tolist()
+    for j, k in enumerate(live):
+        first, last = offsets[j], offsets[j + 1]
+        if ends[first:last].any():  # a target may end here: the world's own pass decides
+            apply_frames(tasks[k], physics[k], frames[k])
+            continue
+        current = tasks[k].outcomes[-1]
+        for step in steps[first:last]:
+            current.path_m += step
+        tasks[k].last_xy = xy[last - 1].copy()
+
+
 @dataclass
 class BatchWorld:
     """One world of a batch: its dm_control environment, stepped by the batch, and its episode clock."""
@@ -122,11 +161,16 @@ class BatchWorld:
         self.task.before_step(command, self.physics)
 
     def after_step(self, frames: WorldFrames) -> tuple[float, float, float, bool]:
-        """After the batch stepped this world's control period with these frames: the rules applied,
-        the reward, the observed (distance, angle) and whether the episode is over (every target had
-        its turn, or dm_control's time limit), as `control.Environment.step` gives them."""
+        """After the batch stepped this world's control period with these frames: the rules applied
+        (`apply_frames`), then `end_step`."""
+        apply_frames(self.task, self.physics, frames)
+        return self.end_step()
+
+    def end_step(self) -> tuple[float, float, float, bool]:
+        """After the rules were applied to the period's frames: the reward, the observed (distance,
+        angle) and whether the episode is over (every target had its turn, or dm_control's time
+        limit), as `control.Environment.step` gives them."""
         task, physics = self.task, self.physics
-        apply_frames(task, physics, frames)
         task.after_step(physics)
         reward = float(task.get_reward(physics))
         distance, angle = task.observed_polar(physics)

@@ -24,7 +24,7 @@ from omniq.errors import ConfigError, PhysicsFailure
 from omniq.learning.base import Decision
 from omniq.learning.batch import StackedAgents
 from omniq.sim.batch import BatchRollout, step_worlds
-from omniq.task.batch_episodes import BatchWorld
+from omniq.task.batch_episodes import BatchWorld, apply_frames_batch
 from omniq.task.checkpoints import Checkpoints
 from omniq.task.env import make_env
 from omniq.task.episodes import EpisodeResult
@@ -140,12 +140,15 @@ def _period(runs: list[_Training], which: list[int], agents: StackedAgents, roll
         runs[i].steps += 1
         runs[i].world.before_step(decision.command)
     frames = step_worlds(rollout, which, runs[which[0]].world.n_sub_steps)
-    for i, decision, world_frames in zip(which, decisions, frames):
-        run = runs[i]
+    for i, world_frames in zip(which, frames):
         if isinstance(world_frames, PhysicsFailure):
-            run.failure, run.request = world_frames, None
-            continue
-        reward, distance, angle, last = run.world.after_step(world_frames)
+            runs[i].failure, runs[i].request = world_frames, None
+    stepped = [(i, d, f) for i, d, f in zip(which, decisions, frames) if not isinstance(f, PhysicsFailure)]
+    worlds = [runs[i].world for i, _, _ in stepped]
+    apply_frames_batch([w.task for w in worlds], [w.physics for w in worlds], [f for _, _, f in stepped])
+    for i, decision, _ in stepped:
+        run = runs[i]
+        reward, distance, angle, last = run.world.end_step()
         run.total += reward
         terminal = last and run.world.task.goal_reached()  # a missed target only truncates
         agents.update([i], [decision], [reward], [(distance, angle)], [terminal])
