@@ -196,7 +196,7 @@ def test_evaluate_policy_takes_a_v1_policy_and_runs_generated_sets_and_the_longe
         angle = float(obs["target_angle"][0])
         return np.array([0.12 * np.cos(angle), 0.12 * np.sin(angle), np.clip(2.0 * angle, -1.0, 1.0)])
 
-    generated = shipped_generated_sets()[:1]
+    generated = [TestSet("G-short", ((0.0, -0.9), (0.5, -0.9)))]  # any sets; the default is the shipped 16
     sets = [TestSet("Near", ((0.8, 0.0),)), TestSet("Far", ((-1.5, 1.5),))]  # 0.2 m, then 1.5 m to go
     env = gymnasium.make(V1)
     result = omniq.evaluate_policy(creeping, env, test_sets=sets, generated_sets=generated, log_dir=None)
@@ -206,7 +206,7 @@ def test_evaluate_policy_takes_a_v1_policy_and_runs_generated_sets_and_the_longe
     assert again.name == "Far" and again.reached == 1 and 20.0 < again.elapsed_s < 60.0
     assert result.long_limit == {"limit_s": 60.0, "runs": 1, "misses": 1, "recovered": 1, "new_misses": 0}
     (g,) = result.record.generated_sets
-    assert g.name == generated[0].name and g.targets == 7
+    assert g.name == "G-short" and g.targets == 2 and g.log == ""  # unlogged
     assert result.generated["sets"] == 1 and result.generated["success"]["point"] == pytest.approx(
         g.success, abs=1e-4
     )
