@@ -139,7 +139,7 @@ def synthetic_study() -> StudyRecord:
         "variants": [{"name": n, "n_distance": 2, "n_angle": 8} for n in ELAPSED],
     }
     runs = [job(variant, seed) for variant in ELAPSED for seed in (0, 1)]
-    return StudyRecord(config, 60.0, runs, oracle(), list(ELAPSED), {})
+    return StudyRecord(config, 60.0, runs, oracle(), list(ELAPSED))
 
 
 @pytest.fixture(scope="session")

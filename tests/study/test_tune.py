@@ -18,10 +18,9 @@ import pytest
 
 from omniq.cli import main
 from omniq.errors import ConfigError
-from omniq.study.base.records import JobRecord, SetRecord, TrainingRecord
+from omniq.study.base.records import FailedJob, JobRecord, RunSummary, SetRecord, TrainingRecord
 from omniq.study.design.tuning import load_tune, parse_tune
 from omniq.study.report.tuning import write_tuning
-from omniq.study.run.engine import RunSummary
 from omniq.study.run.store import JobStore
 from omniq.study.tuning import OPTUNA_MISSING, best_trials, check_optuna, first_round, run_tuning
 from omniq.task.target_sets import shipped_generated_sets
@@ -82,7 +81,7 @@ class FakeEngine:
         records = {}
         for n, spec in enumerate(specs):
             if spec.key in self.fail:
-                summary.failed.append({"job": spec.name, "reason": "physics unstable"})
+                summary.failed.append(FailedJob(spec.name, "physics unstable"))
                 continue
             sct = truth(spec)
             sets = [

@@ -107,18 +107,14 @@ def run_study(
     )
     oracle_spec = specs[-1]
     if oracle_spec.key not in records:
-        raise OmniqError(f"the oracle's job failed ({summary.failed[-1]['reason']}); nothing to compare with")
+        raise OmniqError(f"the oracle's job failed ({summary.failed[-1].reason}); nothing to compare with")
     runs = [records[s.key] for s in specs[:-1] if s.key in records]
     order = [v.name for v in config.variants]
     runs.sort(key=lambda r: (order.index(r.variant), r.seed))
-    engine_info = {
-        **summary.as_dict(),
-        "store": str(store.root),
-        "physics_steps_all_jobs": sum(r.physics_steps for r in records.values()),
-        "job_wall_s_all_jobs": round(sum(r.job_wall_s for r in records.values()), 2),
-    }
+    summary.physics_steps_all_jobs = sum(r.physics_steps for r in records.values())
+    summary.job_wall_s_all_jobs = round(sum(r.job_wall_s for r in records.values()), 2)
     study_wall = time.perf_counter() - start
-    return StudyRecord(config_dict(config), study_wall, runs, records[oracle_spec.key], order, engine_info)
+    return StudyRecord(config_dict(config), study_wall, runs, records[oracle_spec.key], order, summary)
 
 
 @contextmanager
@@ -169,9 +165,10 @@ def reproduce(
             "physics_steps_all_jobs",  # ... and every job's, wherever and whenever it was computed
             "job_wall_s_all_jobs",
         )
+        engine = study.engine.as_dict()
         results = {
             "format_version": RESULTS_FORMAT_VERSION,
-            **{key: study.engine.get(key) for key in engine_keys},
+            **{key: engine.get(key) for key in engine_keys},
             "analysis": analysis.to_dict(),
             "study": study.to_dict(),
             "figures": [f.name for f in figures],

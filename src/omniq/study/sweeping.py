@@ -113,7 +113,7 @@ def run_sweep(
     return {
         "format_version": SWEEP_FORMAT_VERSION,
         "spec": json.loads(sweep_identity(spec)),
-        "engine": {**summary.as_dict(), "store": str(store.root)},
+        "engine": summary.as_dict(),
         "cells": [_cell_summary(spec, cell, records, failed) for cell in cells],
     }
 

@@ -1,4 +1,5 @@
-"""The study's typed records: one test-set run, one job (a trained policy and its runs), the study.
+"""The study's typed records: one test-set run, one job (a trained policy and its runs), a run of the
+engine, the study.
 
 These are what `jobs` produces and `analysis`, `figures` and `report` consume; dictionaries appear
 only at the edge, where results.json is written (`to_dict`) and read (`from_dict`).
@@ -6,7 +7,7 @@ only at the edge, where results.json is written (`to_dict`) and read (`from_dict
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 
 from omniq.logs.legs import LegShape
 from omniq.logs.measures import PathMeasures
@@ -139,6 +140,80 @@ EXTRA_SETS = ("generated_sets", "long_sets", "curriculum_long_sets")
 
 
 @dataclass(frozen=True)
+class FailedJob:
+    """A job the engine could not compute, and why (the next run computes it again)."""
+
+    job: str  # what it is: "<label> seed <seed>", or "oracle"
+    reason: str
+
+
+@dataclass
+class RunSummary:
+    """How a run of the engine went: what it reused and computed, and how close to the bound; for a
+    study also every job's totals, wherever and whenever they were computed."""
+
+    engine: str
+    workers: int
+    worlds: int = 1  # policy jobs a worker trains at once
+    jobs: int = 0
+    reused: int = 0
+    computed: int = 0
+    failed: list[FailedJob] = field(default_factory=list)
+    physics_steps: int = 0  # steps of the jobs computed in this run
+    bare_steps_per_s: float = 0.0  # per worker, all workers measuring at once, at the start
+    bare_steps_per_s_end: float = 0.0  # the same measurement once every job has finished
+    wall_time_s: float = 0.0  # of the computing (from the first bare measurement's end to the second's start)
+    store: str | None = None  # the job store's folder
+    physics_steps_all_jobs: int | None = None  # a study's: the steps of all its jobs, reused ones included
+    job_wall_s_all_jobs: float | None = None  # and their jobs' wall time
+
+    def _efficiency(self, bare: float) -> float | None:
+        if not self.physics_steps or not self.wall_time_s or not bare:
+            return None
+        return self.physics_steps / (bare * self.workers) / self.wall_time_s
+
+    @property
+    def efficiency(self) -> float | None:
+        """Physics-bound time / wall time of this run's computing, at the bare rate measured at the
+        start (None when nothing was computed)."""
+        return self._efficiency(self.bare_steps_per_s)
+
+    @property
+    def efficiency_end(self) -> float | None:
+        """The same at the bare rate measured at the end: the two bracket a machine whose speed
+        drifts during the run (these machines' bare rate moves by 10-30 % within minutes)."""
+        return self._efficiency(self.bare_steps_per_s_end)
+
+    def as_dict(self) -> dict:
+        """JSON-ready form (results.json's and sweep.json's "engine"): the optional fields where set."""
+        efficiency, efficiency_end = self.efficiency, self.efficiency_end
+        data = {
+            "engine": self.engine,
+            "workers": self.workers,
+            "worlds": self.worlds,
+            "jobs": self.jobs,
+            "reused": self.reused,
+            "computed": self.computed,
+            "failed": [asdict(f) for f in self.failed],
+            "physics_steps": self.physics_steps,
+            "bare_steps_per_s": round(self.bare_steps_per_s, 1),
+            "bare_steps_per_s_end": round(self.bare_steps_per_s_end, 1),
+            "wall_time_s": round(self.wall_time_s, 2),
+            "efficiency": None if efficiency is None else round(efficiency, 4),
+            "efficiency_end": None if efficiency_end is None else round(efficiency_end, 4),
+        }
+        optional = ("store", "physics_steps_all_jobs", "job_wall_s_all_jobs")
+        return data | {k: getattr(self, k) for k in optional if getattr(self, k) is not None}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> RunSummary:
+        """Inverse of `as_dict` (the efficiencies are derived; a key older results lack takes its default)."""
+        kept = {f.name for f in fields(cls)} - {"failed"}
+        values = {k: v for k, v in data.items() if k in kept}
+        return cls(**values, failed=[FailedJob(**f) for f in data.get("failed", [])])
+
+
+@dataclass(frozen=True)
 class StudyRecord:
     """Every job of a study and the oracle's runs, with the study's configuration."""
 
@@ -147,7 +222,7 @@ class StudyRecord:
     runs: list[JobRecord]
     oracle: JobRecord
     variant_order: list[str] = field(default_factory=list)
-    engine: dict = field(default_factory=dict)  # how it ran: workers, physics steps, bare steps/s, reuse
+    engine: RunSummary | None = None  # how it ran (None: not recorded)
 
     def by_variant(self) -> dict[str, list[JobRecord]]:
         """The runs grouped by variant, in the study's variant order, seeds ascending."""
@@ -170,7 +245,7 @@ class StudyRecord:
             [JobRecord.from_dict(r) for r in data["runs"]],
             JobRecord.from_dict(data["oracle"]),
             list(data.get("variant_order", [])),
-            dict(data.get("engine", {})),
+            RunSummary.from_dict(data["engine"]) if data.get("engine") else None,
         )
 
     def to_dict(self) -> dict:
@@ -178,4 +253,5 @@ class StudyRecord:
         data = asdict(self)
         data["runs"] = [r.to_dict() for r in self.runs]
         data["oracle"] = self.oracle.to_dict()
+        data["engine"] = {} if self.engine is None else self.engine.as_dict()
         return data

@@ -12,7 +12,7 @@ from omniq.learning.fuzzy import FuzzyPartition
 from omniq.study.analysis.results import Analysis
 from omniq.study.analysis.smoothness import ALPHA, MEASURES, MISSED_LEGS
 from omniq.study.analysis.summary import PAPER
-from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.study.base.records import JobRecord, RunSummary, StudyRecord
 from omniq.study.report.curves import curves_section, states_section
 from omniq.study.report.formatting import format_seeded_interval
 from omniq.study.report.reading import reading
@@ -59,7 +59,7 @@ def _elapsed_table(runs: list[JobRecord], sets: list[str], paper: list[list[floa
 
 def _header(study: StudyRecord, analysis: Analysis) -> list[str]:
     seeds = ", ".join(f"{n} {v.seeds}" for n, v in analysis.variants.items() if n != "oracle")
-    workers = study.engine.get("workers", study.config.get("workers"))
+    workers = study.config.get("workers") if study.engine is None else study.engine.workers
     return [
         "# omniq: the paper's study on physics",
         "",
@@ -257,31 +257,32 @@ def write_report(study: StudyRecord, analysis: Analysis, out: str | Path, figure
     return path
 
 
-def engine_lines(engine: dict) -> list[str]:
+def engine_lines(engine: RunSummary | None) -> list[str]:
     """How the study ran: jobs reused and computed, and its efficiency against the physics bound."""
-    if not engine:
+    if engine is None:
         return []
     lines = [
         "",
-        f"Engine: {engine['engine']}, {engine['workers']} worker(s); {engine['jobs']} jobs, "
-        f"{engine['reused']} reused from the job store `{engine.get('store', '?')}`, "
-        f"{engine['computed']} computed, {len(engine['failed'])} failed.",
+        f"Engine: {engine.engine}, {engine.workers} worker(s); {engine.jobs} jobs, "
+        f"{engine.reused} reused from the job store `{engine.store or '?'}`, "
+        f"{engine.computed} computed, {len(engine.failed)} failed.",
     ]
-    if engine.get("efficiency") is not None:
-        bound = engine["physics_steps"] / (engine["bare_steps_per_s"] * engine["workers"])
+    if engine.efficiency is not None:
+        bare = round(engine.bare_steps_per_s, 1)
+        bound = engine.physics_steps / (bare * engine.workers)
         lines.append(
-            f"Efficiency {engine['efficiency']:.2f}: {engine['physics_steps'] / 1e6:.2f} M physics steps "
-            f"computed in {engine['wall_time_s']:.0f} s, against {bound:.0f} s for bare `mj_step` at the "
-            f"{engine['bare_steps_per_s']:.0f} steps/s per worker measured at the start (all workers at once)"
+            f"Efficiency {round(engine.efficiency, 4):.2f}: {engine.physics_steps / 1e6:.2f} M physics steps "
+            f"computed in {round(engine.wall_time_s, 2):.0f} s, against {bound:.0f} s for bare `mj_step` at the "
+            f"{bare:.0f} steps/s per worker measured at the start (all workers at once)"
             + (
-                f"; {engine['efficiency_end']:.2f} at the {engine['bare_steps_per_s_end']:.0f} steps/s measured "
-                "at the end (the machine's speed drifts: the two bracket it)."
-                if engine.get("efficiency_end") is not None
+                f"; {round(engine.efficiency_end, 4):.2f} at the {round(engine.bare_steps_per_s_end, 1):.0f} "
+                "steps/s measured at the end (the machine's speed drifts: the two bracket it)."
+                if engine.efficiency_end is not None
                 else "."
             )
         )
-    for failure in engine["failed"]:
-        lines.append(f"- FAILED: {failure['job']}: {failure['reason']} (computed again on the next run)")
+    for failure in engine.failed:
+        lines.append(f"- FAILED: {failure.job}: {failure.reason} (computed again on the next run)")
     return lines
 
 

@@ -18,11 +18,10 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
 
 from omniq.errors import ConfigError
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
-from omniq.study.base.records import JobRecord
+from omniq.study.base.records import FailedJob, JobRecord, RunSummary
 from omniq.study.run.batches import Batch, group_jobs
 from omniq.study.run.execute import Outcome
 from omniq.study.run.executor import Executor
@@ -33,59 +32,6 @@ ENGINES = ("local", "ray")
 BARE_SECONDS = 2.0  # length of each bare-physics measurement, before the first job and after the last
 
 Progress = Callable[[int, int, str], None]  # (jobs done, jobs in all, what just finished)
-
-
-@dataclass
-class RunSummary:
-    """How a run of the engine went: what it reused and computed, and how close to the bound."""
-
-    engine: str
-    workers: int
-    worlds: int = 1  # policy jobs a worker trains at once
-    jobs: int = 0
-    reused: int = 0
-    computed: int = 0
-    failed: list[dict] = field(default_factory=list)  # {"job", "reason"} of each failed job
-    physics_steps: int = 0  # steps of the jobs computed in this run
-    bare_steps_per_s: float = 0.0  # per worker, all workers measuring at once, at the start
-    bare_steps_per_s_end: float = 0.0  # the same measurement once every job has finished
-    wall_time_s: float = 0.0  # of the computing (from the first bare measurement's end to the second's start)
-
-    def _efficiency(self, bare: float) -> float | None:
-        if not self.physics_steps or not self.wall_time_s or not bare:
-            return None
-        return self.physics_steps / (bare * self.workers) / self.wall_time_s
-
-    @property
-    def efficiency(self) -> float | None:
-        """Physics-bound time / wall time of this run's computing, at the bare rate measured at the
-        start (None when nothing was computed)."""
-        return self._efficiency(self.bare_steps_per_s)
-
-    @property
-    def efficiency_end(self) -> float | None:
-        """The same at the bare rate measured at the end: the two bracket a machine whose speed
-        drifts during the run (these machines' bare rate moves by 10-30 % within minutes)."""
-        return self._efficiency(self.bare_steps_per_s_end)
-
-    def as_dict(self) -> dict:
-        """JSON-ready form (results.json's "engine")."""
-        efficiency, efficiency_end = self.efficiency, self.efficiency_end
-        return {
-            "engine": self.engine,
-            "workers": self.workers,
-            "worlds": self.worlds,
-            "jobs": self.jobs,
-            "reused": self.reused,
-            "computed": self.computed,
-            "failed": self.failed,
-            "physics_steps": self.physics_steps,
-            "bare_steps_per_s": round(self.bare_steps_per_s, 1),
-            "bare_steps_per_s_end": round(self.bare_steps_per_s_end, 1),
-            "wall_time_s": round(self.wall_time_s, 2),
-            "efficiency": None if efficiency is None else round(efficiency, 4),
-            "efficiency_end": None if efficiency_end is None else round(efficiency_end, 4),
-        }
 
 
 # -- engines -----------------------------------------------------------------------------------
@@ -154,7 +100,7 @@ class _Collector:
             self.summary.physics_steps += steps
             self._tell(_what(spec))
         else:
-            self.summary.failed.append({"job": _what(spec), "reason": payload})
+            self.summary.failed.append(FailedJob(_what(spec), payload))
             self._tell(f"{_what(spec)} FAILED")
 
     def _tell(self, what: str) -> None:
@@ -184,7 +130,7 @@ def run_specs(
     check_engine(engine, address)
     check_worlds(worlds)
     unique = with_prerequisites(specs)
-    summary = RunSummary(engine, workers, worlds, jobs=len(unique))
+    summary = RunSummary(engine, workers, worlds, jobs=len(unique), store=str(store.root))
     collector = _Collector(store, len(unique), progress, summary)
     todo = []
     for spec in unique:
