@@ -20,6 +20,7 @@ import json
 import sys
 from pathlib import Path
 
+from omniq.study.analysis.statistics import Interval
 from omniq.study.report.formatting import format_seeded_interval
 
 COLUMNS = (
@@ -34,21 +35,26 @@ COLUMNS = (
 )
 
 
+def _interval(data: dict | None) -> Interval | None:
+    """An interval from results.json's {"point", "low", "high"} (None: not measured)."""
+    return None if not data else Interval(data["point"], data["low"], data["high"])
+
+
 def rows(label: str, results: dict) -> list[str]:
     """One markdown row per variant of one study's results.json."""
     analysis = results["analysis"]
     lines = []
     for name, v in analysis["variants"].items():
         seeds = 0 if name == "oracle" else v["seeds"]
-        ratio = analysis["versus_conventional"].get(name, {}).get("sct_ratio")
-        variation = v["smoothness"].get("command_variation_per_m")
+        ratio = _interval(analysis["versus_conventional"].get(name, {}).get("sct_ratio"))
+        variation = _interval(v["smoothness"].get("command_variation_per_m"))
         cells = [
             label,
             name,
             str(v["seeds"]) if seeds else "-",
-            format_seeded_interval(v["sct"], seeds),
-            format_seeded_interval(v["success"], seeds, 2),
-            format_seeded_interval(v["spl"], seeds),
+            format_seeded_interval(_interval(v["sct"]), seeds),
+            format_seeded_interval(_interval(v["success"]), seeds, 2),
+            format_seeded_interval(_interval(v["spl"]), seeds),
             format_seeded_interval(ratio, seeds, 2) if ratio else "-",
             format_seeded_interval(variation, seeds, 2) if variation else "-",
         ]

@@ -119,7 +119,8 @@ def test_deployment_cells_evaluate_the_nominal_policies() -> None:
 @pytest.mark.slow
 def test_a_small_sweep_resumes_and_gives_the_same_numbers_on_ray(tmp_path) -> None:
     spec = load_sweep(write(tmp_path, small()))
-    whole = run_sweep(spec, JobStore(tmp_path / "whole"), workers=1, bare_seconds=BARE)
+    result = run_sweep(spec, JobStore(tmp_path / "whole"), workers=1, bare_seconds=BARE)
+    whole = result.to_dict()
     assert whole["engine"]["computed"] == 6  # 2 policies, 2 evaluations on the faulty robot, 2 oracles
     nominal, faulty = whole["cells"]
     ratio = nominal["methods"]["fuzzy"]["continued"]["ratio_to_conventional"]
@@ -135,15 +136,15 @@ def test_a_small_sweep_resumes_and_gives_the_same_numbers_on_ray(tmp_path) -> No
 
     with pytest.raises(KeyboardInterrupt):
         run_sweep(spec, interrupted, workers=1, progress=stop_after_two, bare_seconds=BARE)
-    resumed = run_sweep(spec, interrupted, workers=1, bare_seconds=BARE)
+    resumed = run_sweep(spec, interrupted, workers=1, bare_seconds=BARE).to_dict()
     assert resumed["engine"]["reused"] == 2 and resumed["engine"]["computed"] == 4
     assert numbers(resumed) == numbers(whole)
 
     pytest.importorskip("ray")
-    on_ray = run_sweep(spec, JobStore(tmp_path / "ray"), workers=2, engine="ray", bare_seconds=BARE)
+    on_ray = run_sweep(spec, JobStore(tmp_path / "ray"), workers=2, engine="ray", bare_seconds=BARE).to_dict()
     assert on_ray["engine"]["engine"] == "ray" and numbers(on_ray) == numbers(whole)
 
-    figures = write_sweep(whole, tmp_path / "out")
+    figures = write_sweep(result, tmp_path / "out")
     assert (tmp_path / "out" / "sweep.md").is_file() and all(f.stat().st_size > 10_000 for f in figures)
     assert "re-evaluate the same policies" in (tmp_path / "out" / "sweep.md").read_text()  # eval. cells
 
@@ -154,7 +155,8 @@ def test_a_cell_whose_physics_fails_is_shown_failed_and_computed_again(tmp_path)
     tipping = {"payload_kg": [3.0], "payload_offset_m": [[0.1, 0.05]]}
     spec = load_sweep(write(tmp_path, small(methods=["conventional"], grids=[tipping], nominal=False)))
     store = JobStore(tmp_path / "store")
-    first = run_sweep(spec, store, workers=1, bare_seconds=BARE)
+    result = run_sweep(spec, store, workers=1, bare_seconds=BARE)
+    first = result.to_dict()
     (cell,) = first["cells"]
     (failure,) = cell["failed"]  # the learner tips over while it explores; the oracle's pursuit does not
     assert failure.startswith("conventional seed 0: physics unstable at t=") and "tilted" in failure
@@ -163,9 +165,9 @@ def test_a_cell_whose_physics_fails_is_shown_failed_and_computed_again(tmp_path)
     assert store.failure(spec.cell_specs(spec.cells()[0])[0]["conventional"][0]).startswith(
         "physics unstable"
     )
-    write_sweep(first, tmp_path / "out")
+    write_sweep(result, tmp_path / "out")
     assert "FAILED: conventional seed 0: physics unstable" in (tmp_path / "out" / "sweep.md").read_text()
-    again = run_sweep(spec, store, workers=1, bare_seconds=BARE)
+    again = run_sweep(spec, store, workers=1, bare_seconds=BARE).to_dict()
     assert again["engine"]["reused"] == 1 and len(again["engine"]["failed"]) == 1  # tried again
 
 

@@ -5,19 +5,18 @@ from __future__ import annotations
 
 import pytest
 
+from omniq.study.analysis.results import interval_side
 from omniq.study.analysis.statistics import Interval
-from omniq.study.report.formatting import format_interval, interval_side
+from omniq.study.report.formatting import format_interval
 from omniq.study.report.smoothness import verdict
 from omniq.study.report.study import write_report
 
 
 def test_interval_text() -> None:
     interval = Interval(0.1, -0.2, 0.3)
-    assert (
-        format_interval(interval) == "0.10 [-0.20, 0.30]" == format_interval(interval.as_dict())
-    )  # also as sweep.json keeps it
+    assert format_interval(interval) == "0.10 [-0.20, 0.30]"
     assert format_interval(interval, 3, signed=True) == "+0.100 [-0.200, +0.300]"
-    assert format_interval(None) == "-" and format_interval({}) == "-"
+    assert format_interval(None) == "-" and format_interval(Interval(float("nan"), 0.0, 1.0)) == "undefined"
 
 
 @pytest.mark.parametrize(

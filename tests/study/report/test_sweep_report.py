@@ -4,61 +4,49 @@ from __future__ import annotations
 
 import json
 
+from omniq.study.analysis.results import Scores
+from omniq.study.analysis.statistics import Interval
+from omniq.study.analysis.sweep import CellScores, CellSummary, MethodCell, Ratio, SweepResult
+from omniq.study.base.records import RunSummary
 from omniq.study.report.sweep import write_sweep
 
 
-def _method(iqm: float, ratio: tuple[float, float, float] | None = None, decision: str = "") -> dict:
-    entry = {
-        "normalised_iqm": {"point": iqm, "low": iqm - 0.1, "high": iqm + 0.1},
-        "complete_runs": {"point": 1.0, "low": 1.0, "high": 1.0},
-    }
-    if ratio:
-        entry["ratio_to_conventional"] = {
-            "point": ratio[0],
-            "low": ratio[1],
-            "high": ratio[2],
-            "decision": decision,
-        }
-    return {"seeds": 2, "continued": entry, "curriculum": entry}
+def _method(iqm: float, ratio: tuple[float, float, float] | None = None, decision: str = "") -> MethodCell:
+    one = Interval(1.0, 1.0, 1.0)
+    scores = Scores(
+        normalised_iqm=Interval(iqm, iqm - 0.1, iqm + 0.1), complete_runs=one, targets_reached=one
+    )
+    versus = (Ratio(Interval(*ratio), decision), Interval(0.5, 0.4, 0.6)) if ratio else (None, None)
+    entry = CellScores(scores, {}, *versus)
+    return MethodCell(2, {"continued": entry, "curriculum": entry})
 
 
-RESULTS = {
-    "format_version": 1,
-    "spec": {
-        "name": "friction",
-        "methods": ["conventional", "fuzzy"],
-        "seeds": 2,
-        "test_sets": ["Test1"],
-        "fixed": {},
-        "grids": [{"floor_friction": [0.5]}],
-        "nominal": True,
-    },
-    "engine": {
-        "engine": "local",
-        "workers": 1,
-        "jobs": 6,
-        "reused": 0,
-        "computed": 6,
-        "failed": [],
-        "wall_time_s": 60.0,
-    },
-    "cells": [
-        {
-            "label": "nominal",
-            "changes": {},
-            "values": {"floor_friction": 1.0},
-            "failed": [],
-            "methods": {"conventional": _method(1.5), "fuzzy": _method(1.2, (0.8, 0.7, 0.9), "faster")},
-        },
-        {
-            "label": "floor_friction=0.5",
-            "changes": {"floor_friction": 0.5},
-            "values": {"floor_friction": 0.5},
-            "failed": ["fuzzy seed 1: unstable"],
-            "methods": {"conventional": _method(1.6), "fuzzy": _method(1.5, (0.94, 0.8, 1.1), "undecided")},
-        },
-    ],
+SPEC = {
+    "name": "friction",
+    "methods": ["conventional", "fuzzy"],
+    "seeds": 2,
+    "test_sets": ["Test1"],
+    "fixed": {},
+    "grids": [{"floor_friction": [0.5]}],
+    "nominal": True,
 }
+CELLS = [
+    CellSummary(
+        "nominal",
+        {},
+        {"floor_friction": 1.0},
+        [],
+        {"conventional": _method(1.5), "fuzzy": _method(1.2, (0.8, 0.7, 0.9), "faster")},
+    ),
+    CellSummary(
+        "floor_friction=0.5",
+        {"floor_friction": 0.5},
+        {"floor_friction": 0.5},
+        ["fuzzy seed 1: unstable"],
+        {"conventional": _method(1.6), "fuzzy": _method(1.5, (0.94, 0.8, 1.1), "undecided")},
+    ),
+]
+RESULTS = SweepResult(SPEC, RunSummary("local", 1, jobs=6, computed=6, wall_time_s=60.0), CELLS)
 
 
 def test_sweep_md_shows_every_cell_with_its_decision(tmp_path) -> None:
@@ -77,4 +65,10 @@ def test_sweep_md_shows_every_cell_with_its_decision(tmp_path) -> None:
     assert text.count("## floor_friction: ") == 2  # after the continuation, and the paper's protocol
     assert [f.name for f in figures] == ["sweep_1_floor_friction.png"] and figures[0].stat().st_size > 5_000
     stored = json.loads((tmp_path / "sweep.json").read_text())
-    assert stored["cells"] == RESULTS["cells"] and stored["figures"] == ["sweep_1_floor_friction.png"]
+    assert stored["cells"] == [c.to_dict() for c in CELLS] and stored["figures"] == [
+        "sweep_1_floor_friction.png"
+    ]
+    fuzzy = stored["cells"][0]["methods"]["fuzzy"]["continued"]
+    assert fuzzy["ratio_to_conventional"] == {"point": 0.8, "low": 0.7, "high": 0.9, "decision": "faster"}
+    assert fuzzy["normalised_iqm"] == {"point": 1.2, "low": 1.2 - 0.1, "high": 1.2 + 0.1}
+    assert stored["engine"]["computed"] == 6 and stored["spec"] == SPEC

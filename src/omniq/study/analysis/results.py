@@ -36,6 +36,15 @@ def _intervals(measures: Measures) -> dict[str, dict[str, float] | None]:
 MIN_SEEDS = 5  # no interval is reported from fewer seeds (results.json keeps it, flagged)
 
 
+def interval_side(interval: Interval, reference: float) -> str:
+    """ "below" or "above" where the interval excludes `reference`, else "undecided"."""
+    if interval.high < reference:
+        return "below"
+    if interval.low > reference:
+        return "above"
+    return "undecided"
+
+
 def _json(value: object) -> object:
     return value.as_dict() if isinstance(value, Interval) else value
 

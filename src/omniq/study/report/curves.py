@@ -10,7 +10,7 @@ from matplotlib.figure import Figure
 
 from omniq.study.analysis.curves import LATE_SHARE, SCORE_SHARE, SUCCESS_LEVEL, Crossing
 from omniq.study.analysis.results import MIN_SEEDS, Analysis
-from omniq.study.report.formatting import as_interval, format_seeded_interval, save_figure
+from omniq.study.report.formatting import format_seeded_interval, save_figure
 
 FIGURE = "learning_curves_sct.png"
 
@@ -174,7 +174,7 @@ def states_figures(analysis: Analysis, out: Path) -> list[Path]:
             [curves.variants[n].to_success_90.steps for _, n in group],
         )
         for ax, values in zip(axes, panels):
-            kept = [(s, as_interval(v)) for s, v in zip(states, values) if v]
+            kept = [(s, v) for s, v in zip(states, values) if v]
             if kept:
                 x = np.array([s for s, _ in kept], dtype=float)
                 point = np.array([v.point for _, v in kept])

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from omniq.study.analysis.results import MIN_SEEDS, Analysis, Comparison
+from omniq.study.analysis.results import MIN_SEEDS, Analysis, Comparison, interval_side
 from omniq.study.analysis.scores import SUBSAMPLE_SIZE
-from omniq.study.report.formatting import format_interval, format_seeded_interval, interval_side
+from omniq.study.report.formatting import format_interval, format_seeded_interval
 from omniq.study.report.smoothness import smoothness_reading
 
 SPEED_VERDICTS = {

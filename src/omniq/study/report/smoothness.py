@@ -2,10 +2,10 @@
 
 from __future__ import annotations
 
-from omniq.study.analysis.results import MIN_SEEDS, Analysis
+from omniq.study.analysis.results import MIN_SEEDS, Analysis, interval_side
 from omniq.study.analysis.smoothness import ALPHA, MEASURES, Measure
 from omniq.study.analysis.statistics import Interval
-from omniq.study.report.formatting import format_seeded_interval, interval_side
+from omniq.study.report.formatting import format_seeded_interval
 
 VERDICTS = {
     "below": "lower for fuzzy: supports the claim",

@@ -14,65 +14,70 @@ from matplotlib.figure import Figure
 
 from omniq.files import strict_json, write_text
 from omniq.study.analysis.summary import BASELINE
+from omniq.study.analysis.sweep import CellScores, CellSummary, Ratio, SweepResult
 from omniq.study.report.formatting import format_interval, save_figure
 
 
-def _grid_cells(grid: dict, cells: list[dict]) -> list[dict]:
+def _grid_cells(grid: dict, cells: list[CellSummary]) -> list[CellSummary]:
     """The summaries of one grid's cells (and the nominal one), in the grid's order."""
     names = set(grid)
-    return [c for c in cells if not c["changes"] or set(c["changes"]) <= names]
+    return [c for c in cells if not c.changes or set(c.changes) <= names]
 
 
-def _table(spec: dict, rows: list[dict], protocol: str) -> list[str]:
+def _scores(cell: CellSummary, method: str, protocol: str) -> CellScores | None:
+    entry = cell.methods.get(method)
+    return None if entry is None else entry.protocols.get(protocol)
+
+
+def _ratio(ratio: Ratio | None) -> str:
+    if ratio is None:
+        return "-"
+    return (
+        f"{format_interval(ratio.interval, 3)} {'**' + ratio.verdict + '**' if ratio.decided else ''}".strip()
+    )
+
+
+def _table(spec: dict, rows: list[CellSummary], protocol: str) -> list[str]:
     compared = [m for m in spec["methods"] if m != BASELINE]
     header = ["cell", *(f"{m} score" for m in spec["methods"]), *(f"{m}/{BASELINE}" for m in compared)]
     header += [f"{m} complete runs" for m in spec["methods"]]
     lines = ["| " + " | ".join(header) + " |", "|---" * len(header) + "|"]
     for cell in rows:
-        methods = cell["methods"]
-        if cell["failed"] and not methods:
-            lines.append(f"| {cell['label']} | FAILED: {'; '.join(cell['failed'])} |")
+        if cell.failed and not cell.methods:
+            lines.append(f"| {cell.label} | FAILED: {'; '.join(cell.failed)} |")
             continue
-        values = [
-            format_interval(methods.get(m, {}).get(protocol, {}).get("normalised_iqm"))
-            for m in spec["methods"]
-        ]
-        for m in compared:
-            ratio = methods.get(m, {}).get(protocol, {}).get("ratio_to_conventional")
-            values.append(
-                f"{format_interval(ratio, 3)} {'**' + ratio['decision'] + '**' if ratio and ratio['decision'] != 'undecided' else ''}".strip()
-            )
-        values += [
-            format_interval(methods.get(m, {}).get(protocol, {}).get("complete_runs"))
-            for m in spec["methods"]
-        ]
-        label = cell["label"] + (f" (FAILED: {'; '.join(cell['failed'])})" if cell["failed"] else "")
+        scores = {m: _scores(cell, m, protocol) for m in spec["methods"]}
+        values = [format_interval(s and s.scores.normalised_iqm) for s in scores.values()]
+        values += [_ratio(scores[m] and scores[m].ratio_to_conventional) for m in compared]
+        values += [format_interval(s and s.scores.complete_runs) for s in scores.values()]
+        label = cell.label + (f" (FAILED: {'; '.join(cell.failed)})" if cell.failed else "")
         lines.append("| " + " | ".join([label, *values]) + " |")
     return lines
 
 
-def _figure(spec: dict, rows: list[dict], x_name: str, series: str | None, out: Path) -> Path:
+def _figure(spec: dict, rows: list[CellSummary], x_name: str, series: str | None, out: Path) -> Path:
     """The ratio to conventional of every other method per cell, with its interval, against
     `x_name` (one line per value of `series`); filled markers where the interval excludes 1."""
     fig = Figure(figsize=(7, 4))
     ax = fig.add_subplot()
     compared = [m for m in spec["methods"] if m != BASELINE]
-    xs = sorted({json.dumps(c["values"][x_name]) for c in rows}, key=_order)
-    keys = sorted({json.dumps(c["values"][series]) for c in rows}, key=_order) if series else ["null"]
+    xs = sorted({json.dumps(c.values[x_name]) for c in rows}, key=_order)
+    keys = sorted({json.dumps(c.values[series]) for c in rows}, key=_order) if series else ["null"]
     lines = [(m, k) for m in compared for k in keys]
     width = 0.6 / max(1, len(lines))
     for n, (method, key) in enumerate(lines):
         color, shift = f"C{n}", (n - (len(lines) - 1) / 2) * width
         for cell in rows:
-            if series and json.dumps(cell["values"][series]) != key:
+            if series and json.dumps(cell.values[series]) != key:
                 continue
-            ratio = cell["methods"].get(method, {}).get("continued", {}).get("ratio_to_conventional")
-            if ratio is None:
+            scores = _scores(cell, method, "continued")
+            if scores is None or scores.ratio_to_conventional is None:
                 continue
-            x = xs.index(json.dumps(cell["values"][x_name])) + shift
-            err = [[ratio["point"] - ratio["low"]], [ratio["high"] - ratio["point"]]]
-            filled = color if ratio["decision"] != "undecided" else "white"
-            ax.errorbar(x, ratio["point"], yerr=err, fmt="o", color=color, mfc=filled, capsize=3)
+            ratio = scores.ratio_to_conventional.interval
+            x = xs.index(json.dumps(cell.values[x_name])) + shift
+            err = [[ratio.point - ratio.low], [ratio.high - ratio.point]]
+            filled = color if scores.ratio_to_conventional.decided else "white"
+            ax.errorbar(x, ratio.point, yerr=err, fmt="o", color=color, mfc=filled, capsize=3)
         ax.plot([], [], "o", color=color, label=method + (f", {series}={_show_json(key)}" if series else ""))
     ax.set_xticks(range(len(xs)), [_show_json(x) for x in xs])
     ax.axhline(1.0, color="0.5", lw=0.8)
@@ -97,11 +102,10 @@ def _show_json(text: str) -> str:
     return f"{value:g}" if isinstance(value, float) else str(value)
 
 
-def write_sweep(results: dict, out: Path) -> list[Path]:
+def write_sweep(results: SweepResult, out: Path) -> list[Path]:
     """sweep.json, sweep.md and the figures of a sweep's results (`run_sweep`'s) into `out`;
     returns the figures."""
-    spec, cells = results["spec"], results["cells"]
-    engine = results["engine"]
+    spec, cells, engine = results.spec, results.cells, results.engine
     lines = [
         f"# Sweep `{spec['name']}`",
         "",
@@ -110,12 +114,13 @@ def write_sweep(results: dict, out: Path) -> list[Path]:
         "sets, 95 % whole-policy bootstrap intervals; a ratio to conventional below 1 is faster, **bold** where "
         "its interval excludes 1.",
         "",
-        f"Engine: {engine['engine']}, {engine['workers']} worker(s); {engine['jobs']} jobs, {engine['reused']} "
-        f"reused, {engine['computed']} computed, {len(engine['failed'])} failed; {engine['wall_time_s'] / 60:.1f} min"
-        + (f", efficiency {engine['efficiency']:.2f}" if engine.get("efficiency") else "")
+        f"Engine: {engine.engine}, {engine.workers} worker(s); {engine.jobs} jobs, {engine.reused} "
+        f"reused, {engine.computed} computed, {len(engine.failed)} failed; "
+        f"{round(engine.wall_time_s, 2) / 60:.1f} min"
+        + (f", efficiency {round(engine.efficiency, 4):.2f}" if engine.efficiency else "")
         + (
-            f" ({engine['efficiency_end']:.2f} at the end's bare rate)"
-            if engine.get("efficiency_end")
+            f" ({round(engine.efficiency_end, 4):.2f} at the end's bare rate)"
+            if engine.efficiency_end
             else ""
         )
         + ".",
@@ -144,5 +149,5 @@ def write_sweep(results: dict, out: Path) -> list[Path]:
             figures.append(_figure(spec, rows, x_name, series, path))
             lines += ["", f"![{x_name}]({path.name})"]
     write_text(out / "sweep.md", "\n".join(lines) + "\n")
-    write_text(out / "sweep.json", strict_json({**results, "figures": [f.name for f in figures]}))
+    write_text(out / "sweep.json", strict_json({**results.to_dict(), "figures": [f.name for f in figures]}))
     return figures

@@ -1,0 +1,156 @@
+"""What one cell of a sweep found, as typed values: `cell_summary` analyses a cell's records like a
+study (normalised by the oracle on the cell's own robot, intervals from the whole-policy bootstrap).
+
+Per method and protocol a cell keeps the normalised score with its interval, the success rates, the
+smoothness measures of `KEPT_SMOOTHNESS`, and against conventional Q-learning the ratio of normalised
+IQMs with its interval and whether that interval decides (excludes 1), and P(faster). A cell whose
+jobs failed says so and shows no numbers for what failed. `SweepResult.to_dict` is sweep.json's
+content, these classes its schema, key for key.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from omniq.study.analysis.results import Measures, Scores, interval_side
+from omniq.study.analysis.scores import comparison, method_scores
+from omniq.study.analysis.smoothness import smoothness_summary
+from omniq.study.analysis.statistics import Interval
+from omniq.study.analysis.summary import BASELINE, curriculum_runs
+from omniq.study.base.records import JobRecord, RunSummary
+
+SWEEP_FORMAT_VERSION = 1
+KEPT_SMOOTHNESS = ("command_variation_per_m", "command_changes_per_step", "midleg_corners_per_m")
+PROTOCOLS = ("continued", "curriculum")  # after the continuation episodes; at the end of the curriculum
+
+
+def ratio_verdict(interval: Interval) -> str:
+    """ "faster" or "slower" where a ratio's interval excludes 1, else "undecided"."""
+    return {"below": "faster", "above": "slower"}.get(interval_side(interval, 1.0), "undecided")
+
+
+@dataclass(frozen=True)
+class Ratio:
+    """A method's ratio of normalised IQMs to conventional's, and what its interval decides."""
+
+    interval: Interval
+    verdict: str  # `ratio_verdict`'s
+
+    @property
+    def decided(self) -> bool:
+        """Whether the interval excludes 1."""
+        return self.verdict != "undecided"
+
+    def to_dict(self) -> dict:
+        """JSON-ready form: the interval with its "decision"."""
+        return {**self.interval.as_dict(), "decision": self.verdict}
+
+
+@dataclass(frozen=True)
+class CellScores:
+    """One method in one protocol of a cell: its scores, the kept smoothness measures, and against
+    conventional the ratio and P(faster) (None for conventional and the oracle)."""
+
+    scores: Scores
+    smoothness: Measures
+    ratio_to_conventional: Ratio | None = None
+    p_better: Interval | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (the scores at the top level)."""
+        data = {
+            **self.scores.to_dict(),
+            "smoothness": {k: None if i is None else i.as_dict() for k, i in self.smoothness.items()},
+        }
+        if self.ratio_to_conventional is not None and self.p_better is not None:
+            data["ratio_to_conventional"] = self.ratio_to_conventional.to_dict()
+            data["p_better"] = self.p_better.as_dict()
+        return data
+
+
+@dataclass(frozen=True)
+class MethodCell:
+    """One method of a cell: its seeds and, per protocol that has runs, its scores."""
+
+    seeds: int
+    protocols: dict[str, CellScores]  # "continued", and "curriculum" where the runs kept that policy
+
+    def to_dict(self) -> dict:
+        """JSON-ready form: the seeds, then each protocol by name."""
+        return {"seeds": self.seeds, **{name: s.to_dict() for name, s in self.protocols.items()}}
+
+
+@dataclass(frozen=True)
+class CellSummary:
+    """What one cell found: its settings, what failed, and every method's scores (the oracle's too)."""
+
+    label: str
+    changes: dict[str, object]  # the settings the cell changes
+    values: dict[str, object]  # every swept setting's value in the cell
+    failed: list[str]  # one line per failed job
+    methods: dict[str, MethodCell]  # empty where the oracle failed
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (one of sweep.json's cells)."""
+        return {
+            "label": self.label,
+            "changes": dict(self.changes),
+            "values": dict(self.values),
+            "failed": list(self.failed),
+            "methods": {name: m.to_dict() for name, m in self.methods.items()},
+        }
+
+
+@dataclass(frozen=True)
+class SweepResult:
+    """A sweep's result: its spec's identity (as sweep.json records it), how the engine ran, the cells."""
+
+    spec: dict  # the JSON identity of the sweep's spec: the report needs nothing of the design
+    engine: RunSummary
+    cells: list[CellSummary]
+
+    def to_dict(self) -> dict:
+        """sweep.json's content (the figures aside)."""
+        return {
+            "format_version": SWEEP_FORMAT_VERSION,
+            "spec": self.spec,
+            "engine": self.engine.as_dict(),
+            "cells": [c.to_dict() for c in self.cells],
+        }
+
+
+def _cell_scores(runs: list[JobRecord], oracle: JobRecord, baseline: list[JobRecord] | None) -> CellScores:
+    smoothness = smoothness_summary(runs)
+    kept = {k: smoothness[k] for k in KEPT_SMOOTHNESS if k in smoothness}
+    if not baseline:
+        return CellScores(method_scores(runs, oracle), kept)
+    versus = comparison(runs, baseline, oracle)
+    ratio = versus.ratio_normalised_iqm
+    return CellScores(method_scores(runs, oracle), kept, Ratio(ratio, ratio_verdict(ratio)), versus.p_better)
+
+
+def cell_summary(
+    label: str,
+    changes: Mapping[str, object],
+    values: Mapping[str, object],
+    runs: Mapping[str, list[JobRecord]],
+    oracle: JobRecord | None,
+    failed: list[str],
+) -> CellSummary:
+    """A cell's summary from the records of its methods' computed `runs` (by method, in order) and its
+    `oracle`'s (None where it failed: then no method is scored), with the `failed` jobs' lines."""
+    summary = CellSummary(label, dict(changes), dict(values), list(failed), {})
+    if oracle is None:
+        return summary
+    seeds: dict[str, int] = {}
+    protocols: dict[str, dict[str, CellScores]] = {}
+    for protocol, pick in zip(PROTOCOLS, (list, curriculum_runs)):
+        groups = {name: chosen for name, records in runs.items() if (chosen := pick(records))}
+        baseline = groups.get(BASELINE)
+        for name, chosen in {**groups, "oracle": [oracle]}.items():
+            seeds.setdefault(name, len(chosen))
+            versus = baseline if name in groups and name != BASELINE else None
+            protocols.setdefault(name, {})[protocol] = _cell_scores(chosen, oracle, versus)
+    summary.methods.update({name: MethodCell(seeds[name], protocols[name]) for name in protocols})
+    return summary
