@@ -79,7 +79,7 @@ def main() -> None:
         "checkpoint_wall_s": round(spent[0], 1),
         "cpu_s": round(cpu, 1),
         "training_physics_steps_per_s": round(rate),
-        "curve": [(p["control_steps"], p["score"], p["success"]) for p in result.curve],
+        "curve": [(p.control_steps, p.score, p.success) for p in result.curve],
         "study_physics_steps_per_job": round(job),
         "study_physics_steps": round(study),
         "physics_steps_per_cpu_s": round(physics / cpu),  # what a free core gives, whatever the load

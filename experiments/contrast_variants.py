@@ -41,13 +41,13 @@ REPS, RNG = 2000, 0
 
 def _steps_to_success(run: JobRecord) -> float:
     curve = run.training.curve
-    steps = [int(point["control_steps"]) for point in curve]
-    reached = first_crossing(np.array([point["success"] for point in curve]), steps, SUCCESS)
+    steps = [point.control_steps for point in curve]
+    reached = first_crossing(np.array([point.success for point in curve]), steps, SUCCESS)
     return min(reached, float(steps[-1]))  # censored at the budget, as in the report's curves
 
 
 def _scores(run: JobRecord) -> list[float]:
-    return [point["score"] for point in run.training.curve]
+    return [point.score for point in run.training.curve]
 
 
 def _late(scores: list[float], share: float) -> np.ndarray:
@@ -69,7 +69,7 @@ def _variation(record: SetRecord) -> float:
 
 MEASURES: dict[str, Callable[[list[JobRecord]], np.ndarray]] = {
     "SCT on the test sets": lambda runs: set_matrix(runs, lambda s: s.sct),
-    "final validation score": _per_seed(lambda r: r.training.curve[-1]["score"]),
+    "final validation score": _per_seed(lambda r: r.training.curve[-1].score),
     "AUC (validation score)": _per_seed(lambda r: float(np.mean(_scores(r)))),
     "late validation score (last quarter)": _per_seed(
         lambda r: float(np.mean(_late(_scores(r), LATE_SHARE)))

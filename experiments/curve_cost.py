@@ -48,7 +48,7 @@ def main() -> None:
             f"| {wall:.1f} |"
         )
         if result.curve:
-            last = result.curve[-1]
+            last = result.curve[-1].as_dict()
             print(f"|  last point: {last} | | | | | | |")
 
 

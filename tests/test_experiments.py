@@ -63,6 +63,7 @@ def _contrast_study(seeds: int):
     `sct` and varies its command by `variation` over 1 m."""
     from omniq.logs.legs import LegShape
     from omniq.study.base.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
+    from omniq.task.training import CurvePoint
 
     def run(variant: str, seed: int, reach_at: int | None, sct: float, variation: float) -> JobRecord:
         dip = {400: 0.0} if (variant, seed) == ("b", 1) else {}  # b's seed 1 collapses once, at 400
@@ -73,7 +74,9 @@ def _contrast_study(seeds: int):
         ]
         legs = LegShape(1, 1.0, 2.0, 0.5, 9.0, 1, variation)
         sets = [SetRecord("Test1", 2.0, 1, 1, (2.0,), (), (0.0,), "", None, (0.9,), (sct,), (1.0,), legs)]
-        training = TrainingRecord("", 10, 10, 1, True, 1.0, {}, [0] * 16, curve=curve)
+        training = TrainingRecord(
+            "", 10, 10, 1, True, 1.0, {}, [0] * 16, curve=[CurvePoint(**p) for p in curve]
+        )
         return JobRecord(variant, seed, sets, training)
 
     runs = [run("a", s, 200, 0.8, 1.0) for s in range(seeds)]

@@ -58,7 +58,7 @@ def test_a_budget_beyond_the_curriculum_is_filled_with_continuation_episodes() -
 
 def test_checkpoints_fall_at_every_multiple_of_k_up_to_the_budget() -> None:
     result = train(replace(TINY, budget_steps=60, checkpoint_every=15, checkpoint_sets=1))
-    assert [p["control_steps"] for p in result.curve] == [15, 30, 45, 60]
+    assert [p.control_steps for p in result.curve] == [15, 30, 45, 60]
     assert _steps(result) == 60
 
 

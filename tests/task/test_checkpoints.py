@@ -12,12 +12,12 @@ import pytest
 from omniq.errors import OmniqError
 from omniq.sim.faults import Faults
 from omniq.sim.physics import OmniPhysics
-from omniq.task.checkpoints import CurvePoint, load_curve
+from omniq.task.checkpoints import load_curve
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import evaluate
 from omniq.task.target_sets import shipped_generated_sets
 from omniq.task.trainer import train
-from omniq.task.training import CURVE_FILE, TrainingConfig, load_policy, save_policy
+from omniq.task.training import CURVE_FILE, CurvePoint, TrainingConfig, load_policy, save_policy
 
 # Short target time limits keep every episode and every checkpoint run a few simulated seconds long.
 FAST = TaskConfig(target_time_limit=4.0)
@@ -42,14 +42,14 @@ def test_a_point_falls_at_every_multiple_of_k_mid_episode_too() -> None:
     result = train(replace(TINY, checkpoint_every=every, checkpoint_sets=1))
     steps = np.cumsum([h.steps for h in result.history])  # control steps at the end of each episode
     total, period = int(steps[-1]), FAST.control_period
-    assert [p["control_steps"] for p in result.curve] == list(range(every, total + 1, every))
+    assert [p.control_steps for p in result.curve] == list(range(every, total + 1, every))
     for point in result.curve:
-        episode = point["episode"]
+        episode = point.episode
         before = int(steps[episode - 1]) if episode else 0
-        assert before < point["control_steps"] <= steps[episode]  # in the episode it names
-        assert point["sim_seconds"] == pytest.approx(point["control_steps"] * period)
-        assert 0.0 <= point["score"] <= 1.0 and 0.0 <= point["success"] <= 1.0
-    assert any(p["control_steps"] not in steps for p in result.curve)  # some fell mid-episode
+        assert before < point.control_steps <= steps[episode]  # in the episode it names
+        assert point.sim_seconds == pytest.approx(point.control_steps * period)
+        assert 0.0 <= point.score <= 1.0 and 0.0 <= point.success <= 1.0
+    assert any(p.control_steps not in steps for p in result.curve)  # some fell mid-episode
 
 
 def test_the_last_checkpoint_measures_the_policy_training_ended_with() -> None:
@@ -60,23 +60,23 @@ def test_the_last_checkpoint_measures_the_policy_training_ended_with() -> None:
     total = sum(h.steps for h in plain.history)
     checked = train(replace(config, checkpoint_every=total, checkpoint_sets=2))
     [point] = checked.curve
-    assert point["control_steps"] == total and point["episode"] == len(plain.history) - 1
+    assert point.control_steps == total and point.episode == len(plain.history) - 1
     agent = checked.config.agent()
     agent.q[:] = plain.q
     before = OmniPhysics.steps_taken
     sets = shipped_generated_sets("validation")[:2]
     results = [evaluate(agent, s, task=config.task, seed=config.seed) for s in sets]
     assert OmniPhysics.steps_taken - before == checked.checkpoint_steps
-    assert point["score"] == pytest.approx(np.mean([r.sct for r in results]), abs=1e-6)
+    assert point.score == pytest.approx(np.mean([r.sct for r in results]), abs=1e-6)
     reached = sum(r.reached for r in results) / sum(r.targets for r in results)
-    assert point["success"] == pytest.approx(reached, abs=1e-6)
+    assert point.success == pytest.approx(reached, abs=1e-6)
 
 
 def test_curve_json_belongs_to_the_policy_folder(tmp_path) -> None:
     result = train(replace(TINY, checkpoint_every=8, checkpoint_sets=1))
     folder = save_policy(result, tmp_path / "policy")
     points = load_curve(folder)
-    assert [p.control_steps for p in points] == [p["control_steps"] for p in result.curve]
+    assert [p.control_steps for p in points] == [p.control_steps for p in result.curve]
     assert all(isinstance(p, CurvePoint) for p in points)
     raw = json.loads((folder / CURVE_FILE).read_text())
     assert sorted(raw[0]) == ["control_steps", "episode", "score", "sim_seconds", "success"]
@@ -85,7 +85,7 @@ def test_curve_json_belongs_to_the_policy_folder(tmp_path) -> None:
     assert policy.config.checkpoint_every == 8
     curriculum = result.curriculum_only()  # the points taken during the curriculum
     curriculum_episodes = sum(h.phase == "curriculum" for h in result.history)
-    assert all(p["episode"] < curriculum_episodes for p in curriculum.curve)
+    assert all(p.episode < curriculum_episodes for p in curriculum.curve)
     plain = save_policy(train(TINY), tmp_path / "plain")
     assert not (plain / CURVE_FILE).exists()
     with pytest.raises(OmniqError, match="not found"):

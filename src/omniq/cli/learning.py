@@ -92,7 +92,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         f"({state}){budget}, {result.wall_time_s:.1f} s -> {out}"
     )
     if result.curve is not None:
-        last = f", the last: score {result.curve[-1]['score']:.3f}" if result.curve else ""
+        last = f", the last: score {result.curve[-1].score:.3f}" if result.curve else ""
         print(
             f"{len(result.curve)} checkpoints ({result.checkpoint_steps} physics steps){last} -> {out}/curve.json"
         )

@@ -20,7 +20,7 @@ share of the sets' targets reached)}``. A point is taken at every positive multi
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import fields
 from pathlib import Path
 
 from dm_control.rl import control
@@ -31,22 +31,7 @@ from omniq.learning.agents import Agent
 from omniq.sim.physics import OmniPhysics
 from omniq.task.evaluation import TestSet, evaluate
 from omniq.task.target_sets import shipped_generated_sets
-from omniq.task.training import CURVE_FILE, EpisodeRecord, TrainingConfig
-
-
-@dataclass(frozen=True)
-class CurvePoint:
-    """One checkpoint: how much experience, and how good the greedy policy was then."""
-
-    control_steps: int
-    sim_seconds: float
-    episode: int
-    score: float  # mean SCT over the validation sets
-    success: float  # share of the validation targets reached
-
-    def as_dict(self) -> dict:
-        """JSON-ready form (one entry of CURVE_FILE)."""
-        return asdict(self)
+from omniq.task.training import CURVE_FILE, CurvePoint, EpisodeRecord, TrainingConfig
 
 
 class Checkpoints:
@@ -89,9 +74,9 @@ class Checkpoints:
             round(sum(r.reached for r in results) / sum(r.targets for r in results), 6),
         )
 
-    def curve(self) -> list[dict]:
-        """The points so far, JSON-ready."""
-        return [point.as_dict() for point in self.points]
+    def curve(self) -> list[CurvePoint]:
+        """The points so far."""
+        return list(self.points)
 
 
 def load_curve(policy_dir: str | Path) -> list[CurvePoint]:

@@ -153,6 +153,21 @@ class EpisodeRecord:
     reached: bool
 
 
+@dataclass(frozen=True)
+class CurvePoint:
+    """One checkpoint: how much experience, and how good the greedy policy was then."""
+
+    control_steps: int
+    sim_seconds: float
+    episode: int
+    score: float  # mean SCT over the validation sets
+    success: float  # share of the validation targets reached
+
+    def as_dict(self) -> dict:
+        """JSON-ready form (one entry of CURVE_FILE, `omniq.task.checkpoints`)."""
+        return asdict(self)
+
+
 @dataclass
 class TrainingResult:
     """A trained policy and how it came to be."""
@@ -164,7 +179,7 @@ class TrainingResult:
     converged: bool  # a sweep reached every target on the first try
     wall_time_s: float
     curriculum_q: np.ndarray | None = None  # the Q table at the end of the curriculum
-    curve: list[dict] | None = None  # the checkpoints' points (omniq.task.checkpoints), if it had any
+    curve: list[CurvePoint] | None = None  # the checkpoints' points (omniq.task.checkpoints), if it had any
     checkpoint_steps: int = 0  # physics steps the checkpoints took (not training's)
     physics_steps: int | None = None  # the training's own and its checkpoints' (where counted: batches)
 
@@ -178,7 +193,7 @@ class TrainingResult:
         config = replace(self.config, continuation_episodes=0)
         if config.budget_steps is not None:  # a budget of the curriculum's own steps leaves no continuation
             config = replace(config, budget_steps=sum(h.steps for h in history))
-        curve = None if self.curve is None else [p for p in self.curve if p["episode"] < len(history)]
+        curve = None if self.curve is None else [p for p in self.curve if p.episode < len(history)]
         return TrainingResult(
             config, self.curriculum_q, history, self.sweeps, self.converged, self.wall_time_s, None, curve
         )
@@ -232,7 +247,7 @@ def save_policy(result: TrainingResult, out_dir: str | Path) -> Path:
                 np.savez(f, **{_ARRAY_KEYS[name]: result.q})
         write_text(work / META_FILE, json.dumps(meta, indent=1))
         if result.curve is not None:
-            write_text(work / CURVE_FILE, json.dumps(result.curve, indent=1))
+            write_text(work / CURVE_FILE, json.dumps([p.as_dict() for p in result.curve], indent=1))
     return out
 
 

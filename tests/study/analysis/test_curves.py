@@ -10,6 +10,7 @@ import pytest
 
 from omniq.study.analysis.curves import crossing, learning_curves, to_level, variant_curve
 from omniq.study.base.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
+from omniq.task.training import CurvePoint
 
 STEPS = [100, 200, 300, 400, 500]  # K = 100, a budget of 500
 RISING = [0.1, 0.5, 0.8, 0.95, 1.0]  # 90 % of its final 1.0 first at 400 steps
@@ -26,7 +27,7 @@ def _curve(score: list[float], success: list[float] | None = None) -> list[dict]
 
 def _run(variant: str, seed: int, curve: list[dict]) -> JobRecord:
     sets = [SetRecord("Test1", 10.0, 1, 1, (10.0,), (), (0.0,), "")]
-    training = TrainingRecord("", 10, 10, 1, True, 1.0, {}, [0] * 16, curve=curve)
+    training = TrainingRecord("", 10, 10, 1, True, 1.0, {}, [0] * 16, curve=[CurvePoint(**p) for p in curve])
     return JobRecord(variant, seed, sets, training)
 
 
@@ -110,7 +111,8 @@ def test_shorter_curves_truncate_the_variant_and_mismatched_checkpoints_skip_it(
     other[1] = replace(
         other[1],
         training=replace(
-            other[1].training, curve=[{**p, "control_steps": 2 * p["control_steps"]} for p in _curve(RISING)]
+            other[1].training,
+            curve=[CurvePoint(**{**p, "control_steps": 2 * p["control_steps"]}) for p in _curve(RISING)],
         ),
     )
     analysis = learning_curves(_study([*runs, *other, _run("plain", 0, [])]), reps=REPS)

@@ -185,12 +185,12 @@ def variant_curve(runs: Sequence[JobRecord], reps: int = REPS) -> VariantCurve:
     curves = [r.training.curve for r in runs]
     lengths = [len(c) for c in curves]
     n = min(lengths)
-    steps = [int(p["control_steps"]) for p in curves[0][:n]]
+    steps = [p.control_steps for p in curves[0][:n]]
     for curve in curves[1:]:
-        if [int(p["control_steps"]) for p in curve[:n]] != steps:
+        if [p.control_steps for p in curve[:n]] != steps:
             raise ValueError("the seeds' checkpoints fall at different control steps")
-    score = np.array([[p["score"] for p in c[:n]] for c in curves], dtype=float)
-    success = np.array([[p["success"] for p in c[:n]] for c in curves], dtype=float)
+    score = np.array([[p.score for p in c[:n]] for c in curves], dtype=float)
+    success = np.array([[p.success for p in c[:n]] for c in curves], dtype=float)
     bands = {"score": checkpoint_intervals(score, reps), "success": checkpoint_intervals(success, reps)}
 
     return VariantCurve(

@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, field, fields
 
 from omniq.logs.legs import LegShape
 from omniq.logs.measures import PathMeasures
+from omniq.task.training import CurvePoint
 
 SCORE_LISTS = ("per_target_spl", "per_target_sct", "per_target_least_s")
 
@@ -93,7 +94,14 @@ class TrainingRecord:
     greedy_actions: list[int]  # argmax of the Q table per state
     curriculum_policy: str = ""  # the policy as it stood at the end of the curriculum (its folder)
     curriculum_greedy_actions: list[int] = field(default_factory=list)
-    curve: list[dict] = field(default_factory=list)  # the checkpoints' points (curve.json); empty without
+    curve: list[CurvePoint] = field(
+        default_factory=list
+    )  # the checkpoints' points (curve.json); empty without
+
+    @classmethod
+    def from_dict(cls, data: dict) -> TrainingRecord:
+        """Inverse of `asdict`, results.json's form."""
+        return cls(**{**data, "curve": [CurvePoint(**p) for p in data.get("curve", [])]})
 
 
 @dataclass(frozen=True)
@@ -120,7 +128,7 @@ class JobRecord:
             data["variant"],
             data["seed"],
             [SetRecord.from_dict(s) for s in data["sets"]],
-            TrainingRecord(**training) if training else None,
+            TrainingRecord.from_dict(training) if training else None,
             data.get("job_wall_s", 0.0),
             [SetRecord.from_dict(s) for s in data.get("curriculum_sets", [])],
             data.get("physics_steps", 0),
