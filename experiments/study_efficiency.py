@@ -10,7 +10,7 @@ import tempfile
 from pathlib import Path
 
 from omniq.study.base.jobspec import JobSpec
-from omniq.study.run.engine import run_specs
+from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import JobStore
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import shipped_test_sets
@@ -25,7 +25,7 @@ def main() -> None:
         for s in (0, 1)
     ]
     with tempfile.TemporaryDirectory() as root:
-        _, summary = run_specs(specs, JobStore(Path(root) / "store"), workers=2)
+        _, summary = run_specs(specs, JobStore(Path(root) / "store"), EngineOptions(workers=2))
     shown = ("computed", "physics_steps", "bare_steps_per_s", "wall_time_s", "efficiency")
     print(sys.argv[1] if len(sys.argv) > 1 else "", json.dumps({k: summary.as_dict()[k] for k in shown}))
 

@@ -10,7 +10,7 @@ import tempfile
 from dataclasses import replace
 
 from omniq.study.design.study import MAIN, StudyConfig
-from omniq.study.run.engine import run_specs
+from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import JobStore
 
 SEEDS = int(sys.argv[1]) if len(sys.argv) > 1 else 2
@@ -24,7 +24,7 @@ def main() -> None:
     timings = {}
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as out:
-            _, summary = run_specs(CONFIG.specs(), JobStore(out), workers=workers)
+            _, summary = run_specs(CONFIG.specs(), JobStore(out), EngineOptions(workers=workers))
         timings[workers] = summary.wall_time_s
         print(
             f"{workers} worker(s): {summary.wall_time_s:.1f} s for {summary.computed} jobs, "

@@ -11,6 +11,7 @@ from omniq.logs.measures import log_measures
 from omniq.study.analysis.smoothness import MEASURES
 from omniq.study.design.study import BLENDS, GRIDS, MAIN, StudyConfig
 from omniq.study.reproduce import reproduce
+from omniq.study.run.engine import EngineOptions
 
 BARE = 0.05  # s of each bare-rate measurement (a study measures 2 s before and after its jobs)
 pytestmark = pytest.mark.slow  # real studies, each a minute or so
@@ -20,7 +21,7 @@ pytestmark = pytest.mark.slow  # real studies, each a minute or so
 def tiny_study(tmp_path_factory):
     config = replace(StudyConfig.quick(seeds=1, workers=2), variants=MAIN + BLENDS + GRIDS[:1])
     out = tmp_path_factory.mktemp("study") / "results"
-    return reproduce(config, out, bare_seconds=BARE), config
+    return reproduce(config, out, options=EngineOptions(workers=config.workers, bare_seconds=BARE)), config
 
 
 def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
@@ -221,7 +222,9 @@ def test_a_study_without_logs_reports_its_path_measures_as_undefined(tmp_path) -
     from omniq.study.base.records import StudyRecord
 
     config = replace(StudyConfig.quick(seeds=1, workers=1), variants=MAIN[:2], log=False)
-    out = reproduce(config, tmp_path / "results", bare_seconds=BARE)
+    out = reproduce(
+        config, tmp_path / "results", options=EngineOptions(workers=config.workers, bare_seconds=BARE)
+    )
     text = (out / "results.json").read_text()
     results = json.loads(text, parse_constant=_refuse)
     assert not any(name.startswith("trajectories_") for name in results["figures"])

@@ -15,6 +15,7 @@ import pytest
 from omniq.errors import ConfigError
 from omniq.study.design.sweep import Cell, load_sweep, parse_sweep
 from omniq.study.report.sweep import write_sweep
+from omniq.study.run.engine import EngineOptions
 from omniq.study.run.store import JobStore
 from omniq.study.sweeping import run_sweep
 
@@ -119,7 +120,7 @@ def test_deployment_cells_evaluate_the_nominal_policies() -> None:
 @pytest.mark.slow
 def test_a_small_sweep_resumes_and_gives_the_same_numbers_on_ray(tmp_path) -> None:
     spec = load_sweep(write(tmp_path, small()))
-    result = run_sweep(spec, JobStore(tmp_path / "whole"), workers=1, bare_seconds=BARE)
+    result = run_sweep(spec, JobStore(tmp_path / "whole"), EngineOptions(workers=1, bare_seconds=BARE))
     whole = result.to_dict()
     assert whole["engine"]["computed"] == 6  # 2 policies, 2 evaluations on the faulty robot, 2 oracles
     nominal, faulty = whole["cells"]
@@ -135,13 +136,15 @@ def test_a_small_sweep_resumes_and_gives_the_same_numbers_on_ray(tmp_path) -> No
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(spec, interrupted, workers=1, progress=stop_after_two, bare_seconds=BARE)
-    resumed = run_sweep(spec, interrupted, workers=1, bare_seconds=BARE).to_dict()
+        run_sweep(spec, interrupted, EngineOptions(workers=1, progress=stop_after_two, bare_seconds=BARE))
+    resumed = run_sweep(spec, interrupted, EngineOptions(workers=1, bare_seconds=BARE)).to_dict()
     assert resumed["engine"]["reused"] == 2 and resumed["engine"]["computed"] == 4
     assert numbers(resumed) == numbers(whole)
 
     pytest.importorskip("ray")
-    on_ray = run_sweep(spec, JobStore(tmp_path / "ray"), workers=2, engine="ray", bare_seconds=BARE).to_dict()
+    on_ray = run_sweep(
+        spec, JobStore(tmp_path / "ray"), EngineOptions(workers=2, engine="ray", bare_seconds=BARE)
+    ).to_dict()
     assert on_ray["engine"]["engine"] == "ray" and numbers(on_ray) == numbers(whole)
 
     figures = write_sweep(result, tmp_path / "out")
@@ -155,7 +158,7 @@ def test_a_cell_whose_physics_fails_is_shown_failed_and_computed_again(tmp_path)
     tipping = {"payload_kg": [3.0], "payload_offset_m": [[0.1, 0.05]]}
     spec = load_sweep(write(tmp_path, small(methods=["conventional"], grids=[tipping], nominal=False)))
     store = JobStore(tmp_path / "store")
-    result = run_sweep(spec, store, workers=1, bare_seconds=BARE)
+    result = run_sweep(spec, store, EngineOptions(workers=1, bare_seconds=BARE))
     first = result.to_dict()
     (cell,) = first["cells"]
     (failure,) = cell["failed"]  # the learner tips over while it explores; the oracle's pursuit does not
@@ -167,7 +170,7 @@ def test_a_cell_whose_physics_fails_is_shown_failed_and_computed_again(tmp_path)
     )
     write_sweep(result, tmp_path / "out")
     assert "FAILED: conventional seed 0: physics unstable" in (tmp_path / "out" / "sweep.md").read_text()
-    again = run_sweep(spec, store, workers=1, bare_seconds=BARE).to_dict()
+    again = run_sweep(spec, store, EngineOptions(workers=1, bare_seconds=BARE)).to_dict()
     assert again["engine"]["reused"] == 1 and len(again["engine"]["failed"]) == 1  # tried again
 
 

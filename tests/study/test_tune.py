@@ -18,11 +18,15 @@ import pytest
 
 from omniq.cli import main
 from omniq.errors import ConfigError
+from omniq.learning.config import QLearningConfig
+from omniq.study.analysis.tuning import SeedResult, TrialResult, TuningResult, best_trials
 from omniq.study.base.records import FailedJob, JobRecord, RunSummary, SetRecord, TrainingRecord
 from omniq.study.design.tuning import load_tune, parse_tune
 from omniq.study.report.tuning import write_tuning
+from omniq.study.run.engine import EngineOptions
 from omniq.study.run.store import JobStore
-from omniq.study.tuning import OPTUNA_MISSING, best_trials, check_optuna, first_round, run_tuning
+from omniq.study.run.tuning import OPTUNA_MISSING, check_optuna
+from omniq.study.tuning import first_round, run_tuning
 from omniq.task.target_sets import shipped_generated_sets
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -73,11 +77,10 @@ class FakeEngine:
         self.calls: list[list] = []
         self.fail = fail
 
-    def __call__(
-        self, specs, store, *, progress=None, workers=1, engine="local", address=None, bare_seconds=0
-    ):
+    def __call__(self, specs, store, options):
         self.calls.append(list(specs))
-        summary = RunSummary(engine, workers, jobs=len(specs))
+        progress = options.progress
+        summary = RunSummary(options.engine, options.workers, jobs=len(specs))
         records = {}
         for n, spec in enumerate(specs):
             if spec.key in self.fail:
@@ -109,6 +112,11 @@ class FakeEngine:
             if progress:
                 progress(n + 1, len(specs), spec.name)
         return records, summary
+
+
+def as_json(result: TuningResult) -> dict:
+    """trials.json's and tune.json's content in one dict."""
+    return {**result.trials_json(), **result.tune_json()}
 
 
 class FakeTrial:
@@ -269,7 +277,8 @@ def test_the_tpe_sampler_without_optuna_is_one_line_and_exit_2(tmp_path, capsys,
 def test_grid_scores_and_the_best_is_the_highest_score(tmp_path) -> None:
     spec = parse_tune(grid(seeds=5), "spec.json")
     engine = FakeEngine()
-    results = run_tuning(spec, JobStore(tmp_path / "store"), workers=2, run=engine)
+    result = run_tuning(spec, JobStore(tmp_path / "store"), EngineOptions(workers=2), run=engine)
+    results = as_json(result)
     assert len(engine.calls) == 1 and len(engine.calls[0]) == 2 * 6 * 5  # the grid at once
     trials = results["trials"]
     assert len(trials) == 12 and all(t["failed"] == [] for t in trials)
@@ -289,7 +298,7 @@ def test_grid_scores_and_the_best_is_the_highest_score(tmp_path) -> None:
         assert best["interval"]["low"] <= best["score"] <= best["interval"]["high"]  # 5 seeds: an interval
         default = next(t for t in own if t["values"] == {"learning_rate": 0.1, "discount": 0.9})
         assert entry["default"] == {"key": default["key"], "score": default["score"], "success": 1.0}
-    written = write_tuning(results, tmp_path / "out")
+    written = write_tuning(result, tmp_path / "out")
     tune = json.loads((tmp_path / "out" / "tune.json").read_text())
     assert tune["methods"]["fuzzy"]["best"]["score"] == results["methods"]["fuzzy"]["best"]["score"]
     assert json.loads((tmp_path / "out" / "trials.json").read_text())["trials"] == trials
@@ -302,7 +311,10 @@ def test_a_study_at_each_methods_best_trains_with_its_best_settings(tmp_path, ca
     from omniq.study.tuning import load_best
 
     spec = parse_tune(grid(training={"budget_steps": 40}), "spec.json")
-    write_tuning(run_tuning(spec, JobStore(tmp_path / "store"), workers=1, run=FakeEngine()), tmp_path / "t")
+    write_tuning(
+        run_tuning(spec, JobStore(tmp_path / "store"), EngineOptions(workers=1), run=FakeEngine()),
+        tmp_path / "t",
+    )
     tuned, training = load_best(tmp_path / "t" / "tune.json")
     assert set(tuned) == {"conventional", "fuzzy"} and training["budget_steps"] == 40
     assert (tuned["fuzzy"].learning_rate, tuned["fuzzy"].discount) == (0.3, 0.9)  # FakeEngine's optimum
@@ -335,8 +347,9 @@ def test_a_study_at_each_methods_best_trains_with_its_best_settings(tmp_path, ca
 
 def test_best_trials_picks_the_first_of_equal_scores_and_skips_failed_trials() -> None:
     def trial(key, method, score, seeds=3):
-        entry = {"key": key, "method": method, "values": {"learning_rate": 0.1}, "q": {}, "score": score}
-        return {**entry, "success": score, "seeds": [{"sets": {"A": score}}] * seeds}
+        seed = SeedResult(0, "job", score or 0.0, score or 0.0, {"A": score or 0.0}, 1, 1, 1)
+        q = QLearningConfig(learning_rate=0.2)
+        return TrialResult(key, method, 0, {"learning_rate": 0.2}, q, score, score, 1.0, [], [seed] * seeds)
 
     trials = [
         trial("a", "fuzzy", 0.4),
@@ -344,19 +357,23 @@ def test_best_trials_picks_the_first_of_equal_scores_and_skips_failed_trials() -
         trial("c", "fuzzy", 0.5),
         trial("d", "fuzzy", 0.5),
     ]
-    chosen = best_trials(trials + [trial("e", "fql", None)], ["fuzzy", "fql"])
+    chosen = {
+        m: c.to_dict() for m, c in best_trials(trials + [trial("e", "fql", None)], ["fuzzy", "fql"]).items()
+    }
     assert chosen["fuzzy"]["best"]["trial"] == "c" and chosen["fuzzy"]["trials"] == {"scored": 3, "all": 4}
     assert (
         chosen["fuzzy"]["best"]["interval"] is None
         and "fewer than 5" in chosen["fuzzy"]["best"]["interval_note"]
     )
-    assert chosen["fql"]["best"] is None and chosen["fuzzy"]["default"] is None  # q {}: not the defaults
+    assert chosen["fql"]["best"] is None and chosen["fuzzy"]["default"] is None  # not the defaults
 
 
 def test_a_trial_with_a_failed_job_has_no_score(tmp_path) -> None:
     spec = parse_tune(grid(), "spec.json")
     doomed = spec.grid_trials()[0].jobs[1]
-    results = run_tuning(spec, JobStore(tmp_path / "store"), workers=1, run=FakeEngine({doomed.key}))
+    results = as_json(
+        run_tuning(spec, JobStore(tmp_path / "store"), EngineOptions(workers=1), run=FakeEngine({doomed.key}))
+    )
     first = results["trials"][0]
     assert first["score"] is None and first["failed"] == ["seed 1: not computed"] and len(first["seeds"]) == 2
     assert results["methods"]["conventional"]["best"]["trial"] != first["key"]
@@ -367,13 +384,9 @@ def test_tpe_asks_in_rounds_and_tells_each_trial_its_score(tmp_path) -> None:
     studies: list = []
     engine = FakeEngine()
     seen: list = []
-    results = run_tuning(
-        spec,
-        JobStore(tmp_path / "store"),
-        workers=2,
-        run=engine,
-        study_factory=factory(studies),
-        progress=lambda d, t, w: seen.append((d, t)),
+    options = EngineOptions(workers=2, progress=lambda d, t, w: seen.append((d, t)))
+    results = as_json(
+        run_tuning(spec, JobStore(tmp_path / "store"), options, run=engine, study_factory=factory(studies))
     )
     assert [seed for seed, _ in studies] == [7, 7]  # one study per method, the spec's seed
     assert [len(call) for call in engine.calls] == [2 * 2 * 3, 2 * 2 * 3, 2 * 1 * 3]  # rounds of 2, 2, 1
@@ -407,8 +420,14 @@ def test_tpe_asks_in_rounds_and_tells_each_trial_its_score(tmp_path) -> None:
 def test_the_first_round_is_what_a_run_proposes_first(tmp_path) -> None:
     spec = parse_tune(tpe(), "spec.json")
     first = first_round(spec, factory([]))
-    results = run_tuning(
-        spec, JobStore(tmp_path / "store"), workers=1, run=FakeEngine(), study_factory=factory([])
+    results = as_json(
+        run_tuning(
+            spec,
+            JobStore(tmp_path / "store"),
+            EngineOptions(workers=1),
+            run=FakeEngine(),
+            study_factory=factory([]),
+        )
     )
     assert [t.key for t in first] == [t["key"] for t in results["trials"] if t["round"] == 0]
 
@@ -417,13 +436,15 @@ def test_tpe_tells_a_failed_trial_as_failed(tmp_path) -> None:
     spec = parse_tune(tpe(trials=2, batch=2, methods=["fuzzy"]), "spec.json")
     studies: list = []
     first = FakeEngine()
-    run_tuning(spec, JobStore(tmp_path / "a"), workers=1, run=first, study_factory=factory(studies))
+    run_tuning(
+        spec, JobStore(tmp_path / "a"), EngineOptions(workers=1), run=first, study_factory=factory(studies)
+    )
     doomed = first.calls[0][4]  # trial 1, seed 1
     studies.clear()
     run_tuning(
         spec,
         JobStore(tmp_path / "b"),
-        workers=1,
+        EngineOptions(workers=1),
         run=FakeEngine({doomed.key}),
         study_factory=factory(studies),
     )
@@ -434,14 +455,18 @@ def test_tpe_tells_a_failed_trial_as_failed(tmp_path) -> None:
 def test_tpe_on_optuna_proposes_the_same_trials_again(tmp_path) -> None:
     pytest.importorskip("optuna")
     spec = parse_tune(tpe(trials=12, batch=4, methods=["fuzzy"], seed=3), "spec.json")
-    one = run_tuning(spec, JobStore(tmp_path / "a"), workers=1, run=FakeEngine())
-    two = run_tuning(spec, JobStore(tmp_path / "b"), workers=1, run=FakeEngine())
+    one = as_json(run_tuning(spec, JobStore(tmp_path / "a"), EngineOptions(workers=1), run=FakeEngine()))
+    two = as_json(run_tuning(spec, JobStore(tmp_path / "b"), EngineOptions(workers=1), run=FakeEngine()))
     assert [t["key"] for t in one["trials"]] == [t["key"] for t in two["trials"]]
     values = [tuple(t["values"].values()) for t in one["trials"]]
     assert len(set(values)) == 12
     for lr, discount in values:
         assert 0.01 <= lr <= 0.5 and 0.5 <= discount <= 0.99
-    other = run_tuning(replace(spec, seed=4), JobStore(tmp_path / "c"), workers=1, run=FakeEngine())
+    other = as_json(
+        run_tuning(
+            replace(spec, seed=4), JobStore(tmp_path / "c"), EngineOptions(workers=1), run=FakeEngine()
+        )
+    )
     assert [t["key"] for t in other["trials"]] != [t["key"] for t in one["trials"]]
 
 
@@ -450,9 +475,11 @@ def test_a_tuning_resumes_computing_nothing_the_second_time(tmp_path) -> None:
     data = grid(methods=["conventional"], space={"learning_rate": [0.2]}, validation_sets=1, task=FAST_TASK)
     spec = parse_tune(data, "spec.json")
     store = JobStore(tmp_path / "store")
-    first = run_tuning(spec, store, workers=1, bare_seconds=0.01)
+    first = as_json(run_tuning(spec, store, EngineOptions(workers=1, bare_seconds=0.01)))
     assert first["engine"]["computed"] == 3 and first["engine"]["reused"] == 0
-    again = run_tuning(parse_tune(data, "again.json"), store, workers=1, bare_seconds=0.01)
+    again = as_json(
+        run_tuning(parse_tune(data, "again.json"), store, EngineOptions(workers=1, bare_seconds=0.01))
+    )
     assert again["engine"]["computed"] == 0 and again["engine"]["reused"] == 3
     assert again["trials"] == first["trials"]
 

@@ -11,6 +11,7 @@ from omniq.cli.common import TARGET_TIME_LIMIT, bounded, fault_option, model_opt
 
 if TYPE_CHECKING:
     from omniq.study.design.study import StudyConfig, Variant
+    from omniq.study.run.engine import EngineOptions
 
 MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
 WORKERS = bounded(int, 1, 256)
@@ -46,6 +47,19 @@ def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
         help="with --engine ray: the Ray cluster to use (host:port, or auto for the one `ray start` "
         "started on this machine)",
     )
+
+
+def engine_options(args: argparse.Namespace, workers: int | None = None) -> EngineOptions:
+    """The engine options of the command line (--engine, --address, --worlds; `workers`, default --workers
+    or the CPU count), checked: ConfigError for an engine that cannot run here."""
+    import os
+
+    from omniq.study.run.engine import EngineOptions
+
+    workers = workers or args.workers or os.cpu_count() or 1
+    options = EngineOptions(workers, args.engine, args.address, worlds=args.worlds)
+    options.check()
+    return options
 
 
 def _engine_options(default_out: str) -> argparse.ArgumentParser:
@@ -121,11 +135,10 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from omniq.errors import OmniqError
     from omniq.study.design.study import VARIANT_SETS, StudyConfig
     from omniq.study.reproduce import check_output, plan, reproduce
-    from omniq.study.run.engine import check_engine
 
     if args.variants == "resolution" and (args.budget_steps is None or args.checkpoint_every is None):
         raise OmniqError("--variants resolution needs --budget-steps and --checkpoint-every")
-    check_engine(args.engine, args.address)
+    engine_options(args)
     _, store = check_output(args.out, args.store)
     faults = parse_faults(args)
     seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
@@ -164,9 +177,8 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         print(_describe_plan(plan(config.specs(), store), config.workers, config.model))
         return 0
     with _job_bar(len(config.specs()), "reproduce", args.quiet) as progress:
-        out = reproduce(
-            config, args.out, progress, store=args.store, engine=args.engine, address=args.address
-        )
+        options = engine_options(args, config.workers).with_progress(progress)
+        out = reproduce(config, args.out, store=args.store, options=options)
     print(f"report: {out / 'report.md'}")
     return 0
 
@@ -328,36 +340,25 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
 
 # -- sweep ------------------------------------------------------------------------------------
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    import os
     from dataclasses import replace
 
     from omniq.study.design.sweep import load_sweep
     from omniq.study.report.sweep import write_sweep
     from omniq.study.reproduce import check_output, plan, study_output
-    from omniq.study.run.engine import check_engine
     from omniq.study.sweeping import SWEEP_OUTPUT, run_sweep
 
-    check_engine(args.engine, args.address)
+    options = engine_options(args)
     _, store = check_output(args.out, args.store, SWEEP_OUTPUT)
     spec = load_sweep(args.spec, args.model)
     if args.no_log:
         spec = replace(spec, log=False)
-    workers = args.workers or os.cpu_count() or 1
     specs = spec.all_specs()
     if args.dry_run:
-        print(_describe_plan(plan(specs, store), workers, spec.model))
+        print(_describe_plan(plan(specs, store), options.workers, spec.model))
         return 0
     with _job_bar(len({s.key for s in specs}), f"sweep {spec.name}", args.quiet) as progress:
         with study_output(args.out, args.store, SWEEP_OUTPUT) as (out, jobs):
-            results = run_sweep(
-                spec,
-                jobs,
-                workers=workers,
-                engine=args.engine,
-                address=args.address,
-                progress=progress,
-                worlds=args.worlds,
-            )
+            results = run_sweep(spec, jobs, options.with_progress(progress))
             write_sweep(results, out)
     print(f"sweep: {out / 'sweep.md'}")
     return 0

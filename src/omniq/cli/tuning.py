@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import os
 
 from omniq.cli.common import model_option
-from omniq.cli.study import _job_bar, add_engine_arguments
+from omniq.cli.study import _job_bar, add_engine_arguments, engine_options
 
 
 def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported late: no mujoco at startup)
@@ -59,43 +58,34 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     from omniq.study.design.tuning import load_tune
     from omniq.study.report.tuning import write_tuning
     from omniq.study.reproduce import check_output, study_output
-    from omniq.study.run.engine import check_engine
-    from omniq.study.tuning import TUNE_OUTPUT, check_optuna, planned_jobs, run_tuning
+    from omniq.study.run.tuning import check_optuna
+    from omniq.study.tuning import TUNE_OUTPUT, planned_jobs, run_tuning
 
-    check_engine(args.engine, args.address)
+    options = engine_options(args)
     _, store = check_output(args.out, args.store, TUNE_OUTPUT)
     spec = load_tune(args.spec, args.model)
     if spec.sampler == "tpe":
         check_optuna()
-    workers = args.workers or os.cpu_count() or 1
     if args.dry_run:
-        print(_describe(spec, store, workers))
+        print(_describe(spec, store, options.workers))
         return 0
     with _job_bar(planned_jobs(spec), f"tune {spec.name}", args.quiet) as progress:
         with study_output(args.out, args.store, TUNE_OUTPUT) as (out, jobs):
-            results = run_tuning(
-                spec,
-                jobs,
-                workers=workers,
-                engine=args.engine,
-                address=args.address,
-                progress=progress,
-                worlds=args.worlds,
-            )
+            results = run_tuning(spec, jobs, options.with_progress(progress))
             write_tuning(results, out)
-    for method, entry in results["methods"].items():
-        best = entry["best"]
+    for method, entry in results.methods.items():
+        best = entry.best
         if best is None:
             print(f"{method}: no trial scored")
             continue
-        values = ", ".join(f"{k}={v:.4g}" for k, v in best["values"].items())
-        interval = best["interval"]
-        shown = (
-            f" [{interval['low']:.3f}, {interval['high']:.3f}]" if interval else f" ({best['interval_note']})"
+        values = ", ".join(f"{k}={v:.4g}" for k, v in best.trial.values.items())
+        interval = best.interval
+        shown = f" [{interval.low:.3f}, {interval.high:.3f}]" if interval else f" ({best.interval_note})"
+        default = entry.default
+        versus = f"; at the defaults {default.score:.3f}" if default else ""
+        print(
+            f"{method}: {values}: score {best.trial.score:.3f}{shown}, success {best.trial.success:.0%}{versus}"
         )
-        default = entry["default"]
-        versus = f"; at the defaults {default['score']:.3f}" if default else ""
-        print(f"{method}: {values}: score {best['score']:.3f}{shown}, success {best['success']:.0%}{versus}")
     print(f"tune: {out / 'tune.json'}")
     return 0
 

@@ -23,7 +23,7 @@ results.json, the one place its schema is written down:
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
@@ -43,7 +43,7 @@ from omniq.study.base.records import StudyRecord
 from omniq.study.design.study import StudyConfig, config_dict
 from omniq.study.report.figures import all_figures
 from omniq.study.report.study import write_report
-from omniq.study.run.engine import BARE_SECONDS, check_engine, run_specs
+from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import STORE_FOLDER, JobStore
 
 RESULTS_FORMAT_VERSION = 2
@@ -83,28 +83,11 @@ def plan(specs: Sequence[JobSpec], store: str | Path) -> list[dict]:
     ]
 
 
-def run_study(
-    config: StudyConfig,
-    store: JobStore,
-    *,
-    engine: str = "local",
-    address: str | None = None,
-    progress: Callable[[int, int, str], None] | None = None,
-    bare_seconds: float = BARE_SECONDS,
-) -> StudyRecord:
-    """Every job of the study from `store` (computing what it lacks), as one record."""
+def run_study(config: StudyConfig, store: JobStore, options: EngineOptions) -> StudyRecord:
+    """Every job of the study from `store` (computing what it lacks, as `options` say), as one record."""
     start = time.perf_counter()
     specs = config.specs()
-    records, summary = run_specs(
-        specs,
-        store,
-        workers=config.workers,
-        worlds=config.worlds,
-        engine=engine,
-        address=address,
-        progress=progress,
-        bare_seconds=bare_seconds,
-    )
+    records, summary = run_specs(specs, store, options)
     oracle_spec = specs[-1]
     if oracle_spec.key not in records:
         raise OmniqError(f"the oracle's job failed ({summary.failed[-1].reason}); nothing to compare with")
@@ -135,20 +118,17 @@ def study_output(
 def reproduce(
     config: StudyConfig,
     out: str | Path,
-    progress: Callable[[int, int, str], None] | None = None,
     *,
     store: str | Path | None = None,
-    engine: str = "local",
-    address: str | None = None,
-    bare_seconds: float = BARE_SECONDS,
+    options: EngineOptions | None = None,
 ) -> Path:
     """Run the study (reusing the store's finished jobs) and write report.md, results.json and
-    the figures into `out` (`bare_seconds`: each bare-rate measurement's length, which tests shorten)."""
-    check_engine(engine, address)
+    the figures into `out`. `options` default to `config.workers` local worker processes training
+    `config.worlds` policy jobs each at once."""
+    options = options or EngineOptions(workers=config.workers, worlds=config.worlds)
+    options.check()
     with study_output(out, store) as (final, jobs):
-        study = run_study(
-            config, jobs, engine=engine, address=address, progress=progress, bare_seconds=bare_seconds
-        )
+        study = run_study(config, jobs, options)
         analysis = analyse(study)
         figures = all_figures(study, analysis, final)
         engine_keys = (  # this run's computing (a rerun that reuses every job computed nothing) ...

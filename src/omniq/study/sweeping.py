@@ -7,13 +7,12 @@ those jobs again.
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 
 from omniq.files import TEMPORARIES, OutputKind
 from omniq.study.analysis.sweep import CellSummary, SweepResult, cell_summary
 from omniq.study.base.records import JobRecord
 from omniq.study.design.sweep import Cell, SweepSpec, sweep_identity
-from omniq.study.run.engine import BARE_SECONDS, run_specs
+from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import STORE_FOLDER, JobStore
 
 SWEEP_OUTPUT = OutputKind(
@@ -45,27 +44,13 @@ def _cell(spec: SweepSpec, cell: Cell, records: dict[str, JobRecord], failed: di
 def run_sweep(
     spec: SweepSpec,
     store: JobStore,
-    *,
-    workers: int,
-    engine: str = "local",
-    address: str | None = None,
-    progress: Callable[[int, int, str], None] | None = None,
-    bare_seconds: float = BARE_SECONDS,
-    worlds: int = 1,
+    options: EngineOptions,
 ) -> SweepResult:
-    """Every cell's jobs through the engine (reusing the store), then every cell's summary."""
+    """Every cell's jobs through the engine (reusing the store, as `options` say), then every cell's
+    summary."""
     cells = spec.cells()
     specs = spec.all_specs()
-    records, summary = run_specs(
-        specs,
-        store,
-        workers=workers,
-        worlds=worlds,
-        engine=engine,
-        address=address,
-        progress=progress,
-        bare_seconds=bare_seconds,
-    )
+    records, summary = run_specs(specs, store, options)
     failed = _failures(specs, records, store)
     return SweepResult(
         json.loads(sweep_identity(spec)), summary, [_cell(spec, cell, records, failed) for cell in cells]

@@ -89,6 +89,7 @@ def test_a_small_study_reports_its_learning_curves(tmp_path) -> None:
     from omniq.study.analysis.summary import analyse
     from omniq.study.base.records import StudyRecord
     from omniq.study.reproduce import reproduce
+    from omniq.study.run.engine import EngineOptions
 
     config = StudyConfig(
         seeds=1,
@@ -100,7 +101,9 @@ def test_a_small_study_reports_its_learning_curves(tmp_path) -> None:
         checkpoint_every=30,
         budget_steps=60,
     )
-    out = reproduce(config, tmp_path / "results", bare_seconds=0.05)
+    out = reproduce(
+        config, tmp_path / "results", options=EngineOptions(workers=config.workers, bare_seconds=0.05)
+    )
     results = json.loads((out / "results.json").read_text())
     for run in results["study"]["runs"]:
         assert [p["control_steps"] for p in run["training"]["curve"]] == [30, 60]
@@ -115,5 +118,9 @@ def test_a_small_study_reports_its_learning_curves(tmp_path) -> None:
     assert "| crisp-16 | 16 |" in grids and "| fuzzy-16 | 16 |" in grids  # the resolution variants too
     study = StudyRecord.from_dict(results["study"])  # the curves read back
     assert json.loads(strict_json(analyse(study).to_dict())) == results["analysis"]
-    again = reproduce(replace(config), tmp_path / "results", bare_seconds=0.05)  # every job reused
+    again = reproduce(
+        replace(config),
+        tmp_path / "results",
+        options=EngineOptions(workers=config.workers, bare_seconds=0.05),
+    )  # every job reused
     assert json.loads((again / "results.json").read_text())["study"]["engine"]["reused"] == 3

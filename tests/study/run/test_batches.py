@@ -10,21 +10,25 @@ from test_engine import BARE, numbers, tiny_specs  # the engine tests' smallest 
 
 from omniq.errors import ConfigError
 from omniq.study.run.batches import group_jobs
-from omniq.study.run.engine import run_specs
+from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import JobStore
 
 
 def test_worlds_give_the_numbers_of_one_job_at_a_time(tmp_path) -> None:
     specs = tiny_specs(seeds=3, continuation=0)
-    alone, _ = run_specs(specs, JobStore(tmp_path / "alone"), bare_seconds=BARE)
-    batched, summary = run_specs(specs, JobStore(tmp_path / "batched"), bare_seconds=BARE, worlds=2)
+    alone, _ = run_specs(specs, JobStore(tmp_path / "alone"), EngineOptions(bare_seconds=BARE))
+    batched, summary = run_specs(
+        specs, JobStore(tmp_path / "batched"), EngineOptions(bare_seconds=BARE, worlds=2)
+    )
     assert numbers(batched) == numbers(alone)
     assert summary.as_dict()["worlds"] == 2 and summary.computed == len(specs)
     sizes = sorted(record.batch_size for record in batched.values())
     assert sizes == [1, 1, 1, 2, 2, 2, 2]  # the oracle and one seed of each method alone
     for key, record in batched.items():
         assert record.physics_steps == alone[key].physics_steps
-    reused, again = run_specs(specs, JobStore(tmp_path / "batched"), bare_seconds=BARE, worlds=2)
+    reused, again = run_specs(
+        specs, JobStore(tmp_path / "batched"), EngineOptions(bare_seconds=BARE, worlds=2)
+    )
     assert again.computed == 0 and numbers(reused) == numbers(alone)
 
 
@@ -45,7 +49,7 @@ def test_only_compatible_policy_jobs_share_a_batch() -> None:
 @pytest.mark.parametrize("worlds", [0, -1, 1.5, True])
 def test_bad_worlds_are_refused_before_any_work(tmp_path, worlds) -> None:
     with pytest.raises(ConfigError, match="worlds"):
-        run_specs(tiny_specs(), JobStore(tmp_path / "store"), bare_seconds=BARE, worlds=worlds)
+        run_specs(tiny_specs(), JobStore(tmp_path / "store"), EngineOptions(bare_seconds=BARE, worlds=worlds))
     assert not (tmp_path / "store").exists()
 
 
@@ -66,10 +70,10 @@ def test_a_batch_killed_midway_leaves_its_evaluated_jobs_stored(tmp_path, monkey
     monkeypatch.setattr(batches, "execute", dying)
     store = JobStore(tmp_path / "store")
     with pytest.raises(KeyboardInterrupt):
-        run_specs(specs, store, bare_seconds=BARE, worlds=2)
+        run_specs(specs, store, EngineOptions(bare_seconds=BARE, worlds=2))
     assert [store.has(s) for s in specs] == [True, False]
     monkeypatch.setattr(batches, "execute", real)
-    records, summary = run_specs(specs, store, bare_seconds=BARE, worlds=2)
+    records, summary = run_specs(specs, store, EngineOptions(bare_seconds=BARE, worlds=2))
     assert (summary.reused, summary.computed) == (1, 1)
-    alone, _ = run_specs(specs, JobStore(tmp_path / "alone"), bare_seconds=BARE)
+    alone, _ = run_specs(specs, JobStore(tmp_path / "alone"), EngineOptions(bare_seconds=BARE))
     assert numbers(records) == numbers(alone)

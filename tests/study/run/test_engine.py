@@ -18,7 +18,7 @@ import pytest
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.study.base.jobspec import JobSpec
-from omniq.study.run.engine import run_specs
+from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import JobStore
 from omniq.task import evaluation
 from omniq.task.env import TaskConfig
@@ -69,20 +69,19 @@ def test_keys_follow_the_configuration() -> None:
 def test_jobs_are_computed_once_and_reused(tmp_path) -> None:
     store = JobStore(tmp_path / "store")
     specs = tiny_specs()
-    first, summary = run_specs(specs, store, workers=1, bare_seconds=BARE)
+    first, summary = run_specs(specs, store, EngineOptions(workers=1, bare_seconds=BARE))
     assert summary.computed == 3 and summary.reused == 0 and summary.physics_steps > 0
     job_files = sorted(store.jobs_dir.glob("*/job.json"))
     stamps = [p.stat().st_mtime_ns for p in job_files]
     seen: list[str] = []
-    again, summary = run_specs(
-        specs, store, workers=1, progress=lambda d, t, what: seen.append(what), bare_seconds=BARE
-    )
+    options = EngineOptions(workers=1, progress=lambda d, t, what: seen.append(what), bare_seconds=BARE)
+    again, summary = run_specs(specs, store, options)
     assert summary.computed == 0 and summary.reused == 3 and all(w.endswith("(reused)") for w in seen)
     assert [p.stat().st_mtime_ns for p in sorted(store.jobs_dir.glob("*/job.json"))] == stamps
     assert numbers(again) == numbers(first)
     # a changed configuration is computed, never served by a job that does not match it
     changed = tiny_specs(continuation=2)
-    _, summary = run_specs(changed, store, workers=1, bare_seconds=BARE)
+    _, summary = run_specs(changed, store, EngineOptions(workers=1, bare_seconds=BARE))
     assert summary.computed == 2 and summary.reused == 1  # the oracle does not train
 
 
@@ -96,7 +95,9 @@ def test_a_store_moved_elsewhere_still_finds_every_policy(tmp_path) -> None:
     policy = tiny_specs()[1]
     slippery = replace(policy.task, faults=Faults(floor_friction=0.5))
     deployed = JobSpec("fuzzy", policy.seed, slippery, NEAR, policy.training, log=False, policy=policy)
-    before, _ = run_specs([deployed], JobStore(tmp_path / "store"), workers=1, bare_seconds=BARE)
+    before, _ = run_specs(
+        [deployed], JobStore(tmp_path / "store"), EngineOptions(workers=1, bare_seconds=BARE)
+    )
     want = numbers({deployed.key: before[deployed.key]})
     for job in (tmp_path / "store" / "jobs").glob("*/job.json"):
         record = json.loads(job.read_text())["record"]
@@ -113,7 +114,7 @@ def test_a_store_moved_elsewhere_still_finds_every_policy(tmp_path) -> None:
 def test_a_job_folder_holding_another_job_is_refused(tmp_path) -> None:
     store = JobStore(tmp_path / "store")
     spec = tiny_specs()[-1]
-    run_specs([spec], store, bare_seconds=BARE)
+    run_specs([spec], store, EngineOptions(bare_seconds=BARE))
     path = store.folder(spec) / "job.json"
     data = json.loads(path.read_text())
     data["identity"]["task"]["max_speed"] = 0.4
@@ -131,18 +132,18 @@ def test_a_foreign_folder_is_not_a_store(tmp_path) -> None:
 
 def test_engine_options_are_checked() -> None:
     with pytest.raises(ConfigError, match="--address needs --engine ray"):
-        run_specs([], JobStore("/tmp/unused-store"), address="auto")
+        run_specs([], JobStore("/tmp/unused-store"), EngineOptions(address="auto"))
     with pytest.raises(ConfigError, match="unknown engine"):
-        run_specs([], JobStore("/tmp/unused-store"), engine="slurm")
+        run_specs([], JobStore("/tmp/unused-store"), EngineOptions(engine="slurm"))
 
 
 STUDY_SCRIPT = """
 import sys
-from omniq.study.run.engine import run_specs
+from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import JobStore
 sys.path.insert(0, {tests!r})
 from test_engine import tiny_specs
-run_specs(tiny_specs(seeds=2), JobStore({store!r}), workers=2, bare_seconds={bare!r})
+run_specs(tiny_specs(seeds=2), JobStore({store!r}), EngineOptions(workers=2, bare_seconds={bare!r}))
 """
 
 
@@ -191,10 +192,12 @@ def test_a_killed_study_leaves_no_worker_and_resumes_to_the_same_numbers(tmp_pat
     assert 1 <= finished < 5
 
     store = JobStore(store_dir)
-    resumed, summary = run_specs(tiny_specs(seeds=2), store, workers=1, bare_seconds=BARE)
+    resumed, summary = run_specs(tiny_specs(seeds=2), store, EngineOptions(workers=1, bare_seconds=BARE))
     assert summary.reused == finished and summary.computed == 5 - finished
     assert not list(store.tmp_dir.iterdir())  # the killed run's half-done work is gone
-    fresh, _ = run_specs(tiny_specs(seeds=2), JobStore(tmp_path / "fresh"), workers=1, bare_seconds=BARE)
+    fresh, _ = run_specs(
+        tiny_specs(seeds=2), JobStore(tmp_path / "fresh"), EngineOptions(workers=1, bare_seconds=BARE)
+    )
     assert numbers(resumed) == numbers(fresh)
 
 
@@ -203,8 +206,10 @@ def test_ray_gives_the_numbers_of_the_local_engine(tmp_path, monkeypatch) -> Non
     pytest.importorskip("ray")
     monkeypatch.setenv("RAY_ADDRESS", "127.0.0.1:1")  # a private instance ignores it
     specs = tiny_specs()
-    local, _ = run_specs(specs, JobStore(tmp_path / "local"), workers=2, bare_seconds=BARE)
-    on_ray, summary = run_specs(specs, JobStore(tmp_path / "ray"), workers=2, engine="ray", bare_seconds=BARE)
+    local, _ = run_specs(specs, JobStore(tmp_path / "local"), EngineOptions(workers=2, bare_seconds=BARE))
+    on_ray, summary = run_specs(
+        specs, JobStore(tmp_path / "ray"), EngineOptions(workers=2, engine="ray", bare_seconds=BARE)
+    )
     assert summary.engine == "ray" and summary.computed == 3 and summary.bare_steps_per_s > 0
     assert numbers(on_ray) == numbers(local)
 
@@ -260,5 +265,7 @@ def test_workers_share_an_existing_empty_store(tmp_path) -> None:
     (a .omniq-probe.* file for a moment) must not make the other take it for a foreign folder."""
     (tmp_path / ".omniq-probe.x").touch()  # what another process's probe looks like, mid-probe
     JobStore(tmp_path)
-    records, summary = run_specs(tiny_specs(seeds=2), JobStore(tmp_path), workers=2, bare_seconds=BARE)
+    records, summary = run_specs(
+        tiny_specs(seeds=2), JobStore(tmp_path), EngineOptions(workers=2, bare_seconds=BARE)
+    )
     assert summary.computed == 5 and not summary.failed and len(records) == 5

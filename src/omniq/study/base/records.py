@@ -221,6 +221,39 @@ class RunSummary:
         return cls(**values, failed=[FailedJob(**f) for f in data.get("failed", [])])
 
 
+@dataclass
+class RunTotals:
+    """Several runs of the engine summed (a tuning's rounds): what they reused, computed and failed."""
+
+    engine: str
+    workers: int
+    store: str
+    jobs: int = 0
+    reused: int = 0
+    computed: int = 0
+    failed: list[FailedJob] = field(default_factory=list)
+    physics_steps: int = 0
+    wall_time_s: float = 0.0  # each run's, rounded as its summary writes it, summed
+    rounds: int = 0
+
+    def add(self, run: RunSummary) -> None:
+        """Count one more run of the engine."""
+        self.jobs += run.jobs
+        self.reused += run.reused
+        self.computed += run.computed
+        self.physics_steps += run.physics_steps
+        self.failed += run.failed
+        self.wall_time_s = round(self.wall_time_s + round(run.wall_time_s, 2), 2)
+        self.rounds += 1
+
+    def as_dict(self) -> dict:
+        """JSON-ready form (trials.json's "engine")."""
+        counts = ("jobs", "reused", "computed", "failed", "physics_steps", "wall_time_s", "rounds")
+        data = {k: getattr(self, k) for k in counts}
+        data["failed"] = [asdict(f) for f in self.failed]
+        return data | {"engine": self.engine, "workers": self.workers, "store": self.store}
+
+
 @dataclass(frozen=True)
 class StudyRecord:
     """Every job of a study and the oracle's runs, with the study's configuration."""

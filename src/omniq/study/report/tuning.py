@@ -17,26 +17,19 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from omniq.files import strict_json, write_text
+from omniq.study.analysis.tuning import TuningResult
 from omniq.study.report.formatting import save_figure
 
 FIGURE = "sensitivity.png"
 
 
-def write_tuning(results: dict, out: Path) -> list[Path]:
+def write_tuning(results: TuningResult, out: Path) -> list[Path]:
     """Write trials.json, tune.json and the figure into `out`, each replaced in one step."""
     out = Path(out)
-    trials = {k: results[k] for k in ("format_version", "spec", "engine", "trials")}
     figure = sensitivity_figure(results, out / FIGURE)
-    tune = {
-        "format_version": results["format_version"],
-        "spec": results["spec"],
-        "note": results["note"],
-        "methods": results["methods"],
-        "figure": figure.name,
-    }
     return [
-        write_text(out / "trials.json", strict_json(trials)),
-        write_text(out / "tune.json", strict_json(tune)),
+        write_text(out / "trials.json", strict_json(results.trials_json())),
+        write_text(out / "tune.json", strict_json({**results.tune_json(), "figure": figure.name})),
         figure,
     ]
 
@@ -54,18 +47,18 @@ def _shifted(x: float, offset: float, log: bool, span: float) -> float:
     return x * 10 ** (offset * span) if log else x + offset * span
 
 
-def sensitivity_figure(results: dict, path: Path) -> Path:
+def sensitivity_figure(results: TuningResult, path: Path) -> Path:
     """Score and success against each hyperparameter, per method (see the module docstring)."""
-    spec = results["spec"]
+    spec = results.spec
     names = list(spec["space"])
     methods = spec["methods"]
     grid = spec["sampler"] == "grid"
     fig = Figure(figsize=(max(6.0, 4.2 * len(names)), 6.6), layout="constrained")
     axes = fig.subplots(2, len(names), squeeze=False, sharey="row")
-    best = {m: (e["best"] or {}).get("trial") for m, e in results["methods"].items()}
+    best = {m: e.best.trial.key for m, e in results.methods.items() if e.best is not None}
     for col, name in enumerate(names):
         log = _log_axis(spec, name)
-        xs = [t["values"][name] for t in results["trials"]] or [0.0, 1.0]
+        xs = [t.values[name] for t in results.trials] or [0.0, 1.0]
         low, high = min(xs), max(xs)
         span = (math.log10(high / low) if log and low > 0 else high - low) or (1.0 if not log else 0.1)
         for row, measure in enumerate(("score", "success")):
@@ -73,25 +66,25 @@ def sensitivity_figure(results: dict, path: Path) -> Path:
             for k, method in enumerate(methods):
                 color = f"C{k}"
                 offset = (k - (len(methods) - 1) / 2) * 0.02 if grid else 0.0
-                trials = [t for t in results["trials"] if t["method"] == method and t[measure] is not None]
+                trials = [t for t in results.trials if t.method == method and getattr(t, measure) is not None]
                 if trials:
-                    xs = [_shifted(t["values"][name], offset, log, span) for t in trials]
-                    seeds = [[s[measure] for s in t["seeds"]] for t in trials]
+                    xs = [_shifted(t.values[name], offset, log, span) for t in trials]
+                    seeds = [[getattr(s, measure) for s in t.seeds] for t in trials]
                     dots = [(x, v) for x, values in zip(xs, seeds) for v in values]
                     ax.scatter(*zip(*dots), s=6, color=color, alpha=0.25, linewidths=0)
                     errors = [np.std(v, ddof=1) / math.sqrt(len(v)) if len(v) > 1 else 0.0 for v in seeds]
-                    means = [t[measure] for t in trials]
+                    means = [getattr(t, measure) for t in trials]
                     ax.errorbar(
                         xs, means, yerr=errors, fmt="o", markersize=5, color=color, capsize=2, label=method
                     )
                     for x, mean, trial in zip(xs, means, trials):
-                        if trial["key"] == best.get(method):
+                        if trial.key == best.get(method):
                             ax.plot(x, mean, "*", markersize=14, color=color, markeredgecolor="black")
                 if grid and trials:
                     profile: dict[float, float] = {}
                     for trial in trials:
-                        x = trial["values"][name]
-                        profile[x] = max(profile.get(x, -math.inf), trial[measure])
+                        x = trial.values[name]
+                        profile[x] = max(profile.get(x, -math.inf), getattr(trial, measure))
                     line = sorted(profile.items())
                     ax.plot(
                         [_shifted(x, offset, log, span) for x, _ in line],

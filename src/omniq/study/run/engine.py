@@ -18,6 +18,7 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 
 from omniq.errors import ConfigError
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
@@ -32,6 +33,30 @@ ENGINES = ("local", "ray")
 BARE_SECONDS = 2.0  # length of each bare-physics measurement, before the first job and after the last
 
 Progress = Callable[[int, int, str], None]  # (jobs done, jobs in all, what just finished)
+
+
+@dataclass(frozen=True)
+class EngineOptions:
+    """How the engine runs jobs, the same for a study, a sweep and a tuning: `workers` processes (or Ray
+    tasks in flight), the `engine` ("local" or "ray") and Ray's cluster `address`, a `progress`
+    callback, and the length of each bare-rate measurement, `bare_seconds` (tests shorten it)."""
+
+    workers: int = 1
+    engine: str = "local"
+    address: str | None = None
+    progress: Progress | None = None
+    bare_seconds: float = BARE_SECONDS
+    worlds: int = 1  # policy jobs a worker trains at once (`omniq.study.run.batches`)
+
+    def check(self) -> None:
+        """Refuse, before any work, an engine that cannot run here or a `worlds` that is not a
+        positive whole number (ConfigError)."""
+        check_engine(self.engine, self.address)
+        check_worlds(self.worlds)
+
+    def with_progress(self, progress: Progress | None) -> EngineOptions:
+        """The same options with another progress callback."""
+        return replace(self, progress=progress)
 
 
 # -- engines -----------------------------------------------------------------------------------
@@ -114,24 +139,16 @@ def _what(spec: JobSpec) -> str:
 
 
 def run_specs(
-    specs: Sequence[JobSpec],
-    store: JobStore,
-    *,
-    workers: int = 1,
-    engine: str = "local",
-    address: str | None = None,
-    progress: Progress | None = None,
-    bare_seconds: float = BARE_SECONDS,
-    worlds: int = 1,
+    specs: Sequence[JobSpec], store: JobStore, options: EngineOptions = EngineOptions()
 ) -> tuple[dict[str, JobRecord], RunSummary]:
     """Every job's record by key (failed jobs missing), computing what `store` lacks, each worker
-    training up to `worlds` compatible policy jobs at once; the bare rate is measured for
-    `bare_seconds` before and after (tests shorten it)."""
-    check_engine(engine, address)
-    check_worlds(worlds)
+    training up to `options.worlds` compatible policy jobs at once; the bare rate is measured for
+    `options.bare_seconds` before and after."""
+    options.check()
+    engine, workers, address, worlds = options.engine, options.workers, options.address, options.worlds
     unique = with_prerequisites(specs)
     summary = RunSummary(engine, workers, worlds, jobs=len(unique), store=str(store.root))
-    collector = _Collector(store, len(unique), progress, summary)
+    collector = _Collector(store, len(unique), options.progress, summary)
     todo = []
     for spec in unique:
         if store.has(spec):
@@ -143,11 +160,11 @@ def run_specs(
         store.clear_own_temporaries()
         model = todo[0].model
         with _executor(engine, store, workers, address) as executor:
-            summary.bare_steps_per_s = executor.measure(model, bare_seconds)
+            summary.bare_steps_per_s = executor.measure(model, options.bare_seconds)
             collector.start()
             _schedule(todo, workers, executor.submit, executor.wait_one, collector, worlds)
             collector.stop()
-            summary.bare_steps_per_s_end = executor.measure(model, bare_seconds)
+            summary.bare_steps_per_s_end = executor.measure(model, options.bare_seconds)
         summary.wall_time_s = collector.stopped - collector.started
     return collector.records, summary
 
