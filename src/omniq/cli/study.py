@@ -11,6 +11,7 @@ from omniq.cli.common import TARGET_TIME_LIMIT, bounded, fault_option, model_opt
 
 if TYPE_CHECKING:
     from omniq.study.design.study import StudyConfig, Variant
+    from omniq.study.reproduce import PlannedJob
     from omniq.study.run.engine import EngineOptions
 
 MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work already
@@ -110,16 +111,16 @@ def _job_bar(total: int, desc: str, quiet: bool) -> Iterator[Callable[[int, int,
         yield progress
 
 
-def _describe_plan(jobs: list[dict], workers: int, model: str | None) -> str:
+def _describe_plan(jobs: list[PlannedJob], workers: int, model: str | None) -> str:
     """--dry-run's table: every job, whether it is stored, and the estimated cost of the rest."""
     from omniq.sim.steprate import bare_step_rate
 
     rate = bare_step_rate(model, seconds=1.0)
     lines = [f"{'job':<60} {'stored':>6} {'est. steps':>12}"]
     for job in jobs:
-        lines.append(f"{job['job']:<60} {'yes' if job['stored'] else 'no':>6} {job['estimated_steps']:>12,}")
-    missing = [j for j in jobs if not j["stored"]]
-    steps = sum(j["estimated_steps"] for j in missing)
+        lines.append(f"{job.job:<60} {'yes' if job.stored else 'no':>6} {job.estimated_steps:>12,}")
+    missing = [j for j in jobs if not j.stored]
+    steps = sum(j.estimated_steps for j in missing)
     lines.append(
         f"{len(jobs)} jobs, {len(jobs) - len(missing)} already in the store; {len(missing)} to compute: "
         f"about {steps / 1e6:.1f} M physics steps, {steps / (rate * workers) / 60:.1f} min at the bound "

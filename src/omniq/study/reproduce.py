@@ -25,6 +25,7 @@ from __future__ import annotations
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 from omniq.errors import OmniqError
@@ -72,14 +73,21 @@ def check_output(
     return final, JobStore(store or final / STORE_FOLDER).root
 
 
-def plan(specs: Sequence[JobSpec], store: str | Path) -> list[dict]:
+@dataclass(frozen=True)
+class PlannedJob:
+    """One job of a plan: its name, whether the store holds it, and its estimated physics steps."""
+
+    job: str
+    stored: bool
+    estimated_steps: int
+
+
+def plan(specs: Sequence[JobSpec], store: str | Path) -> list[PlannedJob]:
     """Every job (with the policy jobs evaluation jobs need), whether the store holds it, and its
     estimated physics steps."""
     jobs = JobStore(store)
-    unique = with_prerequisites(specs)
     return [
-        {"job": spec.name, "stored": jobs.has(spec), "estimated_steps": spec.estimated_steps()}
-        for spec in unique
+        PlannedJob(spec.name, jobs.has(spec), spec.estimated_steps()) for spec in with_prerequisites(specs)
     ]
 
 
