@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 EXPERIMENTS = Path(__file__).resolve().parents[1] / "experiments"
-SCRIPTS = sorted(EXPERIMENTS.glob("*.py"))
+SCRIPTS = sorted([*EXPERIMENTS.glob("*.py"), *EXPERIMENTS.glob("archive/*.py")])
 
 
 def _omniq_imports(script: Path) -> list[tuple[str, str | None]]:
@@ -24,6 +24,12 @@ def _omniq_imports(script: Path) -> list[tuple[str, str | None]]:
         elif isinstance(node, ast.Import):
             found += [(alias.name, None) for alias in node.names if alias.name.split(".")[0] == "omniq"]
     return found
+
+
+def test_every_archived_analysis_says_which_finding_it_backs() -> None:
+    archived = sorted(p.name for p in EXPERIMENTS.glob("archive/*.py"))
+    listed = (EXPERIMENTS / "archive" / "README.md").read_text()
+    assert archived and all(f"`{name}`" in listed for name in archived), (archived, listed)
 
 
 def test_there_are_scripts_that_import_omniq() -> None:
@@ -45,7 +51,8 @@ def test_every_omniq_name_a_script_imports_exists(script: Path) -> None:
 
 
 def _script(name: str):
-    spec = importlib.util.spec_from_file_location(name, EXPERIMENTS / f"{name}.py")
+    (path,) = [s for s in SCRIPTS if s.stem == name]
+    spec = importlib.util.spec_from_file_location(name, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module

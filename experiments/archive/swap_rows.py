@@ -9,7 +9,7 @@ values have flattened shows. Used for the README's dip of fuzzy-16 (seed 2 at 12
 
     omniq train --method fuzzy --seed 2 --budget-steps 120000 --checkpoint-every 10000 --no-log \\
         --out dip-120k
-    python experiments/swap_rows.py dip-120k study-store/jobs/fuzzy-16-seed2-.../policy
+    python experiments/archive/swap_rows.py dip-120k study-store/jobs/fuzzy-16-seed2-.../policy
 
 Tabular policies only (conventional, fuzzy, fql). Prints a markdown table; about 4 s per state
 on a free core.

@@ -10,7 +10,7 @@ prints, against the reference:
 - the largest end-of-drive difference over `omniq.sim.driving.CHECK_DRIVES` (cm and rad) and the
   wheel-limit drive's speed (1.5 m/s asked diagonally, 1.022 m/s after scaling).
 
-    PYTHONPATH=src python experiments/model_variants.py [--rounds 7]
+    PYTHONPATH=src python experiments/archive/model_variants.py [--rounds 7]
 """
 
 import argparse
@@ -26,7 +26,7 @@ from omniq.sim.driving import check_drive_displacements, drive
 from omniq.sim.physics import OmniPhysics
 from omniq.sim.stepping import Rollout
 
-MODELS = Path(__file__).resolve().parents[1] / "models"
+MODELS = Path(__file__).resolve().parents[2] / "models"
 REFERENCE = MODELS / "reference" / "omni_robot-2026-12.xml"
 SHIPPED = MODELS / "omni_robot.xml"
 PGS, CG, NEWTON = mujoco.mjtSolver.mjSOL_PGS, mujoco.mjtSolver.mjSOL_CG, mujoco.mjtSolver.mjSOL_NEWTON
