@@ -44,7 +44,7 @@ def test_a_batch_of_one_is_todays_training_with_checkpoints() -> None:
     [batched] = train_batch([config])
     alone = train(config)
     _same(batched, alone)
-    assert [p["control_steps"] for p in batched.curve] == [12, 24]
+    assert [p.control_steps for p in batched.curve] == [12, 24]
 
 
 def test_a_seed_trains_the_same_alone_and_in_a_batch_of_4() -> None:
