@@ -23,8 +23,9 @@ results.json, the one place its schema is written down:
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 from omniq.errors import OmniqError
@@ -43,7 +44,7 @@ from omniq.study.base.records import StudyRecord
 from omniq.study.design.study import StudyConfig, config_dict
 from omniq.study.report.figures import all_figures
 from omniq.study.report.study import write_report
-from omniq.study.run.engine import BARE_SECONDS, check_engine, run_specs
+from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import STORE_FOLDER, JobStore
 
 RESULTS_FORMAT_VERSION = 2
@@ -72,53 +73,39 @@ def check_output(
     return final, JobStore(store or final / STORE_FOLDER).root
 
 
-def plan(specs: Sequence[JobSpec], store: str | Path) -> list[dict]:
+@dataclass(frozen=True)
+class PlannedJob:
+    """One job of a plan: its name, whether the store holds it, and its estimated physics steps."""
+
+    job: str
+    stored: bool
+    estimated_steps: int
+
+
+def plan(specs: Sequence[JobSpec], store: str | Path) -> list[PlannedJob]:
     """Every job (with the policy jobs evaluation jobs need), whether the store holds it, and its
     estimated physics steps."""
     jobs = JobStore(store)
-    unique = with_prerequisites(specs)
     return [
-        {"job": spec.name, "stored": jobs.has(spec), "estimated_steps": spec.estimated_steps()}
-        for spec in unique
+        PlannedJob(spec.name, jobs.has(spec), spec.estimated_steps()) for spec in with_prerequisites(specs)
     ]
 
 
-def run_study(
-    config: StudyConfig,
-    store: JobStore,
-    *,
-    engine: str = "local",
-    address: str | None = None,
-    progress: Callable[[int, int, str], None] | None = None,
-    bare_seconds: float = BARE_SECONDS,
-) -> StudyRecord:
-    """Every job of the study from `store` (computing what it lacks), as one record."""
+def run_study(config: StudyConfig, store: JobStore, options: EngineOptions) -> StudyRecord:
+    """Every job of the study from `store` (computing what it lacks, as `options` say), as one record."""
     start = time.perf_counter()
     specs = config.specs()
-    records, summary = run_specs(
-        specs,
-        store,
-        workers=config.workers,
-        worlds=config.worlds,
-        engine=engine,
-        address=address,
-        progress=progress,
-        bare_seconds=bare_seconds,
-    )
+    records, summary = run_specs(specs, store, options)
     oracle_spec = specs[-1]
     if oracle_spec.key not in records:
-        raise OmniqError(f"the oracle's job failed ({summary.failed[-1]['reason']}); nothing to compare with")
+        raise OmniqError(f"the oracle's job failed ({summary.failed[-1].reason}); nothing to compare with")
     runs = [records[s.key] for s in specs[:-1] if s.key in records]
     order = [v.name for v in config.variants]
     runs.sort(key=lambda r: (order.index(r.variant), r.seed))
-    engine_info = {
-        **summary.as_dict(),
-        "store": str(store.root),
-        "physics_steps_all_jobs": sum(r.physics_steps for r in records.values()),
-        "job_wall_s_all_jobs": round(sum(r.job_wall_s for r in records.values()), 2),
-    }
+    summary.physics_steps_all_jobs = sum(r.physics_steps for r in records.values())
+    summary.job_wall_s_all_jobs = round(sum(r.job_wall_s for r in records.values()), 2)
     study_wall = time.perf_counter() - start
-    return StudyRecord(config_dict(config), study_wall, runs, records[oracle_spec.key], order, engine_info)
+    return StudyRecord(config_dict(config), study_wall, runs, records[oracle_spec.key], order, summary)
 
 
 @contextmanager
@@ -139,20 +126,17 @@ def study_output(
 def reproduce(
     config: StudyConfig,
     out: str | Path,
-    progress: Callable[[int, int, str], None] | None = None,
     *,
     store: str | Path | None = None,
-    engine: str = "local",
-    address: str | None = None,
-    bare_seconds: float = BARE_SECONDS,
+    options: EngineOptions | None = None,
 ) -> Path:
     """Run the study (reusing the store's finished jobs) and write report.md, results.json and
-    the figures into `out` (`bare_seconds`: each bare-rate measurement's length, which tests shorten)."""
-    check_engine(engine, address)
+    the figures into `out`. `options` default to `config.workers` local worker processes training
+    `config.worlds` policy jobs each at once."""
+    options = options or EngineOptions(workers=config.workers, worlds=config.worlds)
+    options.check()
     with study_output(out, store) as (final, jobs):
-        study = run_study(
-            config, jobs, engine=engine, address=address, progress=progress, bare_seconds=bare_seconds
-        )
+        study = run_study(config, jobs, options)
         analysis = analyse(study)
         figures = all_figures(study, analysis, final)
         engine_keys = (  # this run's computing (a rerun that reuses every job computed nothing) ...
@@ -169,9 +153,10 @@ def reproduce(
             "physics_steps_all_jobs",  # ... and every job's, wherever and whenever it was computed
             "job_wall_s_all_jobs",
         )
+        engine = study.engine.as_dict()
         results = {
             "format_version": RESULTS_FORMAT_VERSION,
-            **{key: study.engine.get(key) for key in engine_keys},
+            **{key: engine.get(key) for key in engine_keys},
             "analysis": analysis.to_dict(),
             "study": study.to_dict(),
             "figures": [f.name for f in figures],

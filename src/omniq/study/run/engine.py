@@ -18,11 +18,11 @@ from __future__ import annotations
 import contextlib
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 
 from omniq.errors import ConfigError
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
-from omniq.study.base.records import JobRecord
+from omniq.study.base.records import FailedJob, JobRecord, RunSummary
 from omniq.study.run.batches import Batch, group_jobs
 from omniq.study.run.execute import Outcome
 from omniq.study.run.executor import Executor
@@ -35,57 +35,28 @@ BARE_SECONDS = 2.0  # length of each bare-physics measurement, before the first 
 Progress = Callable[[int, int, str], None]  # (jobs done, jobs in all, what just finished)
 
 
-@dataclass
-class RunSummary:
-    """How a run of the engine went: what it reused and computed, and how close to the bound."""
+@dataclass(frozen=True)
+class EngineOptions:
+    """How the engine runs jobs, the same for a study, a sweep and a tuning: `workers` processes (or Ray
+    tasks in flight), the `engine` ("local" or "ray") and Ray's cluster `address`, a `progress`
+    callback, and the length of each bare-rate measurement, `bare_seconds` (tests shorten it)."""
 
-    engine: str
-    workers: int
-    worlds: int = 1  # policy jobs a worker trains at once
-    jobs: int = 0
-    reused: int = 0
-    computed: int = 0
-    failed: list[dict] = field(default_factory=list)  # {"job", "reason"} of each failed job
-    physics_steps: int = 0  # steps of the jobs computed in this run
-    bare_steps_per_s: float = 0.0  # per worker, all workers measuring at once, at the start
-    bare_steps_per_s_end: float = 0.0  # the same measurement once every job has finished
-    wall_time_s: float = 0.0  # of the computing (from the first bare measurement's end to the second's start)
+    workers: int = 1
+    engine: str = "local"
+    address: str | None = None
+    progress: Progress | None = None
+    bare_seconds: float = BARE_SECONDS
+    worlds: int = 1  # policy jobs a worker trains at once (`omniq.study.run.batches`)
 
-    def _efficiency(self, bare: float) -> float | None:
-        if not self.physics_steps or not self.wall_time_s or not bare:
-            return None
-        return self.physics_steps / (bare * self.workers) / self.wall_time_s
+    def check(self) -> None:
+        """Refuse, before any work, an engine that cannot run here or a `worlds` that is not a
+        positive whole number (ConfigError)."""
+        check_engine(self.engine, self.address)
+        check_worlds(self.worlds)
 
-    @property
-    def efficiency(self) -> float | None:
-        """Physics-bound time / wall time of this run's computing, at the bare rate measured at the
-        start (None when nothing was computed)."""
-        return self._efficiency(self.bare_steps_per_s)
-
-    @property
-    def efficiency_end(self) -> float | None:
-        """The same at the bare rate measured at the end: the two bracket a machine whose speed
-        drifts during the run (these machines' bare rate moves by 10-30 % within minutes)."""
-        return self._efficiency(self.bare_steps_per_s_end)
-
-    def as_dict(self) -> dict:
-        """JSON-ready form (results.json's "engine")."""
-        efficiency, efficiency_end = self.efficiency, self.efficiency_end
-        return {
-            "engine": self.engine,
-            "workers": self.workers,
-            "worlds": self.worlds,
-            "jobs": self.jobs,
-            "reused": self.reused,
-            "computed": self.computed,
-            "failed": self.failed,
-            "physics_steps": self.physics_steps,
-            "bare_steps_per_s": round(self.bare_steps_per_s, 1),
-            "bare_steps_per_s_end": round(self.bare_steps_per_s_end, 1),
-            "wall_time_s": round(self.wall_time_s, 2),
-            "efficiency": None if efficiency is None else round(efficiency, 4),
-            "efficiency_end": None if efficiency_end is None else round(efficiency_end, 4),
-        }
+    def with_progress(self, progress: Progress | None) -> EngineOptions:
+        """The same options with another progress callback."""
+        return replace(self, progress=progress)
 
 
 # -- engines -----------------------------------------------------------------------------------
@@ -154,7 +125,7 @@ class _Collector:
             self.summary.physics_steps += steps
             self._tell(_what(spec))
         else:
-            self.summary.failed.append({"job": _what(spec), "reason": payload})
+            self.summary.failed.append(FailedJob(_what(spec), payload))
             self._tell(f"{_what(spec)} FAILED")
 
     def _tell(self, what: str) -> None:
@@ -168,24 +139,16 @@ def _what(spec: JobSpec) -> str:
 
 
 def run_specs(
-    specs: Sequence[JobSpec],
-    store: JobStore,
-    *,
-    workers: int = 1,
-    engine: str = "local",
-    address: str | None = None,
-    progress: Progress | None = None,
-    bare_seconds: float = BARE_SECONDS,
-    worlds: int = 1,
+    specs: Sequence[JobSpec], store: JobStore, options: EngineOptions = EngineOptions()
 ) -> tuple[dict[str, JobRecord], RunSummary]:
     """Every job's record by key (failed jobs missing), computing what `store` lacks, each worker
-    training up to `worlds` compatible policy jobs at once; the bare rate is measured for
-    `bare_seconds` before and after (tests shorten it)."""
-    check_engine(engine, address)
-    check_worlds(worlds)
+    training up to `options.worlds` compatible policy jobs at once; the bare rate is measured for
+    `options.bare_seconds` before and after."""
+    options.check()
+    engine, workers, address, worlds = options.engine, options.workers, options.address, options.worlds
     unique = with_prerequisites(specs)
-    summary = RunSummary(engine, workers, worlds, jobs=len(unique))
-    collector = _Collector(store, len(unique), progress, summary)
+    summary = RunSummary(engine, workers, worlds, jobs=len(unique), store=str(store.root))
+    collector = _Collector(store, len(unique), options.progress, summary)
     todo = []
     for spec in unique:
         if store.has(spec):
@@ -197,11 +160,11 @@ def run_specs(
         store.clear_own_temporaries()
         model = todo[0].model
         with _executor(engine, store, workers, address) as executor:
-            summary.bare_steps_per_s = executor.measure(model, bare_seconds)
+            summary.bare_steps_per_s = executor.measure(model, options.bare_seconds)
             collector.start()
             _schedule(todo, workers, executor.submit, executor.wait_one, collector, worlds)
             collector.stop()
-            summary.bare_steps_per_s_end = executor.measure(model, bare_seconds)
+            summary.bare_steps_per_s_end = executor.measure(model, options.bare_seconds)
         summary.wall_time_s = collector.stopped - collector.started
     return collector.records, summary
 
