@@ -28,8 +28,8 @@ from omniq.task.batch_episodes import BatchWorld, apply_frames_batch
 from omniq.task.checkpoints import Checkpoints
 from omniq.task.env import make_env
 from omniq.task.episodes import EpisodeResult
-from omniq.task.schedule import EpisodeRecord, EpisodeRequest, ScheduleEnd, training_schedule
-from omniq.task.training import TrainingConfig, TrainingResult
+from omniq.task.schedule import EpisodeRequest, Schedule, ScheduleEnd, training_schedule
+from omniq.task.training import EpisodeRecord, TrainingConfig, TrainingResult
 
 BatchProgress = Callable[[int, int, int], None]  # (world, episodes done, episodes at most)
 
@@ -63,7 +63,7 @@ class _Training:
     steps: int = 0  # of the episode
     total: float = 0.0  # its return
     checkpoints: Checkpoints | None = None  # with checkpoints
-    schedule: object = None
+    schedule: Schedule | None = None
 
     def start(self, request: EpisodeRequest | None) -> None:
         """The next episode of the schedule (None: the training is over)."""
@@ -96,7 +96,8 @@ def train_batch(
     configs: Sequence[TrainingConfig], *, progress: BatchProgress | None = None
 ) -> list[TrainingResult | PhysicsFailure]:
     """Train every configuration of `configs` (one `batch_key`) in lockstep; each one's result, as
-    `train` gives it, or the PhysicsFailure that ended its training (the others go on)."""
+    `train` gives it (its `wall_time_s`: from the batch's start to the end of its own training; its
+    `physics_steps` counted), or the PhysicsFailure that ended its training (the others go on)."""
     _check(configs)
     start = time.perf_counter()
     runs = [
