@@ -19,7 +19,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
-from omniq.cli import learning, logs, measures, robot, study, tuning
+from omniq.cli import findings, learning, logs, measures, robot, study, tuning
 from omniq.cli.common import Parser, check_gl_backend
 from omniq.errors import OmniqError
 from omniq.interrupts import Terminated, sigterm_raises
@@ -34,6 +34,7 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     study.add_reproduce,
     study.add_sweep,
     tuning.add_tune,
+    findings.add_findings,
     logs.add_replay,
     logs.add_logs,
     measures.add_smoothness,

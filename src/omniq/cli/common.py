@@ -127,7 +127,7 @@ def fault_option() -> argparse.ArgumentParser:
         metavar="NAME=VALUE",
         help="simulate a fault, repeatable: sensor_noise_m, sensor_noise_deg, floor_friction, payload_kg "
         "(with payload_offset_m=X,Y), wheel_torque_scale (with weak_wheel=1|2|3), latency_s "
-        "(README: Faults)",
+        "(docs/faults.md)",
     )
     return parent
 

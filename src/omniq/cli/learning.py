@@ -118,7 +118,7 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         required=True,
         choices=METHOD_NAMES,
         help="learner: conventional (Table I), fuzzy (Table II), fql, or tiles (linear Q over tile-coded "
-        "distance and angle, README: Baselines)",
+        "distance and angle, docs/learners.md: Tile coding)",
     )
     p.add_argument(
         "--actions",
@@ -282,7 +282,7 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
         "--json",
         action="store_true",
         help="print one JSON object (and no progress bar): per set its elapsed "
-        "time, success, SPL and SCT (README: Scores that count failures)",
+        "time, success, SPL and SCT (docs/measures.md: Scores that count failures)",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(run=_cmd_evaluate)

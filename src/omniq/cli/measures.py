@@ -56,7 +56,7 @@ def add_smoothness(sub: argparse._SubParsersAction) -> None:
         "reversals (more than 135 deg), time turning in place, heading change per metre, and command changes "
         "(control steps whose command changes by one unit action or more; episode logs only). In episode "
         "logs a corner within 2 s of moving after a new target appeared is forced, any other mid-leg. "
-        "Definitions: README, section 'Smoothness along the path'.",
+        "Definitions: docs/measures.md: Smoothness along the path.",
     )
     p.add_argument("logs", nargs="+", metavar="LOG", help=".mcap episode logs (drive, train or evaluate)")
     p.add_argument("--json", action="store_true", help="print a JSON array, one object per log")

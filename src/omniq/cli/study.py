@@ -376,5 +376,5 @@ def add_sweep(sub: argparse._SubParsersAction) -> None:
         "grid: per method the normalised score, success rate and the ratio to conventional Q-learning with "
         "its interval) and a figure per swept pair. Shipped specs: experiments/sweeps/.",
     )
-    p.add_argument("spec", help="the sweep spec file (README: Sweeps)")
+    p.add_argument("spec", help="the sweep spec file (docs/long-studies.md: Sweeps)")
     p.set_defaults(run=_cmd_sweep)

@@ -1,0 +1,41 @@
+"""The documentation site builds with warnings as errors (the docs extra; about 2 minutes on 2 cores)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+for extra in ("sphinx", "myst_parser", "furo", "autodoc2"):
+    pytest.importorskip(extra, reason=f"{extra} is not installed (pip install -e '.[docs]')")
+
+REPO = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.slow
+def test_the_site_builds_without_a_warning(tmp_path: Path) -> None:
+    out = tmp_path / "html"
+    run = [
+        sys.executable,
+        "-m",
+        "sphinx",
+        "-W",
+        "--keep-going",
+        "-q",
+        "-b",
+        "html",
+        "-d",
+        str(tmp_path / "doctrees"),
+    ]
+    done = subprocess.run([*run, str(REPO / "docs"), str(out)], capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr[-4000:]
+    index = (out / "index.html").read_text()
+    assert "getting-started.html" in index and "findings/index.html" in index
+    assert "Not regenerated" in (out / "findings/seeds-30.html").read_text()
+    robot = (out / "robot.html").read_text()
+    assert "effective rolling radius" in robot  # models/README.md, included
+    api = (out / "_api/omniq/omniq.study.report.findings.html").read_text()
+    assert "Finding" in api and "regenerate" in api  # from the docstrings
+    assert (out / "_api/omniq/omniq.gym.html").exists()  # the optional extras' modules too
