@@ -1,4 +1,5 @@
-"""The documentation site builds with warnings as errors (the docs extra; about 2 minutes on 2 cores)."""
+"""The documentation site builds with warnings as errors (the docs extra; about 1 minute of CPU, 2-3.5 minutes
+wall on 2 shared cores: BENCHMARKS.md, "Tests")."""
 
 from __future__ import annotations
 
