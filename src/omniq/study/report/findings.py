@@ -132,7 +132,9 @@ def render(root: Path, finding: Finding) -> Page:
     if not source.exists():
         kept = read_text(page, "findings page") if page.exists() else f"# {finding.title}\n\n"
         summary = (
-            "its results are not shipped yet" if _PLACEHOLDER.search(finding.summary) else finding.summary
+            f"filled in from findings/{finding.name}/ once it is shipped"
+            if _PLACEHOLDER.search(finding.summary)
+            else finding.summary
         )
         return Page(finding, _with_marker(kept, finding), f"{summary} *(not regenerated)*", False)
     template = root / TEMPLATES / f"{finding.name}.md.in"
