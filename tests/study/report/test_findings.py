@@ -199,3 +199,15 @@ def test_this_repository_s_findings_pages_match_their_shipped_results(name: str)
 
 def test_this_repository_s_findings_folders_keep_the_layout() -> None:
     assert F.folder_problems(REPO) == []
+
+
+def test_a_finding_not_shipped_yet_gets_a_marked_page_and_no_placeholders(checkout: Path) -> None:
+    shutil.rmtree(checkout / "findings/default")
+    F.regenerate(checkout)
+    readme = (checkout / "README.md").read_text()
+    assert (
+        "- **The main job**: filled in from findings/default/ once it is shipped *(not regenerated)*"
+        in readme
+    )
+    page = (checkout / "docs/findings/default.md").read_text()
+    assert page.startswith("# The main job\n\n" + F.NOT_REGENERATED) and "{{" not in readme + page
