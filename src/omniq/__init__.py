@@ -33,6 +33,8 @@ def evaluate_policy(policy: Callable[[Any], Any], env: Any = None, **options: An
     from omniq.gym import policy_controller
     from omniq.study.external import evaluate_controller
 
+    if not callable(policy):
+        raise TypeError(f"policy must be a callable from an observation to an action, got {policy!r}"[:200])
     controller = policy_controller(policy, env)
     if env is not None:
         base = env.unwrapped

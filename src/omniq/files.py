@@ -16,6 +16,7 @@ import json
 import math
 import os
 import shutil
+import stat
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -136,15 +137,43 @@ def check_writable_dir(path: str | os.PathLike[str], what: str | os.PathLike[str
 
 
 def check_writable_file(path: str | os.PathLike[str]) -> Path:
-    """Refuse, before any work, a file output that cannot be written: a folder in its place, or a parent
-    that cannot be created or written."""
-    path = Path(path)
-    if path.is_dir():
+    """Refuse, before any work, a file output that cannot be written: a name ending in a slash (a folder
+    was meant), a folder or anything but a regular file (a named pipe, a device such as /dev/stdout:
+    never read, never replaced) in its place, or a parent that cannot be created or written."""
+    text = os.fspath(path)
+    if text.endswith(("/", os.sep)):
+        raise OmniqError(f"cannot write {text}: it ends in a slash (a folder); give a file name")
+    path = Path(text)
+    try:
+        mode = os.stat(path).st_mode  # never opened: a pipe's stat does not block
+    except (FileNotFoundError, NotADirectoryError):  # not there yet; check_writable_dir names a parent
+        mode = None
+    except OSError as exc:
+        raise OmniqError(f"cannot write {path}: {exc.strerror or exc}") from None
+    if mode is not None and stat.S_ISDIR(mode):
         raise OmniqError(f"cannot write {path}: it is a folder, not a file")
-    if str(path).endswith(os.sep):
-        raise OmniqError(f"cannot write {path}: a file name is needed, not a folder")
+    if mode is not None and not stat.S_ISREG(mode):
+        raise OmniqError(
+            f"cannot write {path}: it is not a regular file (a pipe or a device); give a file name"
+        )
     check_writable_dir(path.parent, path)
     return path
+
+
+def check_not_input(
+    output: str | os.PathLike[str], source: str | os.PathLike[str], flags: tuple[str, str]
+) -> None:
+    """Refuse, before any work, an output file `output` (given as `flags[0]`) that is the input `source`
+    (`flags[1]`): the same file by `os.path.samefile`, through links too; writing it would lose the input."""
+    try:
+        same = os.path.samefile(output, source)
+    except OSError:  # one of them does not exist (yet): not the same file
+        return
+    if same:
+        raise OmniqError(
+            f"{flags[0]} {output} is the same file as {flags[1]} {source}; writing it would lose {flags[1]}: "
+            f"choose another {flags[0]}"
+        )
 
 
 def check_output_dir(path: str | os.PathLike[str], kind: OutputKind) -> Path:

@@ -12,16 +12,18 @@ from __future__ import annotations
 
 import json
 import math
+import numbers
 import os
 import stat
 from pathlib import Path
 from typing import BinaryIO
 
-from omniq.errors import OmniqError
+from omniq.errors import ConfigError, OmniqError
 
 MAX_INPUT_BYTES = 64 * 1024 * 1024  # no input of omniq's comes near this (a targets file: some kB)
 MAX_INTEGER_DIGITS = 30  # far above any count, seed or size omniq takes (a seed: 10 digits)
 MAX_NAME_LENGTH = 100  # characters of a name that becomes a file name (test sets)
+MAX_TARGETS = 1000  # targets in one targets file, all sets together (20 s each at most: hours of sim time)
 
 
 def open_regular(path: str | os.PathLike[str], what: str, missing: str | None = None) -> BinaryIO:
@@ -169,9 +171,9 @@ def json_number(value: object, where: str, *, integer: bool = False) -> float:
 def check_name(name: object, where: str) -> str:
     """`name` (read from a file) if it can become a file name as it is: text, not empty, at most
     `MAX_NAME_LENGTH` characters, no path separator, no `..`, no NUL or other control character, no
-    leading dot; OmniqError naming `where` and the reason otherwise."""
+    leading dot; ConfigError (an OmniqError and a ValueError) naming `where` and the reason otherwise."""
     if not isinstance(name, str):
-        raise OmniqError(f"{where}: a name must be text, got {name!r}"[:200])
+        raise ConfigError(f"{where}: a name must be text, got {name!r}"[:200])
     shown = repr(name[:MAX_NAME_LENGTH])
     reason = None
     if not name.strip():
@@ -187,7 +189,7 @@ def check_name(name: object, where: str) -> str:
     elif name.startswith("."):
         reason = "starts with a dot"
     if reason:
-        raise OmniqError(f"{where}: name {shown} {reason} (names become file names)")
+        raise ConfigError(f"{where}: name {shown} {reason} (names become file names)")
     return name
 
 
@@ -196,5 +198,56 @@ def check_unique_names(names: list[str], where: str) -> None:
     seen: set[str] = set()
     for name in names:
         if name in seen:
-            raise OmniqError(f"{where}: name {name!r} given twice (each would overwrite the other's file)")
+            raise ConfigError(f"{where}: name {name!r} given twice (each would overwrite the other's file)")
         seen.add(name)
+
+
+class Bound:
+    """A range of finite numbers of `kind` (int or float): [low, high], or (low, high] with `open_low`.
+    The one table of bounds: the command line's options (`omniq.cli.common.Bounded`), spec files and
+    the Python API check values against the same `Bound`. `str()` gives the range, e.g. "(0, 3600]"."""
+
+    def __init__(self, kind: type, low: float, high: float, *, open_low: bool = False) -> None:
+        self.kind, self.low, self.high, self.open_low = kind, low, high, open_low
+
+    def __str__(self) -> str:
+        low, high = (f"{v:g}" if self.kind is float else str(v) for v in (self.low, self.high))
+        return f"{'(' if self.open_low else '['}{low}, {high}]"
+
+    def contains(self, value: float) -> bool:
+        """Whether the finite number `value` lies in the range."""
+        below = value <= self.low if self.open_low else value < self.low
+        return not below and value <= self.high
+
+    def check(self, value: object, where: str) -> int | float:
+        """`value` (a Python or JSON value, given as `where`) if it is a number of this range (a whole
+        number for int; bools are no numbers); ConfigError naming `where` and the range otherwise."""
+        integer = self.kind is int
+        kind = numbers.Integral if integer else numbers.Real
+        if isinstance(value, bool) or not isinstance(value, kind):
+            what = "a whole number" if integer else "a number"
+            raise ConfigError(f"{where} must be {what} in {self}, got {value!r}"[:200])
+        number = int(value) if integer else float(value)
+        if not math.isfinite(number) or not self.contains(number):
+            raise ConfigError(f"{where} must lie in {self}, got {value!r}"[:200])
+        return number
+
+
+SEED = Bound(int, 0, 2**32 - 1)  # a seed (of numpy's generators: non-negative, 32 bits)
+TARGET_TIME_LIMIT = Bound(float, 0.0, 3600.0, open_low=True)  # s a target may stay
+BUDGET_STEPS = Bound(int, 1, 10**9)  # control steps of a whole training
+
+
+def check_instance(value: object, kinds: type | tuple[type, ...], where: str, accepts: str) -> object:
+    """`value` (a Python API argument `where`) if it is one of `kinds`; TypeError saying it `accepts`."""
+    if not isinstance(value, kinds):
+        raise TypeError(f"{where} must be {accepts}, got {type(value).__name__} {value!r}"[:200])
+    return value
+
+
+def check_model(model: object, where: str = "model") -> None:
+    """TypeError for a `model` argument that is neither None nor a path (text or os.PathLike)."""
+    if model is not None:
+        check_instance(
+            model, (str, os.PathLike), where, "a path to an MJCF file, or None (the shipped robot)"
+        )

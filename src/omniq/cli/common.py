@@ -9,8 +9,10 @@ from contextlib import contextmanager
 
 import numpy as np
 
+from omniq import inputs
 from omniq.errors import OmniqError
 from omniq.files import check_writable_dir
+from omniq.inputs import Bound
 from omniq.learning.config import MAX_EPISODES  # noqa: F401 - the bound of every episode count option
 from omniq.sim.plans import MAX_SECONDS, MAX_SPEED, MAX_YAW_RATE
 
@@ -22,17 +24,19 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-class Bounded:
-    """argparse `type=`: a finite number of `kind` (int or float) in a range; `str()` gives the range
-    for the option's help, e.g. "(0, 600]". Values outside are a one-line usage error (exit 2)."""
+class Bounded(Bound):
+    """argparse `type=`: a `Bound` (omniq.inputs: the one table of bounds) read from the command line;
+    `str()` gives the range for the option's help, e.g. "(0, 600]". Values outside are a one-line
+    usage error (exit 2)."""
 
     def __init__(self, kind: type, low: float, high: float, *, open_low: bool = False) -> None:
-        self.kind, self.low, self.high, self.open_low = kind, low, high, open_low
+        super().__init__(kind, low, high, open_low=open_low)
         self.__name__ = kind.__name__  # argparse names the type in some of its messages
 
-    def __str__(self) -> str:
-        low, high = (f"{v:g}" if self.kind is float else str(v) for v in (self.low, self.high))
-        return f"{'(' if self.open_low else '['}{low}, {high}]"
+    @classmethod
+    def of(cls, bound: Bound) -> Bounded:
+        """The option type of `bound`."""
+        return cls(bound.kind, bound.low, bound.high, open_low=bound.open_low)
 
     def __call__(self, text: str) -> int | float:
         what = "a whole number" if self.kind is int else "a number"
@@ -42,8 +46,7 @@ class Bounded:
             raise argparse.ArgumentTypeError(f"not {what}: {text!r}") from None
         if not np.isfinite(value):
             raise argparse.ArgumentTypeError(f"must be finite, got {text!r}")
-        below = value <= self.low if self.open_low else value < self.low
-        if below or value > self.high:
+        if not self.contains(value):
             raise argparse.ArgumentTypeError(f"must lie in {self}, got {text!r}")
         return value
 
@@ -59,7 +62,7 @@ SPEED = bounded(
 YAW_RATE = bounded(float, -MAX_YAW_RATE, MAX_YAW_RATE)  # rad/s
 PIXELS = bounded(int, 16, 4096)
 SECONDS = bounded(float, 0, MAX_SECONDS, open_low=True)
-SEED = bounded(int, 0, 2**32 - 1)
+SEED = Bounded.of(inputs.SEED)
 
 
 def model_option() -> argparse.ArgumentParser:
@@ -154,4 +157,4 @@ def damaged_logs() -> Iterator[list[str]]:
     notes.extend(str(w.message) for w in caught if issubclass(w.category, TruncatedLogWarning))
 
 
-TARGET_TIME_LIMIT = bounded(float, 0.0, 3600.0, open_low=True)  # s a target may stay (--target-time-limit)
+TARGET_TIME_LIMIT = Bounded.of(inputs.TARGET_TIME_LIMIT)  # s a target may stay (--target-time-limit)

@@ -6,10 +6,12 @@ import argparse
 import json
 from pathlib import Path
 
+from omniq import inputs
 from omniq.cli.common import (
     MAX_EPISODES,
     SEED,
     TARGET_TIME_LIMIT,
+    Bounded,
     bounded,
     check_logdir,
     fault_option,
@@ -20,11 +22,12 @@ from omniq.cli.common import (
 from omniq.errors import OmniqError
 from omniq.files import check_output_dir, check_outside, output_lock
 from omniq.learning.agents import BLEND_NAMES, METHOD_NAMES
+from omniq.task.target_sets import MAX_SETS
 
-SET_COUNT = bounded(int, 1, 1000)  # omniq targets --sets
+SET_COUNT = bounded(int, 1, MAX_SETS)  # omniq targets --sets: as many as a file --targets reads
 CHECKPOINT_EVERY = bounded(int, 1, 10**9)  # control steps between checkpoints (train --checkpoint-every)
 CHECKPOINT_SETS = bounded(int, 1, 16)  # validation sets per checkpoint (train --checkpoint-sets)
-BUDGET_STEPS = bounded(int, 1, 10**9)  # control steps of the whole training (train --budget-steps)
+BUDGET_STEPS = Bounded.of(inputs.BUDGET_STEPS)  # control steps of the whole training (train --budget-steps)
 
 
 # -- train ------------------------------------------------------------------------------------
@@ -304,10 +307,13 @@ def _cmd_targets(args: argparse.Namespace) -> int:
 
 
 def _is_targets_output(path: Path) -> bool:
-    """Whether `path` is a targets file `omniq targets` wrote (so writing it again loses nothing)."""
+    """Whether the regular file `path` is a targets file `omniq targets` wrote (its format field)."""
+    from omniq.inputs import read_json
+    from omniq.task.target_sets import is_sets_document
+
     try:
-        return "generator" in json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError, TypeError):
+        return is_sets_document(read_json(path, "--out"))
+    except OmniqError:
         return False
 
 

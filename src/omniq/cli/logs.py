@@ -7,7 +7,7 @@ import sys
 
 from omniq.cli.common import PIXELS, Parser, bounded, damaged_logs
 from omniq.errors import OmniqError
-from omniq.files import check_writable_file
+from omniq.files import check_not_input, check_writable_file
 
 
 # -- logs -------------------------------------------------------------------------------------
@@ -22,6 +22,7 @@ def _cmd_logs_recover(args: argparse.Namespace) -> int:
     from omniq.logs import salvage
 
     check_writable_file(args.output)
+    check_not_input(args.output, args.input, ("OUTPUT", "INPUT"))
     result = salvage(args.input, args.output)
     print(f"recovered {result.messages} messages -> {args.output}")
     if not result.complete:

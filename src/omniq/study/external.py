@@ -14,11 +14,13 @@ target (how many of those misses were slow successes). With one policy the inter
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+from collections.abc import Iterable, Sequence
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from omniq.errors import ConfigError
+from omniq.inputs import SEED, TARGET_TIME_LIMIT, check_instance, check_model, check_name, check_unique_names
 from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
 from omniq.logs.recording import run_folder
@@ -74,6 +76,37 @@ class Extra:
     long_limit: float | None = None  # s per target for the runs with a miss (None: no re-runs)
 
 
+def check_sets(test_sets: object, where: str, *, empty: bool = False) -> list[TestSet]:
+    """`test_sets` (an API argument `where`) as a list of TestSet of distinct names (empty only with
+    `empty`); TypeError or ConfigError naming `where` otherwise."""
+    if isinstance(test_sets, (str, bytes)) or not isinstance(test_sets, Iterable):
+        raise TypeError(f"{where} must be a list of TestSet, got {test_sets!r}"[:200])
+    sets = list(test_sets)
+    if not sets and not empty:
+        raise ConfigError(f"{where} must hold at least one TestSet (None: the four shipped ones)")
+    for index, test_set in enumerate(sets):
+        check_instance(test_set, TestSet, f"{where}[{index}]", "a TestSet")
+    check_unique_names([s.name for s in sets], where)
+    return sets
+
+
+def check_arguments(
+    label: object, task: object, model: object, test_sets: object, seed: object, log_dir: object
+) -> list[TestSet]:
+    """The test sets to run (default: the four shipped ones), once every argument is what it may be;
+    TypeError or ConfigError naming the argument otherwise, before anything runs or is written. The
+    label and the set names become file names, so they are checked as names (never paths)."""
+    check_instance(label, str, "label", "text (it names the log folder)")
+    check_name(label, "label")
+    if task is not None:
+        check_instance(task, TaskConfig, "task", "a TaskConfig or None")
+    check_model(model)
+    SEED.check(seed, "seed")
+    if log_dir is not None:
+        check_instance(log_dir, (str, os.PathLike), "log_dir", "a folder's path, or None (no logs)")
+    return shipped_test_sets() if test_sets is None else check_sets(test_sets, "test_sets")
+
+
 def _runs(
     controller: Controller | ObservationPolicy,
     label: str,
@@ -113,7 +146,7 @@ def oracle_runs(
     log_dir: str | Path | None = "logs",
 ) -> JobRecord:
     """The oracle through the test sets (default: the four shipped ones), logged under <log_dir>/evaluate-oracle-*."""
-    sets = list(test_sets) if test_sets is not None else shipped_test_sets()
+    sets = check_arguments("oracle", task, model, test_sets, seed, log_dir)
     meta = {"method": "oracle", **decision_names()}
     return _runs(Oracle(), "oracle", meta, sets, task or TaskConfig(), model, seed, log_dir)
 
@@ -155,8 +188,16 @@ def evaluate_controller(
     had a miss, through that set again at `long_target_time_limit` s per target (None: not; it must
     exceed the task's limit). `metadata` goes into the logs (``method`` defaults to `label`); `seed`:
     of the sensor noise of ``task.faults``."""
+    sets = check_arguments(label, task, model, test_sets, seed, log_dir)
+    if generated_sets is not None:
+        check_sets(generated_sets, "generated_sets", empty=True)
+    if metadata is not None:
+        check_instance(metadata, dict, "metadata", "a dict of what the logs say, or None")
+    if oracle is not None:
+        check_instance(oracle, JobRecord, "oracle", "a JobRecord (oracle_runs) or None")
+    if long_target_time_limit is not None:
+        TARGET_TIME_LIMIT.check(long_target_time_limit, "long_target_time_limit")
     task = task or TaskConfig()
-    sets = list(test_sets) if test_sets is not None else shipped_test_sets()
     generated = tuple(generated_sets) if generated_sets is not None else tuple(shipped_generated_sets())
     if long_target_time_limit is not None and not long_target_time_limit > task.target_time_limit:
         raise ConfigError(

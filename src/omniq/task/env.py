@@ -27,6 +27,7 @@ from dm_env import specs
 
 from omniq.angles import wrap_angle
 from omniq.errors import ConfigError, OmniqError
+from omniq.inputs import SEED, check_instance, check_model
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.sim.faults import Faults
 from omniq.sim.kinematics import TwistRamp
@@ -143,6 +144,23 @@ def checked_action(action: object) -> np.ndarray:
     return _finite_array(action, (3,), "action", "3 numbers (vx, vy, wz)")
 
 
+def checked_targets(targets: object, where: str = "targets") -> tuple[tuple[float, float], ...]:
+    """Targets (world x, y in metres): a non-empty list of pairs of finite numbers; ConfigError naming
+    `where` otherwise (text is no list of pairs, though numpy would read "12" as one number)."""
+    form = "a non-empty list of [x, y] pairs (metres)"
+    array = None
+    if not isinstance(targets, (str, bytes, Mapping)):
+        try:
+            array = np.asarray(targets, dtype=float)
+        except (TypeError, ValueError, OverflowError):
+            array = None
+    if array is None or array.ndim != 2 or array.shape[1:] != (2,) or len(array) == 0:
+        raise ConfigError(f"{where} must be {form}, got {targets!r}"[:200])
+    if not np.all(np.isfinite(array)):
+        raise ConfigError(f"{where} must be finite numbers, got {targets!r}"[:200])
+    return tuple((float(x), float(y)) for x, y in array)
+
+
 def checked_pose(start_pose: object) -> tuple[float, float, float]:
     """A start pose (x m, y m, yaw rad): three finite numbers."""
     return tuple(float(v) for v in _finite_array(start_pose, (3,), "start_pose", "3 numbers (x, y, yaw)"))
@@ -179,11 +197,7 @@ class TargetReaching(base.Task):
         self, targets: Sequence[Sequence[float]], start_pose: Sequence[float] | None = None
     ) -> None:
         """The targets of the next episode (world x, y in metres), checked against the arena."""
-        array = np.asarray(targets, dtype=float)
-        if array.ndim != 2 or array.shape[1] != 2 or len(array) == 0:
-            raise OmniqError("targets must be a non-empty list of [x, y] pairs")
-        if not np.all(np.isfinite(array)):
-            raise OmniqError("targets must be finite numbers")
+        array = np.array(checked_targets(targets), dtype=float)
         h = self.config.arena_half_size
         outside = np.flatnonzero(np.any(np.abs(array) > h, axis=1))
         if len(outside):
@@ -336,6 +350,8 @@ def make_env(
     (default: every target's time limit plus one control period), `noise_seed` the seed of the sensor
     noise of `task.faults`; the model-changing faults of `task.faults` are compiled into the physics.
     """
+    check_env_arguments(task, partition, model, noise_seed)
+    checked_targets(targets)
     if time_limit is not None and (
         isinstance(time_limit, bool)
         or not isinstance(time_limit, (int, float))
@@ -352,6 +368,17 @@ def make_env(
     reaching = TargetReaching(targets, task, goal, start_pose, noise_seed=noise_seed)
     limit = time_limit or task.target_time_limit * len(reaching.targets) + task.control_period
     return control.Environment(physics, reaching, time_limit=limit, control_timestep=task.control_period)
+
+
+def check_env_arguments(task: object, partition: object, model: object, noise_seed: object) -> None:
+    """TypeError or ConfigError, naming the argument and what it accepts, for a `make_env` argument
+    of the wrong kind (checked where it enters, not deep inside the simulator)."""
+    if task is not None:
+        check_instance(task, TaskConfig, "task", "a TaskConfig or None")
+    if partition is not None:
+        check_instance(partition, FuzzyPartition, "partition", "a FuzzyPartition or None")
+    check_model(model)
+    SEED.check(noise_seed, "noise_seed")
 
 
 def check_task(task: TaskConfig, physics: OmniPhysics) -> None:

@@ -14,11 +14,19 @@ from importlib import resources
 from pathlib import Path
 
 from omniq.errors import OmniqError
-from omniq.inputs import check_name, check_unique_names, json_number, read_json
+from omniq.inputs import (
+    MAX_NAME_LENGTH,
+    MAX_TARGETS,
+    check_instance,
+    check_name,
+    check_unique_names,
+    json_number,
+    read_json,
+)
 from omniq.learning.agents import Blend, decision_names
 from omniq.learning.oracle import Oracle
 from omniq.sim.physics import OmniPhysics
-from omniq.task.env import TargetReaching, TaskConfig, leg_limits, make_env
+from omniq.task.env import TargetReaching, TaskConfig, checked_targets, leg_limits, make_env
 from omniq.task.episodes import Controller, StepLog, run_episode
 from omniq.task.legs import sct, spl
 from omniq.task.policies import ObservationPolicy
@@ -31,6 +39,13 @@ class TestSet:
 
     name: str
     targets: tuple[tuple[float, float], ...]
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise TypeError(f"TestSet name must be text, got {self.name!r}"[:200])
+        check_name(self.name, "TestSet")  # it names the set's log file
+        targets = checked_targets(self.targets, f"TestSet {self.name!r}: targets")
+        object.__setattr__(self, "targets", targets)
 
 
 @dataclass(frozen=True)
@@ -82,7 +97,6 @@ class SetResult:
         }
 
 
-MAX_TARGETS = 1000  # targets in one file, all sets together (20 s each at most: hours of sim time)
 _EXPECTED = '{"targets": [[x, y], ...]} in metres, or {"sets": [{"name": ..., "targets": [...]}, ...]}'
 
 
@@ -107,7 +121,8 @@ def parse_sets(data: object, source: str) -> list[TestSet]:
             f"{source}: {'ambiguous: both sets and targets; ' if both else ''}expected {_EXPECTED}"
         )
     if "targets" in data:
-        name = Path(source).stem.lstrip(".") or "targets"  # the file's name, made a plain one
+        name = Path(source).stem.lstrip(".").replace("..", "_")[:MAX_NAME_LENGTH]  # a plain file name
+        name = name if name.isprintable() and name.strip() else "targets"
         sets = [TestSet(name, _pairs(data["targets"], f"{source}: targets"))]
     else:
         if not isinstance(data["sets"], list) or not data["sets"]:
@@ -197,6 +212,11 @@ def evaluate(
 ) -> SetResult:
     """Run `controller` greedily through one test set (`seed`: of the sensor noise of `task.faults`);
     `progress` hears, at every physics frame, how many of its targets have ended (reached or missed)."""
+    check_instance(test_set, TestSet, "test_set", "a TestSet")
+    if not isinstance(controller, ObservationPolicy) and not callable(getattr(controller, "greedy", None)):
+        raise TypeError(
+            f"controller must be an omniq controller or ObservationPolicy, got {controller!r}"[:200]
+        )
     env = make_env(targets=test_set.targets, task=task or TaskConfig(), model=model, noise_seed=seed)
     if progress is not None:  # every target but the one on show has ended
 

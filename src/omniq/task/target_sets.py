@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from omniq.errors import OmniqError
+from omniq.inputs import MAX_TARGETS
 
 if TYPE_CHECKING:  # the evaluation imports the simulator; the command line reads this module's bounds
     from omniq.task.evaluation import TestSet
@@ -31,6 +32,8 @@ WALL_MARGIN = 0.2  # m: targets keep this far from the arena's edge
 ARENA_HALF_SIZE = 2.0  # m: the task's default arena
 TEST_SEED, VALIDATION_SEED = 1, 2
 SHIPPED_SETS = 16  # sets per shipped draw
+MAX_SETS = MAX_TARGETS // TARGETS_PER_SET  # the most sets one file `--targets` reads may hold
+FORMAT = "omniq.targets/1"  # the top-level "format" of a file `omniq targets` writes: its proof of origin
 _MAX_TRIES = 10_000  # redraws of one target before the constraints are declared impossible
 
 
@@ -65,12 +68,34 @@ def draw_sets(count: int, seed: int, half_size: float = ARENA_HALF_SIZE, prefix:
 def sets_document(sets: list[TestSet], seed: int) -> dict:
     """The JSON document `--targets` reads, saying how the sets were drawn."""
     return {
+        "format": FORMAT,
         "description": f"{len(sets)} target sets drawn by `omniq targets --sets {len(sets)} --seed {seed}` "
         f"({TARGETS_PER_SET} targets each, uniform in the arena less {WALL_MARGIN:g} m, legs "
         f"{MIN_LEG:g}-{MAX_LEG:g} m from the previous target, the first from the origin)",
         "generator": {"seed": seed, "sets": len(sets), "version": 1},
         "sets": [{"name": s.name, "targets": [list(t) for t in s.targets]} for s in sets],
     }
+
+
+def is_sets_document(data: object) -> bool:
+    """Whether decoded JSON `data` is a file `omniq targets` wrote (so writing it again loses nothing):
+    its top-level "format" is exactly `FORMAT`, or it has exactly the shape version 1 wrote before that
+    field (description, a `generator` object of seed, sets and version 1, and sets), nothing else."""
+    if not isinstance(data, dict):
+        return False
+    if "format" in data:
+        return data["format"] == FORMAT
+    generator = data.get("generator")
+    return (
+        set(data) == {"description", "generator", "sets"}
+        and isinstance(data["description"], str)
+        and isinstance(data["sets"], list)
+        and isinstance(generator, dict)
+        and set(generator) == {"seed", "sets", "version"}
+        and all(type(generator[k]) is int for k in generator)
+        and generator["version"] == 1
+        and generator["sets"] == len(data["sets"])
+    )
 
 
 def shipped_generated_sets(which: str = "test") -> list[TestSet]:

@@ -11,6 +11,7 @@ import os
 from dataclasses import asdict, dataclass, field
 
 from omniq.errors import ConfigError
+from omniq.inputs import check_name
 from omniq.learning.config import QLearningConfig
 from omniq.study.base.jobspec import JobSpec
 from omniq.task.env import TaskConfig
@@ -28,6 +29,9 @@ class Variant:
     blend: str = "fixed-speed"
     n_distance: int = 2
     n_angle: int = 8
+
+    def __post_init__(self) -> None:
+        check_name(self.name, "variant")  # it names the variant's folders and files
 
     @property
     def n_states(self) -> int:
