@@ -22,6 +22,7 @@ results.json, the one place its schema is written down:
 
 from __future__ import annotations
 
+import shutil
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
@@ -118,9 +119,15 @@ def study_output(
         locks.enter_context(output_lock(final))
         if store_root != final / STORE_FOLDER:
             locks.enter_context(output_lock(store_root))
+        created = not final.exists()
         final.mkdir(parents=True, exist_ok=True)
         (final / OUTPUT_MARKER).touch()
-        yield final, JobStore(store_root)
+        try:
+            yield final, JobStore(store_root)
+        except BaseException:  # a run that wrote nothing (an engine that did not start) leaves no folder
+            if created and [entry.name for entry in final.iterdir()] == [OUTPUT_MARKER]:
+                shutil.rmtree(final, ignore_errors=True)
+            raise
 
 
 def reproduce(

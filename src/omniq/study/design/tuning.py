@@ -92,6 +92,7 @@ TRAINING_KEYS = tuple(f.name for f in fields(TrainingConfig) if f.name not in OW
 VARIANTS = {v.name: v for v in MAIN + BLENDS + GRIDS}
 MIN_SEEDS, MAX_SEEDS = 3, 100
 MAX_TRIALS = 1000  # per method
+MAX_JOBS = 100_000  # jobs of one tuning, all methods, trials and seeds together (counted before any is built)
 DEFAULT_BATCH = 4
 DEFAULT_VALIDATION_SETS = 4
 
@@ -335,6 +336,13 @@ def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
             count *= len(values)
         if count > MAX_TRIALS:
             raise ConfigError(f"{source}: the grid has {count:,} trials per method, more than {MAX_TRIALS}")
+    per_method = trials if sampler == "tpe" else count
+    jobs = len(methods) * per_method * seeds
+    if jobs > MAX_JOBS:
+        raise ConfigError(
+            f"{source}: {jobs:,} jobs ({len(methods)} methods x {per_method:,} trials x {seeds} seeds), "
+            f"more than {MAX_JOBS:,}"
+        )
     validation = _integer(data, "validation_sets", 1, SHIPPED_SETS, DEFAULT_VALIDATION_SETS, source)
     training = _settings(data, "training", TrainingConfig, TRAINING_KEYS, source)
     task_keys = tuple(f.name for f in fields(TaskConfig))

@@ -27,6 +27,7 @@ from omniq.study.run.batches import Batch, group_jobs
 from omniq.study.run.execute import Outcome
 from omniq.study.run.executor import Executor
 from omniq.study.run.local_pool import in_process, local_pool
+from omniq.study.run.ray_address import check_reachable, parse_address
 from omniq.study.run.store import JobStore
 
 ENGINES = ("local", "ray")
@@ -192,7 +193,11 @@ def check_engine(engine: str, address: str | None) -> None:
     if address and engine != "ray":
         raise ConfigError("--address needs --engine ray")
     if engine == "ray":
+        if address:
+            parse_address(address)  # its form, before Ray is imported
         try:
             import ray  # noqa: F401
         except ImportError:
             raise ConfigError('--engine ray needs Ray: pip install -e ".[ray]"') from None
+        if address:
+            check_reachable(address)  # seconds, not Ray's minutes of retries
