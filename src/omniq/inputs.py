@@ -251,3 +251,10 @@ def check_model(model: object, where: str = "model") -> None:
         check_instance(
             model, (str, os.PathLike), where, "a path to an MJCF file, or None (the shipped robot)"
         )
+
+
+def check_callables(**arguments: object) -> None:
+    """TypeError naming the first of `arguments` (Python API arguments) that is neither None nor callable."""
+    for where, value in arguments.items():
+        if value is not None and not callable(value):
+            raise TypeError(f"{where} must be callable or None, got {type(value).__name__} {value!r}"[:200])

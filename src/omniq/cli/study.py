@@ -209,6 +209,12 @@ def _at_best(config: StudyConfig, tune_json: str) -> StudyConfig:
     from omniq.study.tuning import load_best
 
     tuned, training = load_best(tune_json)
+    names = [v.name for v in config.variants]
+    if not set(tuned) & set(names):
+        raise OmniqError(
+            f"{tune_json} tuned {', '.join(tuned)}, none of this study's variants ({', '.join(names)}): "
+            "--tuned would change nothing; choose the variants it tuned"
+        )
     ours = {name: getattr(config, name) for name in training}
     differing = [name for name in training if training[name] != ours[name]]
     if differing:
@@ -217,7 +223,6 @@ def _at_best(config: StudyConfig, tune_json: str) -> StudyConfig:
             f"{tune_json} was tuned with {name}={training[name]}, this study trains with {ours[name]}: "
             "a method's best settings hold for the training they were tuned with"
         )
-    names = {v.name for v in config.variants}
     return replace(config, tuned={m: q for m, q in tuned.items() if m in names})
 
 

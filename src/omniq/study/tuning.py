@@ -15,13 +15,20 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from omniq.errors import ConfigError
 from omniq.files import TEMPORARIES, OutputKind
 from omniq.inputs import read_json
 from omniq.learning.config import QLearningConfig
-from omniq.study.analysis.tuning import TrialResult, TuningResult, best_trials, seed_result, trial_result
+from omniq.study.analysis.tuning import (
+    TUNE_FORMAT_VERSION,
+    TrialResult,
+    TuningResult,
+    best_trials,
+    seed_result,
+    trial_result,
+)
 from omniq.study.base.jobspec import with_prerequisites
 from omniq.study.base.records import JobRecord
+from omniq.study.design.tuned import parse_best
 from omniq.study.design.tuning import Trial, TuneSpec
 from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import STORE_FOLDER, JobStore
@@ -116,18 +123,6 @@ def load_best(path: str | Path) -> tuple[dict[str, QLearningConfig], dict[str, o
     settings the tuning trained with (those a study sets itself: `STUDY_TRAINING`, defaults filled
     in), so a study at each method's best trains as its trials did. ConfigError (one line) on a
     file that is not a tune.json or a method without a scored trial."""
-    data = read_json(path, "tune.json")
-    try:
-        methods, training = data["methods"], data["spec"]["training"]
-        tuned = {
-            method: QLearningConfig(**entry["best"]["q"])
-            for method, entry in methods.items()
-            if entry["best"]
-        }
-        missing = [method for method, entry in methods.items() if not entry["best"]]
-    except (KeyError, TypeError) as exc:
-        raise ConfigError(f"{path}: not an omniq tune.json (no {exc})") from None
-    if missing:
-        raise ConfigError(f"{path}: method {missing[0]} has no scored trial to take its best from")
+    tuned, training = parse_best(read_json(path, "tune.json"), str(path), TUNE_FORMAT_VERSION)
     defaults = TrainingConfig(method="conventional")
     return tuned, {key: training.get(key, getattr(defaults, key)) for key in STUDY_TRAINING}

@@ -27,7 +27,7 @@ from dm_env import specs
 
 from omniq.angles import wrap_angle
 from omniq.errors import ConfigError, OmniqError
-from omniq.inputs import SEED, check_instance, check_model
+from omniq.inputs import SEED, TARGET_TIME_LIMIT, check_instance, check_model
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.sim.faults import Faults
 from omniq.sim.kinematics import TwistRamp
@@ -74,6 +74,9 @@ class TaskConfig:
                 raise ConfigError(f"task option {name} must be a number, got {value!r}"[:200])
             if not (math.isfinite(value) and value > 0):
                 raise ConfigError(f"task option {name} must be positive and finite, got {value!r}")
+        TARGET_TIME_LIMIT.check(
+            self.target_time_limit, "task option target_time_limit"
+        )  # as on the command line
 
     def goal_partition(self) -> FuzzyPartition:
         """The fuzzy sets whose dominant S1 is the goal: the paper's 16 states, with the distance sets

@@ -82,7 +82,7 @@ def run_episode(
             if learn:
                 decision = controller.act(distance, angle, epsilon, rng)
             elif isinstance(controller, ObservationPolicy):  # decides from the whole observation
-                decision = controller.decide(timestep.observation)
+                decision = controller.decide(timestep.observation, step=steps + 1)
             else:
                 decision = controller.greedy(distance, angle)
             seen_events = len(task.events)

@@ -17,6 +17,7 @@ from omniq.errors import OmniqError
 from omniq.inputs import (
     MAX_NAME_LENGTH,
     MAX_TARGETS,
+    SEED,
     check_instance,
     check_name,
     check_unique_names,
@@ -213,6 +214,7 @@ def evaluate(
     """Run `controller` greedily through one test set (`seed`: of the sensor noise of `task.faults`);
     `progress` hears, at every physics frame, how many of its targets have ended (reached or missed)."""
     check_instance(test_set, TestSet, "test_set", "a TestSet")
+    SEED.check(seed, "seed")
     if not isinstance(controller, ObservationPolicy) and not callable(getattr(controller, "greedy", None)):
         raise TypeError(
             f"controller must be an omniq controller or ObservationPolicy, got {controller!r}"[:200]

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from omniq.errors import OmniqError
+from omniq.errors import ConfigError
 from omniq.learning.agents import Decision
 from omniq.learning.fuzzy import FuzzyPartition
 
@@ -35,11 +35,22 @@ class ObservationPolicy:
         self.policy, self.observe, self.act = policy, observe, act
         self.partition = partition or FuzzyPartition()
 
-    def decide(self, observation: Mapping[str, np.ndarray]) -> Decision:
-        """The decision of one control step: the policy's action, as the twist it commands."""
-        twist, action = self.act(self.policy(self.observe(observation)))
-        command = np.asarray(twist, dtype=np.float64)
+    def decide(self, observation: Mapping[str, np.ndarray], step: int = 1) -> Decision:
+        """The decision of control step `step` (1-based) of an episode: the policy's action, as the twist
+        it commands; ConfigError naming the step and the value where it does not give three finite numbers."""
+        given = self.policy(self.observe(observation))
+        refused = ConfigError(
+            f"the policy's action at step {step} must give 3 finite twist numbers, got "
+            f"{type(given).__name__} {given!r}"[:240]
+        )
+        if isinstance(given, (str, bytes, Mapping)) or given is None:
+            raise refused
+        try:
+            twist, action = self.act(given)
+            command = np.asarray(twist, dtype=np.float64)
+        except (TypeError, ValueError, OverflowError, IndexError, KeyError):
+            raise refused from None
         if command.shape != (3,) or not np.all(np.isfinite(command)):
-            raise OmniqError(f"the policy's action must give 3 finite twist numbers, got {twist!r}"[:200])
+            raise refused
         distance, angle = float(observation["target_distance"][0]), float(observation["target_angle"][0])
         return Decision.of_command(self.partition, distance, angle, command, action)

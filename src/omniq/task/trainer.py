@@ -26,6 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from omniq.inputs import check_callables, check_instance
 from omniq.learning.agents import Agent
 from omniq.task.checkpoints import Checkpoints
 from omniq.task.env import make_env
@@ -45,6 +46,8 @@ def train(
     log_factory: LogFactory | None = None,
 ) -> TrainingResult:
     """Train one policy; the same config (seed included) gives the identical Q table."""
+    check_instance(config, TrainingConfig, "config", "a TrainingConfig")
+    check_callables(progress=progress, log_factory=log_factory)
     rng = np.random.default_rng(config.seed)
     agent: Agent = config.agent()
     env = make_env(task=config.task, model=config.model, noise_seed=config.seed)

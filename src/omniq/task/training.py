@@ -14,7 +14,7 @@ import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.files import OutputKind, atomic_dir, atomic_path, check_format_version, write_text
-from omniq.inputs import json_number, read_json
+from omniq.inputs import BUDGET_STEPS, SEED, check_instance, check_model, json_number, read_json
 from omniq.learning.actions import DEFAULT_ACTIONS, action_set
 from omniq.learning.agents import (
     Agent,
@@ -82,13 +82,14 @@ class TrainingConfig:
         every, sets = self.checkpoint_every, self.checkpoint_sets
         if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
             raise ConfigError(f"checkpoint_every must be a positive number of control steps, got {every!r}")
-        budget = self.budget_steps
-        if budget is not None and (isinstance(budget, bool) or not isinstance(budget, int) or budget < 1):
-            raise ConfigError(f"budget_steps must be a positive number of control steps, got {budget!r}")
+        if self.budget_steps is not None:
+            BUDGET_STEPS.check(self.budget_steps, "budget_steps")  # the command line's bound
         if isinstance(sets, bool) or not isinstance(sets, int) or not 1 <= sets <= VALIDATION_SETS:
             raise ConfigError(f"checkpoint_sets must be 1..{VALIDATION_SETS}, got {sets!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
+        SEED.check(self.seed, "seed")
+        check_instance(self.task, TaskConfig, "task", "a TaskConfig")
+        check_instance(self.q, QLearningConfig, "q", "a QLearningConfig")
+        check_model(self.model)
         if self.n_distance < 1 or self.n_angle < 1:
             raise ConfigError("the state grid needs at least one distance and one angle set")
         if self.distance_breakpoints is not None:

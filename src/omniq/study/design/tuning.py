@@ -59,7 +59,7 @@ from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
 from omniq.study.design.study import BLENDS, GRIDS, MAIN, Variant
 from omniq.task.env import TaskConfig, check_task
-from omniq.task.evaluation import TestSet
+from omniq.task.evaluation import TestSet, check_targets
 from omniq.task.target_sets import SHIPPED_SETS, shipped_generated_sets
 from omniq.task.training import TrainingConfig
 
@@ -369,9 +369,9 @@ def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
         model,
     )
     try:  # every setting through its configuration, on one trial, before any work
-        _ = spec.task_config
+        check_targets(list(spec.sets), spec.task_config)  # an arena too small for the validation sets
         spec.trial(methods[0], {n: v[0] if isinstance(v, tuple) else v.low for n, v in space.items()})
-    except ConfigError as exc:
+    except OmniqError as exc:  # ConfigError, and a target outside the arena
         raise ConfigError(f"{source}: {exc}") from None
     except TypeError as exc:  # a setting a configuration does not take
         raise ConfigError(f"{source}: {exc}") from None
