@@ -13,10 +13,12 @@ from __future__ import annotations
 
 import fnmatch
 import json
+import logging
 import math
 import os
 import shutil
 import stat
+import sys
 import tempfile
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -50,6 +52,29 @@ def atomic_path(final: str | os.PathLike[str]) -> Iterator[Path]:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+_NOTED: set[str] = set()  # names `file_name` has warned of
+
+
+def file_name(name: str, what: str = "name") -> str:
+    """`name` (a `what`, e.g. "set name") as it goes into a path: itself where the file system's
+    encoding (the locale's; ASCII in the C locale with Python's UTF-8 mode off) encodes it, else the
+    path text whose bytes are the name's UTF-8, the same for every name and every run (what a UTF-8
+    system shows as the name itself), with one warning per name on the "omniq" logger."""
+    encoding = sys.getfilesystemencoding()
+    try:
+        name.encode(encoding)
+        return name
+    except UnicodeEncodeError:
+        escaped = os.fsdecode(name.encode("utf-8"))
+    if name not in _NOTED:
+        _NOTED.add(name)
+        logging.getLogger("omniq").warning(
+            f"{what} {ascii(name)} cannot be encoded in this locale's file names ({encoding}); "
+            f"its file is named by its UTF-8 bytes, {os.fsencode(escaped)!r}"
+        )
+    return escaped
 
 
 def _finite_or_none(value: object) -> object:

@@ -166,3 +166,14 @@ def test_logs_recover_never_writes_onto_its_input(how, tmp_path, monkeypatch, ca
     assert run(["logs", "recover", "L.mcap", out]) == 2
     assert "is the same file as INPUT L.mcap" in capsys.readouterr().err
     assert tree(tmp_path) == before
+
+
+def test_targets_draws_no_more_sets_than_evaluate_targets_reads(tmp_path, capsys) -> None:
+    from omniq.task.evaluation import load_targets_file
+    from omniq.task.target_sets import MAX_SETS
+
+    assert run(["targets", "--sets", str(MAX_SETS + 1), "--out", str(tmp_path / "t.json")]) == 2
+    assert f"must lie in [1, {MAX_SETS}], got '{MAX_SETS + 1}'" in one_line(capsys.readouterr().err)
+    assert not (tmp_path / "t.json").exists()
+    assert run(["targets", "--sets", str(MAX_SETS), "--quiet", "--out", str(tmp_path / "t.json")]) == 0
+    assert len(load_targets_file(tmp_path / "t.json")) == MAX_SETS  # what it writes, --targets reads

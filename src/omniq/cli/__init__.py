@@ -103,8 +103,30 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not debug:  # MuJoCo's warnings (logged through absl) reach the user as a PhysicsFailure's one line
         logging.getLogger("absl").setLevel(logging.ERROR)
         logging.getLogger("matplotlib").setLevel(logging.ERROR)  # e.g. its cache when HOME is not writable
+    any_locale()
     with sigterm_raises():
         return _run(argv, debug)
+
+
+class _Warnings(logging.Handler):
+    """omniq's own warnings (the "omniq" logger) as one line each on the current stderr."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        print(f"omniq: warning: {record.getMessage()}", file=sys.stderr)
+
+
+def any_locale() -> None:
+    """Text the terminal's encoding cannot show (a set name in an ASCII locale) printed escaped, never
+    an error; omniq's warnings as one line."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="backslashreplace")
+        except (AttributeError, ValueError, OSError):  # not a text stream of its own (a test's capture)
+            pass
+    logger = logging.getLogger("omniq")
+    if not any(isinstance(h, _Warnings) for h in logger.handlers):
+        logger.addHandler(_Warnings())
+        logger.propagate = False
 
 
 def _run(argv: Sequence[str] | None, debug: bool) -> int:

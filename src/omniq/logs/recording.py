@@ -19,6 +19,7 @@ from typing import Protocol
 import numpy as np
 from dm_control.rl import control
 
+from omniq.files import file_name
 from omniq.inputs import check_name
 from omniq.logs.reader import EpisodeLog
 from omniq.logs.schema import StepRecord
@@ -40,6 +41,7 @@ def run_folder(log_dir: str | Path, name: str) -> Path:
     """A fresh folder for one run's logs: <log_dir>/<name>-<UTC time>; `name` is a name, never a path."""
     check_name(name, "log folder")
     stamp = time.strftime("%Y%m%dT%H%M%SZ", time.gmtime())
+    name = file_name(name, "log folder name")
     folder = Path(log_dir) / f"{name}-{stamp}"
     Path(log_dir).mkdir(parents=True, exist_ok=True)
     suffix = 1
@@ -67,7 +69,9 @@ def evaluation_log(
     """The recorder of one run through a test set: <folder>/<test set>.mcap (`keep`: see
     `PhysicsRecorder`)."""
     check_name(test_set, "test set")
-    return EpisodeRecorder(folder / f"{test_set}.mcap", {**metadata, "test_set": test_set}, keep=keep)
+    return EpisodeRecorder(
+        folder / f"{file_name(test_set, 'set name')}.mcap", {**metadata, "test_set": test_set}, keep=keep
+    )
 
 
 class PhysicsRecorder:
