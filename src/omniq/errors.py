@@ -20,3 +20,14 @@ class PhysicsFailure(OmniqError):
 
     def __reduce__(self) -> tuple[type, tuple[float, str]]:
         return type(self), (self.sim_time, self.reason)  # survives a worker process's pickling
+
+
+def reason_of(exc: BaseException) -> str:
+    """What cut a run short, in a few words for a log (never "None"): an omniq error's own message,
+    else the exception's type and message."""
+    if isinstance(exc, KeyboardInterrupt):
+        return "interrupted (Ctrl-C)"
+    text = " ".join(str(exc).split())[:300]
+    if isinstance(exc, OmniqError) and text:
+        return text
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__

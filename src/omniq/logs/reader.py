@@ -30,6 +30,7 @@ from omniq.errors import OmniqError
 from omniq.files import check_format_version
 from omniq.inputs import open_regular
 from omniq.logs.schema import (
+    CUT_SHORT_METADATA,
     EVENTS_TOPIC,
     LOG_FORMAT_VERSION,
     METADATA_NAME,
@@ -210,6 +211,8 @@ def scan_file(path: str | Path) -> FileScan:
             break
         pos = end
     scan.complete = scan.footer and not problems
+    if not problems and not scan.footer:  # every record reads, but the writer never finished the file
+        problems.append("no footer after the last complete record: the writer was stopped (killed) mid-file")
     scan.error = "; ".join(problems) or None
     return scan
 
@@ -293,6 +296,10 @@ def read_episode(path: str | Path) -> EpisodeLog:
         raise OmniqError(f"{scan.path} is not an omniq episode log: no {MODEL_ATTACHMENT} attachment{why}")
     if not scan.complete:
         warnings.warn(_truncation_note(scan), TruncatedLogWarning, stacklevel=2)
+    cut = cut_short(scan)
+    if cut is not None:
+        note = f"{scan.path}: the episode was cut short at t={cut[0]} s ({cut[1]})"
+        warnings.warn(note, TruncatedLogWarning, stacklevel=2)
     metadata: dict[str, object] = {}
     for record in scan.metadata:
         if record.name == METADATA_NAME:
@@ -335,6 +342,16 @@ def read_episode(path: str | Path) -> EpisodeLog:
         base_poses=np.array([f.base_pose for f in frames], dtype=float).reshape(n, 3),
         steps=steps,
         events=events,
-        truncated=not scan.complete,
+        truncated=not scan.complete or cut is not None,
         path=scan.path,
     )
+
+
+def cut_short(scan: FileScan) -> tuple[str, str] | None:
+    """The simulated time (s, as text) and the reason where an exception ended the episode the file
+    holds (`CUT_SHORT_METADATA`), None otherwise."""
+    for record in scan.metadata:
+        if record.name == CUT_SHORT_METADATA:
+            values = record.metadata
+            return values.get("sim_time", "?"), values.get("reason") or "no reason recorded"
+    return None

@@ -105,12 +105,17 @@ class PhysicsRecorder:
         """Log one event (foxglove.Log)."""
         self._writer.event(when, message)
 
-    def stop(self, physics: OmniPhysics) -> None:
-        """Stop observing and finish the file."""
+    def stop(self, physics: OmniPhysics, cut_short: str | None = None) -> None:
+        """Stop observing and finish the file; `cut_short`: the reason the episode ended early (an
+        exception in the controller or the physics), which the log then says (`logs info`, readers)."""
         if self._observer in physics.frame_observers:
             physics.frame_observers.remove(self._observer)
         if self._writer is not None:
-            self._writer.event(float(physics.data.time), "episode end")
+            now = float(physics.data.time)
+            if cut_short is None:
+                self._writer.event(now, "episode end")
+            else:
+                self._writer.cut_short(now, cut_short)
             self._writer.close()
             if self.keep:
                 self.episode_log = self._writer.episode()
@@ -169,6 +174,6 @@ class EpisodeRecorder(PhysicsRecorder):
         for when, message in events:
             self.event(when, message)
 
-    def detach(self, env: control.Environment) -> None:
-        """Stop observing and finish the file."""
-        self.stop(env.physics)
+    def detach(self, env: control.Environment, cut_short: str | None = None) -> None:
+        """Stop observing and finish the file (`cut_short`: see `PhysicsRecorder.stop`)."""
+        self.stop(env.physics, cut_short)

@@ -134,6 +134,9 @@ STATE_TOPIC = "/state"
 EVENTS_TOPIC = "/events"
 MODEL_ATTACHMENT = "model.xml"
 METADATA_NAME = "omniq"
+CUT_SHORT_METADATA = "omniq.cut_short"
+"""The metadata record (`reason`, `sim_time`) of an episode an exception ended: the file is complete,
+the episode is not."""
 LOG_FORMAT_VERSION = 1
 """`format_version` in the `omniq` metadata record; a reader refuses a newer one."""
 _JSON_KEYS = "_json_keys"  # metadata key listing the keys whose values are JSON

@@ -12,7 +12,7 @@ from mcap.records import Header
 from mcap.writer import CompressionType, Writer
 
 from omniq.files import atomic_path
-from omniq.logs.reader import scan_file
+from omniq.logs.reader import cut_short, scan_file
 from omniq.logs.schema import NS, metadata_values
 
 
@@ -101,7 +101,10 @@ def describe(path: str | Path) -> str:
     """A human-readable summary of a log (``omniq logs info``); works on truncated files."""
     scan = scan_file(path)
     lines = [f"file: {scan.path} ({_size(scan.size)})"]
-    if scan.complete:
+    cut = cut_short(scan)
+    if scan.complete and cut is not None:
+        lines.append(f"status: CUT SHORT at t={cut[0]} s ({cut[1]}); the file itself is complete (indexed)")
+    elif scan.complete:
         lines.append("status: complete (indexed)")
     else:
         lines.append(

@@ -40,6 +40,7 @@ from omniq.errors import OmniqError
 from omniq.logs.kept import KeptEpisode
 from omniq.logs.reader import EpisodeLog
 from omniq.logs.schema import (
+    CUT_SHORT_METADATA,
     EVENTS_TOPIC,
     F8,
     LOG_FORMAT_VERSION,
@@ -361,6 +362,12 @@ class EpisodeLogWriter:
         self._add(self._events_ch, time, msg.SerializeToString())
         if self._kept is not None:
             self._kept.event(time, message)
+
+    def cut_short(self, time: float, reason: str) -> None:
+        """Record that the episode ended at simulated `time` because of `reason` (an exception), not
+        as episodes end: an ERROR event and a `CUT_SHORT_METADATA` record, which readers report."""
+        self.event(time, f"episode cut short: {reason}", "ERROR")
+        self._writer.add_metadata(CUT_SHORT_METADATA, {"reason": reason, "sim_time": f"{time:.3f}"})
 
     def flush(self) -> None:
         """Write pending frames, close the open chunk and hand everything to the OS."""

@@ -9,6 +9,7 @@ from typing import Protocol
 import numpy as np
 
 from omniq.angles import wrap_angle
+from omniq.errors import reason_of
 from omniq.sim.physics import OmniPhysics
 from omniq.sim.plans import Segment
 
@@ -20,7 +21,7 @@ class DriveRecorder(Protocol):
 
     def start(self, physics: OmniPhysics) -> None: ...
     def event(self, when: float, message: str) -> None: ...
-    def stop(self, physics: OmniPhysics) -> None: ...
+    def stop(self, physics: OmniPhysics, cut_short: str | None = None) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -126,6 +127,11 @@ def drive_plan(
         if recorder is not None:
             recorder.event(physics.data.time, "stop")
         physics.step(int(round(SETTLE_SECONDS / physics.model.opt.timestep)))
+    except BaseException as exc:  # the log says why the drive ended early
+        if recorder is not None:
+            recorder.stop(physics, cut_short=reason_of(exc))
+            recorder = None
+        raise
     finally:
         physics.frame_observers.remove(watcher)
         if recorder is not None:

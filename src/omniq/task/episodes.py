@@ -13,6 +13,7 @@ from typing import Protocol
 import numpy as np
 from dm_control.rl import control
 
+from omniq.errors import reason_of
 from omniq.learning.agents import Agent, Decision
 from omniq.task.env import TargetOutcome, TargetReaching
 from omniq.task.policies import ObservationPolicy
@@ -31,7 +32,7 @@ class StepLog(Protocol):
     def before_step(self, env: control.Environment, decision: Decision, step: int) -> None: ...
     def after_step(self, env: control.Environment, reward: float) -> None: ...
     def events(self, events: list[tuple[float, str]]) -> None: ...
-    def detach(self, env: control.Environment) -> None: ...
+    def detach(self, env: control.Environment, cut_short: str | None = None) -> None: ...
 
 
 @dataclass(frozen=True)
@@ -102,9 +103,12 @@ def run_episode(
             distance, angle = next_distance, next_angle
             if on_step is not None:
                 on_step()
-    finally:
+    except BaseException as exc:  # the log says why the episode ended early, then the error goes on
         if log is not None:
-            log.detach(env)
+            log.detach(env, cut_short=reason_of(exc))
+        raise
+    if log is not None:
+        log.detach(env)
     return EpisodeResult(
         steps=steps,
         elapsed_s=float(env.physics.data.time),
