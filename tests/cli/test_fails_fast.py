@@ -97,20 +97,73 @@ def test_an_unreachable_address_ends_in_seconds_in_one_line(case, command, addre
     assert not (tmp_path / "out").exists()
 
 
+def _listener(reply: bytes | None):
+    """A TCP server on a free local port that answers each connection with `reply` (None: nothing)."""
+    import socket
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen()
+
+    def serve() -> None:
+        while True:
+            try:
+                connection, _ = server.accept()
+            except OSError:
+                return
+            connection.recv(64)
+            if reply is not None:
+                connection.sendall(reply)
+            time.sleep(0.2)
+            connection.close()
+
+    threading.Thread(target=serve, daemon=True).start()
+    return server, f"127.0.0.1:{server.getsockname()[1]}"
+
+
+GRPC_SETTINGS = bytes([0, 0, 0x18, 4, 0, 0, 0, 0, 0])  # what Ray's GCS sends first (measured: in 4 ms)
+LISTENERS = [
+    ("a server that says nothing", None),
+    ("a web server", b"HTTP/1.1 400 Bad Request\r\n\r\n"),
+]
+
+
+@pytest.mark.parametrize("case, reply", LISTENERS, ids=[r[0] for r in LISTENERS])
+def test_a_port_where_something_else_listens_is_refused_in_seconds(case, reply) -> None:
+    from omniq.errors import OmniqError
+    from omniq.study.run.ray_address import check_reachable
+
+    server, address = _listener(reply)
+    started = time.perf_counter()
+    with (
+        server,
+        pytest.raises(OmniqError, match=f"something listens at --address {address}, but it does not"),
+    ):
+        check_reachable(address, timeout=2.0)
+    assert time.perf_counter() - started < 4
+
+
+def test_a_grpc_server_passes_the_probe() -> None:
+    from omniq.study.run.ray_address import check_reachable
+
+    server, address = _listener(GRPC_SETTINGS)
+    with server:
+        check_reachable(address, timeout=2.0)
+
+
 @pytest.mark.slow
 @needs_ray
-def test_an_address_ray_refuses_is_one_omniq_line(tmp_path) -> None:
-    """Something listens, but no Ray: Ray's reason, in omniq's line, naming the address."""
-    import socket
-
-    with socket.socket() as server:
-        server.bind(("127.0.0.1", 0))
-        server.listen()
-        address = f"127.0.0.1:{server.getsockname()[1]}"
+def test_an_address_where_no_ray_answers_is_one_omniq_line_in_seconds(tmp_path) -> None:
+    """Ray alone retries such an address for minutes (with a token in ~/.ray), its warnings on the terminal."""
+    server, address = _listener(None)
+    with server:
+        started = time.perf_counter()
         out = omniq(*_engine_argv("reproduce", tmp_path, address), env={"TMPDIR": str(tmp_path)})
+    assert time.perf_counter() - started < 15
     assert out.returncode == 2
     line = one_line(out.stderr)
-    assert line.startswith(f"omniq: error: cannot use the Ray cluster at --address {address}: ")
+    assert line.startswith(f"omniq: error: something listens at --address {address}, but it does not answer")
     assert not (tmp_path / "out").exists()
 
 
@@ -159,3 +212,20 @@ def test_a_host_that_never_answers_ends_at_the_probe_s_timeout(monkeypatch) -> N
     with pytest.raises(OmniqError, match=r"at --address 10\.255\.255\.1:6379: no answer within 1 s; check"):
         check_reachable("10.255.255.1:6379", timeout=1.0)
     assert time.perf_counter() - started < 3
+
+
+@pytest.mark.slow  # starts a Ray instance
+@needs_ray
+def test_a_real_ray_head_passes_the_probe(tmp_path, monkeypatch) -> None:
+    import logging
+
+    import ray
+
+    from omniq.study.run.ray_address import check_reachable
+
+    monkeypatch.setenv("RAY_ADDRESS", "")
+    ray.init(address="local", num_cpus=1, include_dashboard=False, logging_level=logging.ERROR)
+    try:
+        check_reachable(ray.get_runtime_context().gcs_address)
+    finally:
+        ray.shutdown()
