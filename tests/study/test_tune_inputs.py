@@ -14,6 +14,7 @@ from omniq.cli import main
 from omniq.errors import ConfigError
 from omniq.study.design.tuning import parse_tune
 from omniq.study.report.tuning import write_tuning
+from omniq.study.run.engine import EngineOptions
 from omniq.study.run.store import JobStore
 from omniq.study.tuning import run_tuning
 
@@ -23,7 +24,9 @@ def tune_json(tmp_path_factory) -> dict:
     """A tune.json of conventional and fuzzy, as `omniq tune` writes it (on the stand-in engine)."""
     folder = tmp_path_factory.mktemp("tune")
     spec = parse_tune(grid(), "spec.json")
-    write_tuning(run_tuning(spec, JobStore(folder / "store"), workers=1, run=FakeEngine()), folder / "t")
+    write_tuning(
+        run_tuning(spec, JobStore(folder / "store"), EngineOptions(workers=1), run=FakeEngine()), folder / "t"
+    )
     return json.loads((folder / "t" / "tune.json").read_text())
 
 
