@@ -19,7 +19,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
-from omniq.cli import findings, learning, logs, measures, robot, study, tuning
+from omniq.cli import findings, learning, logs, measures, report, robot, study, tuning
 from omniq.cli.common import Parser, check_gl_backend
 from omniq.errors import OmniqError
 from omniq.interrupts import Terminated, sigterm_raises
@@ -32,6 +32,7 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     learning.add_policy_table,
     learning.add_targets,
     study.add_reproduce,
+    report.add_report,
     study.add_sweep,
     tuning.add_tune,
     findings.add_findings,

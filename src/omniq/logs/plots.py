@@ -99,17 +99,58 @@ def _draw_path(ax, times: np.ndarray, poses: np.ndarray, colour: str, name: str)
     ax.plot(poses[0, 0], poses[0, 1], marker="s", ms=8, color=colour, mec="black", zorder=5)
 
 
+_VIEW_MARGIN_M = 0.5  # the view keeps this much floor around the arena
+
+
+def _leaves(poses: np.ndarray, half_size: float) -> int | None:
+    """The index of the first pose outside the square arena [-h, h]^2, None if it stays in."""
+    outside = np.flatnonzero(np.any(np.abs(poses[:, :2]) > half_size, axis=1))
+    return int(outside[0]) if len(outside) else None
+
+
+def _draw_arena(ax, half_size: float, paths: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
+    """The arena's edge, the view fixed on it, and a cross where a path first leaves it."""
+    h = half_size
+    ax.plot(
+        [-h, h, h, -h, -h], [-h, -h, h, h, -h], color="0.35", lw=1.0, ls="--", label="arena edge", zorder=1
+    )
+    runaway = False
+    for i, (times, poses, _) in enumerate(paths):
+        k = _leaves(poses, h) if len(times) else None
+        if k is not None:
+            x, y = np.clip(poses[k, :2], -h, h)
+            ax.plot(x, y, marker="X", ms=11, color=f"C{i % 10}", mec="black", zorder=6)
+            ax.annotate(
+                f"left at {times[k] - times[0]:.1f} s",
+                (x, y),
+                textcoords="offset points",
+                xytext=(6, 6),
+                fontsize=8,
+                color=f"C{i % 10}",
+                zorder=6,
+            )
+            runaway = True
+    if runaway:
+        ax.plot([], [], marker="X", ls="none", color="grey", mec="black", label="left the arena")
+    ax.set_xlim(-h - _VIEW_MARGIN_M, h + _VIEW_MARGIN_M)
+    ax.set_ylim(-h - _VIEW_MARGIN_M, h + _VIEW_MARGIN_M)
+    ax.set_aspect("equal", adjustable="box")
+
+
 def plot_trajectories(
     logs: Sequence[EpisodeLog],
     out: str | Path,
     *,
     labels: Sequence[str] | None = None,
     title: str | None = None,
+    arena_half_size: float | None = None,
 ) -> None:
     """Plot the robot's x-y path(s) with heading arrows, start and numbered targets.
 
     Several logs are overlaid in different colours. Targets are drawn once if every log
-    saw the same sequence, else per log in its colour. The format follows ``out``'s suffix.
+    saw the same sequence, else per log in its colour. With ``arena_half_size`` (m) the view
+    stays on the arena, its edge drawn, and a cross marks where a path first leaves it. The
+    legend sits below the axes, off the data. The format follows ``out``'s suffix.
     """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -117,7 +158,7 @@ def plot_trajectories(
     if not logs:
         raise OmniqError("no logs to plot")
     names = _names(logs, labels)
-    fig = Figure(figsize=(7, 7), layout="constrained")
+    fig = Figure(figsize=(7, 8), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
     colours = [f"C{i % 10}" for i in range(len(logs))]
@@ -133,12 +174,15 @@ def plot_trajectories(
     if shared and len(sequences[0]):
         _draw_targets(ax, sequences[0], "black", "targets (in order)")
     ax.plot([], [], marker="s", ls="none", color="grey", mec="black", label="start")
-    ax.set_aspect("equal", adjustable="datalim")
+    if arena_half_size is None:
+        ax.set_aspect("equal", adjustable="datalim")
+    else:
+        _draw_arena(ax, arena_half_size, paths)
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     ax.grid(True, lw=0.5, alpha=0.5)
-    ax.legend(loc="best", fontsize=8)
-    ax.set_title(title or "robot path (arrows: heading every 0.5 s)")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncols=3, fontsize=8, frameon=False)
+    ax.set_title(title or "robot path (arrows: heading every 0.5 s)", fontsize=10)
 
     out = Path(out)
     fmt = out.suffix.lstrip(".").lower() or "png"

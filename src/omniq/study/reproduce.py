@@ -26,7 +26,7 @@ import shutil
 import time
 from collections.abc import Iterator, Sequence
 from contextlib import ExitStack, contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from omniq.errors import OmniqError
@@ -34,29 +34,41 @@ from omniq.files import (
     OUTPUT_MARKER,
     TEMPORARIES,
     OutputKind,
+    check_format_version,
     check_output_dir,
     output_lock,
     strict_json,
     write_text,
 )
+from omniq.inputs import read_json
 from omniq.study.analysis.summary import analyse
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
-from omniq.study.base.records import StudyRecord
+from omniq.study.base.records import JobRecord, StudyRecord
 from omniq.study.design.study import StudyConfig, config_dict
-from omniq.study.report.figures import all_figures
-from omniq.study.report.study import write_report
+from omniq.study.report.render import Rendered, render
 from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import STORE_FOLDER, JobStore
 
 RESULTS_FORMAT_VERSION = 2
 """`format_version` of results.json; a reader refuses a newer one."""
 
-FIGURES = ("trajectories_*.png", "learning_curves.png", "elapsed_distribution.png", "learning_curves_sct.png")
+FIGURES = (
+    "headline_sct.png",
+    "trajectories_*.png",
+    "learning_curves.png",
+    "elapsed_distribution.png",
+    "learning_curves_sct.png",
+    "learning_cost_by_states.png",
+    "side_by_side_*.mp4",
+)
 LEGACY = ("policies", "logs")  # what studies wrote before the job store (a rerun leaves them as they are)
 STUDY_OUTPUT = OutputKind(
     "a study output",
-    ("results.json", "report.md", STORE_FOLDER, *FIGURES, *LEGACY, *TEMPORARIES),
+    ("results.json", "report.md", "report.html", STORE_FOLDER, *FIGURES, *LEGACY, *TEMPORARIES),
     ("results.json", STORE_FOLDER),
+)
+REPORT_OUTPUT = OutputKind(  # what `omniq report` may write into: a study output, also a findings folder
+    "a study output", (*STUDY_OUTPUT.owns, "RUN.md"), ("results.json", "report.md")
 )
 
 
@@ -136,16 +148,17 @@ def reproduce(
     *,
     store: str | Path | None = None,
     options: EngineOptions | None = None,
+    video: bool = True,
 ) -> Path:
-    """Run the study (reusing the store's finished jobs) and write report.md, results.json and
-    the figures into `out`. `options` default to `config.workers` local worker processes training
-    `config.worlds` policy jobs each at once."""
+    """Run the study (reusing the store's finished jobs) and write report.md, report.html, results.json
+    and the figures into `out`, with the side-by-side video where there are logs and `video`. `options`
+    default to `config.workers` local worker processes training `config.worlds` policy jobs each at once."""
     options = options or EngineOptions(workers=config.workers, worlds=config.worlds)
     options.check()
     with study_output(out, store) as (final, jobs):
         study = run_study(config, jobs, options)
         analysis = analyse(study)
-        figures = all_figures(study, analysis, final)
+        figures = render(study, analysis, final, video=video).figures
         engine_keys = (  # this run's computing (a rerun that reuses every job computed nothing) ...
             "computed",
             "reused",
@@ -168,6 +181,67 @@ def reproduce(
             "study": study.to_dict(),
             "figures": [f.name for f in figures],
         }
-        write_report(study, analysis, final, [f.name for f in figures])
         write_text(final / "results.json", strict_json(results))
     return final
+
+
+def _found_log(log: str, folder: Path) -> str:
+    """`log`, or where it lies in `folder`'s own store when the study was moved (results.json keeps
+    each log's path in the store it was computed in: <store>/jobs/<job>/logs/<set>.mcap)."""
+    path = Path(log)
+    if not log or path.is_file() or len(path.parts) < 4 or path.parts[-4] != "jobs":
+        return log
+    moved = folder / STORE_FOLDER / Path(*path.parts[-4:])
+    return str(moved) if moved.is_file() else log
+
+
+def _relocated(study: StudyRecord, folder: Path) -> StudyRecord:
+    def job(record: JobRecord) -> JobRecord:
+        return replace(record, sets=[replace(s, log=_found_log(s.log, folder)) for s in record.sets])
+
+    return replace(study, runs=[job(r) for r in study.runs], oracle=job(study.oracle))
+
+
+def load_study(folder: str | Path) -> StudyRecord:
+    """The records of the study whose output `folder` holds (its results.json, with the logs of its
+    own store where it was moved); OmniqError for a folder that holds no readable study."""
+    folder = Path(folder)
+    path = folder / "results.json"
+    if not folder.is_dir():
+        raise OmniqError(f"{folder}: no such folder (give a study's output folder, with its results.json)")
+    if not path.is_file():
+        raise OmniqError(
+            f"{folder} holds no results.json: not a study's output (omniq reproduce --out writes one)"
+        )
+    data = read_json(path, "study results")
+    check_format_version(data, RESULTS_FORMAT_VERSION, path)
+    try:
+        study = StudyRecord.from_dict(data["study"])
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        raise OmniqError(f"{path}: not a study's results.json ({type(e).__name__}: {e})") from None
+    return _relocated(study, folder)
+
+
+def check_report_output(out: str | Path) -> Path:
+    """Refuse, before any work, a folder `omniq report` may not write into."""
+    return check_output_dir(out, REPORT_OUTPUT)
+
+
+def report(
+    source: str | Path, out: str | Path | None = None, *, video: bool = False
+) -> tuple[Path, Rendered]:
+    """Re-render the report (figures, report.md, report.html; with `video` the side-by-side video where
+    the logs are) of the study in `source` into `out` (default: `source` itself), from its results.json:
+    no training, no physics. A copy of results.json goes along into another `out`."""
+    study = load_study(source)
+    final = check_report_output(source if out is None else out)
+    with output_lock(final):
+        final.mkdir(parents=True, exist_ok=True)
+        (final / OUTPUT_MARKER).touch()
+        rendered = render(study, analyse(study), final, video=video)
+        if final.resolve() != Path(source).resolve():
+            data = read_json(Path(source) / "results.json", "study results")
+            write_text(
+                final / "results.json", strict_json({**data, "figures": [f.name for f in rendered.figures]})
+            )
+    return final, rendered

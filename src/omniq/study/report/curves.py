@@ -32,14 +32,19 @@ def curve_figures(analysis: Analysis, out: Path) -> list[Path]:
                 x, [p.point for p in points], color=f"C{i}", marker=".", label=f"{name} ({v.seeds} seeds)"
             )
             ax.fill_between(x, [p.low for p in points], [p.high for p in points], color=f"C{i}", alpha=0.15)
-    for ax, label in zip(axes, ("validation score (mean SCT)", "validation success rate")):
+    for ax, label in zip(
+        axes, ("validation score (mean SCT, 0-1)", "validation success rate (share of targets)")
+    ):
         if span >= 20:
             ax.set_xscale("log")
         ax.set_xlabel("experience (control steps of training)")
         ax.set_ylabel(label)
         ax.set_ylim(-0.02, 1.02)
         ax.grid(True, lw=0.5, alpha=0.5)
-    axes[0].legend(fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(
+        handles, labels, loc="outside lower center", ncols=min(4, len(labels)), fontsize=8, frameon=False
+    )
     budget = "" if curves.budget_steps is None else f", budget {curves.budget_steps:,} steps"
     fig.suptitle(f"Learning curves by experience: IQM over seeds, 95 % whole-policy bootstrap band{budget}")
     return [save_figure(fig, out / FIGURE)]
@@ -185,16 +190,22 @@ def states_figures(analysis: Analysis, out: Path) -> list[Path]:
         "command variation per metre (lower: smoother)",
         f"control steps to success {SUCCESS_LEVEL:.1f} (censored at the budget)",
     )
+    units = ("SCT (0-1)", "unit actions per m", "control steps")
     counts = sorted({s for group in groups.values() for s, _ in group})
-    for ax, title in zip(axes, titles):
+    for ax, title, unit in zip(axes, titles, units):
+        ax.set_ylabel(unit)
         ax.set_xscale("log", base=2)
         ax.set_xticks(counts, [str(c) for c in counts])
-        ax.set_xlabel("states")
+        ax.set_xlabel("states (count)")
         if not ax.lines:
             ax.text(0.5, 0.5, "no logged paths (--no-log)", ha="center", transform=ax.transAxes)
         ax.set_title(title, fontsize=10)
         ax.grid(True, lw=0.5, alpha=0.5)
-    axes[0].legend(fontsize=8)
+    handles, labels = axes[0].get_legend_handles_labels()
+    if handles:
+        fig.legend(
+            handles, labels, loc="outside lower center", ncols=min(4, len(labels)), fontsize=8, frameon=False
+        )
     budget = "" if curves.budget_steps is None else f" at a budget of {curves.budget_steps:,} control steps"
     fig.suptitle(f"Learning cost against the number of states{budget}: IQM over seeds, 95 % intervals")
     return [save_figure(fig, out / STATES_FIGURE)]

@@ -149,3 +149,12 @@ def reading(analysis: Analysis) -> list[str]:
         "- Absolute seconds differ from the paper's (another robot, another arena, other speeds); the "
         "ratio, the smoothness and the spread over seeds are what compare.",
     ]
+
+
+def verdict_lines(analysis: Analysis) -> list[str]:
+    """The paper's claim in a few words, for the top of report.html: the failure-inclusive (SCT)
+    verdict of fuzzy against conventional, else the elapsed-time one, else why there is none."""
+    fuzzy = analysis.versus_conventional.get("fuzzy")
+    if fuzzy is None:
+        return ["- No verdict on the paper's claim: the study has no fuzzy and conventional pair to compare."]
+    return _sct_lines(analysis, fuzzy) or [_elapsed_line(fuzzy)]

@@ -68,10 +68,6 @@ def _header(study: StudyRecord, analysis: Analysis) -> list[str]:
         "`results.json`, with the MCAP log of every test run.",
         *engine_lines(study.engine),
         "",
-        "## Reading",
-        "",
-        *reading(analysis),
-        "",
     ]
 
 
@@ -234,19 +230,28 @@ def _holm_lines(analysis: Analysis) -> list[str]:
     return [*lines, ""] if lines else []
 
 
+def report_sections(study: StudyRecord, analysis: Analysis) -> dict[str, list[str]]:
+    """report.md's sections as Markdown lines, by name, in report.md's order (report.html shows the
+    same sections in its own order, with its figures between them)."""
+    return {
+        "header": _header(study, analysis),
+        "reading": ["## Reading", "", *reading(analysis), ""],
+        "headline": headline_table(analysis),
+        "slowness": slowness_table(analysis),
+        "methods": _methods_table(analysis),
+        "per_set": _per_set_table(analysis),
+        "paper_tables": _paper_tables(study.by_variant(), analysis.test_sets),
+        "grids": _grids_table(analysis),
+        "smoothness": _smoothness_section(analysis),
+        "curves": curves_section(analysis),
+        "states": states_section(analysis),
+    }
+
+
 def write_report(study: StudyRecord, analysis: Analysis, out: str | Path, figures: list[str]) -> Path:
     """Write report.md into `out`."""
     lines = [
-        *_header(study, analysis),
-        *headline_table(analysis),
-        *slowness_table(analysis),
-        *_methods_table(analysis),
-        *_per_set_table(analysis),
-        *_paper_tables(study.by_variant(), analysis.test_sets),
-        *_grids_table(analysis),
-        *_smoothness_section(analysis),
-        *curves_section(analysis),
-        *states_section(analysis),
+        *(line for section in report_sections(study, analysis).values() for line in section),
         "## Figures",
         "",
         *(f"![{Path(f).stem}]({Path(f).name})" for f in figures),
