@@ -235,3 +235,21 @@ def test_a_study_without_logs_reports_its_path_measures_as_undefined(tmp_path) -
     study = StudyRecord.from_dict(results["study"])
     assert study.runs[0].sets[0].paths is None
     assert study.runs[0].sets[0].elapsed_s > 0
+
+
+def test_the_page_and_the_video_and_a_moved_study_rerendered(tiny_study, tmp_path) -> None:
+    from omniq.cli import main
+
+    out, _ = tiny_study
+    page = (out / "report.html").read_text()
+    videos = list(out.glob("side_by_side_*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 0 and f'href="{videos[0].name}"' in page
+    moved = tmp_path / "moved"
+    out.rename(moved)  # the logs' paths in results.json lead nowhere now: found in the moved store
+    try:
+        assert main(["report", str(moved), "--out", str(tmp_path / "again")]) == 0
+    finally:
+        moved.rename(out)
+    again = tmp_path / "again"
+    assert (again / "trajectories_Test1.png").is_file() and (again / "report.html").is_file()
+    assert f'href="{videos[0].name}"' not in (again / "report.html").read_text()  # no video there, none made

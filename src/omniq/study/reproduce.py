@@ -235,11 +235,13 @@ def report(
     no training, no physics. A copy of results.json goes along into another `out`."""
     study = load_study(source)
     final = check_report_output(source if out is None else out)
+    elsewhere = final.resolve() != Path(source).resolve()
     with output_lock(final):
         final.mkdir(parents=True, exist_ok=True)
-        (final / OUTPUT_MARKER).touch()
+        if elsewhere:  # marked as omniq's (the study's own folder is one already: its results.json)
+            (final / OUTPUT_MARKER).touch()
         rendered = render(study, analyse(study), final, video=video)
-        if final.resolve() != Path(source).resolve():
+        if elsewhere:
             data = read_json(Path(source) / "results.json", "study results")
             write_text(
                 final / "results.json", strict_json({**data, "figures": [f.name for f in rendered.figures]})

@@ -147,7 +147,7 @@ def write_page(
             "side by side on one test set, replayed from the study's logs.</p>"
             if video
             else "",
-            *(f'<p class="note">{html.escape(n)}</p>' for n in notes),
+            *(f'<p class="note">{html.escape(n[:1].upper() + n[1:])}.</p>' for n in notes),
         ),
         _section("The paper's tables", markdown_html(_demote(sections["paper_tables"]))),
     ]
