@@ -58,7 +58,7 @@ def headline_figure(analysis: Analysis, out: Path) -> Path | None:
         )
     ax.set_yticks(range(len(names)), names)
     ax.set_ylim(-0.7, len(names) - 0.3)
-    ax.set_xlim(0, 1.05)
+    ax.set_xlim(-0.03, 1.05)
     ax.set_xlabel("SCT (0-1, no unit; higher is better)")
     ax.set_title("SCT per method: mean, 95 % interval", fontsize=10)
     ax.grid(True, axis="x", lw=0.5, alpha=0.5)
