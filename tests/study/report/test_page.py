@@ -46,7 +46,7 @@ def _run(variant: str, seed: int):
 def _study(variants: tuple[str, ...]) -> StudyRecord:
     config = {"seeds": SEEDS, "workers": 1, "task": {"arena_half_size": 2.0}}
     runs = [_run(v, s) for v in variants for s in range(SEEDS)]
-    return StudyRecord(config, 600.0, runs, oracle(), list(variants), {})
+    return StudyRecord(config, 600.0, runs, oracle(), list(variants))
 
 
 def _rendered(variants: tuple[str, ...], out: Path):
