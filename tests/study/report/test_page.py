@@ -192,6 +192,19 @@ def test_bad_folder_is_one_line_and_exit_2(make, message, tmp_path, capsys) -> N
     assert sorted(p.name for p in (tmp_path / "dir").iterdir()) == before  # nothing written
 
 
+def test_bad_out_is_one_line_and_exit_2(synthetic_study, tmp_path, capsys) -> None:
+    source = _study_folder(synthetic_study, tmp_path / "study")
+    (tmp_path / "file").write_text("x")
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "notes.txt").write_text("mine")
+    for out, message in (("file", "is a file"), ("foreign", "it holds notes.txt")):
+        assert main(["report", str(source), "--out", str(tmp_path / out)]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and message in err[0], err
+    assert sorted(p.name for p in (tmp_path / "foreign").iterdir()) == ["notes.txt"]
+    assert sorted(p.name for p in source.iterdir()) == ["results.json"]
+
+
 # -- a real browser ----------------------------------------------------------------------------
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 FLAGS = (
