@@ -7,12 +7,14 @@ import inspect
 from collections.abc import Mapping
 from typing import Any, ClassVar
 
+import dm_env
 import gymnasium
 import numpy as np
 from gymnasium import spaces
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.sim.rendering import FrameRenderer, camera_id
+from omniq.task.batch_episodes import BatchWorld
 from omniq.task.env import TargetReaching, make_env
 
 RENDER_MODES = ("rgb_array",)
@@ -76,6 +78,7 @@ class OmniqEnv(gymnasium.Env):
             )
         self.render_mode = render_mode
         self._env = make_env(**make_env_options)
+        self.world = BatchWorld(self._env)  # the same environment, as a world of a batch
         try:
             camera_id(self.physics.model.ptr, camera)
         except OmniqError as exc:
@@ -146,14 +149,25 @@ class OmniqEnv(gymnasium.Env):
 
     def _start(self) -> tuple[dict[str, np.ndarray], dict[str, Any]]:
         """The dm_control episode started on the task's targets as they are set now."""
-        timestep = self._env.reset()
+        timestep = self.world.start()
         self._done = False
         return self.observation_of(timestep.observation), self._info()
 
     def step(self, action):
+        before = self.begin_step()
+        return self.end_step(self._env.step(action), before)  # the task checks the action (ValueError)
+
+    def begin_step(self) -> Any:
+        """Before a step's physics: ResetNeeded after the episode's end; what `end_step` needs of the
+        state before the step (subclasses say). With `end_step`, one world's step, whether dm_control
+        steps its physics (`step`) or a batch of worlds does (`omniq.gym.vector`)."""
         if self._done:
             raise gymnasium.error.ResetNeeded("the episode has ended: call reset()")
-        timestep = self._env.step(action)  # the task checks it: 3 finite numbers (ValueError)
+        return None
+
+    def end_step(self, timestep: dm_env.TimeStep, before: Any) -> tuple:
+        """The Gymnasium step of the dm_control `timestep` that ended it (`begin_step` gave `before`):
+        observation, reward, terminated, truncated, info."""
         last = timestep.last()
         terminated = bool(last and self.task.goal_reached())  # as omniq.episodes.run_episode
         truncated = bool(last and not terminated)

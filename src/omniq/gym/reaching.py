@@ -107,6 +107,6 @@ class OneTargetEnv(OmniqEnv):
         obs, info = self._start()
         return obs, {**info, "target_reached": False}
 
-    def step(self, action):
-        obs, reward, terminated, truncated, info = super().step(action)
+    def end_step(self, timestep, before):
+        obs, reward, terminated, truncated, info = super().end_step(timestep, before)
         return obs, reward, terminated, truncated, {**info, "target_reached": terminated}

@@ -60,12 +60,16 @@ class TargetSequenceEnv(OmniqEnv):
         obs, info = self._start()
         return obs, {**info, "target_reached": False}
 
-    def step(self, action):
+    def begin_step(self) -> tuple[int, tuple[float, float], bool]:
+        """The number of targets shown, the one chased and whether it was reached, before the step."""
+        super().begin_step()
         shown = len(self.task.outcomes)
-        current = self.task.outcomes[-1] if shown else None
-        chased, before = self.task.targets[shown - 1].tolist(), bool(current and current.reached)
-        obs, reward, terminated, truncated, info = super().step(action)
-        reached = bool(current is not None and current.reached and not before)
+        return shown, self.task.targets[shown - 1].tolist(), self.task.outcomes[-1].reached
+
+    def end_step(self, timestep, before):
+        shown, chased, reached_before = before
+        obs, reward, terminated, truncated, info = super().end_step(timestep, before)
+        reached = self.task.outcomes[shown - 1].reached and not reached_before
         if len(self.task.outcomes) > shown:  # the next target appeared during the step: score the chased one
             distance, angle = _polar(self.physics.base_pose(), chased)
             reward = eq3_reward(distance, angle, self.task.config, self.task.partition.robot_radius)

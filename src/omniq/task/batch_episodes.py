@@ -25,6 +25,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import dm_env
 import numpy as np
 from dm_control.rl import control
 
@@ -151,10 +152,14 @@ class BatchWorld:
         """Physics steps per control step (the environment's)."""
         return self.env._n_sub_steps  # dm_control keeps it private; the batch steps it for the env
 
-    def reset(self) -> tuple[float, float]:
-        """A new episode (`control.Environment.reset`); the observed (distance, angle)."""
+    def start(self) -> dm_env.TimeStep:
+        """A new episode (`control.Environment.reset`): its first TimeStep."""
         self.step_count = 0
-        return _observed(self.env.reset())
+        return self.env.reset()
+
+    def reset(self) -> tuple[float, float]:
+        """A new episode (`start`); the observed (distance, angle)."""
+        return _observed(self.start())
 
     def before_step(self, command: np.ndarray) -> None:
         """The command of the coming control step (the task's `before_step`)."""
@@ -166,17 +171,33 @@ class BatchWorld:
         apply_frames(self.task, self.physics, frames)
         return self.end_step()
 
-    def end_step(self) -> tuple[float, float, float, bool]:
-        """After the rules were applied to the period's frames: the reward, the observed (distance,
-        angle) and whether the episode is over (every target had its turn, or dm_control's time
-        limit), as `control.Environment.step` gives them."""
+    def _conclude(self) -> tuple[float, bool]:
+        """The task's `after_step`, the step's reward and whether the episode is over (every target
+        had its turn, or dm_control's time limit), counting the step, as `control.Environment.step`."""
         task, physics = self.task, self.physics
         task.after_step(physics)
         reward = float(task.get_reward(physics))
-        distance, angle = task.observed_polar(physics)
         self.step_count += 1
-        last = self.step_count >= self.env._step_limit or task.finished
+        return reward, self.step_count >= self.env._step_limit or task.finished
+
+    def end_step(self) -> tuple[float, float, float, bool]:
+        """After the rules were applied to the period's frames: the reward, the observed (distance,
+        angle) and whether the episode is over, as `control.Environment.step` gives them."""
+        reward, last = self._conclude()
+        distance, angle = self.task.observed_polar(self.physics)
         return reward, distance, angle, last
+
+    def end_timestep(self) -> dm_env.TimeStep:
+        """`end_step` as the TimeStep `control.Environment.step` returns: the task's whole observation
+        (its one draw of sensor noise), the reward, the discount (1 at the time limit, the task's
+        termination otherwise)."""
+        reward, last = self._conclude()
+        observation = self.task.get_observation(self.physics)
+        if not last:
+            return dm_env.TimeStep(dm_env.StepType.MID, reward, 1.0, observation)
+        limit = self.step_count >= self.env._step_limit
+        discount = 1.0 if limit else self.task.get_termination(self.physics)
+        return dm_env.TimeStep(dm_env.StepType.LAST, reward, discount, observation)
 
 
 def _observed(timestep) -> tuple[float, float]:
