@@ -89,6 +89,14 @@ offscreen (EGL, loaded at the first frame: `omniq.gl`) frame from the ``camera``
 index of the target shown now), ``sim_time`` (s); v1 ids also ``target_reached`` (this step
 reached a target).
 
+## Vector env
+
+``gymnasium.make_vec(ID, num_envs=N)`` (the ids' ``vector_entry_point``; or
+``vectorization_mode="vector_entry_point"``) gives `OmniqVectorEnv` (`omniq.gym.vector`): N of the
+id's envs in one process, their worlds stepped together by one batched physics call per control
+period, each sub-env's steps those of the same env alone, to the bit. Next-step autoreset and
+``reset(seed=s)`` seeding sub-env i with s + i, as Gymnasium's own vector envs.
+
 ## Evaluating a policy
 
 `policy_controller` turns a callable from an env's (possibly wrapped) observation to its action
@@ -107,6 +115,7 @@ from omniq.gym.base import OmniqEnv
 from omniq.gym.controller import policy_controller
 from omniq.gym.reaching import OneTargetEnv, RandomTarget
 from omniq.gym.sequence import TargetReachingEnv, TargetSequenceEnv
+from omniq.gym.vector import OmniqVectorEnv, make_reaching_vec, make_sequence_vec
 from omniq.gym.wrappers import DiscreteActions, FuzzyObservation
 
 __all__ = [
@@ -116,6 +125,7 @@ __all__ = [
     "DiscreteActions",
     "FuzzyObservation",
     "OmniqEnv",
+    "OmniqVectorEnv",
     "OneTargetEnv",
     "RandomTarget",
     "TargetReachingEnv",
@@ -143,10 +153,17 @@ def make_v0(**kwargs: Any) -> TargetReachingEnv:
 
 make_v0.metadata = TargetReachingEnv.metadata  # what gymnasium.make reads of an entry point's render modes
 
-for _id, _entry in (
-    (REACHING_ID, "omniq.gym.reaching:OneTargetEnv"),
-    (SEQUENCE_ID, "omniq.gym.sequence:TargetSequenceEnv"),
-    (ENV_ID, make_v0),
+
+def make_v0_vec(num_envs: int = 1, **kwargs: Any) -> OmniqVectorEnv:
+    """The ``vector_entry_point`` of ``omniq/TargetReaching-v0``: `num_envs` of v0's envs, warning as `make_v0`."""
+    warnings.warn(V0_WARNING, FutureWarning, stacklevel=3)
+    return OmniqVectorEnv(TargetReachingEnv, num_envs, env_id=ENV_ID, **kwargs)
+
+
+for _id, _entry, _vector in (
+    (REACHING_ID, "omniq.gym.reaching:OneTargetEnv", make_reaching_vec),
+    (SEQUENCE_ID, "omniq.gym.sequence:TargetSequenceEnv", make_sequence_vec),
+    (ENV_ID, make_v0, make_v0_vec),
 ):
     if _id not in gymnasium.registry:
-        gymnasium.register(id=_id, entry_point=_entry)
+        gymnasium.register(id=_id, entry_point=_entry, vector_entry_point=_vector)
