@@ -4,6 +4,7 @@ of stepping it alone, and one world's failure is its own."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from omniq.errors import PhysicsFailure
 from omniq.sim.batch import BatchRollout, step_worlds
@@ -20,9 +21,10 @@ def _worlds(n: int) -> list[OmniPhysics]:
     return worlds
 
 
-def test_each_world_steps_as_it_steps_alone() -> None:
+@pytest.mark.parametrize("threads", [1, 2])
+def test_each_world_steps_as_it_steps_alone(threads) -> None:
     batch, alone = _worlds(3), _worlds(3)
-    rollout = BatchRollout(batch)
+    rollout = BatchRollout(batch, threads=threads)
     for period in range(3):
         for k in range(3):
             command = np.array(COMMANDS[(k + period) % 3])
@@ -37,6 +39,7 @@ def test_each_world_steps_as_it_steps_alone() -> None:
             np.testing.assert_array_equal(batch[k].data.qacc_warmstart, alone[k].data.qacc_warmstart)
             assert batch[k].since_frame == alone[k].since_frame
             assert batch[k].frame_twist == alone[k].frame_twist
+    rollout.close()
 
 
 def test_a_world_that_tips_over_fails_alone() -> None:

@@ -18,6 +18,7 @@ result never depends on which others share its batch, since no array is shared b
 from __future__ import annotations
 
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -45,29 +46,42 @@ class WorldFrames:
 
 
 class BatchRollout:
-    """One `Rollout` per world (its buffers and warm start kept between calls), run as one call."""
+    """One `Rollout` per world (its buffers and warm start kept between calls), run as one call.
 
-    def __init__(self, worlds: Sequence[OmniPhysics]) -> None:
+    With `threads` > 1 the worlds' rollouts run on that many threads (MuJoCo's rollout releases the
+    GIL, and no two worlds share data, so each world's states are the same bits as on one thread);
+    `close` ends them."""
+
+    def __init__(self, worlds: Sequence[OmniPhysics], threads: int = 1) -> None:
         self.worlds = tuple(worlds)
         self._runners = [Rollout(w.model.ptr, w.data.ptr) for w in self.worlds]
         self.qpos, self.qvel = self._runners[0].qpos, self._runners[0].qvel
+        self._pool = ThreadPoolExecutor(threads, "omniq-rollout") if threads > 1 else None
 
     def run(self, which: Sequence[int], ctrl: Sequence[np.ndarray]) -> list[np.ndarray | PhysicsFailure]:
         """Step worlds `which` through their controls `ctrl` (one (nstep, nu) array each); each world's
         data is left as `mj_step` would leave it. Returns each world's states (nstep, state size), or
         the PhysicsFailure of a world whose simulation diverged (the others are unaffected)."""
-        out: list[np.ndarray | PhysicsFailure] = []
-        for index, controls in zip(which, ctrl):
-            world, started = self.worlds[index], float(self.worlds[index].data.time)
-            states = np.empty((0, 1))
-            try:
-                with world.check_invalid_state():
-                    states = self._runners[index].run(controls)
-                out.append(states)
-            except control.PhysicsError as exc:
-                reason = str(exc).strip().splitlines()[0].rstrip(".")
-                out.append(PhysicsFailure(diverged_at(states[:, 0], started), f"MuJoCo: {reason}"))
-        return out
+        if self._pool is None or len(which) < 2:
+            return [self._run_world(index, controls) for index, controls in zip(which, ctrl)]
+        return list(self._pool.map(self._run_world, which, ctrl))
+
+    def _run_world(self, index: int, controls: np.ndarray) -> np.ndarray | PhysicsFailure:
+        world, started = self.worlds[index], float(self.worlds[index].data.time)
+        states = np.empty((0, 1))
+        try:
+            with world.check_invalid_state():
+                states = self._runners[index].run(controls)
+            return states
+        except control.PhysicsError as exc:
+            reason = str(exc).strip().splitlines()[0].rstrip(".")
+            return PhysicsFailure(diverged_at(states[:, 0], started), f"MuJoCo: {reason}")
+
+    def close(self) -> None:
+        """End the threads (if any); a later `run` steps on the calling thread."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
 
 
 def _frames(states: np.ndarray, plan: StepPlan, rollout: BatchRollout) -> WorldFrames:
