@@ -53,11 +53,12 @@ def assert_same(ours, theirs) -> None:
             np.testing.assert_array_equal(a, b)
 
 
-@pytest.mark.parametrize("env_id", [V1, SEQUENCE])
-def test_sub_envs_step_as_single_envs_alone_to_the_bit(env_id) -> None:
+@pytest.mark.parametrize(("env_id", "threads"), [(V1, 1), (V1, 2), (SEQUENCE, 2)])
+def test_sub_envs_step_as_single_envs_alone_to_the_bit(env_id, threads) -> None:
     """Against SyncVectorEnv (N single envs made with `gymnasium.make`, seeded s + i), with sensor
-    noise on, through targets reached and missed and the autoresets after them."""
-    ours, theirs = make_vec(env_id, 3, **OPTIONS[env_id]), make_vec(env_id, 3, "sync", **OPTIONS[env_id])
+    noise on, through targets reached and missed and the autoresets after them, on 1 or 2 threads."""
+    ours = make_vec(env_id, 3, threads=threads, **OPTIONS[env_id])
+    theirs = make_vec(env_id, 3, "sync", **OPTIONS[env_id])
     first = ours.reset(seed=11)
     assert_same(first, theirs.reset(seed=11))
     obs, rng, ended = first[0], np.random.default_rng(0), np.zeros((2, 3), dtype=bool)
@@ -142,7 +143,9 @@ def test_sub_envs_pass_check_env_and_step_before_reset_is_refused() -> None:
 
 
 @pytest.mark.parametrize("bad", [0, -2, 1.5, True, "4"])
-def test_bad_num_envs_is_refused_in_one_line(bad) -> None:
+def test_bad_num_envs_or_threads_is_refused_in_one_line(bad) -> None:
     with pytest.raises(ConfigError, match="num_envs must be a whole number of envs, at least 1") as caught:
         make_vec(V1, bad)
     assert "\n" not in str(caught.value)
+    with pytest.raises(ConfigError, match="threads must be a whole number of threads, at least 1"):
+        make_vec(V1, 2, threads=bad)

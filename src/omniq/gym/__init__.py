@@ -94,7 +94,8 @@ reached a target).
 ``gymnasium.make_vec(ID, num_envs=N)`` (the ids' ``vector_entry_point``; or
 ``vectorization_mode="vector_entry_point"``) gives `OmniqVectorEnv` (`omniq.gym.vector`): N of the
 id's envs in one process, their worlds stepped together by one batched physics call per control
-period, each sub-env's steps those of the same env alone, to the bit. Next-step autoreset and
+period (its worlds' rollouts on ``threads=`` threads, default the process's cores), each
+sub-env's steps those of the same env alone, to the bit. Next-step autoreset and
 ``reset(seed=s)`` seeding sub-env i with s + i, as Gymnasium's own vector envs.
 
 ## Evaluating a policy

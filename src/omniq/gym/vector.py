@@ -7,8 +7,9 @@ of them in one `omniq.sim.batch.step_worlds` call, applies the task's frame rule
 once (`omniq.task.batch_episodes.apply_frames_batch`), and ends each sub-env's step with that env's
 own `OmniqEnv.end_step`, so each sub-env gives the observations, rewards, terminated/truncated and
 infos that the same env stepped alone gives, to the bit (the worlds share no arrays:
-`omniq.sim.batch`). A physics call per period for N worlds instead of N processes' worth of
-Python is what makes it faster than ``vectorization_mode="async"`` on a few cores.
+`omniq.sim.batch`). The worlds' rollouts (MuJoCo's C, which releases the GIL) run on ``threads``
+threads (``make_vec(..., threads=k)``; default: the cores this process may use, at most one per
+sub-env), in one process: no observations pickled between processes, no process per sub-env.
 
 As Gymnasium's own vector envs: ``reset(seed=s)`` seeds sub-env i with ``s + i`` (or a list of
 seeds, one each), ``options`` go to every sub-env (``options["reset_mask"]`` resets only those),
@@ -20,6 +21,7 @@ truncated, ignoring its action.
 
 from __future__ import annotations
 
+import os
 from copy import deepcopy
 from dataclasses import replace
 from typing import Any
@@ -38,22 +40,37 @@ from omniq.task.batch_episodes import apply_frames_batch
 from omniq.task.env import checked_action
 
 
-def checked_num_envs(num_envs: object) -> int:
-    """`num_envs` as a positive whole number of sub-envs; ConfigError (a ValueError) otherwise."""
-    if isinstance(num_envs, bool) or not isinstance(num_envs, (int, np.integer)) or num_envs < 1:
-        raise ConfigError(f"num_envs must be a whole number of envs, at least 1, got {num_envs!r}"[:200])
-    return int(num_envs)
+def _count(value: object, name: str, what: str) -> int:
+    """`value` as a whole number, at least 1; ConfigError (a ValueError) naming `name` otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ConfigError(f"{name} must be a whole number of {what}, at least 1, got {value!r}"[:200])
+    return int(value)
+
+
+def default_threads(num_envs: int) -> int:
+    """The physics threads of a vector env of `num_envs` sub-envs: the cores this process may use,
+    at most one per sub-env."""
+    return max(1, min(num_envs, len(os.sched_getaffinity(0))))
 
 
 class OmniqVectorEnv(VectorEnv):
     """`num_envs` sub-envs of `env_class` (an `OmniqEnv`, each made with `env_options`), stepped in
-    lockstep through one batched physics call per control period; see `omniq.gym.vector`. With
-    `env_id`, each sub-env's ``spec`` is that id's with these options (as `gymnasium.make` sets it)."""
+    lockstep through one batched physics call per control period, its worlds' rollouts spread over
+    `threads` threads (default `default_threads`; 1 steps them all on the calling thread; the results
+    are the same bits either way); see `omniq.gym.vector`. With `env_id`, each sub-env's ``spec`` is
+    that id's with these options (as `gymnasium.make` sets it)."""
 
     def __init__(
-        self, env_class: type[OmniqEnv], num_envs: int, *, env_id: str | None = None, **env_options: Any
+        self,
+        env_class: type[OmniqEnv],
+        num_envs: int,
+        *,
+        threads: int | None = None,
+        env_id: str | None = None,
+        **env_options: Any,
     ) -> None:
-        n = checked_num_envs(num_envs)
+        n = _count(num_envs, "num_envs", "envs")
+        threads = default_threads(n) if threads is None else _count(threads, "threads", "threads")
         self.envs: tuple[OmniqEnv, ...] = tuple(env_class(**env_options) for _ in range(n))
         if env_id is not None:
             spec = replace(gymnasium.spec(env_id), kwargs=dict(env_options))
@@ -67,7 +84,8 @@ class OmniqVectorEnv(VectorEnv):
         self.single_action_space = first.action_space
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
-        self._rollout = BatchRollout([env.physics for env in self.envs])
+        self.threads = threads
+        self._rollout = BatchRollout([env.physics for env in self.envs], threads=threads)
         self._observations = create_empty_array(self.single_observation_space, n=n, fn=np.zeros)
         self._obs: list[Any] = [None] * n
         self._rewards = np.zeros(n, dtype=np.float64)
@@ -176,6 +194,7 @@ class OmniqVectorEnv(VectorEnv):
         return tuple(env.render() for env in self.envs)
 
     def close_extras(self, **kwargs: Any) -> None:
+        self._rollout.close()
         for env in self.envs:
             env.close()
 
