@@ -1,14 +1,15 @@
-"""Env steps/s of the native vector env (`omniq.gym.OmniqVectorEnv`) against Gymnasium's own vectorisers.
+"""Env steps/s of the native vector env (`omniq.gym.OmniqVectorEnv`) against Gymnasium's vectorisers.
 
 Makes `omniq/TargetReaching-v1` with ``gymnasium.make_vec(..., vectorization_mode=MODE)`` for each
-mode asked for (``vector_entry_point``: the native one, one batched physics call per control period;
-``sync``: N single envs one after another in this process; ``async``: N single envs in N worker
-processes), resets it (seed 0), takes `--warmup` steps, then times `--steps` steps of uniform random
-actions (the same for every mode, autoresets included) in wall-clock time; ``vector_entry_point:K``
-is the native env on K threads (default: the process's cores, at most one per env). The modes take turns for
-`--rounds` rounds, so a change of the machine's load spreads over all of them. Prints one JSON line
-per run: env steps/s (num_envs x steps / wall time), the load average before and after, and for the
-in-process modes MuJoCo's share of the process's CPU time (thread CPU time inside the rollouts of
+mode asked for (``vector_entry_point``: the native one, one batched physics call per control
+period, on the process's cores; ``vector_entry_point:K``: the same on K threads; ``sync``: N single
+envs one after another in this process; ``async``: N single envs in N worker processes), resets it
+(seed 0), takes `--warmup` steps, then times `--steps` steps of uniform random actions (the same
+for every mode, autoresets included). The modes take turns for `--rounds` rounds, so a change of
+the machine's load spreads over all of them. Prints one JSON line per run: env steps/s (num_envs x
+steps / wall time), env steps per CPU second (this process's and the async workers' CPU time: what
+a loaded machine distorts least), the load average before and after, and for the in-process modes
+MuJoCo's share of the process's CPU time (thread CPU time inside the rollouts of
 `omniq.sim.stepping`). Each env step is 125 physics steps (0.5 s at 4 ms): the physics is the floor.
 
     PYTHONPATH=src python experiments/vector_env_cost.py [--envs 16] [--steps 60] [--rounds 2]
@@ -45,6 +46,16 @@ class _TimedRunner:
         _Clock.seconds += time.thread_time() - start
 
 
+def _cpu_seconds(envs) -> float:
+    """CPU time of this process and of the vector env's worker processes (async), so far."""
+    total = time.process_time()
+    for process in getattr(envs, "processes", ()):
+        with open(f"/proc/{process.pid}/stat") as stat:
+            fields = stat.read().rsplit(")", 1)[1].split()  # from the state on: utime, stime at 11, 12
+        total += (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    return total
+
+
 def measure(mode: str, num_envs: int, warmup: int, steps: int, seed: int = 0) -> dict:
     """One run of `mode` (``vector_entry_point:K``: the native env on K threads): env steps/s over
     `steps` steps of random actions after `warmup` steps."""
@@ -59,10 +70,10 @@ def measure(mode: str, num_envs: int, warmup: int, steps: int, seed: int = 0) ->
             envs.step(batch)
         load = os.getloadavg()[0]
         _Clock.seconds = 0.0
-        start, cpu = time.perf_counter(), time.process_time()
+        start, cpu, own = time.perf_counter(), _cpu_seconds(envs), time.process_time()
         for batch in actions[warmup:]:
             envs.step(batch)
-        wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+        wall, cpu, own = time.perf_counter() - start, _cpu_seconds(envs) - cpu, time.process_time() - own
     finally:
         envs.close()
     run = {
@@ -71,12 +82,14 @@ def measure(mode: str, num_envs: int, warmup: int, steps: int, seed: int = 0) ->
         "num_envs": num_envs,
         "env_steps": num_envs * steps,
         "env_steps_per_s": round(num_envs * steps / wall, 1),
+        "env_steps_per_cpu_s": round(num_envs * steps / cpu, 1),
         "wall_s": round(wall, 2),
+        "cpu_s": round(cpu, 2),
         "load_before": round(load, 2),
         "load_after": round(os.getloadavg()[0], 2),
     }
     if mode != "async":  # the physics runs in this process: its share of the CPU time
-        run["mujoco_share"] = round(_Clock.seconds / cpu, 3)
+        run["mujoco_share"] = round(_Clock.seconds / own, 3)
     return run
 
 
