@@ -15,7 +15,7 @@ from gymnasium.vector import AutoresetMode  # noqa: E402
 from gymnasium.vector.utils import batch_space  # noqa: E402
 
 import omniq.gym  # noqa: E402 - registers the ids
-from omniq.errors import ConfigError  # noqa: E402
+from omniq.errors import ConfigError, PhysicsFailure  # noqa: E402
 from omniq.learning.oracle import Oracle  # noqa: E402
 from omniq.sim.faults import Faults  # noqa: E402
 from omniq.task.env import TaskConfig  # noqa: E402
@@ -149,3 +149,16 @@ def test_bad_num_envs_or_threads_is_refused_in_one_line(bad) -> None:
     assert "\n" not in str(caught.value)
     with pytest.raises(ConfigError, match="threads must be a whole number of threads, at least 1"):
         make_vec(V1, 2, threads=bad)
+
+
+def test_a_physics_failure_is_raised_and_every_sub_env_asks_for_a_reset() -> None:
+    envs = make_vec(V1, 2, threads=1)
+    envs.reset(seed=0)
+    envs.envs[1].physics.data.qpos[3:7] = (np.cos(0.5), np.sin(0.5), 0.0, 0.0)  # 57 degrees of roll
+    with pytest.raises(PhysicsFailure, match="tilted"):
+        envs.step(np.zeros((2, 3), dtype=np.float32))
+    with pytest.raises(gymnasium.error.ResetNeeded):
+        envs.step(np.zeros((2, 3), dtype=np.float32))
+    envs.reset(seed=0)
+    _, rewards, _, _, _ = envs.step(np.zeros((2, 3), dtype=np.float32))
+    assert np.isfinite(rewards).all()
