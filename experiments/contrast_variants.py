@@ -2,11 +2,12 @@
 SCT, the final validation score, the area under the learning curve, the mean validation score over
 the last quarter of the checkpoints and the worst one of their second half (how steady the greedy
 policy stays while it keeps learning: the last checkpoint alone can fall in a dip), the experience
-to validation success 0.9 and the command variation per metre. Each difference of means over seeds
-has its whole-policy 95 % bootstrap interval (the seed is the unit of resampling) and a Holm-adjusted
-p-value; the seven measures of all the named pairs together make one family (a bootstrap p-value is
-at least 2 / 2001, what 2,000 replicates can resolve, before the adjustment). Used for the README's
-resolution study (5 pairs, a family of 35):
+to validation success 0.9 and the command variation per metre. Each difference of mean per-seed
+values has Welch's t 95 % interval and a two-sided permutation p-value (the seed is the unit;
+`omniq.study.analysis.inference`, as the report's), Holm-adjusted; the seven measures of all the
+named pairs together make one family. Where that family cannot reach 0.05 at its seeds (the exact
+test's smallest p-value, 2/252 at 5 seeds a side, times the family's size above 0.05) it says so
+in one line and prints no p-values. Used for the README's resolution study (5 pairs, a family of 35):
 
     omniq reproduce --variants resolution --seeds 5 --budget-steps 200000 \\
         --checkpoint-every 10000 --workers 2 --out study-resolution
@@ -27,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from omniq.study.analysis import statistics as st
+from omniq.study.analysis import inference as inf
 from omniq.study.analysis.curves import LATE_SHARE, first_crossing, late_window
 from omniq.study.analysis.resampling import holm
 from omniq.study.analysis.scores import set_matrix
@@ -36,7 +37,6 @@ from omniq.study.base.records import JobRecord, SetRecord, StudyRecord
 
 MIN_SEEDS = 5
 SUCCESS = 0.9
-REPS, RNG = 2000, 0
 
 
 def _steps_to_success(run: JobRecord) -> float:
@@ -92,29 +92,37 @@ def contrast(study: StudyRecord, pairs: list[tuple[str, str]]) -> list[str]:
         x_runs, y_runs = runs[a], runs[b]
         rows = []
         for name, matrix in MEASURES.items():
-            x, y = matrix(x_runs), matrix(y_runs)
-            undefined = bool(np.isnan(x).any() or np.isnan(y).any())
-            mean = st.defined_mean if undefined else np.mean
-            options = {"reps": REPS, "rng": RNG, "undefined": undefined}
-            rows.append((name, float(mean(x)), float(mean(y)), st.difference_ci(x, y, mean, **options)))
-            raw.append(st.difference_p_value(x, y, mean, **options))  # at least 2 / (REPS + 1)
+            x, y = inf.per_seed(matrix(x_runs)), inf.per_seed(matrix(y_runs))
+            interval = inf.difference_interval(x, y) if min(x.size, y.size) >= 2 else None
+            point = float(np.mean(x) - np.mean(y))
+            rows.append((name, float(np.mean(x)), float(np.mean(y)), point, interval))
+            raw.append(inf.p_value(x, y) if interval is not None else 1.0)
         tables.append((a, b, min(len(x_runs), len(y_runs)), rows))
     adjusted = iter(holm(raw))
     family = len(raw)
+    smallest = max(inf.smallest_p_value(t[2], t[2]) for t in tables)
+    decidable = smallest * family <= 0.05
     lines = [
-        f"Whole-policy 95 % intervals; Holm over the {family} comparisons below ({len(MEASURES)} measures x {len(pairs)} pairs)."
+        f"Welch 95 % intervals over seeds; Holm over the {family} comparisons below ({len(MEASURES)} "
+        f"measures x {len(pairs)} pairs) of two-sided permutation p-values"
+        + (
+            "."
+            if decidable
+            else f": it cannot reach 0.05 at these seeds (smallest attainable p {smallest:.4f} x {family} "
+            f"= {smallest * family:.3f}), so no p-values are printed."
+        )
     ]
     for a, b, seeds, rows in tables:
         lines += ["", f"{a} against {b}, {seeds} seeds a side:", ""]
         lines += [f"| measure | {a} | {b} | {a} minus {b} | Holm p |", "|---|---:|---:|---|---:|"]
-        for name, mx, my, interval in rows:
+        for name, mx, my, point, interval in rows:
             p_value = next(adjusted)
-            if seeds < MIN_SEEDS:
-                cells = f"{_fmt(interval.point)} (n < {MIN_SEEDS})", "-"
+            if seeds < MIN_SEEDS or interval is None:
+                cells = f"{_fmt(point)} (n < {MIN_SEEDS})", "-"
             else:
                 cells = (
                     f"{_fmt(interval.point)} [{_fmt(interval.low)}, {_fmt(interval.high)}]",
-                    f"{p_value:.3f}",
+                    f"{p_value:.3f}" if decidable else "-",
                 )
             lines.append(f"| {name} | {_fmt(mx)} | {_fmt(my)} | {cells[0]} | {cells[1]} |")
     return lines

@@ -148,7 +148,10 @@ def test_results_hold_the_failure_inclusive_scores(tiny_study) -> None:
     for name, versus in analysis["versus_conventional"].items():
         assert _is_interval(versus["sct_ratio"]) or versus["sct_ratio"]["point"] is None
         assert set(versus["generated"]) == {"sct_ratio", "sct_difference"}
-        assert set(versus["smoothness_holm"]) == {m.key for m in MEASURES}
+        assert set(versus["smoothness_holm_p_value"]) == {m.key for m in MEASURES}
+        # one seed a side: no size, coverage or minimum detectable effect, and why
+        assert [versus[k] for k in ("procedure", "size_at_n", "coverage_at_n", "mde_ratio")] == [None] * 4
+        assert "1 seed(s) a side" in versus["reason"]
         assert "sct_difference" in analysis["paper_protocol"]["versus_conventional"][name]
     for run in [*study["runs"], study["oracle"]]:
         assert [s["name"] for s in run["generated_sets"]] == [s.name for s in config.generated()]

@@ -1,4 +1,4 @@
-"""The two-way bootstrap (policies and sets), bootstrap p-values and Holm's correction, on arrays whose
+"""The two-way bootstrap (policies and sets) and Holm's correction, on arrays whose
 answers are known by hand."""
 
 import numpy as np
@@ -12,7 +12,6 @@ from omniq.study.analysis.resampling import (
     two_way_draws,
     two_way_interval,
 )
-from omniq.study.analysis.statistics import bootstrap_p_value
 
 
 def test_holm_by_hand() -> None:
@@ -20,15 +19,6 @@ def test_holm_by_hand() -> None:
     assert holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
     assert holm([0.5]) == [0.5]
     assert holm([0.6, 0.9]) == pytest.approx([1.0, 1.0])  # capped at 1
-
-
-def test_p_values_from_draws() -> None:
-    assert bootstrap_p_value(np.array([0.1, 0.2, 0.3])) == 0.5  # no draw crossed: the floor 2 / (3 + 1)
-    assert bootstrap_p_value(np.full(1999, 0.1)) == 0.001  # 1,999 draws that all lie above 0
-    assert bootstrap_p_value(np.array([-1.0, 1.0])) == 1.0
-    assert bootstrap_p_value(np.array([-1.0, 1.0, 2.0, 3.0])) == pytest.approx(0.5)
-    ties = np.array([-1.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0])  # below: 1 + half of 1, of 8
-    assert bootstrap_p_value(ties) == pytest.approx(0.375)  # a tie counts half
 
 
 def test_sets_are_resampled_and_shared_by_both_methods() -> None:

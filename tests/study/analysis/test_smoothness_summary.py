@@ -3,9 +3,11 @@ undefined values left out, whole-policy intervals, the difference to conventiona
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import pytest
+from scipy import stats
 
 from omniq.study.analysis.smoothness import path_shape, smoothness_difference, smoothness_summary
 from omniq.study.analysis.statistics import Interval
@@ -44,10 +46,14 @@ def test_the_difference_is_taken_between_the_means_of_defined_values(synthetic_s
     fuzzy = smoothness_summary(runs["fuzzy"])
     assert fuzzy["corners_per_m"].point == round((0 + 0.25 + 0.5 + 0) / 4, 4)
     difference = smoothness_difference(runs["fuzzy"], runs["conventional"])
-    assert difference["corners_per_m"].point == round(0.1875 - 2 / 3, 4)
+    # per seed: fuzzy (0 + 0.25) / 2, (0.5 + 0) / 2; conventional (1/2 + 2/4) / 2, 1/1 (Test1 undefined)
+    assert difference["corners_per_m"].point == round(0.1875 - 0.75, 4)
     assert difference["command_changes_per_step"] == Interval(0.0, 0.0, 0.0)
     interval = difference["corners_per_m"]
-    assert interval.low <= interval.point <= interval.high < 0
+    v_x, v_y = 0.0078125 / 2, 0.125 / 2  # the per-seed variances over 2 seeds each
+    df = (v_x + v_y) ** 2 / (v_x**2 + v_y**2)  # Welch-Satterthwaite, 1 degree of freedom a side
+    half = stats.t.ppf(0.975, df) * math.sqrt(v_x + v_y)
+    assert interval.high - interval.point == pytest.approx(half, abs=2e-4)
 
 
 def test_a_measure_undefined_for_every_run_is_none(synthetic_study) -> None:
@@ -62,16 +68,30 @@ def test_a_measure_undefined_for_every_run_is_none(synthetic_study) -> None:
 
 
 def test_holm_corrects_the_family_of_one_comparison(synthetic_study) -> None:
-    from omniq.study.analysis import statistics as st
-    from omniq.study.analysis.smoothness import MEASURES, _matrix, smoothness_holm
+    from omniq.study.analysis import inference as inf
+    from omniq.study.analysis.smoothness import (
+        MEASURES,
+        _matrix,
+        smoothness_family,
+        smoothness_holm,
+        smoothness_p_values,
+    )
 
     runs = synthetic_study.by_variant()
-    holm = smoothness_holm(runs["fuzzy"], runs["conventional"])
-    assert set(holm) == {m.key for m in MEASURES}
+    p_values = smoothness_p_values(runs["fuzzy"], runs["conventional"])
+    holm = smoothness_holm(p_values)
+    assert set(holm) == set(p_values) == {m.key for m in MEASURES}
     corners = next(m for m in MEASURES if m.key == "corners_per_m")
     x, y = _matrix(runs["fuzzy"], corners), _matrix(runs["conventional"], corners)
-    raw = st.difference_p_value(x, y, st.defined_mean, undefined=True)
+    raw = inf.p_value(x, y)  # the permutation test on the per-seed means
+    assert p_values["corners_per_m"] == raw
     defined = [p for p in holm.values() if p is not None]
+    family = smoothness_family(runs["fuzzy"], runs["conventional"], p_values)
+    n_x, n_y = len(runs["fuzzy"]), len(runs["conventional"])
+    assert family.size == len(defined) and family.smallest_p_value == pytest.approx(
+        2 / math.comb(n_x + n_y, n_x), abs=1e-6
+    )
+    assert family.decidable == (family.size * family.smallest_p_value <= 0.05)
     assert holm["corners_per_m"] >= raw and all(0.0 <= p <= 1.0 for p in defined)
     assert holm["corners_per_m"] <= min(1.0, len(defined) * raw) + 1e-4
 

@@ -28,7 +28,7 @@ def test_per_variant_numbers(synthetic_analysis) -> None:
 def test_comparisons_and_the_papers_protocol(synthetic_analysis) -> None:
     fuzzy = synthetic_analysis.versus_conventional["fuzzy"]
     assert fuzzy.ratio_of_means == round(20 / 26.25, 4)
-    assert fuzzy.smoothness_difference["corners_per_m"].point == round(0.1875 - 2 / 3, 4)
+    assert fuzzy.smoothness_difference["corners_per_m"].point == round(0.1875 - 0.75, 4)  # per seed
     protocol = synthetic_analysis.paper_protocol  # the curriculum-only policies: twice as slow here
     assert protocol.variants["conventional"].normalised_iqm.point == 3.5
     assert protocol.versus_conventional["fuzzy"].ratio_normalised_iqm.point == round(2.7 / 3.5, 4)

@@ -7,10 +7,8 @@ one draw of the sets (columns) shared by both methods of a comparison: a hard se
 both. On the paper's four fixed sets only the policies are resampled (`statistics`).
 
 A family of comparisons (the smoothness measures of one pair of methods) is corrected with Holm's
-step-down procedure on bootstrap p-values: twice the share of resampled differences on the far side
-of zero (`statistics.bootstrap_p_value`, never below 2 / (B + 1) for B replicates), which is the percentile
-interval's own test: p <= alpha exactly when the two-sided 1 - alpha interval of the difference excludes
-zero (for alpha above that floor). Only numpy is used.
+step-down procedure (`holm`) on the permutation p-values of `omniq.study.analysis.inference`. Only
+numpy is used.
 """
 
 from __future__ import annotations

@@ -15,8 +15,12 @@ legs of the time taken over t*: speed apart from failure) in `analysis.variants.
 target re-evaluated at the longer limit in `long_limit` (`limit_s`, `runs`, `misses`, `recovered`, `new_misses`)
 beside them. Against conventional, in `versus_conventional.<name>` and
 `paper_protocol.versus_conventional.<name>`: `sct_ratio` (ratio of mean SCT) and `sct_difference`,
-and `generated.sct_ratio` / `generated.sct_difference` (two-way); `smoothness_holm`, the
-Holm-corrected p-values of the smoothness differences.
+and `generated.sct_ratio` / `generated.sct_difference` (two-way). Their p-values and intervals
+(`omniq.study.analysis.inference`): `sct_p_value` (two-sided permutation test), at the top level for
+the SCT ratio `procedure`, `size_at_n`, `coverage_at_n`, `mde_ratio` and `reason`
+(`RatioInference`); `smoothness_p_value` and `smoothness_holm_p_value`, the smoothness differences'
+permutation p-values before and after Holm, and `smoothness_family` (whether Holm can decide
+anything at these seeds).
 """
 
 from __future__ import annotations
@@ -130,6 +134,38 @@ class FiveSeedSpread:
 
 
 @dataclass(frozen=True)
+class RatioInference:
+    """How a comparison's SCT ratio was decided and how well that holds at its seeds: the procedure,
+    the test's size and the interval's coverage measured at its seed counts on its own per-seed
+    scores (`omniq.study.analysis.calibration`), and the smallest ratio it could have decided with
+    80 % power; all None, with the `reason`, where they cannot be computed (under 3 seeds a side)."""
+
+    procedure: str | None
+    size_at_n: float | None
+    coverage_at_n: float | None
+    mde_ratio: float | None
+    reason: str | None = None
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return dict(vars(self))
+
+
+@dataclass(frozen=True)
+class Family:
+    """A family of tests corrected together (Holm): whether its smallest attainable p-value times
+    its size can reach ALPHA at all."""
+
+    size: int
+    smallest_p_value: float
+    decidable: bool
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return dict(vars(self))
+
+
+@dataclass(frozen=True)
 class Comparison:
     """One method against conventional Q-learning (lower time is better)."""
 
@@ -143,6 +179,10 @@ class Comparison:
     smoothness_holm: dict[str, float | None] | None = None  # Holm-corrected p-values of the differences
     generated: SetsComparison | None = None  # on the generated test sets
     seeds: int = 0  # the fewer of the two methods' seeds
+    sct_p_value: float | None = None  # permutation test of no difference (the ratio's and the difference's)
+    sct_inference: RatioInference | None = None
+    smoothness_p_value: dict[str, float | None] | None = None  # uncorrected permutation p-values
+    smoothness_family: Family | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready form (absent parts left out)."""
@@ -158,8 +198,16 @@ class Comparison:
         for name in ("sct_ratio", "sct_difference"):
             if getattr(self, name) is not None:
                 data[name] = getattr(self, name).as_dict()
+        if self.sct_p_value is not None:
+            data["sct_p_value"] = self.sct_p_value
+        if self.sct_inference is not None:
+            data.update(self.sct_inference.to_dict())
+        if self.smoothness_p_value is not None:
+            data["smoothness_p_value"] = dict(self.smoothness_p_value)
         if self.smoothness_holm is not None:
-            data["smoothness_holm"] = dict(self.smoothness_holm)
+            data["smoothness_holm_p_value"] = dict(self.smoothness_holm)
+        if self.smoothness_family is not None:
+            data["smoothness_family"] = self.smoothness_family.to_dict()
         if self.generated is not None:
             data["generated"] = self.generated.to_dict()
         data["reliable"] = self.seeds >= MIN_SEEDS

@@ -33,7 +33,9 @@ from dataclasses import replace
 
 import numpy as np
 
+from omniq.study.analysis import inference as inf
 from omniq.study.analysis import statistics as st
+from omniq.study.analysis.calibration import ratio_inference
 from omniq.study.analysis.results import Comparison, FiveSeedSpread, Scores
 from omniq.study.base.records import JobRecord, SetRecord
 
@@ -133,17 +135,20 @@ def comparison(runs: list[JobRecord], baseline: list[JobRecord], oracle: JobReco
             p95=round(float(np.percentile(ratios, 95)), 4),
             share_not_faster=round(float(np.mean(ratios >= 1.0)), 4),
         )
-    sct_ratio = sct_difference = None
+    sct = {}
     if have_leg_scores(runs) and have_leg_scores(baseline):
         sx, sy = set_matrix(runs, lambda s: s.sct), set_matrix(baseline, lambda s: s.sct)
-        sct_ratio = rounded(st.ratio_ci(sx, sy, np.mean, **options))
-        sct_difference = rounded(st.difference_ci(sx, sy, np.mean, **options))
+        sct = {
+            "sct_ratio": inf.ratio_interval(sx, sy),
+            "sct_difference": inf.difference_interval(sx, sy),
+            "sct_p_value": inf.p_value(sx, sy),
+            "sct_inference": ratio_inference(sx, sy),
+        }
     return Comparison(
         ratio_normalised_iqm=rounded(st.ratio_ci(x, y, st.iqm, **options)),
         p_better=rounded(st.probability_of_improvement_ci(x, y, **options)),
         ratio_of_means=round(float(raw_x.mean() / raw_y.mean()), 4),
         five_seed_ratio_of_means=spread,
-        sct_ratio=sct_ratio,
-        sct_difference=sct_difference,
         seeds=min(len(runs), len(baseline)),
+        **sct,
     )

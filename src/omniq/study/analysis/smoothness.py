@@ -4,10 +4,12 @@ Input: the path measures of each `SetRecord`: its logged path's totals over the 
 over the missed legs (`omniq.logs.measures.LegShape`) and the whole run's `PathMeasures`. Each
 measure is one number per (seed, test set); a method's value is the mean over them with the
 whole-policy bootstrap interval of `omniq.study.analysis.scores`, and a method is compared with
-conventional by the difference of those means, with both samples resampled by whole policies and a
-bootstrap p-value from the same replicates. The measures of one comparison are one family: their
-p-values are Holm-corrected (`omniq.study.analysis.resampling.holm`), and a measure is *decided*
-where the corrected p-value is at most 0.05.
+conventional by the difference of the mean per-seed values, with Welch's t interval and a two-sided
+permutation p-value (`omniq.study.analysis.inference`). The measures of one comparison are one
+family: their p-values are Holm-corrected (`omniq.study.analysis.resampling.holm`), and a measure is
+*decided* where the corrected p-value is at most 0.05. At few seeds a family may be undecidable
+(`smoothness_family`): at 5 seeds a side the exact test's smallest p-value is 2/252, and Holm over 7
+measures needs 7 times that to be at most 0.05.
 
 The paper makes two claims about smoothness. "Abrupt transitions of action" (of crisp states) is
 about the decisions; "smoother paths" about the driven path. Two kinds of measure test them:
@@ -36,9 +38,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from omniq.study.analysis import inference as inf
 from omniq.study.analysis import statistics as st
 from omniq.study.analysis.resampling import holm
-from omniq.study.analysis.results import Measures
+from omniq.study.analysis.results import Family, Measures
 from omniq.study.analysis.scores import BOOTSTRAP_REPS, BOOTSTRAP_SEED, rounded, set_matrix
 from omniq.study.base.records import JobRecord, SetRecord
 
@@ -152,26 +155,41 @@ def missed_legs_summary(runs: list[JobRecord]) -> Measures:
 
 
 def smoothness_difference(runs: list[JobRecord], baseline: list[JobRecord]) -> Measures:
-    """Mean of `runs` minus mean of `baseline` for every measure, with a whole-policy interval."""
+    """Mean of `runs` minus mean of `baseline` for every measure, per seed (each seed's mean over its
+    sets where the measure is defined), with Welch's t interval (`inference.difference_interval`;
+    None where a measure is undefined for every run of either)."""
     if not (_measured(runs) and _measured(baseline)):
         return {}
-    return {m.key: _mean_interval(st.difference_ci, _matrix(runs, m), _matrix(baseline, m)) for m in MEASURES}
+    return {
+        m.key: inf.difference_interval(_matrix(runs, m), _matrix(baseline, m), digits=4) for m in MEASURES
+    }
 
 
-def smoothness_holm(runs: list[JobRecord], baseline: list[JobRecord]) -> dict[str, float | None]:
-    """Holm-corrected bootstrap p-values of the differences of `smoothness_difference`, the measures
-    being one family (None where a measure is undefined; it then leaves the family)."""
+def smoothness_p_values(runs: list[JobRecord], baseline: list[JobRecord]) -> dict[str, float | None]:
+    """The permutation p-value (`inference.p_value`, per seed) of every measure's difference, before
+    correction (None where a measure is undefined; it then leaves the family)."""
     if not (_measured(runs) and _measured(baseline)):
         return {}
-    raw = {}
-    for m in MEASURES:
-        x, y = _matrix(runs, m), _matrix(baseline, m)
-        options = _options(x, y)
-        p = st.difference_p_value(x, y, options.pop("statistic"), **options)
-        raw[m.key] = None if np.isnan(p) else p
+    return {m.key: inf.p_value(_matrix(runs, m), _matrix(baseline, m)) for m in MEASURES}
+
+
+def smoothness_holm(raw: dict[str, float | None]) -> dict[str, float | None]:
+    """Holm-corrected `smoothness_p_values`, the defined measures being one family."""
     defined = [k for k, p in raw.items() if p is not None]
     adjusted = dict(zip(defined, holm([raw[k] for k in defined])))
     return {k: None if k not in adjusted else round(adjusted[k], 4) for k in raw}
+
+
+def smoothness_family(
+    runs: list[JobRecord], baseline: list[JobRecord], raw: dict[str, float | None]
+) -> Family | None:
+    """Whether Holm over the defined measures can decide anything at these seed counts: the smallest
+    p-value the permutation test can give, times the family's size, at most ALPHA."""
+    size = sum(p is not None for p in raw.values())
+    if not size:
+        return None
+    smallest = inf.smallest_p_value(len(runs), len(baseline))
+    return Family(size, round(smallest, 6), smallest * size <= ALPHA)
 
 
 SHAPE = ("path_ratio", "heading_change_rad_per_m", "yaw_change_rad", "rms_jerk")

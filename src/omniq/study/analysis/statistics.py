@@ -8,7 +8,8 @@ independently within each task (rliable's `StratifiedBootstrap`) averages that a
 narrow an interval. Two calls with the same `rng` and seed count draw the same rows, so several
 measures of one method (time, success, smoothness) share one bootstrap. Each function with
 randomness takes `rng` (a seed or a numpy Generator); the same seed always gives the same numbers.
-Only numpy is used.
+Only numpy is used. These are a method's own intervals; two methods are compared, with p-values and
+intervals that hold their level at few seeds, in `omniq.study.analysis.inference`.
 """
 
 from __future__ import annotations
@@ -92,20 +93,6 @@ def bootstrap_replicates(
     return np.array(
         [estimate(*(_policy_resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float
     )
-
-
-def bootstrap_p_value(draws: np.ndarray, null: float = 0.0) -> float:
-    """Two-sided p-value of `null` against resampled statistics: twice the smaller of the shares of
-    draws below and above it (draws equal to it count half to each), at most 1; nan draws (undefined
-    replicates) are left out, and with none defined the p-value is nan. B draws cannot show a
-    p-value below 2 / (B + 1) (where none crosses, the next one might): that is its floor, so a
-    Holm-adjusted family never reports 0."""
-    draws = np.asarray(draws, dtype=float)
-    draws = draws[~np.isnan(draws)]
-    if not draws.size:
-        return float("nan")
-    below = np.mean(draws < null) + 0.5 * np.mean(draws == null)
-    return float(min(1.0, max(2.0 * min(below, 1.0 - below), 2.0 / (draws.size + 1))))
 
 
 def _bootstrap(
@@ -213,22 +200,6 @@ def _difference(statistic: Statistic) -> Callable[[np.ndarray, np.ndarray], floa
         return float(statistic(a)) - float(statistic(b))
 
     return difference
-
-
-def difference_p_value(
-    x: np.ndarray,
-    y: np.ndarray,
-    statistic: Statistic = np.mean,
-    *,
-    reps: int = 2000,
-    rng: RngLike = 0,
-    undefined: bool = False,
-) -> float:
-    """The bootstrap p-value of no difference statistic(x) - statistic(y), from the replicates
-    `difference_ci` draws with the same `rng` (so p <= alpha where its 1 - alpha interval excludes 0,
-    for any alpha above the floor of `bootstrap_p_value`, 0.001 with 2,000 replicates)."""
-    draws = bootstrap_replicates(_pair(x, y, undefined), _difference(statistic), reps, rng)
-    return bootstrap_p_value(draws)
 
 
 def _subsets(n: int, size: int, draws: int, gen: np.random.Generator) -> np.ndarray:

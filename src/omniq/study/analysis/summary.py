@@ -28,7 +28,9 @@ from omniq.study.analysis.smoothness import (
     missed_legs_summary,
     path_shape,
     smoothness_difference,
+    smoothness_family,
     smoothness_holm,
+    smoothness_p_values,
     smoothness_summary,
 )
 from omniq.study.analysis.target_sets import generated_comparison, generated_scores, long_limit
@@ -123,10 +125,13 @@ def analyse(study: StudyRecord) -> Analysis:
         base = by_variant[BASELINE]
         for name, runs in by_variant.items():
             if name != BASELINE:
+                raw = smoothness_p_values(runs, base)
                 comparisons[name] = replace(
                     comparison(runs, base, oracle),
                     smoothness_difference=smoothness_difference(runs, base),
-                    smoothness_holm=smoothness_holm(runs, base),
+                    smoothness_p_value=raw,
+                    smoothness_holm=smoothness_holm(raw) if raw else {},
+                    smoothness_family=smoothness_family(runs, base, raw),
                     generated=generated_comparison(runs, base),
                 )
     return Analysis(

@@ -85,6 +85,11 @@ RESOLUTION = (
     Variant("fuzzy-16", "fuzzy"),
     Variant("fuzzy-64", "fuzzy", n_distance=4, n_angle=16),
 )
+POWERED_SEEDS = 12
+"""Seeds a method of the default study: the fewest at which a true fuzzy/conventional SCT ratio of
+1.20 (the README's 30-seed estimate) is decided with 80 % power, from the per-seed spreads behind
+that study's intervals (`omniq.study.analysis.power`; simulated power 0.82 at 12, 0.78 at 11)."""
+
 VARIANT_SETS = {"paper": MAIN + BLENDS + GRIDS, "main": MAIN, "resolution": RESOLUTION}
 """The named variant sets of `omniq reproduce --variants` (default "paper")."""
 

@@ -27,7 +27,8 @@ def _decided(analysis: Analysis, method: str, key: str) -> str:
     comparison = analysis.versus_conventional.get(method)
     holm = (comparison.smoothness_holm or {}) if comparison else {}
     p = holm.get(key)
-    if p is None:
+    family = comparison.smoothness_family if comparison else None
+    if p is None or (family is not None and not family.decidable):  # undecidable p-values: not printed
         return ""
     return f" (Holm-corrected p = {p:.3f}: {'decided' if p <= ALPHA else 'not decided'})"
 

@@ -180,7 +180,8 @@ def _smoothness_section(analysis: Analysis) -> list[str]:
         'paths". Threshold-based measures of the whole run, marked: command changes per control step '
         "(changes of norm 1 or more, which a fixed-speed blend makes only when it swings 60 degrees, so it "
         "favours a blend by construction), corners and mid-leg corners per metre (45 degrees within 0.6 m). "
-        "Each method's differences from conventional are one family, Holm-corrected (README: Smoothness).",
+        "Each method's differences from conventional (per seed: Welch t intervals, two-sided permutation "
+        "p-values, `omniq.study.analysis.inference`) are one family, Holm-corrected (README: Smoothness).",
         "",
         *smoothness_table(analysis),
         "",
@@ -216,6 +217,14 @@ def _holm_lines(analysis: Analysis) -> list[str]:
             continue
         if comp.seeds < 5:
             lines.append(f"- {name}: n < 5, no verdict.")
+            continue
+        family = comp.smoothness_family
+        if family is not None and not family.decidable:
+            lines.append(
+                f"- {name} against conventional: Holm over its {family.size} measures cannot reach {ALPHA} at "
+                f"these seeds (smallest attainable p {family.smallest_p_value:.4f} x {family.size} = "
+                f"{family.smallest_p_value * family.size:.3f}), so no p-values are printed."
+            )
             continue
         decided = [
             f"{m.label} ({m.unit}) {'lower' if comp.smoothness_difference[m.key].point < 0 else 'higher'}"

@@ -3,16 +3,52 @@ paper's sets and on the generated ones, both protocols, and speed apart from fai
 
 from __future__ import annotations
 
-from omniq.study.analysis.results import Analysis, Comparison, Scores
-from omniq.study.report.formatting import format_seeded_interval
+from omniq.study.analysis.inference import ALPHA
+from omniq.study.analysis.results import MIN_SEEDS, Analysis, Comparison, Scores
+from omniq.study.report.formatting import format_seeded_interval, interval_side
 
 
 def _ratio(comparison: Comparison | None, seeds: int) -> str:
-    return (
-        "-"
-        if comparison is None or comparison.sct_ratio is None
-        else format_seeded_interval(comparison.sct_ratio, seeds)
-    )
+    """The SCT ratio with its interval, and beside an undecided one the smallest ratio the study could
+    have decided with 80 % power (its minimum detectable effect)."""
+    if comparison is None or comparison.sct_ratio is None:
+        return "-"
+    text = format_seeded_interval(comparison.sct_ratio, seeds)
+    if seeds < MIN_SEEDS or interval_side(comparison.sct_ratio, 1.0) != "undecided":
+        return text
+    inference = comparison.sct_inference
+    mde = None if inference is None else inference.mde_ratio
+    return f"{text}; undecided, " + ("no ratio decidable" if mde is None else f"MDE {mde:.2f}")
+
+
+def procedure_lines(analysis: Analysis) -> list[str]:
+    """Which procedure gave each comparison's SCT ratio, its p-value, and the size and coverage measured
+    at its seeds on its own per-seed scores."""
+    lines = []
+    for name, comp in analysis.versus_conventional.items():
+        inference = comp.sct_inference
+        if inference is None:
+            continue
+        if inference.procedure is None:
+            lines.append(f"- {name}: {inference.reason}.")
+            continue
+        p = "-" if comp.sct_p_value is None else f"{comp.sct_p_value:.4f}"
+        mde = "none decidable" if inference.mde_ratio is None else f"{inference.mde_ratio:.3f}"
+        lines.append(
+            f"- {name}: p = {p} ({inference.procedure}); measured at its seeds on its own per-seed "
+            f"scores (conventional's and its seeds pooled for the size): size {inference.size_at_n:.3f} at "
+            f"nominal {ALPHA}, coverage {inference.coverage_at_n:.3f} at nominal 0.95; minimum detectable "
+            f"ratio at 80 % power {mde}."
+        )
+    if not lines:
+        return []
+    return [
+        "Against conventional, the SCT ratio and difference (`omniq.study.analysis.inference`, "
+        "`calibration`):",
+        "",
+        *lines,
+        "",
+    ]
 
 
 def headline_table(analysis: Analysis) -> list[str]:
@@ -27,7 +63,10 @@ def headline_table(analysis: Analysis) -> list[str]:
         "the goal radius and p the path driven (`omniq.task.legs`, README: How the study scores). A missed "
         "target scores 0, so nothing is trimmed away. Mean over seeds x the paper's four sets, 95 % "
         'whole-policy bootstrap interval; "n < 5" where a variant has fewer than 5 seeds. The ratio to '
-        "conventional is of mean SCT (above 1: better).",
+        "conventional is of mean SCT (above 1: better), the difference too, per seed: Welch t intervals "
+        "(the ratio's on the log scale), p-values from a permutation test, listed below the table; "
+        "beside an undecided ratio the minimum detectable effect (MDE): the smallest ratio this study "
+        "could have decided with 80 % power from its own variance.",
         "",
         "| method | seeds | SCT [95 % CI] | SCT IQM | SCT median | success per target | SPL "
         "| SCT ratio to conventional | SCT difference |",
@@ -47,7 +86,7 @@ def headline_table(analysis: Analysis) -> list[str]:
             f"| {name} | {n} | {format_seeded_interval(s.sct, n)} | {format_seeded_interval(s.sct_iqm, n)} | {format_seeded_interval(s.sct_median, n)} | "
             f"{format_seeded_interval(s.success, n)} | {format_seeded_interval(s.spl, n)} | {_ratio(comp, n)} | {difference} |"
         )
-    return [*lines, "", *_generated_table(analysis), *_protocol_table(analysis)]
+    return [*lines, "", *procedure_lines(analysis), *_generated_table(analysis), *_protocol_table(analysis)]
 
 
 def _generated_table(analysis: Analysis) -> list[str]:
