@@ -166,8 +166,8 @@ def test_reproduce_limits_enter_the_jobs(tmp_path, capsys) -> None:
             if "-seed" in line or "oracle-" in line
         }
 
-    plain = keys()
-    assert len(plain) == 8 and all(k.startswith(("oracle-", "conventional", "fuzzy", "fql")) for k in plain)
+    plain = keys()  # the default set at 3 seeds: 3 methods and 2 cross-execution variants, the oracle
+    assert len(plain) == 16 and all(k.startswith(("oracle-", "conventional", "fuzzy", "fql")) for k in plain)
     assert keys("--target-time-limit", "30").isdisjoint(plain)
     assert keys("--long-target-time-limit", "20").isdisjoint(plain)  # 20 is the task's: no second run
     assert keys("--long-target-time-limit", "30") == plain  # --quick's default, said explicitly

@@ -9,7 +9,7 @@ import pytest
 from omniq.logs import read_episode
 from omniq.logs.measures import log_measures
 from omniq.study.analysis.smoothness import MEASURES
-from omniq.study.design.study import BLENDS, GRIDS, MAIN, StudyConfig
+from omniq.study.design.study import BLENDS, EXECUTION, GRIDS, MAIN, StudyConfig
 from omniq.study.reproduce import reproduce
 from omniq.study.run.engine import EngineOptions
 
@@ -19,7 +19,7 @@ pytestmark = pytest.mark.slow  # real studies, each a minute or so
 
 @pytest.fixture(scope="module")
 def tiny_study(tmp_path_factory):
-    config = replace(StudyConfig.quick(seeds=1, workers=2), variants=MAIN + BLENDS + GRIDS[:1])
+    config = replace(StudyConfig.quick(seeds=1, workers=2), variants=MAIN + BLENDS + GRIDS[:1] + EXECUTION)
     out = tmp_path_factory.mktemp("study") / "results"
     return reproduce(config, out, options=EngineOptions(workers=config.workers, bare_seconds=BARE)), config
 
@@ -37,16 +37,22 @@ def test_outputs_exist_and_nothing_partial_is_left(tiny_study) -> None:
     runs = results["study"]["runs"]
     assert len(runs) == len(config.jobs())
     store = out / "store" / "jobs"
+    learners = {v.name: v.learned_by for v in EXECUTION}
     for run in runs:
         (test_set,) = run["sets"]
         assert test_set["name"] == "Test1"
-        job = Path(run["training"]["policy"]).parent
-        assert job.parent == store and job.name.startswith(f"{run['variant']}-seed0-")
+        job = Path(run["training"]["policy"]).parent  # a cross-execution variant: its learner's job
+        assert job.parent == store and job.name.startswith(
+            f"{learners.get(run['variant'], run['variant'])}-seed0-"
+        )
         assert (job / "policy" / "q_table.npz").is_file() and (
             job / "policy-curriculum" / "q_table.npz"
         ).is_file()
-        assert test_set["log"] == str(job / "logs" / "Test1.mcap") and Path(test_set["log"]).is_file()
-        assert run["curriculum_sets"][0]["log"] == str(job / "logs-curriculum" / "Test1.mcap")
+        own = Path(test_set["log"]).parent.parent  # its own job's folder (no policy of its own)
+        assert own.parent == store and own.name.startswith(f"{run['variant']}-seed0-")
+        assert own == job or not (own / "policy").exists()
+        assert test_set["log"] == str(own / "logs" / "Test1.mcap") and Path(test_set["log"]).is_file()
+        assert run["curriculum_sets"][0]["log"] == str(own / "logs-curriculum" / "Test1.mcap")
     engine = results["study"]["engine"]
     assert all(
         results[k] == engine[k]
@@ -165,7 +171,13 @@ def test_results_hold_the_failure_inclusive_scores(tiny_study) -> None:
             assert again["per_target_sct"][:k] == first["per_target_sct"][:k]
             assert again["per_target_s"][:k] == first["per_target_s"][:k]
             assert again["per_target_s"][k] >= first["per_target_s"][k] - 1e-9  # not reached before 20 s
+    for name in ("conventional-exec-blend", "fuzzy-exec-crisp"):  # the cross-execution variants too
+        assert {"procedure", "size_at_n", "coverage_at_n", "mde_ratio", "reason"} <= set(
+            analysis["versus_conventional"][name]
+        )
+    assert "conventional-exec-blend" not in analysis.get("curves", {}).get("variants", {})
     report = (out / "report.md").read_text()
+    assert "## Learning apart from execution" in report and "| fuzzy | " in report
     assert "## Headline: success weighted by completion time (SCT), failures counted" in report
     assert "## Slowness apart from failure" in report and "(n < 5)" in report
 

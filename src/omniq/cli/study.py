@@ -134,7 +134,13 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from omniq.errors import OmniqError
-    from omniq.study.design.study import VARIANT_SETS, StudyConfig
+    from omniq.study.design.study import (
+        DEFAULT_SET,
+        POWERED_SEEDS,
+        QUICK_SEEDS,
+        VARIANT_SETS,
+        StudyConfig,
+    )
     from omniq.study.reproduce import check_output, plan, reproduce
 
     if args.variants == "resolution" and (args.budget_steps is None or args.checkpoint_every is None):
@@ -142,8 +148,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     engine_options(args)
     _, store = check_output(args.out, args.store)
     faults = parse_faults(args)
-    seeds = args.seeds if args.seeds is not None else (1 if args.quick else 5)
-    config = StudyConfig.quick(seeds) if args.quick else StudyConfig(seeds=seeds)
+    default_seeds = QUICK_SEEDS if args.quick else POWERED_SEEDS if args.variants == DEFAULT_SET else 5
+    seeds = args.seeds if args.seeds is not None else default_seeds
+    variants = VARIANT_SETS[args.variants]
+    config = (
+        StudyConfig.quick(seeds, variants=variants)
+        if args.quick
+        else StudyConfig(seeds=seeds, variants=variants)
+    )
     if args.workers:
         config = replace(config, workers=args.workers)
     config = replace(config, worlds=args.worlds)
@@ -151,8 +163,6 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         config = replace(config, blend_seeds=args.blend_seeds)
     if args.grid_seeds is not None:
         config = replace(config, grid_seeds=args.grid_seeds)
-    if args.variants != "paper":
-        config = replace(config, variants=VARIANT_SETS[args.variants])
     if args.only is not None:
         config = replace(config, variants=_only(config.variants, args.only, args.variants))
     config = replace(config, checkpoint_every=args.checkpoint_every, budget_steps=args.budget_steps)
@@ -227,29 +237,36 @@ def _at_best(config: StudyConfig, tune_json: str) -> StudyConfig:
 
 
 def add_reproduce(sub: argparse._SubParsersAction) -> None:
+    from omniq.study.design.study import POWERED_SEEDS
+
     p = sub.add_parser(
         "reproduce",
         parents=[model_option(), _engine_options("results"), fault_option()],
         help="the paper's study end to end: tables, figures, statistics",
-        description="Train --seeds policies per method (conventional, fuzzy, fql, fixed-speed blend), "
-        "--blend-seeds of the other blends of the weighted action (fuzzy and fql literal, fuzzy max-component) "
-        "and --grid-seeds of conventional Q-learning on finer crisp grids of 64 and 256 states; evaluate each "
-        "(at the end of the curriculum, the paper's protocol, and after the continuation episodes) on the 4 test "
-        "sets with MCAP logs and the final policy on --generated-sets drawn sets, run again at "
-        "--long-target-time-limit the runs that missed a target, run the oracle, and write report.md (success "
-        "weighted by completion time, SCT, and by path length, SPL, with success per target: failures count; "
-        "Tables V-VIII beside the paper's numbers; scores normalised by the oracle; whole-policy bootstrap "
-        "intervals, two-way over policies and sets on the generated sets; smoothness with Holm's correction), "
-        "figures and results.json into --out. Every job is kept in a job store: a "
-        "rerun of the same command reuses finished jobs, so an interrupted study continues where it stopped. "
-        "The defaults take 10-30 minutes on 2 cores, depending on the machine (BENCHMARKS.md).",
+        description="The default study (--variants powered) answers the paper's question at the seed count "
+        f"that decides a true fuzzy/conventional SCT ratio of 1.20 with 80 % power ({POWERED_SEEDS} a method): "
+        "train --seeds policies each of conventional, fuzzy and fql, run the conventional tables with the fuzzy "
+        "blend and the fuzzy tables crisply (conventional-exec-blend, fuzzy-exec-crisp: learning apart from "
+        "execution, no new training), and the oracle. --variants paper adds the other blends of the weighted "
+        "action (--blend-seeds: fuzzy and fql literal, fuzzy max-component) and --grid-seeds of conventional "
+        "Q-learning on finer crisp grids of 64 and 256 states, without the cross-execution variants. Each policy "
+        "is evaluated (at the end of the curriculum, the paper's protocol, and after the continuation episodes) "
+        "on the 4 test sets with MCAP logs and the final policy on --generated-sets drawn sets, the runs that "
+        "missed a target again at --long-target-time-limit; report.md (success weighted by completion time, "
+        "SCT, and by path length, SPL, with success per target: failures count; Tables V-VIII beside the "
+        "paper's numbers; comparisons by permutation tests and Welch intervals on per-seed scores, with their "
+        "size and coverage measured at the study's seeds and the minimum detectable effect; smoothness with "
+        "Holm's correction), figures and results.json go into --out. Every job is kept in a job store: a "
+        "rerun of the same command reuses finished jobs, so an interrupted study continues where it stopped "
+        "(BENCHMARKS.md: how long a study takes).",
     )
     seeds, some = bounded(int, 1, MAX_SEEDS), bounded(int, 0, MAX_SEEDS)
     p.add_argument(
         "--seeds",
         type=seeds,
         default=None,
-        help=f"policies per main method, in {seeds} (default 5, as in the paper; 1 with --quick)",
+        help=f"policies per main method, in {seeds} (default {POWERED_SEEDS} for the powered set, the count that "
+        "decides a true SCT ratio of 1.20 with 80 %% power; 5, as in the paper, for the others; 3 with --quick)",
     )
     p.add_argument(
         "--blend-seeds",
@@ -289,9 +306,11 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--variants",
-        choices=("paper", "main", "resolution"),
-        default="paper",
-        help="the variants: paper (default: the main methods, the blends and the finer crisp grids), main "
+        choices=("powered", "paper", "main", "resolution"),
+        default="powered",
+        help="the variants: powered (default: conventional, fuzzy and fql, and the conventional tables executed "
+        "with the fuzzy blend, conventional-exec-blend, and the fuzzy tables executed crisply, fuzzy-exec-crisp, "
+        "which train nothing), paper (the main methods, the blends and the finer crisp grids), main "
         "(conventional, fuzzy and fql alone) or resolution (crisp Q-learning on 16, 64 and 256 states and fuzzy on 16 and 64, each with --seeds "
         "seeds; needs --budget-steps and --checkpoint-every)",
     )

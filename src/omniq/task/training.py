@@ -260,9 +260,12 @@ class Policy:
     q: np.ndarray
     metadata: dict
 
-    def agent(self, blend: Blend | str | None = None) -> Agent:
-        """The learner holding this Q table (optionally with another blend)."""
+    def agent(self, blend: Blend | str | None = None, method: Method | str | None = None) -> Agent:
+        """The learner holding this Q table, optionally with another blend or executed by another
+        method's rule ("fuzzy" blends the active states' greedy actions, "conventional" takes the dominant's)."""
         config = self.config if blend is None else replace(self.config, blend=blend)
+        if method is not None:
+            config = replace(config, method=Method(method))
         agent = config.agent()
         agent.q[:] = self.q
         return agent

@@ -56,3 +56,10 @@ def test_the_comparison_carries_its_procedure_size_coverage_and_effect_or_why_no
     two = ratio_inference(fuzzy[:2, None], conventional[:2, None])
     assert (two.procedure, two.size_at_n, two.coverage_at_n, two.mde_ratio) == (None,) * 4
     assert "2 seed(s) a side" in two.reason
+
+
+def test_a_baseline_that_scored_nothing_leaves_the_ratio_undefined_but_the_test_measured() -> None:
+    fuzzy = np.array([0.3988, 0.0, 0.6964, 0.0, 0.3596])  # a quick study's 5 seeds (20 episodes)
+    inference = ratio_inference(fuzzy[:, None], np.zeros((5, 1)))
+    assert inference.coverage_at_n is None and inference.mde_ratio is None
+    assert "mean is 0" in inference.reason and inference.size_at_n <= 0.06

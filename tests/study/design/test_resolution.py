@@ -9,7 +9,7 @@ from dataclasses import replace
 import pytest
 
 from omniq.errors import ConfigError
-from omniq.study.design.study import RESOLUTION, VARIANT_SETS, StudyConfig
+from omniq.study.design.study import POWERED_SEEDS, RESOLUTION, VARIANT_SETS, StudyConfig
 from omniq.task.env import TaskConfig
 
 
@@ -18,6 +18,7 @@ def test_checkpoints_and_budget_reach_every_policy_and_change_no_default_key() -
     assert [s.key for s in plain] == [s.key for s in set_none]
     checked = StudyConfig(checkpoint_every=500, checkpoint_sets=2, budget_steps=20_000)
     for spec in checked.specs()[:-1]:
+        spec = spec.policy or spec  # a cross-execution job: its learner's policy job
         assert spec.training.checkpoint_every == 500 and spec.training.budget_steps == 20_000
         assert spec.training.checkpoint_sets == 2
     assert not {s.key for s in checked.specs()[:-1]} & {s.key for s in plain}
@@ -42,8 +43,9 @@ def test_the_resolution_set_trains_every_variant_with_every_seed() -> None:
     }
     assert [config.seeds_of(v) for v in RESOLUTION] == [5] * 5  # the finer grids' seed cap is not theirs
     assert len(config.specs()) == 5 * 5 + 1
-    assert StudyConfig().variants == VARIANT_SETS["paper"]  # the default study is unchanged
-    assert sorted(VARIANT_SETS) == ["main", "paper", "resolution"]  # omniq reproduce --variants choices
+    assert StudyConfig().variants == VARIANT_SETS["powered"]  # the default study: the paper's question
+    assert StudyConfig().seeds == POWERED_SEEDS
+    assert sorted(VARIANT_SETS) == ["main", "paper", "powered", "resolution"]  # --variants choices
 
 
 def test_reproduce_flags(tmp_path, capsys) -> None:
@@ -61,7 +63,8 @@ def test_reproduce_flags(tmp_path, capsys) -> None:
         (["--checkpoint-sets", "2"], "--checkpoint-sets needs --checkpoint-every"),
         (["--checkpoint-every", "100", "--checkpoint-sets", "17"], "--checkpoint-sets"),
         (["--variants", "main", "--only", "crisp-256"], "'crisp-256' is not one"),
-        (["--only", ","], "the paper variants are conventional, fuzzy, fql"),
+        (["--only", ","], "the powered variants are conventional, fuzzy, fql, conventional-exec-blend"),
+        (["--only", "fuzzy-exec-crisp"], "runs the tables of 'fuzzy', which the study does not train"),
     ):
         with pytest.raises(SystemExit) as exit_info:
             raise SystemExit(main([*base, *args]))

@@ -85,7 +85,8 @@ def calibrate(
     draw_x, draw_y = _draws(a, (replicates, n_x), model, gen), _draws(b, (replicates, n_y), model, gen)
     _, low, high = inf.ratio_bounds(draw_x, draw_y)
     _, d_low, d_high = inf.difference_bounds(draw_x, draw_y)
-    ratio, difference = a.mean() / b.mean(), a.mean() - b.mean()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio, difference = a.mean() / b.mean(), a.mean() - b.mean()
     return Calibration(
         n_x=n_x,
         n_y=n_y,
@@ -106,6 +107,10 @@ def ratio_inference(x: np.ndarray, y: np.ndarray) -> RatioInference:
         reason = f"{min(a.size, b.size)} seed(s) a side: size, coverage and effect need {inf.MIN_SEEDS}"
         return RatioInference(None, None, None, None, reason)
     measured = calibrate(a, b, a.size, b.size)
+    procedure = f"{inf.test_name(a.size, b.size)}; {inf.RATIO_INTERVAL}"
+    if b.mean() <= 0:  # every baseline seed scored 0: no ratio, though the test still has its size
+        reason = "conventional's mean is 0, so the ratio, its coverage and effect are undefined"
+        return RatioInference(procedure, measured.size, None, None, reason)
     mde = inf.mde_ratio(inf.Spread.of(a), inf.Spread.of(b))
     reason = None
     if mde is None:
@@ -114,7 +119,7 @@ def ratio_inference(x: np.ndarray, y: np.ndarray) -> RatioInference:
             f"{a.size} and {b.size} seeds, so no effect is decidable at {inf.ALPHA}"
         )
     return RatioInference(
-        procedure=f"{inf.test_name(a.size, b.size)}; {inf.RATIO_INTERVAL}",
+        procedure=procedure,
         size_at_n=measured.size,
         coverage_at_n=measured.coverage,
         mde_ratio=mde,

@@ -210,7 +210,10 @@ def variant_curve(runs: Sequence[JobRecord], reps: int = REPS) -> VariantCurve:
 def learning_curves(study: StudyRecord, reps: int = REPS) -> CurveAnalysis | None:
     """The curves of every variant whose runs all carry one (None where no run has a curve)."""
     variants, skipped = {}, {}
+    evaluation_only = {v["name"] for v in study.config.get("variants", []) if v.get("learned_by")}
     for name, runs in study.by_variant().items():
+        if name in evaluation_only:  # another variant's tables, and so its curve
+            continue
         trained = [r for r in runs if r.training is not None and r.training.curve]
         if not trained:
             continue

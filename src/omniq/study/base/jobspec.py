@@ -3,7 +3,8 @@
 A job is a *policy* job (train one learner with one seed, then evaluate the greedy policy on the
 test sets, at the end of the curriculum and after the continuation episodes), an *evaluation* job
 (evaluate the policies another job trained, on a robot or task that differs from the one they
-were trained on: the deployment question of a sweep), or the *oracle* job (evaluate the oracle). Its key is the SHA-256 of everything that
+were trained on: the deployment question of a sweep; or by another method's execution rule,
+`execution`: learning apart from execution), or the *oracle* job (evaluate the oracle). Its key is the SHA-256 of everything that
 decides its result: the training configuration (seed, task, learner, curriculum caps), the test
 sets' targets, the robot model's contents (not its path, so a study moved to another machine
 still finds its jobs), whether episode logs are written, and `JOB_VERSION`, which changes when
@@ -79,6 +80,7 @@ class JobSpec:
     policy: JobSpec | None = None  # an evaluation job: the policy job whose policies it evaluates
     generated_sets: tuple[TestSet, ...] = ()  # also run (the final policy, no logs) on these
     long_limit: float | None = None  # a set with a miss is run again with this per-target limit (s)
+    execution: str | None = None  # an evaluation job: run the tables by this method's rule (None: their own)
 
     @property
     def kind(self) -> str:
@@ -105,6 +107,8 @@ class JobSpec:
             "generated_sets": [[s.name, [list(t) for t in s.targets]] for s in self.generated_sets],
             "long_limit": self.long_limit,
         }
+        if self.execution is not None:  # (absent otherwise: every earlier evaluation job keeps its key)
+            identity["execution"] = self.execution
         return json.loads(json.dumps(identity))  # tuples as lists: as a job.json reads back
 
     @cached_property  # a sweep's --dry-run asks it of thousands of jobs, several times each

@@ -29,6 +29,8 @@ class Variant:
     blend: str = "fixed-speed"
     n_distance: int = 2
     n_angle: int = 8
+    learned_by: str | None = None  # an evaluation-only variant: the variant whose trained tables it runs
+    execution: str | None = None  # ... and the method whose execution rule runs them (`JobSpec.execution`)
 
     def __post_init__(self) -> None:
         check_name(self.name, "variant")  # it names the variant's folders and files
@@ -85,20 +87,36 @@ RESOLUTION = (
     Variant("fuzzy-16", "fuzzy"),
     Variant("fuzzy-64", "fuzzy", n_distance=4, n_angle=16),
 )
+# Learning apart from execution (no new training): the conventional tables executed with the fuzzy
+# blend (each active state's greedy action weighted by membership), the fuzzy tables executed crisply
+# (the dominant state's greedy action); with conventional and fuzzy, a 2 x 2 of learning x execution.
+EXECUTION = (
+    Variant("conventional-exec-blend", "conventional", learned_by="conventional", execution="fuzzy"),
+    Variant("fuzzy-exec-crisp", "fuzzy", learned_by="fuzzy", execution="conventional"),
+)
+POWERED = MAIN + EXECUTION  # the default study: the paper's question, powered (the oracle always runs)
+
 POWERED_SEEDS = 12
 """Seeds a method of the default study: the fewest at which a true fuzzy/conventional SCT ratio of
 1.20 (the README's 30-seed estimate) is decided with 80 % power, from the per-seed spreads behind
 that study's intervals (`omniq.study.analysis.power`; simulated power 0.82 at 12, 0.78 at 11)."""
 
-VARIANT_SETS = {"paper": MAIN + BLENDS + GRIDS, "main": MAIN, "resolution": RESOLUTION}
-"""The named variant sets of `omniq reproduce --variants` (default "paper")."""
+VARIANT_SETS = {
+    "powered": POWERED,
+    "paper": MAIN + BLENDS + GRIDS,
+    "main": MAIN,
+    "resolution": RESOLUTION,
+}
+"""The named variant sets of `omniq reproduce --variants` (default "powered", at `POWERED_SEEDS`)."""
+DEFAULT_SET = "powered"
+QUICK_SEEDS = 3  # `omniq reproduce --quick`: the default set at 3 seeds a method
 
 
 @dataclass(frozen=True)
 class StudyConfig:
     """Everything `omniq reproduce` runs, in one place."""
 
-    seeds: int = 5  # seeds of the main variants (conventional, fuzzy, fql)
+    seeds: int = POWERED_SEEDS  # seeds of the main variants (conventional, fuzzy, fql)
     blend_seeds: int = 5  # seeds of the other blends (capped at `seeds`)
     grid_seeds: int = (
         1  # seeds of the finer crisp grids (capped at `seeds`; each costs about 4x a 16-state job)
@@ -109,7 +127,7 @@ class StudyConfig:
     max_episodes: int = 600
     continuation_episodes: int = 100
     task: TaskConfig = field(default_factory=TaskConfig)
-    variants: tuple[Variant, ...] = MAIN + BLENDS + GRIDS
+    variants: tuple[Variant, ...] = POWERED
     model: str | None = None
     log: bool = True  # write an MCAP log of every evaluation (the smoothness measures read them)
     generated_sets: int = 16  # the first this many shipped generated test sets, run by every final policy
@@ -151,7 +169,14 @@ class StudyConfig:
                 f"study option long_target_time_limit must exceed the task's {self.task.target_time_limit} s, "
                 f"got {longer!r}"
             )
-        unknown = sorted(set(self.tuned) - {v.name for v in self.variants})
+        names = {v.name for v in self.variants}
+        missing = [v for v in self.variants if v.learned_by is not None and v.learned_by not in names]
+        if missing:
+            raise ConfigError(
+                f"study variant {missing[0].name!r} runs the tables of {missing[0].learned_by!r}, "
+                "which the study does not train"
+            )
+        unknown = sorted(set(self.tuned) - names)
         if unknown:
             raise ConfigError(
                 f"study option tuned names {unknown[0]!r}, which is not one of the study's variants"
@@ -162,17 +187,19 @@ class StudyConfig:
                 raise ConfigError(f"study option {name} must be a positive integer or None, got {value!r}")
 
     @classmethod
-    def quick(cls, seeds: int = 1, workers: int | None = None) -> StudyConfig:
-        """A tiny configuration (minutes): short caps, one test set, no finer grids beyond 64, two
-        generated sets, and the runs with a miss again at 30 s per target (not 60: a barely trained
-        policy misses most targets, and those re-runs were half of the quick study's physics)."""
+    def quick(
+        cls, seeds: int = QUICK_SEEDS, workers: int | None = None, variants: tuple[Variant, ...] = POWERED
+    ) -> StudyConfig:
+        """A tiny configuration (minutes): short caps, one test set, two generated sets, and the runs
+        with a miss again at 30 s per target (not 60: a barely trained policy misses most targets, and
+        those re-runs were half of the quick study's physics); of the finer grids only 64 states."""
         return cls(
             seeds=seeds,
             workers=workers or os.cpu_count() or 1,
             test_sets=("Test1",),
             max_episodes=20,
             continuation_episodes=5,
-            variants=MAIN + BLENDS + GRIDS[:1],
+            variants=tuple(v for v in variants if v not in GRIDS[1:]),
             generated_sets=2,
             long_target_time_limit=30.0,
         )
@@ -186,18 +213,43 @@ class StudyConfig:
         """Every job of the study (the policies, then the oracle), as the engine runs them."""
         sets = self.selected_sets()
         extra = {"generated_sets": self.generated(), "long_limit": self.long_target_time_limit}
-        policies = [
-            JobSpec(v.name, s, self.task, sets, self.training_config(v, s), self.model, self.log, **extra)
-            for v, s in self.jobs()
-        ]
-        return [*policies, JobSpec("oracle", 0, self.task, sets, None, self.model, self.log, **extra)]
+        by_name = {v.name: v for v in self.variants}
+
+        def policy_job(v: Variant, s: int) -> JobSpec:
+            return JobSpec(
+                v.name, s, self.task, sets, self.training_config(v, s), self.model, self.log, **extra
+            )
+
+        jobs = []
+        for v, s in self.jobs():
+            if v.learned_by is None:
+                jobs.append(policy_job(v, s))
+            else:  # an evaluation job: the learner's policy job's tables, run by another execution rule
+                source = policy_job(by_name[v.learned_by], s)
+                jobs.append(
+                    JobSpec(
+                        v.name,
+                        s,
+                        self.task,
+                        sets,
+                        None,
+                        self.model,
+                        self.log,
+                        source,
+                        **extra,
+                        execution=v.execution,
+                    )
+                )
+        return [*jobs, JobSpec("oracle", 0, self.task, sets, None, self.model, self.log, **extra)]
 
     def generated(self) -> tuple[TestSet, ...]:
         """The generated test sets every final policy runs (`omniq.task.target_sets`)."""
         return tuple(shipped_generated_sets()[: self.generated_sets])
 
     def seeds_of(self, variant: Variant) -> int:
-        """How many seeds `variant` is trained with."""
+        """How many seeds `variant` is trained with (an evaluation-only variant: its learner's)."""
+        if variant.learned_by is not None:
+            return self.seeds_of(next(v for v in self.variants if v.name == variant.learned_by))
         if variant in GRIDS:
             return min(self.grid_seeds, self.seeds)
         if variant in BLENDS:

@@ -36,10 +36,19 @@ def _sct_lines(analysis: Analysis, f: Comparison) -> list[str]:
             f"- SCT of fuzzy over conventional: {format_seeded_interval(f.sct_ratio, f.seeds)}: too few seeds for a verdict."
         ]
     fuzzy, conventional = analysis.variants["fuzzy"].scores, analysis.variants["conventional"].scores
+    verdict = interval_side(f.sct_ratio, 1.0)
+    mde = None if f.sct_inference is None else f.sct_inference.mde_ratio
+    ruled_out = (
+        f"; with 80 % power it could have decided a ratio of {mde:.2f} or more (its minimum detectable effect)"
+        if verdict == "undecided" and mde is not None
+        else ""
+    )
+    p_value = "" if f.sct_p_value is None else f", permutation p = {f.sct_p_value:.4f}"
     lines = [
         f"- Failures counted (mean SCT, success weighted by completion time): the paper's method "
-        f"{SCT_VERDICTS[interval_side(f.sct_ratio, 1.0)]}: fuzzy {format_interval(fuzzy.sct, 3)}, conventional "
-        f"{format_interval(conventional.sct, 3)}, ratio {format_interval(f.sct_ratio, 3)} on the paper's four sets."
+        f"{SCT_VERDICTS[verdict]}: fuzzy {format_interval(fuzzy.sct, 3)}, conventional "
+        f"{format_interval(conventional.sct, 3)}, ratio {format_interval(f.sct_ratio, 3)}{p_value} on the "
+        f"paper's four sets{ruled_out}."
     ]
     if f.generated is not None:
         lines.append(

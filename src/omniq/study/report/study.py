@@ -14,6 +14,7 @@ from omniq.study.analysis.smoothness import ALPHA, MEASURES, MISSED_LEGS
 from omniq.study.analysis.summary import PAPER
 from omniq.study.base.records import JobRecord, RunSummary, StudyRecord
 from omniq.study.report.curves import curves_section, states_section
+from omniq.study.report.execution import execution_table
 from omniq.study.report.formatting import format_seeded_interval
 from omniq.study.report.reading import reading
 from omniq.study.report.smoothness import smoothness_table
@@ -246,6 +247,7 @@ def report_sections(study: StudyRecord, analysis: Analysis) -> dict[str, list[st
         "header": _header(study, analysis),
         "reading": ["## Reading", "", *reading(analysis), ""],
         "headline": headline_table(analysis),
+        "execution": execution_table(analysis),
         "slowness": slowness_table(analysis),
         "methods": _methods_table(analysis),
         "per_set": _per_set_table(analysis),

@@ -22,9 +22,9 @@ def _ratio(comparison: Comparison | None, seeds: int) -> str:
 
 
 def procedure_lines(analysis: Analysis) -> list[str]:
-    """Which procedure gave each comparison's SCT ratio, its p-value, and the size and coverage measured
-    at its seeds on its own per-seed scores."""
-    lines = []
+    """Which procedure gave each comparison's SCT ratio and p-value, and the size and coverage measured
+    at its seeds on its own per-seed scores, with its minimum detectable effect."""
+    lines, procedures = [], []
     for name, comp in analysis.versus_conventional.items():
         inference = comp.sct_inference
         if inference is None:
@@ -32,19 +32,26 @@ def procedure_lines(analysis: Analysis) -> list[str]:
         if inference.procedure is None:
             lines.append(f"- {name}: {inference.reason}.")
             continue
+        if inference.procedure not in procedures:
+            procedures.append(inference.procedure)
         p = "-" if comp.sct_p_value is None else f"{comp.sct_p_value:.4f}"
-        mde = "none decidable" if inference.mde_ratio is None else f"{inference.mde_ratio:.3f}"
+        coverage = "-" if inference.coverage_at_n is None else f"{inference.coverage_at_n:.3f}"
+        mde = "none" if inference.mde_ratio is None else f"{inference.mde_ratio:.3f}"
         lines.append(
-            f"- {name}: p = {p} ({inference.procedure}); measured at its seeds on its own per-seed "
-            f"scores (conventional's and its seeds pooled for the size): size {inference.size_at_n:.3f} at "
-            f"nominal {ALPHA}, coverage {inference.coverage_at_n:.3f} at nominal 0.95; minimum detectable "
-            f"ratio at 80 % power {mde}."
+            f"- {name}: p = {p}{'' if inference.procedure == procedures[0] else f' ({inference.procedure})'}; size "
+            f"{inference.size_at_n:.3f}, coverage {coverage}, MDE {mde}"
+            + (f" ({inference.reason})" if inference.reason else "")
+            + "."
         )
     if not lines:
         return []
     return [
-        "Against conventional, the SCT ratio and difference (`omniq.study.analysis.inference`, "
-        "`calibration`):",
+        "Against conventional, the SCT ratio and difference (`omniq.study.analysis.inference`): "
+        + ("; ".join(procedures) or "none computed")
+        + f". Size (rejections of a true null at nominal {ALPHA}: conventional's and the variant's seeds "
+        "pooled and relabelled) and coverage (of the ratio's 95 % interval) measured at the comparison's "
+        "seeds on its own per-seed scores (`omniq.study.analysis.calibration`); MDE: the smallest ratio it "
+        "decides with 80 % power.",
         "",
         *lines,
         "",

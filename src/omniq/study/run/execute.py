@@ -220,8 +220,9 @@ def _evaluate_stored(spec: JobSpec, trained: TrainingRecord, folder: Path) -> tu
             **training_metadata(policy.config),
             "variant": spec.label,
             "evaluated_faults": spec.task.faults.to_dict(),
+            **({} if spec.execution is None else {"execution": spec.execution}),
         }
-        agent = policy.agent()
+        agent = policy.agent(method=spec.execution)
         runs.append((agent, _evaluate(agent, spec, folder / logs, meta)))
     return runs[0], runs[-1]
 
