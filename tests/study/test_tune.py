@@ -235,6 +235,8 @@ def test_bad_grid_specs_are_refused_naming_the_key(change, message) -> None:
         ({"space": {"learning_rate": [0.3, 0.1]}}, "low must be below high"),
         ({"space": {"learning_rate": {"low": 0, "high": 0.5, "log": True}}}, "a log range needs low > 0"),
         ({"space": {"learning_rate": {"low": 0.1, "hi": 0.5}}}, "must be .low, high. or"),
+        ({"startup_trials": 5}, r"startup_trials \(5\) must be below trials \(5\)"),
+        ({"startup_trials": -1}, r"startup_trials must be an integer in \[0, 1000\]"),
     ],
 )
 def test_bad_tpe_specs_are_refused_naming_the_key(change, message) -> None:
@@ -244,6 +246,28 @@ def test_bad_tpe_specs_are_refused_naming_the_key(change, message) -> None:
         message = "trials is missing"
     with pytest.raises(ConfigError, match=message):
         parse_tune(data, "spec.json")
+
+
+def test_tpe_starts_after_its_start_up_trials_capped_below_the_trials() -> None:
+    assert parse_tune(tpe(), "spec.json").startup_trials == 4  # Optuna's 10, capped at trials - 1 = 4
+    spec = parse_tune(tpe(trials=24, startup_trials=4), "spec.json")
+    assert spec.startup_trials == 4 and spec.identity()["startup_trials"] == 4
+    assert parse_tune(tpe(trials=24), "spec.json").startup_trials == 10
+    with pytest.raises(ConfigError, match="startup_trials is for the tpe sampler"):
+        parse_tune(grid(startup_trials=2), "spec.json")
+    pytest.importorskip("optuna")
+    from omniq.study.run.tuning import optuna_study
+
+    study, _ = optuna_study(0, startup_trials=3)
+    assert study.sampler._n_startup_trials == 3  # what Optuna's TPE is told
+
+
+def test_a_tpe_spec_whose_start_up_is_not_below_its_trials_is_refused_in_one_line(tmp_path, capsys) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps(tpe(startup_trials=5)))
+    assert main(["tune", str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "startup_trials" in err and not (tmp_path / "out").exists()
 
 
 def test_the_command_line_refuses_a_bad_spec_and_a_foreign_folder_in_one_line(tmp_path, capsys) -> None:
@@ -318,7 +342,7 @@ def test_a_study_at_each_methods_best_trains_with_its_best_settings(tmp_path, ca
     tuned, training = load_best(tmp_path / "t" / "tune.json")
     assert set(tuned) == {"conventional", "fuzzy"} and training["budget_steps"] == 40
     assert (tuned["fuzzy"].learning_rate, tuned["fuzzy"].discount) == (0.3, 0.9)  # FakeEngine's optimum
-    config = StudyConfig(variants=VARIANT_SETS["main"], tuned=tuned, first_seed=100, budget_steps=40)
+    config = StudyConfig(variants=VARIANT_SETS["main"], seeds=5, tuned=tuned, first_seed=100, budget_steps=40)
     jobs = {(s.label, s.seed): s for s in config.specs()[:-1]}
     assert sorted(jobs) == [(m, seed) for m in ("conventional", "fql", "fuzzy") for seed in range(100, 105)]
     assert (

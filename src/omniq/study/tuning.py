@@ -13,6 +13,7 @@ score is told. A trial with a failed job has no score; the next run computes the
 from __future__ import annotations
 
 import math
+from functools import partial
 from pathlib import Path
 
 from omniq.files import TEMPORARIES, OutputKind
@@ -82,14 +83,17 @@ def run_tuning(
         records, failures = rounds([j for t in trials for j in t.jobs])
         results = [score_trial(t, records, failures) for t in trials]
     else:
-        results = _tpe(spec, rounds, study_factory or optuna_study)
+        results = _tpe(
+            spec, rounds, study_factory or partial(optuna_study, startup_trials=spec.startup_trials)
+        )
     return TuningResult(spec.identity(), rounds.totals, results, best_trials(results, spec.methods))
 
 
 def first_round(spec: TuneSpec, study_factory: StudyFactory | None = None) -> list[Trial]:
     """The tpe sampler's first round of trials (what `run_tuning` proposes before any tell: the
     same every run), for --dry-run."""
-    proposers = {m: Proposer(*(study_factory or optuna_study)(spec.seed), spec.space) for m in spec.methods}
+    factory = study_factory or partial(optuna_study, startup_trials=spec.startup_trials)
+    proposers = {m: Proposer(*factory(spec.seed), spec.space) for m in spec.methods}
     size = min(spec.batch, spec.trials)
     return [spec.trial(m, p.ask()[1]) for m, p in proposers.items() for _ in range(size)]
 

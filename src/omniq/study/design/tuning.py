@@ -29,6 +29,8 @@ Keys (the first three are required):
   rounds of `batch` (default 4) per method through ask and tell: each round's jobs, of every
   method, run on the engine together, then their scores are told. `seed` (default 0) seeds the
   sampler, so the same spec proposes the same trials again, and a rerun finds them in the store.
+  `startup_trials` (default 10, Optuna's, or `trials` - 1 where that is fewer): the trials per
+  method proposed at random before TPE's model proposes the rest; it must be below `trials`.
 - `validation_sets`: how many of the 16 shipped validation sets (`omniq.task.target_sets`,
   seed 2, disjoint from the test sets) score a trial: 1..16, default 4, the first ones.
 - `training`: settings passed to `TrainingConfig` as they are (`max_episodes`,
@@ -85,8 +87,9 @@ SPEC_KEYS = (
     "seed",
     "trials",
     "batch",
+    "startup_trials",
 )
-TPE_KEYS = ("trials", "batch", "seed")
+TPE_KEYS = ("trials", "batch", "seed", "startup_trials")
 OWN_TRAINING = ("method", "seed", "blend", "q", "task", "n_distance", "n_angle", "model")  # the tuner's
 TRAINING_KEYS = tuple(f.name for f in fields(TrainingConfig) if f.name not in OWN_TRAINING)
 VARIANTS = {v.name: v for v in MAIN + BLENDS + GRIDS}
@@ -94,6 +97,7 @@ MIN_SEEDS, MAX_SEEDS = 3, 100
 MAX_TRIALS = 1000  # per method
 MAX_JOBS = 100_000  # jobs of one tuning, all methods, trials and seeds together (counted before any is built)
 DEFAULT_BATCH = 4
+DEFAULT_STARTUP = 10  # Optuna's own n_startup_trials (capped below `trials`)
 DEFAULT_VALIDATION_SETS = 4
 
 
@@ -147,6 +151,7 @@ class TuneSpec:
     trials: int = 0  # tpe: trials per method
     batch: int = DEFAULT_BATCH  # tpe: trials per method and round
     model: str | None = None
+    startup_trials: int = 0  # tpe: trials per method proposed at random before TPE's model proposes
 
     @cached_property
     def task_config(self) -> TaskConfig:
@@ -215,7 +220,9 @@ class TuneSpec:
             "log": self.log,
         }
         if self.sampler == "tpe":
-            data.update(trials=self.trials, batch=self.batch, seed=self.seed)
+            data.update(
+                trials=self.trials, batch=self.batch, seed=self.seed, startup_trials=self.startup_trials
+            )
         return json.loads(json.dumps(data))
 
 
@@ -323,13 +330,19 @@ def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
             raise ConfigError(f"{source}: unknown hyperparameter space.{name}; tunable: {', '.join(TUNABLE)}")
     parse = _grid_values if sampler == "grid" else _range
     space = {name: parse(name, values, source) for name, values in space_data.items()}
-    trials, batch, seed = 0, DEFAULT_BATCH, 0
+    trials, batch, seed, startup = 0, DEFAULT_BATCH, 0, 0
     if sampler == "tpe":
         if "trials" not in data:
             raise ConfigError(f"{source}: trials is missing (the tpe sampler's trials per method)")
         trials = _integer(data, "trials", 1, MAX_TRIALS, 0, source)
         batch = _integer(data, "batch", 1, MAX_TRIALS, DEFAULT_BATCH, source)
         seed = _integer(data, "seed", 0, 2**32 - 1, 0, source)
+        startup = _integer(data, "startup_trials", 0, MAX_TRIALS, min(DEFAULT_STARTUP, trials - 1), source)
+        if startup >= trials:
+            raise ConfigError(
+                f"{source}: startup_trials ({startup}) must be below trials ({trials}): TPE proposes only "
+                "after its start-up trials, so none would be TPE's"
+            )
     else:
         count = 1
         for values in space.values():
@@ -367,6 +380,7 @@ def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
         trials,
         batch,
         model,
+        startup,
     )
     try:  # every setting through its configuration, on one trial, before any work
         check_targets(list(spec.sets), spec.task_config)  # an arena too small for the validation sets

@@ -26,14 +26,15 @@ def check_optuna() -> None:
         raise ConfigError(OPTUNA_MISSING) from None
 
 
-def optuna_study(seed: int) -> tuple[object, object]:
-    """A new Optuna study maximising the score with TPE seeded by `seed`, and the state a failed
-    trial is told with."""
+def optuna_study(seed: int, startup_trials: int = 10) -> tuple[object, object]:
+    """A new Optuna study maximising the score with TPE seeded by `seed`, proposing at random for its
+    first `startup_trials` trials, and the state a failed trial is told with."""
     check_optuna()
     import optuna
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    study = optuna.create_study(direction="maximize", sampler=optuna.samplers.TPESampler(seed=seed))
+    sampler = optuna.samplers.TPESampler(seed=seed, n_startup_trials=startup_trials)
+    study = optuna.create_study(direction="maximize", sampler=sampler)
     return study, optuna.trial.TrialState.FAIL
 
 
