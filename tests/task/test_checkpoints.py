@@ -128,3 +128,60 @@ def test_train_checkpoint_every_writes_curve_json(tmp_path, capsys) -> None:
     assert exit_info.value.code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "--checkpoint-sets needs --checkpoint-every" in err
+
+
+def test_checkpoints_at_listed_steps_fall_there_and_leave_the_training_bit_identical() -> None:
+    plain = train(TINY)
+    total = sum(h.steps for h in plain.history)
+    at = (1, 3, 10, total + 100)  # log-spaced-like; one past the end of training never falls
+    checked = train(replace(TINY, checkpoint_at=at, checkpoint_sets=1))
+    np.testing.assert_array_equal(plain.q, checked.q)
+    assert [p["control_steps"] for p in checked.curve] == [1, 3, 10]
+    every = train(replace(TINY, checkpoint_every=10, checkpoint_sets=1))
+    assert every.curve[0] == checked.curve[2]  # the same measurement at the same step
+    for bad, message in (
+        ({"checkpoint_at": (5, 5)}, "positive and increasing"),
+        ({"checkpoint_at": (0,)}, "positive and increasing"),
+        ({"checkpoint_at": ()}, "non-empty list"),
+        ({"checkpoint_at": (5,), "checkpoint_every": 5}, "exclude each other"),
+    ):
+        with pytest.raises(OmniqError, match=message):
+            replace(TINY, **bad)
+    data = replace(TINY, checkpoint_at=at).to_dict()
+    assert TrainingConfig.from_dict(json.loads(json.dumps(data))).checkpoint_at == at
+
+
+def test_train_and_reproduce_take_checkpoint_at(tmp_path, capsys) -> None:
+    from omniq.cli import main
+
+    out = tmp_path / "policy"
+    args = ["train", "--method", "conventional", "--episodes", "2", "--continuation", "0", "--no-log"]
+    assert (
+        main([*args, "--checkpoint-at", "5,20", "--checkpoint-sets", "1", "--out", str(out), "--quiet"]) == 0
+    )
+    assert [p.control_steps for p in load_curve(out)] == [5, 20]
+    capsys.readouterr()
+    for argv, message in (
+        ([*args, "--checkpoint-at", "20,5"], "--checkpoint-at: must be increasing"),
+        ([*args, "--checkpoint-at", "5", "--checkpoint-every", "5"], "exclude each other"),
+        (["reproduce", "--dry-run", "--checkpoint-at", "x"], "--checkpoint-at: must be increasing"),
+    ):
+        with pytest.raises(SystemExit) as exit_info:
+            raise SystemExit(main([*argv, "--out", str(tmp_path / "other")]))
+        assert exit_info.value.code == 2
+        err = capsys.readouterr().err.strip()
+        assert message in err.splitlines()[-1], err
+    assert (
+        main(
+            ["reproduce", "--dry-run", "--quick", "--checkpoint-at", "500,1000", "--out", str(tmp_path / "s")]
+        )
+        == 0
+    )
+    from omniq.study.design.study import StudyConfig
+
+    spec = replace(StudyConfig(), checkpoint_at=(500, 1000)).specs()[0]
+    assert spec.training.checkpoint_at == (500, 1000) and spec.identity()["training"]["checkpoint_at"] == [
+        500,
+        1000,
+    ]
+    assert "checkpoint_at" not in StudyConfig().specs()[0].identity()["training"]

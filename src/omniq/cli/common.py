@@ -65,6 +65,19 @@ SECONDS = bounded(float, 0, MAX_SECONDS, open_low=True)
 SEED = Bounded.of(inputs.SEED)
 
 
+def checkpoint_steps(text: str) -> tuple[int, ...]:
+    """argparse type of --checkpoint-at: comma-separated, increasing, positive control steps."""
+    try:
+        steps = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        steps = ()
+    if not steps or steps[0] < 1 or any(b <= a for a, b in zip(steps, steps[1:])) or steps[-1] > 10**9:
+        raise argparse.ArgumentTypeError(
+            f"must be increasing positive control steps, comma-separated (e.g. 500,1000,2000), got {text!r}"
+        )
+    return steps
+
+
 def model_option() -> argparse.ArgumentParser:
     """Parent parser for the subcommands that load the robot model."""
     parent = argparse.ArgumentParser(add_help=False)

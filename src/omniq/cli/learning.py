@@ -14,6 +14,7 @@ from omniq.cli.common import (
     Bounded,
     bounded,
     check_logdir,
+    checkpoint_steps,
     fault_option,
     log_options,
     model_option,
@@ -43,8 +44,10 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from omniq.task.training import POLICY_OUTPUT, TrainingConfig, save_policy, training_metadata
 
     task = TaskConfig(faults=parse_faults(args))
-    if args.checkpoint_sets is not None and args.checkpoint_every is None:
-        raise OmniqError("--checkpoint-sets needs --checkpoint-every")
+    if args.checkpoint_sets is not None and args.checkpoint_every is None and args.checkpoint_at is None:
+        raise OmniqError("--checkpoint-sets needs --checkpoint-every or --checkpoint-at")
+    if args.checkpoint_every is not None and args.checkpoint_at is not None:
+        raise OmniqError("--checkpoint-every and --checkpoint-at exclude each other: give one")
     check_output_dir(args.out, POLICY_OUTPUT)
     check_logdir(args)
     if not args.no_log:
@@ -58,6 +61,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
         task=task,
         n_actions=args.actions,
         checkpoint_every=args.checkpoint_every,
+        checkpoint_at=args.checkpoint_at,
         checkpoint_sets=args.checkpoint_sets or 4,
         budget_steps=args.budget_steps,
     )
@@ -161,6 +165,14 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         metavar="K",
         help=f"every K control steps of experience, in {CHECKPOINT_EVERY}, measure the greedy policy on "
         "validation sets without touching the training; the points go to curve.json",
+    )
+    p.add_argument(
+        "--checkpoint-at",
+        type=checkpoint_steps,
+        default=None,
+        metavar="STEPS",
+        help="or measure it after these control steps of experience, comma-separated and increasing (e.g. "
+        "log-spaced 500,1000,2000,4000), so that the first thousands of steps are seen",
     )
     p.add_argument(
         "--checkpoint-sets",

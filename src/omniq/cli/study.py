@@ -7,7 +7,14 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING
 
-from omniq.cli.common import TARGET_TIME_LIMIT, bounded, fault_option, model_option, parse_faults
+from omniq.cli.common import (
+    TARGET_TIME_LIMIT,
+    bounded,
+    checkpoint_steps,
+    fault_option,
+    model_option,
+    parse_faults,
+)
 
 if TYPE_CHECKING:
     from omniq.study.design.study import StudyConfig, Variant
@@ -143,8 +150,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     )
     from omniq.study.reproduce import check_output, plan, reproduce
 
-    if args.variants == "resolution" and (args.budget_steps is None or args.checkpoint_every is None):
+    checkpoints = args.checkpoint_every is not None or args.checkpoint_at is not None
+    if args.variants == "resolution" and (args.budget_steps is None or not checkpoints):
         raise OmniqError("--variants resolution needs --budget-steps and --checkpoint-every")
+    if args.checkpoint_every is not None and args.checkpoint_at is not None:
+        raise OmniqError("--checkpoint-every and --checkpoint-at exclude each other: give one")
     engine_options(args)
     _, store = check_output(args.out, args.store)
     faults = parse_faults(args)
@@ -165,9 +175,14 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         config = replace(config, grid_seeds=args.grid_seeds)
     if args.only is not None:
         config = replace(config, variants=_only(config.variants, args.only, args.variants))
-    config = replace(config, checkpoint_every=args.checkpoint_every, budget_steps=args.budget_steps)
-    if args.checkpoint_sets is not None and args.checkpoint_every is None:
-        raise OmniqError("--checkpoint-sets needs --checkpoint-every")
+    config = replace(
+        config,
+        checkpoint_every=args.checkpoint_every,
+        checkpoint_at=args.checkpoint_at,
+        budget_steps=args.budget_steps,
+    )
+    if args.checkpoint_sets is not None and not checkpoints:
+        raise OmniqError("--checkpoint-sets needs --checkpoint-every or --checkpoint-at")
     config = replace(config, first_seed=args.first_seed)
     if args.checkpoint_sets is not None:
         config = replace(config, checkpoint_sets=args.checkpoint_sets)
@@ -243,22 +258,16 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         "reproduce",
         parents=[model_option(), _engine_options("results"), fault_option()],
         help="the paper's study end to end: tables, figures, statistics",
-        description="The default study (--variants powered) answers the paper's question at the seed count "
-        f"that decides a true fuzzy/conventional SCT ratio of 1.20 with 80 % power ({POWERED_SEEDS} a method): "
-        "train --seeds policies each of conventional, fuzzy and fql, run the conventional tables with the fuzzy "
-        "blend and the fuzzy tables crisply (conventional-exec-blend, fuzzy-exec-crisp: learning apart from "
-        "execution, no new training), and the oracle. --variants paper adds the other blends of the weighted "
-        "action (--blend-seeds: fuzzy and fql literal, fuzzy max-component) and --grid-seeds of conventional "
-        "Q-learning on finer crisp grids of 64 and 256 states, without the cross-execution variants. Each policy "
-        "is evaluated (at the end of the curriculum, the paper's protocol, and after the continuation episodes) "
-        "on the 4 test sets with MCAP logs and the final policy on --generated-sets drawn sets, the runs that "
-        "missed a target again at --long-target-time-limit; report.md (success weighted by completion time, "
-        "SCT, and by path length, SPL, with success per target: failures count; Tables V-VIII beside the "
-        "paper's numbers; comparisons by permutation tests and Welch intervals on per-seed scores, with their "
-        "size and coverage measured at the study's seeds and the minimum detectable effect; smoothness with "
-        "Holm's correction), figures and results.json go into --out. Every job is kept in a job store: a "
-        "rerun of the same command reuses finished jobs, so an interrupted study continues where it stopped "
-        "(BENCHMARKS.md: how long a study takes).",
+        description="The default study (--variants powered) answers the paper's question at the seeds that "
+        f"decide a true fuzzy/conventional SCT ratio of 1.20 with 80 % power ({POWERED_SEEDS} a method): "
+        "conventional, fuzzy and fql, their tables run by the other's rule (conventional-exec-blend, "
+        "fuzzy-exec-crisp: no new training), and the oracle; --variants paper: the main methods, the other "
+        "blends (--blend-seeds) and finer crisp grids (--grid-seeds). Each policy runs the 4 test sets (at "
+        "the end of the curriculum and after the continuation, MCAP logs), the final one --generated-sets "
+        "drawn sets, a miss again at --long-target-time-limit; report.md (SCT, SPL, success; Tables V-VIII; "
+        "permutation tests and Welch intervals on per-seed scores with their size, coverage and minimum "
+        "detectable effect measured at the study's seeds; smoothness, Holm), figures and results.json go "
+        "into --out. A job store keeps every job: a rerun continues where it stopped (BENCHMARKS.md).",
     )
     seeds, some = bounded(int, 1, MAX_SEEDS), bounded(int, 0, MAX_SEEDS)
     p.add_argument(
@@ -328,6 +337,14 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         metavar="K",
         help=f"every policy measured on validation sets every K control steps of training, in {STEPS} "
         "(omniq train --checkpoint-every): the report's learning curves by experience",
+    )
+    p.add_argument(
+        "--checkpoint-at",
+        type=checkpoint_steps,
+        default=None,
+        metavar="STEPS",
+        help="or every policy measured after these control steps of training, comma-separated and increasing "
+        "(omniq train --checkpoint-at; e.g. log-spaced 500,1000,2000,4000): the first thousands of steps seen",
     )
     p.add_argument(
         "--checkpoint-sets",

@@ -113,7 +113,7 @@ def train_batch(
         tell = None if progress is None else (lambda done, total, i=i: progress(i, done, total))
         agent = agents.agents[i]
         run.schedule = training_schedule(run.config, run.rng, lambda agent=agent: agent.q, run.history, tell)
-        if run.config.checkpoint_every is not None:
+        if run.config.has_checkpoints:
             run.checkpoints = Checkpoints(run.config)
         run.start(next(run.schedule))
     rollout = BatchRollout([run.world.physics for run in runs])

@@ -1,7 +1,8 @@
 """Checkpoints by experience: the greedy policy measured every K control steps of training.
 
 With `TrainingConfig.checkpoint_every = K`, training stops after every K-th control step (counted
-over the whole training, curriculum and continuation, so mid-episode where it falls), and
+over the whole training, curriculum and continuation, so mid-episode where it falls; or with
+`checkpoint_at`, after each of the listed control steps, e.g. log-spaced 500, 1000, 2000, ...), and
 `Checkpoints` runs a copy of the learner's greedy policy through the first
 `TrainingConfig.checkpoint_sets` (default 4) of the 16 shipped validation sets
 (`omniq.task.target_sets`, seed 2, disjoint from the test sets): no learning, no exploration, each
@@ -39,19 +40,21 @@ class Checkpoints:
     `config.checkpoint_every` on `sets` (default: the first `config.checkpoint_sets` validation sets)."""
 
     def __init__(self, config: TrainingConfig, sets: Sequence[TestSet] | None = None) -> None:
-        if config.checkpoint_every is None:
-            raise ValueError("checkpoints need checkpoint_every")
+        if not config.has_checkpoints:
+            raise ValueError("checkpoints need checkpoint_every or checkpoint_at")
         self.config = config
         self.sets = tuple(sets or shipped_generated_sets("validation")[: config.checkpoint_sets])
         self.control_steps = 0
         self.physics_steps = 0  # taken by the checkpoints' evaluations
         self.points: list[CurvePoint] = []
+        self.at = frozenset(config.checkpoint_at or ())
 
     def after_step(self, agent: Agent, history: Sequence[EpisodeRecord], env: control.Environment) -> None:
         """Training made one more control step in `env` (its episodes so far in `history`); a
-        checkpoint where the count reaches a multiple of `checkpoint_every`."""
+        checkpoint where the count reaches a multiple of `checkpoint_every` (or one of `checkpoint_at`)."""
         self.control_steps += 1
-        if self.control_steps % self.config.checkpoint_every:
+        every = self.config.checkpoint_every
+        if (self.control_steps % every) if every is not None else (self.control_steps not in self.at):
             return
         seconds = sum(h.elapsed_s for h in history) + float(env.physics.data.time)
         self.points.append(self.measure(agent, len(history), seconds))

@@ -54,7 +54,7 @@ def train(
     history: list[EpisodeRecord] = []
     start = time.perf_counter()
     on_step = None
-    if config.checkpoint_every is not None:
+    if config.has_checkpoints:
         checkpoints = Checkpoints(config)
 
         def on_step() -> None:
@@ -73,6 +73,6 @@ def train(
     result = TrainingResult(
         config, agent.q.copy(), history, end.sweeps, end.converged, wall, end.curriculum_q
     )
-    if config.checkpoint_every is not None:
+    if config.has_checkpoints:
         result.curve, result.checkpoint_steps = checkpoints.curve(), checkpoints.physics_steps
     return result

@@ -67,6 +67,7 @@ class TrainingConfig:
     n_actions: int = DEFAULT_ACTIONS  # the learner's action set (omniq.learning.actions): 6 or 10
     checkpoint_every: int | None = None  # control steps between checkpoints (omniq.task.checkpoints)
     checkpoint_sets: int = 4  # validation sets (the first of the 16 shipped) each checkpoint runs
+    checkpoint_at: tuple[int, ...] | None = None  # or checkpoints at these control steps (increasing)
     # a budget of control steps for the whole training (None: the curriculum, then
     # `continuation_episodes`); with one, the continuation fills the budget and its count is ignored
     budget_steps: int | None = None
@@ -82,6 +83,16 @@ class TrainingConfig:
         every, sets = self.checkpoint_every, self.checkpoint_sets
         if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
             raise ConfigError(f"checkpoint_every must be a positive number of control steps, got {every!r}")
+        at = self.checkpoint_at
+        if at is not None:
+            if every is not None:
+                raise ConfigError("checkpoint_at and checkpoint_every exclude each other: give one")
+            if not isinstance(at, (list, tuple)) or not at:
+                raise ConfigError(f"checkpoint_at must be a non-empty list of control steps, got {at!r}")
+            steps = tuple(int(json_number(a, "checkpoint_at", integer=True)) for a in at)
+            if steps[0] < 1 or any(b <= a for a, b in zip(steps, steps[1:])):
+                raise ConfigError(f"checkpoint_at must be positive and increasing, got {list(steps)}")
+            object.__setattr__(self, "checkpoint_at", steps)
         if self.budget_steps is not None:
             BUDGET_STEPS.check(self.budget_steps, "budget_steps")  # the command line's bound
         if isinstance(sets, bool) or not isinstance(sets, int) or not 1 <= sets <= VALIDATION_SETS:
@@ -116,6 +127,11 @@ class TrainingConfig:
     def agent(self) -> Agent:
         """A fresh learner of this configuration (its parameters at zero)."""
         return make_agent(self.method, self.partition(), self.q, self.blend, self.n_actions)
+
+    @property
+    def has_checkpoints(self) -> bool:
+        """Whether training measures the greedy policy along the way (`omniq.task.checkpoints`)."""
+        return self.checkpoint_every is not None or self.checkpoint_at is not None
 
     @property
     def parameters_file(self) -> str:

@@ -43,7 +43,9 @@ def test_identical_seeds_give_their_curve_exactly_and_the_known_crossings() -> N
     assert curve.control_steps == STEPS and not curve.truncated and curve.seed_points == [5] * 5
     assert [p.point for p in curve.score] == pytest.approx(RISING)
     assert all(p.low == p.point == p.high for p in curve.score)  # no spread between seeds
-    assert curve.to_score_90.steps.as_dict() == {"point": 400.0, "low": 400.0, "high": 400.0}
+    # crossed at 400, after the checkpoint at 300: known to (300, 400] (interval-censored)
+    assert curve.to_score_90.steps.as_dict() == {"point": 400.0, "low": 300.0, "high": 400.0}
+    assert curve.to_score_90.after == 300
     assert curve.to_success_90.steps.point == 400.0  # success RISING: 0.95 >= 0.9 first at 400
     assert not curve.to_score_90.point_censored and not curve.to_score_90.high_censored
     assert curve.auc.point == pytest.approx(np.mean(RISING))
@@ -97,12 +99,14 @@ def test_a_level_never_reached_is_censored_at_the_last_checkpoint_not_dropped() 
     runs = [_run("mixed", seed, _curve(RISING, good if seed < 3 else bad)) for seed in range(5)]
     cross = variant_curve(runs, reps=REPS).to_success_90
     assert cross.point_censored and cross.high_censored and cross.censored_at == 500
-    assert cross.steps.point == 500.0 and cross.steps.high == 500.0 and cross.steps.low == 300.0
+    assert cross.steps.point == 500.0 and cross.steps.high == 500.0 and cross.steps.low == 200.0
+    assert cross.after == 500  # censored: nothing brackets it
     # 4 good seeds: the IQM reaches 0.9 at 300; a quarter of the resamples draw 2 bad seeds and never do
     success = np.array([good] * 4 + [bad])
     cross = crossing(success, STEPS, to_level(STEPS), reps=REPS)
     assert cross.steps.point == 300.0 and not cross.point_censored
-    assert cross.high_censored and cross.steps.high == 500.0 and cross.steps.low == 300.0
+    assert cross.high_censored and cross.steps.high == 500.0 and cross.steps.low == 200.0
+    assert cross.after == 200  # reached by 300, after 200
 
 
 def test_shorter_curves_truncate_the_variant_and_mismatched_checkpoints_skip_it() -> None:
@@ -125,6 +129,7 @@ def test_shorter_curves_truncate_the_variant_and_mismatched_checkpoints_skip_it(
     assert data["budget_steps"] == 500 and data["variants"]["short"]["seed_points"] == [5, 5, 4]
     assert set(data["variants"]["short"]["to_success_90"]) == {
         "steps",
+        "after",
         "censored_at",
         "point_censored",
         "high_censored",
@@ -147,7 +152,7 @@ def test_report_section_and_figure(synthetic_analysis, tmp_path) -> None:
     text = "\n".join(curves_section(analysis))
     assert "## Learning curves by experience" in text and "budget of 500 control steps" in text
     five = next(line for line in text.splitlines() if line.startswith("| five |"))
-    assert "| 400 [400, 400] |" in five and "n < 5" not in five
+    assert "| (300, 400] [300, 400] |" in five and "n < 5" not in five  # known to its checkpoints
     two = next(line for line in text.splitlines() if line.startswith("| two |"))
     assert two.count("n < 5") == 6 and ">= 500 (n < 5)" in two  # the IQM of 2 seeds never reaches 0.9
     [figure] = curve_figures(analysis, tmp_path)
@@ -184,8 +189,8 @@ def test_learning_cost_against_states_only_where_the_curves_span_several_state_c
         ["| crisp-256", "256", "5"],
         ["| fuzzy-16", "16", "5"],
     ]
-    assert "| 0.500 [0.500, 0.500] |" in rows[1] and "| 500 [500, 500] |" in rows[1]
-    assert "| 400 [400, 400] |" in rows[0]
+    assert "| 0.500 [0.500, 0.500] |" in rows[1] and "| (400, 500] [400, 500] |" in rows[1]
+    assert "| (300, 400] [300, 400] |" in rows[0]
     [figure] = states_figures(analysis, tmp_path)
     assert figure.name == STATES_FIGURE and figure.stat().st_size > 10_000
     one_count = analyse(_study([r for r in runs if r.variant != "crisp-256"]))

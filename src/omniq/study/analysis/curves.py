@@ -22,7 +22,9 @@ Per variant, on the IQM curve:
   as the IQM over seeds: what training that keeps learning gives at a random late moment, where the
   last checkpoint alone can fall into a single checkpoint's collapse (README, "The dips").
 
-Each crossing has a bootstrap interval over seeds in which a resample that never gets there counts
+A crossing is known only to the two checkpoints that bracket it: it is reported as (`after`, point]
+(interval-censored), and its interval's low end is the checkpoint before the low resamples'
+crossing. Each crossing has a bootstrap interval over seeds in which a resample that never gets there counts
 as censored at the last checkpoint (the budget), not dropped: `point_censored` and `high_censored`
 say where a value is only a lower bound (">= budget"). A final IQM score of 0 never reaches "90 % of
 itself": censored too.
@@ -53,11 +55,13 @@ class Crossing:
     censored_at: int
     point_censored: bool  # the IQM curve itself never gets there: `steps.point` is a lower bound
     high_censored: bool  # some resamples never get there: `steps.high` is a lower bound
+    after: int = 0  # the checkpoint before `steps.point` (0: none): the crossing lies in (after, point]
 
     def to_dict(self) -> dict:
         """JSON-ready form."""
         return {
             "steps": self.steps.as_dict(),
+            "after": self.after,
             "censored_at": self.censored_at,
             "point_censored": self.point_censored,
             "high_censored": self.high_censored,
@@ -169,14 +173,25 @@ def to_level(steps: Sequence[int], level: float = SUCCESS_LEVEL) -> Callable[[np
     return statistic
 
 
+def _before(steps: Sequence[int], value: float) -> int:
+    """The last checkpoint before `value` (0 where none is): a crossing seen at a checkpoint happened
+    after the one before it."""
+    earlier = [int(s) for s in steps if s < value]
+    return earlier[-1] if earlier else 0
+
+
 def crossing(matrix: np.ndarray, steps: Sequence[int], statistic: Callable, reps: int = REPS) -> Crossing:
     """`statistic` (to_own_final or to_level) of the (seeds, checkpoints) `matrix` with its bootstrap
     interval over seeds; a censored resample counts at the last checkpoint, and an end of the interval
-    that censored resamples make (above the last checkpoint) is reported there, flagged."""
+    that censored resamples make (above the last checkpoint) is reported there, flagged. A crossing is
+    known only to its checkpoint interval (interval-censored): the point is the bracket (`after`,
+    point], and the interval's low end is the checkpoint before the low resamples' crossing."""
     raw = bootstrap_ci(matrix, statistic, reps=reps, rng=0)
     last = int(steps[-1])
-    interval = Interval(*(min(v, float(last)) for v in (raw.point, raw.low, raw.high)))
-    return Crossing(interval, last, raw.point > last, raw.high > last)
+    point, high = min(raw.point, float(last)), min(raw.high, float(last))
+    interval = Interval(point, float(_before(steps, raw.low)), high)
+    after = last if raw.point > last else _before(steps, raw.point)
+    return Crossing(interval, last, raw.point > last, raw.high > last, after)
 
 
 def variant_curve(runs: Sequence[JobRecord], reps: int = REPS) -> VariantCurve:

@@ -40,6 +40,7 @@ LATER_SETTINGS = {
         "distance_breakpoints": None,
         "n_actions": 6,
         "checkpoint_every": None,
+        "checkpoint_at": None,
         "checkpoint_sets": 4,
         "budget_steps": None,
     },
@@ -151,8 +152,10 @@ def experience_adjustment(training: TrainingConfig, estimated: float, dt: float)
     period = training.task.control_period
     training_steps = estimated if training.budget_steps is None else training.budget_steps * period / dt
     extra = training_steps - estimated
-    if training.checkpoint_every is not None:
-        checkpoints = int(training_steps * dt / period) // training.checkpoint_every
+    if training.has_checkpoints:
+        steps = int(training_steps * dt / period)
+        at = training.checkpoint_at
+        checkpoints = steps // training.checkpoint_every if at is None else sum(a <= steps for a in at)
         extra += checkpoints * training.checkpoint_sets * 7 * 14.0 / dt
     return extra
 

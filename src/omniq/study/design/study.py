@@ -134,6 +134,7 @@ class StudyConfig:
     long_target_time_limit: float | None = 60.0  # s: a run with a miss is run again with this limit
     checkpoint_every: int | None = None  # every policy's checkpoints (TrainingConfig.checkpoint_every)
     checkpoint_sets: int = 4  # validation sets each checkpoint runs (TrainingConfig.checkpoint_sets)
+    checkpoint_at: tuple[int, ...] | None = None  # or checkpoints at these control steps (TrainingConfig)
     budget_steps: int | None = None  # every policy's budget of control steps (TrainingConfig.budget_steps)
     first_seed: int = 0  # every variant's seeds are first_seed, first_seed + 1, ...
     # per variant name its Q-learning settings (omniq reproduce --tuned); the others at the defaults
@@ -181,6 +182,8 @@ class StudyConfig:
             raise ConfigError(
                 f"study option tuned names {unknown[0]!r}, which is not one of the study's variants"
             )
+        if self.checkpoint_at is not None:  # its own checks, before any job is made
+            TrainingConfig(checkpoint_every=self.checkpoint_every, checkpoint_at=self.checkpoint_at)
         for name in ("checkpoint_every", "budget_steps"):
             value = getattr(self, name)
             if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
@@ -266,6 +269,7 @@ class StudyConfig:
             continuation_episodes=self.continuation_episodes,
             checkpoint_every=self.checkpoint_every,
             checkpoint_sets=self.checkpoint_sets,
+            checkpoint_at=self.checkpoint_at,
             budget_steps=self.budget_steps,
             q=self.tuned.get(variant.name, QLearningConfig()),
         )

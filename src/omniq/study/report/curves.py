@@ -51,9 +51,10 @@ def curve_figures(analysis: Analysis, out: Path) -> list[Path]:
 
 
 def crossing_cell(crossing: Crossing, seeds: int) -> str:
-    """Control steps to a threshold: ">= N" where censored at the last checkpoint N."""
+    """Control steps to a threshold: the checkpoint interval (a, b] it was crossed in; ">= N" where
+    censored at the last checkpoint N."""
     steps, last = crossing.steps, crossing.censored_at
-    point = f">= {last:,}" if crossing.point_censored else f"{steps.point:,.0f}"
+    point = f">= {last:,}" if crossing.point_censored else f"({crossing.after:,}, {steps.point:,.0f}]"
     if seeds < MIN_SEEDS:
         return f"{point} (n < {MIN_SEEDS})"
     high = f">= {last:,}" if crossing.high_censored else f"{steps.high:,.0f}"
@@ -65,7 +66,11 @@ def curves_section(analysis: Analysis) -> list[str]:
     curves = analysis.curves
     if curves is None:
         return []
-    every = "" if curves.checkpoint_every is None else f" every {curves.checkpoint_every:,} control steps"
+    every = (
+        " at its checkpoints"
+        if curves.checkpoint_every is None
+        else f" every {curves.checkpoint_every:,} control steps"
+    )
     budget = (
         "each training ran to its episode counts (no budget), so each seed's curve ends with it"
         if curves.budget_steps is None
@@ -77,7 +82,8 @@ def curves_section(analysis: Analysis) -> list[str]:
         f"Each policy's greedy policy measured{every} on validation sets (score: mean SCT; success: the "
         f"share of targets reached); {budget}. Per variant the IQM over seeds at each checkpoint with a "
         "95 % whole-policy bootstrap interval; experience to {:.0f} % of the variant's own final IQM "
-        "score and to an IQM success rate of {:.1f}, where a resample that never gets there is censored "
+        "score and to an IQM success rate of {:.1f}, known only to the checkpoints that bracket it "
+        '("(a, b]": crossed after a, by b), where a resample that never gets there is censored '
         'at the last checkpoint (">="); AUC: the mean score over the checkpoints (the area under the '
         "curve over the experience it spans); late score: each seed's mean over the last {:.0f} % of the "
         "checkpoints (steadier than the last checkpoint alone while training keeps learning). Figure: "

@@ -34,6 +34,7 @@ def _key(spec: JobSpec) -> tuple | None:
         training.max_episodes,
         training.continuation_episodes,
         training.checkpoint_every,
+        training.checkpoint_at,
         training.checkpoint_sets,
     )
     return (batch_key(training), shape)
