@@ -12,7 +12,7 @@ import pytest
 from omniq.errors import OmniqError
 from omniq.sim.faults import Faults
 from omniq.sim.physics import OmniPhysics
-from omniq.task.checkpoints import load_curve
+from omniq.task.checkpoints import Checkpoints, load_curve
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import evaluate
 from omniq.task.target_sets import shipped_generated_sets
@@ -108,6 +108,7 @@ def test_checkpoints_enter_a_jobs_identity_only_when_set() -> None:
     spec = StudyConfig().specs()[0]
     assert "checkpoint_every" not in spec.identity()["training"]
     assert "checkpoint_sets" not in spec.identity()["training"]
+    assert "checkpoint_first_set" not in spec.identity()["training"]  # without checkpoints, nothing
     checked = replace(spec, training=replace(spec.training, checkpoint_every=500))
     assert checked.key != spec.key and checked.identity()["training"]["checkpoint_every"] == 500
 
@@ -185,3 +186,10 @@ def test_train_and_reproduce_take_checkpoint_at(tmp_path, capsys) -> None:
         1000,
     ]
     assert "checkpoint_at" not in StudyConfig().specs()[0].identity()["training"]
+    # the study's curves score on validation sets 5-8, apart from the 1-4 that omniq tune selects on
+    assert (
+        spec.training.checkpoint_first_set == 4 and spec.identity()["training"]["checkpoint_first_set"] == 4
+    )
+    sets = Checkpoints(spec.training).sets
+    assert [s.name for s in sets] == [s.name for s in shipped_generated_sets("validation")[4:8]]
+    assert StudyConfig(checkpoint_every=10, checkpoint_sets=16).checkpoint_first_set == 0  # all 16

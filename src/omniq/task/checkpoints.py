@@ -4,7 +4,9 @@ With `TrainingConfig.checkpoint_every = K`, training stops after every K-th cont
 over the whole training, curriculum and continuation, so mid-episode where it falls; or with
 `checkpoint_at`, after each of the listed control steps, e.g. log-spaced 500, 1000, 2000, ...), and
 `Checkpoints` runs a copy of the learner's greedy policy through the first
-`TrainingConfig.checkpoint_sets` (default 4) of the 16 shipped validation sets
+`TrainingConfig.checkpoint_sets` (default 4) of the 16 shipped validation sets from
+`checkpoint_first_set` on (default 0: the first ones; a study's curves start at 4, apart from the
+sets `omniq tune` selects on)
 (`omniq.task.target_sets`, seed 2, disjoint from the test sets): no learning, no exploration, each
 set in an environment of its own (its own physics, and its own sensor-noise stream seeded with the
 training's seed, so every checkpoint sees the same noise). Training's random streams, environment
@@ -43,7 +45,10 @@ class Checkpoints:
         if not config.has_checkpoints:
             raise ValueError("checkpoints need checkpoint_every or checkpoint_at")
         self.config = config
-        self.sets = tuple(sets or shipped_generated_sets("validation")[: config.checkpoint_sets])
+        first = config.checkpoint_first_set
+        self.sets = tuple(
+            sets or shipped_generated_sets("validation")[first : first + config.checkpoint_sets]
+        )
         self.control_steps = 0
         self.physics_steps = 0  # taken by the checkpoints' evaluations
         self.points: list[CurvePoint] = []

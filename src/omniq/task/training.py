@@ -68,6 +68,7 @@ class TrainingConfig:
     checkpoint_every: int | None = None  # control steps between checkpoints (omniq.task.checkpoints)
     checkpoint_sets: int = 4  # validation sets (the first of the 16 shipped) each checkpoint runs
     checkpoint_at: tuple[int, ...] | None = None  # or checkpoints at these control steps (increasing)
+    checkpoint_first_set: int = 0  # the checkpoints' sets start at this validation set (0-based)
     # a budget of control steps for the whole training (None: the curriculum, then
     # `continuation_episodes`); with one, the continuation fills the budget and its count is ignored
     budget_steps: int | None = None
@@ -97,6 +98,12 @@ class TrainingConfig:
             BUDGET_STEPS.check(self.budget_steps, "budget_steps")  # the command line's bound
         if isinstance(sets, bool) or not isinstance(sets, int) or not 1 <= sets <= VALIDATION_SETS:
             raise ConfigError(f"checkpoint_sets must be 1..{VALIDATION_SETS}, got {sets!r}")
+        first = self.checkpoint_first_set
+        if isinstance(first, bool) or not isinstance(first, int) or not 0 <= first <= VALIDATION_SETS - sets:
+            raise ConfigError(
+                f"checkpoint_first_set must be 0..{VALIDATION_SETS - sets} ({sets} checkpoint sets of "
+                f"{VALIDATION_SETS}), got {first!r}"
+            )
         SEED.check(self.seed, "seed")
         check_instance(self.task, TaskConfig, "task", "a TaskConfig")
         check_instance(self.q, QLearningConfig, "q", "a QLearningConfig")

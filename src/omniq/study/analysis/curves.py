@@ -107,6 +107,7 @@ class CurveAnalysis:
     checkpoint_every: int | None
     variants: dict[str, VariantCurve]
     skipped: dict[str, str]  # variants with curves left out, and why
+    validation_sets: tuple[int, int] = (1, 4)  # the first and last validation set (1-based) scored
 
     def to_dict(self) -> dict:
         """JSON-ready form (results.json's analysis "curves")."""
@@ -115,6 +116,7 @@ class CurveAnalysis:
             "checkpoint_every": self.checkpoint_every,
             "variants": {k: v.to_dict() for k, v in self.variants.items()},
             "skipped": dict(self.skipped),
+            "validation_sets": list(self.validation_sets),
         }
 
 
@@ -242,4 +244,5 @@ def learning_curves(study: StudyRecord, reps: int = REPS) -> CurveAnalysis | Non
     if not variants and not skipped:
         return None
     budget, every = study.config.get("budget_steps"), study.config.get("checkpoint_every")
-    return CurveAnalysis(budget, every, variants, skipped)
+    first, count = study.config.get("checkpoint_first_set", 0), study.config.get("checkpoint_sets", 4)
+    return CurveAnalysis(budget, every, variants, skipped, (first + 1, first + count))

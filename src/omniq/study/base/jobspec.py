@@ -42,6 +42,7 @@ LATER_SETTINGS = {
         "checkpoint_every": None,
         "checkpoint_at": None,
         "checkpoint_sets": 4,
+        "checkpoint_first_set": 0,
         "budget_steps": None,
     },
 }

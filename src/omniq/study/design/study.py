@@ -17,7 +17,7 @@ from omniq.study.base.jobspec import JobSpec
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet, shipped_test_sets
 from omniq.task.target_sets import shipped_generated_sets
-from omniq.task.training import TrainingConfig
+from omniq.task.training import VALIDATION_SETS, TrainingConfig
 
 
 @dataclass(frozen=True)
@@ -109,6 +109,7 @@ VARIANT_SETS = {
 }
 """The named variant sets of `omniq reproduce --variants` (default "powered", at `POWERED_SEEDS`)."""
 DEFAULT_SET = "powered"
+CURVE_FIRST_SET = 4  # a study's learning curves score on validation sets 5-8 (tuning selects on 1-4)
 QUICK_SEEDS = 3  # `omniq reproduce --quick`: the default set at 3 seeds a method
 
 
@@ -134,6 +135,9 @@ class StudyConfig:
     long_target_time_limit: float | None = 60.0  # s: a run with a miss is run again with this limit
     checkpoint_every: int | None = None  # every policy's checkpoints (TrainingConfig.checkpoint_every)
     checkpoint_sets: int = 4  # validation sets each checkpoint runs (TrainingConfig.checkpoint_sets)
+    # ... from this one (0-based): 4, so that the curves score on sets 5-8, not on the first 4 that
+    # `omniq tune` selects on (TrainingConfig.checkpoint_first_set)
+    checkpoint_first_set: int = CURVE_FIRST_SET
     checkpoint_at: tuple[int, ...] | None = None  # or checkpoints at these control steps (TrainingConfig)
     budget_steps: int | None = None  # every policy's budget of control steps (TrainingConfig.budget_steps)
     first_seed: int = 0  # every variant's seeds are first_seed, first_seed + 1, ...
@@ -182,6 +186,12 @@ class StudyConfig:
             raise ConfigError(
                 f"study option tuned names {unknown[0]!r}, which is not one of the study's variants"
             )
+        if (
+            isinstance(self.checkpoint_sets, int)
+            and self.checkpoint_first_set + self.checkpoint_sets > VALIDATION_SETS
+        ):
+            # more sets than fit after it: they start earlier, into the tuning's
+            object.__setattr__(self, "checkpoint_first_set", max(0, VALIDATION_SETS - self.checkpoint_sets))
         if self.checkpoint_at is not None:  # its own checks, before any job is made
             TrainingConfig(checkpoint_every=self.checkpoint_every, checkpoint_at=self.checkpoint_at)
         for name in ("checkpoint_every", "budget_steps"):
@@ -269,10 +279,17 @@ class StudyConfig:
             continuation_episodes=self.continuation_episodes,
             checkpoint_every=self.checkpoint_every,
             checkpoint_sets=self.checkpoint_sets,
+            # (without checkpoints it means nothing: left at its default, so no job's key changes)
+            checkpoint_first_set=self.checkpoint_first_set if self.has_checkpoints else 0,
             checkpoint_at=self.checkpoint_at,
             budget_steps=self.budget_steps,
             q=self.tuned.get(variant.name, QLearningConfig()),
         )
+
+    @property
+    def has_checkpoints(self) -> bool:
+        """Whether every policy is measured along its training (checkpoint_every or checkpoint_at)."""
+        return self.checkpoint_every is not None or self.checkpoint_at is not None
 
     def selected_sets(self) -> tuple[TestSet, ...]:
         """The test sets named in `test_sets`."""

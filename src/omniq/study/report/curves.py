@@ -79,7 +79,8 @@ def curves_section(analysis: Analysis) -> list[str]:
     lines = [
         "## Learning curves by experience",
         "",
-        f"Each policy's greedy policy measured{every} on validation sets (score: mean SCT; success: the "
+        f"Each policy's greedy policy measured{every} on validation sets {curves.validation_sets[0]}-"
+        f"{curves.validation_sets[1]} (score: mean SCT; success: the "
         f"share of targets reached); {budget}. Per variant the IQM over seeds at each checkpoint with a "
         "95 % whole-policy bootstrap interval; experience to {:.0f} % of the variant's own final IQM "
         "score and to an IQM success rate of {:.1f}, known only to the checkpoints that bracket it "
