@@ -17,7 +17,6 @@ from omniq.cli.common import (
 )
 
 if TYPE_CHECKING:
-    from omniq.study.design.study import StudyConfig, Variant
     from omniq.study.reproduce import PlannedJob
     from omniq.study.run.engine import EngineOptions
 
@@ -25,6 +24,9 @@ MAX_SEEDS = 100  # policies per method: 100 seeds of every job is days of work a
 WORKERS = bounded(int, 1, 256)
 WORLDS = bounded(int, 1, 256)  # policy jobs a worker trains at once
 STEPS = bounded(int, 1, 10**9)  # control steps (reproduce --checkpoint-every, --budget-steps)
+# omniq.study.design.study.POWERED_SEEDS, for the help (the study is not imported at start-up; a
+# test keeps the two equal)
+POWERED_SEEDS = 12
 
 
 def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
@@ -140,14 +142,9 @@ def _describe_plan(jobs: list[PlannedJob], workers: int, model: str | None) -> s
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from dataclasses import replace
 
+    from omniq.cli.variants import at_best, only
     from omniq.errors import OmniqError
-    from omniq.study.design.study import (
-        DEFAULT_SET,
-        POWERED_SEEDS,
-        QUICK_SEEDS,
-        VARIANT_SETS,
-        StudyConfig,
-    )
+    from omniq.study.design.study import DEFAULT_SET, POWERED_SEEDS, QUICK_SEEDS, VARIANT_SETS, StudyConfig
     from omniq.study.reproduce import check_output, plan, reproduce
 
     checkpoints = args.checkpoint_every is not None or args.checkpoint_at is not None
@@ -174,7 +171,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.grid_seeds is not None:
         config = replace(config, grid_seeds=args.grid_seeds)
     if args.only is not None:
-        config = replace(config, variants=_only(config.variants, args.only, args.variants))
+        config = replace(config, variants=only(config.variants, args.only, args.variants))
     config = replace(
         config,
         checkpoint_every=args.checkpoint_every,
@@ -187,7 +184,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.checkpoint_sets is not None:
         config = replace(config, checkpoint_sets=args.checkpoint_sets)
     if args.tuned is not None:
-        config = _at_best(config, args.tuned)
+        config = at_best(config, args.tuned)
     if args.generated_sets is not None:
         config = replace(config, generated_sets=args.generated_sets)
     task = replace(config.task, faults=faults)
@@ -209,51 +206,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     return 0
 
 
-def _only(variants: tuple[Variant, ...], names: str, set_name: str) -> tuple[Variant, ...]:
-    """The variants of `variants` named in the comma-separated `names`, in the set's order; OmniqError
-    for a name the set does not have."""
-    from omniq.errors import OmniqError
-
-    wanted = [name.strip() for name in names.split(",") if name.strip()]
-    known = [v.name for v in variants]
-    unknown = [name for name in wanted if name not in known]
-    if not wanted or unknown:
-        raise OmniqError(
-            f"--only {names!r}: the {set_name} variants are {', '.join(known)}"
-            + (f" ({unknown[0]!r} is not one)" if unknown else "")
-        )
-    return tuple(v for v in variants if v.name in wanted)
-
-
-def _at_best(config: StudyConfig, tune_json: str) -> StudyConfig:
-    """`config` with each variant `omniq tune` tuned at its best trial's Q-learning settings; refused
-    (OmniqError) where the study would train otherwise than the tuning did."""
-    from dataclasses import replace
-
-    from omniq.errors import OmniqError
-    from omniq.study.tuning import load_best
-
-    tuned, training = load_best(tune_json)
-    names = [v.name for v in config.variants]
-    if not set(tuned) & set(names):
-        raise OmniqError(
-            f"{tune_json} tuned {', '.join(tuned)}, none of this study's variants ({', '.join(names)}): "
-            "--tuned would change nothing; choose the variants it tuned"
-        )
-    ours = {name: getattr(config, name) for name in training}
-    differing = [name for name in training if training[name] != ours[name]]
-    if differing:
-        name = differing[0]
-        raise OmniqError(
-            f"{tune_json} was tuned with {name}={training[name]}, this study trains with {ours[name]}: "
-            "a method's best settings hold for the training they were tuned with"
-        )
-    return replace(config, tuned={m: q for m, q in tuned.items() if m in names})
-
-
 def add_reproduce(sub: argparse._SubParsersAction) -> None:
-    from omniq.study.design.study import POWERED_SEEDS
-
     p = sub.add_parser(
         "reproduce",
         parents=[model_option(), _engine_options("results"), fault_option()],

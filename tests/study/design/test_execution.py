@@ -38,6 +38,12 @@ def test_the_default_study_is_the_powered_set_with_the_cross_execution_jobs_read
     assert plain.key != crossed[0].key
 
 
+def test_the_command_lines_help_says_the_powered_count() -> None:
+    from omniq.cli.study import POWERED_SEEDS as HELP_SEEDS  # (the cli does not import the study at start-up)
+
+    assert HELP_SEEDS == POWERED_SEEDS
+
+
 def test_a_cross_execution_variant_without_its_learner_is_refused() -> None:
     with pytest.raises(ConfigError, match="runs the tables of 'fuzzy', which the study does not train"):
         StudyConfig(variants=(MAIN[0], EXECUTION[1]))
