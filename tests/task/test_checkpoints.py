@@ -137,7 +137,7 @@ def test_checkpoints_at_listed_steps_fall_there_and_leave_the_training_bit_ident
     at = (1, 3, 10, total + 100)  # log-spaced-like; one past the end of training never falls
     checked = train(replace(TINY, checkpoint_at=at, checkpoint_sets=1))
     np.testing.assert_array_equal(plain.q, checked.q)
-    assert [p["control_steps"] for p in checked.curve] == [1, 3, 10]
+    assert [p.control_steps for p in checked.curve] == [1, 3, 10]
     every = train(replace(TINY, checkpoint_every=10, checkpoint_sets=1))
     assert every.curve[0] == checked.curve[2]  # the same measurement at the same step
     for bad, message in (

@@ -10,8 +10,8 @@ study's comparison (`omniq.study.analysis.inference`).
 
 from __future__ import annotations
 
-from omniq.study.analysis.results import Analysis
-from omniq.study.report.formatting import format_seeded_interval, interval_side
+from omniq.study.analysis.results import Analysis, interval_side
+from omniq.study.report.formatting import format_seeded_interval
 
 CELLS = {
     ("conventional", "crisp"): "conventional",

@@ -4,8 +4,8 @@ paper's sets and on the generated ones, both protocols, and speed apart from fai
 from __future__ import annotations
 
 from omniq.study.analysis.inference import ALPHA
-from omniq.study.analysis.results import MIN_SEEDS, Analysis, Comparison, Scores
-from omniq.study.report.formatting import format_seeded_interval, interval_side
+from omniq.study.analysis.results import MIN_SEEDS, Analysis, Comparison, Scores, interval_side
+from omniq.study.report.formatting import format_seeded_interval
 
 
 def _ratio(comparison: Comparison | None, seeds: int) -> str:
