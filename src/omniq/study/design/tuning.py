@@ -220,9 +220,7 @@ class TuneSpec:
             "log": self.log,
         }
         if self.sampler == "tpe":
-            data.update(
-                trials=self.trials, batch=self.batch, seed=self.seed, startup_trials=self.startup_trials
-            )
+            data.update({key: getattr(self, key) for key in TPE_KEYS})
         return json.loads(json.dumps(data))
 
 
@@ -338,11 +336,8 @@ def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
         batch = _integer(data, "batch", 1, MAX_TRIALS, DEFAULT_BATCH, source)
         seed = _integer(data, "seed", 0, 2**32 - 1, 0, source)
         startup = _integer(data, "startup_trials", 0, MAX_TRIALS, min(DEFAULT_STARTUP, trials - 1), source)
-        if startup >= trials:
-            raise ConfigError(
-                f"{source}: startup_trials ({startup}) must be below trials ({trials}): TPE proposes only "
-                "after its start-up trials, so none would be TPE's"
-            )
+        if startup >= trials:  # TPE proposes only after its start-up trials: none would be TPE's
+            raise ConfigError(f"{source}: startup_trials ({startup}) must be below trials ({trials})")
     else:
         count = 1
         for values in space.values():
