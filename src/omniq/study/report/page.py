@@ -125,7 +125,11 @@ def write_page(
         _section("Reading", markdown_html(sections["reading"][1:]), markdown_html(header)),
         _section(
             "Measures",
-            markdown_html(_demote(sections["headline"] + sections["slowness"] + sections["methods"])),
+            markdown_html(
+                _demote(
+                    sections["headline"] + sections["execution"] + sections["slowness"] + sections["methods"]
+                )
+            ),
             shown("elapsed_distribution.png"),
             markdown_html(_demote(sections["per_set"] + sections["grids"])),
         ),
