@@ -20,7 +20,7 @@ Per variant, on the IQM curve:
   the area over the budget), as the IQM over seeds;
 - `late`: each seed's mean score over the last quarter of the checkpoints (LATE_SHARE, at least one),
   as the IQM over seeds: what training that keeps learning gives at a random late moment, where the
-  last checkpoint alone can fall into a single checkpoint's collapse (README, "The dips").
+  last checkpoint alone can fall into a single checkpoint's collapse (docs/findings/resolution.md, "The dips").
 
 A crossing is known only to the two checkpoints that bracket it: it is reported as (`after`, point]
 (interval-censored), and its interval's low end is the checkpoint before the low resamples'

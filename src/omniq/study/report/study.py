@@ -182,7 +182,7 @@ def _smoothness_section(analysis: Analysis) -> list[str]:
         "(changes of norm 1 or more, which a fixed-speed blend makes only when it swings 60 degrees, so it "
         "favours a blend by construction), corners and mid-leg corners per metre (45 degrees within 0.6 m). "
         "Each method's differences from conventional (per seed: Welch t intervals, two-sided permutation "
-        "p-values, `omniq.study.analysis.inference`) are one family, Holm-corrected (README: Smoothness).",
+        "p-values, `omniq.study.analysis.inference`) are one family, Holm-corrected (docs/measures.md: Smoothness along the path).",
         "",
         *smoothness_table(analysis),
         "",

@@ -67,7 +67,7 @@ def headline_table(analysis: Analysis) -> list[str]:
         "Per leg (a target from its appearance until reached or missed): SCT = S t* / max(t, t*) and "
         "SPL = S l / max(p, l), with S success within the per-target limit, t* a lower bound on the time "
         "to reach the goal from where the leg began (the drive's ramp and top speeds), l the distance into "
-        "the goal radius and p the path driven (`omniq.task.legs`, README: How the study scores). A missed "
+        "the goal radius and p the path driven (`omniq.task.legs`, docs/measures.md: Scores that count failures). A missed "
         "target scores 0, so nothing is trimmed away. Mean over seeds x the paper's four sets, 95 % "
         'whole-policy bootstrap interval; "n < 5" where a variant has fewer than 5 seeds. The ratio to '
         "conventional is of mean SCT (above 1: better), the difference too, per seed: Welch t intervals "
