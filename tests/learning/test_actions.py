@@ -36,11 +36,31 @@ def test_six_actions_are_table_four_and_ten_add_the_diagonals() -> None:
         ten.twists[0, 0] = 0.5  # read-only
 
 
-@pytest.mark.parametrize("count", [0, 5, 7, 8, True])
+def test_eighteen_actions_keep_the_ten_and_add_the_headings_between() -> None:
+    ten, eighteen = action_set(10), action_set(18)
+    assert eighteen.names[:10] == ten.names and np.array_equal(eighteen.twists[:10], ten.twists)
+    np.testing.assert_allclose(np.linalg.norm(eighteen.twists, axis=1), 1.0)
+    moves = eighteen.twists[eighteen.twists[:, 2] == 0]
+    assert len(moves) == 16 and len(set(eighteen.names)) == 18
+    headings = np.sort(np.degrees(np.arctan2(moves[:, 1], moves[:, 0])) % 360)
+    np.testing.assert_allclose(headings, np.arange(0, 360, 22.5), atol=1e-9)
+    assert eighteen.names[10] == "H22.5" and eighteen.twists[10, 1] > 0  # counter-clockwise from FWD
+
+
+@pytest.mark.parametrize("method", ["conventional", "fuzzy", "fql", "tiles"])
+def test_every_tabular_learner_takes_eighteen_actions(method: str) -> None:
+    agent = make_agent(method, actions=18)
+    assert agent.q.shape[1] == 18 and agent.state_table().shape == (16, 18)
+    rng = np.random.default_rng(1)
+    seen = {agent.act(1.0, 2.0, 1.0, rng).dominant_action for _ in range(800)}
+    assert seen == set(range(18))
+
+
+@pytest.mark.parametrize("count", [0, 5, 7, 8, 16, True])
 def test_other_counts_are_refused(count) -> None:
-    with pytest.raises(ConfigError, match="6 or 10"):
+    with pytest.raises(ConfigError, match="6, 10 or 18"):
         action_set(count)
-    with pytest.raises(ConfigError, match="6 or 10"):
+    with pytest.raises(ConfigError, match="6, 10 or 18"):
         replace(TINY, n_actions=count)
 
 
@@ -134,7 +154,7 @@ def test_train_and_evaluate_ten_actions_from_the_command_line(tmp_path, capsys) 
     assert "conventional 10a s0" in capsys.readouterr().out.splitlines()[0]
 
 
-@pytest.mark.parametrize("count, message", [("7", "6 or 10"), ("many", "invalid int value")])
+@pytest.mark.parametrize("count, message", [("7", "6, 10 or 18"), ("many", "invalid int value")])
 def test_a_bad_action_count_is_one_line_and_exit_2(count, message, tmp_path, capsys) -> None:
     with pytest.raises(SystemExit) as exit_info:
         raise SystemExit(

@@ -131,8 +131,8 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         "--actions",
         type=int,
         default=6,
-        help="the action set: 6 (Table IV, default) or 10 (the eight unit translations 45 degrees apart "
-        "and the two rotations)",
+        help="the action set: 6 (Table IV, default), 10 (the eight unit translations 45 degrees apart "
+        "and the two rotations) or 18 (sixteen translations 22.5 degrees apart and the two rotations)",
     )
     p.add_argument(
         "--seed", type=SEED, default=0, help=f"random seed, sensor noise included, in {SEED} (default 0)"

@@ -64,7 +64,7 @@ class TrainingConfig:
     max_episodes: int = 600  # cap on curriculum episodes
     continuation_episodes: int = 100  # random-target episodes after the curriculum
     model: str | None = None
-    n_actions: int = DEFAULT_ACTIONS  # the learner's action set (omniq.learning.actions): 6 or 10
+    n_actions: int = DEFAULT_ACTIONS  # the learner's action set (omniq.learning.actions): 6, 10 or 18
     checkpoint_every: int | None = None  # control steps between checkpoints (omniq.task.checkpoints)
     checkpoint_sets: int = 4  # validation sets (the first of the 16 shipped) each checkpoint runs
     checkpoint_at: tuple[int, ...] | None = None  # or checkpoints at these control steps (increasing)
