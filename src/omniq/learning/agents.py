@@ -175,7 +175,7 @@ class FuzzyQLearning(_FuzzyAgent):
             next_weights = self.partition.weights(next_distance, next_angle)
             target += self.config.discount * float(next_weights @ best_values(self.q))
         td_error = target - value
-        self.q[acting, actions] += self.config.learning_rate * td_error * weights
+        self.q[acting, actions] += self._step_size() * td_error * weights
         return float(td_error)
 
 

@@ -120,6 +120,13 @@ class Agent(ABC):
         self.blend = Blend(blend)
         self.actions: ActionSet = action_set(actions)
         self.q = np.zeros(self.parameter_shape())
+        self.updates = 0  # updates learned so far (QLearningConfig.rate)
+
+    def _step_size(self) -> float:
+        """The learning rate of this update (QLearningConfig.rate), counting it."""
+        rate = self.config.rate(self.updates)
+        self.updates += 1
+        return rate
 
     def parameter_shape(self) -> tuple[int, ...]:
         """Shape of the learner's parameters `q`: its Q table (n_states, n_actions)."""
@@ -172,5 +179,5 @@ class Agent(ABC):
             next_state = self.partition.dominant_state(next_distance, next_angle)
             target += self.config.discount * best_values(self.q)[next_state]
         td_error = target - self.q[state, action]
-        self.q[state, action] += self.config.learning_rate * td_error
+        self.q[state, action] += self._step_size() * td_error
         return float(td_error)

@@ -89,6 +89,8 @@ class QLearningConfig:
         explore_among: where an exploratory action is drawn from: "all" six actions (the
             default, so the greedy one may come up), or "others", the five actions other than
             the greedy one (the paper's wording, "the other actions").
+        alpha_decay: the learning rate's decay: update t (0-based, counted per learner) learns at
+            learning_rate / (1 + alpha_decay * t). 0 (the default) keeps the paper's constant rate.
     """
 
     learning_rate: float = 0.1
@@ -98,8 +100,12 @@ class QLearningConfig:
     epsilon_floor: float = 0.05
     explore_among: str = "all"
     continuation_epsilon_start: float = 0.2
+    alpha_decay: float = 0.0
 
     def __post_init__(self) -> None:
+        decay = self.alpha_decay
+        if isinstance(decay, bool) or not isinstance(decay, (int, float)) or not 0.0 <= decay < float("inf"):
+            raise ConfigError(f"alpha_decay must be a non-negative finite number, got {decay!r}")
         if self.explore_among not in EXPLORE_AMONG:
             raise ConfigError(
                 f"explore_among must be one of {', '.join(EXPLORE_AMONG)}, got {self.explore_among!r}"
@@ -111,6 +117,11 @@ class QLearningConfig:
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ConfigError(f"{name} must lie in [0, 1], got {value}")
+
+    def rate(self, update: int) -> float:
+        """The learning rate of the 0-based update `update`: learning_rate / (1 + alpha_decay * update)
+        (exactly `learning_rate` at the default alpha_decay 0)."""
+        return self.learning_rate / (1.0 + self.alpha_decay * update)
 
     def epsilon(self, episode: int) -> float:
         """Exploration rate of a 0-based episode: max(floor, start * decay**episode)."""

@@ -147,5 +147,5 @@ class TileCodedQ(Agent):
         if not terminal and self.partition.dominant_state(next_distance, next_angle) != GOAL_STATE:
             target += self.config.discount * float(self.values(next_distance, next_angle).max())
         td_error = target - float(self.q[tiles, action].sum())
-        self.q[tiles, action] += self.config.learning_rate / self.coding.n_tilings * td_error
+        self.q[tiles, action] += self._step_size() / self.coding.n_tilings * td_error
         return float(td_error)

@@ -1,4 +1,5 @@
-"""What a training runs, episode by episode: the curriculum's sweeps, then the continuation.
+"""What a training runs, episode by episode: the curriculum's sweeps, then the continuation (with
+`TrainingConfig.curriculum` False, the random-target episodes alone, explored as a curriculum is).
 
 `training_schedule` is the training's control flow as a generator: it yields the next episode to
 run (`EpisodeRequest`) and is sent what that episode did (`EpisodeResult`); it keeps the history, the
@@ -80,7 +81,7 @@ def training_schedule(
         return result
 
     sweeps, converged = 0, False
-    while len(history) < config.max_episodes and not converged and not spent():
+    while config.curriculum and len(history) < config.max_episodes and not converged and not spent():
         first_try, complete = True, True
         for state, target in sweep:
             tries, reached = 0, False
@@ -95,10 +96,10 @@ def training_schedule(
             sweeps += 1
             converged = first_try
     curriculum_q = parameters().copy()
-    k = 0  # exploration on its own schedule (QLearningConfig)
+    k = 0  # exploration on its own schedule (QLearningConfig); from the start without a curriculum
     while (k < config.continuation_episodes) if budget is None else not spent():
         target = random_target(rng, config.task.goal_partition(), config.task)
-        yield from episode("continuation", -1, target, k)
+        yield from episode("continuation", -1, target, k if config.curriculum else -1)
         k += 1
     return ScheduleEnd(sweeps, converged, curriculum_q)
 

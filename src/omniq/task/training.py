@@ -72,8 +72,13 @@ class TrainingConfig:
     # a budget of control steps for the whole training (None: the curriculum, then
     # `continuation_episodes`); with one, the continuation fills the budget and its count is ignored
     budget_steps: int | None = None
+    # False: no curriculum; the training is the random-target episodes alone (one target per episode,
+    # `omniq.task.curriculum.random_target`), explored on the curriculum's schedule from epsilon_start
+    curriculum: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.curriculum, bool):
+            raise ConfigError(f"curriculum must be true or false, got {self.curriculum!r}")
         object.__setattr__(self, "method", parse_enum(Method, self.method, "method"))
         object.__setattr__(self, "blend", parse_enum(Blend, self.blend, "blend"))
         for name, low in (("max_episodes", 1), ("continuation_episodes", 0)):

@@ -44,7 +44,9 @@ LATER_SETTINGS = {
         "checkpoint_sets": 4,
         "checkpoint_first_set": 0,
         "budget_steps": None,
+        "curriculum": True,
     },
+    "q": {"alpha_decay": 0.0},
 }
 
 
@@ -54,6 +56,8 @@ def _identity_part(values: dict, section: str) -> dict:
     part = {k: v for k, v in values.items() if k not in later or v != later[k]}
     if section == "training" and isinstance(part.get("task"), dict):
         part["task"] = _identity_part(part["task"], "task")
+    if section == "training" and isinstance(part.get("q"), dict):
+        part["q"] = _identity_part(part["q"], "q")
     return part
 
 
