@@ -15,6 +15,7 @@ from omniq.cli.common import (
     model_option,
     parse_faults,
 )
+from omniq.cli.designs import add_plan_argument, load_design, with_design
 
 if TYPE_CHECKING:
     from omniq.study.reproduce import PlannedJob
@@ -154,10 +155,11 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         raise OmniqError("--checkpoint-every and --checkpoint-at exclude each other: give one")
     engine_options(args)
     _, store = check_output(args.out, args.store)
+    study_plan = load_design(args)
     faults = parse_faults(args)
     default_seeds = QUICK_SEEDS if args.quick else POWERED_SEEDS if args.variants == DEFAULT_SET else 5
     seeds = args.seeds if args.seeds is not None else default_seeds
-    variants = VARIANT_SETS[args.variants]
+    variants = VARIANT_SETS.get(args.variants, VARIANT_SETS[DEFAULT_SET])  # factorial: with_design's
     config = (
         StudyConfig.quick(seeds, variants=variants)
         if args.quick
@@ -170,17 +172,20 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         config = replace(config, blend_seeds=args.blend_seeds)
     if args.grid_seeds is not None:
         config = replace(config, grid_seeds=args.grid_seeds)
-    if args.only is not None:
-        config = replace(config, variants=only(config.variants, args.only, args.variants))
-    config = replace(
-        config,
-        checkpoint_every=args.checkpoint_every,
-        checkpoint_at=args.checkpoint_at,
-        budget_steps=args.budget_steps,
-    )
-    if args.checkpoint_sets is not None and not checkpoints:
-        raise OmniqError("--checkpoint-sets needs --checkpoint-every or --checkpoint-at")
-    config = replace(config, first_seed=args.first_seed)
+    if study_plan is not None or args.variants == "factorial":
+        config = with_design(config, args, study_plan)
+    else:
+        if args.only is not None:
+            config = replace(config, variants=only(config.variants, args.only, args.variants))
+        config = replace(
+            config,
+            checkpoint_every=args.checkpoint_every,
+            checkpoint_at=args.checkpoint_at,
+            budget_steps=args.budget_steps,
+        )
+        if args.checkpoint_sets is not None and not checkpoints:
+            raise OmniqError("--checkpoint-sets needs --checkpoint-every or --checkpoint-at")
+        config = replace(config, first_seed=args.first_seed)
     if args.checkpoint_sets is not None:
         config = replace(config, checkpoint_sets=args.checkpoint_sets)
     if args.tuned is not None:
@@ -268,13 +273,15 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--variants",
-        choices=("powered", "paper", "main", "resolution"),
+        choices=("powered", "paper", "main", "resolution", "factorial"),
         default="powered",
         help="the variants: powered (default: conventional, fuzzy and fql, and the conventional tables executed "
         "with the fuzzy blend, conventional-exec-blend, and the fuzzy tables executed crisply, fuzzy-exec-crisp, "
         "which train nothing), paper (the main methods, the blends and the finer crisp grids), main "
         "(conventional, fuzzy and fql alone) or resolution (crisp Q-learning on 16, 64 and 256 states and fuzzy on 16 and 64, each with --seeds "
-        "seeds; needs --budget-steps and --checkpoint-every)",
+        "seeds; needs --budget-steps and --checkpoint-every) or factorial (states 16/64/256 x actions 6/10/18 x crisp/fuzzy "
+        "on random targets alone, tiles at 6 actions, the curriculum and a decaying learning rate at 16 states; "
+        "--budget-steps default 100,000; log-spaced checkpoints of its own; issue 36)",
     )
     p.add_argument(
         "--only",
@@ -329,6 +336,7 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
         help="train each method `omniq tune` tuned at its best trial's Q-learning settings from this tune.json "
         "(the others at the defaults); the study's --budget-steps must be the tuning's",
     )
+    add_plan_argument(p)
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")
     p.set_defaults(run=_cmd_reproduce)
 

@@ -44,6 +44,7 @@ from omniq.inputs import read_json
 from omniq.study.analysis.summary import analyse
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
 from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.study.design.plan import PLAN_FILE
 from omniq.study.design.study import StudyConfig, config_dict
 from omniq.study.report.render import Rendered, render
 from omniq.study.run.engine import EngineOptions, run_specs
@@ -64,7 +65,7 @@ FIGURES = (
 LEGACY = ("policies", "logs")  # what studies wrote before the job store (a rerun leaves them as they are)
 STUDY_OUTPUT = OutputKind(
     "a study output",
-    ("results.json", "report.md", "report.html", STORE_FOLDER, *FIGURES, *LEGACY, *TEMPORARIES),
+    ("results.json", "report.md", "report.html", STORE_FOLDER, PLAN_FILE, *FIGURES, *LEGACY, *TEMPORARIES),
     ("results.json", STORE_FOLDER),
 )
 REPORT_OUTPUT = OutputKind(  # what `omniq report` may write into: a study output, also a findings folder
@@ -156,6 +157,8 @@ def reproduce(
     options = options or EngineOptions(workers=config.workers, worlds=config.worlds)
     options.check()
     with study_output(out, store) as (final, jobs):
+        if config.plan_sha256 is not None:  # the plan this output is made under (omniq.study.design.plan)
+            write_text(final / PLAN_FILE, config.plan_sha256 + "\n")
         study = run_study(config, jobs, options)
         analysis = analyse(study)
         figures = render(study, analysis, final, video=video).figures

@@ -8,7 +8,7 @@ plain study and a sweep share (a plain study is one nominal cell). `omniq.study.
 from __future__ import annotations
 
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 from omniq.errors import ConfigError
 from omniq.inputs import check_name
@@ -31,6 +31,9 @@ class Variant:
     n_angle: int = 8
     learned_by: str | None = None  # an evaluation-only variant: the variant whose trained tables it runs
     execution: str | None = None  # ... and the method whose execution rule runs them (`JobSpec.execution`)
+    n_actions: int = 6  # the learner's action set (omniq.learning.actions)
+    curriculum: bool = True  # False: random-target episodes alone (TrainingConfig.curriculum)
+    alpha_decay: float = 0.0  # the learning rate's decay (QLearningConfig.alpha_decay); 0: constant
 
     def __post_init__(self) -> None:
         check_name(self.name, "variant")  # it names the variant's folders and files
@@ -41,7 +44,14 @@ class Variant:
 
     def training(self, seed: int, task: TaskConfig, model: str | None, **settings: object) -> TrainingConfig:
         """This learner's training configuration with one seed on `task` (`settings`: the curriculum
-        caps, membership functions or Q-learning settings): the one builder of a job's training."""
+        caps, membership functions or Q-learning settings): the one builder of a job's training; the
+        variant's own action set, schedule and learning-rate decay where they are not the defaults."""
+        if self.alpha_decay:
+            settings["q"] = replace(settings.get("q") or QLearningConfig(), alpha_decay=self.alpha_decay)
+        if self.n_actions != 6:
+            settings["n_actions"] = self.n_actions
+        if not self.curriculum:
+            settings["curriculum"] = False
         return TrainingConfig(
             method=self.method,
             seed=seed,
@@ -143,6 +153,7 @@ class StudyConfig:
     first_seed: int = 0  # every variant's seeds are first_seed, first_seed + 1, ...
     # per variant name its Q-learning settings (omniq reproduce --tuned); the others at the defaults
     tuned: dict[str, QLearningConfig] = field(default_factory=dict)
+    plan_sha256: str | None = None  # the pre-registered plan this study runs (omniq.study.design.plan)
 
     def __post_init__(self) -> None:
         for name, least in (

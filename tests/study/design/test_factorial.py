@@ -1,0 +1,102 @@
+"""The factorial set (issue 36) and its pre-registered plan: the cells, one training distribution and
+budget, log-spaced checkpoints apart from tuning's sets, and `--plan`'s refusal of an output made under
+another plan."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from omniq.cli import main
+from omniq.files import OUTPUT_MARKER
+from omniq.study.design.factorial import CHECKPOINTS, FACTORIAL, checkpoints, factorial_config
+from omniq.study.design.plan import PLAN_FILE, load_study_plan
+from omniq.study.design.study import StudyConfig
+
+
+def test_the_factorial_cells_cross_states_actions_and_method_on_random_targets() -> None:
+    cells = [
+        v
+        for v in FACTORIAL
+        if v.method in ("conventional", "fuzzy") and not v.curriculum and not v.alpha_decay
+    ]
+    assert len(cells) == 18
+    assert {(v.method, v.n_states, v.n_actions) for v in cells} == {
+        (m, s, a) for m in ("conventional", "fuzzy") for s in (16, 64, 256) for a in (6, 10, 18)
+    }
+    names = {v.name: v for v in FACTORIAL}
+    assert names["crisp-256-18a"].n_distance == 8 and names["crisp-256-18a"].n_angle == 32
+    assert names["tiles-6a"].method == "tiles" and not names["tiles-6a"].curriculum
+    assert names["fuzzy-16-6a-curriculum"].curriculum and names["crisp-16-6a-decay"].alpha_decay > 0
+    config = factorial_config(StudyConfig(seeds=2), budget=20_000)
+    trainings = [spec.training for spec in config.specs() if spec.training is not None]
+    assert {t.budget_steps for t in trainings} == {20_000}
+    assert {t.checkpoint_at for t in trainings} == {(500, 1_000, 2_000, 5_000, 10_000, 20_000)}
+    assert {t.checkpoint_first_set for t in trainings} == {8} and {t.checkpoint_every for t in trainings} == {
+        None
+    }
+    by_name = {spec.label: spec.training for spec in config.specs() if spec.training is not None}
+    assert by_name["fuzzy-64-18a"].n_actions == 18 and not by_name["fuzzy-64-18a"].curriculum
+    assert by_name["fuzzy-16-6a-decay"].q.alpha_decay > 0 and by_name["crisp-16-6a"].q.alpha_decay == 0
+    assert checkpoints(100_000)[-1] == 100_000 and checkpoints(700)[:2] == (500, 700)
+    assert list(CHECKPOINTS) == sorted(CHECKPOINTS)
+
+
+def _plan(tmp_path, **change) -> str:
+    data = {
+        "variants": ["crisp-16-6a", "fuzzy-16-6a"],
+        "seeds": [200, 201],
+        "budget_steps": 1000,
+        "primary_measures": ["command_variation_per_m"],
+        "contrasts": [{"a": "crisp-16-6a", "b": "fuzzy-16-6a", "measure": "command_variation_per_m"}],
+        "test": {},
+        "correction": "holm",
+        **change,
+    }
+    path = tmp_path / f"plan-{len(list(tmp_path.iterdir()))}.json"
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+def test_a_plan_fixes_variants_seeds_and_budget(tmp_path) -> None:
+    plan = load_study_plan(_plan(tmp_path))
+    config = plan.config(StudyConfig())
+    assert [v.name for v in config.variants] == ["crisp-16-6a", "fuzzy-16-6a"]
+    assert [s for _, s in config.jobs()] == [200, 201, 200, 201] and config.budget_steps == 1000
+    assert config.plan_sha256 == plan.sha256 and len(plan.sha256) == 64
+
+
+@pytest.mark.parametrize(
+    "change, message",
+    [
+        ({"seeds": [200, 202]}, "consecutive"),
+        ({"variants": ["crisp-16-6a", "nope"]}, "not one of the factorial"),
+        ({"primary_measures": ["a", "b", "c", "d", "e"]}, "1 to 4"),
+        (
+            {"contrasts": [{"a": "crisp-16-6a", "b": "fuzzy-16-6a", "measure": "auc"}]},
+            "not a primary measure",
+        ),
+    ],
+)
+def test_a_bad_plan_is_one_line_and_exit_2(tmp_path, capsys, change, message) -> None:
+    out = tmp_path / "out"
+    assert main(["reproduce", "--plan", _plan(tmp_path, **change), "--dry-run", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and message in err and not out.exists()
+
+
+def test_plan_refuses_an_output_made_under_another_plan(tmp_path, capsys) -> None:
+    first, second = _plan(tmp_path), _plan(tmp_path, budget_steps=2000)
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / OUTPUT_MARKER).touch()  # as a run under the first plan leaves it, stopped early
+    (out / "store").mkdir()
+    (out / PLAN_FILE).write_text(load_study_plan(first).sha256 + "\n")
+    assert main(["reproduce", "--plan", first, "--dry-run", "--out", str(out), "--workers", "1"]) == 0
+    assert "crisp-16-6a-seed200" in capsys.readouterr().out
+    assert main(["reproduce", "--plan", second, "--dry-run", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "made under plan" in err
+    assert (out / PLAN_FILE).read_text().strip() == load_study_plan(first).sha256  # nothing changed
+    assert main(["reproduce", "--plan", first, "--seeds", "3", "--dry-run", "--out", str(out)]) == 2
