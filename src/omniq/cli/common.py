@@ -148,6 +148,22 @@ def fault_option() -> argparse.ArgumentParser:
     return parent
 
 
+def ramp_option(default: str | None = "bang") -> argparse.ArgumentParser:
+    """Parent parser for --ramp: the drive's ramp model (omniq.sim.lag); `default` None: keep what the
+    policy (or the spec) has."""
+    parent = argparse.ArgumentParser(add_help=False)
+    keep = " (default: the policy's or the spec's own)" if default is None else f" (default {default})"
+    parent.add_argument(
+        "--ramp",
+        choices=("bang", "lag"),
+        default=default,
+        help="the drive's ramp model: bang, today's bang-bang acceleration limit on every command change, or "
+        "lag, a first-order lag whose unit step settles in the bang ramp's time (tau = unit / (4 accel))"
+        + keep,
+    )
+    return parent
+
+
 def parse_faults(
     args: argparse.Namespace,
 ):  # -> omniq.sim.faults.Faults (imported late: no mujoco at startup)

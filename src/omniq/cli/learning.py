@@ -19,6 +19,7 @@ from omniq.cli.common import (
     log_options,
     model_option,
     parse_faults,
+    ramp_option,
 )
 from omniq.errors import OmniqError
 from omniq.files import check_output_dir, check_outside, output_lock
@@ -43,7 +44,7 @@ def _cmd_train(args: argparse.Namespace) -> int:
     from omniq.task.trainer import train
     from omniq.task.training import POLICY_OUTPUT, TrainingConfig, save_policy, training_metadata
 
-    task = TaskConfig(faults=parse_faults(args))
+    task = TaskConfig(faults=parse_faults(args), ramp=args.ramp)
     if args.checkpoint_sets is not None and args.checkpoint_every is None and args.checkpoint_at is None:
         raise OmniqError("--checkpoint-sets needs --checkpoint-every or --checkpoint-at")
     if args.checkpoint_every is not None and args.checkpoint_at is not None:
@@ -112,7 +113,7 @@ def add_train(sub: argparse._SubParsersAction) -> None:
 
     p = sub.add_parser(
         "train",
-        parents=[model_option(), log_options(), fault_option()],
+        parents=[model_option(), log_options(), fault_option(), ramp_option()],
         help="train one policy with the paper's curriculum",
         description="Train a policy with the paper's curriculum (the target placed in one state relative to "
         "the robot until reached, then the next; until a sweep reaches every state's target on the first "
@@ -207,6 +208,8 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
     check_logdir(args)
     loaded = load_controller(args.policy, args.blend)
     task = replace(loaded.task, faults=faults)
+    if args.ramp is not None:
+        task = replace(task, ramp=args.ramp)
     if args.target_time_limit is not None:
         task = replace(task, target_time_limit=args.target_time_limit)
     metadata = {**loaded.metadata, "faults": faults.to_dict(), "noise_seed": args.seed}
@@ -268,7 +271,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 def add_evaluate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "evaluate",
-        parents=[model_option(), log_options(), fault_option()],
+        parents=[model_option(), log_options(), fault_option(), ramp_option(None)],
         help="run a policy (or the oracle) through the test sets",
         description="Run a trained policy greedily (or the oracle) through test sets: the robot starts at rest "
         "at the origin facing +x; each target appears when the previous one is reached or missed (not "

@@ -17,6 +17,7 @@ from omniq.cli.common import (
     log_options,
     model_option,
     parse_faults,
+    ramp_option,
 )
 from omniq.files import check_writable_file
 
@@ -50,6 +51,11 @@ def _cmd_drive(args: argparse.Namespace) -> int:
     segments, metadata = _drive_segments(args)
     check_logdir(args)
     physics = OmniPhysics.load(args.model, faults=faults)
+    if args.ramp != "bang":
+        from omniq.task.env import TaskConfig, task_ramp
+
+        physics.ramp = task_ramp(TaskConfig(ramp=args.ramp))  # the lag at the study's unit actions
+        metadata["ramp"] = args.ramp
     metadata["faults"] = faults.to_dict()
     recorder = None
     if not args.no_log:
@@ -81,7 +87,7 @@ def _cmd_drive(args: argparse.Namespace) -> int:
 def add_drive(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "drive",
-        parents=[model_option(), log_options(), fault_option()],
+        parents=[model_option(), log_options(), fault_option(), ramp_option()],
         help="drive the robot with a constant body twist (or a plan of them) and report what it did",
         description="Drive the simulated robot from rest with a constant body twist through the IK layer "
         "(wheel-limit scaling and acceleration ramp included), then stop. Reports the commanded and measured "

@@ -14,6 +14,7 @@ from omniq.cli.common import (
     fault_option,
     model_option,
     parse_faults,
+    ramp_option,
 )
 from omniq.cli.designs import add_plan_argument, load_design, with_design
 
@@ -192,7 +193,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         config = at_best(config, args.tuned)
     if args.generated_sets is not None:
         config = replace(config, generated_sets=args.generated_sets)
-    task = replace(config.task, faults=faults)
+    task = replace(config.task, faults=faults, ramp=args.ramp)
     if args.target_time_limit is not None:
         task = replace(task, target_time_limit=args.target_time_limit)
     longer = (
@@ -214,7 +215,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def add_reproduce(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "reproduce",
-        parents=[model_option(), _engine_options("results"), fault_option()],
+        parents=[model_option(), _engine_options("results"), fault_option(), ramp_option()],
         help="the paper's study end to end: tables, figures, statistics",
         description="The default study (--variants powered) answers the paper's question at the seeds that "
         f"decide a true fuzzy/conventional SCT ratio of 1.20 with 80 % power ({POWERED_SEEDS} a method): "
@@ -353,6 +354,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     options = engine_options(args)
     _, store = check_output(args.out, args.store, SWEEP_OUTPUT)
     spec = load_sweep(args.spec, args.model)
+    if args.ramp is not None:
+        spec = replace(spec, fixed={**spec.fixed, "ramp": args.ramp})
     if args.no_log:
         spec = replace(spec, log=False)
     specs = spec.all_specs()
@@ -370,7 +373,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def add_sweep(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sweep",
-        parents=[model_option(), _engine_options("sweep")],
+        parents=[model_option(), _engine_options("sweep"), ramp_option(None)],
         help="many small studies over a grid of settings and faults",
         description="Run the sweep SPEC describes (JSON, or TOML on Python 3.11+): per cell of its grids a "
         "study of its methods and seeds, every job through the job store (an interrupted sweep resumes; "

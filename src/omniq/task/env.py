@@ -30,7 +30,7 @@ from omniq.errors import ConfigError, OmniqError
 from omniq.inputs import SEED, TARGET_TIME_LIMIT, check_instance, check_model
 from omniq.learning.fuzzy import FuzzyPartition
 from omniq.sim.faults import Faults
-from omniq.sim.kinematics import TwistRamp
+from omniq.sim.lag import RAMPS, task_ramp
 from omniq.sim.physics import ANGULAR_ACCEL, LINEAR_ACCEL, OmniPhysics
 from omniq.task import rules
 from omniq.task.legs import LegLimits, LegStart
@@ -55,10 +55,13 @@ class TaskConfig:
     goal_radius: float = GOAL_RADIUS  # m: a target within it (and within pi/8 of ahead) is reached
     arena_half_size: float = 2.0  # targets must lie in [-h, h]^2 (the 4 m x 4 m arena)
     faults: Faults = field(default_factory=Faults)  # of the simulated robot (omniq.sim.faults)
+    ramp: str = "bang"  # the drive's ramp model: "bang" (TwistRamp) or "lag" (omniq.sim.lag)
 
     def __post_init__(self) -> None:
         if isinstance(self.faults, Mapping):  # read back from JSON
             object.__setattr__(self, "faults", Faults.from_dict(self.faults))
+        if self.ramp not in RAMPS:
+            raise ConfigError(f"task option ramp must be one of {', '.join(RAMPS)}, got {self.ramp!r}"[:200])
         for name in (
             "control_period",
             "max_speed",
@@ -366,7 +369,7 @@ def make_env(
     task = task or TaskConfig()
     physics = OmniPhysics.load(model, faults=task.faults)
     check_task(task, physics)
-    physics.ramp = TwistRamp(task.linear_accel, task.angular_accel)
+    physics.ramp = task_ramp(task)
     goal = partition or task.goal_partition()
     reaching = TargetReaching(targets, task, goal, start_pose, noise_seed=noise_seed)
     limit = time_limit or task.target_time_limit * len(reaching.targets) + task.control_period
@@ -390,5 +393,5 @@ def check_task(task: TaskConfig, physics: OmniPhysics) -> None:
     steps = round(task.control_period / physics.model.opt.timestep)
     if abs(steps * physics.model.opt.timestep - task.control_period) > 1e-9:
         raise OmniqError("the control period must be a whole number of physics steps")
-    TwistRamp(task.linear_accel, task.angular_accel)
+    task_ramp(task)
     task.goal_partition()

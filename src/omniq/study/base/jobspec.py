@@ -35,7 +35,7 @@ KEY_LENGTH = 16  # hex digits of the key used in folder names (64 bits)
 # Settings added after stores were first written enter the identity only where they differ from
 # their defaults, so that every job computed before they existed keeps its key.
 LATER_SETTINGS = {
-    "task": {"goal_radius": TaskConfig().goal_radius},
+    "task": {"goal_radius": TaskConfig().goal_radius, "ramp": "bang"},
     "training": {
         "distance_breakpoints": None,
         "n_actions": 6,
