@@ -46,7 +46,7 @@ the robot went, and how long it stood, do not matter:
    included. **RMS jerk**: the RMS of the third time-derivative of the position, after a centred
    moving average over `JERK_WINDOW` samples (about 0.16 s at the 0.032 s logging interval; it
    shrinks, odd, to leave four smoothed samples), from divided differences; None for fewer than
-   four samples.
+   four samples. 11. **Curvature** and **mid-leg heading change** per metre: `omniq.logs.geometry`.
 """
 
 from __future__ import annotations
@@ -58,6 +58,7 @@ from pathlib import Path
 import numpy as np
 
 from omniq.errors import OmniqError
+from omniq.logs.geometry import geometry_measures
 from omniq.logs.reader import EpisodeLog, read_episode
 
 VERTEX_STEP = 0.01  # m: a sample this far from the last vertex starts a new one
@@ -100,6 +101,8 @@ class PathMeasures:
     rms_jerk: float | None = None
     command_variation_per_m: float | None = None
     command_variation_per_s: float | None = None
+    curvature_per_m: float | None = None  # RMS curvature, 1/m (omniq.logs.geometry)
+    midleg_heading_change_per_m: float | None = None  # rad/m, mid-leg only (omniq.logs.geometry)
 
     def as_dict(self) -> dict[str, object]:
         """JSON-ready (None stays None; forced/mid-leg only where targets were known)."""
@@ -305,13 +308,10 @@ def path_measures(
     yaw_rate = np.abs(np.diff(np.unwrap(poses[:, 2]))) / dt
     in_place = float(dt[(speed < MIN_SPEED) & (yaw_rate > MIN_YAW_RATE)].sum())
 
-    forced = forced_reversals = None
-    if target_appeared_s is not None:
-        forced = _forced(t, xy, target_appeared_s, corners)
-        forced_reversals = _forced(t, xy, target_appeared_s, reversals)
-    straight = None
-    if target_appeared_s is not None and targets is not None:
-        straight = straight_line(t, xy, target_appeared_s, targets)
+    forced = None if target_appeared_s is None else _forced(t, xy, target_appeared_s, corners)
+    forced_reversals = None if target_appeared_s is None else _forced(t, xy, target_appeared_s, reversals)
+    known = target_appeared_s is not None and targets is not None
+    straight = straight_line(t, xy, target_appeared_s, targets) if known else None
     return PathMeasures(
         path_length_m=length,
         corners=len(corners),
@@ -332,6 +332,7 @@ def path_measures(
         yaw_change_rad=float(np.abs(np.diff(np.unwrap(poses[:, 2]))).sum()),
         rms_jerk=rms_jerk(t, xy),
         **_variation_rates(twists, length, float(t[-1] - t[0]), unit_speed, unit_yaw_rate),
+        **geometry_measures((s, times, heading), t, _moving_clock(t, xy), target_appeared_s, FORCED_WITHIN),
     )
 
 
@@ -343,10 +344,8 @@ def _variation_rates(
     if twists is None:
         return {"command_variation_per_m": None, "command_variation_per_s": None}
     total = command_variation(twists, unit_speed, unit_yaw_rate)
-    return {
-        "command_variation_per_m": total / length if length > 0 else None,
-        "command_variation_per_s": total / duration if duration > 0 else None,
-    }
+    per_m, per_s = (total / length if length > 0 else None), (total / duration if duration > 0 else None)
+    return {"command_variation_per_m": per_m, "command_variation_per_s": per_s}
 
 
 def target_appearances(log: EpisodeLog) -> list[float]:
