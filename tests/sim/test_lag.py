@@ -91,3 +91,17 @@ def test_the_ramp_enters_a_jobs_key_only_when_not_the_default() -> None:
     )
     assert lag.key != spec.key and lag.identity()["task"]["ramp"] == "lag"
     assert replace(spec, task=replace(spec.task, ramp="bang")).key == spec.key
+
+
+def test_the_actuator_sweep_compares_both_ramps_at_15_seeds_a_method() -> None:
+    from pathlib import Path
+
+    from omniq.study.design.sweep import load_sweep
+
+    spec = load_sweep(Path(__file__).parents[2] / "experiments" / "sweeps" / "actuator_smoothness.json")
+    ramps = {}
+    for cell in spec.cells():
+        jobs, _ = spec.cell_specs(cell)
+        ramps[cell.label] = {s.task.ramp for specs in jobs.values() for s in specs}
+        assert set(jobs) == {"conventional", "fuzzy"} and all(len(s) == 15 for s in jobs.values())
+    assert sorted(ramps.values(), key=str) == [{"bang"}, {"lag"}]
