@@ -207,7 +207,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
         return 0
     with _job_bar(len(config.specs()), "reproduce", args.quiet) as progress:
         options = engine_options(args, config.workers).with_progress(progress)
-        out = reproduce(config, args.out, store=args.store, options=options)
+        out = reproduce(config, args.out, store=args.store, options=options, study_plan=study_plan)
     print(f"report: {out / 'report.md'}, {out / 'report.html'}")
     return 0
 

@@ -41,10 +41,11 @@ from omniq.files import (
     write_text,
 )
 from omniq.inputs import read_json
+from omniq.study.analysis.planned import contrasts_markdown, planned_contrasts
 from omniq.study.analysis.summary import analyse
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
 from omniq.study.base.records import JobRecord, StudyRecord
-from omniq.study.design.plan import PLAN_FILE
+from omniq.study.design.plan import PLAN_FILE, StudyPlan
 from omniq.study.design.study import StudyConfig, config_dict
 from omniq.study.report.render import Rendered, render
 from omniq.study.run.engine import EngineOptions, run_specs
@@ -63,9 +64,20 @@ FIGURES = (
     "side_by_side_*.mp4",
 )
 LEGACY = ("policies", "logs")  # what studies wrote before the job store (a rerun leaves them as they are)
+PLANNED_REPORT = "planned.md"  # a planned study's contrasts, confirmatory and exploratory
 STUDY_OUTPUT = OutputKind(
     "a study output",
-    ("results.json", "report.md", "report.html", STORE_FOLDER, PLAN_FILE, *FIGURES, *LEGACY, *TEMPORARIES),
+    (
+        "results.json",
+        "report.md",
+        "report.html",
+        STORE_FOLDER,
+        PLAN_FILE,
+        PLANNED_REPORT,
+        *FIGURES,
+        *LEGACY,
+        *TEMPORARIES,
+    ),
     ("results.json", STORE_FOLDER),
 )
 REPORT_OUTPUT = OutputKind(  # what `omniq report` may write into: a study output, also a findings folder
@@ -150,10 +162,13 @@ def reproduce(
     store: str | Path | None = None,
     options: EngineOptions | None = None,
     video: bool = True,
+    study_plan: StudyPlan | None = None,
 ) -> Path:
     """Run the study (reusing the store's finished jobs) and write report.md, report.html, results.json
     and the figures into `out`, with the side-by-side video where there are logs and `video`. `options`
-    default to `config.workers` local worker processes training `config.worlds` policy jobs each at once."""
+    default to `config.workers` local worker processes training `config.worlds` policy jobs each at once.
+    Under `study_plan` (whose variants `config` runs), also planned.md: its confirmatory contrasts, then
+    the exploratory ones (`omniq.study.analysis.planned`)."""
     options = options or EngineOptions(workers=config.workers, worlds=config.worlds)
     options.check()
     with study_output(out, store) as (final, jobs):
@@ -184,6 +199,10 @@ def reproduce(
             "study": study.to_dict(),
             "figures": [f.name for f in figures],
         }
+        if study_plan is not None:
+            found = planned_contrasts(study, study_plan.contrasts, study_plan.exploratory())
+            results["planned"] = {"plan_sha256": study_plan.sha256, "contrasts": [c.to_dict() for c in found]}
+            write_text(final / PLANNED_REPORT, contrasts_markdown(found, study_plan.sha256))
         write_text(final / "results.json", strict_json(results))
     return final
 

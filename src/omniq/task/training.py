@@ -221,7 +221,8 @@ class TrainingResult:
         history = [h for h in self.history if h.phase == "curriculum"]
         config = replace(self.config, continuation_episodes=0)
         if config.budget_steps is not None:  # a budget of the curriculum's own steps leaves no continuation
-            config = replace(config, budget_steps=sum(h.steps for h in history))
+            # (none without a curriculum: no episodes at all, the table at zero)
+            config = replace(config, budget_steps=sum(h.steps for h in history) or None)
         curve = None if self.curve is None else [p for p in self.curve if p.episode < len(history)]
         return TrainingResult(
             config, self.curriculum_q, history, self.sweeps, self.converged, self.wall_time_s, None, curve

@@ -5,6 +5,7 @@ another plan."""
 from __future__ import annotations
 
 import json
+import math
 
 import pytest
 
@@ -65,6 +66,25 @@ def test_a_plan_fixes_variants_seeds_and_budget(tmp_path) -> None:
     assert [v.name for v in config.variants] == ["crisp-16-6a", "fuzzy-16-6a"]
     assert [s for _, s in config.jobs()] == [200, 201, 200, 201] and config.budget_steps == 1000
     assert config.plan_sha256 == plan.sha256 and len(plan.sha256) == 64
+    assert plan.contrasts == (("C1", "crisp-16-6a", "fuzzy-16-6a", "command_variation_per_m"),)
+    assert plan.exploratory() == []  # the one pair that differs in one setting is the family's
+
+
+def test_the_shipped_plan_is_reachable_and_its_exploratory_pairs_differ_in_one_setting() -> None:
+    from pathlib import Path
+
+    shipped = Path(__file__).parents[3] / "experiments" / "factorial" / "plan.json"
+    plan = load_study_plan(shipped)
+    data = json.loads(shipped.read_text())
+    n = len(plan.seeds)
+    assert len(plan.contrasts) * 2 / math.comb(2 * n, n) < 0.05 and len(plan.measures) <= 4
+    assert data["family"]["size"] == len(plan.contrasts)
+    assert not set(plan.seeds) & set(range(5))  # no pilot seed (the resolution study's 0-4)
+    pairs = {(a, b) for _, a, b, _ in plan.exploratory()}
+    assert ("crisp-16-6a", "crisp-16-6a-curriculum") in pairs and (
+        "crisp-16-6a",
+        "fuzzy-256-18a",
+    ) not in pairs
 
 
 @pytest.mark.parametrize(
@@ -100,3 +120,36 @@ def test_plan_refuses_an_output_made_under_another_plan(tmp_path, capsys) -> Non
     assert len(err.splitlines()) == 1 and "made under plan" in err
     assert (out / PLAN_FILE).read_text().strip() == load_study_plan(first).sha256  # nothing changed
     assert main(["reproduce", "--plan", first, "--seeds", "3", "--dry-run", "--out", str(out)]) == 2
+
+
+@pytest.mark.slow
+def test_a_planned_run_records_its_plan_and_its_contrasts(tmp_path, capsys) -> None:
+    plan = _plan(
+        tmp_path,
+        budget_steps=20,
+        primary_measures=["final_test_sct", "auc"],
+        contrasts=[{"id": "C1", "a": "crisp-16-6a", "b": "fuzzy-16-6a", "measure": "final_test_sct"}],
+    )
+    out = tmp_path / "out"
+    quick = [
+        "--workers",
+        "1",
+        "--target-time-limit",
+        "1",
+        "--long-target-time-limit",
+        "1",
+        "--generated-sets",
+        "0",
+    ]
+    assert main(["reproduce", "--plan", plan, "--out", str(out), "--no-log", "--quiet", *quick]) == 0
+    digest = load_study_plan(plan).sha256
+    results = json.loads((out / "results.json").read_text())
+    assert results["study"]["config"]["plan_sha256"] == digest == (out / PLAN_FILE).read_text().strip()
+    kinds = [c["kind"] for c in results["planned"]["contrasts"]]
+    assert kinds == ["confirmatory", "exploratory"]  # C1, then auc on the same pair
+    text = (out / "planned.md").read_text()
+    assert "Confirmatory" in text and "| exploratory |" in text
+    capsys.readouterr()
+    changed = _plan(tmp_path, budget_steps=21)
+    assert main(["reproduce", "--plan", changed, "--dry-run", "--out", str(out)]) == 2
+    assert "made under plan" in capsys.readouterr().err

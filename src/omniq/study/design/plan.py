@@ -38,6 +38,25 @@ class StudyPlan:
     seeds: tuple[int, ...]
     budget_steps: int
     sha256: str
+    contrasts: tuple[tuple[str, str, str, str], ...] = ()  # the confirmatory family: (id, a, b, measure)
+    measures: tuple[str, ...] = ()  # the primary measures
+
+    def exploratory(self) -> list[tuple[str, str, str, str]]:
+        """Every other pair of the plan's variants that differ in one setting (method, states, actions,
+        curriculum, learning-rate decay), on every primary measure: the exploratory contrasts."""
+        by_name = {v.name: v for v in FACTORIAL}
+
+        def settings(name: str) -> tuple:
+            v = by_name[name]
+            return (v.method, v.n_states, v.n_actions, v.curriculum, v.alpha_decay)
+
+        taken = {(a, b, m) for _, a, b, m in self.contrasts} | {(b, a, m) for _, a, b, m in self.contrasts}
+        pairs = []
+        for i, a in enumerate(self.variants):
+            for b in self.variants[i + 1 :]:
+                if sum(x != y for x, y in zip(settings(a), settings(b))) == 1:
+                    pairs += [(a, b, m) for m in self.measures if (a, b, m) not in taken]
+        return [(f"E{k + 1}", a, b, m) for k, (a, b, m) in enumerate(pairs)]
 
     def config(self, base: StudyConfig) -> StudyConfig:
         """`base` running this plan: its variants, seeds and budget, its digest recorded."""
@@ -95,7 +114,10 @@ def load_study_plan(path: str | Path) -> StudyPlan:
                 )
         if contrast["measure"] not in measures:
             raise OmniqError(f"{where}: contrast measure {contrast['measure']!r} is not a primary measure")
-    return StudyPlan(tuple(variants), tuple(seeds), budget, plan_digest(path))
+    contrasts = tuple(
+        (str(c.get("id", f"C{i + 1}")), c["a"], c["b"], c["measure"]) for i, c in enumerate(data["contrasts"])
+    )
+    return StudyPlan(tuple(variants), tuple(seeds), budget, plan_digest(path), contrasts, tuple(measures))
 
 
 def recorded_digest(out: str | Path) -> str | None:

@@ -1,0 +1,49 @@
+"""A plan's contrasts (omniq.study.analysis.planned): the exact permutation p reaches 2 / C(2n, n),
+the confirmatory family is Holm-corrected apart from the exploratory contrasts, which say so."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from omniq.study.analysis.planned import compare, contrasts_markdown, log_auc, planned_contrasts, seed_score
+from omniq.task.checkpoints import CurvePoint
+
+
+def test_the_smallest_exact_p_at_five_a_side_is_two_in_252() -> None:
+    difference, low, high, p = compare([1, 2, 3, 4, 5], [6, 7, 8, 9, 10])
+    assert p == pytest.approx(2 / math.comb(10, 5)) and difference == -5.0 and low < -5 < high < 0
+    assert 6 * p < 0.05 < 7 * p  # the plan's family of 6 can reach significance at n = 5
+    assert compare([1, 2, 3], [1, 2, 3])[3] == pytest.approx(1.0)
+
+
+def test_the_auc_is_a_mean_score_on_log_steps() -> None:
+    assert log_auc([500, 5000, 50000], [0.4, 0.4, 0.4]) == pytest.approx(0.4)
+    assert log_auc([100, 1000, 10000], [0.0, 1.0, 1.0]) == pytest.approx(0.75)
+
+
+def test_confirmatory_and_exploratory_contrasts(synthetic_study) -> None:
+    runs = synthetic_study.by_variant()
+    curve = [CurvePoint(500, 250.0, 1, 0.2, 0.5), CurvePoint(1000, 500.0, 2, 0.5, 0.95)]
+    with_curve = replace(runs["fuzzy"][0], training=replace(runs["fuzzy"][0].training, curve=curve))
+    assert seed_score(with_curve, "steps_to_success_0.9") == 1000.0
+    assert seed_score(with_curve, "auc") == pytest.approx(0.35)  # (0.2 + 0.5) / 2 over one log step
+    family = [
+        ("C1", "fuzzy", "conventional", "final_test_sct"),
+        ("C2", "fuzzy", "conventional", "command_variation_per_m"),
+    ]
+    exploratory = [("E1", "conventional", "fuzzy", "final_test_sct"), ("E2", "nope", "fuzzy", "auc")]
+    found = planned_contrasts(synthetic_study, family, exploratory)  # E2 has no seeds: left out
+    assert [c.confirmatory for c in found] == [True, True, False]
+    c1 = found[0]
+    fuzzy = np.mean([seed_score(r, "final_test_sct") for r in runs["fuzzy"]])
+    conventional = np.mean([seed_score(r, "final_test_sct") for r in runs["conventional"]])
+    assert c1.difference == pytest.approx(fuzzy - conventional)
+    assert c1.p_holm >= c1.p_value and found[2].p_holm is None
+    text = contrasts_markdown(found, "ab" * 32)
+    assert "Confirmatory" in text and "Exploratory" in text and text.count("exploratory |") == 1
+    with pytest.raises(ValueError):
+        seed_score(runs["fuzzy"][0], "rms_jerk")
