@@ -19,7 +19,7 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
-from omniq.cli import findings, learning, logs, measures, report, robot, study, tuning
+from omniq.cli import compare, findings, learning, logs, measures, report, robot, study, tuning
 from omniq.cli.common import Parser, check_gl_backend
 from omniq.errors import OmniqError
 from omniq.interrupts import Terminated, sigterm_raises
@@ -36,6 +36,7 @@ SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     study.add_sweep,
     tuning.add_tune,
     findings.add_findings,
+    compare.add_compare,
     logs.add_replay,
     logs.add_logs,
     measures.add_smoothness,

@@ -224,9 +224,9 @@ def _relocated(study: StudyRecord, folder: Path) -> StudyRecord:
     return replace(study, runs=[job(r) for r in study.runs], oracle=job(study.oracle))
 
 
-def load_study(folder: str | Path) -> StudyRecord:
-    """The records of the study whose output `folder` holds (its results.json, with the logs of its
-    own store where it was moved); OmniqError for a folder that holds no readable study."""
+def load_results(folder: str | Path) -> dict:
+    """The decoded results.json of the study output `folder`, its format version checked; OmniqError
+    for a folder that holds none."""
     folder = Path(folder)
     path = folder / "results.json"
     if not folder.is_dir():
@@ -237,6 +237,15 @@ def load_study(folder: str | Path) -> StudyRecord:
         )
     data = read_json(path, "study results")
     check_format_version(data, RESULTS_FORMAT_VERSION, path)
+    return data
+
+
+def load_study(folder: str | Path) -> StudyRecord:
+    """The records of the study whose output `folder` holds (its results.json, with the logs of its
+    own store where it was moved); OmniqError for a folder that holds no readable study."""
+    folder = Path(folder)
+    path = folder / "results.json"
+    data = load_results(folder)
     try:
         study = StudyRecord.from_dict(data["study"])
     except (KeyError, TypeError, ValueError, AttributeError) as e:
