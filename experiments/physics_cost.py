@@ -2,8 +2,8 @@
 
 Runs one default policy job (fuzzy, seed 0: the curriculum, 100 continuation episodes, both
 protocols through the 4 test sets, MCAP logs) in this process with MuJoCo's stepping timed (thread
-CPU time inside the rollouts of `omniq.sim.stepping`, no other stepping happens in a job), and the
-bare loop of `omniq.sim.steprate` before and after. It prints, in steps/s:
+CPU time inside the rollouts of `omniq.sim.stepping`, its `Rollout.cpu_seconds`; no other stepping
+happens in a job), and the bare loop of `omniq.sim.steprate` before and after. It prints, in steps/s:
 
 - bare: `bare_step_rate`, the robot driving a settled twist (the study's physics bound);
 - in-job mj_step: the job's physics steps / the CPU time spent stepping in MuJoCo (the same
@@ -21,44 +21,21 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from types import SimpleNamespace
 
-from mujoco import _rollout
-
-import omniq.sim.stepping as stepping_module
+from omniq.sim.stepping import Rollout
 from omniq.sim.steprate import bare_step_rate
 from omniq.study.design.study import MAIN, StudyConfig
 from omniq.study.run.execute import execute
 
 
-class _Clock:
-    """Thread CPU time spent in MuJoCo's stepping."""
-
-    seconds = 0.0
-
-
-class _TimedRunner:
-    """`mujoco._rollout.Rollout` with its `rollout` timed."""
-
-    def __init__(self, nthread: int) -> None:
-        self._runner = _rollout.Rollout(nthread=nthread)
-
-    def rollout(self, *args) -> None:
-        start = time.thread_time()
-        self._runner.rollout(*args)
-        _Clock.seconds += time.thread_time() - start
-
-
 def main() -> None:
     log = "--no-log" not in sys.argv
     before = bare_step_rate(seconds=5.0)
-    stepping_module._rollout = SimpleNamespace(Rollout=_TimedRunner)
     spec = StudyConfig(seeds=1, variants=MAIN[1:2], log=log).specs()[0]
     with tempfile.TemporaryDirectory() as folder:
-        start = time.thread_time()
+        inside, start = Rollout.cpu_seconds, time.thread_time()
         record = execute(spec, Path(folder))
-        cpu = time.thread_time() - start
-    stepping_module._rollout = _rollout
+        cpu, inside = time.thread_time() - start, Rollout.cpu_seconds - inside
     after = bare_step_rate(seconds=5.0)
     steps = record.physics_steps
     result = {
@@ -66,10 +43,10 @@ def main() -> None:
         "physics_steps": steps,
         "bare_steps_per_s": round((before + after) / 2),
         "bare_drift": round(after / before - 1, 3),
-        "in_job_mj_step_steps_per_s": round(steps / _Clock.seconds),
+        "in_job_mj_step_steps_per_s": round(steps / inside),
         "job_steps_per_s": round(steps / cpu),
-        "mj_step_share_of_job": round(_Clock.seconds / cpu, 3),
-        "motion_cost": round((before + after) / 2 / (steps / _Clock.seconds), 3),
+        "mj_step_share_of_job": round(inside / cpu, 3),
+        "motion_cost": round((before + after) / 2 / (steps / inside), 3),
     }
     print(json.dumps(result))
 

@@ -12,6 +12,7 @@ from omniq.cli.common import (
     SECONDS,
     SPEED,
     YAW_RATE,
+    bounded,
     check_logdir,
     fault_option,
     log_options,
@@ -19,7 +20,8 @@ from omniq.cli.common import (
     parse_faults,
     ramp_option,
 )
-from omniq.files import check_writable_file
+from omniq.files import check_writable_file, strict_json
+from omniq.learning.agents import METHOD_NAMES
 
 # -- drive ------------------------------------------------------------------------------------
 TWIST_FLAGS = (("vx", "--vx"), ("vy", "--vy"), ("wz", "--wz"), ("seconds", "--seconds"))
@@ -146,19 +148,63 @@ def add_snapshot(sub: argparse._SubParsersAction) -> None:
 
 # -- bench ------------------------------------------------------------------------------------
 def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.cost is not None:
+        return _cmd_cost(args)
     from omniq.bench import report
 
     print(report(args.model))
     return 0
 
 
+def _cmd_cost(args: argparse.Namespace) -> int:
+    from omniq.bench import costs
+    from omniq.task.training import TrainingConfig
+
+    if args.cost == "budget":
+        args.method = args.method or "conventional"
+        grid = {"n_distance": 8, "n_angle": 32} if args.method == "conventional" else {}
+        config = TrainingConfig(
+            method=args.method, budget_steps=args.budget or 5000, checkpoint_every=args.every, **grid
+        )
+        print(strict_json(costs.budget_cost(config).as_dict()))
+        return 0
+    config = TrainingConfig(method=args.method or "fuzzy", budget_steps=args.budget or 1500)
+    for share in costs.batch_cost(config, args.worlds):
+        print(strict_json(share.as_dict(), indent=None))
+    return 0
+
+
+COST_STEPS = bounded(int, 1, 10**9)  # control steps (bench --budget, --every)
+COST_WORLDS = bounded(int, 1, 256)  # seeds a batch trains at once (bench --worlds)
+
+
+def _worlds(text: str) -> list[int]:
+    """K,K,...: the batch sizes of --cost batch."""
+    return [COST_WORLDS(k) for k in text.split(",")]
+
+
 def add_bench(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bench",
         parents=[model_option()],
-        help="measure physics and control-loop speed",
+        help="measure physics and control-loop speed, or what a training costs",
         description="Measure, in one run: bare mj_step steps/s of the robot model, the full control step "
         "(ramp + IK + actuators + physics substeps) as a ratio to the same number of bare steps, and the "
-        "cost of the IK. Prints Markdown for BENCHMARKS.md.",
+        "cost of the IK. Prints Markdown for BENCHMARKS.md. With --cost budget: one budgeted training with "
+        "checkpoints (default crisp Q-learning on the 8 x 32 grid, 5,000 control steps, a checkpoint every "
+        "1,000), its training and checkpoints apart, and the resolution study extrapolated from it (JSON). "
+        "With --cost batch: MuJoCo's share of a training's CPU time, K seeds one by one against one batch of "
+        "K worlds (default budget 1,500 control steps; one JSON line a run).",
+    )
+    p.add_argument("--cost", choices=("budget", "batch"), help="measure what a training costs instead")
+    p.add_argument(
+        "--method", choices=METHOD_NAMES, help="with --cost: the learner (budget: conventional, batch: fuzzy)"
+    )
+    p.add_argument("--budget", type=COST_STEPS, help="with --cost: control steps of each measured training")
+    p.add_argument(
+        "--every", type=COST_STEPS, default=1000, help="with --cost budget: steps between checkpoints"
+    )
+    p.add_argument(
+        "--worlds", type=_worlds, default=[1, 4, 8], help="with --cost batch: K,K,... (default 1,4,8)"
     )
     p.set_defaults(run=_cmd_bench, renders=True)

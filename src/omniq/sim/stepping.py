@@ -11,8 +11,9 @@ every step's state, from which the frames are read.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Any, ClassVar, Protocol
 
 import mujoco
 import numpy as np
@@ -131,7 +132,11 @@ def _controls(physics: DrivenPhysics, nstep: int, updates: list[int], twists: li
 
 
 class Rollout:
-    """`mujoco.rollout` of one model and data on the calling thread, its buffers kept between calls."""
+    """`mujoco.rollout` of one model and data on the calling thread, its buffers kept between calls.
+    `cpu_seconds` counts the thread CPU time spent inside MuJoCo's rollouts by every instance in this
+    process (what `omniq bench --cost batch` reads: MuJoCo's share of a training)."""
+
+    cpu_seconds: ClassVar[float] = 0.0
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self._models, self._datas = [model], [data]
@@ -157,11 +162,13 @@ class Rollout:
         mujoco.mj_getState(model, data, self._initial[0], STATE_SPEC)
         self._warmstart[0] = data.qacc_warmstart
         mocap_pos, mocap_quat = data.mocap_pos.copy(), data.mocap_quat.copy()  # not in the state
+        start = time.thread_time()
         try:
             self._runner.rollout(
                 self._models, self._datas, nstep, CONTROL_SPEC, self._initial, self._warmstart,
                 ctrl[None], states, sensors, None,
             )  # fmt: skip
         finally:  # the rollout starts from a reset data: the mocap bodies are back at the model's
+            Rollout.cpu_seconds += time.thread_time() - start
             data.mocap_pos[:], data.mocap_quat[:] = mocap_pos, mocap_quat
         return states[0]

@@ -22,9 +22,11 @@ share of the sets' targets reached)}``. A point is taken at every positive multi
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from dataclasses import fields
 from pathlib import Path
+from typing import ClassVar
 
 from dm_control.rl import control
 
@@ -39,7 +41,11 @@ from omniq.task.training import CURVE_FILE, CurvePoint, EpisodeRecord, TrainingC
 
 class Checkpoints:
     """Counts training's control steps and measures the greedy policy at every multiple of
-    `config.checkpoint_every` on `sets` (default: the first `config.checkpoint_sets` validation sets)."""
+    `config.checkpoint_every` on `sets` (default: the first `config.checkpoint_sets` validation sets).
+    `seconds_taken` counts the wall seconds every instance in this process spent measuring (what
+    `omniq bench --cost budget` reads to tell the checkpoints' time from training's)."""
+
+    seconds_taken: ClassVar[float] = 0.0
 
     def __init__(self, config: TrainingConfig, sets: Sequence[TestSet] | None = None) -> None:
         if not config.has_checkpoints:
@@ -68,11 +74,16 @@ class Checkpoints:
         """The greedy policy of a copy of `agent`'s parameters on the sets, now."""
         policy = self.config.agent()
         policy.q[:] = agent.q  # a copy: nothing the check does reaches the learner
-        before = OmniPhysics.steps_taken
-        results = [
-            evaluate(policy, test_set, task=self.config.task, model=self.config.model, seed=self.config.seed)
-            for test_set in self.sets
-        ]
+        before, start = OmniPhysics.steps_taken, time.perf_counter()
+        try:
+            results = [
+                evaluate(
+                    policy, test_set, task=self.config.task, model=self.config.model, seed=self.config.seed
+                )
+                for test_set in self.sets
+            ]
+        finally:
+            Checkpoints.seconds_taken += time.perf_counter() - start
         self.physics_steps += OmniPhysics.steps_taken - before
         return CurvePoint(
             self.control_steps,
