@@ -50,6 +50,7 @@ from __future__ import annotations
 import hashlib
 import itertools
 import json
+import math
 from dataclasses import dataclass, field, fields
 from functools import cached_property
 from pathlib import Path
@@ -291,16 +292,7 @@ def _settings(data: dict, key: str, cls: type, allowed: tuple[str, ...], source:
     return settings
 
 
-def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
-    """A validated `TuneSpec` from a parsed spec; ConfigError (one line) naming the bad key."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a tuning spec is an object with {', '.join(SPEC_KEYS)}")
-    unknown = sorted(set(data) - set(SPEC_KEYS))
-    if unknown:
-        raise ConfigError(f"{source}: unknown key {unknown[0]!r}; a tuning spec has {', '.join(SPEC_KEYS)}")
-    for required in ("methods", "seeds", "space"):
-        if required not in data:
-            raise ConfigError(f"{source}: {required} is missing")
+def _methods(data: dict, source: str) -> tuple[str, ...]:
     methods = data["methods"]
     if (
         not isinstance(methods, list)
@@ -310,10 +302,11 @@ def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
         raise ConfigError(f"{source}: methods must be a non-empty list of {', '.join(VARIANTS)}")
     if len(set(methods)) != len(methods):
         raise ConfigError(f"{source}: methods names a method twice")
-    seeds = _integer(data, "seeds", MIN_SEEDS, MAX_SEEDS, 0, source)
-    sampler = data.get("sampler", "grid")
-    if sampler not in SAMPLERS:
-        raise ConfigError(f"{source}: sampler must be one of {', '.join(SAMPLERS)}, got {sampler!r}"[:200])
+    return tuple(methods)
+
+
+def _space(data: dict, sampler: str, source: str) -> dict:
+    """The spec's space: each hyperparameter's values (grid) or range (tpe)."""
     if sampler == "grid":
         extra = [k for k in TPE_KEYS if k in data]
         if extra:
@@ -327,24 +320,44 @@ def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
         if name not in TUNABLE:
             raise ConfigError(f"{source}: unknown hyperparameter space.{name}; tunable: {', '.join(TUNABLE)}")
     parse = _grid_values if sampler == "grid" else _range
-    space = {name: parse(name, values, source) for name, values in space_data.items()}
-    trials, batch, seed, startup = 0, DEFAULT_BATCH, 0, 0
-    if sampler == "tpe":
-        if "trials" not in data:
-            raise ConfigError(f"{source}: trials is missing (the tpe sampler's trials per method)")
-        trials = _integer(data, "trials", 1, MAX_TRIALS, 0, source)
-        batch = _integer(data, "batch", 1, MAX_TRIALS, DEFAULT_BATCH, source)
-        seed = _integer(data, "seed", 0, 2**32 - 1, 0, source)
-        startup = _integer(data, "startup_trials", 0, MAX_TRIALS, min(DEFAULT_STARTUP, trials - 1), source)
-        if startup >= trials:  # TPE proposes only after its start-up trials: none would be TPE's
-            raise ConfigError(f"{source}: startup_trials ({startup}) must be below trials ({trials})")
-    else:
-        count = 1
-        for values in space.values():
-            count *= len(values)
+    return {name: parse(name, values, source) for name, values in space_data.items()}
+
+
+def _sampling(data: dict, sampler: str, space: dict, source: str) -> tuple[int, int, int, int, int]:
+    """(trials, batch, seed, startup_trials, trials per method) of the sampler (tpe's keys; the grid's count)."""
+    if sampler != "tpe":
+        count = math.prod(len(values) for values in space.values())
         if count > MAX_TRIALS:
             raise ConfigError(f"{source}: the grid has {count:,} trials per method, more than {MAX_TRIALS}")
-    per_method = trials if sampler == "tpe" else count
+        return 0, DEFAULT_BATCH, 0, 0, count
+    if "trials" not in data:
+        raise ConfigError(f"{source}: trials is missing (the tpe sampler's trials per method)")
+    trials = _integer(data, "trials", 1, MAX_TRIALS, 0, source)
+    batch = _integer(data, "batch", 1, MAX_TRIALS, DEFAULT_BATCH, source)
+    seed = _integer(data, "seed", 0, 2**32 - 1, 0, source)
+    startup = _integer(data, "startup_trials", 0, MAX_TRIALS, min(DEFAULT_STARTUP, trials - 1), source)
+    if startup >= trials:  # TPE proposes only after its start-up trials: none would be TPE's
+        raise ConfigError(f"{source}: startup_trials ({startup}) must be below trials ({trials})")
+    return trials, batch, seed, startup, trials
+
+
+def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
+    """A validated `TuneSpec` from a parsed spec; ConfigError (one line) naming the bad key."""
+    if not isinstance(data, dict):
+        raise ConfigError(f"{source}: a tuning spec is an object with {', '.join(SPEC_KEYS)}")
+    unknown = sorted(set(data) - set(SPEC_KEYS))
+    if unknown:
+        raise ConfigError(f"{source}: unknown key {unknown[0]!r}; a tuning spec has {', '.join(SPEC_KEYS)}")
+    for required in ("methods", "seeds", "space"):
+        if required not in data:
+            raise ConfigError(f"{source}: {required} is missing")
+    methods = _methods(data, source)
+    seeds = _integer(data, "seeds", MIN_SEEDS, MAX_SEEDS, 0, source)
+    sampler = data.get("sampler", "grid")
+    if sampler not in SAMPLERS:
+        raise ConfigError(f"{source}: sampler must be one of {', '.join(SAMPLERS)}, got {sampler!r}"[:200])
+    space = _space(data, sampler, source)
+    trials, batch, seed, startup, per_method = _sampling(data, sampler, space, source)
     jobs = len(methods) * per_method * seeds
     if jobs > MAX_JOBS:
         raise ConfigError(
@@ -353,30 +366,15 @@ def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
         )
     validation = _integer(data, "validation_sets", 1, SHIPPED_SETS, DEFAULT_VALIDATION_SETS, source)
     training = _settings(data, "training", TrainingConfig, TRAINING_KEYS, source)
-    task_keys = tuple(f.name for f in fields(TaskConfig))
-    task = _settings(data, "task", TaskConfig, task_keys, source)
+    task = _settings(data, "task", TaskConfig, tuple(f.name for f in fields(TaskConfig)), source)
     log = data.get("log", False)
     if not isinstance(log, bool):
         raise ConfigError(f"{source}: log must be true or false")
     name = data.get("name", Path(source).stem)
     if not isinstance(name, str) or not name.strip():
         raise ConfigError(f"{source}: name must be text")
-    spec = TuneSpec(
-        name,
-        tuple(methods),
-        seeds,
-        space,
-        sampler,
-        validation,
-        training,
-        task,
-        log,
-        seed,
-        trials,
-        batch,
-        model,
-        startup,
-    )
+    settings = (validation, training, task, log, seed, trials, batch, model, startup)
+    spec = TuneSpec(name, methods, seeds, space, sampler, *settings)
     try:  # every setting through its configuration, on one trial, before any work
         check_targets(list(spec.sets), spec.task_config)  # an arena too small for the validation sets
         spec.trial(methods[0], {n: v[0] if isinstance(v, tuple) else v.low for n, v in space.items()})

@@ -47,6 +47,15 @@ def _shifted(x: float, offset: float, log: bool, span: float) -> float:
     return x * 10 ** (offset * span) if log else x + offset * span
 
 
+def _profile(trials: list, name: str, measure: str) -> list[tuple[float, float]]:
+    """The best `measure` of `trials` at each value of `name`, in order (a grid's profile line)."""
+    profile: dict[float, float] = {}
+    for trial in trials:
+        x = trial.values[name]
+        profile[x] = max(profile.get(x, -math.inf), getattr(trial, measure))
+    return sorted(profile.items())
+
+
 def sensitivity_figure(results: TuningResult, path: Path) -> Path:
     """Score and success against each hyperparameter, per method (see the module docstring)."""
     spec = results.spec
@@ -81,18 +90,9 @@ def sensitivity_figure(results: TuningResult, path: Path) -> Path:
                         if trial.key == best.get(method):
                             ax.plot(x, mean, "*", markersize=14, color=color, markeredgecolor="black")
                 if grid and trials:
-                    profile: dict[float, float] = {}
-                    for trial in trials:
-                        x = trial.values[name]
-                        profile[x] = max(profile.get(x, -math.inf), getattr(trial, measure))
-                    line = sorted(profile.items())
-                    ax.plot(
-                        [_shifted(x, offset, log, span) for x, _ in line],
-                        [v for _, v in line],
-                        color=color,
-                        linewidth=1,
-                        alpha=0.7,
-                    )
+                    line = _profile(trials, name, measure)
+                    xs = [_shifted(x, offset, log, span) for x, _ in line]
+                    ax.plot(xs, [v for _, v in line], color=color, linewidth=1, alpha=0.7)
             if log:
                 ax.set_xscale("log")
             ax.grid(alpha=0.3)
