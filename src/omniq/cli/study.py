@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from functools import cache
 from typing import TYPE_CHECKING
 
 from omniq.cli.common import (
@@ -122,11 +123,26 @@ def _job_bar(total: int, desc: str, quiet: bool) -> Iterator[Callable[[int, int,
         yield progress
 
 
-def _describe_plan(jobs: list[PlannedJob], workers: int, model: str | None) -> str:
-    """--dry-run's table: every job, whether it is stored, and the estimated cost of the rest."""
+@cache
+def _bare_rate(model: str | None) -> float:
+    """The bare step rate of `model` (steps/s), measured once a command."""
     from omniq.sim.steprate import bare_step_rate
 
-    rate = bare_step_rate(model, seconds=1.0)
+    return bare_step_rate(model, seconds=1.0)
+
+
+def cost_estimate(steps: int, workers: int, model: str | None) -> str:
+    """Every dry run's estimate of the jobs left to compute (reproduce, sweep, tune): `steps` physics
+    steps, and the minutes they take at the bound (the bare step rate of `model`, on `workers` workers)."""
+    rate = _bare_rate(model)
+    return (
+        f"about {steps / 1e6:.1f} M physics steps, {steps / (rate * workers) / 60:.1f} min at the bound "
+        f"({rate:.0f} bare steps/s measured now x {workers} worker(s); a study runs at 0.6-0.9 of it)"
+    )
+
+
+def _describe_plan(jobs: list[PlannedJob], workers: int, model: str | None) -> str:
+    """--dry-run's table: every job, whether it is stored, and the estimated cost of the rest."""
     lines = [f"{'job':<60} {'stored':>6} {'est. steps':>12}"]
     for job in jobs:
         lines.append(f"{job.job:<60} {'yes' if job.stored else 'no':>6} {job.estimated_steps:>12,}")
@@ -134,8 +150,7 @@ def _describe_plan(jobs: list[PlannedJob], workers: int, model: str | None) -> s
     steps = sum(j.estimated_steps for j in missing)
     lines.append(
         f"{len(jobs)} jobs, {len(jobs) - len(missing)} already in the store; {len(missing)} to compute: "
-        f"about {steps / 1e6:.1f} M physics steps, {steps / (rate * workers) / 60:.1f} min at the bound "
-        f"({rate:.0f} bare steps/s measured now x {workers} worker(s); a study runs at 0.6-0.9 of it)"
+        + cost_estimate(steps, workers, model)
     )
     return "\n".join(lines)
 

@@ -5,16 +5,14 @@ from __future__ import annotations
 import argparse
 
 from omniq.cli.common import model_option
-from omniq.cli.study import _job_bar, add_engine_arguments, engine_options
+from omniq.cli.study import _job_bar, add_engine_arguments, cost_estimate, engine_options
 
 
 def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported late: no mujoco at startup)
     """--dry-run: every trial (grid) or the rounds (tpe), what the store holds, an estimate of the rest."""
-    from omniq.sim.steprate import bare_step_rate
     from omniq.study.run.store import JobStore
 
     jobs = JobStore(store)
-    rate = bare_step_rate(spec.model, seconds=1.0)
     methods = f"{len(spec.methods)} method{'s' if len(spec.methods) > 1 else ''}"
     if spec.sampler == "grid":
         trials = spec.grid_trials()
@@ -38,19 +36,16 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
         steps, stored, total = steps + todo, stored + held, total + len(trial.jobs)
         lines.append(f"{trial.label:<70} {trial.key:<16} {held:>3}/{len(trial.jobs):<3} {todo:>12,}")
     lines.append(
-        f"{head}, {total} jobs, {stored} already in the store; to compute: about {steps / 1e6:.1f} M physics steps"
+        f"{head}, {total} jobs, {stored} already in the store; to compute: "
+        + cost_estimate(steps, workers, spec.model)
     )
     if spec.sampler == "tpe":
         per_job = trials[0].jobs[0].estimated_steps()
         whole = len(spec.methods) * spec.trials * spec.seeds
-        steps = per_job * whole
         lines.append(
-            f"all {spec.trials} trials per method: {whole} jobs at most, about {steps / 1e6:.1f} M physics steps"
+            f"all {spec.trials} trials per method: {whole} jobs at most, "
+            + cost_estimate(per_job * whole, workers, spec.model)
         )
-    lines.append(
-        f"about {steps / (rate * workers) / 60:.1f} min at the bound ({rate:.0f} bare steps/s measured now x "
-        f"{workers} worker(s); a study runs at 0.6-0.9 of it)"
-    )
     return "\n".join(lines)
 
 
