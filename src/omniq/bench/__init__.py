@@ -264,35 +264,74 @@ def bench_ik(model_path: str | None = None, repeats: int = 5, count: int = 200) 
     ]
 
 
-def _model_table(model_path: str | None) -> list[str]:
-    """The shipped model's rate on a study's motion and, with `model_path`, that model's beside it."""
-    paths = [None] if model_path is None else [None, model_path]
+def _model_table(models: Sequence[Measurement]) -> list[str]:
+    """The shipped model's rate on a study's motion and, with another model, that model's beside it."""
     lines = [
         "| model: a study's motion, one rollout (interleaved best-of rounds) | steps/s | sim s per wall s "
         "| ratio to shipped |",
         "|---|---:|---:|---:|",
     ]
-    models = bench_models(paths)
     for m in models:
         ratio = m.sim_seconds_per_s / models[0].sim_seconds_per_s
         lines.append(f"| {m.name} | {m.per_second:,.0f} | {m.sim_seconds_per_s:.1f} | {ratio:.2f} |")
     return lines
 
 
-def report(model_path: str | None = None) -> str:
-    """Run the benchmarks and format them as Markdown."""
-    loop = bench_control_loop(model_path)
-    ik = bench_ik(model_path)
-    bare = loop[0]
-    lines = [
-        f"machine: {platform.machine()} {platform.processor() or ''}, python {platform.python_version()},"
-        f" mujoco {mujoco.__version__}",
-        "",
-        *_model_table(model_path),
-        "",
-        "| measurement | steps/s | us per step |",
-        "|---|---:|---:|",
-    ]
+def _rate(m: Measurement) -> dict[str, object]:
+    return {"name": m.name, "per_second": m.per_second, "seconds": m.seconds, "count": m.count}
+
+
+@dataclass(frozen=True)
+class BenchResults:
+    """Every measurement of `omniq bench`, from one run on one machine."""
+
+    machine: str
+    models: list[Measurement]  # the shipped model first
+    loop: list[Measurement]  # bare one-call-per-step, bare nstep, the full control step, ...
+    ik: list[Measurement]
+    environment: list[Measurement]  # bare physics, the environment's step
+    logging: dict[str, float]
+    replay_fps: float | None  # None: not measured (no GL), `replay_error` says why
+    replay_error: str = ""
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready form (`omniq bench --json`): rates in steps (or calls) per second."""
+        return {
+            "machine": self.machine,
+            "models": [{**_rate(m), "sim_seconds_per_s": m.sim_seconds_per_s} for m in self.models],
+            "loop": [_rate(m) for m in self.loop],
+            "control_loop_overhead": self.loop[2].seconds / self.loop[0].seconds - 1,
+            "control_loop_overhead_nstep": self.loop[2].seconds / self.loop[1].seconds - 1,
+            "ik": [_rate(m) for m in self.ik],
+            "environment": [_rate(m) for m in self.environment],
+            "environment_overhead": self.environment[1].seconds / self.environment[0].seconds - 1,
+            "logging": dict(self.logging),
+            "replay_fps": self.replay_fps,
+            "replay_error": self.replay_error,
+        }
+
+
+def measure(model_path: str | None = None) -> BenchResults:
+    """Run every benchmark (the shipped model's, and `model_path`'s beside it where given)."""
+    machine = (
+        f"{platform.machine()} {platform.processor() or ''}, python {platform.python_version()}, "
+        f"mujoco {mujoco.__version__}"
+    )
+    models = bench_models([None] if model_path is None else [None, model_path])
+    loop, ik = bench_control_loop(model_path), bench_ik(model_path)
+    environment, logging = bench_environment(model_path), bench_logging(model_path)
+    try:
+        fps, error = bench_replay(), ""
+    except Exception as exc:  # no GL available: report it rather than fail the other figures
+        fps, error = None, f"{type(exc).__name__}: {exc}"
+    return BenchResults(machine, models, loop, ik, environment, logging, fps, error)
+
+
+def report(results: BenchResults) -> str:
+    """The benchmarks as Markdown (for BENCHMARKS.md)."""
+    loop, bare = results.loop, results.loop[0]
+    lines = [f"machine: {results.machine}", "", *_model_table(results.models), ""]
+    lines += ["| measurement | steps/s | us per step |", "|---|---:|---:|"]
     for m in loop:
         lines.append(f"| {m.name} | {m.per_second:,.0f} | {1e6 / m.per_second:.1f} |")
     control = loop[2]
@@ -304,9 +343,9 @@ def report(model_path: str | None = None) -> str:
         "| IK | us per call |",
         "|---|---:|",
     ]
-    for m in ik:
+    for m in results.ik:
         lines.append(f"| {m.name} | {1e6 / m.per_second:.1f} |")
-    bare_env, environment = bench_environment(model_path)
+    bare_env, environment = results.environment
     lines += [
         "",
         "| measurement | steps/s | us per step |",
@@ -316,18 +355,17 @@ def report(model_path: str | None = None) -> str:
         "",
         f"environment-step overhead over bare physics: {environment.seconds / bare_env.seconds - 1:+.1%}",
     ]
-    logging = bench_logging(model_path)
+    logging = results.logging
     lines += [
         "",
         f"MCAP logging ({logging['frames_per_s']:.2f} Hz physics frames + /tf, control-rate /state): "
         f"{logging['overhead']:+.1%} over the same control loop without logging; "
         f"{logging['bytes_per_sim_minute'] / 1e6:.2f} MB per simulated minute",
     ]
-    try:
-        fps = bench_replay()
+    if results.replay_fps is not None:
         lines.append(
-            f"replay rendering 640x480 (shadows, reflections, multisampling off): {fps:.0f} frames/s"
+            f"replay rendering 640x480 (shadows, reflections, multisampling off): {results.replay_fps:.0f} frames/s"
         )
-    except Exception as exc:  # no GL available: report it rather than fail the other figures
-        lines.append(f"replay rendering: not measured ({type(exc).__name__}: {exc})")
+    else:
+        lines.append(f"replay rendering: not measured ({results.replay_error})")
     return "\n".join(lines)

@@ -150,9 +150,10 @@ def add_snapshot(sub: argparse._SubParsersAction) -> None:
 def _cmd_bench(args: argparse.Namespace) -> int:
     if args.cost is not None:
         return _cmd_cost(args)
-    from omniq.bench import report
+    from omniq.bench import measure, report
 
-    print(report(args.model))
+    results = measure(args.model)
+    print(strict_json(results.as_dict(), indent=None) if args.json else report(results))
     return 0
 
 
@@ -196,6 +197,7 @@ def add_bench(sub: argparse._SubParsersAction) -> None:
         "With --cost batch: MuJoCo's share of a training's CPU time, K seeds one by one against one batch of "
         "K worlds (default budget 1,500 control steps; one JSON line a run).",
     )
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of Markdown")
     p.add_argument("--cost", choices=("budget", "batch"), help="measure what a training costs instead")
     p.add_argument(
         "--method", choices=METHOD_NAMES, help="with --cost: the learner (budget: conventional, batch: fuzzy)"

@@ -1,5 +1,6 @@
-"""`omniq bench --cost` (omniq.bench.costs): trainings' costs read from the counters the code keeps
-(`Rollout.cpu_seconds`, `Checkpoints.seconds_taken`, `OmniPhysics.steps_taken`), no monkeypatching."""
+"""`omniq bench`: its measurements as Markdown and as JSON, and `--cost` (omniq.bench.costs): trainings'
+costs read from the counters the code keeps (`Rollout.cpu_seconds`, `Checkpoints.seconds_taken`,
+`OmniPhysics.steps_taken`), no monkeypatching."""
 
 from __future__ import annotations
 
@@ -42,3 +43,29 @@ def test_mujoco_share_counts_the_rollouts_of_single_and_batched_training(capsys)
         main(["bench", "--cost", "batch", "--worlds", "2,0"])
     assert refused.value.code == 2
     assert "--worlds" in capsys.readouterr().err
+
+
+def test_bench_json_and_markdown_are_the_same_measurements() -> None:
+    from omniq.bench import BenchResults, Measurement, report
+
+    def rate(name: str, per_second: float) -> Measurement:
+        return Measurement(name, 1.0 / per_second * 1000, 1000, 0.004)
+
+    loop = [rate("bare mj_step", 40_000), rate("bare nstep", 50_000), rate("control step", 32_000)]
+    results = BenchResults(
+        "x86_64, python 3.11, mujoco 3",
+        [rate("shipped", 40_000), rate("other", 20_000)],
+        loop,
+        [rate("IK", 1e6)],
+        [rate("bare physics", 40_000), rate("environment step", 30_000)],
+        {"frames_per_s": 25.0, "overhead": 0.1, "bytes_per_sim_minute": 2e6},
+        None,
+        "GLError: no display",
+    )
+    text, data = report(results), results.as_dict()
+    assert "| other | 20,000 | 80.0 | 0.50 |" in text  # half the shipped model's rate
+    assert "control-loop overhead over bare one-call-per-step physics: +25.0%" in text
+    assert data["control_loop_overhead"] == pytest.approx(0.25)
+    assert data["environment_overhead"] == pytest.approx(40 / 30 - 1)
+    assert "replay rendering: not measured (GLError: no display)" in text and data["replay_fps"] is None
+    assert json.loads(json.dumps(data))["models"][1]["sim_seconds_per_s"] == pytest.approx(80.0)
