@@ -11,6 +11,7 @@ every step's state, from which the frames are read.
 
 from __future__ import annotations
 
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
@@ -134,9 +135,11 @@ def _controls(physics: DrivenPhysics, nstep: int, updates: list[int], twists: li
 class Rollout:
     """`mujoco.rollout` of one model and data on the calling thread, its buffers kept between calls.
     `cpu_seconds` counts the thread CPU time spent inside MuJoCo's rollouts by every instance in this
-    process (what `omniq bench --cost batch` reads: MuJoCo's share of a training)."""
+    process, on whichever thread ran them (what `omniq bench --cost batch` reads: MuJoCo's share of a
+    training)."""
 
     cpu_seconds: ClassVar[float] = 0.0
+    _counting: ClassVar[threading.Lock] = threading.Lock()  # a batch's worlds may step on several threads
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         self._models, self._datas = [model], [data]
@@ -169,6 +172,8 @@ class Rollout:
                 ctrl[None], states, sensors, None,
             )  # fmt: skip
         finally:  # the rollout starts from a reset data: the mocap bodies are back at the model's
-            Rollout.cpu_seconds += time.thread_time() - start
+            spent = time.thread_time() - start
+            with Rollout._counting:
+                Rollout.cpu_seconds += spent
             data.mocap_pos[:], data.mocap_quat[:] = mocap_pos, mocap_quat
         return states[0]
