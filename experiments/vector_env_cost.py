@@ -20,30 +20,12 @@ import argparse
 import json
 import os
 import time
-from types import SimpleNamespace
 
 import gymnasium
 import numpy as np
-from mujoco import _rollout
 
 import omniq.gym
-import omniq.sim.stepping as stepping_module
-
-
-class _Clock:
-    seconds = 0.0
-
-
-class _TimedRunner:
-    """`mujoco._rollout.Rollout` with its `rollout` timed."""
-
-    def __init__(self, nthread: int) -> None:
-        self._runner = _rollout.Rollout(nthread=nthread)
-
-    def rollout(self, *args) -> None:
-        start = time.thread_time()
-        self._runner.rollout(*args)
-        _Clock.seconds += time.thread_time() - start
+from omniq.sim.stepping import Rollout
 
 
 def _cpu_seconds(envs) -> float:
@@ -69,11 +51,16 @@ def measure(mode: str, num_envs: int, warmup: int, steps: int, seed: int = 0) ->
         for batch in actions[:warmup]:
             envs.step(batch)
         load = os.getloadavg()[0]
-        _Clock.seconds = 0.0
-        start, cpu, own = time.perf_counter(), _cpu_seconds(envs), time.process_time()
+        inside, start, cpu, own = (
+            Rollout.cpu_seconds,
+            time.perf_counter(),
+            _cpu_seconds(envs),
+            time.process_time(),
+        )
         for batch in actions[warmup:]:
             envs.step(batch)
         wall, cpu, own = time.perf_counter() - start, _cpu_seconds(envs) - cpu, time.process_time() - own
+        inside = Rollout.cpu_seconds - inside  # MuJoCo's rollouts in this process (its counter)
     finally:
         envs.close()
     run = {
@@ -89,7 +76,7 @@ def measure(mode: str, num_envs: int, warmup: int, steps: int, seed: int = 0) ->
         "load_after": round(os.getloadavg()[0], 2),
     }
     if mode != "async":  # the physics runs in this process: its share of the CPU time
-        run["mujoco_share"] = round(_Clock.seconds / own, 3)
+        run["mujoco_share"] = round(inside / own, 3)
     return run
 
 
@@ -103,7 +90,6 @@ def main() -> None:
     args = parser.parse_args()
     if min(args.envs, args.steps, args.rounds) < 1 or args.warmup < 0:
         parser.error("--envs, --steps and --rounds must be at least 1, --warmup at least 0")
-    stepping_module._rollout = SimpleNamespace(Rollout=_TimedRunner)
     print(json.dumps({"cpus": os.cpu_count(), "load_average": os.getloadavg()}))
     for _ in range(args.rounds):
         for mode in args.modes.split(","):
