@@ -69,3 +69,11 @@ def test_bench_json_and_markdown_are_the_same_measurements() -> None:
     assert data["environment_overhead"] == pytest.approx(40 / 30 - 1)
     assert "replay rendering: not measured (GLError: no display)" in text and data["replay_fps"] is None
     assert json.loads(json.dumps(data))["models"][1]["sim_seconds_per_s"] == pytest.approx(80.0)
+
+
+def test_training_cost_counts_a_training_and_its_checkpoints_apart() -> None:
+    config = TrainingConfig(method="fuzzy", budget_steps=12, checkpoint_every=6, checkpoint_sets=1)
+    cost = costs.training_cost("fuzzy", config)
+    assert (cost.control_steps, cost.checkpoints) == (12, 2)
+    assert cost.training_physics_steps == 12 * CONTROL_PERIOD_STEPS and cost.checkpoint_physics_steps > 0
+    assert cost.last_point is not None and cost.last_point["control_steps"] == 12

@@ -1,4 +1,4 @@
-"""What trainings cost (`omniq bench --cost budget|batch`), read from the counters the code keeps:
+"""What trainings cost (`omniq bench --cost budget|curve|batch`), read from the counters the code keeps:
 `OmniPhysics.steps_taken` (physics steps), `Rollout.cpu_seconds` (thread CPU time inside MuJoCo's
 rollouts) and `Checkpoints.seconds_taken` (wall time of the checkpoints' evaluations).
 
@@ -7,6 +7,8 @@ rollouts) and `Checkpoints.seconds_taken` (wall time of the checkpoints' evaluat
   checkpoints apart, and the resolution study (`omniq reproduce --variants resolution`: 5 variants x
   `seeds` jobs of `study_budget` control steps) extrapolated from it. On a loaded machine the wall
   rate says little: `physics_steps_per_cpu_s` (this process's CPU time) is what a free core does.
+- curve: the default trainings of each learner (the learning-curve runs and the baselines), and fuzzy
+  with checkpoints, whose physics steps are counted apart from training's.
 - batch: MuJoCo's share of a training's thread CPU time, K seeds trained one after another (`train`)
   against the same K as one batch (`train_batch`).
 """
@@ -137,3 +139,58 @@ def batch_cost(base: TrainingConfig, sizes: Sequence[int], first_seed: int = 3) 
         shares.append(mujoco_share(f"train, {k} seeds one by one", lambda c=configs: [train(x) for x in c]))
         shares.append(mujoco_share(f"train_batch, {k} worlds", lambda c=configs: train_batch(c)))
     return shares
+
+
+CURVE_RUNS = {
+    "conventional (6 actions)": TrainingConfig(method="conventional"),
+    "conventional, --actions 10": TrainingConfig(method="conventional", n_actions=10),
+    "tiles": TrainingConfig(method="tiles"),
+    "fuzzy": TrainingConfig(method="fuzzy"),
+}
+"""The default trainings (the paper's curriculum, capped at 600 episodes, then 100 continuation)."""
+
+
+@dataclass(frozen=True)
+class TrainingCost:
+    """One training's control steps, physics steps (the checkpoints' apart) and wall time."""
+
+    run: str
+    episodes: int
+    control_steps: int
+    training_physics_steps: int
+    checkpoints: int
+    checkpoint_physics_steps: int
+    wall_s: float
+    last_point: dict[str, float] | None  # the learning curve's last point (None: no checkpoints)
+
+    def as_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return asdict(self)
+
+
+def training_cost(label: str, config: TrainingConfig) -> TrainingCost:
+    """Train `config` once and count what it took."""
+    before, start = OmniPhysics.steps_taken, time.perf_counter()
+    result = train(config)
+    wall = time.perf_counter() - start
+    curve = result.curve or []
+    return TrainingCost(
+        label,
+        result.episodes,
+        sum(h.steps for h in result.history),
+        OmniPhysics.steps_taken - before - result.checkpoint_steps,
+        len(curve),
+        result.checkpoint_steps,
+        round(wall, 1),
+        curve[-1].as_dict() if curve else None,
+    )
+
+
+def curve_cost(every: int = 2000, sets: int = 4, seed: int = 1) -> list[TrainingCost]:
+    """What the learning-curve runs and the baselines cost: each of `CURVE_RUNS`, then fuzzy with a
+    checkpoint every `every` control steps on `sets` validation sets."""
+    runs = dict(CURVE_RUNS)
+    runs[f"fuzzy, --checkpoint-every {every} ({sets} sets)"] = TrainingConfig(
+        method="fuzzy", checkpoint_every=every, checkpoint_sets=sets
+    )
+    return [training_cost(name, replace(config, seed=seed)) for name, config in runs.items()]

@@ -10,6 +10,7 @@ import numpy as np
 from omniq.cli.common import (
     PIXELS,
     SECONDS,
+    SEED,
     SPEED,
     YAW_RATE,
     bounded,
@@ -161,21 +162,26 @@ def _cmd_cost(args: argparse.Namespace) -> int:
     from omniq.bench import costs
     from omniq.task.training import TrainingConfig
 
+    sets = {"checkpoint_sets": args.sets}
     if args.cost == "budget":
-        args.method = args.method or "conventional"
-        grid = {"n_distance": 8, "n_angle": 32} if args.method == "conventional" else {}
+        grid = {"n_distance": 8, "n_angle": 32} if args.method in (None, "conventional") else {}
+        steps = {"budget_steps": args.budget or 5000, "checkpoint_every": args.every or 1000}
         config = TrainingConfig(
-            method=args.method, budget_steps=args.budget or 5000, checkpoint_every=args.every, **grid
+            method=args.method or "conventional", seed=args.seed or 0, **steps, **sets, **grid
         )
-        print(strict_json(costs.budget_cost(config).as_dict()))
-        return 0
-    config = TrainingConfig(method=args.method or "fuzzy", budget_steps=args.budget or 1500)
-    for share in costs.batch_cost(config, args.worlds):
-        print(strict_json(share.as_dict(), indent=None))
+        found = [costs.budget_cost(config)]
+    elif args.cost == "curve":
+        found = costs.curve_cost(args.every or 2000, args.sets, 1 if args.seed is None else args.seed)
+    else:
+        config = TrainingConfig(method=args.method or "fuzzy", budget_steps=args.budget or 1500)
+        found = costs.batch_cost(config, args.worlds)
+    for cost in found:
+        print(strict_json(cost.as_dict(), indent=None))
     return 0
 
 
 COST_STEPS = bounded(int, 1, 10**9)  # control steps (bench --budget, --every)
+CHECKPOINT_SETS = bounded(int, 1, 16)  # validation sets a checkpoint (bench --sets)
 COST_WORLDS = bounded(int, 1, 256)  # seeds a batch trains at once (bench --worlds)
 
 
@@ -193,19 +199,34 @@ def add_bench(sub: argparse._SubParsersAction) -> None:
         "(ramp + IK + actuators + physics substeps) as a ratio to the same number of bare steps, and the "
         "cost of the IK. Prints Markdown for BENCHMARKS.md. With --cost budget: one budgeted training with "
         "checkpoints (default crisp Q-learning on the 8 x 32 grid, 5,000 control steps, a checkpoint every "
-        "1,000), its training and checkpoints apart, and the resolution study extrapolated from it (JSON). "
+        "1,000), its training and checkpoints apart, and the resolution study extrapolated from it. "
         "With --cost batch: MuJoCo's share of a training's CPU time, K seeds one by one against one batch of "
-        "K worlds (default budget 1,500 control steps; one JSON line a run).",
+        "K worlds (default budget 1,500 control steps). With --cost curve: one default training of each learner "
+        "and fuzzy with checkpoints, in control steps, physics steps and seconds. Each cost prints one JSON "
+        "line a run.",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of Markdown")
-    p.add_argument("--cost", choices=("budget", "batch"), help="measure what a training costs instead")
+    p.add_argument("--cost", choices=("budget", "curve", "batch"), help="measure what trainings cost instead")
     p.add_argument(
         "--method", choices=METHOD_NAMES, help="with --cost: the learner (budget: conventional, batch: fuzzy)"
     )
-    p.add_argument("--budget", type=COST_STEPS, help="with --cost: control steps of each measured training")
     p.add_argument(
-        "--every", type=COST_STEPS, default=1000, help="with --cost budget: steps between checkpoints"
+        "--budget",
+        type=COST_STEPS,
+        help="with --cost budget or batch: control steps of each training (5000, 1500)",
     )
+    p.add_argument(
+        "--every",
+        type=COST_STEPS,
+        help="with --cost budget or curve: control steps between checkpoints (1000, 2000)",
+    )
+    p.add_argument(
+        "--sets",
+        type=CHECKPOINT_SETS,
+        default=4,
+        help="with --cost budget or curve: validation sets a checkpoint (4)",
+    )
+    p.add_argument("--seed", type=SEED, help="with --cost budget or curve: the training seed (0, 1)")
     p.add_argument(
         "--worlds", type=_worlds, default=[1, 4, 8], help="with --cost batch: K,K,... (default 1,4,8)"
     )
