@@ -95,34 +95,17 @@ def _demote(lines: Sequence[str]) -> list[str]:
     return [f"#{line}" if line.startswith("## ") else line for line in lines]
 
 
-def write_page(
-    study: StudyRecord,
-    analysis: Analysis,
-    out: str | Path,
-    figures: Sequence[Path],
-    *,
-    video: str | None = None,
-    notes: Sequence[str] = (),
-) -> Path:
-    """Write report.html into `out` from the analysis and the figures already drawn there; `video` the
-    side-by-side video's file name beside it, `notes` lines on what could not be drawn (no logs)."""
-    out = Path(out)
-    sections = report_sections(study, analysis)
-    by_name = {Path(f).name: out / Path(f).name for f in figures}
+def _body(
+    sections: dict[str, list[str]], by_name: dict[str, Path], video: str | None, notes: Sequence[str]
+) -> list[str]:
+    """The page's sections after its lead, in the order of `TITLES`."""
 
     def shown(*names: str) -> str:
         return "\n".join(_figure(by_name[n]) for n in names if n in by_name)
 
     trajectories = [p for n, p in sorted(by_name.items()) if n.startswith("trajectories_")]
-    title, *header = sections["header"]
-    headline_table = _first_table(sections["headline"])
-    lead = [
-        f'<div class="verdict">{markdown_html(verdict_lines(analysis))}</div>',
-        _figure(by_name[HEADLINE], ident="headline-figure") if HEADLINE in by_name else "",
-        table_html(headline_table, "headline-table") if headline_table else "",
-    ]
-    body = [
-        _section("Reading", markdown_html(sections["reading"][1:]), markdown_html(header)),
+    return [
+        _section("Reading", markdown_html(sections["reading"][1:]), markdown_html(sections["header"][1:])),
         _section(
             "Measures",
             markdown_html(
@@ -155,16 +138,42 @@ def write_page(
         ),
         _section("The paper's tables", markdown_html(_demote(sections["paper_tables"]))),
     ]
-    titles = (
-        "Reading",
-        "Measures",
-        "Smoothness",
-        "Learning curves",
-        "Trajectories",
-        "Video",
-        "The paper's tables",
-    )
-    nav = "<nav>" + "\n".join(f'<a href="#{slug(t)}">{html.escape(t)}</a>' for t in titles) + "</nav>"
+
+
+TITLES = (
+    "Reading",
+    "Measures",
+    "Smoothness",
+    "Learning curves",
+    "Trajectories",
+    "Video",
+    "The paper's tables",
+)
+
+
+def write_page(
+    study: StudyRecord,
+    analysis: Analysis,
+    out: str | Path,
+    figures: Sequence[Path],
+    *,
+    video: str | None = None,
+    notes: Sequence[str] = (),
+) -> Path:
+    """Write report.html into `out` from the analysis and the figures already drawn there; `video` the
+    side-by-side video's file name beside it, `notes` lines on what could not be drawn (no logs)."""
+    out = Path(out)
+    sections = report_sections(study, analysis)
+    by_name = {Path(f).name: out / Path(f).name for f in figures}
+    title = sections["header"][0]
+    headline_table = _first_table(sections["headline"])
+    lead = [
+        f'<div class="verdict">{markdown_html(verdict_lines(analysis))}</div>',
+        _figure(by_name[HEADLINE], ident="headline-figure") if HEADLINE in by_name else "",
+        table_html(headline_table, "headline-table") if headline_table else "",
+    ]
+    body = _body(sections, by_name, video, notes)
+    nav = "<nav>" + "\n".join(f'<a href="#{slug(t)}">{html.escape(t)}</a>' for t in TITLES) + "</nav>"
     page = "\n".join(
         [
             '<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">',
