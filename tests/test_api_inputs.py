@@ -163,7 +163,7 @@ def test_training_checks_its_inputs(case, call, error, message) -> None:
 def test_the_command_line_and_the_api_share_one_bound() -> None:
     from omniq import inputs
     from omniq.cli.common import SEED, TARGET_TIME_LIMIT
-    from omniq.cli.learning import BUDGET_STEPS
+    from omniq.cli.train import BUDGET_STEPS
 
     for option, bound in ((SEED, inputs.SEED), (TARGET_TIME_LIMIT, inputs.TARGET_TIME_LIMIT)):
         assert (option.low, option.high, option.open_low, str(option)) == (

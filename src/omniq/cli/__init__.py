@@ -19,7 +19,19 @@ import signal
 import sys
 from collections.abc import Callable, Sequence
 
-from omniq.cli import compare, findings, learning, logs, measures, report, robot, study, tuning
+from omniq.cli import (
+    compare,
+    findings,
+    learning,
+    logs,
+    measures,
+    report,
+    reproduce,
+    robot,
+    study,
+    train,
+    tuning,
+)
 from omniq.cli.common import Parser, check_gl_backend
 from omniq.errors import OmniqError
 from omniq.interrupts import Terminated, sigterm_raises
@@ -27,11 +39,11 @@ from omniq.version import __version__
 
 SUBCOMMANDS: tuple[Callable[[argparse._SubParsersAction], None], ...] = (
     robot.add_drive,
-    learning.add_train,
+    train.add_train,
     learning.add_evaluate,
     learning.add_policy_table,
     learning.add_targets,
-    study.add_reproduce,
+    reproduce.add_reproduce,
     report.add_report,
     study.add_sweep,
     tuning.add_tune,

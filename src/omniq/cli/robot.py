@@ -13,7 +13,6 @@ from omniq.cli.common import (
     SEED,
     SPEED,
     YAW_RATE,
-    bounded,
     check_logdir,
     fault_option,
     log_options,
@@ -21,6 +20,8 @@ from omniq.cli.common import (
     parse_faults,
     ramp_option,
 )
+from omniq.cli.study import STEPS, WORLDS
+from omniq.cli.train import CHECKPOINT_SETS
 from omniq.files import check_writable_file, strict_json
 from omniq.learning.agents import METHOD_NAMES
 
@@ -180,14 +181,9 @@ def _cmd_cost(args: argparse.Namespace) -> int:
     return 0
 
 
-COST_STEPS = bounded(int, 1, 10**9)  # control steps (bench --budget, --every)
-CHECKPOINT_SETS = bounded(int, 1, 16)  # validation sets a checkpoint (bench --sets)
-COST_WORLDS = bounded(int, 1, 256)  # seeds a batch trains at once (bench --worlds)
-
-
 def _worlds(text: str) -> list[int]:
     """K,K,...: the batch sizes of --cost batch."""
-    return [COST_WORLDS(k) for k in text.split(",")]
+    return [WORLDS(k) for k in text.split(",")]
 
 
 def add_bench(sub: argparse._SubParsersAction) -> None:
@@ -212,12 +208,12 @@ def add_bench(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--budget",
-        type=COST_STEPS,
+        type=STEPS,
         help="with --cost budget or batch: control steps of each training (5000, 1500)",
     )
     p.add_argument(
         "--every",
-        type=COST_STEPS,
+        type=STEPS,
         help="with --cost budget or curve: control steps between checkpoints (1000, 2000)",
     )
     p.add_argument(
