@@ -8,7 +8,17 @@ from omniq.cli import main
 
 
 def test_train_json_says_what_the_text_says(tmp_path, capsys) -> None:
-    argv = ["train", "--method", "conventional", "--episodes", "2", "--continuation", "0", "--no-log", "--quiet"]
+    argv = [
+        "train",
+        "--method",
+        "conventional",
+        "--episodes",
+        "2",
+        "--continuation",
+        "0",
+        "--no-log",
+        "--quiet",
+    ]
     assert main([*argv, "--out", str(tmp_path / "a")]) == 0
     text = capsys.readouterr().out
     assert main([*argv, "--out", str(tmp_path / "b"), "--json", "--checkpoint-every", "20"]) == 0
@@ -16,3 +26,25 @@ def test_train_json_says_what_the_text_says(tmp_path, capsys) -> None:
     assert f"{done['episodes']} episodes, {done['sweeps']} curriculum sweeps ({done['ended']})" in text
     assert done["policy"] == str(tmp_path / "b") and done["logs"] is None and done["seed"] == 0
     assert [p["control_steps"] for p in done["curve"]] == list(range(20, done["control_steps"] + 1, 20))
+
+
+def test_targets_json_names_what_it_wrote(tmp_path, capsys) -> None:
+    out = tmp_path / "sets.json"
+    assert main(["targets", "--sets", "2", "--seed", "3", "--out", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == {"sets": 2, "seed": 3, "out": str(out)}
+    assert len(json.loads(out.read_text())["sets"]) == 2
+
+
+def test_reproduce_json_summary_is_the_engine_numbers_and_the_paths(tmp_path) -> None:
+    from omniq.cli.reproduce import _summary
+
+    engine = {"format_version": 2, "physics_steps": 1234, "wall_time_s": 5.0, "workers": 2, "figures": []}
+    (tmp_path / "results.json").write_text(json.dumps({**engine, "analysis": {}, "study": {}}))
+    summary = _summary(tmp_path)
+    assert summary == {
+        "out": str(tmp_path),
+        "report": str(tmp_path / "report.md"),
+        "page": str(tmp_path / "report.html"),
+        "results": str(tmp_path / "results.json"),
+        **engine,
+    }

@@ -154,7 +154,9 @@ def _cmd_targets(args: argparse.Namespace) -> int:
         raise OmniqError(f"--out {out} exists and is not a file `omniq targets` wrote; choose another name")
     sets = draw_sets(args.sets, args.seed)
     write_text(out, strict_json(sets_document(sets, args.seed)) + "\n")
-    if not args.quiet:
+    if args.json:
+        print(strict_json({"sets": len(sets), "seed": args.seed, "out": str(out)}, indent=None))
+    elif not args.quiet:
         print(f"{len(sets)} target sets (seed {args.seed}) -> {out}")
     return 0
 
@@ -185,6 +187,9 @@ def add_targets(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=SEED, default=0, help=f"seed of the draw, in {SEED} (default 0)")
     p.add_argument("--out", required=True, help="the JSON file to write (for evaluate --targets)")
     p.add_argument("--quiet", action="store_true", help="print nothing")
+    p.add_argument(
+        "--json", action="store_true", help="print one JSON object (sets, seed, out) instead of text"
+    )
     p.set_defaults(run=_cmd_targets)
 
 

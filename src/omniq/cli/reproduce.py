@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from omniq.cli.common import (
@@ -24,6 +25,7 @@ from omniq.cli.study import (
     _job_bar,
     engine_options,
 )
+from omniq.files import strict_json
 
 if TYPE_CHECKING:
     from omniq.sim.faults import Faults
@@ -105,11 +107,24 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
     if args.dry_run:
         print(_describe_plan(plan(config.specs(), store), config.workers, config.model))
         return 0
-    with _job_bar(len(config.specs()), "reproduce", args.quiet) as progress:
+    with _job_bar(len(config.specs()), "reproduce", args.quiet or args.json) as progress:
         options = engine_options(args, config.workers).with_progress(progress)
         out = reproduce(config, args.out, store=args.store, options=options, study_plan=study_plan)
-    print(f"report: {out / 'report.md'}, {out / 'report.html'}")
+    if args.json:
+        print(strict_json(_summary(out), indent=None))
+    else:
+        print(f"report: {out / 'report.md'}, {out / 'report.html'}")
     return 0
+
+
+def _summary(out: Path) -> dict[str, object]:
+    """reproduce --json: where it wrote, and the engine's numbers at results.json's top level."""
+    from omniq.study.reproduce import load_results
+
+    results = load_results(out)
+    engine = {k: v for k, v in results.items() if k not in ("analysis", "study", "planned")}
+    paths = {"out": str(out), "report": str(out / "report.md"), "page": str(out / "report.html")}
+    return {**paths, "results": str(out / "results.json"), **engine}
 
 
 def _seed_arguments(p: argparse.ArgumentParser) -> None:
@@ -259,4 +274,9 @@ def add_reproduce(sub: argparse._SubParsersAction) -> None:
     _variant_arguments(p)
     _budget_arguments(p)
     p.add_argument("--quick", action="store_true", help="a tiny configuration for a smoke test (minutes)")
+    p.add_argument(
+        "--json",
+        action="store_true",
+        help="print one JSON object (the paths, the engine's numbers) at the end",
+    )
     p.set_defaults(run=_cmd_reproduce)

@@ -6,6 +6,7 @@ import argparse
 
 from omniq.cli.common import model_option
 from omniq.cli.study import _job_bar, add_engine_arguments, cost_estimate, engine_options
+from omniq.files import strict_json
 
 
 def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported late: no mujoco at startup)
@@ -64,10 +65,14 @@ def _cmd_tune(args: argparse.Namespace) -> int:
     if args.dry_run:
         print(_describe(spec, store, options.workers))
         return 0
-    with _job_bar(planned_jobs(spec), f"tune {spec.name}", args.quiet) as progress:
+    with _job_bar(planned_jobs(spec), f"tune {spec.name}", args.quiet or args.json) as progress:
         with study_output(args.out, args.store, TUNE_OUTPUT) as (out, jobs):
             results = run_tuning(spec, jobs, options.with_progress(progress))
             write_tuning(results, out)
+    if args.json:
+        methods = {method: entry.to_dict() for method, entry in results.methods.items()}
+        print(strict_json({"tune": str(out / "tune.json"), "methods": methods}, indent=None))
+        return 0
     for method, entry in results.methods.items():
         best = entry.best
         if best is None:
@@ -120,4 +125,7 @@ def add_tune(sub: argparse._SubParsersAction) -> None:
         help="print the trials (the grid's; tpe's rounds), what the store holds, and an estimate; run nothing",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--json", action="store_true", help="print one JSON object (tune.json's methods) instead of text"
+    )
     p.set_defaults(run=_cmd_tune)
