@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -22,6 +23,29 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message: str) -> None:  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+class Deprecated(argparse.Action):
+    """An old spelling of a flag, kept for one release: stores into the new flag's dest and says on
+    stderr, in one line, what to write instead."""
+
+    def __init__(self, option_strings: list[str], dest: str, *, new: str, **kwargs: object) -> None:
+        self.new = new
+        kwargs.setdefault("default", argparse.SUPPRESS)  # the new flag's default stands
+        kwargs.setdefault("help", argparse.SUPPRESS)
+        super().__init__(option_strings, dest, **kwargs)
+
+    def __call__(
+        self,
+        parser: argparse.ArgumentParser,
+        namespace: argparse.Namespace,
+        values: object,
+        option_string: str | None = None,
+    ) -> None:
+        print(
+            f"omniq: {option_string} is deprecated here: write {self.new} (the same value)", file=sys.stderr
+        )
+        setattr(namespace, self.dest, values)
 
 
 class Bounded(Bound):

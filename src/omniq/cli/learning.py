@@ -10,6 +10,7 @@ from pathlib import Path
 from omniq.cli.common import (
     SEED,
     TARGET_TIME_LIMIT,
+    Deprecated,
     bounded,
     check_logdir,
     fault_option,
@@ -124,8 +125,13 @@ def add_evaluate(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--blend", default=None, choices=BLEND_NAMES, help="override the policy's blend")
     p.add_argument(
-        "--seed", type=SEED, default=0, help=f"seed of the sensor noise of --fault, in {SEED} (default 0)"
+        "--noise-seed",
+        dest="seed",
+        type=SEED,
+        default=0,
+        help=f"seed of the sensor noise of --fault, in {SEED} (default 0)",
     )
+    p.add_argument("--seed", dest="seed", type=SEED, action=Deprecated, new="--noise-seed")
     p.add_argument(
         "--target-time-limit",
         type=TARGET_TIME_LIMIT,

@@ -1,4 +1,5 @@
-"""--json on the commands that print results: one JSON object on stdout, the same numbers as the text."""
+"""The command line agrees with itself: --json on the commands that print results (one JSON object on
+stdout, the same numbers as the text), and old flag spellings kept with a deprecation line."""
 
 from __future__ import annotations
 
@@ -48,3 +49,18 @@ def test_reproduce_json_summary_is_the_engine_numbers_and_the_paths(tmp_path) ->
         "results": str(tmp_path / "results.json"),
         **engine,
     }
+
+
+def test_an_old_flag_spelling_still_works_and_says_what_to_write(tmp_path, capsys) -> None:
+    from omniq.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["evaluate", "x", "--noise-seed", "4"]).seed == 4
+    assert parser.parse_args(["evaluate", "x"]).seed == 0
+    assert "deprecated" not in capsys.readouterr().err
+    assert parser.parse_args(["evaluate", "x", "--seed", "5"]).seed == 5
+    assert (
+        capsys.readouterr().err.strip()
+        == "omniq: --seed is deprecated here: write --noise-seed (the same value)"
+    )
+    assert "--noise-seed" in parser._subparsers._group_actions[0].choices["evaluate"].format_help()
