@@ -68,6 +68,15 @@ def test_two_studies_side_by_side(synthetic_study, synthetic_analysis, tmp_path,
     assert len(rows) == 2 and all(f"{fuzzy:.2f} (n < 5)" in row for row in rows)  # 2 seeds: no interval
     assert any(line.startswith("| one | oracle | - |") for line in lines)
 
+    undefined = json.loads(
+        json.dumps(analysis)
+    )  # a baseline that scored 0: the ratio is null in results.json
+    undefined["versus_conventional"]["fuzzy"]["sct_ratio"] = {"point": None, "low": None, "high": None}
+    three = _results_folder(tmp_path / "zero", synthetic_study, undefined)
+    assert main(["compare", str(three)]) == 0
+    (row,) = [line for line in capsys.readouterr().out.splitlines() if line.startswith("| zero | fuzzy |")]
+    assert row.split(" | ")[6] == "undefined"  # the ratio's column
+
     assert main(["compare", str(one), str(two), "--json"]) == 0
     rows = json.loads(capsys.readouterr().out)
     assert [(r["study"], r["variant"]) for r in rows][:2] == [
@@ -136,3 +145,17 @@ def test_compare_pairs_on_the_command_line(tmp_path, capsys) -> None:
     ):
         assert main(["compare", *argv]) == 2, argv
         assert says in capsys.readouterr().err, argv
+
+
+def test_a_study_without_checkpoints_is_contrasted_on_its_test_set_measures() -> None:
+    from dataclasses import replace
+
+    from omniq.study.analysis.contrasts import WITHOUT_CURVES
+
+    study = _contrast_study(5)
+    runs = [replace(r, training=replace(r.training, curve=[])) for r in study.runs]
+    found = contrast_variants(replace(study, runs=runs), [("a", "b")])
+    assert found.measures == WITHOUT_CURVES and found.family == 2
+    table = contrast_tables(found)
+    assert table[0].startswith("The study has no learning curves") and "(2 measures x 1 pairs)" in table[0]
+    assert _table_rows(table)["SCT on the test sets"][2] == "0.200 [0.200, 0.200]"

@@ -6,6 +6,7 @@ folder's results.json (`omniq.study.reproduce.load_results`; the JSON edge: `Stu
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -35,9 +36,14 @@ class StudyVariant:
         return data
 
 
+def _number(value: object) -> float:
+    """A number of results.json; null is an undefined one (nan: e.g. a ratio to a baseline that scored 0)."""
+    return math.nan if value is None else float(value)
+
+
 def _interval(data: Mapping | None) -> Interval | None:
     """An interval from results.json's {"point", "low", "high"} (None: not measured)."""
-    return None if not data else Interval(float(data["point"]), float(data["low"]), float(data["high"]))
+    return None if not data else Interval(*(_number(data[k]) for k in ("point", "low", "high")))
 
 
 def study_variants(label: str, results: Mapping, source: str = "results.json") -> list[StudyVariant]:

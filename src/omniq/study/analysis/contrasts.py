@@ -14,6 +14,7 @@ learning curves) and the command variation per metre over the reached legs.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -73,6 +74,12 @@ MEASURES: dict[str, Matrix] = {
     "control steps to success 0.9": _per_seed(_steps_to_success),
     "command variation per metre": lambda runs: set_matrix(runs, _variation),
 }
+WITHOUT_CURVES = ("SCT on the test sets", "command variation per metre")
+"""The measures a study without checkpoints (no learning curves) still has."""
+
+
+def _has_curve(run: JobRecord) -> bool:
+    return run.training is not None and bool(run.training.curve)
 
 
 @dataclass(frozen=True)
@@ -129,6 +136,7 @@ class Contrasts:
 
     pairs: tuple[PairContrast, ...]
     smallest_p: float
+    measures: tuple[str, ...]  # of `MEASURES`: all, or `WITHOUT_CURVES` where a run has no learning curve
 
     @property
     def family(self) -> int:
@@ -147,6 +155,7 @@ class Contrasts:
             "family": self.family,
             "smallest_p": self.smallest_p,
             "decidable": self.decidable,
+            "measures": list(self.measures),
             "pairs": pairs,
         }
 
@@ -156,7 +165,7 @@ def _contrast(x_runs: list[JobRecord], y_runs: list[JobRecord], name: str) -> tu
     x, y = inf.per_seed(MEASURES[name](x_runs)), inf.per_seed(MEASURES[name](y_runs))
     interval = inf.difference_interval(x, y) if min(x.size, y.size) >= 2 else None
     p_value = inf.p_value(x, y) if interval is not None else None
-    mean_x, mean_y = float(np.mean(x)), float(np.mean(y))
+    mean_x, mean_y = (float(np.mean(v)) if v.size else math.nan for v in (x, y))  # no defined seed: nan
     return mean_x, mean_y, mean_x - mean_y, interval, 1.0 if p_value is None else p_value
 
 
@@ -175,17 +184,20 @@ def check_pairs(study: StudyRecord, pairs: Sequence[tuple[str, str]]) -> str | N
 
 
 def contrast_variants(study: StudyRecord, pairs: Sequence[tuple[str, str]]) -> Contrasts:
-    """Each pair's A minus B on every measure of `MEASURES`, Holm over all of them as one family.
-    ValueError where `check_pairs` finds a fault."""
+    """Each pair's A minus B on every measure of `MEASURES` (`WITHOUT_CURVES` alone where a run of
+    the pairs has no learning curve), Holm over all of them as one family. ValueError where
+    `check_pairs` finds a fault."""
     problem = check_pairs(study, pairs)
     if problem is not None:
         raise ValueError(problem)
     runs = study.by_variant()
-    raw = [[_contrast(runs[a], runs[b], name) for name in MEASURES] for a, b in pairs]
+    named = [r for a, b in pairs for r in runs[a] + runs[b]]
+    names = tuple(MEASURES) if all(_has_curve(r) for r in named) else WITHOUT_CURVES
+    raw = [[_contrast(runs[a], runs[b], name) for name in names] for a, b in pairs]
     adjusted = iter(holm([row[4] for pair in raw for row in pair]))
     found = []
     for (a, b), rows in zip(pairs, raw):
-        measures = tuple(MeasureContrast(name, *row, next(adjusted)) for name, row in zip(MEASURES, rows))
+        measures = tuple(MeasureContrast(name, *row, next(adjusted)) for name, row in zip(names, rows))
         found.append(PairContrast(a, b, min(len(runs[a]), len(runs[b])), measures))
     smallest = max(inf.smallest_p_value(p.seeds, p.seeds) for p in found)
-    return Contrasts(tuple(found), smallest)
+    return Contrasts(tuple(found), smallest, names)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from omniq.study.analysis.comparison import StudyVariant
@@ -45,15 +46,19 @@ def studies_table(rows: Sequence[StudyVariant]) -> list[str]:
 
 
 def _number(value: float) -> str:
+    if not math.isfinite(value):
+        return "undefined"  # e.g. the command variation of a study without logs
     return f"{value:,.0f}" if abs(value) >= 1000 else f"{value:.3f}"
 
 
 def _header(found: Contrasts) -> str:
     family, smallest = found.family, found.smallest_p
     head = (
-        f"Welch 95 % intervals over seeds; Holm over the {family} comparisons below ({len(MEASURES)} "
+        f"Welch 95 % intervals over seeds; Holm over the {family} comparisons below ({len(found.measures)} "
         f"measures x {len(found.pairs)} pairs) of two-sided permutation p-values"
     )
+    if len(found.measures) < len(MEASURES):
+        head = "The study has no learning curves (no checkpoints): its test-set measures alone. " + head
     if found.decidable:
         return head + "."
     return head + (
