@@ -55,11 +55,32 @@ def _results() -> dict:
     }
 
 
+# A template of the default finding's shape, over the keys `_results` holds (the repository's own
+# template reads more of the real results.json; its page is checked against the shipped results below).
+TEMPLATE = """# The main job
+
+`omniq reproduce` on its defaults: the paper's study, 5 seeds of each method and the oracle. SCT is
+success weighted by completion time per leg, a missed target counting 0
+([the measures](../measures.md#scores-that-count-failures)); mean over seeds x the paper's 4 test sets
+with a 95 % bootstrap interval over whole policies.
+
+| method | seeds | SCT | SCT ratio to conventional | success per target | SPL |
+|---|---:|---|---|---|---|
+| conventional (Table I) | {{analysis.variants.conventional.seeds}} | {{analysis.variants.conventional.sct|ci:.3f}} | - | {{analysis.variants.conventional.success|ci:.2f}} | {{analysis.variants.conventional.spl.point|.3f}} |
+| fuzzy (Table II) | {{analysis.variants.fuzzy.seeds}} | {{analysis.variants.fuzzy.sct|ci:.3f}} | {{analysis.versus_conventional.fuzzy.sct_ratio|ci:.2f}} | {{analysis.variants.fuzzy.success|ci:.2f}} | {{analysis.variants.fuzzy.spl.point|.3f}} |
+| FQL | {{analysis.variants.fql.seeds}} | {{analysis.variants.fql.sct|ci:.3f}} | {{analysis.versus_conventional.fql.sct_ratio|ci:.2f}} | {{analysis.variants.fql.success|ci:.2f}} | {{analysis.variants.fql.spl.point|.3f}} |
+| oracle (straight-line pursuit) | - | {{analysis.variants.oracle.sct.point|.3f}} | - | {{analysis.variants.oracle.success.point|.2f}} | {{analysis.variants.oracle.spl.point|.3f}} |
+
+The run: {{physics_steps|,}} physics steps in {{wall_time_s|,.0f}} s on {{workers}} workers (efficiency
+{{efficiency|.2f}} of the physics bound). The full report is `omniq report findings/default`.
+"""
+
+
 @pytest.fixture
 def checkout(tmp_path: Path) -> Path:
-    """A checkout with two findings: `default` shipped (the repository's own template), `gone` not."""
+    """A checkout with two findings: `default` shipped (with `TEMPLATE`), `gone` not."""
     (tmp_path / "docs/findings/_templates").mkdir(parents=True)
-    shutil.copy(REPO / "docs/findings/_templates/default.md.in", tmp_path / "docs/findings/_templates")
+    (tmp_path / "docs/findings/_templates/default.md.in").write_text(TEMPLATE)
     manifest = {
         "findings": [
             {
