@@ -3,7 +3,7 @@ same spec, a tuning that resumes computing nothing, the tpe sampler's ask and te
 that records them, and on Optuna where it is installed), and each method's best being its highest score.
 
 Most tests stand a fake engine in for `run_specs` (synthetic records whose SCT is a known function of
-the trial's values); the resume test and the slow command-line test run real jobs, the smallest that
+the trial's values, or of the values and the seed); the resume test and the slow command-line test run real jobs, the smallest that
 exercise the engine: one curriculum episode, no continuation, one validation set, 1 s per target."""
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
-from dataclasses import replace
+from dataclasses import asdict, replace
 from pathlib import Path
 
 import pytest
@@ -21,12 +21,13 @@ from omniq.errors import ConfigError
 from omniq.learning.config import QLearningConfig
 from omniq.study.analysis.tuning import SeedResult, TrialResult, TuningResult, best_trials
 from omniq.study.base.records import FailedJob, JobRecord, RunSummary, SetRecord, TrainingRecord
+from omniq.study.design.rescoring import rescore_trial, tuning_trials
 from omniq.study.design.tuning import load_tune, parse_tune
 from omniq.study.report.tuning import write_tuning
 from omniq.study.run.engine import EngineOptions
 from omniq.study.run.store import JobStore
 from omniq.study.run.tuning import OPTUNA_MISSING, check_optuna
-from omniq.study.tuning import first_round, run_tuning
+from omniq.study.tuning import first_round, load_best, planned_jobs, run_tuning
 from omniq.task.target_sets import shipped_generated_sets
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
@@ -70,12 +71,12 @@ def truth(spec) -> float:
 
 
 class FakeEngine:
-    """Stands in for `run_specs`: records every call's jobs, returns synthetic records; `fail`: keys
-    of jobs that fail."""
+    """Stands in for `run_specs`: records every call's jobs, returns synthetic records whose SCT is
+    `sct(job)`; `fail`: keys of jobs that fail."""
 
-    def __init__(self, fail: set[str] = frozenset()) -> None:
+    def __init__(self, fail: set[str] = frozenset(), sct=truth) -> None:
         self.calls: list[list] = []
-        self.fail = fail
+        self.fail, self.sct = fail, sct
 
     def __call__(self, specs, store, options):
         self.calls.append(list(specs))
@@ -86,7 +87,7 @@ class FakeEngine:
             if spec.key in self.fail:
                 summary.failed.append(FailedJob(spec.name, "physics unstable"))
                 continue
-            sct = truth(spec)
+            sct = self.sct(spec)
             sets = [
                 SetRecord(
                     s.name,
@@ -120,11 +121,12 @@ def as_json(result: TuningResult) -> dict:
 
 
 class FakeTrial:
-    def __init__(self, number: int, asks: list) -> None:
-        self.number, self.asks = number, asks
+    def __init__(self, number: int, asks: list, fixed: dict) -> None:
+        self.number, self.asks, self.fixed = number, asks, fixed
 
     def suggest_float(self, name, low, high, *, log=False):
         value = low + (high - low) * ((self.number * 0.37 + len(name) * 0.11) % 1.0)
+        value = self.fixed.get(name, value)  # an enqueued trial's values, as Optuna gives them
         self.asks.append((self.number, name, low, high, log, value))
         return value
 
@@ -136,9 +138,13 @@ class FakeStudy:
         self.asks: list = []
         self.tells: list = []
         self.trials: list[FakeTrial] = []
+        self.queue: list[dict] = []
+
+    def enqueue_trial(self, params, skip_if_exists=False):
+        self.queue.append(dict(params))
 
     def ask(self) -> FakeTrial:
-        trial = FakeTrial(len(self.trials), self.asks)
+        trial = FakeTrial(len(self.trials), self.asks, self.queue.pop(0) if self.queue else {})
         self.trials.append(trial)
         return trial
 
@@ -178,6 +184,16 @@ def test_the_grid_gives_every_combination_per_method_on_the_validation_sets() ->
             assert job.training.q.discount == dict(trial.values)["discount"]
             assert job.training.q.epsilon_floor == 0.05  # not searched: the default
             assert job.training.method.value == trial.method
+    assert [t.key for t in tuning_trials(spec)] == [t.key for t in trials]  # the defaults are in the grid
+    other = parse_tune(grid(space={"learning_rate": [0.2, 0.3]}), "spec.json")
+    added = tuning_trials(other)  # lr 0.1 is the default: its trial first, per method
+    assert [t.label for t in added[:3]] == [
+        "conventional learning_rate=0.1",
+        "conventional learning_rate=0.2",
+        "conventional learning_rate=0.3",
+    ] and len(added) == 6
+    assert added[0].jobs[0].training.q == QLearningConfig() and added[3].method == "fuzzy"
+    assert [j.seed for j in rescore_trial(other, "fuzzy", {"learning_rate": 0.2}).jobs] == [3, 4, 5, 6, 7]
 
 
 @pytest.mark.parametrize("path", sorted(SPECS.glob("*.json")), ids=lambda p: p.name)
@@ -303,7 +319,9 @@ def test_grid_scores_and_the_best_is_the_highest_score(tmp_path) -> None:
     engine = FakeEngine()
     result = run_tuning(spec, JobStore(tmp_path / "store"), EngineOptions(workers=2), run=engine)
     results = as_json(result)
-    assert len(engine.calls) == 1 and len(engine.calls[0]) == 2 * 6 * 5  # the grid at once
+    assert [len(c) for c in engine.calls] == [2 * 6 * 5, 2 * 3 * 5]  # the grid at once, then the re-scoring
+    assert {j.seed for j in engine.calls[1]} == {5, 6, 7, 8, 9} and result.rescore_seeds == (5, 6, 7, 8, 9)
+    assert planned_jobs(spec) == 90
     trials = results["trials"]
     assert len(trials) == 12 and all(t["failed"] == [] for t in trials)
     first = trials[0]  # lr 0.1, discount 0.8: 0.9 - 0.2 - 0.1 = 0.6, + 0.01 seed
@@ -317,14 +335,21 @@ def test_grid_scores_and_the_best_is_the_highest_score(tmp_path) -> None:
     for method, entry in results["methods"].items():
         own = [t for t in trials if t["method"] == method]
         best = entry["best"]
-        assert best["score"] == max(t["score"] for t in own)
-        assert best["values"] == {"learning_rate": 0.3, "discount": 0.9}
-        assert best["interval"]["low"] <= best["score"] <= best["interval"]["high"]  # 5 seeds: an interval
+        assert best["selection"]["score"] == max(t["score"] for t in own)
+        assert best["values"] == {"learning_rate": 0.3, "discount": 0.9} and not best["default"]
+        again = best["rescore"]  # 0.9 + 0.01 x the mean of seeds 5..9
+        assert again["score"] == pytest.approx(0.97) and again["seeds"] == [5, 6, 7, 8, 9]
+        assert again["interval"]["low"] <= again["score"] <= again["interval"]["high"]
+        assert [r["values"]["discount"] for r in entry["rescored"]] == [0.9, 0.95, 0.8]  # the top 3
         default = next(t for t in own if t["values"] == {"learning_rate": 0.1, "discount": 0.9})
-        assert entry["default"] == {"key": default["key"], "score": default["score"], "success": 1.0}
+        assert default["default"] and sum(t["default"] for t in own) == 1
+        assert entry["default"] == {
+            "key": default["key"], "score": default["score"], "success": 1.0, "rescore": None
+        }  # fmt: skip
     written = write_tuning(result, tmp_path / "out")
     tune = json.loads((tmp_path / "out" / "tune.json").read_text())
-    assert tune["methods"]["fuzzy"]["best"]["score"] == results["methods"]["fuzzy"]["best"]["score"]
+    assert tune["methods"]["fuzzy"]["best"] == results["methods"]["fuzzy"]["best"]
+    assert tune["format_version"] == 2 and tune["rescore_seeds"] == [5, 6, 7, 8, 9]
     assert json.loads((tmp_path / "out" / "trials.json").read_text())["trials"] == trials
     assert written[-1].name == "sensitivity.png" and written[-1].stat().st_size > 20_000
 
@@ -369,27 +394,81 @@ def test_a_study_at_each_methods_best_trains_with_its_best_settings(tmp_path, ca
     assert "fuzzy-seed100-" in plan and "-seed0-" not in plan and "fuzzy-literal" not in plan, plan
 
 
-def test_best_trials_picks_the_first_of_equal_scores_and_skips_failed_trials() -> None:
-    def trial(key, method, score, seeds=3):
-        seed = SeedResult(0, "job", score or 0.0, score or 0.0, {"A": score or 0.0}, 1, 1, 1)
-        q = QLearningConfig(learning_rate=0.2)
-        return TrialResult(key, method, 0, {"learning_rate": 0.2}, q, score, score, 1.0, [], [seed] * seeds)
+def made(key, method, score, seeds=3, lr=0.2):
+    """A hand-made trial result: `seeds` seeds each scoring `score` on one set (None: a failed job)."""
+    seed = SeedResult(0, "job", score or 0.0, score or 0.0, {"A": score or 0.0}, 1, 1, 1)
+    q = QLearningConfig(learning_rate=lr)
+    return TrialResult(key, method, 0, {"learning_rate": lr}, q, score, score, 1.0, [], [seed] * seeds)
 
+
+def test_best_trials_picks_the_first_of_equal_scores_and_skips_failed_trials() -> None:
     trials = [
-        trial("a", "fuzzy", 0.4),
-        trial("b", "fuzzy", None),
-        trial("c", "fuzzy", 0.5),
-        trial("d", "fuzzy", 0.5),
+        made("a", "fuzzy", 0.4),
+        made("b", "fuzzy", None),
+        made("c", "fuzzy", 0.5),
+        made("d", "fuzzy", 0.5),
     ]
+    rescores = {key: made(key + "'", "fuzzy", 0.3) for key in "acd"}  # equal re-scores
     chosen = {
-        m: c.to_dict() for m, c in best_trials(trials + [trial("e", "fql", None)], ["fuzzy", "fql"]).items()
+        m: c.to_dict()
+        for m, c in best_trials(trials + [made("e", "fql", None)], ["fuzzy", "fql"], rescores, 3).items()
     }
-    assert chosen["fuzzy"]["best"]["trial"] == "c" and chosen["fuzzy"]["trials"] == {"scored": 3, "all": 4}
+    fuzzy = chosen["fuzzy"]
+    assert fuzzy["best"]["trial"] == "c" and fuzzy["trials"] == {"scored": 3, "all": 4}
+    assert [r["trial"] for r in fuzzy["rescored"]] == ["c", "d", "a"]  # by selection score, c before d
     assert (
-        chosen["fuzzy"]["best"]["interval"] is None
-        and "fewer than 5" in chosen["fuzzy"]["best"]["interval_note"]
+        fuzzy["best"]["rescore"]["interval"] is None
+        and "fewer than 5" in fuzzy["best"]["rescore"]["interval_note"]
     )
-    assert chosen["fql"]["best"] is None and chosen["fuzzy"]["default"] is None  # not the defaults
+    assert chosen["fql"]["best"] is None and fuzzy["default"] is None  # not the defaults
+
+
+def test_the_best_is_the_highest_re_score_not_the_highest_selection_score() -> None:
+    trials = [
+        made("a", "fuzzy", 0.6),
+        made("d", "fuzzy", 0.5, lr=0.1),
+        made("c", "fuzzy", 0.55),
+        made("z", "fuzzy", 0.1),
+    ]
+    rescores = {
+        "a": made("a2", "fuzzy", 0.40, 5),
+        "c": made("c2", "fuzzy", 0.45, 5),
+        "d": made("d2", "fuzzy", 0.52, 5),
+    }
+    choice = best_trials(trials, ["fuzzy"], rescores, 3)["fuzzy"]
+    entry = choice.to_dict()
+    assert [b.trial.key for b in choice.rescored] == ["a", "c", "d"]  # z is not among the top 3
+    best = entry["best"]
+    assert best["trial"] == "d" and best["default"] and best["q"] == asdict(QLearningConfig())
+    assert best["selection"]["score"] == 0.5 and best["rescore"]["score"] == pytest.approx(0.52)
+    assert best["rescore"]["key"] == "d2" and best["rescore"]["interval"]["point"] == pytest.approx(0.52)
+    assert entry["default"] == {"key": "d", "score": 0.5, "success": 0.5, "rescore": pytest.approx(0.52)}
+    failed = {**rescores, "d": replace(rescores["d"], score=None, failed=["seed 4: physics unstable"])}
+    assert best_trials(trials, ["fuzzy"], failed, 3)["fuzzy"].best.trial.key == "c"  # a failed re-score: out
+
+
+def test_a_grid_tuning_names_the_best_by_its_re_score(tmp_path) -> None:
+    def sct(job):  # on the spec's seeds (0-2) discount 0.9 wins; on fresh seeds (5-9) 0.95 does
+        fresh = job.seed >= 3 and job.training.q.discount == 0.95
+        return truth(job) + (0.2 if fresh else 0.0)
+
+    spec = parse_tune(
+        grid(methods=["fuzzy"], space={"learning_rate": [0.3], "discount": [0.8, 0.9, 0.95, 0.99]}), "s.json"
+    )
+    result = run_tuning(spec, JobStore(tmp_path / "store"), EngineOptions(workers=1), run=FakeEngine(sct=sct))
+    trials = result.trials_json()["trials"]
+    assert [t["values"] for t in trials[:1]] == [{"learning_rate": 0.1, "discount": 0.9}] and trials[0][
+        "default"
+    ]
+    assert len(trials) == 5 and len(result.trials_json()["rescores"]) == 3  # the defaults' trial and the grid
+    fuzzy = result.tune_json()["methods"]["fuzzy"]
+    assert max(trials, key=lambda t: t["score"])["values"]["discount"] == 0.9  # the selection's best
+    assert fuzzy["best"]["values"] == {"learning_rate": 0.3, "discount": 0.95}  # the re-score's best
+    assert fuzzy["best"]["rescore"]["score"] > fuzzy["best"]["selection"]["score"]
+    assert fuzzy["default"]["key"] == trials[0]["key"] and fuzzy["default"]["rescore"] is None
+    write_tuning(result, tmp_path / "t")
+    tuned, _ = load_best(tmp_path / "t" / "tune.json")  # reproduce --tuned takes the re-score's best
+    assert (tuned["fuzzy"].learning_rate, tuned["fuzzy"].discount) == (0.3, 0.95)
 
 
 def test_a_trial_with_a_failed_job_has_no_score(tmp_path) -> None:
@@ -413,7 +492,12 @@ def test_tpe_asks_in_rounds_and_tells_each_trial_its_score(tmp_path) -> None:
         run_tuning(spec, JobStore(tmp_path / "store"), options, run=engine, study_factory=factory(studies))
     )
     assert [seed for seed, _ in studies] == [7, 7]  # one study per method, the spec's seed
-    assert [len(call) for call in engine.calls] == [2 * 2 * 3, 2 * 2 * 3, 2 * 1 * 3]  # rounds of 2, 2, 1
+    assert [len(call) for call in engine.calls] == [
+        2 * 2 * 3,
+        2 * 2 * 3,
+        2 * 1 * 3,
+        2 * 3 * 5,
+    ]  # + re-scoring
     trials = results["trials"]
     assert [(t["method"], t["round"]) for t in trials] == [
         ("conventional", 0), ("conventional", 0), ("fuzzy", 0), ("fuzzy", 0),
@@ -429,16 +513,18 @@ def test_tpe_asks_in_rounds_and_tells_each_trial_its_score(tmp_path) -> None:
             0.99,
             False,
         )
+        assert own[0]["values"] == {"learning_rate": 0.1, "discount": 0.9} and own[0]["default"]  # enqueued
+        assert not any(t["default"] for t in own[1:])
         for n, t in enumerate(own):
             assert t["values"] == {
                 "learning_rate": asked[(n, "learning_rate")][3],
                 "discount": asked[(n, "discount")][3],
             }
     # every round's asks come before its jobs run, its tells after: a told trial's score is known
-    assert seen[-1] == (30, 30)
-    assert results["methods"]["fuzzy"]["best"]["score"] == max(
-        t["score"] for t in trials if t["method"] == "fuzzy"
-    )
+    assert seen[-1] == (60, 60)  # 2 methods x 5 trials x 3 seeds, and 2 x 3 x 5 re-scoring
+    fuzzy = results["methods"]["fuzzy"]
+    assert fuzzy["best"]["selection"]["score"] == max(t["score"] for t in trials if t["method"] == "fuzzy")
+    assert fuzzy["default"]["key"] == next(t["key"] for t in trials if t["method"] == "fuzzy")
 
 
 def test_the_first_round_is_what_a_run_proposes_first(tmp_path) -> None:
@@ -483,7 +569,7 @@ def test_tpe_on_optuna_proposes_the_same_trials_again(tmp_path) -> None:
     two = as_json(run_tuning(spec, JobStore(tmp_path / "b"), EngineOptions(workers=1), run=FakeEngine()))
     assert [t["key"] for t in one["trials"]] == [t["key"] for t in two["trials"]]
     values = [tuple(t["values"].values()) for t in one["trials"]]
-    assert len(set(values)) == 12
+    assert len(set(values)) == 12 and values[0] == (0.1, 0.9)  # the defaults first, enqueued on Optuna
     for lr, discount in values:
         assert 0.01 <= lr <= 0.5 and 0.5 <= discount <= 0.99
     other = as_json(
@@ -496,15 +582,15 @@ def test_tpe_on_optuna_proposes_the_same_trials_again(tmp_path) -> None:
 
 # -- the real engine ------------------------------------------------------------------------------
 def test_a_tuning_resumes_computing_nothing_the_second_time(tmp_path) -> None:
-    data = grid(methods=["conventional"], space={"learning_rate": [0.2]}, validation_sets=1, task=FAST_TASK)
-    spec = parse_tune(data, "spec.json")
+    data = grid(methods=["conventional"], space={"learning_rate": [0.1]}, validation_sets=1, task=FAST_TASK)
+    spec = parse_tune(data, "spec.json")  # one trial, the defaults: 3 jobs, and 5 re-scoring them
     store = JobStore(tmp_path / "store")
     first = as_json(run_tuning(spec, store, EngineOptions(workers=1, bare_seconds=0.01)))
-    assert first["engine"]["computed"] == 3 and first["engine"]["reused"] == 0
+    assert first["engine"]["computed"] == 8 and first["engine"]["reused"] == 0
     again = as_json(
         run_tuning(parse_tune(data, "again.json"), store, EngineOptions(workers=1, bare_seconds=0.01))
     )
-    assert again["engine"]["computed"] == 0 and again["engine"]["reused"] == 3
+    assert again["engine"]["computed"] == 0 and again["engine"]["reused"] == 8
     assert again["trials"] == first["trials"]
 
 
@@ -516,7 +602,11 @@ def test_the_command_line_runs_resumes_and_writes_its_outputs(tmp_path) -> None:
     env = {"PYTHONPATH": SRC, "PATH": "/usr/bin:/bin"}
     run = [sys.executable, "-m", "omniq", "tune", str(path), "--out", str(tmp_path / "out")]
     dry = subprocess.run([*run, "--dry-run"], capture_output=True, text=True, env=env, timeout=120)
-    assert dry.returncode == 0 and "2 trials (1 method x 2), 6 jobs, 0 already in the store" in dry.stdout
+    assert (
+        dry.returncode == 0
+        and "2 trials (1 method x 2, the defaults' among them), 6 jobs, 0 already" in dry.stdout
+    )
+    assert "re-scoring: each method's top 3 on 5 fresh seeds, 10 jobs" in dry.stdout
     done = subprocess.run(
         [*run, "--quiet", "--workers", "2"], capture_output=True, text=True, env=env, timeout=600
     )
@@ -525,7 +615,7 @@ def test_the_command_line_runs_resumes_and_writes_its_outputs(tmp_path) -> None:
     assert {p.name for p in out.iterdir()} >= {"trials.json", "tune.json", "sensitivity.png", "store"}
     tune = json.loads((out / "tune.json").read_text())
     trials = json.loads((out / "trials.json").read_text())
-    assert set(tune["methods"]) == {"fuzzy"} and trials["engine"]["computed"] == 6
+    assert set(tune["methods"]) == {"fuzzy"} and trials["engine"]["computed"] == 6 + 10
     again = subprocess.run(
         [*run, "--quiet", "--workers", "2"], capture_output=True, text=True, env=env, timeout=300
     )
@@ -552,7 +642,7 @@ def test_the_tpe_sampler_on_optuna_and_the_real_engine_resumes(tmp_path) -> None
     )
     assert done.returncode == 0, done.stderr
     trials = json.loads((tmp_path / "out" / "trials.json").read_text())
-    assert [t["round"] for t in trials["trials"]] == [0, 1] and trials["engine"]["computed"] == 6
+    assert [t["round"] for t in trials["trials"]] == [0, 1] and trials["engine"]["computed"] == 6 + 10
     first_key = trials["trials"][0]["key"]
     assert first_key in dry.stdout
     again = subprocess.run(

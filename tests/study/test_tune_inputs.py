@@ -45,7 +45,7 @@ def _set(data: dict, path: str, value: object) -> dict:
 
 # (case, the change (a key path and its value; KeyError: removed), what the one line says)
 MALFORMED = [
-    ("format_version 99", ("format_version", 99), "format version 99 is newer than this omniq reads (1)"),
+    ("format_version 99", ("format_version", 99), "format version 99 is newer than this omniq reads (2)"),
     ("format_version as text", ("format_version", "1"), "format_version must be a whole number"),
     ("methods as a list", ("methods", ["fuzzy"]), "methods is a list, not an object"),
     ("no methods key", ("methods", KeyError), "not an omniq tune.json (no 'methods')"),

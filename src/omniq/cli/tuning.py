@@ -15,9 +15,13 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
 
     jobs = JobStore(store)
     methods = f"{len(spec.methods)} method{'s' if len(spec.methods) > 1 else ''}"
+    from omniq.study.design.rescoring import RESCORE_SEEDS, RESCORE_TOP, rescore_jobs, tuning_trials
+
     if spec.sampler == "grid":
-        trials = spec.grid_trials()
-        head = f"{len(trials)} trials ({methods} x {spec.trials_per_method})"
+        trials = tuning_trials(spec)
+        head = (
+            f"{len(trials)} trials ({methods} x {len(trials) // len(spec.methods)}, the defaults' among them)"
+        )
     else:
         from omniq.study.tuning import first_round
 
@@ -39,6 +43,11 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
     lines.append(
         f"{head}, {total} jobs, {stored} already in the store; to compute: "
         + cost_estimate(steps, workers, spec.model)
+    )
+    again = rescore_jobs(spec, len(trials) // len(spec.methods) if spec.sampler == "grid" else spec.trials)
+    lines.append(
+        f"then re-scoring: each method's top {RESCORE_TOP} on {RESCORE_SEEDS} fresh seeds, {again} jobs, "
+        f"about {again * trials[0].jobs[0].estimated_steps() / 1e6:.1f} M physics steps"
     )
     if spec.sampler == "tpe":
         per_job = trials[0].jobs[0].estimated_steps()
@@ -79,12 +88,14 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             print(f"{method}: no trial scored")
             continue
         values = ", ".join(f"{k}={v:.4g}" for k, v in best.trial.values.items())
-        interval = best.interval
+        values += " (the defaults)" if best.trial.is_default else ""
+        interval, again = best.interval, best.rescore
         shown = f" [{interval.low:.3f}, {interval.high:.3f}]" if interval else f" ({best.interval_note})"
         default = entry.default
-        versus = f"; at the defaults {default.score:.3f}" if default else ""
+        versus = f"; the defaults' selection score {default.score:.3f}" if default else ""
         print(
-            f"{method}: {values}: score {best.trial.score:.3f}{shown}, success {best.trial.success:.0%}{versus}"
+            f"{method}: {values}: re-score {again.score:.3f}{shown}, success {again.success:.0%} "
+            f"(selection score {best.trial.score:.3f}{versus})"
         )
     print(f"tune: {out / 'tune.json'}")
     return 0

@@ -8,6 +8,9 @@ and runs on Ray as on local workers. The grid sampler's trials all run at once; 
 (Optuna's TPE, imported only then: `omniq.study.run.tuning`) proposes each method's trials in rounds
 of `batch` through ask and tell: a round's jobs, every method's, run together, then each trial's
 score is told. A trial with a failed job has no score; the next run computes the job again.
+Each method's first trial is at the defaults (`omniq.study.design.rescoring`), and after the trials
+each method's top 3 by selection score run again on 5 fresh seeds, in one more engine run, before the
+best is named: the highest re-score (`omniq.study.analysis.tuning.best_trials`).
 """
 
 from __future__ import annotations
@@ -25,10 +28,19 @@ from omniq.study.analysis.tuning import (
     TuningResult,
     best_trials,
     seed_result,
+    top_trials,
     trial_result,
 )
 from omniq.study.base.jobspec import with_prerequisites
 from omniq.study.base.records import JobRecord
+from omniq.study.design.rescoring import (
+    RESCORE_TOP,
+    default_values,
+    rescore_jobs,
+    rescore_seeds,
+    rescore_trial,
+    tuning_trials,
+)
 from omniq.study.design.tuned import parse_best
 from omniq.study.design.tuning import Trial, TuneSpec
 from omniq.study.run.engine import EngineOptions, run_specs
@@ -59,10 +71,13 @@ def score_trial(
 
 
 def planned_jobs(spec: TuneSpec) -> int:
-    """How many jobs the tuning runs (for tpe at most: a value proposed twice is one trial's jobs)."""
+    """How many jobs the tuning runs, the defaults' trials and the re-scoring's included (at most: a
+    value proposed twice is one trial's jobs; a method with fewer scored trials re-scores fewer)."""
     if spec.sampler == "grid":
-        return len(with_prerequisites([j for t in spec.grid_trials() for j in t.jobs]))
-    return len(spec.methods) * spec.trials * spec.seeds
+        trials = tuning_trials(spec)
+        jobs = len(with_prerequisites([j for t in trials for j in t.jobs]))
+        return jobs + rescore_jobs(spec, len(trials) // len(spec.methods))
+    return len(spec.methods) * spec.trials * spec.seeds + rescore_jobs(spec, spec.trials)
 
 
 def run_tuning(
@@ -79,29 +94,49 @@ def run_tuning(
     rate and starts its workers, or Ray)."""
     rounds = Rounds(store, planned_jobs(spec), options, run)
     if spec.sampler == "grid":
-        trials = spec.grid_trials()
+        trials = tuning_trials(spec)
         records, failures = rounds([j for t in trials for j in t.jobs])
         results = [score_trial(t, records, failures) for t in trials]
     else:
-        results = _tpe(
-            spec, rounds, study_factory or partial(optuna_study, startup_trials=spec.startup_trials)
-        )
-    return TuningResult(spec.identity(), rounds.totals, results, best_trials(results, spec.methods))
+        results = _tpe(spec, rounds, study_factory)
+    rescores = _rescore(spec, rounds, results)
+    chosen = best_trials(results, spec.methods, rescores, RESCORE_TOP)
+    seeds = tuple(rescore_seeds(spec))
+    return TuningResult(spec.identity(), rounds.totals, results, chosen, list(rescores.values()), seeds)
+
+
+def _rescore(spec: TuneSpec, rounds: Rounds, results: list[TrialResult]) -> dict[str, TrialResult]:
+    """Each method's top trials by selection score on the re-scoring seeds, every method's jobs in
+    one engine run: the re-scores by the selected trial's key."""
+    top = [t for method in spec.methods for t in top_trials(results, method, RESCORE_TOP)]
+    again = {t.key: rescore_trial(spec, t.method, t.values) for t in top}
+    if not again:
+        return {}
+    records, failures = rounds([j for t in again.values() for j in t.jobs])
+    return {key: score_trial(trial, records, failures) for key, trial in again.items()}
+
+
+def _proposers(spec: TuneSpec, study_factory: StudyFactory | None) -> dict[str, Proposer]:
+    """Per method an ask-and-tell proposer whose first trial is the defaults' (enqueued). Every
+    method's study has the sampler's seed, so all methods start from the same random trials."""
+    factory = study_factory or partial(optuna_study, startup_trials=spec.startup_trials)
+    proposers = {m: Proposer(*factory(spec.seed), spec.space) for m in spec.methods}
+    for proposer in proposers.values():
+        proposer.enqueue(default_values(spec))
+    return proposers
 
 
 def first_round(spec: TuneSpec, study_factory: StudyFactory | None = None) -> list[Trial]:
     """The tpe sampler's first round of trials (what `run_tuning` proposes before any tell: the
     same every run), for --dry-run."""
-    factory = study_factory or partial(optuna_study, startup_trials=spec.startup_trials)
-    proposers = {m: Proposer(*factory(spec.seed), spec.space) for m in spec.methods}
+    proposers = _proposers(spec, study_factory)
     size = min(spec.batch, spec.trials)
     return [spec.trial(m, p.ask()[1]) for m, p in proposers.items() for _ in range(size)]
 
 
-def _tpe(spec: TuneSpec, rounds: Rounds, study_factory: StudyFactory) -> list[TrialResult]:
-    """The tpe sampler's rounds: per method `batch` asks, every method's jobs at once, then the tells.
-    Every method's study has the sampler's seed, so all methods start from the same random trials."""
-    proposers = {m: Proposer(*study_factory(spec.seed), spec.space) for m in spec.methods}
+def _tpe(spec: TuneSpec, rounds: Rounds, study_factory: StudyFactory | None) -> list[TrialResult]:
+    """The tpe sampler's rounds: per method `batch` asks, every method's jobs at once, then the tells."""
+    proposers = _proposers(spec, study_factory)
     results: list[TrialResult] = []
     for round_ in range(math.ceil(spec.trials / spec.batch)):
         size = min(spec.batch, spec.trials - round_ * spec.batch)

@@ -5,32 +5,38 @@ these classes their schema, key for key.
 Scores: a seed's score is its final policy's mean SCT over the validation sets (each set's SCT the
 mean over its legs, a missed target counting 0: `omniq.task.legs`), its success the share of the
 sets' targets reached; a trial's score and success are the means over its seeds (so over seeds x
-sets). A trial with a failed job (unstable physics) has no score and is never chosen. A method's best
-trial is the one with the highest score (the first proposed among equals); with at least
-`MIN_INTERVAL_SEEDS` seeds its score has a 95 % bootstrap interval over whole policies (a resampled
-seed brings all its sets), with fewer it is flagged.
+sets): its selection score. A trial with a failed job (unstable physics) has no score and is never
+chosen. Each method's top trials by selection score (the first proposed among equals) are re-scored
+on fresh seeds (`omniq.study.design.rescoring`), and its best is the one with the highest re-score
+(the higher selection score among equals): the best of several noisy selection scores overstates what
+its values give, the re-score does not. With at least `MIN_INTERVAL_SEEDS` re-scoring seeds the
+re-score has a 95 % bootstrap interval over whole policies (a resampled seed brings all its sets).
 
 trials.json: `format_version`; `spec` (the spec's identity); `engine` (summed over the engine's runs:
 jobs, reused, computed, failed, physics_steps, wall_time_s, rounds, engine, workers and the store);
 `trials`, in the order proposed: `key`, `method`, `round` (0 for grid), `values` (the hyperparameters
 searched), `q` (the whole QLearningConfig), `score`, `success` (null where a job failed),
-`training_steps` (the seeds' mean control steps of experience: what the budget bought; the
+`default` (whether it is the trial at `QLearningConfig`'s defaults), `training_steps` (the seeds'
+mean control steps of experience: what the budget bought; the
 curriculum's episodes end when it converges, so the caps are equal across methods and trials, not the
 steps), `failed` (reasons), and `seeds`: per seed `seed`, `job` (its folder in the store), `score`,
 `success`, `sets` ({name: SCT}), `episodes`, `training_steps` (control steps of experience),
-`physics_steps` (the whole job's, evaluations included).
+`physics_steps` (the whole job's, evaluations included); `rescore_seeds`, and `rescores`: the
+re-scoring trials, in the same form.
 
-tune.json: `format_version`, `spec`, `note`, and `methods`: per method `trials` (scored / in all) and
-`best`: `trial` (its key), `values`, `q`, `score`, `success`, `seeds`, `training_steps`, `interval`
-({point, low, high} of the score, or null) and `interval_note` (why there is none), null where no
-trial of the method has a score; and `default`: the `key`, `score` and `success` of the trial at
-`QLearningConfig`'s defaults, where the space holds it (else null).
+tune.json: `format_version`, `spec`, `note`, `rescore_seeds`, and `methods`: per method `trials`
+(scored / in all), `rescored` (its top trials by selection score, best first, each as `best` is) and
+`best`: `trial` (its key), `values`, `q`, `default` (whether it is the defaults' trial), `selection`
+({`key`, `score`, `success`, `seeds`, `training_steps`} on the spec's seeds) and `rescore` (the same
+on the re-scoring seeds, with `interval`: {point, low, high} of the score or null, and
+`interval_note`); null where no trial of the method has a re-score. `default`: the `key`, `score`,
+`success` and `rescore` (its re-score, null where it was not among the top) of the defaults' trial.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
@@ -39,11 +45,12 @@ from omniq.learning.config import QLearningConfig
 from omniq.study.analysis.statistics import Interval, bootstrap_ci
 from omniq.study.base.records import JobRecord, RunTotals
 
-TUNE_FORMAT_VERSION = 1
+TUNE_FORMAT_VERSION = 2  # 2: the defaults' trial, the re-scoring
 MIN_INTERVAL_SEEDS = 5  # seeds a best score needs for its interval
 SELECTION_NOTE = (
     "each best score is the highest of several noisy scores on the validation sets, so it overstates "
-    "what the chosen values give on fresh seeds and sets; read the verdicts from a study on the test sets"
+    "what the chosen values give on fresh seeds and sets, so each method's top trials are re-scored on "
+    "fresh seeds and the best is the highest re-score; read the verdicts from a study on the test sets"
 )
 
 
@@ -76,53 +83,62 @@ class TrialResult:
     failed: list[str]
     seeds: list[SeedResult]
 
+    @property
+    def is_default(self) -> bool:
+        """Whether this is the trial at `QLearningConfig`'s defaults."""
+        return self.q == QLearningConfig()
+
+    def summary(self) -> dict:
+        """Its key and scores over its seeds (tune.json's `selection` and `rescore`)."""
+        seeds = [s.seed for s in self.seeds]
+        return {"key": self.key, "score": self.score, "success": self.success, "seeds": seeds,
+                "training_steps": self.training_steps}  # fmt: skip
+
     def to_dict(self) -> dict:
         """JSON-ready form (one of trials.json's trials)."""
-        return {**asdict(self), "q": asdict(self.q)}
+        return {**asdict(self), "q": asdict(self.q), "default": self.is_default}
 
 
 @dataclass(frozen=True)
 class BestTrial:
-    """A method's best trial, with its score's interval over whole policies (None with few seeds)."""
+    """One of a method's top trials by selection score and its re-score on fresh seeds, with the
+    re-score's interval over whole policies (None with few seeds or a failed job)."""
 
-    trial: TrialResult
+    trial: TrialResult  # as selected, on the spec's seeds
+    rescore: TrialResult  # its values again on the re-scoring seeds
     interval: Interval | None
     interval_note: str
 
     def to_dict(self) -> dict:
         """JSON-ready form (tune.json's `best`)."""
         t = self.trial
-        return {
-            "trial": t.key,
-            "values": t.values,
-            "q": asdict(t.q),
-            "score": t.score,
-            "success": t.success,
-            "seeds": len(t.seeds),
-            "training_steps": t.training_steps,
-            "interval": None if self.interval is None else self.interval.as_dict(),
-            "interval_note": self.interval_note,
-        }
+        interval = None if self.interval is None else self.interval.as_dict()
+        rescore = {**self.rescore.summary(), "interval": interval, "interval_note": self.interval_note}
+        return {"trial": t.key, "values": t.values, "q": asdict(t.q), "default": t.is_default,
+                "selection": t.summary(), "rescore": rescore}  # fmt: skip
 
 
 @dataclass(frozen=True)
 class MethodChoice:
-    """One method's trials: how many scored, the best, and the trial at the defaults (where tried)."""
+    """One method's trials: how many scored, its top trials re-scored, the best of them, and the
+    trial at the defaults (None where its job failed)."""
 
     scored: int
     trials: int
     best: BestTrial | None
     default: TrialResult | None  # the trial at omniq's defaults: what tuning gained
+    rescored: tuple[BestTrial, ...] = ()  # the top trials by selection score, in that order
 
     def to_dict(self) -> dict:
         """JSON-ready form (one of tune.json's methods)."""
-        default = self.default
+        d = self.default
+        again = next((b.rescore.score for b in self.rescored if d is not None and b.trial.key == d.key), None)
+        default = None if d is None else {"key": d.key, "score": d.score, "success": d.success}
         return {
             "trials": {"scored": self.scored, "all": self.trials},
             "best": None if self.best is None else self.best.to_dict(),
-            "default": None
-            if default is None
-            else {"key": default.key, "score": default.score, "success": default.success},
+            "rescored": [b.to_dict() for b in self.rescored],
+            "default": None if default is None else {**default, "rescore": again},
         }
 
 
@@ -134,6 +150,8 @@ class TuningResult:
     engine: RunTotals
     trials: list[TrialResult]
     methods: dict[str, MethodChoice]
+    rescores: list[TrialResult] = field(default_factory=list)  # the re-scoring trials
+    rescore_seeds: tuple[int, ...] = ()
     note: str = SELECTION_NOTE
 
     def trials_json(self) -> dict:
@@ -143,6 +161,8 @@ class TuningResult:
             "spec": self.spec,
             "engine": self.engine.as_dict(),
             "trials": [t.to_dict() for t in self.trials],
+            "rescore_seeds": list(self.rescore_seeds),
+            "rescores": [t.to_dict() for t in self.rescores],
         }
 
     def tune_json(self) -> dict:
@@ -151,6 +171,7 @@ class TuningResult:
             "format_version": TUNE_FORMAT_VERSION,
             "spec": self.spec,
             "note": self.note,
+            "rescore_seeds": list(self.rescore_seeds),
             "methods": {name: m.to_dict() for name, m in self.methods.items()},
         }
 
@@ -200,22 +221,42 @@ def trial_result(
     )
 
 
-def _best(trial: TrialResult) -> BestTrial:
-    seeds = trial.seeds
+def top_trials(trials: Sequence[TrialResult], method: str, count: int) -> list[TrialResult]:
+    """`method`'s `count` scored trials with the highest selection score, best first (the first
+    proposed among equals)."""
+    scored = [t for t in trials if t.method == method and t.score is not None]
+    return sorted(scored, key=lambda t: -t.score)[:count]  # sorted is stable
+
+
+def _rescored(trial: TrialResult, rescore: TrialResult) -> BestTrial:
+    seeds = rescore.seeds
+    if rescore.score is None:
+        return BestTrial(trial, rescore, None, f"a re-scoring job failed ({'; '.join(rescore.failed)})")
     if len(seeds) < MIN_INTERVAL_SEEDS:
-        return BestTrial(trial, None, f"{len(seeds)} seeds, fewer than {MIN_INTERVAL_SEEDS}: no interval")
+        return BestTrial(
+            trial, rescore, None, f"{len(seeds)} seeds, fewer than {MIN_INTERVAL_SEEDS}: no interval"
+        )
     names = list(seeds[0].sets)
     matrix = np.array([[s.sets[n] for n in names] for s in seeds], dtype=float)
-    return BestTrial(trial, bootstrap_ci(matrix, np.mean, rng=0), "95 % bootstrap over whole policies")
+    interval = bootstrap_ci(matrix, np.mean, rng=0)
+    return BestTrial(trial, rescore, interval, "95 % bootstrap over whole policies")
 
 
-def best_trials(trials: Sequence[TrialResult], methods: Sequence[str]) -> dict[str, MethodChoice]:
-    """Per method its best scored trial (the first among equal scores) and the trial at the defaults."""
+def best_trials(
+    trials: Sequence[TrialResult], methods: Sequence[str], rescores: Mapping[str, TrialResult], top: int
+) -> dict[str, MethodChoice]:
+    """Per method: its `top` trials by selection score with their re-scores (`rescores`: by the
+    selected trial's key), the best the highest re-score (the higher selection score among equals;
+    None where every re-score failed), and the trial at the defaults."""
     chosen: dict[str, MethodChoice] = {}
     for method in methods:
         own = [t for t in trials if t.method == method]
-        scored = [t for t in own if t.score is not None]
-        defaults = [t for t in scored if t.q == QLearningConfig()]
-        best = _best(max(scored, key=lambda t: t.score)) if scored else None  # max keeps the first of equals
-        chosen[method] = MethodChoice(len(scored), len(own), best, defaults[0] if defaults else None)
+        defaults = [t for t in own if t.score is not None and t.is_default]
+        again = tuple(
+            _rescored(t, rescores[t.key]) for t in top_trials(trials, method, top) if t.key in rescores
+        )
+        scored = [b for b in again if b.rescore.score is not None]
+        best = max(scored, key=lambda b: b.rescore.score) if scored else None  # max keeps the first
+        count = sum(t.score is not None for t in own)
+        chosen[method] = MethodChoice(count, len(own), best, defaults[0] if defaults else None, again)
     return chosen

@@ -18,7 +18,8 @@ Keys (the first three are required):
 
 - `methods`: study variants (`omniq.study.design.study`: conventional, fuzzy, fql, the blends,
   the finer grids); each is tuned on its own, over the same space, with the same settings.
-- `seeds`: policies per trial, an integer in [3, 100]: seeds 0..N-1.
+- `seeds`: policies per trial, an integer in [3, 100]: seeds 0..N-1 (each method's trial at the
+  defaults and the re-scoring of its top 3 on seeds N..N+4: `omniq.study.design.rescoring`).
 - `space`: per hyperparameter (`TUNABLE`: the `QLearningConfig` fields learning_rate, discount,
   epsilon_start, epsilon_decay, epsilon_floor, continuation_epsilon_start) its values: for the grid
   sampler a non-empty list of distinct numbers in [0, 1]; for tpe a range, `[low, high]` or
@@ -100,6 +101,7 @@ MAX_JOBS = 100_000  # jobs of one tuning, all methods, trials and seeds together
 DEFAULT_BATCH = 4
 DEFAULT_STARTUP = 10  # Optuna's own n_startup_trials (capped below `trials`)
 DEFAULT_VALIDATION_SETS = 4
+RESCORE_TOP, RESCORE_SEEDS = 3, 5  # per method its top trials, re-scored on fresh seeds (`rescoring`)
 
 
 @dataclass(frozen=True)
@@ -163,8 +165,8 @@ class TuneSpec:
         """The validation sets that score every trial."""
         return tuple(shipped_generated_sets("validation")[: self.validation_sets])
 
-    def trial(self, method: str, values: dict[str, float]) -> Trial:
-        """The trial of `method` with `values` (the other hyperparameters at their defaults)."""
+    def trial(self, method: str, values: dict[str, float], seeds: range | None = None) -> Trial:
+        """The trial of `method` with `values` (the others at their defaults), seeds 0..N-1 or `seeds`."""
         variant: Variant = VARIANTS[method]
         values = {name: float(values[name]) for name in self.space}  # the space's order
         try:
@@ -182,7 +184,7 @@ class TuneSpec:
                 self.model,
                 self.log,
             )
-            for seed in range(self.seeds)
+            for seed in seeds or range(self.seeds)
         )
         return Trial(method, tuple(values.items()), jobs)
 
@@ -198,12 +200,8 @@ class TuneSpec:
     @property
     def trials_per_method(self) -> int:
         """How many trials each method gets."""
-        if self.sampler == "grid":
-            sizes = [len(values) for values in self.space.values()]
-            count = 1
-            for size in sizes:
-                count *= size
-            return count
+        if self.sampler == "grid":  # the defaults' trial aside (`rescoring.tuning_trials`)
+            return math.prod(len(values) for values in self.space.values())
         return self.trials
 
     def identity(self) -> dict:
@@ -358,11 +356,12 @@ def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
         raise ConfigError(f"{source}: sampler must be one of {', '.join(SAMPLERS)}, got {sampler!r}"[:200])
     space = _space(data, sampler, source)
     trials, batch, seed, startup, per_method = _sampling(data, sampler, space, source)
-    jobs = len(methods) * per_method * seeds
+    per_method += sampler == "grid"  # the grid's and (at most) the defaults' trial
+    jobs = len(methods) * (per_method * seeds + RESCORE_TOP * RESCORE_SEEDS)
     if jobs > MAX_JOBS:
         raise ConfigError(
-            f"{source}: {jobs:,} jobs ({len(methods)} methods x {per_method:,} trials x {seeds} seeds), "
-            f"more than {MAX_JOBS:,}"
+            f"{source}: {jobs:,} jobs ({len(methods)} methods x ({per_method:,} trials x {seeds} seeds + "
+            f"{RESCORE_TOP} x {RESCORE_SEEDS} re-scoring)), more than {MAX_JOBS:,}"
         )
     validation = _integer(data, "validation_sets", 1, SHIPPED_SETS, DEFAULT_VALIDATION_SETS, source)
     training = _settings(data, "training", TrainingConfig, TRAINING_KEYS, source)

@@ -4,8 +4,9 @@ Everything is read from the results (their "spec" is the tuning's identity), so 
 nothing of the design or the engine. The figure: per hyperparameter of the space (columns) the
 score (top row: mean SCT over seeds x validation sets) and the success (bottom row) of every
 trial, per method (colours): a seed's value as a faint dot, the trial's mean as a marker with its
-standard error over seeds, each method's best trial as a star; on a grid, a line through the best
-trial at each value of the hyperparameter (the others at their best for it).
+standard error over seeds, each method's best trial (by its re-score on fresh seeds) as a star, the
+trial at the defaults ringed; on a grid, a line through the best trial at each value of the
+hyperparameter (the others at their best for it).
 """
 
 from __future__ import annotations
@@ -89,6 +90,8 @@ def sensitivity_figure(results: TuningResult, path: Path) -> Path:
                     for x, mean, trial in zip(xs, means, trials):
                         if trial.key == best.get(method):
                             ax.plot(x, mean, "*", markersize=14, color=color, markeredgecolor="black")
+                        if trial.is_default:
+                            ax.plot(x, mean, "o", markersize=11, fillstyle="none", color="black")
                 if grid and trials:
                     line = _profile(trials, name, measure)
                     xs = [_shifted(x, offset, log, span) for x, _ in line]
@@ -106,7 +109,7 @@ def sensitivity_figure(results: TuningResult, path: Path) -> Path:
     sets = len(spec["validation_sets"])
     fig.suptitle(
         f"tuning {spec['name']}: {spec['sampler']}, {spec['seeds']} seeds x {sets} validation set(s) per trial\n"
-        "dots: seeds; markers: trial means +- s.e.; stars: each method's best",
+        "dots: seeds; markers: trial means +- s.e.; stars: each method's best (re-scored); rings: the defaults",
         fontsize=10,
     )
     return save_figure(fig, path)

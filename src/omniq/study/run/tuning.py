@@ -58,6 +58,10 @@ class Proposer:
         values = {n: handle.suggest_float(n, r.low, r.high, log=r.log) for n, r in self.space.items()}
         return handle, values
 
+    def enqueue(self, values: Mapping[str, float]) -> None:
+        """Have the next `ask` give `values` (Optuna's `enqueue_trial`): the defaults' trial."""
+        self.study.enqueue_trial(dict(values), skip_if_exists=False)
+
     def tell(self, handle: object, score: float | None) -> None:
         if score is None:
             self.study.tell(handle, state=self.failed_state)
