@@ -606,7 +606,7 @@ def test_the_command_line_runs_resumes_and_writes_its_outputs(tmp_path) -> None:
         dry.returncode == 0
         and "2 trials (1 method x 2, the defaults' among them), 6 jobs, 0 already" in dry.stdout
     )
-    assert "re-scoring: each method's top 3 on 5 fresh seeds, 10 jobs" in dry.stdout
+    assert "re-scoring: each method's top 3 on 5 fresh seeds (3..7), 10 jobs at most" in dry.stdout
     done = subprocess.run(
         [*run, "--quiet", "--workers", "2"], capture_output=True, text=True, env=env, timeout=600
     )
@@ -660,3 +660,16 @@ def test_the_help_explains_the_command(capsys) -> None:
     assert exit_.value.code == 0
     for words in ("validation sets", "trials.json", "tune.json", "sensitivity.png", "--engine", "--dry-run"):
         assert words in text
+
+
+def test_the_job_cap_counts_the_defaults_trial_and_the_re_scoring() -> None:
+    tens = [round(0.05 + 0.09 * k, 2) for k in range(10)]
+    space = {"learning_rate": tens, "discount": tens, "epsilon_start": tens}  # 1,000 combinations
+    with pytest.raises(ConfigError, match=r"100,115 jobs \(1 methods x \(1,001 trials x 100 seeds \+ 3 x 5"):
+        parse_tune(grid(methods=["fuzzy"], seeds=100, space=space), "spec.json")  # 100,000 without them
+    with pytest.raises(ConfigError, match="100,015 jobs"):  # tpe's defaults are one of its trials
+        parse_tune(tpe(methods=["fuzzy"], seeds=100, trials=1000, batch=10), "spec.json")
+    assert planned_jobs(parse_tune(tpe(), "spec.json")) == 2 * 5 * 3 + 2 * 3 * 5
+    assert (
+        planned_jobs(parse_tune(grid(space={"learning_rate": [0.2, 0.3]}), "s.json")) == 2 * 3 * 3 + 2 * 3 * 5
+    )

@@ -11,12 +11,11 @@ from omniq.files import strict_json
 
 def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported late: no mujoco at startup)
     """--dry-run: every trial (grid) or the rounds (tpe), what the store holds, an estimate of the rest."""
+    from omniq.study.design.rescoring import tuning_trials
     from omniq.study.run.store import JobStore
 
     jobs = JobStore(store)
     methods = f"{len(spec.methods)} method{'s' if len(spec.methods) > 1 else ''}"
-    from omniq.study.design.rescoring import RESCORE_SEEDS, RESCORE_TOP, rescore_jobs, tuning_trials
-
     if spec.sampler == "grid":
         trials = tuning_trials(spec)
         head = (
@@ -44,11 +43,6 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
         f"{head}, {total} jobs, {stored} already in the store; to compute: "
         + cost_estimate(steps, workers, spec.model)
     )
-    again = rescore_jobs(spec, len(trials) // len(spec.methods) if spec.sampler == "grid" else spec.trials)
-    lines.append(
-        f"then re-scoring: each method's top {RESCORE_TOP} on {RESCORE_SEEDS} fresh seeds, {again} jobs, "
-        f"about {again * trials[0].jobs[0].estimated_steps() / 1e6:.1f} M physics steps"
-    )
     if spec.sampler == "tpe":
         per_job = trials[0].jobs[0].estimated_steps()
         whole = len(spec.methods) * spec.trials * spec.seeds
@@ -56,7 +50,22 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
             f"all {spec.trials} trials per method: {whole} jobs at most, "
             + cost_estimate(per_job * whole, workers, spec.model)
         )
+    lines.append(_rescoring(spec, trials, workers))
     return "\n".join(lines)
+
+
+def _rescoring(spec, trials: list, workers: int) -> str:
+    """--dry-run's line on the re-scoring: its seeds, its jobs (at most: the trials follow the scores), its cost."""
+    from omniq.study.design.rescoring import RESCORE_SEEDS, RESCORE_TOP, rescore_jobs, rescore_seeds
+
+    per_method = len(trials) // len(spec.methods) if spec.sampler == "grid" else spec.trials
+    jobs = rescore_jobs(spec, per_method)
+    seeds = rescore_seeds(spec)
+    return (
+        f"then re-scoring: each method's top {RESCORE_TOP} on {RESCORE_SEEDS} fresh seeds ({seeds[0]}..{seeds[-1]}), "
+        f"{jobs} jobs at most, "
+        + cost_estimate(jobs * trials[0].jobs[0].estimated_steps(), workers, spec.model)
+    )
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
@@ -112,7 +121,9 @@ def add_tune(sub: argparse._SubParsersAction) -> None:
         "sets (seed 2, disjoint from the test sets) by its mean SCT over seeds x sets. The grid sampler runs "
         "every combination; the tpe sampler (Optuna, pip install -e '.[tune]') proposes trials in rounds. Every "
         "job goes through the study's job store (an interrupted tuning resumes; the same spec gives the same "
-        "trials) and engine. Writes trials.json (every trial), tune.json (each method's best values and score) "
+        "trials) and engine. Each method's defaults are always one of its trials, and its top 3 trials are "
+        "re-scored on 5 fresh seeds: its best is the highest re-score. Writes trials.json (every trial), "
+        "tune.json (each method's best values, selection score and re-score) "
         "and sensitivity.png into --out. The spec's format: omniq.study.design.tuning's docstring; shipped "
         "specs: experiments/tune/.",
     )
