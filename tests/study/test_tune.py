@@ -1,6 +1,7 @@
 """`omniq tune`: the grid sampler's trials, specs refused naming the key, the same trial keys from the
 same spec, a tuning that resumes computing nothing, the tpe sampler's ask and tell (on a stand-in study
-that records them, and on Optuna where it is installed), and each method's best being its highest score.
+that records them, and on Optuna where it is installed), each method's defaults always a trial, and its
+best the highest re-score of its top 3 trials on fresh seeds.
 
 Most tests stand a fake engine in for `run_specs` (synthetic records whose SCT is a known function of
 the trial's values, or of the values and the seed); the resume test and the slow command-line test run real jobs, the smallest that
@@ -407,6 +408,7 @@ def test_best_trials_picks_the_first_of_equal_scores_and_skips_failed_trials() -
         made("b", "fuzzy", None),
         made("c", "fuzzy", 0.5),
         made("d", "fuzzy", 0.5),
+        made("c", "fuzzy", 0.5),  # proposed twice: one trial
     ]
     rescores = {key: made(key + "'", "fuzzy", 0.3) for key in "acd"}  # equal re-scores
     chosen = {
@@ -414,7 +416,7 @@ def test_best_trials_picks_the_first_of_equal_scores_and_skips_failed_trials() -
         for m, c in best_trials(trials + [made("e", "fql", None)], ["fuzzy", "fql"], rescores, 3).items()
     }
     fuzzy = chosen["fuzzy"]
-    assert fuzzy["best"]["trial"] == "c" and fuzzy["trials"] == {"scored": 3, "all": 4}
+    assert fuzzy["best"]["trial"] == "c" and fuzzy["trials"] == {"scored": 4, "all": 5}
     assert [r["trial"] for r in fuzzy["rescored"]] == ["c", "d", "a"]  # by selection score, c before d
     assert (
         fuzzy["best"]["rescore"]["interval"] is None

@@ -223,9 +223,12 @@ def trial_result(
 
 def top_trials(trials: Sequence[TrialResult], method: str, count: int) -> list[TrialResult]:
     """`method`'s `count` scored trials with the highest selection score, best first (the first
-    proposed among equals)."""
-    scored = [t for t in trials if t.method == method and t.score is not None]
-    return sorted(scored, key=lambda t: -t.score)[:count]  # sorted is stable
+    proposed among equals; a trial tpe proposed twice counts once)."""
+    firsts: dict[str, TrialResult] = {}
+    for trial in trials:
+        if trial.method == method and trial.score is not None:
+            firsts.setdefault(trial.key, trial)
+    return sorted(firsts.values(), key=lambda t: -t.score)[:count]  # sorted is stable
 
 
 def _rescored(trial: TrialResult, rescore: TrialResult) -> BestTrial:
