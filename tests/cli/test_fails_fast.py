@@ -34,7 +34,10 @@ def test_a_tuning_of_800000_jobs_is_refused_by_its_count_at_once(tmp_path, capsy
     assert run(["tune", str(tmp_path / "spec.json"), "--dry-run", "--out", str(tmp_path / "out")]) == 2
     assert time.perf_counter() - started < 10
     line = one_line(capsys.readouterr().err)
-    assert f"800,000 jobs (8 methods x 1,000 trials x 100 seeds), more than {MAX_JOBS:,}" in line
+    counted = (
+        "8 methods x (1,001 trials x 100 seeds + 3 x 5 re-scoring)"  # the defaults' trial, the re-scoring
+    )
+    assert f"800,920 jobs ({counted}), more than {MAX_JOBS:,}" in line
     assert not (tmp_path / "out").exists()
 
 
