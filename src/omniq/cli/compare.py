@@ -62,10 +62,11 @@ def add_compare(sub: argparse._SubParsersAction) -> None:
         help="studies side by side, or pairs of variants of one study with the Holm correction",
         description="With one or more `omniq reproduce` outputs: per variant of each its SCT, success, SPL, "
         "SCT ratio to the same study's conventional Q-learning and command variation per metre, each with "
-        "the study's own whole-policy 95 %% interval ('n < 5' under 5 seeds). With --pairs A B ... and one "
+        "the study's own whole-policy 95 % interval ('n < 5' under 5 seeds). With --pairs A B ... and one "
         "output: A minus B on seven measures (test SCT, final, mean, late and worst validation score, "
         "control steps to success 0.9, censored at the budget, and command variation per metre), each with "
-        "its whole-policy 95 %% bootstrap interval and a Holm-adjusted p-value over every pair's measures.",
+        "a Welch 95 % interval over seeds and a two-sided permutation p-value, Holm-adjusted over every "
+        "pair's measures.",
     )
     p.add_argument(
         "studies", nargs="+", metavar="[LABEL=]FOLDER", help="an omniq reproduce output (with results.json)"
