@@ -113,7 +113,7 @@ that study's intervals (`omniq.study.analysis.power`; simulated power 0.82 at 12
 
 VARIANT_SETS = {
     "powered": POWERED,
-    "paper": MAIN + BLENDS + GRIDS,
+    "paper": MAIN + EXECUTION + BLENDS + GRIDS,
     "main": MAIN,
     "resolution": RESOLUTION,
 }
