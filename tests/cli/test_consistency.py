@@ -31,7 +31,7 @@ def test_train_json_says_what_the_text_says(tmp_path, capsys) -> None:
 
 def test_targets_json_names_what_it_wrote(tmp_path, capsys) -> None:
     out = tmp_path / "sets.json"
-    assert main(["targets", "--sets", "2", "--seed", "3", "--out", str(out), "--json"]) == 0
+    assert main(["targets", "--sets", "2", "--draw-seed", "3", "--out", str(out), "--json"]) == 0
     assert json.loads(capsys.readouterr().out) == {"sets": 2, "seed": 3, "out": str(out)}
     assert len(json.loads(out.read_text())["sets"]) == 2
 
@@ -64,3 +64,34 @@ def test_an_old_flag_spelling_still_works_and_says_what_to_write(tmp_path, capsy
         == "omniq: --seed is deprecated here: write --noise-seed (the same value)"
     )
     assert "--noise-seed" in parser._subparsers._group_actions[0].choices["evaluate"].format_help()
+
+
+def test_targets_draw_seed_and_silent_keep_their_old_spellings_for_one_release(tmp_path, capsys) -> None:
+    new, old = tmp_path / "new.json", tmp_path / "old.json"
+    assert main(["targets", "--sets", "2", "--draw-seed", "7", "--out", str(new), "--silent"]) == 0
+    assert capsys.readouterr() == ("", "")  # silent: nothing on either stream
+    assert main(["targets", "--sets", "2", "--seed", "7", "--out", str(old), "--quiet"]) == 0
+    printed = capsys.readouterr()
+    assert printed.out == "" and printed.err.splitlines() == [
+        "omniq: --seed is deprecated here: write --draw-seed (the same value)",
+        "omniq: --quiet is deprecated here: write --silent (the same meaning)",
+    ]
+    assert old.read_bytes() == new.read_bytes()  # the same draw
+    assert main(["targets", "--sets", "2", "--draw-seed", "8", "--out", str(new)]) == 0
+    assert capsys.readouterr().out == f"2 target sets (seed 8) -> {new}\n"
+    assert new.read_bytes() != old.read_bytes()
+
+
+def test_no_flag_name_means_two_things_across_commands() -> None:
+    """--seed is a training seed and --quiet "no progress bar" wherever they are shown in a help."""
+    from omniq.cli import build_parser
+
+    (sub,) = [a for a in build_parser()._actions if hasattr(a, "choices") and isinstance(a.choices, dict)]
+    meanings: dict[str, set[str]] = {"--seed": set(), "--quiet": set()}
+    for command, parser in sub.choices.items():
+        for action in parser._actions:
+            for flag in set(action.option_strings) & set(meanings):
+                if action.help != "==SUPPRESS==":
+                    meanings[flag].add(f"{command}: {action.help}")
+    assert meanings["--quiet"] and all(h.endswith(": no progress bar") for h in meanings["--quiet"])
+    assert meanings["--seed"] and all("training seed" in h for h in meanings["--seed"]), meanings["--seed"]

@@ -46,7 +46,18 @@ def test_the_shipped_draws_are_what_the_generator_gives_and_disjoint() -> None:
 
 def test_omniq_targets_writes_what_evaluate_reads(tmp_path) -> None:
     out = tmp_path / "sets.json"
-    command = [sys.executable, "-m", "omniq.cli", "targets", "--sets", "3", "--seed", "11", "--out", str(out)]
+    command = [
+        sys.executable,
+        "-m",
+        "omniq.cli",
+        "targets",
+        "--sets",
+        "3",
+        "--draw-seed",
+        "11",
+        "--out",
+        str(out),
+    ]
     assert subprocess.run(command, capture_output=True).returncode == 0
     first = out.read_bytes()
     assert subprocess.run(command, capture_output=True).returncode == 0  # its own output: written again
@@ -55,7 +66,7 @@ def test_omniq_targets_writes_what_evaluate_reads(tmp_path) -> None:
     assert json.loads(first)["generator"] == {"seed": 11, "sets": 3, "version": 1}
 
 
-@pytest.mark.parametrize("argv", [["--sets", "0"], ["--sets", "2", "--seed", "-1"], ["--sets", "x"]])
+@pytest.mark.parametrize("argv", [["--sets", "0"], ["--sets", "2", "--draw-seed", "-1"], ["--sets", "x"]])
 def test_bad_numbers_exit_2(tmp_path, argv) -> None:
     command = [sys.executable, "-m", "omniq.cli", "targets", *argv, "--out", str(tmp_path / "s.json")]
     out = subprocess.run(command, capture_output=True, text=True)

@@ -26,8 +26,8 @@ class Parser(argparse.ArgumentParser):
 
 
 class Deprecated(argparse.Action):
-    """An old spelling of a flag, kept for one release: stores into the new flag's dest and says on
-    stderr, in one line, what to write instead."""
+    """An old spelling of a flag, kept for one release: stores into the new flag's dest (a switch, given
+    `nargs=0`, stores its `const`) and says on stderr, in one line, what to write instead."""
 
     def __init__(self, option_strings: list[str], dest: str, *, new: str, **kwargs: object) -> None:
         self.new = new
@@ -42,10 +42,9 @@ class Deprecated(argparse.Action):
         values: object,
         option_string: str | None = None,
     ) -> None:
-        print(
-            f"omniq: {option_string} is deprecated here: write {self.new} (the same value)", file=sys.stderr
-        )
-        setattr(namespace, self.dest, values)
+        same = "the same meaning" if self.nargs == 0 else "the same value"
+        print(f"omniq: {option_string} is deprecated here: write {self.new} ({same})", file=sys.stderr)
+        setattr(namespace, self.dest, self.const if self.nargs == 0 else values)
 
 
 class Bounded(Bound):

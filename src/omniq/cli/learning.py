@@ -158,12 +158,12 @@ def _cmd_targets(args: argparse.Namespace) -> int:
     out = check_writable_file(args.out)
     if out.exists() and not _is_targets_output(out):
         raise OmniqError(f"--out {out} exists and is not a file `omniq targets` wrote; choose another name")
-    sets = draw_sets(args.sets, args.seed)
-    write_text(out, strict_json(sets_document(sets, args.seed)) + "\n")
+    sets = draw_sets(args.sets, args.draw_seed)
+    write_text(out, strict_json(sets_document(sets, args.draw_seed)) + "\n")
     if args.json:
-        print(strict_json({"sets": len(sets), "seed": args.seed, "out": str(out)}, indent=None))
-    elif not args.quiet:
-        print(f"{len(sets)} target sets (seed {args.seed}) -> {out}")
+        print(strict_json({"sets": len(sets), "seed": args.draw_seed, "out": str(out)}, indent=None))
+    elif not args.silent:
+        print(f"{len(sets)} target sets (seed {args.draw_seed}) -> {out}")
     return 0
 
 
@@ -190,9 +190,11 @@ def add_targets(sub: argparse._SubParsersAction) -> None:
         "seed 1 (the study's) and 16 of seed 2 (validation) in omniq/data/generated_sets.json.",
     )
     p.add_argument("--sets", type=SET_COUNT, required=True, help=f"how many sets, in {SET_COUNT}")
-    p.add_argument("--seed", type=SEED, default=0, help=f"seed of the draw, in {SEED} (default 0)")
+    p.add_argument("--draw-seed", type=SEED, default=0, help=f"seed of the draw, in {SEED} (default 0)")
+    p.add_argument("--seed", dest="draw_seed", type=SEED, action=Deprecated, new="--draw-seed")
     p.add_argument("--out", required=True, help="the JSON file to write (for evaluate --targets)")
-    p.add_argument("--quiet", action="store_true", help="print nothing")
+    p.add_argument("--silent", action="store_true", help="print nothing on success")
+    p.add_argument("--quiet", dest="silent", action=Deprecated, new="--silent", nargs=0, const=True)
     p.add_argument(
         "--json", action="store_true", help="print one JSON object (sets, seed, out) instead of text"
     )

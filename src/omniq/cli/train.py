@@ -196,7 +196,10 @@ def add_train(sub: argparse._SubParsersAction) -> None:
         "and the two rotations) or 18 (sixteen translations 22.5 degrees apart and the two rotations)",
     )
     p.add_argument(
-        "--seed", type=SEED, default=0, help=f"random seed, sensor noise included, in {SEED} (default 0)"
+        "--seed",
+        type=SEED,
+        default=0,
+        help=f"the training seed (its draws, sensor noise included), in {SEED} (default 0)",
     )
     p.add_argument(
         "--out", required=True, help="folder for q_table.npz (or tile_weights.npz) and policy.json"
