@@ -15,6 +15,8 @@ import math
 import numbers
 import os
 import stat
+from collections.abc import Iterable, Sequence
+from dataclasses import fields
 from pathlib import Path
 from typing import BinaryIO
 
@@ -236,6 +238,136 @@ class Bound:
 SEED = Bound(int, 0, 2**32 - 1)  # a seed (of numpy's generators: non-negative, 32 bits)
 TARGET_TIME_LIMIT = Bound(float, 0.0, 3600.0, open_low=True)  # s a target may stay
 BUDGET_STEPS = Bound(int, 1, 10**9)  # control steps of a whole training
+UNIT = Bound(float, 0.0, 1.0)  # a rate or a probability: a Q-learning hyperparameter
+
+
+def _expected(value: object, kind: str) -> str | None:
+    """What a value of dataclass field type `kind` (as written: int, float, bool, str, an enum, X | None,
+    tuple[X, ...], a nested config) must be, where the JSON `value` is not that; None where it is."""
+    if kind.endswith(" | None"):
+        inner = _expected(value, kind.removesuffix(" | None"))
+        return None if value is None or inner is None else f"{inner} or null"
+    if kind.startswith("tuple["):
+        size, item = None if "..." in kind else kind.count(",") + 1, kind[6:-1].split(",")[0]
+        fits = isinstance(value, (list, tuple)) and size in (None, len(value))
+        fits = fits and all(_expected(v, item) is None for v in value)
+        items = "whole numbers" if item == "int" else "numbers"
+        return None if fits else f"a list of {f'{size} ' if size else ''}{items}"
+    if kind in ("int", "float"):
+        whole = kind == "int"
+        kinds = numbers.Integral if whole else numbers.Real
+        fits = isinstance(value, kinds) and not isinstance(value, bool)
+        fits = fits and (
+            abs(value) < 10**300 if isinstance(value, numbers.Integral) else math.isfinite(value)
+        )
+        return None if fits else ("a whole number" if whole else "a number")
+    if kind == "bool":
+        return None if isinstance(value, bool) else "true or false"
+    if kind in ("str", "Method", "Blend"):
+        return None if isinstance(value, str) else "text"
+    nested = kind.endswith("Config") or kind == "Faults"
+    return "an object" if nested and not isinstance(value, dict) else None
+
+
+def _shown(value: object) -> str:
+    return repr(value)[:80]
+
+
+class Spec:
+    """One JSON object of settings (a sweep or tuning spec, a policy.json's config, a part of one), read
+    key by key: the one way omniq reads settings. Each refusal is one `ConfigError` line, `SOURCE: ...`
+    naming the key by its path in the file: `training must be an object with KEYS, got [1]`,
+    `unknown key 'training.warp'; known: KEYS`, `seeds is missing`, `seeds must be a whole number in
+    [1, 100], got True`, `seeds must lie in [1, 100], got 0`, `sampler must be one of grid, tpe, got 'x'`.
+    `source` names the file ("": the caller adds it); `path` is the object's own ("training.")."""
+
+    def __init__(self, data: object, source: str, keys: Iterable[str], path: str = "") -> None:
+        self.source, self.path, self.keys = source, path, tuple(keys)
+        if not isinstance(data, dict):
+            shown = f"{path.rstrip('.') or 'the file'} must be an object with {', '.join(self.keys)}"
+            raise self.error(f"{shown}, got {_shown(data)}")
+        unknown = sorted(set(data) - set(self.keys), key=str)
+        if unknown:
+            raise self.error(f"unknown key {path + str(unknown[0])!r}; known: {', '.join(self.keys)}")
+        self.data: dict = data
+
+    def error(self, message: str) -> ConfigError:
+        """A `ConfigError` of `message`, the source in front."""
+        return ConfigError(f"{self.source}: {message}" if self.source else message)
+
+    def require(self, *keys: str) -> None:
+        """Refuse the first of `keys` the object lacks."""
+        for key in keys:
+            if key not in self.data:
+                raise self.error(f"{self.path}{key} is missing")
+
+    def number(self, key: str, bound: Bound, default: object = None) -> int | float:
+        """The number `key` (a whole one where `bound` is of int) in `bound`."""
+        return self.check(self.data.get(key, default), bound, key)
+
+    def check(self, value: object, bound: Bound, key: str) -> int | float:
+        """`value` (of `key`, or an item of it) as a number in `bound`."""
+        try:
+            return bound.check(value, self.path + key)
+        except ConfigError as exc:
+            raise self.error(str(exc)) from None
+
+    def _refuse(self, key: str, expected: str) -> ConfigError:
+        return self.error(f"{self.path}{key} must be {expected}, got {_shown(self.data.get(key))}")
+
+    def choice(self, key: str, choices: Sequence[str], default: str | None = None) -> str:
+        """The text `key`, one of `choices`."""
+        value = self.data.get(key, default)
+        if not isinstance(value, str) or value not in choices:
+            raise self._refuse(key, f"one of {', '.join(choices)}")
+        return value
+
+    def choices(self, key: str, choices: Sequence[str], default: object = None) -> tuple[str, ...]:
+        """The non-empty list `key` of distinct `choices`."""
+        value = self.data.get(key, default)
+        if (
+            not isinstance(value, list)
+            or not value
+            or not all(isinstance(v, str) and v in choices for v in value)
+        ):
+            raise self._refuse(key, f"a non-empty list of {', '.join(choices)}")
+        twice = [v for k, v in enumerate(value) if v in value[:k]]
+        if twice:
+            raise self.error(f"{self.path}{key} names {twice[0]!r} twice")
+        return tuple(value)
+
+    def flag(self, key: str, default: bool) -> bool:
+        """The boolean `key`."""
+        if not isinstance(self.data.get(key, default), bool):
+            raise self._refuse(key, "true or false")
+        return self.data.get(key, default)
+
+    def text(self, key: str, default: str) -> str:
+        """The text `key`, not blank."""
+        value = self.data.get(key, default)
+        if not isinstance(value, str) or not value.strip():
+            raise self._refuse(key, "text")
+        return value
+
+    def part(self, key: str, keys: Iterable[str]) -> Spec:
+        """The object `key` (default empty) as a `Spec` of its own `keys`."""
+        return Spec(self.data.get(key, {}), self.source, keys, f"{self.path}{key}.")
+
+    def fields(self, cls: type) -> dict[str, object]:
+        """The object as keyword arguments of dataclass `cls` (each key one of its fields), every value of
+        its field's type (`_expected`); the values' ranges are the dataclass's own checks."""
+        kinds = {field.name: str(field.type) for field in fields(cls)}
+        for key, value in self.data.items():
+            expected = _expected(value, kinds[key])
+            if expected:
+                raise self._refuse(key, expected)
+        return dict(self.data)
+
+
+def read_fields(cls: type, data: object, source: str, path: str = "", only: Iterable[str] = ()) -> dict:
+    """`data` (decoded JSON) as keyword arguments of dataclass `cls` (`Spec.fields`; its keys `only`
+    those where given), refused in one `ConfigError` line naming the key."""
+    return Spec(data, source, only or [field.name for field in fields(cls)], path).fields(cls)
 
 
 def check_instance(value: object, kinds: type | tuple[type, ...], where: str, accepts: str) -> object:

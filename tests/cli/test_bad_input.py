@@ -262,7 +262,7 @@ ROWS = [
     (
         "policy.json field of the wrong type",
         lambda t: ["evaluate", policy(t, _string_field), "--no-log"],
-        "policy.json: n_distance must be an integer, got '2'",
+        "policy.json: config.n_distance must be a whole number, got '2'",
     ),
 ]
 

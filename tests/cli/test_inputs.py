@@ -149,12 +149,12 @@ ROWS = [
     (
         "nested lists as distance breakpoints",
         lambda t: sweep(t, grids=[{"distance_breakpoints": [[[2], [6]]]}]),
-        "distance_breakpoints must be a number, got [2]",
+        "grids[0].distance_breakpoints must be a list of numbers or null, got [[2], [6]]",
     ),
     (
         "max_episodes 2.5",
         lambda t: sweep(t, fixed={"max_episodes": 2.5}),
-        "max_episodes must be an integer, got 2.5",
+        "fixed.max_episodes must be a whole number, got 2.5",
     ),
     (
         "max_episodes beyond --episodes' bound",
@@ -179,7 +179,7 @@ ROWS = [
     (
         "a weak wheel that is no wheel",
         lambda t: sweep(t, grids=[{"wheel_torque_scale": [0.5], "weak_wheel": [1.5]}]),
-        "weak_wheel must be an integer, got 1.5",
+        "grids[0].weak_wheel must be a whole number, got 1.5",
     ),
     # -- flags
     (

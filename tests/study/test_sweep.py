@@ -49,15 +49,22 @@ def numbers(results: dict) -> list:
 @pytest.mark.parametrize(
     "change, message",
     [
-        ({"methods": ["bogus"]}, "methods must be a list"),
-        ({"seeds": 0}, "seeds must be an integer"),
-        ({"seeds": True}, "seeds must be an integer"),
-        ({"grids": [{"warp_speed": [1]}]}, "unknown sweep parameter 'warp_speed'"),
-        ({"grids": [{"eval.max_speed": [0.4]}]}, "unknown sweep parameter 'eval.max_speed'"),
-        ({"grids": [{"control_period": []}]}, "non-empty list"),
+        ({"methods": ["bogus"]}, "methods must be a non-empty list of conventional, fuzzy"),
+        ({"methods": ["fuzzy", "fuzzy"]}, "methods names 'fuzzy' twice"),
+        ({"seeds": 0}, r"seeds must lie in \[1, 100\], got 0"),
+        ({"seeds": True}, r"seeds must be a whole number in \[1, 100\], got True"),
+        ({"grids": [{"warp_speed": [1]}]}, "unknown key 'grids\\[0\\].warp_speed'; known: control_period"),
+        ({"grids": [{"eval.max_speed": [0.4]}]}, "unknown key 'grids\\[0\\].eval.max_speed'"),
+        ({"grids": [{"control_period": []}]}, r"grids\[0\].control_period must be a non-empty list"),
+        (
+            {"grids": [{"control_period": ["slow"]}]},
+            r"grids\[0\].control_period must be a number, got 'slow'",
+        ),
+        ({"fixed": {"max_episodes": 2.5}}, "fixed.max_episodes must be a whole number, got 2.5"),
         ({"grid": {"control_period": [0.5]}}, "either grid or grids"),
         ({"colour": "red"}, "unknown key 'colour'"),
-        ({"test_sets": ["Test9"]}, "test_sets must be a list"),
+        ({"test_sets": ["Test9"]}, "test_sets must be a non-empty list of Test1"),
+        ({"log": "yes"}, "log must be true or false, got 'yes'"),
     ],
 )
 def test_bad_specs_are_refused_naming_the_field(change, message) -> None:

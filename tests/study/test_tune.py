@@ -218,22 +218,22 @@ def test_the_same_spec_gives_the_same_trial_keys() -> None:
     [
         ({"colour": "red"}, "unknown key 'colour'"),
         ({"methods": ["bogus"]}, "methods must be a non-empty list"),
-        ({"methods": ["fuzzy", "fuzzy"]}, "methods names a method twice"),
-        ({"seeds": 2}, r"seeds must be an integer in \[3, 100\]"),
-        ({"seeds": True}, "seeds must be an integer"),
-        ({"space": {"alpha": [0.1]}}, "unknown hyperparameter space.alpha"),
+        ({"methods": ["fuzzy", "fuzzy"]}, "methods names 'fuzzy' twice"),
+        ({"seeds": 2}, r"seeds must lie in \[3, 100\], got 2"),
+        ({"seeds": True}, r"seeds must be a whole number in \[3, 100\]"),
+        ({"space": {"alpha": [0.1]}}, "unknown key 'space.alpha'; known: learning_rate"),
         ({"space": {"learning_rate": []}}, "space.learning_rate must be a non-empty list"),
         ({"space": {"learning_rate": [0.1, 0.1]}}, "lists a value twice"),
         ({"space": {"discount": [1.5]}}, r"space.discount must lie in \[0, 1\]"),
-        ({"space": {"discount": ["0.9"]}}, "space.discount must be a number"),
+        ({"space": {"discount": ["0.9"]}}, r"space.discount must be a number in \[0, 1\], got '0.9'"),
         ({"space": {}}, "space must be a non-empty object"),
         ({"sampler": "random"}, "sampler must be one of grid, tpe"),
         ({"trials": 4}, "trials is for the tpe sampler"),
-        ({"validation_sets": 17}, r"validation_sets must be an integer in \[1, 16\]"),
+        ({"validation_sets": 17}, r"validation_sets must lie in \[1, 16\]"),
         ({"training": {"max_episodes": 0}}, "max_episodes must be a whole number"),
-        ({"training": {"max_episodes": "many"}}, "training.max_episodes must be an integer"),
-        ({"training": {"q": {}}}, "unknown training setting 'q'"),
-        ({"training": {"warp": 1}}, "unknown training setting 'warp'"),
+        ({"training": {"max_episodes": "many"}}, "training.max_episodes must be a whole number, got 'many'"),
+        ({"training": {"q": {}}}, "unknown key 'training.q'"),
+        ({"training": {"warp": 1}}, "unknown key 'training.warp'; known: distance_breakpoints, max_episodes"),
         ({"task": {"target_time_limit": -1}}, "target_time_limit must be positive"),
         ({"log": "yes"}, "log must be true or false"),
     ],
@@ -246,14 +246,14 @@ def test_bad_grid_specs_are_refused_naming_the_key(change, message) -> None:
 @pytest.mark.parametrize(
     "change, message",
     [
-        ({"trials": None}, "trials must be an integer"),
-        ({"batch": 0}, r"batch must be an integer in \[1, 1000\]"),
+        ({"trials": None}, r"trials must be a whole number in \[1, 1000\], got None"),
+        ({"batch": 0}, r"batch must lie in \[1, 1000\]"),
         ({"space": {"learning_rate": [0.1, 0.2, 0.3]}}, "space.learning_rate must be a range"),
         ({"space": {"learning_rate": [0.3, 0.1]}}, "low must be below high"),
         ({"space": {"learning_rate": {"low": 0, "high": 0.5, "log": True}}}, "a log range needs low > 0"),
-        ({"space": {"learning_rate": {"low": 0.1, "hi": 0.5}}}, "must be .low, high. or"),
+        ({"space": {"learning_rate": {"low": 0.1, "hi": 0.5}}}, "unknown key 'space.learning_rate.hi'"),
         ({"startup_trials": 5}, r"startup_trials \(5\) must be below trials \(5\)"),
-        ({"startup_trials": -1}, r"startup_trials must be an integer in \[0, 1000\]"),
+        ({"startup_trials": -1}, r"startup_trials must lie in \[0, 1000\]"),
     ],
 )
 def test_bad_tpe_specs_are_refused_naming_the_key(change, message) -> None:
@@ -292,7 +292,7 @@ def test_the_command_line_refuses_a_bad_spec_and_a_foreign_folder_in_one_line(tm
     bad.write_text(json.dumps(grid(seeds=1)))
     assert main(["tune", str(bad), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "seeds must be an integer in [3, 100]" in err
+    assert err.count("\n") == 1 and "seeds must lie in [3, 100], got 1" in err
     foreign = tmp_path / "mine"
     foreign.mkdir()
     (foreign / "notes.txt").write_text("keep me")

@@ -61,7 +61,11 @@ MALFORMED = [
         ("methods.fuzzy.best.q.discount", "high"),
         "methods.fuzzy.best.q.discount must be a number",
     ),
-    ("a q setting it has not", ("methods.fuzzy.best.q.alpha", 0.1), "has 'alpha', not a Q-learning setting"),
+    (
+        "a q setting it has not",
+        ("methods.fuzzy.best.q.alpha", 0.1),
+        "unknown key 'methods.fuzzy.best.q.alpha'",
+    ),
     ("a q setting out of range", ("methods.fuzzy.best.q.discount", 7), "discount"),
 ]
 

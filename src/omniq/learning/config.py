@@ -3,11 +3,10 @@ hyperparameters. Every config validates in `__post_init__` and raises `ConfigErr
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from enum import Enum
 
 from omniq.errors import ConfigError
-from omniq.inputs import json_number
 
 
 class Method(str, Enum):
@@ -36,23 +35,6 @@ def parse_enum(kind: type[Enum], value: object, what: str) -> Enum:
     except ValueError:
         choices = ", ".join(member.value for member in kind)
         raise ConfigError(f"unknown {what} {value!r}; choose one of {choices}") from None
-
-
-def check_field_types(cls: type, data: dict, prefix: str = "") -> None:
-    """OmniqError naming the first field of dataclass `cls` whose value in `data` (read from JSON) has
-    the wrong type: an int field takes a whole number, a float field any number, a str or enum field
-    text, a nested config an object. Values are left to the config's own checks."""
-    for field in fields(cls):
-        if field.name not in data:
-            continue
-        value, kind, where = data[field.name], str(field.type), prefix + field.name
-        if kind in ("int", "float"):
-            json_number(value, where, integer=kind == "int")
-        elif (kind.endswith("Config") or kind == "Faults") and not isinstance(value, dict):
-            raise ConfigError(f"{where} must be an object, got {value!r}")
-        elif kind in ("str", "str | None", "Method", "Blend"):
-            if not (isinstance(value, str) or (value is None and "None" in kind)):
-                raise ConfigError(f"{where} must be a string, got {value!r}")
 
 
 class Blend(str, Enum):

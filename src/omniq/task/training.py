@@ -14,7 +14,7 @@ import numpy as np
 
 from omniq.errors import ConfigError, OmniqError
 from omniq.files import OutputKind, atomic_dir, atomic_path, check_format_version, write_text
-from omniq.inputs import BUDGET_STEPS, SEED, check_instance, check_model, json_number, read_json
+from omniq.inputs import BUDGET_STEPS, SEED, check_instance, check_model, json_number, read_fields, read_json
 from omniq.learning.actions import DEFAULT_ACTIONS, action_set
 from omniq.learning.agents import (
     Agent,
@@ -26,7 +26,7 @@ from omniq.learning.agents import (
     make_agent,
     parse_enum,
 )
-from omniq.learning.config import MAX_EPISODES, check_field_types
+from omniq.learning.config import MAX_EPISODES
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
 from omniq.provenance import provenance
 from omniq.task.env import TaskConfig
@@ -156,16 +156,14 @@ class TrainingConfig:
 
     @classmethod
     def from_dict(cls, data: dict) -> TrainingConfig:
-        """Inverse of `to_dict`."""
-        if not isinstance(data, dict):
-            raise ConfigError(f"config must be an object, got {data!r}")
-        check_field_types(cls, data)
+        """Inverse of `to_dict` (a key left out takes its default), read by `omniq.inputs.Spec`: a key
+        that is no field, or a value of the wrong type, is a ConfigError naming it ("config.q.discount
+        must be a number, got 'high'"); the values' ranges are the configs' own checks."""
+        settings = read_fields(cls, data, "", "config.")
         for key, kind in (("q", QLearningConfig), ("task", TaskConfig)):
-            check_field_types(kind, data.get(key, {}), f"{key}.")
-        data = dict(data)
-        data["q"] = QLearningConfig(**data["q"])
-        data["task"] = TaskConfig(**data["task"])
-        return cls(**data)
+            if key in settings:
+                settings[key] = kind(**read_fields(kind, settings[key], "", f"config.{key}."))
+        return cls(**settings)
 
 
 @dataclass(frozen=True)

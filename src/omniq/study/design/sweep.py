@@ -29,8 +29,8 @@ from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 
 from omniq.errors import ConfigError, OmniqError
-from omniq.inputs import json_number, read_input
-from omniq.learning.config import QLearningConfig, check_field_types
+from omniq.inputs import Bound, Spec, read_input
+from omniq.learning.config import QLearningConfig
 from omniq.sim.faults import Faults, check_qualifiers
 from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
@@ -44,7 +44,11 @@ TASK_PARAMETERS = tuple(f.name for f in fields(TaskConfig) if f.name not in ("fa
 TRAINING_PARAMETERS = ("max_episodes", "continuation_episodes", "distance_breakpoints")
 Q_PARAMETERS = tuple(f.name for f in fields(QLearningConfig))
 FAULT_PARAMETERS = tuple(f.name for f in fields(Faults))
+PARAMETERS = (
+    *TASK_PARAMETERS, *TRAINING_PARAMETERS, *Q_PARAMETERS, *FAULT_PARAMETERS, *(EVAL_PREFIX + f for f in FAULT_PARAMETERS)
+)  # fmt: skip
 SPEC_KEYS = ("name", "methods", "seeds", "test_sets", "fixed", "grid", "grids", "nominal", "log")
+SEEDS = Bound(int, 1, 100)
 VARIANTS = {v.name: v for v in MAIN + BLENDS + GRIDS}
 MAX_CELLS = 500
 
@@ -211,86 +215,69 @@ def _frozen(value: object) -> object:
 _CONFIGS = {"task": TaskConfig, "training": TrainingConfig, "q": QLearningConfig, "fault": Faults}
 
 
-def check_value(name: str, value: object, where: str) -> object:
-    """`value` of sweep parameter `name` checked by the rules of its flag and its configuration (the
-    bounds of `--fault` and `--episodes`, the types a policy.json must have); returned hashable."""
+def check_value(name: str, value: object, settings: Spec) -> object:
+    """`value` of sweep parameter `name`, read from `settings` (the object it is in), checked by the
+    rules of its flag and its configuration (the bounds of `--fault` and `--episodes`, the types a
+    policy.json must have); returned hashable."""
     section = parameter_section(name)
     key = name[len(EVAL_PREFIX) :] if section == "eval_fault" else name
     kind = _CONFIGS.get(section, Faults)
-    try:
-        if key in ("payload_offset_m", "distance_breakpoints"):
-            if not isinstance(value, list) or not value:
-                raise ConfigError(f"{key} must be a list of numbers, got {value!r}"[:200])
-            for item in value:
-                json_number(item, key)
-        else:
-            check_field_types(kind, {key: value})
-        if key != "distance_breakpoints":  # its length depends on the learner's grid: checked per job
+    Spec({key: value}, settings.source, [key], settings.path).fields(kind)
+    if key != "distance_breakpoints":  # its length depends on the learner's grid: checked per job
+        try:
             kind(**{key: _frozen(value)})
-    except OmniqError as exc:
-        raise ConfigError(f"{where}: {exc}") from None
+        except OmniqError as exc:
+            raise settings.error(f"{settings.path.rstrip('.')}: {exc}") from None
     return _frozen(value)
 
 
-def _values(name: str, values: object, where: str) -> tuple:
-    if not isinstance(values, list) or not values:
-        raise ConfigError(f"{where}: {name} must be a non-empty list of values")
-    return tuple(check_value(name, v, where) for v in values)
+def _grid(spec: Spec, index: int, grid: object) -> dict[str, tuple]:
+    """Grid `index` of the spec: each parameter's non-empty list of values, checked."""
+    cells = Spec(grid, spec.source, PARAMETERS, f"grids[{index}].")
+    if not cells.data:
+        raise spec.error(f"grids[{index}] must be a non-empty object of parameter: [values]")
+    for name, values in cells.data.items():
+        if not isinstance(values, list) or not values:
+            raise cells.error(f"{cells.path}{name} must be a non-empty list of values")
+    return {name: tuple(check_value(name, v, cells) for v in values) for name, values in cells.data.items()}
+
+
+def _grids(spec: Spec) -> tuple[dict[str, tuple], ...]:
+    """The spec's grids (`grid`: one), refused before any cell is listed where they hold too many."""
+    if "grid" in spec.data and "grids" in spec.data:
+        raise spec.error("give either grid or grids, not both")
+    grids = [spec.data["grid"]] if "grid" in spec.data else spec.data.get("grids", [])
+    if not isinstance(grids, list):
+        raise spec.error(f"grids must be a list of objects of parameter: [values], got {grids!r}"[:200])
+    size = int(spec.data.get("nominal", True) is not False) + sum(
+        math.prod(len(v) if isinstance(v, list) else 1 for v in g.values())
+        for g in grids
+        if isinstance(g, dict)
+    )
+    if size > MAX_CELLS:
+        raise spec.error(f"{size:,} cells, more than {MAX_CELLS}")
+    return tuple(_grid(spec, index, grid) for index, grid in enumerate(grids))
 
 
 def parse_sweep(data: object, source: str, model: str | None = None) -> SweepSpec:
-    """A validated `SweepSpec` from a parsed spec; ConfigError naming the bad field."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a sweep spec is an object with {', '.join(SPEC_KEYS)}")
-    unknown = sorted(set(data) - set(SPEC_KEYS))
-    if unknown:
-        raise ConfigError(f"{source}: unknown key {unknown[0]!r}; a sweep spec has {', '.join(SPEC_KEYS)}")
-    if "grid" in data and "grids" in data:
-        raise ConfigError(f"{source}: give either grid or grids, not both")
-    name = data.get("name", Path(source).stem)
-    methods = data.get("methods")
-    if not isinstance(methods, list) or not methods or not all(m in VARIANTS for m in methods):
-        raise ConfigError(f"{source}: methods must be a list of {', '.join(VARIANTS)}")
-    seeds = data.get("seeds")
-    if isinstance(seeds, bool) or not isinstance(seeds, int) or not 1 <= seeds <= 100:
-        raise ConfigError(f"{source}: seeds must be an integer in [1, 100], got {seeds!r}")
-    sets = data.get("test_sets", list(TEST_SETS))
-    known_sets = [s.name for s in shipped_test_sets()]
-    if not isinstance(sets, list) or not sets or not all(s in known_sets for s in sets):
-        raise ConfigError(f"{source}: test_sets must be a list of {', '.join(known_sets)}")
-    fixed = data.get("fixed", {})
-    if not isinstance(fixed, dict):
-        raise ConfigError(f"{source}: fixed must be an object of parameter: value")
-    grids_data = [data["grid"]] if "grid" in data else data.get("grids", [])
-    if not isinstance(grids_data, list) or not all(isinstance(g, dict) and g for g in grids_data):
-        raise ConfigError(f"{source}: grids must be a list of non-empty objects of parameter: [values]")
-    for parameter in [*fixed, *(p for g in grids_data for p in g)]:
-        parameter_section(parameter)
-    size = int(data.get("nominal", True) is not False) + sum(
-        math.prod(len(v) if isinstance(v, list) else 1 for v in g.values()) for g in grids_data
-    )
-    if size > MAX_CELLS:  # before a single cell is listed
-        raise ConfigError(f"{source}: {size:,} cells, more than {MAX_CELLS}")
-    grids = tuple({p: _values(p, v, source) for p, v in g.items()} for g in grids_data)
-    for flag in ("nominal", "log"):
-        if not isinstance(data.get(flag, True), bool):
-            raise ConfigError(f"{source}: {flag} must be true or false")
-    spec = SweepSpec(
-        str(name),
-        tuple(methods),
-        seeds,
-        tuple(sets),
-        {k: check_value(k, v, f"{source}: fixed") for k, v in fixed.items()},
-        grids,
-        data.get("nominal", True),
-        data.get("log", True),
-        model,
-    )
-    if not spec.cells():
-        raise ConfigError(f"{source}: the sweep has no cells")
-    if len(spec.cells()) > MAX_CELLS:
-        raise ConfigError(f"{source}: {len(spec.cells())} cells, more than {MAX_CELLS}")
-    return spec
+    """A validated `SweepSpec` from a parsed spec, read by `omniq.inputs.Spec`: ConfigError (one line)
+    naming the bad key."""
+    spec = Spec(data, source, SPEC_KEYS)
+    spec.require("methods", "seeds")
+    methods = spec.choices("methods", tuple(VARIANTS))
+    seeds = spec.number("seeds", SEEDS)
+    sets = spec.choices("test_sets", [s.name for s in shipped_test_sets()], list(TEST_SETS))
+    fixed = spec.part("fixed", PARAMETERS)
+    grids = _grids(spec)
+    nominal, log = spec.flag("nominal", True), spec.flag("log", True)
+    name = spec.text("name", Path(source).stem)
+    values = {k: check_value(k, v, fixed) for k, v in fixed.data.items()}
+    sweep = SweepSpec(name, methods, seeds, sets, values, grids, nominal, log, model)
+    if not sweep.cells():
+        raise spec.error("the sweep has no cells")
+    if len(sweep.cells()) > MAX_CELLS:
+        raise spec.error(f"{len(sweep.cells())} cells, more than {MAX_CELLS}")
+    return sweep
 
 
 def load_sweep(path: str | Path, model: str | None = None) -> SweepSpec:

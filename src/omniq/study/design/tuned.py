@@ -8,9 +8,10 @@ best trial whose settings are not a `QLearningConfig`'s, `spec.training` that is
 
 from __future__ import annotations
 
-from omniq.errors import ConfigError, OmniqError
+from omniq.errors import ConfigError
 from omniq.files import check_format_version
-from omniq.learning.config import QLearningConfig, check_field_types
+from omniq.inputs import read_fields
+from omniq.learning.config import QLearningConfig
 from omniq.study.design.tuning import VARIANTS
 
 NOT_TUNE_JSON = "not an omniq tune.json"
@@ -33,17 +34,11 @@ def _best_q(entry: object, method: str, source: str) -> QLearningConfig | None:
         return None
     best = _object(entry["best"], f"methods.{method}.best", source)
     q = _object(best.get("q"), f"methods.{method}.best.q", source)
+    settings = read_fields(QLearningConfig, q, source, f"methods.{method}.best.q.")
     try:
-        check_field_types(QLearningConfig, q, f"methods.{method}.best.q.")
-        return QLearningConfig(**q)
-    except OmniqError as exc:
+        return QLearningConfig(**settings)
+    except ConfigError as exc:  # a value out of its range
         raise ConfigError(f"{source}: {exc}") from None
-    except TypeError:  # a key QLearningConfig has not
-        known = sorted(QLearningConfig.__dataclass_fields__)
-        unknown = sorted(set(q) - set(known))
-        raise ConfigError(
-            f"{source}: methods.{method}.best.q has {unknown[0]!r}, not a Q-learning setting"[:240]
-        ) from None
 
 
 def parse_best(

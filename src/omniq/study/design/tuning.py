@@ -57,8 +57,8 @@ from functools import cached_property
 from pathlib import Path
 
 from omniq.errors import ConfigError, OmniqError
-from omniq.inputs import json_number, read_input
-from omniq.learning.config import QLearningConfig, check_field_types
+from omniq.inputs import SEED, UNIT, Bound, Spec, read_input
+from omniq.learning.config import QLearningConfig
 from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
 from omniq.study.design.study import BLENDS, GRIDS, MAIN, Variant
@@ -224,164 +224,104 @@ class TuneSpec:
 
 
 # -- parsing ------------------------------------------------------------------------------------
-def _integer(data: dict, key: str, low: int, high: int, default: int, source: str) -> int:
-    value = data.get(key, default)
-    if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-        raise ConfigError(f"{source}: {key} must be an integer in [{low}, {high}], got {value!r}"[:200])
-    return value
+SEEDS = Bound(int, MIN_SEEDS, MAX_SEEDS)
+TRIALS = Bound(int, 1, MAX_TRIALS)
+STARTUP_TRIALS = Bound(int, 0, MAX_TRIALS)
+VALIDATION_SETS = Bound(int, 1, SHIPPED_SETS)
 
 
-def _number_in_unit(value: object, where: str) -> float:
-    try:
-        number = float(json_number(value, where))
-    except OmniqError as exc:
-        raise ConfigError(str(exc)) from None
-    if not 0.0 <= number <= 1.0:
-        raise ConfigError(f"{where} must lie in [0, 1], got {value!r}")
-    return number
-
-
-def _grid_values(name: str, values: object, source: str) -> tuple[float, ...]:
-    where = f"{source}: space.{name}"
+def _grid_values(space: Spec, name: str) -> tuple[float, ...]:
+    values = space.data[name]
     if not isinstance(values, list) or not values:
-        raise ConfigError(f"{where} must be a non-empty list of numbers for the grid sampler")
-    numbers = tuple(_number_in_unit(v, where) for v in values)
+        raise space.error(f"space.{name} must be a non-empty list of numbers for the grid sampler")
+    numbers = tuple(float(space.check(v, UNIT, name)) for v in values)
     if len(set(numbers)) != len(numbers):
-        raise ConfigError(f"{where} lists a value twice")
+        raise space.error(f"space.{name} lists a value twice")
     return numbers
 
 
-def _range(name: str, value: object, source: str) -> Range:
-    where = f"{source}: space.{name}"
-    log = False
-    if isinstance(value, dict):
-        unknown = sorted(set(value) - {"low", "high", "log"})
-        if unknown or "low" not in value or "high" not in value:
-            raise ConfigError(f"{where} must be [low, high] or {{'low': L, 'high': H, 'log': true|false}}")
-        log = value.get("log", False)
-        if not isinstance(log, bool):
-            raise ConfigError(f"{where}.log must be true or false")
-        low, high = value["low"], value["high"]
-    elif isinstance(value, list) and len(value) == 2:
-        low, high = value
-    else:
-        raise ConfigError(
-            f"{where} must be a range for the tpe sampler: [low, high] or {{'low', 'high', 'log'}}"
+def _range(space: Spec, name: str) -> Range:
+    value = space.data[name]
+    if isinstance(value, list) and len(value) == 2:
+        value = {"low": value[0], "high": value[1]}
+    elif not isinstance(value, dict):
+        raise space.error(
+            f"space.{name} must be a range for the tpe sampler: [low, high] or {{'low', 'high', 'log'}}"
         )
-    low, high = _number_in_unit(low, f"{where} low"), _number_in_unit(high, f"{where} high")
+    bounds = Spec(value, space.source, ("low", "high", "log"), f"space.{name}.")
+    bounds.require("low", "high")
+    low, high = (float(bounds.number(key, UNIT)) for key in ("low", "high"))
     if not low < high:
-        raise ConfigError(f"{where}: low must be below high, got [{low:g}, {high:g}]")
+        raise space.error(f"space.{name}: low must be below high, got [{low:g}, {high:g}]")
+    log = bounds.flag("log", False)
     if log and low <= 0:
-        raise ConfigError(f"{where}: a log range needs low > 0, got {low:g}")
+        raise space.error(f"space.{name}: a log range needs low > 0, got {low:g}")
     return Range(low, high, log)
 
 
-def _settings(data: dict, key: str, cls: type, allowed: tuple[str, ...], source: str) -> dict:
-    settings = data.get(key, {})
-    if not isinstance(settings, dict):
-        raise ConfigError(f"{source}: {key} must be an object of setting: value")
-    unknown = sorted(set(settings) - set(allowed))
-    if unknown:
-        raise ConfigError(f"{source}: unknown {key} setting {unknown[0]!r}; known: {', '.join(allowed)}")
-    try:
-        check_field_types(cls, settings, f"{key}.")
-    except OmniqError as exc:
-        raise ConfigError(f"{source}: {exc}") from None
-    return settings
-
-
-def _methods(data: dict, source: str) -> tuple[str, ...]:
-    methods = data["methods"]
-    if (
-        not isinstance(methods, list)
-        or not methods
-        or not all(isinstance(m, str) and m in VARIANTS for m in methods)
-    ):
-        raise ConfigError(f"{source}: methods must be a non-empty list of {', '.join(VARIANTS)}")
-    if len(set(methods)) != len(methods):
-        raise ConfigError(f"{source}: methods names a method twice")
-    return tuple(methods)
-
-
-def _space(data: dict, sampler: str, source: str) -> dict:
+def _space(spec: Spec, sampler: str) -> dict:
     """The spec's space: each hyperparameter's values (grid) or range (tpe)."""
     if sampler == "grid":
-        extra = [k for k in TPE_KEYS if k in data]
+        extra = [k for k in TPE_KEYS if k in spec.data]
         if extra:
-            raise ConfigError(
-                f"{source}: {extra[0]} is for the tpe sampler; the grid sampler runs every combination"
-            )
-    space_data = data["space"]
-    if not isinstance(space_data, dict) or not space_data:
-        raise ConfigError(f"{source}: space must be a non-empty object of hyperparameter: values")
-    for name in space_data:
-        if name not in TUNABLE:
-            raise ConfigError(f"{source}: unknown hyperparameter space.{name}; tunable: {', '.join(TUNABLE)}")
+            raise spec.error(f"{extra[0]} is for the tpe sampler; the grid sampler runs every combination")
+    space = spec.part("space", TUNABLE)
+    if not space.data:
+        raise spec.error("space must be a non-empty object of hyperparameter: values")
     parse = _grid_values if sampler == "grid" else _range
-    return {name: parse(name, values, source) for name, values in space_data.items()}
+    return {name: parse(space, name) for name in space.data}
 
 
-def _sampling(data: dict, sampler: str, space: dict, source: str) -> tuple[int, int, int, int, int]:
+def _sampling(spec: Spec, sampler: str, space: dict) -> tuple[int, int, int, int, int]:
     """(trials, batch, seed, startup_trials, trials per method) of the sampler (tpe's keys; the grid's count)."""
     if sampler != "tpe":
         count = math.prod(len(values) for values in space.values())
         if count > MAX_TRIALS:
-            raise ConfigError(f"{source}: the grid has {count:,} trials per method, more than {MAX_TRIALS}")
+            raise spec.error(f"the grid has {count:,} trials per method, more than {MAX_TRIALS}")
         return 0, DEFAULT_BATCH, 0, 0, count
-    if "trials" not in data:
-        raise ConfigError(f"{source}: trials is missing (the tpe sampler's trials per method)")
-    trials = _integer(data, "trials", 1, MAX_TRIALS, 0, source)
-    batch = _integer(data, "batch", 1, MAX_TRIALS, DEFAULT_BATCH, source)
-    seed = _integer(data, "seed", 0, 2**32 - 1, 0, source)
-    startup = _integer(data, "startup_trials", 0, MAX_TRIALS, min(DEFAULT_STARTUP, trials - 1), source)
+    spec.require("trials")
+    trials = spec.number("trials", TRIALS)
+    batch = spec.number("batch", TRIALS, DEFAULT_BATCH)
+    seed = spec.number("seed", SEED, 0)
+    startup = spec.number("startup_trials", STARTUP_TRIALS, min(DEFAULT_STARTUP, trials - 1))
     if startup >= trials:  # TPE proposes only after its start-up trials: none would be TPE's
-        raise ConfigError(f"{source}: startup_trials ({startup}) must be below trials ({trials})")
+        raise spec.error(f"startup_trials ({startup}) must be below trials ({trials})")
     return trials, batch, seed, startup, trials
 
 
-def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
-    """A validated `TuneSpec` from a parsed spec; ConfigError (one line) naming the bad key."""
-    if not isinstance(data, dict):
-        raise ConfigError(f"{source}: a tuning spec is an object with {', '.join(SPEC_KEYS)}")
-    unknown = sorted(set(data) - set(SPEC_KEYS))
-    if unknown:
-        raise ConfigError(f"{source}: unknown key {unknown[0]!r}; a tuning spec has {', '.join(SPEC_KEYS)}")
-    for required in ("methods", "seeds", "space"):
-        if required not in data:
-            raise ConfigError(f"{source}: {required} is missing")
-    methods = _methods(data, source)
-    seeds = _integer(data, "seeds", MIN_SEEDS, MAX_SEEDS, 0, source)
-    sampler = data.get("sampler", "grid")
-    if sampler not in SAMPLERS:
-        raise ConfigError(f"{source}: sampler must be one of {', '.join(SAMPLERS)}, got {sampler!r}"[:200])
-    space = _space(data, sampler, source)
-    trials, batch, seed, startup, per_method = _sampling(data, sampler, space, source)
-    per_method += sampler == "grid"  # the grid's and (at most) the defaults' trial
-    jobs = len(methods) * (per_method * seeds + RESCORE_TOP * RESCORE_SEEDS)
+def _check_size(spec: Spec, methods: int, per_method: int, seeds: int) -> None:
+    jobs = methods * (per_method * seeds + RESCORE_TOP * RESCORE_SEEDS)
     if jobs > MAX_JOBS:
-        raise ConfigError(
-            f"{source}: {jobs:,} jobs ({len(methods)} methods x ({per_method:,} trials x {seeds} seeds + "
+        raise spec.error(
+            f"{jobs:,} jobs ({methods} methods x ({per_method:,} trials x {seeds} seeds + "
             f"{RESCORE_TOP} x {RESCORE_SEEDS} re-scoring)), more than {MAX_JOBS:,}"
         )
-    validation = _integer(data, "validation_sets", 1, SHIPPED_SETS, DEFAULT_VALIDATION_SETS, source)
-    training = _settings(data, "training", TrainingConfig, TRAINING_KEYS, source)
-    task = _settings(data, "task", TaskConfig, tuple(f.name for f in fields(TaskConfig)), source)
-    log = data.get("log", False)
-    if not isinstance(log, bool):
-        raise ConfigError(f"{source}: log must be true or false")
-    name = data.get("name", Path(source).stem)
-    if not isinstance(name, str) or not name.strip():
-        raise ConfigError(f"{source}: name must be text")
+
+
+def parse_tune(data: object, source: str, model: str | None = None) -> TuneSpec:
+    """A validated `TuneSpec` from a parsed spec, read by `omniq.inputs.Spec`: ConfigError (one line)
+    naming the bad key."""
+    spec = Spec(data, source, SPEC_KEYS)
+    spec.require("methods", "seeds", "space")
+    methods = spec.choices("methods", tuple(VARIANTS))
+    seeds = spec.number("seeds", SEEDS)
+    sampler = spec.choice("sampler", SAMPLERS, "grid")
+    space = _space(spec, sampler)
+    trials, batch, seed, startup, per_method = _sampling(spec, sampler, space)
+    _check_size(spec, len(methods), per_method + (sampler == "grid"), seeds)  # grid: and the defaults' trial
+    validation = spec.number("validation_sets", VALIDATION_SETS, DEFAULT_VALIDATION_SETS)
+    training = spec.part("training", TRAINING_KEYS).fields(TrainingConfig)
+    task = spec.part("task", [f.name for f in fields(TaskConfig)]).fields(TaskConfig)
+    log = spec.flag("log", False)
+    name = spec.text("name", Path(source).stem)
     settings = (validation, training, task, log, seed, trials, batch, model, startup)
-    spec = TuneSpec(name, methods, seeds, space, sampler, *settings)
+    tune = TuneSpec(name, methods, seeds, space, sampler, *settings)
     try:  # every setting through its configuration, on one trial, before any work
-        check_targets(list(spec.sets), spec.task_config)  # an arena too small for the validation sets
-        spec.trial(methods[0], {n: v[0] if isinstance(v, tuple) else v.low for n, v in space.items()})
-    except OmniqError as exc:  # ConfigError, and a target outside the arena
-        raise ConfigError(f"{source}: {exc}") from None
-    except TypeError as exc:  # a setting a configuration does not take
-        raise ConfigError(f"{source}: {exc}") from None
-    return spec
+        check_targets(list(tune.sets), tune.task_config)  # an arena too small for the validation sets
+        tune.trial(methods[0], {n: v[0] if isinstance(v, tuple) else v.low for n, v in space.items()})
+    except (OmniqError, TypeError) as exc:  # a ConfigError, a target outside the arena
+        raise spec.error(str(exc)) from None
+    return tune
 
 
 def load_tune(path: str | Path, model: str | None = None) -> TuneSpec:
