@@ -32,7 +32,18 @@ def test_every_archived_analysis_says_which_finding_it_backs() -> None:
 
 
 def test_there_are_scripts_that_import_omniq() -> None:
-    assert len(SCRIPTS) >= 8 and sum(bool(_omniq_imports(s)) for s in SCRIPTS) >= 7  # ray_overhead: Ray only
+    assert len(SCRIPTS) >= 8 and all(_omniq_imports(s) for s in SCRIPTS)  # examples and archived analyses
+
+
+def test_the_cost_measurements_are_omniq_bench_options_not_scripts() -> None:
+    """physics_cost, study_efficiency, worker_speedup and ray_overhead became `omniq bench --cost
+    job|engine|workers|ray` (omniq.study.costs)."""
+    from omniq.cli import build_parser
+
+    gone = ("physics_cost", "study_efficiency", "worker_speedup", "ray_overhead", "budget_cost", "curve_cost")
+    assert not {s.stem for s in SCRIPTS} & set(gone)
+    for mode in ("job", "engine", "workers", "ray", "budget", "curve", "batch"):
+        assert build_parser().parse_args(["bench", "--cost", mode]).cost == mode
 
 
 @pytest.mark.parametrize("script", SCRIPTS, ids=lambda p: p.name)

@@ -13,6 +13,7 @@ from omniq.cli.common import (
     SEED,
     SPEED,
     YAW_RATE,
+    bounded,
     check_logdir,
     fault_option,
     log_options,
@@ -20,7 +21,7 @@ from omniq.cli.common import (
     parse_faults,
     ramp_option,
 )
-from omniq.cli.study import STEPS, WORLDS
+from omniq.cli.study import STEPS, WORKERS, WORLDS
 from omniq.cli.train import CHECKPOINT_SETS
 from omniq.files import check_writable_file, strict_json
 from omniq.learning.agents import METHOD_NAMES
@@ -149,6 +150,9 @@ def add_snapshot(sub: argparse._SubParsersAction) -> None:
 
 
 # -- bench ------------------------------------------------------------------------------------
+COST_SEEDS = bounded(int, 1, 10)  # --cost workers: a small study, run twice
+
+
 def _cmd_bench(args: argparse.Namespace) -> int:
     if args.cost is not None:
         return _cmd_cost(args)
@@ -159,12 +163,33 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
+TRAINING_COSTS = ("budget", "curve", "batch")  # omniq.bench.costs
+ENGINE_COSTS = ("job", "engine", "workers", "ray")  # omniq.study.costs, omniq.study.run.ray_cost
+
+
+def _engine_costs(args: argparse.Namespace) -> list:
+    """What the study engine costs: one job, a small study, 1 against 2 workers, or Ray."""
+    if args.cost == "ray":
+        from omniq.study.run.ray_cost import ray_cost
+
+        return [ray_cost(cpus=args.workers)]
+    from omniq.study import costs
+
+    if args.cost == "job":
+        return [costs.job_cost(log=not args.no_log)]
+    if args.cost == "engine":
+        return [costs.engine_cost(args.workers)]
+    return costs.worker_speedup(args.seeds)
+
+
 def _cmd_cost(args: argparse.Namespace) -> int:
     from omniq.bench import costs
     from omniq.task.training import TrainingConfig
 
     sets = {"checkpoint_sets": args.sets}
-    if args.cost == "budget":
+    if args.cost in ENGINE_COSTS:
+        found = _engine_costs(args)
+    elif args.cost == "budget":
         grid = {"n_distance": 8, "n_angle": 32} if args.method in (None, "conventional") else {}
         steps = {"budget_steps": args.budget or 5000, "checkpoint_every": args.every or 1000}
         config = TrainingConfig(
@@ -186,23 +211,29 @@ def _worlds(text: str) -> list[int]:
     return [WORLDS(k) for k in text.split(",")]
 
 
-def add_bench(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "bench",
-        parents=[model_option()],
-        help="measure physics and control-loop speed, or what a training costs",
-        description="Measure, in one run: bare mj_step steps/s of the robot model, the full control step "
-        "(ramp + IK + actuators + physics substeps) as a ratio to the same number of bare steps, and the "
-        "cost of the IK. Prints Markdown for BENCHMARKS.md. With --cost budget: one budgeted training with "
-        "checkpoints (default crisp Q-learning on the 8 x 32 grid, 5,000 control steps, a checkpoint every "
-        "1,000), its training and checkpoints apart, and the resolution study extrapolated from it. "
-        "With --cost batch: MuJoCo's share of a training's CPU time, K seeds one by one against one batch of "
-        "K worlds (default budget 1,500 control steps). With --cost curve: one default training of each learner "
-        "and fuzzy with checkpoints, in control steps, physics steps and seconds. Each cost prints one JSON "
-        "line a run.",
+BENCH_HELP = (
+    "Measure, in one run: bare mj_step steps/s of the robot model, the full control step (ramp + IK + "
+    "actuators + physics substeps) as a ratio to the same number of bare steps, and the cost of the IK. "
+    "Prints Markdown for BENCHMARKS.md. What trainings cost: --cost budget: one budgeted training with "
+    "checkpoints (default crisp Q-learning on the 8 x 32 grid, 5,000 control steps, a checkpoint every "
+    "1,000), its training and checkpoints apart, and the resolution study extrapolated from it; --cost "
+    "batch: MuJoCo's share of a training's CPU time, K seeds one by one against one batch of K worlds "
+    "(default budget 1,500 control steps); --cost curve: one default training of each learner and fuzzy "
+    "with checkpoints, in control steps, physics steps and seconds. What the study engine costs: --cost "
+    "job: where one default fuzzy job's time goes (MuJoCo's share, the motion's cost beyond the bare rate); "
+    "--cost engine: the physics-bound efficiency of 6 small jobs on --workers processes; --cost workers: "
+    "the speed-up from 1 to 2 workers on one small study; --cost ray: Ray's start-up and per-task overhead "
+    "(the ray extra). Each cost prints one JSON line a run."
+)
+
+
+def _add_cost_options(p: argparse.ArgumentParser) -> None:
+    """--cost and the options of its modes."""
+    p.add_argument(
+        "--cost",
+        choices=TRAINING_COSTS + ENGINE_COSTS,
+        help="measure what trainings or the study engine cost",
     )
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of Markdown")
-    p.add_argument("--cost", choices=("budget", "curve", "batch"), help="measure what trainings cost instead")
     p.add_argument(
         "--method", choices=METHOD_NAMES, help="with --cost: the learner (budget: conventional, batch: fuzzy)"
     )
@@ -226,4 +257,28 @@ def add_bench(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--worlds", type=_worlds, default=[1, 4, 8], help="with --cost batch: K,K,... (default 1,4,8)"
     )
+    p.add_argument("--no-log", action="store_true", help="with --cost job: write no MCAP logs")
+    p.add_argument(
+        "--workers",
+        type=WORKERS,
+        default=2,
+        help=f"with --cost engine or ray: processes (Ray: CPUs), in {WORKERS} (2)",
+    )
+    p.add_argument(
+        "--seeds",
+        type=COST_SEEDS,
+        default=2,
+        help=f"with --cost workers: seeds a method, in {COST_SEEDS} (2)",
+    )
+
+
+def add_bench(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "bench",
+        parents=[model_option()],
+        help="measure physics and control-loop speed, or what a training or the study engine costs",
+        description=BENCH_HELP,
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of Markdown")
+    _add_cost_options(p)
     p.set_defaults(run=_cmd_bench, renders=True)
