@@ -87,7 +87,7 @@ def test_no_flag_name_means_two_things_across_commands() -> None:
     from omniq.cli import build_parser
 
     (sub,) = [a for a in build_parser()._actions if hasattr(a, "choices") and isinstance(a.choices, dict)]
-    meanings: dict[str, set[str]] = {"--seed": set(), "--quiet": set()}
+    meanings: dict[str, set[str]] = {"--seed": set(), "--quiet": set(), "--sets": set()}
     for command, parser in sub.choices.items():
         for action in parser._actions:
             for flag in set(action.option_strings) & set(meanings):
@@ -95,3 +95,28 @@ def test_no_flag_name_means_two_things_across_commands() -> None:
                     meanings[flag].add(f"{command}: {action.help}")
     assert meanings["--quiet"] and all(h.endswith(": no progress bar") for h in meanings["--quiet"])
     assert meanings["--seed"] and all("training seed" in h for h in meanings["--seed"]), meanings["--seed"]
+    assert meanings["--sets"] == {"targets: how many sets, in [1, 142]"}  # bench's: --checkpoint-sets
+
+
+def test_bench_cost_options_are_spelled_as_train_spells_them(capsys) -> None:
+    from omniq.cli import build_parser
+
+    parser = build_parser()
+    new = [
+        "bench",
+        "--cost",
+        "budget",
+        "--budget-steps",
+        "10",
+        "--checkpoint-every",
+        "5",
+        "--checkpoint-sets",
+        "2",
+    ]
+    old = ["bench", "--cost", "budget", "--budget", "10", "--every", "5", "--sets", "2"]
+    assert vars(parser.parse_args(new)) == vars(parser.parse_args(old))
+    assert capsys.readouterr().err.splitlines() == [
+        "omniq: --budget is deprecated here: write --budget-steps (the same value)",
+        "omniq: --every is deprecated here: write --checkpoint-every (the same value)",
+        "omniq: --sets is deprecated here: write --checkpoint-sets (the same value)",
+    ]

@@ -13,6 +13,7 @@ from omniq.cli.common import (
     SEED,
     SPEED,
     YAW_RATE,
+    Deprecated,
     bounded,
     check_logdir,
     fault_option,
@@ -186,20 +187,21 @@ def _cmd_cost(args: argparse.Namespace) -> int:
     from omniq.bench import costs
     from omniq.task.training import TrainingConfig
 
-    sets = {"checkpoint_sets": args.sets}
+    sets = {"checkpoint_sets": args.checkpoint_sets}
     if args.cost in ENGINE_COSTS:
         found = _engine_costs(args)
     elif args.cost == "budget":
         grid = {"n_distance": 8, "n_angle": 32} if args.method in (None, "conventional") else {}
-        steps = {"budget_steps": args.budget or 5000, "checkpoint_every": args.every or 1000}
+        steps = {"budget_steps": args.budget_steps or 5000, "checkpoint_every": args.checkpoint_every or 1000}
         config = TrainingConfig(
             method=args.method or "conventional", seed=args.seed or 0, **steps, **sets, **grid
         )
         found = [costs.budget_cost(config)]
     elif args.cost == "curve":
-        found = costs.curve_cost(args.every or 2000, args.sets, 1 if args.seed is None else args.seed)
+        seed = 1 if args.seed is None else args.seed
+        found = costs.curve_cost(args.checkpoint_every or 2000, args.checkpoint_sets, seed)
     else:
-        config = TrainingConfig(method=args.method or "fuzzy", budget_steps=args.budget or 1500)
+        config = TrainingConfig(method=args.method or "fuzzy", budget_steps=args.budget_steps or 1500)
         found = costs.batch_cost(config, args.worlds)
     for cost in found:
         print(strict_json(cost.as_dict(), indent=None))
@@ -238,21 +240,28 @@ def _add_cost_options(p: argparse.ArgumentParser) -> None:
         "--method", choices=METHOD_NAMES, help="with --cost: the learner (budget: conventional, batch: fuzzy)"
     )
     p.add_argument(
-        "--budget",
+        "--budget-steps",
         type=STEPS,
         help="with --cost budget or batch: control steps of each training (5000, 1500)",
     )
     p.add_argument(
-        "--every",
+        "--checkpoint-every",
         type=STEPS,
         help="with --cost budget or curve: control steps between checkpoints (1000, 2000)",
     )
     p.add_argument(
-        "--sets",
+        "--checkpoint-sets",
         type=CHECKPOINT_SETS,
         default=4,
-        help="with --cost budget or curve: validation sets a checkpoint (4)",
+        help="with --cost budget or curve: validation sets a checkpoint runs (4)",
     )
+    for old, new in (
+        ("--budget", "--budget-steps"),
+        ("--every", "--checkpoint-every"),
+        ("--sets", "--checkpoint-sets"),
+    ):
+        kind = CHECKPOINT_SETS if old == "--sets" else STEPS
+        p.add_argument(old, dest=new[2:].replace("-", "_"), type=kind, action=Deprecated, new=new)
     p.add_argument("--seed", type=SEED, help="with --cost budget or curve: the training seed (0, 1)")
     p.add_argument(
         "--worlds", type=_worlds, default=[1, 4, 8], help="with --cost batch: K,K,... (default 1,4,8)"
