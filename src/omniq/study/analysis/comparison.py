@@ -41,7 +41,7 @@ def _number(value: object) -> float:
     return math.nan if value is None else float(value)
 
 
-def _interval(data: Mapping | None) -> Interval | None:
+def _read_interval(data: Mapping | None) -> Interval | None:
     """An interval from results.json's {"point", "low", "high"} (None: not measured)."""
     return None if not data else Interval(*(_number(data[k]) for k in ("point", "low", "high")))
 
@@ -57,11 +57,11 @@ def study_variants(label: str, results: Mapping, source: str = "results.json") -
                 label,
                 name,
                 0 if name == "oracle" else int(v["seeds"]),
-                _interval(v["sct"]),
-                _interval(v["success"]),
-                _interval(v["spl"]),
-                _interval(versus.get(name, {}).get("sct_ratio")),
-                _interval(v.get("smoothness", {}).get("command_variation_per_m")),
+                _read_interval(v["sct"]),
+                _read_interval(v["success"]),
+                _read_interval(v["spl"]),
+                _read_interval(versus.get(name, {}).get("sct_ratio")),
+                _read_interval(v.get("smoothness", {}).get("command_variation_per_m")),
             )
             for name, v in analysis["variants"].items()
         ]

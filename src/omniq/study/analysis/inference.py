@@ -151,7 +151,7 @@ def ratio_bounds(x: np.ndarray, y: np.ndarray, confidence: float = CONFIDENCE) -
         return np.exp(centre), np.exp(centre - half), np.exp(centre + half)
 
 
-def _interval(bounds: tuple, digits: int) -> Interval:
+def _rounded_interval(bounds: tuple, digits: int) -> Interval:
     return Interval(*(round(float(b), digits) for b in bounds))
 
 
@@ -164,8 +164,8 @@ def _point_or_interval(x: np.ndarray, y: np.ndarray, bounds, ratio: bool, digits
     if min(a.size, b.size) == 1:
         with np.errstate(divide="ignore", invalid="ignore"):
             point = a.mean() / b.mean() if ratio else a.mean() - b.mean()
-        return _interval((point, point, point), digits)
-    return _interval(bounds(a, b), digits)
+        return _rounded_interval((point, point, point), digits)
+    return _rounded_interval(bounds(a, b), digits)
 
 
 def difference_interval(x: np.ndarray, y: np.ndarray, digits: int = 4) -> Interval | None:
