@@ -6,6 +6,10 @@ regular file (a named pipe would block forever, a device never end), a file over
 are not UTF-8 (decoded as bytes, whatever the locale says), text that is not JSON (or TOML), a key
 given twice in one object, NaN and infinities (also as numbers too large for a float), integers
 longer than `MAX_INTEGER_DIGITS` digits, and nesting too deep for Python's decoder.
+
+What a decoded file says is read by `Spec` (a sweep or tuning spec, a policy.json's config, a tune.json's
+best trials): unknown keys, wrong types and values out of their `Bound` are refused in one line
+naming the key by its path in the file.
 """
 
 from __future__ import annotations
@@ -358,16 +362,16 @@ class Spec:
         its field's type (`_expected`); the values' ranges are the dataclass's own checks."""
         kinds = {field.name: str(field.type) for field in fields(cls)}
         for key, value in self.data.items():
-            expected = _expected(value, kinds[key])
+            expected = _expected(value, kinds.get(key, ""))
             if expected:
                 raise self._refuse(key, expected)
         return dict(self.data)
 
 
-def read_fields(cls: type, data: object, source: str, path: str = "", only: Iterable[str] = ()) -> dict:
-    """`data` (decoded JSON) as keyword arguments of dataclass `cls` (`Spec.fields`; its keys `only`
-    those where given), refused in one `ConfigError` line naming the key."""
-    return Spec(data, source, only or [field.name for field in fields(cls)], path).fields(cls)
+def read_fields(cls: type, data: object, source: str, path: str = "") -> dict[str, object]:
+    """`data` (decoded JSON) as keyword arguments of dataclass `cls` (`Spec.fields`), refused in one
+    `ConfigError` line naming the key."""
+    return Spec(data, source, [field.name for field in fields(cls)], path).fields(cls)
 
 
 def check_instance(value: object, kinds: type | tuple[type, ...], where: str, accepts: str) -> object:

@@ -233,7 +233,9 @@ def folder_problems(root: Path) -> list[str]:
         if not (folder / "RUN.md").exists():
             problems.append(f"{folder}: no RUN.md (command, commit, machine, date, wall time)")
     if total > TOTAL_LIMIT:
-        problems.append(f"{root / SHIPPED}: {total / 2**20:.1f} MB compressed, over {TOTAL_LIMIT // 2**20} MB")
+        problems.append(
+            f"{root / SHIPPED}: {total / 2**20:.1f} MB compressed, over {TOTAL_LIMIT // 2**20} MB"
+        )
     return problems
 
 
