@@ -25,7 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from omniq.study.analysis import inference as inf
-from omniq.study.analysis.results import RatioInference
+from omniq.study.analysis import paired
+from omniq.study.analysis import percentile as pct
+from omniq.study.analysis.results import Calibrated, RatioInference
 
 MODELS = ("empirical", "normal")
 REPLICATES = 4000
@@ -125,3 +127,127 @@ def ratio_inference(x: np.ndarray, y: np.ndarray) -> RatioInference:
         mde_ratio=mde,
         reason=reason,
     )
+
+
+PERCENTILE_REPLICATES = 1000  # simulated studies per measured percentile bootstrap
+PERCENTILE_REPS = 500  # bootstrap draws within each simulated study (the analysis draws pct.REPS)
+PAIRED_EXACT = 256  # sign patterns a simulated paired test enumerates (more: Monte Carlo)
+CHUNK = 100  # simulated studies computed at once (bounds the memory of the batched draws)
+NULLS = {"ratio_iqm": 1.0, "p_better": 0.5, "two_way": 1.0, "two_way_difference": 0.0}
+PROCEDURES: dict[str, pct.Procedure] = {
+    "ratio_iqm": pct.ratio_iqm,
+    "p_better": pct.p_better,
+    "two_way": pct.two_way,
+    "two_way_difference": pct.two_way_difference,
+}
+
+
+def _study_draws(
+    x: np.ndarray, y: np.ndarray, n_x: int, n_y: int, sets: bool, count: int, gen: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """`count` simulated studies: n_x rows of x and n_y of y drawn with replacement and, with `sets`,
+    the columns drawn with replacement too, one draw shared by both methods."""
+    rows_x = gen.integers(0, x.shape[0], (count, n_x, 1))
+    rows_y = gen.integers(0, y.shape[0], (count, n_y, 1))
+    every = np.arange(x.shape[1])[None, None, :]
+    columns = gen.integers(0, x.shape[1], (count, 1, x.shape[1])) if sets else every
+    return x[rows_x, columns], y[rows_y, columns]
+
+
+def percentile_calibration(
+    name: str,
+    x: np.ndarray,
+    y: np.ndarray,
+    n_x: int,
+    n_y: int | None = None,
+    *,
+    replicates: int = PERCENTILE_REPLICATES,
+    reps: int = PERCENTILE_REPS,
+    rng: int = RNG_SEED,
+) -> tuple[float, float]:
+    """(size, coverage) of the percentile bootstrap `name` (a key of `PROCEDURES`) at n_x and n_y
+    seeds, from two methods' (seeds, sets) matrices, the "empirical" model of `calibrate`: size is the
+    share of simulated studies whose interval excludes the null value (`NULLS`) where both groups are
+    drawn from the two methods' pooled policies; coverage the share whose interval contains the
+    statistic of the data, which is the value of the distribution the studies are drawn from. The
+    two-way procedures draw the sets of each simulated study too."""
+    n_y = n_x if n_y is None else n_y
+    procedure, sets = PROCEDURES[name], name.startswith("two_way")
+    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    if min(x.shape[0], y.shape[0], n_x, n_y) < 2 or x.shape[1] != y.shape[1]:
+        raise ValueError("calibration needs at least 2 seeds a side and the same sets for both methods")
+    gen = np.random.default_rng(rng)
+    truth = procedure(x, y, 1, np.random.default_rng(rng))[0]
+    pooled = np.concatenate([x, y])
+    rejected = covered = 0
+    for start in range(0, replicates, CHUNK):
+        count = min(CHUNK, replicates - start)
+        _, low, high = procedure(*_study_draws(pooled, pooled, n_x, n_y, sets, count, gen), reps, gen)
+        rejected += int(np.sum((low > NULLS[name]) | (high < NULLS[name])))
+        _, low, high = procedure(*_study_draws(x, y, n_x, n_y, sets, count, gen), reps, gen)
+        covered += int(np.sum((low <= truth) & (truth <= high)))
+    return round(rejected / replicates, 4), round(covered / replicates, 4)
+
+
+def measured_percentile(name: str, x: np.ndarray, y: np.ndarray) -> Calibrated:
+    """The percentile bootstrap `name` of two methods' (seeds, sets) matrices, its size and coverage
+    measured at their seed counts (None, with the reason, under `inference.MIN_SEEDS` a side)."""
+    procedure = f"{pct.NAMES[name.removesuffix('_difference')]} ({pct.REPS} draws)"
+    seeds = min(len(x), len(y))
+    if seeds < inf.MIN_SEEDS:
+        reason = f"{seeds} seed(s) a side: size and coverage need {inf.MIN_SEEDS}"
+        return Calibrated(procedure, None, None, reason)
+    size, coverage = percentile_calibration(name, x, y, len(x), len(y))
+    if not np.isfinite(
+        PROCEDURES[name](np.asarray(x, float), np.asarray(y, float), 1, np.random.default_rng())[0]
+    ):
+        return Calibrated(
+            procedure, size, None, "the statistic is undefined (a baseline of 0), so is its coverage"
+        )
+    return Calibrated(procedure, size, coverage)
+
+
+def calibrate_paired(
+    d: np.ndarray,
+    n: int,
+    *,
+    replicates: int = REPLICATES,
+    resamples: int = CALIBRATION_RESAMPLES,
+    rng: int = RNG_SEED,
+) -> tuple[float, float]:
+    """(size, coverage) of `paired`'s sign-flip test and paired t interval at n pairs, from the pairs'
+    own log ratios `d`: size the share of simulated studies (n pairs drawn with replacement, each
+    pair's two rules swapped at random, so d's sign flipped: a true null) rejected at ALPHA; coverage
+    the share of studies of n pairs drawn from `d` whose interval contains mean d. The simulated
+    tests are exact up to `PAIRED_EXACT` sign patterns, Monte Carlo over `resamples` above (valid at
+    any count, as in `calibrate`), which bounds the memory of the batched test."""
+    d = np.asarray(d, dtype=float)
+    if d.size < 2 or n < 2:
+        raise ValueError(
+            "paired calibration needs at least 2 pairs, in the data and in the simulated studies"
+        )
+    gen = np.random.default_rng(rng)
+    null = gen.choice(d, (replicates, n)) * gen.choice((-1.0, 1.0), (replicates, n))
+    p = paired.sign_flip_p_value(null, resamples=resamples, rng=rng, limit=PAIRED_EXACT)
+    _, low, high = paired.log_bounds(gen.choice(d, (replicates, n)))
+    truth = d.mean()
+    return round(float(np.mean(p <= inf.ALPHA)), 4), round(
+        float(np.mean((low <= truth) & (truth <= high))), 4
+    )
+
+
+def paired_inference(d: np.ndarray) -> RatioInference:
+    """The paired comparison's procedure, its size and coverage measured at its pairs on its own log
+    ratios, and its minimum detectable effect (null with a reason under `inference.MIN_SEEDS` pairs)."""
+    if d.size < inf.MIN_SEEDS:
+        reason = f"{d.size} pair(s): size, coverage and effect need {inf.MIN_SEEDS}"
+        return RatioInference(None, None, None, None, reason)
+    size, coverage = calibrate_paired(d, d.size)
+    mde = paired.mde_ratio(d)
+    reason = None
+    if mde is None:
+        reason = (
+            f"the sign-flip test cannot go below p = {paired.smallest_p_value(d.size):.3g} at {d.size} "
+            f"pairs, so no effect is decidable at {inf.ALPHA}"
+        )
+    return RatioInference(f"{paired.test_name(d.size)}; {paired.INTERVAL}", size, coverage, mde, reason)

@@ -15,7 +15,9 @@ legs of the time taken over t*: speed apart from failure) in `analysis.variants.
 target re-evaluated at the longer limit in `long_limit` (`limit_s`, `runs`, `misses`, `recovered`, `new_misses`)
 beside them. Against conventional, in `versus_conventional.<name>` and
 `paper_protocol.versus_conventional.<name>`: `sct_ratio` (ratio of mean SCT) and `sct_difference`,
-and `generated.sct_ratio` / `generated.sct_difference` (two-way). Their p-values and intervals
+and `generated.sct_ratio` / `generated.sct_difference` (two-way); each percentile bootstrap's measured
+size and coverage beside it (`<interval>_calibration`, `Calibrated`). Each evaluation-only variant against
+its tables' own execution, paired by seed, in `execution.<name>` (`PairedComparison`). Their p-values and intervals
 (`omniq.study.analysis.inference`): `sct_p_value` (two-sided permutation test), at the top level for
 the SCT ratio `procedure`, `size_at_n`, `coverage_at_n`, `mde_ratio` and `reason`
 (`RatioInference`); `smoothness_p_value` and `smoothness_holm_p_value`, the smoothness differences'
@@ -50,7 +52,9 @@ def interval_side(interval: Interval, reference: float) -> str:
 
 
 def _json(value: object) -> object:
-    return value.as_dict() if isinstance(value, Interval) else value
+    if isinstance(value, Interval):
+        return value.as_dict()
+    return value.to_dict() if isinstance(value, Calibrated) else value
 
 
 @dataclass(frozen=True)
@@ -113,14 +117,17 @@ class LongLimit:
 
 @dataclass(frozen=True)
 class SetsComparison:
-    """One method against conventional on the generated sets (two-way intervals)."""
+    """One method against conventional on the generated sets (two-way intervals), each interval's
+    size and coverage at n beside it."""
 
     sct_ratio: Interval
     sct_difference: Interval
+    sct_ratio_calibration: Calibrated | None = None
+    sct_difference_calibration: Calibrated | None = None
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready form."""
-        return {k: _json(v) for k, v in vars(self).items()}
+        return {k: _json(v) for k, v in vars(self).items() if v is not None}
 
 
 @dataclass(frozen=True)
@@ -149,6 +156,48 @@ class RatioInference:
     def to_dict(self) -> dict[str, object]:
         """JSON-ready form."""
         return dict(vars(self))
+
+
+@dataclass(frozen=True)
+class Calibrated:
+    """An interval's procedure with its size (rejections of a true null at 5 %) and coverage (of the
+    95 % interval) measured at the comparison's seed counts on its own per-seed data
+    (`omniq.study.analysis.calibration`); None, with the `reason`, where they cannot be measured."""
+
+    procedure: str
+    size_at_n: float | None
+    coverage_at_n: float | None
+    reason: str | None = None
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready form."""
+        return dict(vars(self))
+
+
+@dataclass(frozen=True)
+class PairedComparison:
+    """An evaluation-only variant against the variant whose trained tables it runs by another rule,
+    seed by seed (`omniq.study.analysis.paired`): the ratio of geometric means over seeds of their
+    per-seed SCT (the variant's over its tables' own execution), its sign-flip p-value, and the
+    procedure's size and coverage measured at its pairs."""
+
+    tables: str  # the variant whose tables both rules run
+    pairs: int  # seeds in both, with a positive mean SCT in both
+    left_out: int  # seeds in both left out (a mean SCT of 0)
+    sct_ratio: Interval | None
+    sct_p_value: float | None
+    inference: RatioInference
+
+    def to_dict(self) -> dict[str, object]:
+        """JSON-ready form (the inference's keys at the top level, as in `Comparison`)."""
+        return {
+            "tables": self.tables,
+            "pairs": self.pairs,
+            "left_out": self.left_out,
+            "sct_ratio": _json(self.sct_ratio),
+            "sct_p_value": self.sct_p_value,
+            **self.inference.to_dict(),
+        }
 
 
 @dataclass(frozen=True)
@@ -183,6 +232,8 @@ class Comparison:
     sct_inference: RatioInference | None = None
     smoothness_p_value: dict[str, float | None] | None = None  # uncorrected permutation p-values
     smoothness_family: Family | None = None
+    ratio_normalised_iqm_calibration: Calibrated | None = None
+    p_better_calibration: Calibrated | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready form (absent parts left out)."""
@@ -191,6 +242,9 @@ class Comparison:
             "p_better": self.p_better.as_dict(),
             "ratio_of_means": self.ratio_of_means,
         }
+        for name in ("ratio_normalised_iqm_calibration", "p_better_calibration"):
+            if getattr(self, name) is not None:
+                data[name] = getattr(self, name).to_dict()
         if self.five_seed_ratio_of_means is not None:
             data["five_seed_ratio_of_means"] = asdict(self.five_seed_ratio_of_means)
         if self.smoothness_difference is not None:
@@ -322,6 +376,7 @@ class Analysis:
     paper_protocol: Protocol
     paper: Paper
     curves: CurveAnalysis | None = None  # learning curves by experience, where jobs had checkpoints
+    execution: dict[str, PairedComparison] = field(default_factory=dict)  # paired, by seed
 
     def to_dict(self) -> dict:
         """results.json's "analysis"."""
@@ -332,6 +387,8 @@ class Analysis:
             "paper_protocol": self.paper_protocol.to_dict(),
             "paper": asdict(self.paper),
         }
+        if self.execution:
+            data["execution"] = {k: v.to_dict() for k, v in self.execution.items()}
         if self.curves is not None:
             data["curves"] = self.curves.to_dict()
         return data

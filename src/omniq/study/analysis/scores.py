@@ -11,7 +11,9 @@ may miss every target) and because a ratio of two methods' normalised scores sti
 "times as long". The probability of improvement compares runs within a set, so no per-set scale
 changes it.
 
-**Intervals**: a percentile bootstrap over whole policies (`omniq.study.analysis.statistics`): a resampled seed brings all its test sets along, because a policy that
+**Intervals**: a percentile bootstrap over whole policies (`omniq.study.analysis.statistics`; between
+two methods `omniq.study.analysis.percentile`, its size and coverage measured at the comparison's seeds
+and stored beside it as `<interval>_calibration`): a resampled seed brings all its test sets along, because a policy that
 is slow on one set tends to be slow on the others. Every interval of one method (score, complete
 runs, targets reached, and the smoothness measures of `omniq.study.analysis.smoothness`) uses the
 same seed of the bootstrap and so the same resampled policies. Raw seconds stay in the per-set
@@ -34,8 +36,9 @@ from dataclasses import replace
 import numpy as np
 
 from omniq.study.analysis import inference as inf
+from omniq.study.analysis import percentile as pct
 from omniq.study.analysis import statistics as st
-from omniq.study.analysis.calibration import ratio_inference
+from omniq.study.analysis.calibration import measured_percentile, ratio_inference
 from omniq.study.analysis.results import Comparison, FiveSeedSpread, Scores
 from omniq.study.base.records import JobRecord, SetRecord
 
@@ -125,7 +128,6 @@ def comparison(runs: list[JobRecord], baseline: list[JobRecord], oracle: JobReco
     """`runs` against `baseline` (lower time is better): the normalised headline and the paper's line."""
     x, y = normalised_scores(runs, oracle), normalised_scores(baseline, oracle)
     raw_x, raw_y = score_matrix(runs), score_matrix(baseline)
-    options = {"reps": BOOTSTRAP_REPS, "rng": BOOTSTRAP_SEED}
     spread = None
     if min(len(x), len(y)) > SUBSAMPLE_SIZE:
         ratios = st.subsample_ratios(raw_x, raw_y, SUBSAMPLE_SIZE, statistic=np.mean)
@@ -145,8 +147,10 @@ def comparison(runs: list[JobRecord], baseline: list[JobRecord], oracle: JobReco
             "sct_inference": ratio_inference(sx, sy),
         }
     return Comparison(
-        ratio_normalised_iqm=rounded(st.ratio_ci(x, y, st.iqm, **options)),
-        p_better=rounded(st.probability_of_improvement_ci(x, y, **options)),
+        ratio_normalised_iqm=pct.interval(pct.ratio_iqm, x, y, BOOTSTRAP_REPS, BOOTSTRAP_SEED),
+        p_better=pct.interval(pct.p_better, x, y, BOOTSTRAP_REPS, BOOTSTRAP_SEED),
+        ratio_normalised_iqm_calibration=measured_percentile("ratio_iqm", x, y),
+        p_better_calibration=measured_percentile("p_better", x, y),
         ratio_of_means=round(float(raw_x.mean() / raw_y.mean()), 4),
         five_seed_ratio_of_means=spread,
         seeds=min(len(runs), len(baseline)),

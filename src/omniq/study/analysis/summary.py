@@ -13,17 +13,27 @@ from dataclasses import replace
 
 import numpy as np
 
+from omniq.study.analysis import paired
 from omniq.study.analysis import statistics as st
+from omniq.study.analysis.calibration import paired_inference
 from omniq.study.analysis.curves import learning_curves
 from omniq.study.analysis.results import (
     Analysis,
+    PairedComparison,
     Paper,
     PaperMethod,
     Protocol,
     TrainingCost,
     VariantSummary,
 )
-from omniq.study.analysis.scores import comparison, method_scores, policy_interval, score_matrix
+from omniq.study.analysis.scores import (
+    comparison,
+    have_leg_scores,
+    method_scores,
+    policy_interval,
+    score_matrix,
+    set_matrix,
+)
 from omniq.study.analysis.smoothness import (
     missed_legs_summary,
     path_shape,
@@ -135,8 +145,40 @@ def analyse(study: StudyRecord) -> Analysis:
                     generated=generated_comparison(runs, base),
                 )
     return Analysis(
-        study.set_names, variants, comparisons, paper_protocol(study), _paper(), learning_curves(study)
+        study.set_names,
+        variants,
+        comparisons,
+        paper_protocol(study),
+        _paper(),
+        learning_curves(study),
+        execution_pairs(study),
     )
+
+
+def execution_pairs(study: StudyRecord) -> dict[str, PairedComparison]:
+    """Each evaluation-only variant (its config's `learned_by`) against the variant whose tables it
+    runs, paired by seed on the per-seed mean SCT (`omniq.study.analysis.paired`)."""
+    by_variant = study.by_variant()
+    found = {}
+    for variant in study.config.get("variants", []):
+        name, tables = variant.get("name"), variant.get("learned_by")
+        if not tables or name not in by_variant or tables not in by_variant:
+            continue
+        own = {run.seed: run for run in by_variant[tables]}
+        runs = [run for run in by_variant[name] if run.seed in own]
+        base = [own[run.seed] for run in runs]
+        if not (have_leg_scores(runs) and have_leg_scores(base)):
+            continue
+        d, left_out = paired.log_ratios(set_matrix(runs, lambda s: s.sct), set_matrix(base, lambda s: s.sct))
+        found[name] = PairedComparison(
+            tables=tables,
+            pairs=int(d.size),
+            left_out=left_out,
+            sct_ratio=paired.ratio_interval(d),
+            sct_p_value=paired.p_value(d),
+            inference=paired_inference(d),
+        )
+    return found
 
 
 def _long_limit(study: StudyRecord) -> float | None:

@@ -5,7 +5,9 @@
 intervals resample the sets as well as the policies (`omniq.study.analysis.resampling`): a verdict
 should hold for other sets from the same distribution, and on a hard set every method is slow. One
 method's interval resamples its policies and the sets; a comparison resamples each method's policies
-independently and one draw of sets shared by both.
+independently and one draw of sets shared by both (`omniq.study.analysis.percentile.two_way`), its size
+and coverage measured at the comparison's seeds with the sets drawn too (`sct_ratio_calibration`,
+`sct_difference_calibration`).
 
 **The longer limit.** A target missed at the task's limit (the paper's 20 s) may be a slow success
 or a real failure. The runs with a miss are run again at a longer per-target limit (60 s by
@@ -19,12 +21,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from omniq.study.analysis.resampling import (
-    difference_of_means,
-    one_way_sets_interval,
-    ratio_of_means,
-    two_way_interval,
-)
+from omniq.study.analysis import percentile as pct
+from omniq.study.analysis.calibration import measured_percentile
+from omniq.study.analysis.resampling import one_way_sets_interval
 from omniq.study.analysis.results import GeneratedScores, LongLimit, SetsComparison
 from omniq.study.analysis.scores import BOOTSTRAP_REPS, BOOTSTRAP_SEED, rounded
 from omniq.study.base.records import JobRecord, SetRecord
@@ -65,8 +64,10 @@ def generated_comparison(runs: list[JobRecord], baseline: list[JobRecord]) -> Se
         return None
     x, y = _generated(runs, "sct"), _generated(baseline, "sct")
     return SetsComparison(
-        sct_ratio=rounded(two_way_interval(x, y, ratio_of_means, BOOTSTRAP_SEED, BOOTSTRAP_REPS)),
-        sct_difference=rounded(two_way_interval(x, y, difference_of_means, BOOTSTRAP_SEED, BOOTSTRAP_REPS)),
+        sct_ratio=pct.interval(pct.two_way, x, y, BOOTSTRAP_REPS, BOOTSTRAP_SEED),
+        sct_difference=pct.interval(pct.two_way_difference, x, y, BOOTSTRAP_REPS, BOOTSTRAP_SEED),
+        sct_ratio_calibration=measured_percentile("two_way", x, y),
+        sct_difference_calibration=measured_percentile("two_way_difference", x, y),
     )
 
 

@@ -5,12 +5,14 @@ The four cells are four variants of one study: conventional (conventional tables
 fuzzy (fuzzy tables, blended), and the two evaluation-only variants that run one method's trained
 tables by the other's execution rule (`omniq.study.design.study.EXECUTION`): conventional-exec-blend
 and fuzzy-exec-crisp. Each cell has its whole-policy interval; each ratio to conventional the
-study's comparison (`omniq.study.analysis.inference`).
+study's comparison (`omniq.study.analysis.inference`). The same tables under the two rules are paired
+by seed (`omniq.study.analysis.paired`): the table's last lines give each evaluation-only variant
+against its tables' own execution, with the sign-flip test and the paired interval.
 """
 
 from __future__ import annotations
 
-from omniq.study.analysis.results import Analysis, interval_side
+from omniq.study.analysis.results import Analysis, PairedComparison, interval_side
 from omniq.study.report.formatting import format_seeded_interval
 
 CELLS = {
@@ -46,6 +48,44 @@ def _contrast(analysis: Analysis, name: str, what: str) -> str:
     return f"{what} ({name}): SCT ratio to conventional {format_seeded_interval(comp.sct_ratio, n)}, {verdict}{beside}."
 
 
+def _paired(name: str, pair: PairedComparison) -> str:
+    """One paired row: the tables, the two rules, the ratio, p, size and coverage at n, MDE."""
+    inference = pair.inference
+    p = "-" if pair.sct_p_value is None else f"{pair.sct_p_value:.4f}"
+    measured = (
+        "-"
+        if inference.size_at_n is None
+        else f"{inference.size_at_n:.3f}, {'-' if inference.coverage_at_n is None else f'{inference.coverage_at_n:.3f}'}"
+    )
+    mde = "-" if inference.mde_ratio is None else f"{inference.mde_ratio:.2f}"
+    ratio = format_seeded_interval(pair.sct_ratio, pair.pairs)
+    return (
+        f"| {pair.tables} | {name} over {pair.tables} | {pair.pairs} | {ratio} | {p} | {measured} | {mde} |"
+    )
+
+
+def paired_lines(analysis: Analysis) -> list[str]:
+    """The evaluation-only variants against their tables' own execution, paired by seed."""
+    if not analysis.execution:
+        return []
+    procedures = sorted({p.inference.procedure for p in analysis.execution.values() if p.inference.procedure})
+    reasons = [f"{n}: {p.inference.reason}." for n, p in analysis.execution.items() if p.inference.reason]
+    return [
+        "Paired by seed, the same tables under two rules: the ratio of geometric means over seeds of "
+        "per-seed SCT (the evaluation-only variant over its tables' own execution), "
+        + ("; ".join(procedures) or "no procedure at these seeds")
+        + "; size and coverage measured at the pairs on their own per-seed log ratios "
+        "(`omniq.study.analysis.calibration`).",
+        "",
+        "| tables | rule against rule | pairs | SCT ratio, paired [95 % CI] | sign-flip p | size, coverage at n | MDE |",
+        "|---|---|---:|---|---:|---|---:|",
+        *(_paired(name, pair) for name, pair in analysis.execution.items()),
+        "",
+        *(f"- {reason}" for reason in reasons),
+        *([""] if reasons else []),
+    ]
+
+
 def execution_table(analysis: Analysis) -> list[str]:
     """The 2 x 2 table (rows the learning rule, columns the execution rule for each measure) and what
     its contrasts with conventional say; empty where the study lacks a cell."""
@@ -79,4 +119,5 @@ def execution_table(analysis: Analysis) -> list[str]:
         "- " + _contrast(analysis, CELLS[("fuzzy", "crisp")], "Learning alone, the fuzzy tables run crisply"),
         "- " + _contrast(analysis, CELLS[("fuzzy", "blend")], "Both, the paper's method"),
         "",
+        *paired_lines(analysis),
     ]

@@ -9,7 +9,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from omniq.files import atomic_path
-from omniq.study.analysis.results import MIN_SEEDS
+from omniq.study.analysis.results import MIN_SEEDS, Calibrated
 from omniq.study.analysis.statistics import Interval
 
 FIGURE_DPI = 110
@@ -35,6 +35,14 @@ def format_seeded_interval(
     f = f"{{:{'+' if signed else ''}.{digits}f}}"
     point = f.format(interval.point)
     return point if seeds == 0 else f"{point} (n < {MIN_SEEDS})"
+
+
+def format_calibrated(calibrated: Calibrated | None) -> str:
+    """ "size, coverage" measured at n ("0.062, 0.935"), "-" where there is none or nothing measured."""
+    if calibrated is None or calibrated.size_at_n is None:
+        return "-"
+    coverage = "-" if calibrated.coverage_at_n is None else f"{calibrated.coverage_at_n:.3f}"
+    return f"{calibrated.size_at_n:.3f}, {coverage}"
 
 
 def save_figure(fig: Figure, path: Path) -> Path:

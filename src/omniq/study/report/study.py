@@ -18,7 +18,7 @@ from omniq.study.report.execution import execution_table
 from omniq.study.report.formatting import format_seeded_interval
 from omniq.study.report.reading import reading
 from omniq.study.report.smoothness import smoothness_table
-from omniq.study.report.verdicts import headline_table, slowness_table
+from omniq.study.report.verdicts import bootstrap_lines, headline_table, slowness_table
 from omniq.task.policy_table import action_table
 
 TABLE_POLICIES = 5  # columns of the policy tables, as in the paper
@@ -100,6 +100,7 @@ def _methods_table(analysis: Analysis) -> list[str]:
     paper = analysis.paper
     return [
         *lines,
+        *bootstrap_lines(analysis),
         *protocol_lines(analysis),
         "",
         f"Paper (5 policies each): conventional {paper.conventional.mean:.1f} s, fuzzy "

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from omniq.study.analysis.inference import ALPHA
 from omniq.study.analysis.results import MIN_SEEDS, Analysis, Comparison, Scores, interval_side
-from omniq.study.report.formatting import format_seeded_interval
+from omniq.study.report.formatting import format_calibrated, format_seeded_interval
 
 
 def _ratio(comparison: Comparison | None, seeds: int) -> str:
@@ -58,6 +58,26 @@ def procedure_lines(analysis: Analysis) -> list[str]:
     ]
 
 
+def bootstrap_lines(analysis: Analysis) -> list[str]:
+    """The size and coverage measured at each comparison's seeds of its percentile bootstraps (the
+    normalised IQM ratio and P(faster)), one line."""
+    parts = [
+        f"{name} {format_calibrated(comp.ratio_normalised_iqm_calibration)} (ratio), "
+        f"{format_calibrated(comp.p_better_calibration)} (P)"
+        for name, comp in analysis.versus_conventional.items()
+        if comp.ratio_normalised_iqm_calibration is not None
+        and comp.ratio_normalised_iqm_calibration.size_at_n is not None
+    ]
+    if not parts:
+        return []
+    return [
+        "",
+        "The ratio and P(faster) are percentile bootstraps over whole policies; their size and coverage, "
+        "measured at each comparison's seeds on its own scores (`omniq.study.analysis.calibration`; "
+        "nominal 0.05 and 0.95): " + "; ".join(parts) + ".",
+    ]
+
+
 def headline_table(analysis: Analysis) -> list[str]:
     """Per variant: mean SCT with IQM and median, success per target, SPL, against conventional;
     then the same on the generated sets."""
@@ -107,7 +127,7 @@ def _generated_table(analysis: Analysis) -> list[str]:
         rows.append(
             f"| {name} | {g.seeds} | {format_seeded_interval(g.sct, n)} | {format_seeded_interval(g.success, n)} | {format_seeded_interval(g.spl, n)} | "
             + ("-" if versus is None else format_seeded_interval(versus.sct_ratio, n))
-            + " |"
+            + f" | {format_calibrated(None if versus is None else versus.sct_ratio_calibration)} |"
         )
     if not rows:
         return []
@@ -115,10 +135,12 @@ def _generated_table(analysis: Analysis) -> list[str]:
     return [
         f"On {sets} generated test sets (`omniq targets`, seed 1; drawn once, nobody tuned to them), final "
         "policies, 20 s limit; intervals resample the sets as well as the policies (two-way bootstrap: a "
-        "comparison draws each method's policies independently and one set of sets for both):",
+        "comparison draws each method's policies independently and one set of sets for both; its size and "
+        "coverage measured at the comparison's seeds, sets drawn too, `omniq.study.analysis.calibration`):",
         "",
-        "| method | seeds | SCT [95 % CI] | success per target | SPL | SCT ratio to conventional |",
-        "|---|---:|---|---|---|---|",
+        "| method | seeds | SCT [95 % CI] | success per target | SPL | SCT ratio to conventional "
+        "| size, coverage at n |",
+        "|---|---:|---|---|---|---|---|",
         *rows,
         "",
     ]
