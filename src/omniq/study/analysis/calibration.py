@@ -16,6 +16,15 @@ deviation. The replicates are computed at once (the permutation test batched ove
 Monte Carlo relabellings the calibration uses `resamples` of them (499 by default: a Monte Carlo
 p-value (k + 1) / (R + 1) is valid at every R, so its size does not depend on R beyond its
 granularity), the analysis `inference.RESAMPLES`.
+
+The same measurement for the procedures that are not `inference`'s:
+
+- `percentile_calibration`: the percentile bootstraps the analysis keeps (`omniq.study.analysis.
+  percentile`: the normalised-IQM ratio, P(faster), the generated sets' two-way intervals), size as
+  the share of null studies whose interval excludes the null value, coverage of the statistic of the
+  data; `measured_percentile` is what results.json stores beside each (`<interval>_calibration`);
+- `calibrate_paired`: the paired sign-flip test and paired t interval of `omniq.study.analysis.paired`
+  (null studies flip each pair's sign at random); `paired_inference` is its results.json entry.
 """
 
 from __future__ import annotations
