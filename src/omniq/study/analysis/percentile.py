@@ -54,18 +54,20 @@ def _percentiles(point: np.ndarray, draws: np.ndarray, confidence: float) -> Bou
 
 def _weighted_iqm(x: np.ndarray, weights: np.ndarray) -> np.ndarray:
     """IQM of all entries of x (batch + (n, sets)) with row weights (batch + (reps, n)) summing to n:
-    batch + (reps,)."""
+    batch + (reps,). One study at a time (its sorted entries' rows index its weights' columns)."""
     n, sets = x.shape[-2:]
-    flat = x.reshape(*x.shape[:-2], n * sets)
-    order = np.argsort(flat, axis=-1, kind="stable")
-    values = np.take_along_axis(flat, order, axis=-1)
-    rows = np.broadcast_to((order // sets)[..., None, :], (*weights.shape[:-1], n * sets))
-    weight = np.take_along_axis(weights.astype(np.int32), rows, axis=-1)  # of each sorted entry
     total = n * sets
     cut = int(0.25 * total)
-    upper = np.cumsum(weight, axis=-1, dtype=np.int32)
-    kept = np.clip(upper, cut, total - cut) - np.clip(upper - weight, cut, total - cut)
-    return np.einsum("...k,...rk->...r", values, kept.astype(float)) / (total - 2 * cut)
+    flat = x.reshape(-1, total)
+    counts_ = np.broadcast_to(weights, (*x.shape[:-2], *weights.shape[-2:])).reshape(len(flat), -1, n)
+    out = np.empty(counts_.shape[:2])
+    for k, (entries, weight) in enumerate(zip(flat, counts_)):
+        order = np.argsort(entries, kind="stable")
+        per_entry = weight.astype(np.int32)[:, order // sets]  # the weight of each sorted entry
+        upper = np.cumsum(per_entry, axis=-1, dtype=np.int32)
+        kept = np.clip(upper, cut, total - cut) - np.clip(upper - per_entry, cut, total - cut)
+        out[k] = kept @ entries[order] / (total - 2 * cut)
+    return out.reshape(*x.shape[:-2], -1)
 
 
 def ratio_iqm(
