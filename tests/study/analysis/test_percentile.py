@@ -75,7 +75,36 @@ def test_the_comparison_carries_its_procedure_or_why_it_has_no_size() -> None:
     measured = measured_percentile("p_better", X, Y)
     assert "probability of improvement" in measured.procedure and f"{pct.REPS} draws" in measured.procedure
     assert 0.0 <= measured.size_at_n <= 1.0 and 0.0 <= measured.coverage_at_n <= 1.0
-    two = measured_percentile("ratio_iqm", X[:2], Y)
-    assert two.size_at_n is None and two.coverage_at_n is None and "2 seed(s) a side" in two.reason
+    four = measured_percentile("ratio_iqm", X[:4], Y)
+    assert four.size_at_n is None and four.coverage_at_n is None and "4 seed(s) a side" in four.reason
     nothing = measured_percentile("two_way", X, np.zeros((5, 4)))
     assert nothing.coverage_at_n is None and "undefined" in nothing.reason
+
+
+def test_a_sweep_cell_and_a_study_comparison_carry_them_beside_their_intervals(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The cell's own scores (the one-method bootstraps, seconds of them) are stood in for: only
+    what it carries against conventional is looked at."""
+    from dataclasses import replace
+
+    from conftest import job, oracle  # tests/study/conftest.py, on sys.path as pytest loads it
+    from omniq.study.analysis import sweep
+    from omniq.study.analysis.scores import comparison
+
+    monkeypatch.setattr(calibration, "PERCENTILE_REPLICATES", 100)  # what is stored, not how well
+    monkeypatch.setattr(
+        sweep, "method_scores", lambda runs, oracle: sweep.Scores(*(st.Interval(1, 1, 1),) * 3)
+    )
+    monkeypatch.setattr(sweep, "smoothness_summary", lambda runs: {})
+
+    def runs(variant: str) -> list:
+        return [replace(job(variant, s % 2), seed=s) for s in range(5)]
+
+    fuzzy, conventional = runs("fuzzy"), runs("conventional")
+    cell = sweep._cell_scores(fuzzy, oracle(), conventional).to_dict()
+    for key in ("ratio_to_conventional_calibration", "p_better_calibration"):
+        assert cell[key]["size_at_n"] is not None and "percentile bootstrap" in cell[key]["procedure"]
+    data = comparison(fuzzy, conventional, oracle()).to_dict()
+    assert data["ratio_normalised_iqm_calibration"]["coverage_at_n"] is not None
+    assert data["p_better_calibration"]["procedure"].endswith(f"({pct.REPS} draws)")

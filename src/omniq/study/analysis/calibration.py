@@ -36,7 +36,7 @@ import numpy as np
 from omniq.study.analysis import inference as inf
 from omniq.study.analysis import paired
 from omniq.study.analysis import percentile as pct
-from omniq.study.analysis.results import Calibrated, RatioInference
+from omniq.study.analysis.results import MIN_SEEDS, Calibrated, RatioInference
 
 MODELS = ("empirical", "normal")
 REPLICATES = 4000
@@ -170,8 +170,8 @@ def percentile_calibration(
     n_x: int,
     n_y: int | None = None,
     *,
-    replicates: int = PERCENTILE_REPLICATES,
-    reps: int = PERCENTILE_REPS,
+    replicates: int | None = None,
+    reps: int | None = None,
     rng: int = RNG_SEED,
 ) -> tuple[float, float]:
     """(size, coverage) of the percentile bootstrap `name` (a key of `PROCEDURES`) at n_x and n_y
@@ -179,8 +179,10 @@ def percentile_calibration(
     share of simulated studies whose interval excludes the null value (`NULLS`) where both groups are
     drawn from the two methods' pooled policies; coverage the share whose interval contains the
     statistic of the data, which is the value of the distribution the studies are drawn from. The
-    two-way procedures draw the sets of each simulated study too."""
+    two-way procedures draw the sets of each simulated study too. `replicates` and `reps` default to
+    `PERCENTILE_REPLICATES` and `PERCENTILE_REPS`, read at the call."""
     n_y = n_x if n_y is None else n_y
+    replicates, reps = replicates or PERCENTILE_REPLICATES, reps or PERCENTILE_REPS
     procedure, sets = PROCEDURES[name], name.startswith("two_way")
     x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
     if min(x.shape[0], y.shape[0], n_x, n_y) < 2 or x.shape[1] != y.shape[1]:
@@ -200,11 +202,12 @@ def percentile_calibration(
 
 def measured_percentile(name: str, x: np.ndarray, y: np.ndarray) -> Calibrated:
     """The percentile bootstrap `name` of two methods' (seeds, sets) matrices, its size and coverage
-    measured at their seed counts (None, with the reason, under `inference.MIN_SEEDS` a side)."""
+    measured at their seed counts (None, with the reason, under `results.MIN_SEEDS` a side, where the
+    report prints no interval)."""
     procedure = f"{pct.NAMES[name.removesuffix('_difference')]} ({pct.REPS} draws)"
     seeds = min(len(x), len(y))
-    if seeds < inf.MIN_SEEDS:
-        reason = f"{seeds} seed(s) a side: size and coverage need {inf.MIN_SEEDS}"
+    if seeds < MIN_SEEDS:
+        reason = f"{seeds} seed(s) a side: no interval is reported under {MIN_SEEDS}, nor measured"
         return Calibrated(procedure, None, None, reason)
     size, coverage = percentile_calibration(name, x, y, len(x), len(y))
     if not np.isfinite(

@@ -3,7 +3,9 @@ study (normalised by the oracle on the cell's own robot, intervals from the whol
 
 Per method and protocol a cell keeps the normalised score with its interval, the success rates, the
 smoothness measures of `KEPT_SMOOTHNESS`, and against conventional Q-learning the ratio of normalised
-IQMs with its interval and whether that interval decides (excludes 1), and P(faster). A cell whose
+IQMs with its interval and whether that interval decides (excludes 1), and P(faster), each percentile
+bootstrap's size and coverage measured at the cell's seeds beside it (`ratio_to_conventional_calibration`,
+`p_better_calibration`; `omniq.study.analysis.calibration`). A cell whose
 jobs failed says so and shows no numbers for what failed. `SweepResult.to_dict` is sweep.json's
 content, these classes its schema, key for key.
 """
@@ -13,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from omniq.study.analysis.results import Measures, Scores, interval_side
+from omniq.study.analysis.results import Calibrated, Measures, Scores, interval_side
 from omniq.study.analysis.scores import comparison, method_scores
 from omniq.study.analysis.smoothness import smoothness_summary
 from omniq.study.analysis.statistics import Interval
@@ -56,6 +58,8 @@ class CellScores:
     smoothness: Measures
     ratio_to_conventional: Ratio | None = None
     p_better: Interval | None = None
+    ratio_calibration: Calibrated | None = None  # the two bootstraps' size and coverage at n
+    p_better_calibration: Calibrated | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready form (the scores at the top level)."""
@@ -66,6 +70,12 @@ class CellScores:
         if self.ratio_to_conventional is not None and self.p_better is not None:
             data["ratio_to_conventional"] = self.ratio_to_conventional.to_dict()
             data["p_better"] = self.p_better.as_dict()
+        for key, calibrated in (
+            ("ratio_to_conventional_calibration", self.ratio_calibration),
+            ("p_better_calibration", self.p_better_calibration),
+        ):
+            if calibrated is not None:
+                data[key] = calibrated.to_dict()
         return data
 
 
@@ -127,7 +137,14 @@ def _cell_scores(runs: list[JobRecord], oracle: JobRecord, baseline: list[JobRec
         return CellScores(method_scores(runs, oracle), kept)
     versus = comparison(runs, baseline, oracle)
     ratio = versus.ratio_normalised_iqm
-    return CellScores(method_scores(runs, oracle), kept, Ratio(ratio, ratio_verdict(ratio)), versus.p_better)
+    return CellScores(
+        method_scores(runs, oracle),
+        kept,
+        Ratio(ratio, ratio_verdict(ratio)),
+        versus.p_better,
+        versus.ratio_normalised_iqm_calibration,
+        versus.p_better_calibration,
+    )
 
 
 def cell_summary(
