@@ -113,6 +113,35 @@ def model_option() -> argparse.ArgumentParser:
     return parent
 
 
+def backend_option() -> argparse.ArgumentParser:
+    """Parent parser for the subcommands that can step the robot on MuJoCo Warp (--backend, --device)."""
+    from omniq.sim.backends import BACKENDS, DEVICES, WARP_INSTALL
+
+    parent = argparse.ArgumentParser(add_help=False)
+    parent.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default=None,
+        help="the physics: c, MuJoCo C with the model as it is (default), or warp, MuJoCo Warp with the "
+        f"Newton solver in float32 (the warp extra: {WARP_INSTALL}; models/README.md says how far they differ)",
+    )
+    parent.add_argument(
+        "--device",
+        choices=DEVICES,
+        default=None,
+        help="with --backend warp: where Warp runs, cpu (default; slow, for checking) or cuda (a GPU)",
+    )
+    return parent
+
+
+def select_backend(args: argparse.Namespace) -> None:
+    """Make --backend/--device (MuJoCo C on the CPU where not given) the backend every robot of this
+    command loads onto; ConfigError (exit 2, one line) for one that cannot run here."""
+    from omniq.sim.backends import Backend, select
+
+    select(Backend(getattr(args, "backend", None) or "c", getattr(args, "device", None) or "cpu"))
+
+
 INSTALL_EGL = (
     "install EGL (Debian/Ubuntu: apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) and use MUJOCO_GL=egl"
 )

@@ -11,6 +11,7 @@ from omniq.cli.common import (
     SEED,
     TARGET_TIME_LIMIT,
     Deprecated,
+    backend_option,
     bounded,
     check_logdir,
     fault_option,
@@ -61,7 +62,9 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         task = replace(task, ramp=args.ramp)
     if args.target_time_limit is not None:
         task = replace(task, target_time_limit=args.target_time_limit)
-    metadata = {**loaded.metadata, "faults": faults.to_dict(), "noise_seed": args.seed}
+    from omniq.sim.backends import backend_record
+
+    metadata = {**loaded.metadata, "faults": faults.to_dict(), "noise_seed": args.seed, **backend_record()}
     sets = _evaluation_sets(args, loaded.task)
     folder = None if args.no_log else run_folder(args.logdir, f"evaluate-{loaded.label}")
     results = []
@@ -110,7 +113,7 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
 def add_evaluate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "evaluate",
-        parents=[model_option(), log_options(), fault_option(), ramp_option(None)],
+        parents=[model_option(), backend_option(), log_options(), fault_option(), ramp_option(None)],
         help="run a policy (or the oracle) through the test sets",
         description="Run a trained policy greedily (or the oracle) through test sets: the robot starts at rest "
         "at the origin facing +x; each target appears when the previous one is reached or missed (not "

@@ -14,6 +14,7 @@ from omniq.cli.common import (
     SPEED,
     YAW_RATE,
     Deprecated,
+    backend_option,
     bounded,
     check_logdir,
     fault_option,
@@ -22,7 +23,7 @@ from omniq.cli.common import (
     parse_faults,
     ramp_option,
 )
-from omniq.cli.study import STEPS, WORKERS, WORLDS
+from omniq.cli.study import STEPS, WORKERS
 from omniq.cli.train import CHECKPOINT_SETS
 from omniq.files import check_writable_file, strict_json
 from omniq.learning.agents import METHOD_NAMES
@@ -50,6 +51,7 @@ def _drive_segments(args: argparse.Namespace) -> tuple[list, dict[str, object]]:
 
 
 def _cmd_drive(args: argparse.Namespace) -> int:
+    from omniq.sim.backends import backend_record
     from omniq.sim.driving import drive_plan
     from omniq.sim.physics import OmniPhysics
 
@@ -63,6 +65,7 @@ def _cmd_drive(args: argparse.Namespace) -> int:
         physics.ramp = task_ramp(TaskConfig(ramp=args.ramp))  # the lag at the study's unit actions
         metadata["ramp"] = args.ramp
     metadata["faults"] = faults.to_dict()
+    metadata.update(backend_record())
     recorder = None
     if not args.no_log:
         from omniq.logs.recording import PhysicsRecorder, run_folder
@@ -93,7 +96,7 @@ def _cmd_drive(args: argparse.Namespace) -> int:
 def add_drive(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "drive",
-        parents=[model_option(), log_options(), fault_option(), ramp_option()],
+        parents=[model_option(), backend_option(), log_options(), fault_option(), ramp_option()],
         help="drive the robot with a constant body twist (or a plan of them) and report what it did",
         description="Drive the simulated robot from rest with a constant body twist through the IK layer "
         "(wheel-limit scaling and acceleration ramp included), then stop. Reports the commanded and measured "
@@ -155,12 +158,31 @@ COST_SEEDS = bounded(int, 1, 10)  # --cost workers: a small study, run twice
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
+    if args.backend is not None:
+        return _cmd_world_rates(args)
     if args.cost is not None:
         return _cmd_cost(args)
     from omniq.bench import measure, report
 
     results = measure(args.model)
     print(strict_json(results.as_dict(), indent=None) if args.json else report(results))
+    return 0
+
+
+def _cmd_world_rates(args: argparse.Namespace) -> int:
+    """--backend: world-steps/s of a batch of each --worlds size on that backend."""
+    from omniq.errors import OmniqError
+
+    if args.cost is not None:
+        raise OmniqError(
+            "--cost measures MuJoCo C's trainings and study engine: leave out --backend (or --cost)"
+        )
+    from omniq.bench.worlds import world_rate
+    from omniq.sim.backends import selected
+
+    for worlds in args.worlds:
+        rate = world_rate(selected(), worlds, model_path=args.model)
+        print(strict_json(rate.as_dict(), indent=None) if args.json else rate.line(), flush=True)
     return 0
 
 
@@ -208,9 +230,12 @@ def _cmd_cost(args: argparse.Namespace) -> int:
     return 0
 
 
+BENCH_WORLDS = bounded(int, 1, 65536)  # worlds of one measured batch (a GPU holds thousands)
+
+
 def _worlds(text: str) -> list[int]:
-    """K,K,...: the batch sizes of --cost batch."""
-    return [WORLDS(k) for k in text.split(",")]
+    """K,K,...: the batch sizes of --cost batch or --backend."""
+    return [BENCH_WORLDS(k) for k in text.split(",")]
 
 
 BENCH_HELP = (
@@ -225,7 +250,9 @@ BENCH_HELP = (
     "job: where one default fuzzy job's time goes (MuJoCo's share, the motion's cost beyond the bare rate); "
     "--cost engine: the physics-bound efficiency of 6 small jobs on --workers processes; --cost workers: "
     "the speed-up from 1 to 2 workers on one small study; --cost ray: Ray's start-up and per-task overhead "
-    "(the ray extra). Each cost prints one JSON line a run."
+    "(the ray extra). Each cost prints one JSON line a run. With --backend c|warp (and --device): world-steps/s "
+    "of a batch of each --worlds size on that backend, a study's motion a control period at a time, one line "
+    "(or JSON object) a size."
 )
 
 
@@ -264,7 +291,10 @@ def _add_cost_options(p: argparse.ArgumentParser) -> None:
         p.add_argument(old, dest=new[2:].replace("-", "_"), type=kind, action=Deprecated, new=new)
     p.add_argument("--seed", type=SEED, help="with --cost budget or curve: the training seed (0, 1)")
     p.add_argument(
-        "--worlds", type=_worlds, default=[1, 4, 8], help="with --cost batch: K,K,... (default 1,4,8)"
+        "--worlds",
+        type=_worlds,
+        default=[1, 4, 8],
+        help="with --cost batch or --backend: K,K,... (default 1,4,8)",
     )
     p.add_argument("--no-log", action="store_true", help="with --cost job: write no MCAP logs")
     p.add_argument(
@@ -284,7 +314,7 @@ def _add_cost_options(p: argparse.ArgumentParser) -> None:
 def add_bench(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bench",
-        parents=[model_option()],
+        parents=[model_option(), backend_option()],
         help="measure physics and control-loop speed, or what a training or the study engine costs",
         description=BENCH_HELP,
     )

@@ -10,6 +10,7 @@ from omniq.cli.common import (
     MAX_EPISODES,
     SEED,
     Bounded,
+    backend_option,
     bounded,
     check_logdir,
     checkpoint_steps,
@@ -173,7 +174,7 @@ def _budget_arguments(p: argparse.ArgumentParser) -> None:
 def add_train(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "train",
-        parents=[model_option(), log_options(), fault_option(), ramp_option()],
+        parents=[model_option(), backend_option(), log_options(), fault_option(), ramp_option()],
         help="train one policy with the paper's curriculum",
         description="Train a policy with the paper's curriculum (the target placed in one state relative to "
         "the robot until reached, then the next; until a sweep reaches every state's target on the first "

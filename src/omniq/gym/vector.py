@@ -35,7 +35,7 @@ from omniq.errors import ConfigError, PhysicsFailure
 from omniq.gym.base import OmniqEnv
 from omniq.gym.reaching import OneTargetEnv
 from omniq.gym.sequence import TargetSequenceEnv
-from omniq.sim.batch import BatchRollout, step_worlds
+from omniq.sim.batch import batch_rollout, step_worlds
 from omniq.task.batch_episodes import apply_frames_batch
 from omniq.task.env import checked_action
 
@@ -85,7 +85,7 @@ class OmniqVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, n)
         self.action_space = batch_space(self.single_action_space, n)
         self.threads = threads
-        self._rollout = BatchRollout([env.physics for env in self.envs], threads=threads)
+        self._rollout = batch_rollout([env.physics for env in self.envs], threads=threads)
         self._observations = create_empty_array(self.single_observation_space, n=n, fn=np.zeros)
         self._obs: list[Any] = [None] * n
         self._rewards = np.zeros(n, dtype=np.float64)

@@ -84,6 +84,20 @@ class BatchRollout:
             self._pool = None
 
 
+def batch_rollout(worlds: Sequence[OmniPhysics], threads: int = 1) -> BatchRollout:
+    """The batch of `worlds` on their backend (the first world's: a batch is of one model and one
+    backend): a `BatchRollout` for MuJoCo C, else `omniq.sim.warp_backend.WarpBatch`, which offers the
+    same `worlds`, `qpos`, `qvel`, `run` and `close` and steps the worlds in one lockstep batch."""
+    backend = worlds[0].backend
+    if any(w.backend != backend for w in worlds):
+        raise ValueError("a batch's worlds step on one backend")
+    if backend.is_c:
+        return BatchRollout(worlds, threads)
+    from omniq.sim.warp_backend import WarpBatch
+
+    return WarpBatch(worlds, backend.device)  # type: ignore[return-value] - the same interface
+
+
 def _frames(states: np.ndarray, plan: StepPlan, rollout: BatchRollout) -> WorldFrames:
     """The frame rows of `plan` from `states`."""
     rows = states[np.asarray(plan.frame_steps, dtype=int) - 1]

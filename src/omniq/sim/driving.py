@@ -9,9 +9,11 @@ from typing import Protocol
 import numpy as np
 
 from omniq.angles import wrap_angle
-from omniq.errors import reason_of
+from omniq.errors import PhysicsFailure, reason_of
+from omniq.sim.batch import batch_rollout
 from omniq.sim.physics import OmniPhysics
 from omniq.sim.plans import Segment
+from omniq.sim.stepping import plan_steps
 
 SETTLE_SECONDS = 1.0  # after the drive: command zero and let the robot come to rest
 
@@ -174,3 +176,50 @@ CHECK_DRIVES: dict[str, tuple[Segment, ...]] = {
 def check_drive_displacements(physics: OmniPhysics) -> dict[str, np.ndarray]:
     """The displacement (x, y, yaw in the start frame) of each of `CHECK_DRIVES` on `physics`."""
     return {name: drive_plan(physics, plan).displacement for name, plan in CHECK_DRIVES.items()}
+
+
+def _stretches(physics: OmniPhysics, segments: Sequence[Segment]) -> list[tuple[np.ndarray | None, int]]:
+    """The (twist to command, or None: keep; steps) stretches of `drive_plan` over `segments`."""
+    dt = physics.model.opt.timestep
+    return [
+        (None, int(round(0.5 / dt))),
+        *((np.asarray(s.twist, dtype=float), int(round(s.seconds / dt))) for s in segments),
+        (np.zeros(3), int(round(SETTLE_SECONDS / dt))),
+    ]
+
+
+def drive_plans_together(
+    worlds: Sequence[OmniPhysics], plans: Sequence[Sequence[Segment]]
+) -> list[np.ndarray]:
+    """The displacement (x, y, yaw in the start frame) of each world driving its plan as `drive_plan`
+    drives it, every stretch of all the worlds in one batched call (`batch_rollout`: on MuJoCo Warp,
+    one lockstep batch). Each world steps exactly the stretches `drive_plan` steps, so on MuJoCo C each
+    displacement is the same bits as `drive_plan`'s. PhysicsFailure if a world's simulation fails."""
+    rollout = batch_rollout(worlds)
+    try:
+        stretches = [_stretches(w, plan) for w, plan in zip(worlds, plans)]
+        for world in worlds:
+            world.place_robot()
+        starts: list[np.ndarray] = []
+        for r in range(max(len(s) for s in stretches)):
+            which = [i for i, s in enumerate(stretches) if r < len(s)]
+            if r == 1:
+                starts = [w.base_pose() for w in worlds]
+            for i in which:
+                twist = stretches[i][r][0]
+                if twist is not None:
+                    worlds[i].command_twist(twist)
+            ctrl = [plan_steps(worlds[i], stretches[i][r][1]).ctrl for i in which]
+            failed = [s for s in rollout.run(which, ctrl) if isinstance(s, PhysicsFailure)]
+            if failed:
+                raise failed[0]
+    finally:
+        rollout.close()
+    return [_in_frame(w.base_pose(), start) for w, start in zip(worlds, starts)]
+
+
+def check_drives_together(worlds: Sequence[OmniPhysics]) -> dict[str, np.ndarray]:
+    """`check_drive_displacements` with one world a drive (len(CHECK_DRIVES) of them), in one batch."""
+    if len(worlds) != len(CHECK_DRIVES):
+        raise ValueError(f"one world a check drive: {len(CHECK_DRIVES)} worlds, got {len(worlds)}")
+    return dict(zip(CHECK_DRIVES, drive_plans_together(worlds, list(CHECK_DRIVES.values()))))

@@ -22,6 +22,7 @@ from dm_control.rl import control
 
 from omniq.angles import wrap_angle, yaw_of_quaternion
 from omniq.errors import OmniqError, PhysicsFailure
+from omniq.sim.backends import Backend, selected
 from omniq.sim.faults import CommandDelay, Faults, faulted_model
 from omniq.sim.kinematics import TwistRamp, WheelIK
 from omniq.sim.model import model_path
@@ -71,11 +72,17 @@ class OmniPhysics(dm_mujoco.Physics):
     frame_batches: int = 0  # `step` calls that had frames, by every instance in this process
     frames: Frames | None = None  # the frames of the latest `step` call; observers read `frame_index`
     frame_index: int = 0  # which of `frames` the observers are being told of
+    backend: Backend = Backend()  # what steps it: MuJoCo C, or MuJoCo Warp (omniq.sim.backends)
 
     @classmethod
-    def load(cls, path: str | os.PathLike[str] | None = None, faults: Faults | None = None) -> OmniPhysics:
-        """Load the robot model (see `model_path`) with `faults` (default none); OmniqError if the model
-        is unusable."""
+    def load(
+        cls,
+        path: str | os.PathLike[str] | None = None,
+        faults: Faults | None = None,
+        backend: Backend | None = None,
+    ) -> OmniPhysics:
+        """Load the robot model (see `model_path`) with `faults` (default none), stepped by `backend`
+        (default: the process's, `omniq.sim.backends.selected`); OmniqError if the model is unusable."""
         chosen = model_path(path)
         faults = faults or Faults()
         try:
@@ -89,7 +96,24 @@ class OmniPhysics(dm_mujoco.Physics):
         physics.xml_path = chosen
         physics.faults = faults
         physics.delay = CommandDelay(round(faults.latency_s / physics.model.opt.timestep))
+        physics.use_backend(backend or selected())
         return physics
+
+    def use_backend(self, backend: Backend) -> None:
+        """Step this robot on `backend` from now on (MuJoCo Warp: the model with the Newton solver, in
+        float32, on the backend's device; see omniq.sim.warp_backend)."""
+        if backend != self.backend:
+            self.backend = backend
+            self._build_rollout()
+
+    def _build_rollout(self) -> None:
+        """The stepper of this robot's data on its backend."""
+        if self.backend.is_c:
+            self._rollout = Rollout(self.model.ptr, self.data.ptr)
+        else:
+            from omniq.sim.warp_backend import WarpWorld
+
+            self._rollout = WarpWorld(self.model.ptr, self.data.ptr, self.backend.device)
 
     def _reload_from_data(self, data) -> None:
         """dm_control's construction hook: after the model is bound, build the drive around it."""
@@ -107,7 +131,7 @@ class OmniPhysics(dm_mujoco.Physics):
         self.since_frame = 0  # physics steps since the last frame
         self.wheel_actuators = self.ik.geometry.actuator_ids
         self.frame_twist, self.frame_settled = (0.0, 0.0, 0.0), True  # the ramp at the latest frame
-        self._rollout = Rollout(model, self.data.ptr)
+        self._build_rollout()
 
     def model_xml(self) -> str:
         """The MJCF text of the model this physics simulates: its file's, or with the model-changing

@@ -23,7 +23,7 @@ import numpy as np
 from omniq.errors import ConfigError, PhysicsFailure
 from omniq.learning.base import Decision
 from omniq.learning.batch import StackedAgents
-from omniq.sim.batch import BatchRollout, step_worlds
+from omniq.sim.batch import BatchRollout, batch_rollout, step_worlds
 from omniq.task.batch_episodes import BatchWorld, apply_frames_batch
 from omniq.task.checkpoints import Checkpoints
 from omniq.task.env import make_env
@@ -116,7 +116,7 @@ def train_batch(
         if run.config.has_checkpoints:
             run.checkpoints = Checkpoints(run.config)
         run.start(next(run.schedule))
-    rollout = BatchRollout([run.world.physics for run in runs])
+    rollout = batch_rollout([run.world.physics for run in runs])
     walls = [0.0] * len(runs)
     while True:
         which = [i for i, run in enumerate(runs) if run.request is not None]

@@ -29,6 +29,7 @@ from omniq.learning.agents import (
 from omniq.learning.config import MAX_EPISODES
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
 from omniq.provenance import provenance
+from omniq.sim.backends import backend_record
 from omniq.task.env import TaskConfig
 
 Q_FILE = "q_table.npz"  # the tabular learners' Q table (key "q")
@@ -246,6 +247,7 @@ def training_metadata(config: TrainingConfig) -> dict[str, object]:
         "config": config.to_dict(),
         "faults": config.task.faults.to_dict(),  # trained under (evaluation logs: evaluated under)
         **provenance(),
+        **backend_record(),  # MuJoCo Warp, where it trained on it
         **decision_names(config.partition(), config.n_actions),
         "state_vector": "tiles" if config.method is Method.TILES else "memberships",  # /state's memberships
     }
