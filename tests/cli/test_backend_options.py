@@ -1,0 +1,146 @@
+"""--backend and --device on drive, bench, train and evaluate: what cannot run here is refused in one
+line, exit 2, before any work; omniq runs without the warp extra; a command's backend is its own."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from omniq.cli import main
+from omniq.sim import backends
+from omniq.sim.backends import Backend
+from omniq.sim.driving import CHECK_DRIVES, check_drive_displacements, check_drives_together
+from omniq.sim.physics import OmniPhysics
+
+SRC = str(Path(__file__).resolve().parents[2] / "src")
+COMMANDS = {
+    "drive": ["drive", "--seconds", "0.1"],
+    "bench": ["bench", "--worlds", "1"],
+    "train": ["train", "--method", "conventional", "--episodes", "1", "--continuation", "0", "--quiet"],
+    "evaluate": ["evaluate", "oracle", "--test-set", "1", "--quiet"],
+}
+
+
+def run(argv: list[str]) -> int:
+    """`omniq ARGV` in this process: its exit code, returned or raised."""
+    try:
+        return main(argv)
+    except SystemExit as exc:
+        return int(exc.code)
+
+
+@pytest.fixture
+def no_work(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """Runs in an empty folder with no robot loadable: a command that got past its checks fails
+    differently (and leaves files behind), so the refusal is seen to come first."""
+    monkeypatch.chdir(tmp_path)
+
+    def no_load(*args: object, **kwargs: object) -> None:
+        raise AssertionError("a robot was loaded before the backend was refused")
+
+    monkeypatch.setattr(OmniPhysics, "load", no_load)
+    return tmp_path
+
+
+def _refused(argv: list[str], out: Path, capsys: pytest.CaptureFixture[str]) -> str:
+    """The one line a refused command printed (after checking exit 2, empty stdout, no files)."""
+    code = run([*argv, "--out", str(out / "policy")] if argv[0] == "train" else argv)
+    captured = capsys.readouterr()
+    lines = captured.err.strip().splitlines()
+    assert code == 2 and len(lines) == 1 and captured.out == "", (code, captured)
+    assert list(out.iterdir()) == []
+    return lines[0]
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_cuda_with_the_c_backend_is_refused(command, no_work, capsys) -> None:
+    for extra in (["--device", "cuda"], ["--backend", "c", "--device", "cuda"]):
+        line = _refused(COMMANDS[command] + extra, no_work, capsys)
+        assert "--device cuda needs --backend warp" in line
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_warp_without_the_extra_is_refused_naming_it(command, no_work, capsys, monkeypatch) -> None:
+    monkeypatch.setattr(backends, "warp_installed", lambda: False)
+    for extra in (["--backend", "warp"], ["--backend", "warp", "--device", "cuda"]):
+        line = _refused(COMMANDS[command] + extra, no_work, capsys)
+        assert "warp extra" in line and 'pip install "omniq[warp]"' in line
+
+
+@pytest.mark.parametrize("command", COMMANDS)
+def test_cuda_without_a_gpu_is_refused(command, no_work, capsys, monkeypatch) -> None:
+    monkeypatch.setattr(backends, "warp_installed", lambda: True)
+    monkeypatch.setattr(backends, "cuda_devices", lambda: 0)
+    line = _refused(COMMANDS[command] + ["--backend", "warp", "--device", "cuda"], no_work, capsys)
+    assert "no CUDA GPU" in line
+
+
+def test_bad_backend_and_device_names_are_usage_errors(no_work, capsys) -> None:
+    for extra in (["--backend", "mjx"], ["--device", "tpu"]):
+        assert run(["drive", *extra]) == 2
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_each_command_selects_its_own_backend(monkeypatch) -> None:
+    """A command without --backend runs on MuJoCo C whatever an earlier command in the process chose."""
+    monkeypatch.setattr(backends, "warp_installed", lambda: True)
+    backends.select(Backend("warp"))
+    try:
+        assert run(["drive", "--seconds", "0.1", "--no-log", "--json"]) == 0
+        assert backends.selected() == Backend()
+    finally:
+        backends.select(Backend())
+
+
+def test_omniq_runs_without_warp(tmp_path) -> None:
+    """With warp and mujoco_warp unimportable: a drive runs, and --backend warp names the extra."""
+    script = (
+        "import sys; sys.modules['warp'] = sys.modules['mujoco_warp'] = None\n"
+        "from omniq.cli import main\n"
+        "code = main(['drive', '--seconds', '0.1', '--no-log', '--json'])\n"
+        "assert 'warp' not in [m.split('.')[0] for m in sys.modules if sys.modules[m] is not None], 'imported'\n"
+        "sys.exit(code * 10 + main(['drive', '--backend', 'warp', '--no-log']))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+        env={**os.environ, "PYTHONPATH": SRC},
+    )
+    assert done.returncode == 2, done.stderr  # the drive 0, the refusal 2
+    assert '"displacement"' in done.stdout
+    assert done.stderr.strip().splitlines() == [
+        "omniq: error: --backend warp needs the warp extra (mujoco-warp and warp-lang), which is not "
+        'installed: pip install "omniq[warp]"'
+    ]
+
+
+def test_check_drives_together_are_drive_plans_bits_on_mujoco_c() -> None:
+    """One world a check drive in one batch steps exactly what `drive_plan` steps (the Warp tests
+    compare Warp's batch with MuJoCo C's drives through it)."""
+    together = check_drives_together([OmniPhysics.load() for _ in CHECK_DRIVES])
+    alone = check_drive_displacements(OmniPhysics.load())
+    assert list(together) == list(alone)
+    for name in alone:
+        np.testing.assert_array_equal(together[name], alone[name], err_msg=name)
+
+
+def test_bench_with_a_backend_prints_world_steps_per_second(capsys) -> None:
+    assert run(["bench", "--backend", "c", "--worlds", "1,2", "--json"]) == 0
+    rates = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert [(r["backend"], r["worlds"], r["steps"]) for r in rates] == [("c", 1, 250), ("c", 2, 250)]
+    for r in rates:
+        assert r["world_steps_per_s"] == pytest.approx(r["worlds"] * r["steps"] / r["seconds"])
+
+
+def test_bench_refuses_cost_with_a_backend(no_work, capsys) -> None:
+    line = _refused(["bench", "--backend", "c", "--cost", "batch"], no_work, capsys)
+    assert "--cost measures MuJoCo C's trainings" in line
