@@ -70,3 +70,28 @@ def test_bench_counts_world_steps_on_warp() -> None:
     rate = world_rate(WARP_CPU, 2, periods=1)
     assert (rate.backend, rate.worlds, rate.steps) == ("warp (cpu)", 2, 125)
     assert rate.world_steps_per_s == pytest.approx(2 * 125 / rate.seconds)
+
+
+def test_a_world_steps_the_same_bits_in_a_warp_batch_as_alone() -> None:
+    """Each world of a lockstep batch ends as stepping it alone on Warp leaves it, and a world left out
+    of a call is untouched."""
+    from omniq.sim.batch import batch_rollout, step_worlds
+
+    commands = [(0.4, 0.0, 0.5), (0.2, 0.2, -0.8)]
+
+    def robots() -> list[OmniPhysics]:
+        made = [OmniPhysics.load(backend=WARP_CPU) for _ in commands]
+        for k, robot in enumerate(made):
+            robot.place_robot(0.1 * k, 0.0, 0.3 * k)
+            robot.command_twist(np.array(commands[k]))
+        return made
+
+    batch, alone = robots(), robots()
+    rollout = batch_rollout(batch)
+    step_worlds(rollout, [0, 1], 64)
+    step_worlds(rollout, [1], 64)
+    for k, calls in enumerate((1, 2)):
+        for _ in range(calls):
+            alone[k].step(64)
+        for field in ("time", "qpos", "qvel", "qacc_warmstart", "ctrl"):
+            np.testing.assert_array_equal(getattr(batch[k].data, field), getattr(alone[k].data, field), field)
