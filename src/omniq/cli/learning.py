@@ -22,6 +22,7 @@ from omniq.cli.common import (
 )
 from omniq.errors import OmniqError
 from omniq.learning.agents import BLEND_NAMES
+from omniq.sim.backends import backend_record  # light: no mujoco, no warp
 from omniq.task.target_sets import MAX_SETS
 
 SET_COUNT = bounded(int, 1, MAX_SETS)  # omniq targets --sets: as many as a file --targets reads
@@ -62,8 +63,6 @@ def _cmd_evaluate(args: argparse.Namespace) -> int:
         task = replace(task, ramp=args.ramp)
     if args.target_time_limit is not None:
         task = replace(task, target_time_limit=args.target_time_limit)
-    from omniq.sim.backends import backend_record
-
     metadata = {**loaded.metadata, "faults": faults.to_dict(), "noise_seed": args.seed, **backend_record()}
     sets = _evaluation_sets(args, loaded.task)
     folder = None if args.no_log else run_folder(args.logdir, f"evaluate-{loaded.label}")
