@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from omniq.study.analysis.curves import LATE_SHARE, SCORE_SHARE, SUCCESS_LEVEL, Crossing
 from omniq.study.analysis.results import MIN_SEEDS, Analysis
@@ -36,7 +37,7 @@ def curve_figures(analysis: Analysis, out: Path) -> list[Path]:
         axes, ("validation score (mean SCT, 0-1)", "validation success rate (share of targets)")
     ):
         if span >= 20:
-            ax.set_xscale("log")
+            _log_steps_axis(ax)
         ax.set_xlabel("experience (control steps of training)")
         ax.set_ylabel(label)
         ax.set_ylim(-0.02, 1.02)
@@ -48,6 +49,14 @@ def curve_figures(analysis: Analysis, out: Path) -> list[Path]:
     budget = "" if curves.budget_steps is None else f", budget {curves.budget_steps:,} steps"
     fig.suptitle(f"Learning curves by experience: IQM over seeds, 95 % whole-policy bootstrap band{budget}")
     return [save_figure(fig, out / FIGURE)]
+
+
+def _log_steps_axis(ax) -> None:
+    """A log axis of control steps, labelled at 1, 2 and 5 of each decade ("500", "2k"), no minor labels."""
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda x, _: f"{x / 1000:g}k" if x >= 1000 else f"{x:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
 
 
 def crossing_cell(crossing: Crossing, seeds: int) -> str:
