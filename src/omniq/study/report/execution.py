@@ -12,7 +12,7 @@ against its tables' own execution, with the sign-flip test and the paired interv
 
 from __future__ import annotations
 
-from omniq.study.analysis.results import Analysis, PairedComparison, interval_side
+from omniq.study.analysis.results import MIN_SEEDS, Analysis, PairedComparison, interval_side
 from omniq.study.report.formatting import format_seeded_interval
 
 CELLS = {
@@ -120,4 +120,32 @@ def execution_table(analysis: Analysis) -> list[str]:
         "- " + _contrast(analysis, CELLS[("fuzzy", "blend")], "Both, the paper's method"),
         "",
         *paired_lines(analysis),
+    ]
+
+
+GAIN = {
+    ("above", "above"): "both parts gain on their own",
+    ("above", "undecided"): "the gain comes with the blended execution, not the learning rule",
+    ("above", "below"): "the gain comes with the blended execution; the learning rule alone loses",
+    ("undecided", "above"): "the gain comes with the learning rule, not the blended execution",
+    ("below", "above"): "the gain comes with the learning rule; the blended execution alone loses",
+}
+"""What the two one-part variants' verdicts against conventional say about the method's gain, keyed by
+(execution alone, learning alone); any other pair: neither part alone is decided to gain."""
+
+
+def source_of_gain(analysis: Analysis) -> list[str]:
+    """One reading line: which of the method's two parts moves SCT, from the evaluation-only variants'
+    ratios to conventional; empty where a cell is missing or has fewer than MIN_SEEDS seeds."""
+    blended = analysis.versus_conventional.get(CELLS[("conventional", "blend")])
+    crisp = analysis.versus_conventional.get(CELLS[("fuzzy", "crisp")])
+    pair = (blended, crisp)
+    if any(c is None or c.sct_ratio is None or c.seeds < MIN_SEEDS for c in pair):
+        return []
+    sides = tuple(interval_side(c.sct_ratio, 1.0) for c in pair)
+    gain = GAIN.get(sides, "neither part alone is decided to gain")
+    return [
+        f"- Learning apart from execution: the conventional tables executed with the blend score "
+        f"{format_seeded_interval(blended.sct_ratio, blended.seeds)} times conventional's SCT, the fuzzy "
+        f"tables executed crisply {format_seeded_interval(crisp.sct_ratio, crisp.seeds)}: {gain}."
     ]

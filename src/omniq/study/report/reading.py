@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from omniq.study.analysis.results import MIN_SEEDS, Analysis, Comparison, interval_side
 from omniq.study.analysis.scores import SUBSAMPLE_SIZE
+from omniq.study.report.execution import source_of_gain
 from omniq.study.report.formatting import format_interval, format_seeded_interval
 from omniq.study.report.smoothness import smoothness_reading
 
@@ -151,6 +152,7 @@ def reading(analysis: Analysis) -> list[str]:
     success, bound = _success_and_bound(analysis)
     return [
         *(_headline(analysis, fuzzy) if fuzzy else []),
+        *source_of_gain(analysis),
         *_blends(analysis),
         *success,
         *smoothness_reading(analysis),
@@ -166,4 +168,4 @@ def verdict_lines(analysis: Analysis) -> list[str]:
     fuzzy = analysis.versus_conventional.get("fuzzy")
     if fuzzy is None:
         return ["- No verdict on the paper's claim: the study has no fuzzy and conventional pair to compare."]
-    return _sct_lines(analysis, fuzzy) or [_elapsed_line(fuzzy)]
+    return [*(_sct_lines(analysis, fuzzy) or [_elapsed_line(fuzzy)]), *source_of_gain(analysis)]
