@@ -47,6 +47,7 @@ __all__ = [
     "decision_names",
     "greedy_table",
     "make_agent",
+    "scale_command",
 ]
 
 _TABLE_IV = action_set(DEFAULT_ACTIONS)
@@ -78,8 +79,12 @@ def blend_actions(
         raise ValueError("weights and state_actions must be 1-D arrays of the same length")
     acting = state_actions >= 0
     acting[GOAL_STATE] = False
-    command = weights[acting] @ twists[state_actions[acting]]
-    peak = np.max(np.abs(command))
+    return scale_command(weights[acting] @ twists[state_actions[acting]], blend)
+
+
+def scale_command(command: np.ndarray, blend: Blend | str) -> np.ndarray:
+    """The weighted sum of actions `command` (3,) as `blend` executes it (`blend_actions`)."""
+    peak = np.abs(command).max()
     if peak <= _ZERO_COMMAND:
         return np.zeros(3)
     blend = Blend(blend)

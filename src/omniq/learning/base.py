@@ -47,6 +47,32 @@ class Decision:
             object.__setattr__(self, name, array)
 
     @classmethod
+    def owned(
+        cls,
+        memberships: np.ndarray,
+        weights: np.ndarray,
+        dominant_state: int,
+        dominant_action: int,
+        state_actions: np.ndarray,
+        command: np.ndarray,
+    ) -> Decision:
+        """A decision over arrays that no one else writes to (a batch's rows, made for it): made
+        read-only in place instead of copied."""
+        decision = object.__new__(cls)
+        for name, value in (
+            ("memberships", memberships),
+            ("weights", weights),
+            ("dominant_state", dominant_state),
+            ("dominant_action", dominant_action),
+            ("state_actions", state_actions),
+            ("command", command),
+        ):
+            if isinstance(value, np.ndarray):
+                value.setflags(write=False)
+            object.__setattr__(decision, name, value)
+        return decision
+
+    @classmethod
     def of_command(
         cls,
         partition: FuzzyPartition,

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from omniq.learning.base import Agent, Decision
+from omniq.learning.rows import decide_rows, rows_decidable
 
 
 class StackedAgents:
@@ -32,6 +33,7 @@ class StackedAgents:
         for row, agent in zip(self.q, self.agents):
             row[...] = agent.q
             agent.q = row  # a view: the learner's updates are the stack's
+        self._rows = rows_decidable(self.agents)
 
     def __len__(self) -> int:
         return len(self.agents)
@@ -43,7 +45,14 @@ class StackedAgents:
         epsilon: Sequence[float],
         rngs: Sequence[np.random.Generator],
     ) -> list[Decision]:
-        """The epsilon-greedy decision of each learner of `which` at its observed (distance, angle)."""
+        """The epsilon-greedy decision of each learner of `which` at its observed (distance, angle):
+        for the tabular learners, all at once (`omniq.learning.rows`: the decisions each one's `act`
+        gives), else one by one."""
+        if self._rows and len(which):
+            index = list(which)
+            return decide_rows(
+                [self.agents[i] for i in index], self.q[index], observed, epsilon, [rngs[i] for i in index]
+            )
         return [
             self.agents[i].act(distance, angle, eps, rngs[i])
             for i, (distance, angle), eps in zip(which, observed, epsilon)
