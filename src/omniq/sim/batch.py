@@ -1,8 +1,8 @@
 """Many worlds in lockstep: one physics call per control period for N robots of one model.
 
 `step_worlds` advances N `OmniPhysics` worlds by the same number of steps. Each world keeps its own
-drive (ramp, latency queue, frame clock: `plan_steps` walks each world's schedule exactly as its
-own `OmniPhysics.step` would, so every control value is the same float), and all N plans go to
+drive (ramp, latency queue, frame clock: `omniq.sim.planning.plan_worlds` plans every world's
+period as its own `OmniPhysics.step` would, so every control value is the same float), and all N plans go to
 MuJoCo in one `BatchRollout.run`, which hands back each world's states; the frames of every world
 are returned as rows (`WorldFrames`), already checked for sanity, for the task layer's rules to read
 at once. No frame observer is called: the batch's rules replace them.
@@ -28,7 +28,8 @@ from omniq.errors import PhysicsFailure
 from omniq.sim.kinematics import Twist
 from omniq.sim.physics import OmniPhysics
 from omniq.sim.sanity import check_sane, diverged_at, suspect_frames
-from omniq.sim.stepping import Rollout, StepPlan, plan_steps
+from omniq.sim.planning import plan_worlds
+from omniq.sim.stepping import Rollout, StepPlan
 
 
 @dataclass(frozen=True)
@@ -126,7 +127,7 @@ def step_worlds(
     PhysicsFailure). Each world's `since_frame`, `frame_twist` and `frame_settled` end as its own
     `OmniPhysics.step` would leave them."""
     worlds = rollout.worlds
-    plans = [plan_steps(worlds[i], nstep) for i in which]
+    plans = plan_worlds([worlds[i] for i in which], nstep)
     OmniPhysics.steps_taken += nstep * len(plans)
     results = rollout.run(which, [plan.ctrl for plan in plans])
     frames = [

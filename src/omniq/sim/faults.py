@@ -199,6 +199,11 @@ class CommandDelay:
         """Physics steps until the next queued command applies (a large number when none waits)."""
         return self._queue[0][0] - self._clock if self._queue else 1 << 30
 
+    def releases(self, within: int) -> list[tuple[int, np.ndarray]]:
+        """The queued commands that apply within the next `within` steps: (steps from now, twist), in
+        order (several at one step apply together, the last one winning, as `advance` applies them)."""
+        return [(step - self._clock, twist) for step, twist in self._queue if step - self._clock <= within]
+
     @property
     def idle(self) -> bool:
         """Nothing waits in the queue."""

@@ -230,6 +230,11 @@ class TwistRamp:
         """The ramped twist now, as Python floats."""
         return self._current
 
+    @current_floats.setter
+    def current_floats(self, twist: Twist) -> None:
+        """Where a planner that walked this ramp's arithmetic elsewhere left it (`omniq.sim.planning`)."""
+        self._current = twist
+
 
 def as_twist(twist: np.ndarray | Sequence[float]) -> Twist:
     """A twist as a tuple of three Python floats."""

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, ClassVar, Protocol
 
@@ -114,21 +115,28 @@ def plan_steps(physics: DrivenPhysics, nstep: int, *, shortcut: bool = True) -> 
             frame_settled.append(ramp.settled(commanded))
     physics.since_frame = since_frame
     return StepPlan(
-        _controls(physics, nstep, updates, twists),
+        plan_controls(physics, nstep, updates, twists),
         tuple(frame_steps),
         tuple(frame_twists),
         tuple(frame_settled),
     )
 
 
-def _controls(physics: DrivenPhysics, nstep: int, updates: list[int], twists: list[Twist]) -> np.ndarray:
-    """(nstep, nu) controls: the data's until the first update, then each update's wheel speeds."""
+def plan_controls(
+    physics: DrivenPhysics,
+    nstep: int,
+    updates: Sequence[int] | np.ndarray,
+    twists: Sequence[Twist] | np.ndarray,
+) -> np.ndarray:
+    """(nstep, nu) controls: the data's until the first update, then each update's wheel speeds (the
+    twists as an (updates, 3) array or list: one product with the IK matrix)."""
     ctrl = np.empty((nstep, physics.model.nu))
     ctrl[:] = physics.data.ctrl
-    if twists:
+    if len(twists):
         speeds = np.asarray(twists) @ physics.ik.matrix.T  # (updates, wheels)
-        lengths = np.diff([*updates, nstep])
-        ctrl[updates[0] :, physics.wheel_actuators] = np.repeat(speeds, lengths, axis=0)
+        ends = np.empty(len(updates), dtype=np.int64)
+        ends[:-1], ends[-1] = updates[1:], nstep
+        ctrl[updates[0] :, physics.wheel_actuators] = np.repeat(speeds, ends - updates, axis=0)
     return ctrl
 
 

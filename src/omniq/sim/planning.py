@@ -1,0 +1,194 @@
+"""The drive plans of many worlds at once: `plan_steps` for a batch, the ramps advanced as arrays.
+
+`plan_worlds` gives each world the `StepPlan` its own `plan_steps` gives (the same controls, frames
+and ramp twists, bit for bit) and leaves its ramp, latency queue and frame clock as `plan_steps`
+leaves them. It splits the walk in two:
+
+- `chunk_schedule`: where a period's chunks end (a frame, a released command, a ramp period) is
+  integer arithmetic of the frame clock and the queued commands alone. Cutting at every ramp period,
+  also where the ramp has settled, changes nothing: a settled ramp does not advance, and it becomes
+  unsettled only where a command is released, which is a cut in both walks;
+- `advance_ramps`: the bang-bang ramp of every world, advanced chunk by chunk in lockstep. Each
+  world's twist is three contiguous (K,) rows, and every operation is elementwise: the same IEEE
+  operations, in the same order, as `TwistRamp.advance_floats` on that world's floats (`np.hypot` is
+  the same function on an array and on a scalar; min(1, a / b) where b > a is a / max(b, a)).
+
+A world's controls come from its own ramp twists through its own IK product (`plan_controls`, as
+`plan_steps`), so nothing is multiplied or reduced across worlds. Worlds whose ramp is not the
+bang-bang `TwistRamp` (the lag) are planned one by one with `plan_steps`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from omniq.sim.kinematics import Twist, TwistRamp, as_twist
+from omniq.sim.stepping import DrivenPhysics, StepPlan, plan_controls, plan_steps
+
+__all__ = ["ChunkSchedule", "advance_ramps", "chunk_schedule", "plan_worlds"]
+
+
+@dataclass(frozen=True, eq=False)
+class ChunkSchedule:
+    """One world's chunks of one period: where each starts and how long it is (physics steps), the
+    chunks that end at a frame and the steps after which those frames fall, the chunk each release
+    ends (in release order), and the frame clock after the period. Arrays are read-only."""
+
+    starts: np.ndarray  # (J,) int
+    lengths: tuple[int, ...]
+    frames: np.ndarray  # indices of the chunks a frame ends
+    frame_steps: tuple[int, ...]
+    releases: tuple[int, ...]  # for each release step, the index of the chunk it ends
+    since_frame: int  # the frame clock at the end of the period
+
+
+@lru_cache(maxsize=4096)
+def chunk_schedule(
+    nstep: int, frame_substeps: int, ramp_substeps: int, since_frame: int, releases: tuple[int, ...]
+) -> ChunkSchedule:
+    """The chunks of `nstep` steps from frame clock `since_frame`, with commands released after
+    `releases` steps (increasing, distinct): each chunk ends at the first of the period's end, the
+    next frame, the next release and a ramp period (`plan_steps`'s cuts, for a ramp that is moving)."""
+    starts, lengths, frames, released = [], [], [], []
+    done, since = 0, since_frame
+    while done < nstep:
+        to_release = releases[len(released)] - done if len(released) < len(releases) else nstep
+        chunk = min(nstep - done, frame_substeps - since, to_release, ramp_substeps)
+        if chunk == to_release and len(released) < len(releases):
+            released.append(len(lengths))
+        starts.append(done)
+        lengths.append(chunk)
+        done += chunk
+        since += chunk
+        if since >= frame_substeps:
+            since = 0
+            frames.append(len(lengths) - 1)
+    start_array, frame_array = np.array(starts, dtype=np.int64), np.array(frames, dtype=np.int64)
+    start_array.setflags(write=False), frame_array.setflags(write=False)
+    frame_steps = tuple(starts[j] + lengths[j] for j in frames)
+    return ChunkSchedule(start_array, tuple(lengths), frame_array, frame_steps, tuple(released), since)
+
+
+def advance_ramps(
+    current: np.ndarray,
+    applied: np.ndarray,
+    linear_limits: np.ndarray,
+    angular_limits: np.ndarray,
+    events: dict[int, list[tuple[int, Twist]]],
+) -> tuple[np.ndarray, np.ndarray]:
+    """Advance K bang-bang ramps over J chunks in lockstep, as `TwistRamp.advance_floats` would.
+
+    `current`, `applied`: (3, K) twists (each component a contiguous row); `linear_limits`,
+    `angular_limits`: (J, K) accel x dt of each world's chunks (0 after a world's last chunk);
+    `events[j]`: the (world, twist) releases at the end of chunk j. Returns the ramps' twists after
+    each chunk (J, 3, K) and the twist each followed in it (J, 3, K).
+
+    The update is applied to every world at every chunk: a ramp that has reached the twist it follows
+    stays where it is (its step is +0.0, scaled by 1; no twist here is -0.0), and so does one whose
+    chunks are over (scaled by 0; where both limits give 0 / 0, fmin's 1 scales a zero step)."""
+    chunks, k = linear_limits.shape
+    twists, followed = np.empty((chunks, 3, k)), np.empty((chunks, 3, k))
+    last_event = max(events, default=-1)
+    start = 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for j in range(chunks):
+            if j > last_event and j % 4 == 0 and np.array_equal(current, applied):
+                break  # every ramp has reached its command, and no command comes: nothing changes
+            delta = applied - current
+            scale = np.fmin(
+                np.fmin(
+                    linear_limits[j] / np.hypot(delta[0], delta[1]), angular_limits[j] / np.abs(delta[2])
+                ),
+                1.0,
+            )
+            current = current + scale * delta
+            twists[j] = current
+            for world, twist in events.get(j, ()):
+                followed[start : j + 1] = applied
+                start = j + 1
+                applied[:, world] = twist
+        else:
+            j = chunks
+    twists[j:] = current
+    followed[start:] = applied
+    return twists, followed
+
+
+def _bang(worlds: Sequence[DrivenPhysics]) -> bool:
+    """Whether `plan_worlds` plans these worlds together: bang-bang ramps of one model's timing."""
+    first = worlds[0]
+    return all(
+        type(w.ramp) is TwistRamp
+        and (w.ramp.linear_accel, w.ramp.angular_accel) == (first.ramp.linear_accel, first.ramp.angular_accel)
+        and w.model.opt.timestep == first.model.opt.timestep
+        and (w.frame_substeps, w.ramp_substeps) == (first.frame_substeps, first.ramp_substeps)
+        for w in worlds
+    )
+
+
+def plan_worlds(worlds: Sequence[DrivenPhysics], nstep: int) -> list[StepPlan]:
+    """`plan_steps(world, nstep)` for every world of `worlds`: the same plans, and each world's drive
+    (ramp, latency queue, frame clock) left as `plan_steps` leaves it."""
+    if not worlds or not _bang(worlds):
+        return [plan_steps(w, nstep) for w in worlds]
+    first, k = worlds[0], len(worlds)
+    schedules, events, ramps, applied, commanded = [], {}, [], [], []
+    for i, world in enumerate(worlds):
+        releases: dict[int, Twist] = {}
+        for step, twist in world.delay.releases(nstep):
+            releases[step] = as_twist(twist)  # several at one step: the last one applies
+        schedule = chunk_schedule(
+            nstep, first.frame_substeps, first.ramp_substeps, world.since_frame, tuple(releases)
+        )
+        for j, twist in zip(schedule.releases, releases.values()):
+            events.setdefault(j, []).append((i, twist))
+        schedules.append(schedule)
+        ramps.append(world.ramp.current_floats)
+        applied.append(as_twist(world.delay.applied))
+        commanded.append(as_twist(world.twist_command))
+    lengths = np.zeros((k, max(len(s.lengths) for s in schedules)), dtype=np.int64)
+    for i, schedule in enumerate(schedules):
+        lengths[i, : len(schedule.lengths)] = schedule.lengths
+    lengths = np.ascontiguousarray(lengths.T)  # (J, K)
+    ramp, timestep = first.ramp, first.model.opt.timestep  # one world's limits for all (`_bang`)
+    dt = [chunk * timestep for chunk in range(1, first.ramp_substeps + 1)]  # as `plan_steps` has it
+    linear = np.array([0.0] + [ramp.linear_accel * d for d in dt])[lengths]
+    angular = np.array([0.0] + [ramp.angular_accel * d for d in dt])[lengths]
+    initial = np.array(ramps).T.copy()
+    twists, followed = advance_ramps(initial.copy(), np.array(applied).T.copy(), linear, angular, events)
+    before = np.concatenate([initial[None], twists[:-1]])
+    moved = ((before != followed).any(axis=1) & (lengths > 0)).T  # (K, J): where each ramp advanced
+    settled = (twists == np.array(commanded).T[None]).all(axis=1).T  # (K, J): at its decision after
+    by_world = np.ascontiguousarray(twists.transpose(2, 0, 1))  # (K, J, 3): each world's twists
+    return [
+        _plan(world, nstep, schedule, by_world[i], moved[i], settled[i])
+        for i, (world, schedule) in enumerate(zip(worlds, schedules))
+    ]
+
+
+def _plan(
+    world: DrivenPhysics,
+    nstep: int,
+    schedule: ChunkSchedule,
+    twists: np.ndarray,
+    moved: np.ndarray,
+    settled: np.ndarray,
+) -> StepPlan:
+    """One world's plan from its chunks' ramp twists (J, 3), and its drive left at the period's end."""
+    updates = np.flatnonzero(moved)
+    frames = schedule.frames
+    plan = StepPlan(
+        plan_controls(world, nstep, schedule.starts[updates], twists[updates]),
+        schedule.frame_steps,
+        tuple(map(tuple, twists[frames].tolist())),
+        tuple(settled[frames].tolist()),
+    )
+    if schedule.lengths:
+        world.ramp.current_floats = tuple(twists[len(schedule.lengths) - 1].tolist())
+    world.delay.advance(nstep)
+    world.since_frame = schedule.since_frame
+    return plan
