@@ -27,8 +27,8 @@ from dm_control.rl import control
 from omniq.errors import PhysicsFailure
 from omniq.sim.kinematics import Twist
 from omniq.sim.physics import OmniPhysics
-from omniq.sim.sanity import check_sane, diverged_at, suspect_frames
 from omniq.sim.planning import plan_worlds
+from omniq.sim.sanity import check_sane, diverged_at, suspect_frames
 from omniq.sim.stepping import Rollout, StepPlan
 
 
