@@ -48,3 +48,23 @@ def test_a_world_that_tips_over_fails_alone() -> None:
     frames = step_worlds(BatchRollout(worlds), [0, 1], 125)
     assert isinstance(frames[1], PhysicsFailure) and "tilted" in str(frames[1])
     assert len(frames[0]) == 15 and np.isfinite(frames[0].qpos).all()
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_world_whose_simulation_diverges_fails_alone_as_it_does_alone(threads) -> None:
+    """MuJoCo's warnings end the diverging world's step with the failure its own step raises; the
+    world beside it steps on as it steps alone."""
+    worlds, alone = _worlds(3), _worlds(3)
+    for group in (worlds, alone):
+        group[1].data.qvel[:] = 1e20  # MuJoCo resets the state, with a warning
+    rollout = BatchRollout(worlds, threads)
+    frames = step_worlds(rollout, [0, 1, 2], 125)
+    rollout.close()
+    with pytest.raises(PhysicsFailure) as raised:
+        alone[1].step(125)
+    assert isinstance(frames[1], PhysicsFailure) and "MuJoCo: Physics state is invalid" in str(frames[1])
+    assert str(frames[1]) == str(raised.value)
+    for k in (0, 2):
+        alone[k].step(125)
+        assert not isinstance(frames[k], PhysicsFailure) and worlds[k].data.time == alone[k].data.time
+        assert np.array_equal(worlds[k].data.qpos, alone[k].data.qpos)

@@ -62,10 +62,23 @@ class BatchRollout:
     def run(self, which: Sequence[int], ctrl: Sequence[np.ndarray]) -> list[np.ndarray | PhysicsFailure]:
         """Step worlds `which` through their controls `ctrl` (one (nstep, nu) array each); each world's
         data is left as `mj_step` would leave it. Returns each world's states (nstep, state size), or
-        the PhysicsFailure of a world whose simulation diverged (the others are unaffected)."""
-        if self._pool is None or len(which) < 2:
-            return [self._run_world(index, controls) for index, controls in zip(which, ctrl)]
-        return list(self._pool.map(self._run_world, which, ctrl))
+        the PhysicsFailure of a world whose simulation diverged (the others are unaffected).
+
+        On one thread, the worlds' C calls follow one another with nothing between them: what each
+        world needs before and after its call is done for all worlds around them."""
+        if self._pool is not None and len(which) > 1:
+            return list(self._pool.map(self._run_world, which, ctrl))
+        worlds, runners = [self.worlds[i] for i in which], [self._runners[i] for i in which]
+        started = [float(w.data.time) for w in worlds]
+        warnings = [w.data.warning.number.copy() for w in worlds]
+        states = [runner.begin(len(c)) for runner, c in zip(runners, ctrl)]
+        try:
+            for runner, controls in zip(runners, ctrl):
+                runner.step(controls)
+        finally:
+            for runner in runners:
+                runner.end()
+        return [_checked(w, s, before, t) for w, s, before, t in zip(worlds, states, warnings, started)]
 
     def _run_world(self, index: int, controls: np.ndarray) -> np.ndarray | PhysicsFailure:
         world, started = self.worlds[index], float(self.worlds[index].data.time)
@@ -75,14 +88,37 @@ class BatchRollout:
                 states = self._runners[index].run(controls)
             return states
         except control.PhysicsError as exc:
-            reason = str(exc).strip().splitlines()[0].rstrip(".")
-            return PhysicsFailure(diverged_at(states[:, 0], started), f"MuJoCo: {reason}")
+            return _failure(exc, states, started)
 
     def close(self) -> None:
         """End the threads (if any); a later `run` steps on the calling thread."""
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+
+
+def _failure(exc: control.PhysicsError, states: np.ndarray, started: float) -> PhysicsFailure:
+    """The PhysicsFailure of a world whose rollout from time `started` raised `exc`."""
+    reason = str(exc).strip().splitlines()[0].rstrip(".")
+    return PhysicsFailure(diverged_at(states[:, 0], started), f"MuJoCo: {reason}")
+
+
+def _checked(
+    world: OmniPhysics, states: np.ndarray, before: np.ndarray, started: float
+) -> np.ndarray | PhysicsFailure:
+    """`states`, or the PhysicsFailure `check_invalid_state` makes of the MuJoCo warnings the world's
+    rollout raised (its warning counts were `before`): dm_control's own check, over the same counts."""
+    counts = world.data.warning.number
+    if not np.any(counts > before):
+        return states
+    after = counts.copy()
+    try:
+        counts[:] = before
+        with world.check_invalid_state():
+            counts[:] = after
+    except control.PhysicsError as exc:
+        return _failure(exc, states, started)
+    return states  # warnings that do not raise (dm_control's suppress_physics_errors): logged
 
 
 def _frames(states: np.ndarray, plan: StepPlan, rollout: BatchRollout) -> WorldFrames:

@@ -164,24 +164,42 @@ class Rollout:
         """Step `len(ctrl)` steps from the data's state and warm start with these controls; the data is
         left as `mj_step` would leave it. Returns every step's state, (nstep, state size): column 0 the
         time, then `qpos` and `qvel` (the slices of the same names)."""
+        states = self.begin(len(ctrl))
+        try:
+            self.step(ctrl)
+        finally:
+            self.end()
+        return states
+
+    def begin(self, nstep: int) -> np.ndarray:
+        """Take the data's state and warm start as the start of a rollout of `nstep` steps (`step`
+        runs it, `end` closes it); returns the (nstep, state size) rows its states will fill."""
         model, data = self._models[0], self._datas[0]
-        nstep = len(ctrl)
         if self._states.shape[1] < nstep:
             self._states = np.empty((1, nstep, self._size))
             self._sensors = np.empty((1, nstep, model.nsensordata))
-        states, sensors = self._states[:, :nstep], self._sensors[:, :nstep]
         mujoco.mj_getState(model, data, self._initial[0], STATE_SPEC)
         self._warmstart[0] = data.qacc_warmstart
-        mocap_pos, mocap_quat = data.mocap_pos.copy(), data.mocap_quat.copy()  # not in the state
+        self._mocap = data.mocap_pos.copy(), data.mocap_quat.copy()  # not in the state
+        self._spent = 0.0
+        return self._states[0, :nstep]
+
+    def step(self, ctrl: np.ndarray) -> None:
+        """The rollout `begin` started, through these controls: MuJoCo's C call alone, timed."""
+        nstep = len(ctrl)
         start = time.thread_time()
         try:
             self._runner.rollout(
                 self._models, self._datas, nstep, CONTROL_SPEC, self._initial, self._warmstart,
-                ctrl[None], states, sensors, None,
+                ctrl[None], self._states[:, :nstep], self._sensors[:, :nstep], None,
             )  # fmt: skip
-        finally:  # the rollout starts from a reset data: the mocap bodies are back at the model's
-            spent = time.thread_time() - start
-            with Rollout._counting:
-                Rollout.cpu_seconds += spent
-            data.mocap_pos[:], data.mocap_quat[:] = mocap_pos, mocap_quat
-        return states[0]
+        finally:
+            self._spent = time.thread_time() - start
+
+    def end(self) -> None:
+        """Count the rollout's CPU time and put the mocap bodies back (the rollout starts from a reset
+        data: they are at the model's)."""
+        with Rollout._counting:
+            Rollout.cpu_seconds += self._spent
+        data = self._datas[0]
+        data.mocap_pos[:], data.mocap_quat[:] = self._mocap
