@@ -161,34 +161,33 @@ def plan_worlds(worlds: Sequence[DrivenPhysics], nstep: int) -> list[StepPlan]:
     initial = np.array(ramps).T.copy()
     twists, followed = advance_ramps(initial.copy(), np.array(applied).T.copy(), linear, angular, events)
     before = np.concatenate([initial[None], twists[:-1]])
-    moved = ((before != followed).any(axis=1) & (lengths > 0)).T  # (K, J): where each ramp advanced
-    settled = (twists == np.array(commanded).T[None]).all(axis=1).T  # (K, J): at its decision after
+    moved = ((before != followed).any(axis=1) & (lengths > 0)).T.copy()  # (K, J): where ramps advanced
+    settled = (twists == np.array(commanded).T[None]).all(axis=1)  # (J, K): at its decision after
     by_world = np.ascontiguousarray(twists.transpose(2, 0, 1))  # (K, J, 3): each world's twists
-    return [
-        _plan(world, nstep, schedule, by_world[i], moved[i], settled[i])
-        for i, (world, schedule) in enumerate(zip(worlds, schedules))
-    ]
-
-
-def _plan(
-    world: DrivenPhysics,
-    nstep: int,
-    schedule: ChunkSchedule,
-    twists: np.ndarray,
-    moved: np.ndarray,
-    settled: np.ndarray,
-) -> StepPlan:
-    """One world's plan from its chunks' ramp twists (J, 3), and its drive left at the period's end."""
-    updates = np.flatnonzero(moved)
-    frames = schedule.frames
-    plan = StepPlan(
-        plan_controls(world, nstep, schedule.starts[updates], twists[updates]),
-        schedule.frame_steps,
-        tuple(map(tuple, twists[frames].tolist())),
-        tuple(settled[frames].tolist()),
-    )
-    if schedule.lengths:
-        world.ramp.current_floats = tuple(twists[len(schedule.lengths) - 1].tolist())
-    world.delay.advance(nstep)
-    world.since_frame = schedule.since_frame
-    return plan
+    # what each plan reads of its world's chunks, gathered for all worlds at once: the frames' twists
+    # and settledness, and where every ramp stands after its last chunk
+    at = [len(s.lengths) - 1 for s in schedules]
+    frames = [s.frames for s in schedules]
+    world_of = np.repeat(np.arange(k), [len(f) for f in frames])
+    chunk_of = np.concatenate(frames)
+    frame_twists = by_world[world_of, chunk_of].tolist()
+    frame_settled = settled[chunk_of, world_of].tolist()
+    ends = np.cumsum([len(f) for f in frames]).tolist()
+    last = by_world[np.arange(k), np.maximum(at, 0)].tolist()
+    plans = []
+    for i, (world, schedule) in enumerate(zip(worlds, schedules)):
+        updates = np.flatnonzero(moved[i])
+        first = ends[i] - len(frames[i])
+        plans.append(
+            StepPlan(
+                plan_controls(world, nstep, schedule.starts[updates], by_world[i][updates]),
+                schedule.frame_steps,
+                tuple(map(tuple, frame_twists[first : ends[i]])),
+                tuple(frame_settled[first : ends[i]]),
+            )
+        )
+        if at[i] >= 0:
+            world.ramp.current_floats = tuple(last[i])
+        world.delay.advance(nstep)
+        world.since_frame = schedule.since_frame
+    return plans
