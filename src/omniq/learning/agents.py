@@ -48,6 +48,7 @@ __all__ = [
     "greedy_table",
     "make_agent",
     "scale_command",
+    "scale_commands",
 ]
 
 _TABLE_IV = action_set(DEFAULT_ACTIONS)
@@ -84,15 +85,24 @@ def blend_actions(
 
 def scale_command(command: np.ndarray, blend: Blend | str) -> np.ndarray:
     """The weighted sum of actions `command` (3,) as `blend` executes it (`blend_actions`)."""
-    peak = np.abs(command).max()
-    if peak <= _ZERO_COMMAND:
-        return np.zeros(3)
+    return scale_commands(command[None], blend)[0]
+
+
+def scale_commands(commands: np.ndarray, blend: Blend | str) -> np.ndarray:
+    """`blend_actions`'s scaling of each row of `commands` (K, 3), a weighted sum of actions: to unit
+    length (FIXED_SPEED; each row's length is the square root of its own dot product, as
+    `np.linalg.norm` takes it), to a largest component of 1 (MAX_COMPONENT), or as it is (LITERAL);
+    a row that cancels to (max |component| <= 1e-9) zero is exactly zero."""
+    peak = np.abs(commands).max(axis=1, keepdims=True)
     blend = Blend(blend)
-    if blend is Blend.FIXED_SPEED:
-        return command / np.linalg.norm(command)
-    if blend is Blend.MAX_COMPONENT:
-        return command / peak
-    return command
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if blend is Blend.FIXED_SPEED:
+            scaled = commands / np.sqrt([[row.dot(row)] for row in commands])
+        elif blend is Blend.MAX_COMPONENT:
+            scaled = commands / peak
+        else:
+            scaled = commands
+    return np.where(peak <= _ZERO_COMMAND, 0.0, scaled)
 
 
 class ConventionalQ(Agent):

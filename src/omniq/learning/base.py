@@ -59,17 +59,16 @@ class Decision:
         """A decision over arrays that no one else writes to (a batch's rows, made for it): made
         read-only in place instead of copied."""
         decision = object.__new__(cls)
-        for name, value in (
-            ("memberships", memberships),
-            ("weights", weights),
-            ("dominant_state", dominant_state),
-            ("dominant_action", dominant_action),
-            ("state_actions", state_actions),
-            ("command", command),
-        ):
-            if isinstance(value, np.ndarray):
-                value.setflags(write=False)
-            object.__setattr__(decision, name, value)
+        for array in (memberships, weights, state_actions, command):
+            array.setflags(write=False)
+        decision.__dict__.update(
+            memberships=memberships,
+            weights=weights,
+            dominant_state=dominant_state,
+            dominant_action=dominant_action,
+            state_actions=state_actions,
+            command=command,
+        )
         return decision
 
     @classmethod

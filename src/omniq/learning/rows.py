@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from omniq.learning.agents import ConventionalQ, FuzzyQLearning, FuzzyWeightedQ, scale_command
+from omniq.learning.agents import ConventionalQ, FuzzyQLearning, FuzzyWeightedQ, scale_commands
 from omniq.learning.base import GOAL_STATE, NO_ACTION, Agent, Decision
 from omniq.learning.fuzzy import FuzzyPartition
 
@@ -133,13 +133,11 @@ def blend_rows(
     actions: Sequence[np.ndarray],
     blend,
     twists: np.ndarray,
-) -> list[np.ndarray]:
-    """`blend_actions` of each learner: its weights at its acting states `states[k]` (increasing,
-    goal excluded) times the twists of its actions there, scaled as `blend` says."""
-    return [
-        scale_command(row[acting] @ twists[chosen], blend)
-        for row, acting, chosen in zip(weights, states, actions)
-    ]
+) -> np.ndarray:
+    """`blend_actions` of each learner, (K, 3): its weights at its acting states `states[k]`
+    (increasing, goal excluded) times the twists of its actions there, scaled as `blend` says."""
+    sums = [row[acting] @ twists[chosen] for row, acting, chosen in zip(weights, states, actions)]
+    return scale_commands(np.array(sums), blend)
 
 
 def decide_rows(
