@@ -130,13 +130,10 @@ def _bang(worlds: Sequence[DrivenPhysics]) -> bool:
     )
 
 
-def plan_worlds(worlds: Sequence[DrivenPhysics], nstep: int) -> list[StepPlan]:
-    """`plan_steps(world, nstep)` for every world of `worlds`: the same plans, and each world's drive
-    (ramp, latency queue, frame clock) left as `plan_steps` leaves it."""
-    if not worlds or not _bang(worlds):
-        return [plan_steps(w, nstep) for w in worlds]
-    first, k = worlds[0], len(worlds)
-    schedules, events, ramps, applied, commanded = [], {}, [], [], []
+def _drive_states(worlds: Sequence[DrivenPhysics], nstep: int) -> tuple[list[ChunkSchedule], dict, list]:
+    """Each world's chunks of the period, the releases by chunk ({j: [(world, twist)]}), and its ramp,
+    applied and commanded twists (three lists of K twists)."""
+    first, schedules, events, twists = worlds[0], [], {}, ([], [], [])
     for i, world in enumerate(worlds):
         releases: dict[int, Twist] = {}
         for step, twist in world.delay.releases(nstep):
@@ -147,22 +144,37 @@ def plan_worlds(worlds: Sequence[DrivenPhysics], nstep: int) -> list[StepPlan]:
         for j, twist in zip(schedule.releases, releases.values()):
             events.setdefault(j, []).append((i, twist))
         schedules.append(schedule)
-        ramps.append(world.ramp.current_floats)
-        applied.append(as_twist(world.delay.applied))
-        commanded.append(as_twist(world.twist_command))
-    lengths = np.zeros((k, max(len(s.lengths) for s in schedules)), dtype=np.int64)
+        twists[0].append(world.ramp.current_floats)
+        twists[1].append(as_twist(world.delay.applied))
+        twists[2].append(as_twist(world.twist_command))
+    return schedules, events, [np.array(t).T.copy() for t in twists]
+
+
+def _limits(first: DrivenPhysics, schedules: Sequence[ChunkSchedule]) -> tuple[np.ndarray, ...]:
+    """(J, K) chunk lengths of every world (0 after its last chunk) and the ramp's accel x dt over them."""
+    lengths = np.zeros((len(schedules), max(len(s.lengths) for s in schedules)), dtype=np.int64)
     for i, schedule in enumerate(schedules):
         lengths[i, : len(schedule.lengths)] = schedule.lengths
-    lengths = np.ascontiguousarray(lengths.T)  # (J, K)
+    lengths = np.ascontiguousarray(lengths.T)
     ramp, timestep = first.ramp, first.model.opt.timestep  # one world's limits for all (`_bang`)
     dt = [chunk * timestep for chunk in range(1, first.ramp_substeps + 1)]  # as `plan_steps` has it
     linear = np.array([0.0] + [ramp.linear_accel * d for d in dt])[lengths]
     angular = np.array([0.0] + [ramp.angular_accel * d for d in dt])[lengths]
-    initial = np.array(ramps).T.copy()
-    twists, followed = advance_ramps(initial.copy(), np.array(applied).T.copy(), linear, angular, events)
+    return lengths, linear, angular
+
+
+def plan_worlds(worlds: Sequence[DrivenPhysics], nstep: int) -> list[StepPlan]:
+    """`plan_steps(world, nstep)` for every world of `worlds`: the same plans, and each world's drive
+    (ramp, latency queue, frame clock) left as `plan_steps` leaves it."""
+    if not worlds or not _bang(worlds):
+        return [plan_steps(w, nstep) for w in worlds]
+    k = len(worlds)
+    schedules, events, (initial, applied, commanded) = _drive_states(worlds, nstep)
+    lengths, linear, angular = _limits(worlds[0], schedules)
+    twists, followed = advance_ramps(initial.copy(), applied, linear, angular, events)
     before = np.concatenate([initial[None], twists[:-1]])
     moved = ((before != followed).any(axis=1) & (lengths > 0)).T.copy()  # (K, J): where ramps advanced
-    settled = (twists == np.array(commanded).T[None]).all(axis=1)  # (J, K): at its decision after
+    settled = (twists == commanded[None]).all(axis=1)  # (J, K): at its decision after
     by_world = np.ascontiguousarray(twists.transpose(2, 0, 1))  # (K, J, 3): each world's twists
     # what each plan reads of its world's chunks, gathered for all worlds at once: the frames' twists
     # and settledness, and where every ramp stands after its last chunk
