@@ -19,7 +19,7 @@
   Contacts: no geom has contype or conaffinity bits; the <contact> section lists every contact the
   robot can make (the floor with each of the 60 rollers, the chassis and the battery), with the
   solref and friction MuJoCo's geom mixing gave them before, so no broadphase runs (3 to 6 roller
-  contacts at a time). The model before these settings: reference/omni_robot_newton_collision.xml.
+  contacts at a time). The model before these settings: reference/omni_robot-2026-12.xml.
   The target marker is a mocap body without collision; the task moves it.
 -->
 <mujoco model="omni_robot">

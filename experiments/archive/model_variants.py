@@ -1,6 +1,6 @@
 """The solver and collision settings of models/omni_robot.xml, measured: speed and whether it drives the same.
 
-Each variant is the reference model (models/reference/omni_robot_newton_collision.xml: Newton, dynamic
+Each variant is the reference model (models/reference/omni_robot-2026-12.xml: Newton, dynamic
 collision) or the shipped one (explicit contact pairs) with one or more options changed. For each it
 prints, against the reference:
 
@@ -27,7 +27,7 @@ from omniq.sim.physics import OmniPhysics
 from omniq.sim.stepping import Rollout
 
 MODELS = Path(__file__).resolve().parents[2] / "models"
-REFERENCE = MODELS / "reference" / "omni_robot_newton_collision.xml"
+REFERENCE = MODELS / "reference" / "omni_robot-2026-12.xml"
 SHIPPED = MODELS / "omni_robot.xml"
 PGS, CG, NEWTON = mujoco.mjtSolver.mjSOL_PGS, mujoco.mjtSolver.mjSOL_CG, mujoco.mjtSolver.mjSOL_NEWTON
 

@@ -1,4 +1,4 @@
-"""The shipped model against the one it replaced (models/reference/omni_robot_newton_collision.xml: Newton,
+"""The shipped model against the one it replaced (models/reference/omni_robot-2026-12.xml: Newton,
 dynamic collision): the same drives end within 1 cm and 0.01 rad of each other, in the simulator."""
 
 from pathlib import Path
@@ -10,7 +10,7 @@ import pytest
 from omniq.sim.driving import CHECK_DRIVES, check_drive_displacements
 from omniq.sim.physics import OmniPhysics
 
-REFERENCE = Path(__file__).resolve().parents[2] / "models" / "reference" / "omni_robot_newton_collision.xml"
+REFERENCE = Path(__file__).resolve().parents[2] / "models" / "reference" / "omni_robot-2026-12.xml"
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,7 @@
 """MuJoCo Warp on Warp's CPU device against MuJoCo C running the same robot with Newton.
 
 The Warp backend steps the shipped model with the Newton solver in float32; MuJoCo C runs the Newton
-reference model (models/reference/omni_robot_newton_collision.xml, whose explicit-pair twin under Newton is
+reference model (models/reference/omni_robot-2026-12.xml, whose explicit-pair twin under Newton is
 bit-identical to it). Skipped without the warp extra; slow (Warp's CPU device steps about 40 worlds
 a second; the first run in a fresh kernel cache compiles for about a minute, ~/.cache/warp keeps it).
 """
@@ -24,7 +24,7 @@ from omniq.task.evaluation import evaluate, select_sets  # noqa: E402
 
 pytestmark = pytest.mark.slow
 
-REFERENCE = str(Path(__file__).resolve().parents[2] / "models" / "reference" / "omni_robot_newton_collision.xml")
+REFERENCE = str(Path(__file__).resolve().parents[2] / "models" / "reference" / "omni_robot-2026-12.xml")
 WARP_CPU = Backend("warp", "cpu")
 
 
