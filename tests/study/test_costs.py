@@ -40,7 +40,9 @@ def test_a_study_cost_is_the_engine_summary_of_a_fresh_store() -> None:
     assert (cost.run, cost.workers, cost.computed) == ("two", 1, 2)  # fresh: nothing reused
     assert cost.physics_steps > 0 and cost.wall_time_s > 0 and cost.speedup is None
     physics_bound = cost.physics_steps / cost.bare_steps_per_s / cost.wall_time_s
-    assert cost.efficiency == pytest.approx(physics_bound, rel=0.01)
+    # the summary rounds wall_time_s to 0.01 s, the rates to 0.1 and the efficiency to 4 decimals
+    rounding = physics_bound * (0.005 / cost.wall_time_s + 0.05 / cost.bare_steps_per_s) + 5e-5
+    assert abs(cost.efficiency - physics_bound) <= rounding * 1.001
     again = costs.study_cost("two", specs, workers=1, bare_seconds=0.2)
     assert again.computed == 2 and again.physics_steps == cost.physics_steps  # the store did not stay
 
