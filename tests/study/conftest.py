@@ -12,7 +12,7 @@ import pytest
 
 from omniq.logs.legs import LegShape
 from omniq.logs.measures import PathMeasures
-from omniq.study.base.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
+from omniq.study.base.records import EpisodeHistory, JobRecord, SetRecord, StudyRecord, TrainingRecord
 
 SETS = ("Test1", "Test2")
 ORACLE_S = (10.0, 20.0)
@@ -111,7 +111,7 @@ def job(variant: str, seed: int) -> JobRecord:
         curriculum_sweeps=1,
         converged=seed == 0,
         training_wall_s=1.0,
-        learning_curve={"steps": [1], "return": [0.0], "reached": [True]},
+        learning_curve=EpisodeHistory([1], [0.0], [True]),
         greedy_actions=[0] * 16,
     )
     return JobRecord(variant, seed, sets, training, 1.0, [replace_elapsed(s, 2.0) for s in sets], 100)

@@ -21,7 +21,14 @@ from omniq.cli import main
 from omniq.errors import ConfigError
 from omniq.learning.config import QLearningConfig
 from omniq.study.analysis.tuning import SeedResult, TrialResult, TuningResult, best_trials
-from omniq.study.base.records import FailedJob, JobRecord, RunSummary, SetRecord, TrainingRecord
+from omniq.study.base.records import (
+    EpisodeHistory,
+    FailedJob,
+    JobRecord,
+    RunSummary,
+    SetRecord,
+    TrainingRecord,
+)
 from omniq.study.design.rescoring import rescore_trial, tuning_trials
 from omniq.study.design.tuning import load_tune, parse_tune
 from omniq.study.report.tuning import write_tuning
@@ -106,9 +113,7 @@ class FakeEngine:
                 )
                 for s in spec.test_sets
             ]
-            training = TrainingRecord(
-                "", 3, 3, 1, True, 0.1, {"steps": [5, 6, 7], "return": [], "reached": []}, []
-            )
+            training = TrainingRecord("", 3, 3, 1, True, 0.1, EpisodeHistory([5, 6, 7], [], []), [])
             records[spec.key] = JobRecord(spec.label, spec.seed, sets, training, 0.1, sets, 100)
             summary.computed += 1
             if progress:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from omniq.study.analysis.curves import crossing, learning_curves, to_level, variant_curve
-from omniq.study.base.records import JobRecord, SetRecord, StudyRecord, TrainingRecord
+from omniq.study.base.records import EpisodeHistory, JobRecord, SetRecord, StudyRecord, TrainingRecord
 from omniq.task.training import CurvePoint
 
 STEPS = [100, 200, 300, 400, 500]  # K = 100, a budget of 500
@@ -27,7 +27,9 @@ def _curve(score: list[float], success: list[float] | None = None) -> list[dict]
 
 def _run(variant: str, seed: int, curve: list[dict]) -> JobRecord:
     sets = [SetRecord("Test1", 10.0, 1, 1, (10.0,), (), (0.0,), "")]
-    training = TrainingRecord("", 10, 10, 1, True, 1.0, {}, [0] * 16, curve=[CurvePoint(**p) for p in curve])
+    training = TrainingRecord(
+        "", 10, 10, 1, True, 1.0, EpisodeHistory([], [], []), [0] * 16, curve=[CurvePoint(**p) for p in curve]
+    )
     return JobRecord(variant, seed, sets, training)
 
 

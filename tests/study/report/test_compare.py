@@ -36,7 +36,7 @@ def _contrast_study(seeds: int) -> StudyRecord:
     except seed 0, which never does (censored at the budget, 500); b's seed 1 scores 0 at 400. Each
     leg of a run scores SCT `sct` and varies its command by `variation` over 1 m."""
     from omniq.logs.legs import LegShape
-    from omniq.study.base.records import JobRecord, SetRecord, TrainingRecord
+    from omniq.study.base.records import EpisodeHistory, JobRecord, SetRecord, TrainingRecord
     from omniq.task.training import CurvePoint
 
     def run(variant: str, seed: int, reach_at: int | None, sct: float, variation: float) -> JobRecord:
@@ -48,7 +48,7 @@ def _contrast_study(seeds: int) -> StudyRecord:
         ]
         legs = LegShape(1, 1.0, 2.0, 0.5, 9.0, 1, variation)
         sets = [SetRecord("Test1", 2.0, 1, 1, (2.0,), (), (0.0,), "", None, (0.9,), (sct,), (1.0,), legs)]
-        training = TrainingRecord("", 10, 10, 1, True, 1.0, {}, [0] * 16, curve=curve)
+        training = TrainingRecord("", 10, 10, 1, True, 1.0, EpisodeHistory([], [], []), [0] * 16, curve=curve)
         return JobRecord(variant, seed, sets, training)
 
     runs = [run("a", s, 200, 0.8, 1.0) for s in range(seeds)]

@@ -23,7 +23,7 @@ from matplotlib.figure import Figure
 from conftest import job, oracle  # tests/study/conftest.py, on sys.path as pytest loads it
 from omniq.cli import main
 from omniq.logs.plots import _draw_arena, _leaves
-from omniq.study.base.records import StudyRecord
+from omniq.study.base.records import EpisodeHistory, StudyRecord
 from omniq.study.report.figures import HEADLINE, headline_figure
 from omniq.study.report.markup import inline, markdown_html
 from omniq.study.report.render import render
@@ -39,7 +39,7 @@ PHONE, DESKTOP = (390, 844), (1280, 900)
 def _run(variant: str, seed: int):
     base = job("conventional" if variant.startswith(("conventional", "crisp")) else "fuzzy", seed % 2)
     steps = [40 - (k * (1 + VARIANTS.index(variant)) + 3 * seed) % 25 for k in range(EPISODES)]
-    curve = {"steps": steps, "return": [0.0] * EPISODES, "reached": [True] * EPISODES}
+    curve = EpisodeHistory(steps, [0.0] * EPISODES, [True] * EPISODES)
     return replace(base, variant=variant, seed=seed, training=replace(base.training, learning_curve=curve))
 
 

@@ -184,7 +184,7 @@ def seed_result(seed: int, job: str, record: JobRecord) -> SeedResult:
                 f"job {job} has no per-leg scores (computed before they existed); use another store"
             )
     scores = [s.sct for s in record.sets]
-    curve = record.training.learning_curve if record.training else {}
+    steps = record.training.learning_curve.steps if record.training else []
     return SeedResult(
         seed,
         job,
@@ -192,7 +192,7 @@ def seed_result(seed: int, job: str, record: JobRecord) -> SeedResult:
         float(np.mean([s.success for s in record.sets])),
         {s.name: s.sct for s in record.sets},
         record.training.episodes if record.training else 0,
-        int(sum(curve.get("steps", []))),
+        int(sum(steps)),
         record.physics_steps,
     )
 

@@ -81,6 +81,24 @@ class SetRecord:
 
 
 @dataclass(frozen=True)
+class EpisodeHistory:
+    """A training's episodes, one entry each: control steps taken, return, and whether it reached."""
+
+    steps: list[int]
+    returns: list[float]
+    reached: list[bool]
+
+    def to_dict(self) -> dict[str, list]:
+        """JSON-ready form (a job record's "learning_curve": columns "steps", "return", "reached")."""
+        return {"steps": list(self.steps), "return": list(self.returns), "reached": list(self.reached)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> EpisodeHistory:
+        """Inverse of `to_dict` (a missing column is empty)."""
+        return cls(list(data.get("steps", [])), list(data.get("return", [])), list(data.get("reached", [])))
+
+
+@dataclass(frozen=True)
 class TrainingRecord:
     """How one policy was trained."""
 
@@ -90,7 +108,7 @@ class TrainingRecord:
     curriculum_sweeps: int
     converged: bool
     training_wall_s: float
-    learning_curve: dict[str, list]  # per episode: "steps", "return", "reached"
+    learning_curve: EpisodeHistory  # per episode: steps, return, reached
     greedy_actions: list[int]  # argmax of the Q table per state
     curriculum_policy: str = ""  # the policy as it stood at the end of the curriculum (its folder)
     curriculum_greedy_actions: list[int] = field(default_factory=list)
@@ -101,7 +119,13 @@ class TrainingRecord:
     @classmethod
     def from_dict(cls, data: dict) -> TrainingRecord:
         """Inverse of `asdict`, results.json's form."""
-        return cls(**{**data, "curve": [CurvePoint(**p) for p in data.get("curve", [])]})
+        curve = [CurvePoint(**p) for p in data.get("curve", [])]
+        history = EpisodeHistory.from_dict(data.get("learning_curve", {}))
+        return cls(**{**data, "curve": curve, "learning_curve": history})
+
+    def to_dict(self) -> dict:
+        """JSON-ready form (`from_dict`'s)."""
+        return asdict(self) | {"learning_curve": self.learning_curve.to_dict()}
 
 
 @dataclass(frozen=True)
@@ -139,6 +163,7 @@ class JobRecord:
     def to_dict(self) -> dict:
         """JSON-ready form."""
         data = asdict(self)
+        data["training"] = None if self.training is None else self.training.to_dict()
         for name in ("sets", "curriculum_sets", *EXTRA_SETS):
             data[name] = [s.to_dict() for s in getattr(self, name)]
         return data

@@ -109,7 +109,7 @@ def learning_curves_figure(study: StudyRecord, out: Path, window: int = 10) -> P
     where no variant trained for `window` episodes)."""
     curves = {}
     for name, runs in study.by_variant().items():
-        steps = [np.array(r.training.learning_curve["steps"], float) for r in runs if r.training]
+        steps = [np.array(r.training.learning_curve.steps, float) for r in runs if r.training]
         length = min(len(c) for c in steps)
         if length >= window:  # shorter is too short to smooth: nothing meaningful to draw
             kernel = np.ones(window) / window

@@ -21,7 +21,7 @@ from omniq.logs.measures import log_measures
 from omniq.logs.recording import evaluation_log
 from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
-from omniq.study.base.records import JobRecord, SetRecord, TrainingRecord
+from omniq.study.base.records import EpisodeHistory, JobRecord, SetRecord, TrainingRecord
 from omniq.study.run.store import JobStore
 from omniq.task.env import TaskConfig
 from omniq.task.episodes import Controller
@@ -119,11 +119,11 @@ def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingR
         curriculum_sweeps=result.sweeps,
         converged=result.converged,
         training_wall_s=result.wall_time_s,
-        learning_curve={
-            "steps": [h.steps for h in result.history],
-            "return": [round(h.episode_return, 3) for h in result.history],
-            "reached": [h.reached for h in result.history],
-        },
+        learning_curve=EpisodeHistory(
+            [h.steps for h in result.history],
+            [round(h.episode_return, 3) for h in result.history],
+            [h.reached for h in result.history],
+        ),
         greedy_actions=result.greedy_actions(),
         curriculum_policy=str(first),
         curriculum_greedy_actions=curriculum.greedy_actions(),
