@@ -153,7 +153,12 @@ def test_results_hold_the_failure_inclusive_scores(tiny_study) -> None:
     assert analysis["variants"]["oracle"]["success"]["point"] == 1.0
     for name, versus in analysis["versus_conventional"].items():
         assert _is_interval(versus["sct_ratio"]) or versus["sct_ratio"]["point"] is None
-        assert set(versus["generated"]) == {"sct_ratio", "sct_difference"}
+        assert set(versus["generated"]) == {
+            "sct_ratio",
+            "sct_difference",
+            "sct_ratio_calibration",  # the kept two-way bootstrap's size and coverage at n
+            "sct_difference_calibration",
+        }
         assert set(versus["smoothness_holm_p_value"]) == {m.key for m in MEASURES}
         # one seed a side: no size, coverage or minimum detectable effect, and why
         assert [versus[k] for k in ("procedure", "size_at_n", "coverage_at_n", "mde_ratio")] == [None] * 4
