@@ -177,6 +177,30 @@ def test_a_value_the_format_does_not_fit_is_one_line() -> None:
     assert F.fill("{{a.1|.1f}} and {{ b }}", {"a": [0, 2.25], "b": None}, "t") == "2.2 and -"
 
 
+def test_a_page_reads_another_shipped_finding(checkout: Path) -> None:
+    """A comparison page reads a second finding's results through `<folder>/<file>::<path>`; a file
+    that is not shipped (or is outside findings/) is one clear error, before anything is written."""
+    (checkout / "findings/other").mkdir()
+    (checkout / "findings/other/RUN.md").write_text("# Run\n")
+    (checkout / "findings/other/results.json").write_text(json.dumps({"a": {"b": 0.4567}}))
+    template = checkout / "docs/findings/_templates/default.md.in"
+    template.write_text(
+        "fuzzy {{analysis.variants.fuzzy.sct.point|.3f}}, other {{ other/results.json :: a.b |.2f}}\n"
+    )
+    F.regenerate(checkout)
+    page = (checkout / "docs/findings/default.md").read_text()
+    assert "fuzzy 0.649, other 0.46" in page
+    template.write_text("{{gone/results.json::a.b|.2f}}\n")
+    with pytest.raises(OmniqError, match="findings/gone/results.json, which is not a shipped"):
+        F.regenerate(checkout)
+    template.write_text("{{../README.md::a|.2f}}\n")
+    with pytest.raises(OmniqError, match="not a shipped results file"):
+        F.regenerate(checkout)
+    assert "other 0.46" in (checkout / "docs/findings/default.md").read_text()
+    with pytest.raises(OmniqError, match="reads another file"):
+        F.fill("{{x/results.json::a}}", {}, "t")
+
+
 def test_the_folders_keep_the_layout(checkout: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     assert F.folder_problems(checkout) == []
     (checkout / "findings/default/store/jobs/j").mkdir(parents=True)
