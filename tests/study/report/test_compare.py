@@ -123,7 +123,26 @@ def test_contrast_gives_no_interval_under_5_seeds_and_holm_spans_every_pair() ->
     assert all(m.holm_p >= m.p_value for m in measures)  # the adjustment only raises a p-value
     assert found.smallest_p == pytest.approx(2 / 252)  # the exact test at 5 seeds a side
     assert not found.decidable and "cannot reach 0.05" in both[0]  # 14 x 2/252 > 0.05
-    assert all(line.endswith("| - |") for line in both if line.startswith("| SCT"))
+    assert all(line.split("|")[-3].strip() == "-" for line in both if line.startswith("| SCT"))
+
+
+def test_each_contrast_carries_its_size_and_coverage_measured_at_its_seeds() -> None:
+    """Known answers: a constant difference is covered by every simulated study; b's steps to success
+    (four seeds at 400, one censored at 500; a's all 200) give a study whose five draws of b are all 400
+    with probability 0.8^5 = 0.328, a zero-variance interval that misses the true -220, and the Welch
+    interval covers it otherwise: coverage 1 - 0.328."""
+    (pair,) = contrast_variants(_contrast_study(5), [("a", "b")]).pairs
+    rows = {m.measure: m for m in pair.measures}
+    assert rows["SCT on the test sets"].coverage_at_n == 1.0
+    steps = rows["control steps to success 0.9"]
+    assert abs(steps.coverage_at_n - (1 - 0.8**5)) < 0.05  # 1,000 simulated studies: +-0.015 each
+    assert all(0 <= m.size_at_n <= 0.06 for m in pair.measures)
+    table = contrast_tables(contrast_variants(_contrast_study(5), [("a", "b")]))
+    assert _table_rows(table)["control steps to success 0.9"][-1] == (
+        f"{steps.size_at_n:.3f}, {steps.coverage_at_n:.3f}"
+    )
+    (small,) = contrast_variants(_contrast_study(4), [("a", "b")]).pairs
+    assert all(m.size_at_n is None and m.coverage_at_n is None for m in small.measures)  # under 5 seeds
 
 
 def test_compare_pairs_on_the_command_line(tmp_path, capsys) -> None:

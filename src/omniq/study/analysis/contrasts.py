@@ -3,7 +3,10 @@ seven measures, each a difference of mean per-seed values with Welch's t 95 % in
 two-sided permutation p-value (the seed is the unit; `omniq.study.analysis.inference`, as the
 report's), Holm-adjusted, every pair's measures one family. Where that family cannot reach 0.05 at
 its seeds (the exact test's smallest p-value, 2/252 at 5 seeds a side, times the family's size above
-0.05), `Contrasts.decidable` is false and the table prints no p-values.
+0.05), `Contrasts.decidable` is false and the table prints no p-values. Each measure's test and
+interval carry their size and coverage measured at the pair's seed counts on that measure's own
+per-seed values (`omniq.study.analysis.calibration.calibrate`, `CALIBRATION_REPLICATES` simulated
+studies), so a table at 5 seeds says how far its procedure holds there.
 
 The measures: the test-set SCT, the final validation score, the area under the learning curve, the
 mean validation score over the last quarter of the checkpoints and the worst one of their second
@@ -21,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from omniq.study.analysis import inference as inf
+from omniq.study.analysis.calibration import calibrate
 from omniq.study.analysis.curves import LATE_SHARE, first_crossing, late_window
 from omniq.study.analysis.resampling import holm
 from omniq.study.analysis.results import MIN_SEEDS
@@ -31,6 +35,7 @@ from omniq.study.base.records import JobRecord, SetRecord, StudyRecord
 
 SUCCESS = 0.9
 ALPHA = 0.05
+CALIBRATION_REPLICATES = 1000  # simulated studies per measure (size to about +-0.007 at 0.05)
 
 Matrix = Callable[[list[JobRecord]], np.ndarray]
 
@@ -93,13 +98,14 @@ class MeasureContrast:
     difference: float
     interval: Interval | None
     p_value: float
+    size_at_n: float | None  # the test's measured rejections of a true null at these seeds
+    coverage_at_n: float | None  # the difference interval's measured coverage at these seeds
     holm_p: float  # adjusted over the whole family (every pair's measures)
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready form."""
-        data = {
-            k: getattr(self, k) for k in ("measure", "mean_a", "mean_b", "difference", "p_value", "holm_p")
-        }
+        keys = ("measure", "mean_a", "mean_b", "difference", "p_value", "size_at_n", "coverage_at_n")
+        data = {k: getattr(self, k) for k in (*keys, "holm_p")}
         return {**data, "interval": None if self.interval is None else self.interval.as_dict()}
 
 
@@ -160,13 +166,24 @@ class Contrasts:
         }
 
 
+def _calibration(x: np.ndarray, y: np.ndarray) -> tuple[float | None, float | None]:
+    """(size, difference coverage) of the test and interval at x's and y's seed counts, measured on
+    their own values; (None, None) under `MIN_SEEDS` a side or where every value is the same."""
+    if min(x.size, y.size) < MIN_SEEDS or np.ptp(np.concatenate([x, y])) == 0:
+        return None, None
+    measured = calibrate(x, y, x.size, y.size, replicates=CALIBRATION_REPLICATES)
+    return measured.size, measured.difference_coverage
+
+
 def _contrast(x_runs: list[JobRecord], y_runs: list[JobRecord], name: str) -> tuple:
-    """(mean A, mean B, A minus B, its interval or None, the raw p-value) of one measure."""
+    """(mean A, mean B, A minus B, its interval or None, the raw p-value, size, coverage) of one
+    measure."""
     x, y = inf.per_seed(MEASURES[name](x_runs)), inf.per_seed(MEASURES[name](y_runs))
     interval = inf.difference_interval(x, y) if min(x.size, y.size) >= 2 else None
     p_value = inf.p_value(x, y) if interval is not None else None
     mean_x, mean_y = (float(np.mean(v)) if v.size else math.nan for v in (x, y))  # no defined seed: nan
-    return mean_x, mean_y, mean_x - mean_y, interval, 1.0 if p_value is None else p_value
+    p_value = 1.0 if p_value is None else p_value
+    return mean_x, mean_y, mean_x - mean_y, interval, p_value, *_calibration(x, y)
 
 
 def check_pairs(study: StudyRecord, pairs: Sequence[tuple[str, str]]) -> str | None:

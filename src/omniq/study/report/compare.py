@@ -55,7 +55,8 @@ def _header(found: Contrasts) -> str:
     family, smallest = found.family, found.smallest_p
     head = (
         f"Welch 95 % intervals over seeds; Holm over the {family} comparisons below ({len(found.measures)} "
-        f"measures x {len(found.pairs)} pairs) of two-sided permutation p-values"
+        f"measures x {len(found.pairs)} pairs) of two-sided permutation p-values; each row's size "
+        "(rejections of a true null) and interval coverage measured at its seeds on its own values"
     )
     if len(found.measures) < len(MEASURES):
         head = "The study has no learning curves (no checkpoints): its test-set measures alone. " + head
@@ -72,13 +73,15 @@ def contrast_tables(found: Contrasts) -> list[str]:
     lines = [_header(found)]
     for p in found.pairs:
         lines += ["", f"{p.a} against {p.b}, {p.seeds} seeds a side:", ""]
-        lines += [f"| measure | {p.a} | {p.b} | {p.a} minus {p.b} | Holm p |", "|---|---:|---:|---|---:|"]
+        head = f"| measure | {p.a} | {p.b} | {p.a} minus {p.b} | Holm p | size, coverage at n |"
+        lines += [head, "|---|---:|---:|---|---:|---|"]
         for m in p.measures:
             d = m.interval
             if not p.reliable or d is None:
-                cells = f"{_number(m.difference)} (n < {MIN_SEEDS})", "-"
+                cells = f"{_number(m.difference)} (n < {MIN_SEEDS})", "-", "-"
             else:
                 p_text = f"{m.holm_p:.3f}" if found.decidable else "-"
-                cells = f"{_number(d.point)} [{_number(d.low)}, {_number(d.high)}]", p_text
+                measured = "-" if m.size_at_n is None else f"{m.size_at_n:.3f}, {m.coverage_at_n:.3f}"
+                cells = f"{_number(d.point)} [{_number(d.low)}, {_number(d.high)}]", p_text, measured
             lines.append(_row([m.measure, _number(m.mean_a), _number(m.mean_b), *cells]))
     return lines
