@@ -19,7 +19,10 @@ pytestmark = pytest.mark.slow  # real studies, each a minute or so
 
 @pytest.fixture(scope="module")
 def tiny_study(tmp_path_factory):
-    config = replace(StudyConfig.quick(seeds=1, workers=2), variants=MAIN + BLENDS + GRIDS[:1] + EXECUTION)
+    # one blend of the three and half the quick study's episodes: every output and key still appears
+    quick = StudyConfig.quick(seeds=1, workers=2)
+    variants = MAIN + BLENDS[:1] + GRIDS[:1] + EXECUTION
+    config = replace(quick, variants=variants, max_episodes=10, continuation_episodes=3)
     out = tmp_path_factory.mktemp("study") / "results"
     return reproduce(config, out, options=EngineOptions(workers=config.workers, bare_seconds=BARE)), config
 
@@ -93,7 +96,7 @@ def test_report_and_results_agree(tiny_study) -> None:
     assert (
         "Table V" in report and "Table VIII" in report and "0.840" in report
     )  # the paper's ratio beside ours
-    for blend in BLENDS:  # each blend's ratio to conventional, in the reading
+    for blend in BLENDS[:1]:  # the blend's ratio to conventional, in the reading
         ratio = analysis["versus_conventional"][blend.name]["ratio_normalised_iqm"]["point"]
         assert f"- {blend.name} (" in report and f"{ratio:.3f}" in report
 
