@@ -20,7 +20,13 @@ import pytest
 from omniq.cli import main
 from omniq.errors import ConfigError
 from omniq.learning.config import QLearningConfig
-from omniq.study.analysis.tuning import SeedResult, TrialResult, TuningResult, best_trials
+from omniq.study.analysis.tuning import (
+    SeedResult,
+    TrialResult,
+    TuningResult,
+    best_trials,
+    paired_configurations,
+)
 from omniq.study.base.records import (
     EpisodeHistory,
     FailedJob,
@@ -428,6 +434,33 @@ def test_best_trials_picks_the_first_of_equal_scores_and_skips_failed_trials() -
         and "fewer than 5" in fuzzy["best"]["rescore"]["interval_note"]
     )
     assert chosen["fql"]["best"] is None and fuzzy["default"] is None  # not the defaults
+
+
+def test_paired_configurations_count_wins_at_the_values_every_method_shares() -> None:
+    """Known answer: 3 shared configurations, fuzzy above conventional in 2 and tied in 1 (sign test over
+    the 2 untied: p = 2 x 0.5^2 = 0.5); FQL's lone configuration (lr 0.9) is shared by no other method."""
+    trials = [
+        made("a", "conventional", 0.4, lr=0.1),
+        made("b", "conventional", 0.5, lr=0.2),
+        made("c", "conventional", 0.3, lr=0.3),
+        made("d", "fuzzy", 0.6, lr=0.1),
+        made("e", "fuzzy", 0.5, lr=0.2),
+        made("f", "fuzzy", 0.7, lr=0.3),
+        made("g", "fuzzy", None, lr=0.4),  # failed: no score, not a pair
+        made("h", "conventional", 0.2, lr=0.4),
+    ]
+    paired = paired_configurations(trials, ["conventional", "fuzzy"])
+    assert paired == {
+        "reference": "conventional",
+        "configurations": 3,
+        "versus": {"fuzzy": {"higher": 2, "ties": 1, "sign_p_value": pytest.approx(0.5)}},
+    }
+    fql = paired_configurations([*trials, made("i", "fql", 0.9, lr=0.9)], ["conventional", "fuzzy", "fql"])
+    assert fql["configurations"] == 0 and fql["versus"]["fql"] == {
+        "higher": 0,
+        "ties": 0,
+        "sign_p_value": None,
+    }
 
 
 def test_the_best_is_the_highest_re_score_not_the_highest_selection_score() -> None:

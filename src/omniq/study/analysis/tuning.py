@@ -31,6 +31,10 @@ tune.json: `format_version`, `spec`, `note`, `rescore_seeds`, and `methods`: per
 on the re-scoring seeds, with `interval`: {point, low, high} of the score or null, and
 `interval_note`); null where no trial of the method has a re-score. `default`: the `key`, `score`,
 `success` and `rescore` (its re-score, null where it was not among the top) of the defaults' trial.
+`paired`: the configurations every method was scored at (a grid's, or a sampler's start-up trials
+drawn with one seed for all: the same values), `configurations` their count and per method beside
+`reference` (the first method) `higher` (in how many it scored above the reference), `ties` and
+`sign_p_value` (the exact two-sided sign test over the untied configurations).
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from scipy import stats
 
 from omniq.errors import OmniqError
 from omniq.learning.config import QLearningConfig
@@ -173,7 +178,26 @@ class TuningResult:
             "note": self.note,
             "rescore_seeds": list(self.rescore_seeds),
             "methods": {name: m.to_dict() for name, m in self.methods.items()},
+            "paired": paired_configurations(self.trials, list(self.methods)),
         }
+
+
+def paired_configurations(trials: Sequence[TrialResult], methods: Sequence[str]) -> dict:
+    """How each method scored against the first of `methods` at the configurations all of them were
+    scored at (tune.json's `paired`)."""
+    scores: dict[str, dict[str, float]] = {}
+    for t in trials:
+        if t.score is not None:
+            scores.setdefault(repr(sorted(t.values.items())), {}).setdefault(t.method, t.score)
+    shared = [s for s in scores.values() if all(m in s for m in methods)]
+    reference, versus = (methods[0] if methods else None), {}
+    for method in methods[1:]:
+        higher = sum(s[method] > s[reference] for s in shared)
+        ties = sum(s[method] == s[reference] for s in shared)
+        untied = len(shared) - ties
+        p = stats.binomtest(higher, untied).pvalue if untied else None
+        versus[method] = {"higher": higher, "ties": ties, "sign_p_value": p}
+    return {"reference": reference, "configurations": len(shared), "versus": versus}
 
 
 def seed_result(seed: int, job: str, record: JobRecord) -> SeedResult:
