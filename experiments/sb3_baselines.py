@@ -14,17 +14,21 @@ learners see, the target's distance and bearing (FilterObservation + FlattenObse
 
 The search (`SEARCH`, stated here before any run): per algorithm at least 6 configurations, SB3's
 defaults among them, each trained with seeds 0 and 1 for 30,000 control steps; the best is the one
-with the highest mean late validation score (each seed's mean SCT over the last quarter of its
-checkpoints, as the tabular learning curves' late score). `final` trains it with the 5 fresh seeds
-100-104 for 150,000 control steps and runs each through `omniq.evaluate_policy` (the four test sets
-beside the oracle, with MCAP logs; the 16 generated test sets; the runs with a miss again at 60 s).
+whose final models score the highest mean SCT on the tuning sets, as `omniq tune` selects (validation
+sets 1-4, `tuning_sets`: each seed's mean SCT over them, then the mean over seeds). `final` trains it
+with the 5 fresh seeds 100-104 for 150,000 control steps and runs each through `omniq.evaluate_policy`
+(the four test sets beside the oracle, with MCAP logs; the 16 generated test sets; the runs with a
+miss again at 60 s).
 
-Checkpoints as the tabular learners' (`omniq.task.checkpoints`: the greedy policy on the first 4
-validation sets, mean SCT and share reached), at log-spaced control steps (`checkpoint_steps`). Each
-seed is resumable: its results go into one JSON file, written atomically when it is done; a rerun
-skips the seeds written. --out holds run.json (the marker), oracle.json, tune/<algo>/<config>/
-seed-<N>.json, final/<algo>/seed-<N>.json and model-seed-<N>.zip, results.json and RUN.md (`pool`);
-MCAP logs go to --logs (default <out>/logs: not for committing). Only `train` imports torch and SB3.
+Checkpoints as the tabular learners' curves (`omniq.task.checkpoints`: the greedy policy on validation
+sets 5-8, `curve_sets`, never the sets that select; mean SCT and share reached) at log-spaced control
+steps from 500 (`checkpoint_steps`: the factorial study's 1-2-5 steps; a final's also at the tabular
+budget-5000 study's steps, so both curves share points). Each seed is resumable: its results go into
+one JSON file, written atomically when it is done; a rerun skips the seeds written, and a final seed
+killed in its evaluation is evaluated again from its saved model. --out holds run.json (the marker),
+oracle.json, tune/<algo>/<config>/seed-<N>.json, final/<algo>/seed-<N>.json and model-seed-<N>.zip,
+results.json and RUN.md (`pool`); MCAP logs go to --logs (default <out>/logs, which .gitignore keeps out
+of findings/). Only `train` and `load` import torch and SB3.
 """
 
 from __future__ import annotations
@@ -44,11 +48,15 @@ from gymnasium.wrappers import FilterObservation, FlattenObservation
 
 import omniq
 import omniq.gym  # registers omniq/TargetReaching-v1
-from omniq.files import strict_json, write_text
+from omniq.files import atomic_path, strict_json, write_text
 from omniq.study.base.records import JobRecord
+from omniq.study.design.factorial import checkpoints as log_spaced
+from omniq.study.design.study import CURVE_FIRST_SET
+from omniq.study.design.tuning import DEFAULT_VALIDATION_SETS
 from omniq.study.external import LONG_TARGET_TIME_LIMIT, oracle_runs, summarise
 from omniq.task.evaluation import TestSet, evaluate
 from omniq.task.target_sets import shipped_generated_sets
+from omniq.task.training import TrainingConfig
 
 OBSERVATION = ("target_distance", "target_angle")  # what the paper's learners see
 DISCRETE = {"dqn": True, "ppo": True, "sac": False}  # Table IV's six actions, or the Box twist
@@ -88,10 +96,10 @@ SEARCH: dict[str, dict[str, dict[str, Any]]] = {
 }
 TUNE_SEEDS, TUNE_STEPS = (0, 1), 30_000
 FINAL_SEEDS, FINAL_STEPS = (100, 101, 102, 103, 104), 150_000
-CHECKPOINT_SETS = 4  # the first validation sets, as TrainingConfig.checkpoint_sets
-FIRST_CHECKPOINT = 1_000  # control steps
+# findings/budget-5000's --checkpoint-at (its RUN.md; test_sb3_glue checks them against its results.json)
+TABULAR_CHECKPOINTS = (250, 500, 1_000, 1_500, 2_000, 3_000, 4_000, 5_000)
 SETTINGS_FILE = "run.json"  # marks a folder as this script's
-SETTINGS = {"script": "sb3_baselines", "format": 2, "env": omniq.gym.REACHING_ID, "observation": OBSERVATION}
+SETTINGS = {"script": "sb3_baselines", "format": 3, "env": omniq.gym.REACHING_ID, "observation": OBSERVATION}
 
 
 # ---- The environment and a model as a policy. -------------------------------------------------------
@@ -109,28 +117,35 @@ def greedy(model: Any, algo: str) -> Callable[[np.ndarray], Any]:
 
 
 # ---- Checkpoints: the tabular learners' protocol at log-spaced steps. ----------------------------------
-def checkpoint_steps(budget: int, per_decade: int = 4) -> list[int]:
-    """Log-spaced control steps from FIRST_CHECKPOINT to `budget` (`per_decade` a factor of 10), the
-    budget always last, rounded to hundreds."""
-    if budget <= FIRST_CHECKPOINT:
-        return [budget]
-    count = max(2, round(np.log10(budget / FIRST_CHECKPOINT) * per_decade) + 1)
-    steps = np.geomspace(FIRST_CHECKPOINT, budget, count)
-    return sorted({*(int(round(s, -2)) for s in steps[:-1]), budget})
+def checkpoint_steps(budget: int, tabular: bool = False) -> list[int]:
+    """The control steps of the checkpoints of a `budget`-step training: the factorial study's log-spaced
+    1-2-5 steps from 500 below the budget, and the budget; with `tabular`, also the budget-5000 study's
+    steps from 500 (`TABULAR_CHECKPOINTS`) below the budget, so its curves and these share points."""
+    extra = [s for s in TABULAR_CHECKPOINTS if log_spaced(budget)[0] <= s < budget] if tabular else []
+    return sorted({*log_spaced(budget), *extra})
 
 
-def validation_sets() -> list[TestSet]:
-    return shipped_generated_sets("validation")[:CHECKPOINT_SETS]
+def curve_sets() -> list[TestSet]:
+    """The learning curves' validation sets: the tabular curves' (5-8), never those tuning selects on."""
+    return shipped_generated_sets("validation")[
+        CURVE_FIRST_SET : CURVE_FIRST_SET + TrainingConfig.checkpoint_sets
+    ]
 
 
-def validation_point(model: Any, algo: str, steps: int, sets: Sequence[TestSet] | None = None) -> dict:
-    """The greedy policy on the validation sets now: mean SCT (`score`) and share of targets reached."""
+def tuning_sets() -> list[TestSet]:
+    """The validation sets the search selects on: `omniq tune`'s (1-4)."""
+    return shipped_generated_sets("validation")[:DEFAULT_VALIDATION_SETS]
+
+
+def validation_point(model: Any, algo: str, steps: int, sets: Sequence[TestSet]) -> dict:
+    """The greedy policy on `sets` now: mean SCT (`score`), share of targets reached, each set's SCT."""
     controller = omniq.gym.policy_controller(greedy(model, algo), make_env(algo))
-    results = [evaluate(controller, s) for s in (sets or validation_sets())]
+    results = [evaluate(controller, s) for s in sets]
     return {
         "control_steps": steps,
         "score": round(sum(r.sct for r in results) / len(results), 6),
         "success": round(sum(r.reached for r in results) / sum(r.targets for r in results), 6),
+        "sets": {s.name: round(r.sct, 6) for s, r in zip(sets, results)},
     }
 
 
@@ -140,20 +155,29 @@ def late_score(curve: Sequence[dict]) -> float:
     return float(np.mean([p["score"] for p in tail]))
 
 
-# ---- Training: the only part that needs torch and SB3. ----------------------------------------------
-Trainer = Callable[[str, dict, int, int, Callable[[Any, int], None]], tuple[Any, float]]
+# ---- Training and loading: the only parts that need torch and SB3. ----------------------------------
+Trainer = Callable[[str, dict, int, int, Sequence[int], Callable[[Any, int], None]], tuple[Any, float]]
+Loader = Callable[[str, Path], Any]
 
 
-def train(algo: str, config: dict, seed: int, steps: int, checkpoint: Callable[[Any, int], None]):
-    """An SB3 `algo` model with `config` trained for `steps` control steps on `make_env(algo)` (seeded
-    with `seed`, the env's targets too), `checkpoint(model, steps)` called at `checkpoint_steps`; (model,
-    training wall s, the checkpoints excluded)."""
+def _algorithms() -> dict[str, Any]:
     import torch  # torch and SB3 only here: the glue runs without them
     from stable_baselines3 import DQN, PPO, SAC
-    from stable_baselines3.common.callbacks import BaseCallback
 
     torch.set_num_threads(1)
-    due = set(checkpoint_steps(steps))
+    return {"dqn": DQN, "ppo": PPO, "sac": SAC}
+
+
+def train(
+    algo: str, config: dict, seed: int, steps: int, at: Sequence[int], checkpoint: Callable[[Any, int], None]
+):
+    """An SB3 `algo` model with `config` trained for `steps` control steps on `make_env(algo)` (seeded
+    with `seed`, the env's targets too), `checkpoint(model, steps)` called at each of `at`; (model,
+    training wall s, the checkpoints excluded)."""
+    algorithms = _algorithms()
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    due = set(at)
 
     class Checkpoints(BaseCallback):
         spent = 0.0
@@ -163,26 +187,46 @@ def train(algo: str, config: dict, seed: int, steps: int, checkpoint: Callable[[
                 start = time.perf_counter()
                 checkpoint(self.model, self.num_timesteps)
                 self.spent += time.perf_counter() - start
-            return True
+            return self.num_timesteps < steps  # exactly `steps`: PPO's last rollout is cut, not trained on
 
     env = make_env(algo)  # SB3 seeds its first reset with `seed`: the targets' stream
-    model = {"dqn": DQN, "ppo": PPO, "sac": SAC}[algo]("MlpPolicy", env, seed=seed, device="cpu", **config)
+    model = algorithms[algo]("MlpPolicy", env, seed=seed, device="cpu", **config)
     callback, start = Checkpoints(), time.perf_counter()
     model.learn(total_timesteps=steps, callback=callback)
     return model, time.perf_counter() - start - callback.spent
 
 
+def load(algo: str, path: Path) -> Any:
+    """The SB3 `algo` model saved at `path` (a final seed's, to evaluate it again)."""
+    return _algorithms()[algo].load(path, device="cpu")
+
+
+def save(model: Any, path: Path) -> None:
+    """`model` (anything with SB3's ``save(file)``) written atomically to `path`."""
+    with atomic_path(path) as tmp, tmp.open("wb") as file:
+        model.save(file)
+
+
 def run_seed(
-    algo: str, name: str, seed: int, steps: int, trainer: Trainer, log: Callable[[str], None]
+    algo: str,
+    name: str,
+    seed: int,
+    steps: int,
+    trainer: Trainer,
+    log: Callable[[str], None],
+    at: Sequence[int] | None = None,
 ) -> tuple[Any, dict]:
-    """Train one seed with checkpoints: (model, its JSON-ready report: curve, late score, wall time)."""
+    """Train one seed with checkpoints on `curve_sets` at `at` (default `checkpoint_steps(steps)`):
+    (model, its JSON-ready report: curve, late score, wall time)."""
     curve: list[dict] = []
+    sets = curve_sets()
 
-    def checkpoint(model: Any, at: int) -> None:
-        curve.append(validation_point(model, algo, at))
-        log(f"[{algo} {name} seed {seed}] {at} steps: validation SCT {curve[-1]['score']:.3f}")
+    def checkpoint(model: Any, steps_now: int) -> None:
+        curve.append(validation_point(model, algo, steps_now, sets))
+        log(f"[{algo} {name} seed {seed}] {steps_now} steps: curve SCT {curve[-1]['score']:.3f}")
 
-    model, wall = trainer(algo, SEARCH[algo][name], seed, steps, checkpoint)
+    at = list(at or checkpoint_steps(steps))
+    model, wall = trainer(algo, SEARCH[algo][name], seed, steps, at, checkpoint)
     report = {
         "algo": algo,
         "config": name,
@@ -192,6 +236,7 @@ def run_seed(
         "training_wall_s": round(wall, 2),
         "env_steps_per_s": round(steps / wall, 2) if wall > 0 else None,
         "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
+        "curve_sets": [s.name for s in sets],
         "curve": curve,
         "late_score": round(late_score(curve), 6) if curve else None,
     }
@@ -225,26 +270,33 @@ def tune(
             if path.is_file():
                 log(f"[{algo} {name} seed {seed}] done already: {path}")
                 continue
-            _, report = run_seed(algo, name, seed, steps, trainer, log)
-            path.parent.mkdir(parents=True, exist_ok=True)
+            model, report = run_seed(algo, name, seed, steps, trainer, log)
+            report["selection"] = validation_point(model, algo, steps, tuning_sets())
+            log(f"[{algo} {name} seed {seed}] selection SCT {report['selection']['score']:.3f}")
             write_text(path, strict_json(report))
 
 
 def tuning_table(out: Path, algo: str) -> dict[str, dict]:
-    """Per configuration with results: its seeds' late scores and their mean."""
+    """Per configuration with results: its seeds' selection scores (the final models' mean SCT on the
+    tuning sets) and their mean, and its seeds' late curve scores (on the curve sets: not selected on)."""
     table = {}
     for name in SEARCH[algo]:
         reports = [
             json.loads(p.read_text()) for p in sorted((out / "tune" / algo / name).glob("seed-*.json"))
         ]
         if reports:
-            scores = {r["seed"]: r["late_score"] for r in reports}
-            table[name] = {"late_scores": scores, "mean": round(float(np.mean(list(scores.values()))), 6)}
+            scores = {r["seed"]: r["selection"]["score"] for r in reports}
+            table[name] = {
+                "selection_scores": scores,
+                "mean": round(float(np.mean(list(scores.values()))), 6),
+                "late_scores": {r["seed"]: r["late_score"] for r in reports},
+            }
     return table
 
 
 def best_config(out: Path, algo: str) -> str | None:
-    """The configuration with the highest mean late score over the tuning seeds (None: none tuned)."""
+    """The configuration with the highest mean selection score over the tuning seeds, the first in
+    `SEARCH` among equals (None: none tuned)."""
     table = tuning_table(out, algo)
     return max(table, key=lambda name: table[name]["mean"]) if table else None
 
@@ -259,19 +311,34 @@ def load_oracle(out: Path, test_sets: Sequence[TestSet] | None = None) -> JobRec
     return oracle
 
 
-def final(out: Path, algo: str, name: str, seeds: Sequence[int], steps: int, trainer, log, evaluation: dict):
-    """`name` trained with each of `seeds` and evaluated by `omniq.evaluate_policy` (with `evaluation`,
-    ``log_dir`` included), skipping the seeds done."""
+def final(
+    out: Path,
+    algo: str,
+    name: str,
+    seeds: Sequence[int],
+    steps: int,
+    trainer: Trainer,
+    log: Callable[[str], None],
+    evaluation: dict,
+    loader: Loader = load,
+) -> None:
+    """`name` trained with each of `seeds` (checkpoints also at the tabular study's steps) and evaluated
+    by `omniq.evaluate_policy` (with `evaluation`, ``log_dir`` included), skipping the seeds done; a
+    seed trained but not evaluated (its model and trained-seed-<N>.json kept) is evaluated again."""
     oracle = load_oracle(out, evaluation.get("test_sets"))
     for seed in seeds:
         path = out / "final" / algo / f"seed-{seed}.json"
+        trained, saved = path.with_name(f"trained-seed-{seed}.json"), path.with_name(f"model-seed-{seed}.zip")
         if path.is_file():
             log(f"[{algo} final seed {seed}] done already: {path}")
             continue
-        model, report = run_seed(algo, name, seed, steps, trainer, log)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        if hasattr(model, "save"):
-            model.save(path.parent / f"model-seed-{seed}.zip")
+        if trained.is_file() and saved.is_file():
+            model, report = loader(algo, saved), json.loads(trained.read_text())
+            log(f"[{algo} final seed {seed}] trained already, evaluating {saved}")
+        else:
+            model, report = run_seed(algo, name, seed, steps, trainer, log, checkpoint_steps(steps, True))
+            save(model, saved)
+            write_text(trained, strict_json(report))
         result = omniq.evaluate_policy(
             greedy(model, algo),
             make_env(algo),
@@ -282,6 +349,7 @@ def final(out: Path, algo: str, name: str, seeds: Sequence[int], steps: int, tra
         )
         report.update(evaluation=result.as_dict(), sct=[round(s.sct, 6) for s in result.record.sets])
         write_text(path, strict_json(report))
+        trained.unlink()
         log(f"[{algo} final seed {seed}] test normalised IQM {result.scores['normalised_iqm']['point']}")
 
 
