@@ -199,19 +199,27 @@ def crossing(matrix: np.ndarray, steps: Sequence[int], statistic: Callable, reps
 def variant_curve(runs: Sequence[JobRecord], reps: int = REPS) -> VariantCurve:
     """The learning curve of one variant's runs (each with a curve); ValueError where their
     checkpoints disagree (different K)."""
-    curves = [r.training.curve for r in runs]
+    return points_curve(
+        [[(p.control_steps, p.score, p.success) for p in r.training.curve] for r in runs], reps
+    )
+
+
+def points_curve(curves: Sequence[Sequence[tuple[int, float, float]]], reps: int = REPS) -> VariantCurve:
+    """The learning curve of one method's seeds, each a list of (control steps, score, success) per
+    checkpoint (any learner's: `variant_curve` reads a study's records, a deep baseline gives its own);
+    ValueError where their checkpoints disagree."""
     lengths = [len(c) for c in curves]
     n = min(lengths)
-    steps = [p.control_steps for p in curves[0][:n]]
+    steps = [int(p[0]) for p in curves[0][:n]]
     for curve in curves[1:]:
-        if [p.control_steps for p in curve[:n]] != steps:
+        if [int(p[0]) for p in curve[:n]] != steps:
             raise ValueError("the seeds' checkpoints fall at different control steps")
-    score = np.array([[p.score for p in c[:n]] for c in curves], dtype=float)
-    success = np.array([[p.success for p in c[:n]] for c in curves], dtype=float)
+    score = np.array([[p[1] for p in c[:n]] for c in curves], dtype=float)
+    success = np.array([[p[2] for p in c[:n]] for c in curves], dtype=float)
     bands = {"score": checkpoint_intervals(score, reps), "success": checkpoint_intervals(success, reps)}
 
     return VariantCurve(
-        seeds=len(runs),
+        seeds=len(curves),
         seed_points=lengths,
         truncated=len(set(lengths)) > 1,
         control_steps=steps,

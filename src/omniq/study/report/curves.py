@@ -37,7 +37,7 @@ def curve_figures(analysis: Analysis, out: Path) -> list[Path]:
         axes, ("validation score (mean SCT, 0-1)", "validation success rate (share of targets)")
     ):
         if span >= 20:
-            _log_steps_axis(ax)
+            log_steps_axis(ax)
         ax.set_xlabel("experience (control steps of training)")
         ax.set_ylabel(label)
         ax.set_ylim(-0.02, 1.02)
@@ -51,7 +51,7 @@ def curve_figures(analysis: Analysis, out: Path) -> list[Path]:
     return [save_figure(fig, out / FIGURE)]
 
 
-def _log_steps_axis(ax) -> None:
+def log_steps_axis(ax) -> None:
     """A log axis of control steps, labelled at 1, 2 and 5 of each decade ("500", "2k"), no minor labels."""
     ax.set_xscale("log")
     ax.xaxis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0)))
