@@ -20,15 +20,14 @@ with the 5 fresh seeds 100-104 for 150,000 control steps and runs each through `
 (the four test sets beside the oracle, with MCAP logs; the 16 generated test sets; the runs with a
 miss again at 60 s).
 
-Checkpoints as the tabular learners' curves (`omniq.task.checkpoints`: the greedy policy on validation
-sets 5-8, `curve_sets`, never the sets that select; mean SCT and share reached) at log-spaced control
-steps from 500 (`checkpoint_steps`: the factorial study's 1-2-5 steps; a final's also at the tabular
-budget-5000 study's steps, so both curves share points). Each seed is resumable: its results go into
-one JSON file, written atomically when it is done; a rerun skips the seeds written, and a final seed
-killed in its evaluation is evaluated again from its saved model. --out holds run.json (the marker),
-oracle.json, tune/<algo>/<config>/seed-<N>.json, final/<algo>/seed-<N>.json and model-seed-<N>.zip,
-results.json and RUN.md (`pool`); MCAP logs go to --logs (default <out>/logs, which .gitignore keeps out
-of findings/). Only `train` and `load` import torch and SB3.
+Checkpoints as the tabular curves' (`omniq.task.checkpoints`: the greedy policy on validation sets 5-8,
+`curve_sets`, never the sets that select) at log-spaced steps from 500 (`checkpoint_steps`; a final's
+also at the budget-5000 study's steps). Each seed is resumable: its results go into one JSON file,
+written atomically; a rerun skips the seeds written, and a final seed killed in its evaluation is
+evaluated again from its saved model. --out holds run.json (the marker), oracle.json, tune/<algo>/
+<config>/seed-<N>.json, final/<algo>/seed-<N>.json and model-seed-<N>.zip, and `pool`'s results.json,
+learning_curves.png and RUN.md (`pool` refuses a partial run without --partial); MCAP logs go to --logs
+(default <out>/logs: .gitignore keeps them out of findings/). Only `train` and `load` import torch.
 """
 
 from __future__ import annotations
@@ -49,11 +48,23 @@ from gymnasium.wrappers import FilterObservation, FlattenObservation
 import omniq
 import omniq.gym  # registers omniq/TargetReaching-v1
 from omniq.files import atomic_path, strict_json, write_text
-from omniq.study.base.records import JobRecord
+from omniq.study.analysis.curves import late_window
+from omniq.study.baselines import (
+    best_of,
+    check_out,
+    completeness,
+    done_seeds,
+    load_oracle,
+    pool_algorithms,
+    pool_problem,
+    tabular_entry,
+    tabular_study,
+    tuning_table,
+)
 from omniq.study.design.factorial import checkpoints as log_spaced
 from omniq.study.design.study import CURVE_FIRST_SET
 from omniq.study.design.tuning import DEFAULT_VALIDATION_SETS
-from omniq.study.external import LONG_TARGET_TIME_LIMIT, oracle_runs, summarise
+from omniq.study.report.baselines import FIGURE, curves_figure, run_md
 from omniq.task.evaluation import TestSet, evaluate
 from omniq.task.target_sets import shipped_generated_sets
 from omniq.task.training import TrainingConfig
@@ -98,6 +109,9 @@ TUNE_SEEDS, TUNE_STEPS = (0, 1), 30_000
 FINAL_SEEDS, FINAL_STEPS = (100, 101, 102, 103, 104), 150_000
 # findings/budget-5000's --checkpoint-at (its RUN.md; test_sb3_glue checks them against its results.json)
 TABULAR_CHECKPOINTS = (250, 500, 1_000, 1_500, 2_000, 3_000, 4_000, 5_000)
+POOLED = ("dqn", "ppo")  # the algorithms a pool needs (SAC where the budget allows)
+TABULAR_SOURCE = "findings/budget-5000"  # the tabular study the curves and SCT are set beside
+TABULAR_STUDY = Path(__file__).resolve().parents[1] / TABULAR_SOURCE
 SETTINGS_FILE = "run.json"  # marks a folder as this script's
 SETTINGS = {"script": "sb3_baselines", "format": 3, "env": omniq.gym.REACHING_ID, "observation": OBSERVATION}
 
@@ -150,9 +164,8 @@ def validation_point(model: Any, algo: str, steps: int, sets: Sequence[TestSet])
 
 
 def late_score(curve: Sequence[dict]) -> float:
-    """The mean score over the last quarter of the checkpoints (at least one)."""
-    tail = curve[-max(1, len(curve) // 4) :]
-    return float(np.mean([p["score"] for p in tail]))
+    """The mean score over the last quarter of the checkpoints, as the tabular curves' late score."""
+    return float(late_window(np.array([[p["score"] for p in curve]])).mean())
 
 
 # ---- Training and loading: the only parts that need torch and SB3. ----------------------------------
@@ -219,14 +232,18 @@ def run_seed(
     """Train one seed with checkpoints on `curve_sets` at `at` (default `checkpoint_steps(steps)`):
     (model, its JSON-ready report: curve, late score, wall time)."""
     curve: list[dict] = []
-    sets = curve_sets()
+    sets, checkpoints_cpu = curve_sets(), [0.0]
 
     def checkpoint(model: Any, steps_now: int) -> None:
+        start = time.process_time()
         curve.append(validation_point(model, algo, steps_now, sets))
+        checkpoints_cpu[0] += time.process_time() - start
         log(f"[{algo} {name} seed {seed}] {steps_now} steps: curve SCT {curve[-1]['score']:.3f}")
 
     at = list(at or checkpoint_steps(steps))
+    cpu = time.process_time()
     model, wall = trainer(algo, SEARCH[algo][name], seed, steps, at, checkpoint)
+    cpu = time.process_time() - cpu - checkpoints_cpu[0]  # this process's CPU s: what a shared core hides
     report = {
         "algo": algo,
         "config": name,
@@ -235,6 +252,8 @@ def run_seed(
         "control_steps": steps,
         "training_wall_s": round(wall, 2),
         "env_steps_per_s": round(steps / wall, 2) if wall > 0 else None,
+        "training_cpu_s": round(cpu, 2),
+        "checkpoints_cpu_s": round(checkpoints_cpu[0], 2),
         "omp_num_threads": os.environ.get("OMP_NUM_THREADS"),
         "curve_sets": [s.name for s in sets],
         "curve": curve,
@@ -244,22 +263,6 @@ def run_seed(
 
 
 # ---- The stages. -------------------------------------------------------------------------------------
-def check_out(out: Path) -> str | None:
-    """Why `out` cannot take this run (None: it can): a non-empty folder that is not this script's."""
-    if not out.exists() or not any(out.iterdir()):
-        return None
-    marker = out / SETTINGS_FILE
-    try:
-        theirs = json.loads(marker.read_text()) if marker.is_file() else None
-    except (OSError, ValueError):
-        theirs = None
-    if not isinstance(theirs, dict) or theirs.get("script") != SETTINGS["script"]:
-        return f"{out} is not empty and not an sb3_baselines folder ({SETTINGS_FILE}): choose another --out"
-    if theirs.get("format") != SETTINGS["format"]:
-        return f"{out} holds an sb3_baselines run of another format (see {marker}): choose another --out"
-    return None
-
-
 def tune(
     out: Path, algo: str, configs: Sequence[str], seeds: Sequence[int], steps: int, trainer, log
 ) -> None:
@@ -276,39 +279,9 @@ def tune(
             write_text(path, strict_json(report))
 
 
-def tuning_table(out: Path, algo: str) -> dict[str, dict]:
-    """Per configuration with results: its seeds' selection scores (the final models' mean SCT on the
-    tuning sets) and their mean, and its seeds' late curve scores (on the curve sets: not selected on)."""
-    table = {}
-    for name in SEARCH[algo]:
-        reports = [
-            json.loads(p.read_text()) for p in sorted((out / "tune" / algo / name).glob("seed-*.json"))
-        ]
-        if reports:
-            scores = {r["seed"]: r["selection"]["score"] for r in reports}
-            table[name] = {
-                "selection_scores": scores,
-                "mean": round(float(np.mean(list(scores.values()))), 6),
-                "late_scores": {r["seed"]: r["late_score"] for r in reports},
-            }
-    return table
-
-
 def best_config(out: Path, algo: str) -> str | None:
-    """The configuration with the highest mean selection score over the tuning seeds, the first in
-    `SEARCH` among equals (None: none tuned)."""
-    table = tuning_table(out, algo)
-    return max(table, key=lambda name: table[name]["mean"]) if table else None
-
-
-def load_oracle(out: Path, test_sets: Sequence[TestSet] | None = None) -> JobRecord:
-    """The oracle through the test sets (default the shipped ones; no logs), run once, kept in oracle.json."""
-    path = out / "oracle.json"
-    if path.is_file():
-        return JobRecord.from_dict(json.loads(path.read_text()))
-    oracle = oracle_runs(test_sets=test_sets, log_dir=None)
-    write_text(path, strict_json(oracle.to_dict()))
-    return oracle
+    """The configuration with the highest mean selection score (`best_of`; None: none tuned)."""
+    return best_of(tuning_table(out / "tune" / algo, SEARCH[algo]))
 
 
 def final(
@@ -325,7 +298,7 @@ def final(
     """`name` trained with each of `seeds` (checkpoints also at the tabular study's steps) and evaluated
     by `omniq.evaluate_policy` (with `evaluation`, ``log_dir`` included), skipping the seeds done; a
     seed trained but not evaluated (its model and trained-seed-<N>.json kept) is evaluated again."""
-    oracle = load_oracle(out, evaluation.get("test_sets"))
+    oracle = load_oracle(out / "oracle.json", evaluation.get("test_sets"))
     for seed in seeds:
         path = out / "final" / algo / f"seed-{seed}.json"
         trained, saved = path.with_name(f"trained-seed-{seed}.json"), path.with_name(f"model-seed-{seed}.zip")
@@ -353,65 +326,23 @@ def final(
         log(f"[{algo} final seed {seed}] test normalised IQM {result.scores['normalised_iqm']['point']}")
 
 
-def pool(out: Path) -> dict:
-    """results.json (tuning tables, final seeds' scores pooled with the study's intervals, curves,
-    wall times) and RUN.md in `out`."""
-    oracle = load_oracle(out)
-    results: dict[str, Any] = {
-        **SETTINGS,
-        "search": SEARCH,
-        "tune_seeds": TUNE_SEEDS,
-        "final_seeds": FINAL_SEEDS,
-    }
-    results["algorithms"] = {}
-    for algo in SEARCH:
-        finals = [json.loads(p.read_text()) for p in sorted((out / "final" / algo).glob("seed-*.json"))]
-        table = tuning_table(out, algo)
-        if not (finals or table):
-            continue
-        entry: dict[str, Any] = {"tuning": table, "best": best_config(out, algo)}
-        if finals:
-            records = [JobRecord.from_dict(r["evaluation"]["policy"]) for r in finals]
-            entry["final"] = {
-                "config": finals[0]["config"],
-                "seeds": [r["seed"] for r in finals],
-                "control_steps": finals[0]["control_steps"],
-                "training_wall_s": [r["training_wall_s"] for r in finals],
-                "env_steps_per_s": [r["env_steps_per_s"] for r in finals],
-                "test_sct_mean": round(float(np.mean([np.mean(r["sct"]) for r in finals])), 6),
-                "curves": {r["seed"]: r["curve"] for r in finals},
-                **summarise(records, oracle, LONG_TARGET_TIME_LIMIT),
-            }
-        results["algorithms"][algo] = entry
+def pool(out: Path, tabular: Path = TABULAR_STUDY) -> dict:
+    """results.json (the search, its choice, each algorithm's final seeds pooled with the study's
+    intervals, curves, costs and comparisons with the tabular study at `tabular`; whether every planned
+    seed is in), the learning-curve figure and RUN.md in `out`."""
+    curves, runs = tabular_study(tabular)
+    complete, note = completeness(done_seeds(out, POOLED), FINAL_SEEDS)
+    plan = {"search": SEARCH, "tune_seeds": TUNE_SEEDS, "tune_steps": TUNE_STEPS}
+    plan |= {"final_seeds": FINAL_SEEDS, "final_steps": FINAL_STEPS}
+    sets = {"tuning_sets": [s.name for s in tuning_sets()], "curve_sets": [s.name for s in curve_sets()]}
+    results = {**SETTINGS, "complete": complete, "note": note, **plan, **sets}
+    results["tabular"] = tabular_entry(curves, TABULAR_SOURCE)
+    oracle, budget = load_oracle(out / "oracle.json"), curves["budget_steps"]
+    results["algorithms"] = pool_algorithms(out, SEARCH, oracle, runs, budget)
     write_text(out / "results.json", strict_json(results))
-    write_text(out / "RUN.md", run_md(results))
+    curves_figure(results, out / FIGURE)
+    write_text(out / "RUN.md", run_md(results, "python experiments/sb3_baselines.py"))
     return results
-
-
-def run_md(results: dict) -> str:
-    """How the results were made, and their headline numbers."""
-    lines = ["# Deep baselines on omniq/TargetReaching-v1", "", "Made by `experiments/sb3_baselines.py`:", ""]
-    lines += ["    export OMP_NUM_THREADS=1"]
-    for algo, stage in ((a, s) for a in results["algorithms"] for s in ("tune", "final")):
-        lines.append(f"    python experiments/sb3_baselines.py {stage} --algo {algo} --out OUT")
-    lines += ["    python experiments/sb3_baselines.py pool --out OUT", ""]
-    lines += [
-        "| algorithm | configuration | seeds | control steps | test SCT (mean) | normalised IQM | "
-        "generated-set SCT | training wall s (mean) | env steps/s (mean) |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
-    for algo, entry in results["algorithms"].items():
-        f = entry.get("final")
-        if f is None:
-            lines.append(f"| {algo} | tuning only (best: {entry['best']}) | | | | | | | |")
-            continue
-        gen = f["generated"]["sct"]["point"] if f.get("generated") else "-"
-        lines.append(
-            f"| {algo} | {f['config']} | {len(f['seeds'])} | {f['control_steps']:,} | {f['test_sct_mean']:.3f} | "
-            f"{f['scores']['normalised_iqm']['point']} | {gen} | {np.mean(f['training_wall_s']):.0f} | "
-            f"{np.mean(f['env_steps_per_s']):.1f} |"
-        )
-    return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None, trainer: Trainer = train) -> int:
@@ -426,8 +357,9 @@ def main(argv: list[str] | None = None, trainer: Trainer = train) -> int:
     parser.add_argument("--seeds", type=int, nargs="+", help="default: 0 1 (tune), 100-104 (final)")
     parser.add_argument("--steps", type=int, help="control steps per seed (default 30000 tune, 150000 final)")
     parser.add_argument("--logs", type=Path, help="final: the MCAP logs' folder (default OUT/logs)")
+    parser.add_argument("--partial", action="store_true", help="pool: before every final seed is done")
     args = parser.parse_args(argv)
-    problem = check_out(args.out)
+    problem = check_out(args.out, SETTINGS, SETTINGS_FILE)
     names = args.configs or ([args.config] if args.config else [])
     if problem is None and [n for n in names if n not in SEARCH[args.algo]]:
         problem = f"{args.algo} has no configuration {names}; it has {', '.join(SEARCH[args.algo])}"
@@ -438,6 +370,8 @@ def main(argv: list[str] | None = None, trainer: Trainer = train) -> int:
         problem = f"{args.out} holds no tuning of {args.algo}: run tune first, or name --config"
     if problem is None and args.stage == "pool" and not (args.out / SETTINGS_FILE).is_file():
         problem = f"{args.out} holds no sb3_baselines results to pool"
+    if problem is None and args.stage == "pool":
+        problem = pool_problem(args.out, done_seeds(args.out, POOLED), FINAL_SEEDS, args.partial)
     if problem is not None:
         print(problem, file=sys.stderr)
         return 2

@@ -133,7 +133,7 @@ def test_tuning_resumes_and_selects_on_the_tuning_sets_not_the_curves(tmp_path: 
         "Behind"
     }
     assert report["selection"]["control_steps"] == 1_000 and report["selection"]["score"] == 0  # forward only
-    table = sb3.tuning_table(out, "dqn")
+    table = sb3.tuning_table(out / "tune" / "dqn", sb3.SEARCH["dqn"])
     assert table["study"]["mean"] > 0 and table["defaults"]["mean"] == 0
     assert sb3.best_config(out, "dqn") == "study"  # the pursuing stand-in (gamma 0.9)
     for seed in (0, 1):  # the same curves, a higher selection score: the choice follows the selection
@@ -141,7 +141,10 @@ def test_tuning_resumes_and_selects_on_the_tuning_sets_not_the_curves(tmp_path: 
         report = json.loads(path.read_text())
         path.write_text(json.dumps({**report, "selection": {**report["selection"], "score": 1.0}}))
     assert sb3.best_config(out, "dqn") == "defaults"
-    assert sb3.tuning_table(out, "dqn")["defaults"]["late_scores"] == table["defaults"]["late_scores"]
+    assert (
+        sb3.tuning_table(out / "tune" / "dqn", sb3.SEARCH["dqn"])["defaults"]["late_scores"]
+        == table["defaults"]["late_scores"]
+    )
 
 
 def test_final_evaluates_each_fresh_seed_and_resumes_from_its_saved_model(
