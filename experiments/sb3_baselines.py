@@ -17,8 +17,7 @@ defaults among them, each trained with seeds 0 and 1 for 30,000 control steps; t
 whose final models score the highest mean SCT on the tuning sets, as `omniq tune` selects (validation
 sets 1-4, `tuning_sets`: each seed's mean SCT over them, then the mean over seeds). `final` trains it
 with the 5 fresh seeds 100-104 for 150,000 control steps and runs each through `omniq.evaluate_policy`
-(the four test sets beside the oracle, with MCAP logs; the 16 generated test sets; the runs with a
-miss again at 60 s).
+(the 4 test sets beside the oracle, logged; the 16 generated sets; the runs with a miss again at 60 s).
 
 Checkpoints as the tabular curves' (`omniq.task.checkpoints`: the greedy policy on validation sets 5-8,
 `curve_sets`, never the sets that select) at log-spaced steps from 500 (`checkpoint_steps`; a final's
@@ -57,6 +56,7 @@ from omniq.study.baselines import (
     load_oracle,
     pool_algorithms,
     pool_problem,
+    pooled_by,
     tabular_entry,
     tabular_study,
     tuning_table,
@@ -335,10 +335,10 @@ def pool(out: Path, tabular: Path = TABULAR_STUDY) -> dict:
     plan = {"search": SEARCH, "tune_seeds": TUNE_SEEDS, "tune_steps": TUNE_STEPS}
     plan |= {"final_seeds": FINAL_SEEDS, "final_steps": FINAL_STEPS}
     sets = {"tuning_sets": [s.name for s in tuning_sets()], "curve_sets": [s.name for s in curve_sets()]}
-    results = {**SETTINGS, "complete": complete, "note": note, **plan, **sets}
+    results = {**SETTINGS, "complete": complete, "note": note, **plan, **sets, "pooled": pooled_by()}
     results["tabular"] = tabular_entry(curves, TABULAR_SOURCE)
-    oracle, budget = load_oracle(out / "oracle.json"), curves["budget_steps"]
-    results["algorithms"] = pool_algorithms(out, SEARCH, oracle, runs, budget)
+    oracle = load_oracle(out / "oracle.json")
+    results["algorithms"] = pool_algorithms(out, SEARCH, oracle, runs, curves["budget_steps"])
     write_text(out / "results.json", strict_json(results))
     curves_figure(results, out / FIGURE)
     write_text(out / "RUN.md", run_md(results, "python experiments/sb3_baselines.py"))

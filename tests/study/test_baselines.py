@@ -129,7 +129,10 @@ def test_a_partial_pool_says_so_on_the_page_and_the_figure(tmp_path: Path) -> No
     assert not results["complete"]
     text = _render(tmp_path, results)
     assert "a PARTIAL run: DQN 5 of 5 seeds (100, 101, 102, 103, 104); PPO 2 of 5 seeds (100, 101)" in text
-    assert "The pool holds a PARTIAL run: DQN 5 of 5 seeds" in run_md(results, "python x.py")
+    md = run_md(results | {"pooled": B.pooled_by()}, "python x.py")
+    assert "The pool holds a PARTIAL run: DQN 5 of 5 seeds" in md and "python x.py final --algo ppo" in md
+    assert "- **PPO training wall time:** the search 0 s, the finals 2,469 s" in md  # 2 seeds x 1,234.5 s
+    assert "- **Pooled:** 20" in md and " UTC on commit " in md
 
 
 def test_the_figure_puts_both_on_one_log_axis(tmp_path: Path) -> None:

@@ -13,6 +13,9 @@ The seed is the unit of every interval: a resampled seed brings all its sets.
 from __future__ import annotations
 
 import json
+import os
+import platform
+import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -21,6 +24,7 @@ import numpy as np
 from omniq.errors import OmniqError
 from omniq.files import strict_json, write_text
 from omniq.inputs import read_json
+from omniq.provenance import git_revision, versions
 from omniq.study.analysis.curves import Crossing, points_curve
 from omniq.study.analysis.scores import comparison
 from omniq.study.analysis.statistics import Interval
@@ -165,6 +169,7 @@ def tuning_table(folder: Path, names: Sequence[str]) -> dict[str, dict]:
                 "selection_scores": scores,
                 "mean": round(float(np.mean(list(scores.values()))), 6),
                 "late_scores": {r["seed"]: r["late_score"] for r in reports},
+                "training_wall_s": round(sum(r["training_wall_s"] for r in reports), 1),
             }
     return table
 
@@ -243,3 +248,13 @@ def load_oracle(path: Path, test_sets: Sequence[TestSet] | None = None) -> JobRe
     oracle = oracle_runs(test_sets=test_sets, log_dir=None)
     write_text(path, strict_json(oracle.to_dict()))
     return oracle
+
+
+def pooled_by() -> dict:
+    """Where and when the pool was made: the commit, the date (UTC), the machine, the versions."""
+    return {
+        "commit": git_revision(),
+        "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
+        "machine": f"{platform.machine()}, {os.cpu_count()} cores, {platform.system()} {platform.release()}",
+        "versions": versions(),
+    }

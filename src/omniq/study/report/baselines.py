@@ -65,6 +65,19 @@ def run_md(results: dict, script: str) -> str:
     commands = ["export OMP_NUM_THREADS=1", *stages, f"{script} pool --out OUT"]
     lines = ["# Deep baselines on omniq/TargetReaching-v1", "", f"Made by `{script.split()[-1]}`:", ""]
     lines += [f"    {c}" for c in commands] + ["", f"The pool holds {results['note']}.", ""]
+    made = results.get("pooled") or {}
+    lines += [
+        f"- **Pooled:** {made.get('date', '?')} on commit {made.get('commit', '?')}, {made.get('machine', '?')}"
+    ]
+    for algo, entry in results["algorithms"].items():
+        search = sum(t["training_wall_s"] for t in entry["tuning"].values())
+        finals = entry.get("final", {}).get("training_wall_s") or {"mean": 0.0}
+        count = len(entry.get("final", {}).get("seeds", []))
+        lines.append(
+            f"- **{algo.upper()} training wall time:** the search {search:,.0f} s, the finals "
+            f"{finals['mean'] * count:,.0f} s (checkpoints and evaluations excluded)"
+        )
+    lines.append("")
     lines += [
         "| algorithm | configuration | seeds | control steps | test SCT | success per target | "
         "generated-set SCT | training wall s (mean) | env steps/s (mean) |",
