@@ -27,6 +27,10 @@ def _band(ax, curve: dict, colour: str, label: str, dashed: bool) -> None:
     ax.fill_between(x, [p["low"] for p in points], [p["high"] for p in points], color=colour, alpha=0.12)
 
 
+def _seeds(n: int) -> str:
+    return f"{n} seed" if n == 1 else f"{n} seeds"
+
+
 def curves_figure(results: dict, path: Path) -> Path:
     """Validation SCT against control steps (log x): each deep baseline's IQM over its final seeds with
     the 95 % whole-policy band (solid), and the tabular study's methods (dashed) on the same axes."""
@@ -35,12 +39,12 @@ def curves_figure(results: dict, path: Path) -> Path:
     tabular = results.get("tabular") or {}
     budget = tabular.get("budget_steps")
     for name, curve in (tabular.get("variants") or {}).items():
-        label = f"{NAMES.get(name, name)} (tabular, {curve['seeds']} seeds, {budget:,}-step budget)"
+        label = f"{NAMES.get(name, name)} (tabular, {_seeds(curve['seeds'])}, {budget:,}-step budget)"
         _band(ax, curve, TABULAR_STYLE.get(name, "C7"), label, dashed=True)
     for algo, entry in results["algorithms"].items():
         final = entry.get("final")
         if final is not None:
-            label = f"{algo.upper()} ({len(final['seeds'])} seeds, {final['config']})"
+            label = f"{algo.upper()} ({_seeds(len(final['seeds']))}, {final['config']})"
             _band(ax, final["curve"], DEEP_STYLE.get(algo, "C6"), label, dashed=False)
     if budget:
         ax.axvline(budget, color="0.4", lw=0.8, ls=":", label=f"the tabular budget ({budget:,} steps)")
