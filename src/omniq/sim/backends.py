@@ -60,6 +60,10 @@ class Backend:
         """E.g. "c" or "warp (cuda)", for logs and reports."""
         return "c" if self.is_c else f"{self.name} ({self.device})"
 
+    def to_dict(self) -> dict[str, str]:
+        """{"name", "device"}: what a study's job identity and records say of it."""
+        return {"name": self.name, "device": self.device}
+
 
 def backend_record(backend: Backend | None = None) -> dict[str, object]:
     """What a log or a policy file says of the physics `backend` (default: the selected one): nothing
@@ -120,3 +124,14 @@ def select(backend: Backend) -> None:
 def selected() -> Backend:
     """The backend robots load onto in this process (MuJoCo C unless `select` chose another)."""
     return _SELECTED[0]
+
+
+@contextlib.contextmanager
+def using(backend: Backend) -> Iterator[None]:
+    """Within: `backend` selected (checked, as `select` does); the one selected before, after."""
+    before = selected()
+    select(backend)
+    try:
+        yield
+    finally:
+        _SELECTED[0] = before

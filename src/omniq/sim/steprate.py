@@ -13,12 +13,14 @@ import time
 import mujoco
 import numpy as np
 
+from omniq.sim.backends import Backend
 from omniq.sim.physics import OmniPhysics
 
 
 def moving_robot(model_path: str | None = None) -> OmniPhysics:
-    """The robot driving a mixed twist with its ramp settled: a representative state to time."""
-    physics = OmniPhysics.load(model_path)
+    """The robot driving a mixed twist with its ramp settled, on MuJoCo C whatever backend the process
+    selected (the bound is C's `mj_step`): a representative state to time."""
+    physics = OmniPhysics.load(model_path, backend=Backend())
     physics.place_robot()
     physics.command_twist(np.array([0.3, 0.2, 0.4]))
     physics.step(500)

@@ -101,11 +101,13 @@ def check_output(
 
 @dataclass(frozen=True)
 class PlannedJob:
-    """One job of a plan: its name, whether the store holds it, and its estimated physics steps."""
+    """One job of a plan: its name, whether the store holds it, its estimated physics steps and the
+    backend it steps on ("c", or e.g. "warp (cuda)")."""
 
     job: str
     stored: bool
     estimated_steps: int
+    backend: str = "c"
 
 
 def plan(specs: Sequence[JobSpec], store: str | Path) -> list[PlannedJob]:
@@ -113,7 +115,8 @@ def plan(specs: Sequence[JobSpec], store: str | Path) -> list[PlannedJob]:
     estimated physics steps."""
     jobs = JobStore(store)
     return [
-        PlannedJob(spec.name, jobs.has(spec), spec.estimated_steps()) for spec in with_prerequisites(specs)
+        PlannedJob(spec.name, jobs.has(spec), spec.estimated_steps(), spec.backend.describe())
+        for spec in with_prerequisites(specs)
     ]
 
 

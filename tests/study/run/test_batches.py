@@ -24,6 +24,7 @@ def test_worlds_give_the_numbers_of_one_job_at_a_time(tmp_path) -> None:
     assert summary.as_dict()["worlds"] == 2 and summary.computed == len(specs)
     sizes = sorted(record.batch_size for record in batched.values())
     assert sizes == [1, 1, 1, 2, 2, 2, 2]  # the oracle and one seed of each method alone
+    assert {(r.backend, r.device) for r in batched.values()} == {("c", "cpu")}
     for key, record in batched.items():
         assert record.physics_steps == alone[key].physics_steps
     reused, again = run_specs(
@@ -77,3 +78,30 @@ def test_a_batch_killed_midway_leaves_its_evaluated_jobs_stored(tmp_path, monkey
     assert (summary.reused, summary.computed) == (1, 1)
     alone, _ = run_specs(specs, JobStore(tmp_path / "alone"), EngineOptions(bare_seconds=BARE))
     assert numbers(records) == numbers(alone)
+
+
+def test_jobs_of_another_backend_or_device_never_share_a_batch() -> None:
+    from omniq.sim.backends import Backend
+
+    specs = [s for s in tiny_specs(seeds=2) if s.label == "conventional"]
+    on = [replace(s, backend=b) for b in (Backend(), Backend("warp"), Backend("warp", "cuda")) for s in specs]
+    batches = group_jobs(on, worlds=8)
+    assert [[s.backend for s in b] for b in batches] == [
+        [Backend()] * 2,
+        [Backend("warp")] * 2,
+        [Backend("warp", "cuda")] * 2,
+    ]
+
+
+def test_a_batch_runs_on_its_jobs_backend(tmp_path, monkeypatch) -> None:
+    """A worker computes a Warp job with MuJoCo Warp selected, and leaves the backend as it was."""
+    import omniq.study.run.batches as batches
+    from omniq.sim import backends
+    from omniq.sim.backends import Backend
+
+    monkeypatch.setattr(backends, "warp_installed", lambda: True)
+    seen = []
+    monkeypatch.setattr(batches, "compute", lambda spec, root: seen.append(backends.selected()) or "x")
+    warp, before = replace(tiny_specs()[0], backend=Backend("warp")), backends.selected()
+    assert batches.compute_batch((warp,), str(tmp_path)) == ["x"]
+    assert seen == [Backend("warp")] and backends.selected() == before

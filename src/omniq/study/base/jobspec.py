@@ -10,6 +10,14 @@ sets' targets, the robot model's contents (not its path, so a study moved to ano
 still finds its jobs), whether episode logs are written, and `JOB_VERSION`, which changes when
 what a job computes changes. A variant's display name is not part of the key: two studies that
 call the same configuration by different names share its result.
+
+The physics backend enters the key where it is not MuJoCo C (every job stored before the Warp
+backend was a C job, and keeps its key): a MuJoCo Warp job's identity has "backend": {"name": "warp",
+"device": "cpu" or "cuda"}. The device is part of it because Warp's float32 arithmetic is not the
+same bits on the CPU (LLVM) and on a GPU (CUDA's fused multiply-adds, its own transcendental
+functions and the order of atomic sums), so a job checked on the CPU never stands for a GPU's.
+The versions of mujoco-warp and warp-lang are not (as MuJoCo's is not for C jobs: the extra pins
+them, and a change of what a job computes bumps `JOB_VERSION`); the job record names them.
 """
 
 from __future__ import annotations
@@ -21,6 +29,7 @@ from dataclasses import asdict, dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
 
+from omniq.sim.backends import Backend
 from omniq.sim.model import model_path
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet
@@ -87,6 +96,7 @@ class JobSpec:
     generated_sets: tuple[TestSet, ...] = ()  # also run (the final policy, no logs) on these
     long_limit: float | None = None  # a set with a miss is run again with this per-target limit (s)
     execution: str | None = None  # an evaluation job: run the tables by this method's rule (None: their own)
+    backend: Backend = Backend()  # the physics that steps it (MuJoCo C, or MuJoCo Warp on a device)
 
     @property
     def kind(self) -> str:
@@ -115,6 +125,8 @@ class JobSpec:
         }
         if self.execution is not None:  # (absent otherwise: every earlier evaluation job keeps its key)
             identity["execution"] = self.execution
+        if not self.backend.is_c:  # (absent for MuJoCo C: every earlier job keeps its key)
+            identity["backend"] = self.backend.to_dict()
         return json.loads(json.dumps(identity))  # tuples as lists: as a job.json reads back
 
     @cached_property  # a sweep's --dry-run asks it of thousands of jobs, several times each

@@ -143,6 +143,8 @@ class JobRecord:
     long_sets: list[SetRecord] = field(default_factory=list)  # sets with a miss, again at the longer limit
     curriculum_long_sets: list[SetRecord] = field(default_factory=list)  # the same, curriculum only
     batch_size: int = 1  # worlds its training ran beside (omniq.task.batch_training); 1: alone
+    backend: str = "c"  # the physics that stepped it: "c" (MuJoCo C) or "warp" (MuJoCo Warp) ...
+    device: str = "cpu"  # ... on this device (omniq.sim.backends)
 
     @classmethod
     def from_dict(cls, data: dict) -> JobRecord:
@@ -158,6 +160,8 @@ class JobRecord:
             data.get("physics_steps", 0),
             *([SetRecord.from_dict(s) for s in data.get(name, [])] for name in EXTRA_SETS),
             data.get("batch_size", 1),  # records before batches trained alone
+            data.get("backend", "c"),  # records before the Warp backend are MuJoCo C's
+            data.get("device", "cpu"),
         )
 
     def to_dict(self) -> dict:

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field, replace
 from omniq.errors import ConfigError
 from omniq.inputs import check_name
 from omniq.learning.config import QLearningConfig
+from omniq.sim.backends import Backend
 from omniq.study.base.jobspec import JobSpec
 from omniq.task.env import TaskConfig
 from omniq.task.evaluation import TestSet, shipped_test_sets
@@ -154,6 +155,7 @@ class StudyConfig:
     # per variant name its Q-learning settings (omniq reproduce --tuned); the others at the defaults
     tuned: dict[str, QLearningConfig] = field(default_factory=dict)
     plan_sha256: str | None = None  # the pre-registered plan this study runs (omniq.study.design.plan)
+    backend: Backend = Backend()  # the physics every job steps on (MuJoCo C, or Warp: keys of their own)
 
     def __post_init__(self) -> None:
         for name, least in (
@@ -236,7 +238,11 @@ class StudyConfig:
     def specs(self) -> list[JobSpec]:
         """Every job of the study (the policies, then the oracle), as the engine runs them."""
         sets = self.selected_sets()
-        extra = {"generated_sets": self.generated(), "long_limit": self.long_target_time_limit}
+        extra = {
+            "generated_sets": self.generated(),
+            "long_limit": self.long_target_time_limit,
+            "backend": self.backend,
+        }
         by_name = {v.name: v for v in self.variants}
 
         def policy_job(v: Variant, s: int) -> JobSpec:

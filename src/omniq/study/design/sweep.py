@@ -31,6 +31,7 @@ from pathlib import Path
 from omniq.errors import ConfigError, OmniqError
 from omniq.inputs import Bound, Spec, read_input
 from omniq.learning.config import QLearningConfig
+from omniq.sim.backends import Backend
 from omniq.sim.faults import Faults, check_qualifiers
 from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
@@ -126,6 +127,7 @@ class SweepSpec:
     nominal: bool = True
     log: bool = True
     model: str | None = None
+    backend: Backend = Backend()  # the physics every job steps on (`omniq sweep --backend`)
 
     def cells(self) -> list[Cell]:
         """Every cell (nominal first), each once, in the order of the grids."""
@@ -176,11 +178,14 @@ class SweepSpec:
             jobs[variant.name] = []
             for seed in range(self.seeds):
                 training = variant.training(seed, task, self.model, q=q, **parts["training"])
-                spec = JobSpec(variant.name, seed, task, sets, training, self.model, self.log)
+                on = {"backend": self.backend}
+                spec = JobSpec(variant.name, seed, task, sets, training, self.model, self.log, **on)
                 if evaluated != task:
-                    spec = JobSpec(variant.name, seed, evaluated, sets, training, self.model, self.log, spec)
+                    spec = JobSpec(
+                        variant.name, seed, evaluated, sets, training, self.model, self.log, spec, **on
+                    )
                 jobs[variant.name].append(spec)
-        return jobs, JobSpec("oracle", 0, evaluated, sets, None, self.model, self.log)
+        return jobs, JobSpec("oracle", 0, evaluated, sets, None, self.model, self.log, backend=self.backend)
 
     def all_specs(self) -> list[JobSpec]:
         """Every job of every cell (a job several cells share appears once per cell)."""
@@ -289,14 +294,15 @@ def load_sweep(path: str | Path, model: str | None = None) -> SweepSpec:
 
 def sweep_identity(spec: SweepSpec) -> str:
     """The spec as JSON (what sweep.json records)."""
-    return json.dumps(
-        {
-            "name": spec.name,
-            "methods": spec.methods,
-            "seeds": spec.seeds,
-            "test_sets": spec.test_sets,
-            "fixed": spec.fixed,
-            "grids": spec.grids,
-            "nominal": spec.nominal,
-        }
-    )
+    identity = {
+        "name": spec.name,
+        "methods": spec.methods,
+        "seeds": spec.seeds,
+        "test_sets": spec.test_sets,
+        "fixed": spec.fixed,
+        "grids": spec.grids,
+        "nominal": spec.nominal,
+    }
+    if not spec.backend.is_c:  # (MuJoCo C's sweeps read as before)
+        identity["backend"] = spec.backend.to_dict()
+    return json.dumps(identity)

@@ -59,6 +59,7 @@ from pathlib import Path
 from omniq.errors import ConfigError, OmniqError
 from omniq.inputs import SEED, UNIT, Bound, Spec, read_input
 from omniq.learning.config import QLearningConfig
+from omniq.sim.backends import Backend
 from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
 from omniq.study.design.study import BLENDS, GRIDS, MAIN, Variant
@@ -155,6 +156,7 @@ class TuneSpec:
     batch: int = DEFAULT_BATCH  # tpe: trials per method and round
     model: str | None = None
     startup_trials: int = 0  # tpe: trials per method proposed at random before TPE's model proposes
+    backend: Backend = Backend()  # the physics every job steps on (`omniq tune --backend`)
 
     @cached_property
     def task_config(self) -> TaskConfig:
@@ -183,6 +185,7 @@ class TuneSpec:
                 variant.training(seed, task, self.model, q=q, **self.training),
                 self.model,
                 self.log,
+                backend=self.backend,
             )
             for seed in seeds or range(self.seeds)
         )
@@ -220,6 +223,8 @@ class TuneSpec:
         }
         if self.sampler == "tpe":
             data.update({key: getattr(self, key) for key in TPE_KEYS})
+        if not self.backend.is_c:  # (MuJoCo C's tunings read as before)
+            data["backend"] = self.backend.to_dict()
         return json.loads(json.dumps(data))
 
 

@@ -1,14 +1,17 @@
 """Jobs packed into batches: the policy jobs that can train side by side, trained in one process.
 
 `group_jobs` packs the policy jobs that share what a batch needs (`omniq.task.batch_training
-.batch_key`: the model, the task with its faults, the learner's kind) and the shape of their
+.batch_key`: the model, the task with its faults, the learner's kind; and the job's physics backend
+and device, `JobSpec.backend`) and the shape of their
 budget (the budget, the episode caps, the checkpoints, so that the worlds of a batch train about
 equally long) into batches of at most `worlds` jobs, in the order given (longest first); every
 other job (the oracle, evaluation jobs) is a batch of one. `compute_batch` trains a batch's jobs
 with `train_batch` (a batch of one with `train`, as always) and then evaluates and stores each job
 in turn: a killed batch leaves every job whose evaluation had finished stored, and none of the
 others; a rerun recomputes only those. A job's record is the record it has computed alone (a
-seed's training does not depend on its batch), but for its wall times and `batch_size`.
+seed's training does not depend on its batch), but for its wall times and `batch_size`. A batch runs
+on its jobs' backend (`omniq.sim.backends.using`): a MuJoCo Warp batch's worlds step in lockstep on
+Warp (`omniq.sim.warp_backend.WarpBatch`), its evaluations on Warp too.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 from omniq.errors import PhysicsFailure
+from omniq.sim.backends import using
 from omniq.study.base.jobspec import JobSpec
 from omniq.study.run.execute import PHYSICS_FAILURES, Outcome, _reason, compute, execute
 from omniq.study.run.store import JobStore
@@ -37,7 +41,7 @@ def _key(spec: JobSpec) -> tuple | None:
         training.checkpoint_at,
         training.checkpoint_sets,
     )
-    return (batch_key(training), shape)
+    return (batch_key(training), shape, spec.backend)
 
 
 def group_jobs(specs: Sequence[JobSpec], worlds: int) -> list[Batch]:
@@ -59,7 +63,13 @@ def group_jobs(specs: Sequence[JobSpec], worlds: int) -> list[Batch]:
 
 
 def compute_batch(batch: Batch, store_root: str) -> list[Outcome]:
-    """Compute every job of `batch` into the store, as `compute` does one job; their outcomes."""
+    """Compute every job of `batch` into the store, as `compute` does one job, on the jobs' physics
+    backend; their outcomes."""
+    with using(batch[0].backend):
+        return _compute_batch(batch, store_root)
+
+
+def _compute_batch(batch: Batch, store_root: str) -> list[Outcome]:
     if len(batch) == 1:
         return [compute(batch[0], store_root)]
     store = JobStore(store_root)

@@ -177,6 +177,8 @@ def execute(
         long_sets,
         curriculum_long,
         batch_size=1 if trained is None else trained[2],
+        backend=spec.backend.name,
+        device=spec.backend.device,
     )
 
 
