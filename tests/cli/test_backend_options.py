@@ -1,10 +1,12 @@
-"""--backend and --device on drive, bench, train and evaluate: what cannot run here is refused in one
-line, exit 2, before any work; omniq runs without the warp extra; a command's backend is its own."""
+"""--backend and --device on drive, bench, train, evaluate, reproduce, sweep and tune: what cannot run
+here is refused in one line, exit 2, before any work; omniq runs without the warp extra; a command's
+backend is its own; a study's Warp jobs are listed as such, under keys of their own."""
 
 from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +15,7 @@ import numpy as np
 import pytest
 
 from omniq.cli import main
+from omniq.cli.study import WARP_ESTIMATE
 from omniq.sim import backends
 from omniq.sim.backends import Backend
 from omniq.sim.driving import CHECK_DRIVES, check_drive_displacements, check_drives_together
@@ -24,6 +27,9 @@ COMMANDS = {
     "bench": ["bench", "--worlds", "1"],
     "train": ["train", "--method", "conventional", "--episodes", "1", "--continuation", "0", "--quiet"],
     "evaluate": ["evaluate", "oracle", "--test-set", "1", "--quiet"],
+    "reproduce": ["reproduce", "--quick", "--out", "study"],
+    "sweep": ["sweep", "sweep.json", "--out", "sweep"],  # (no spec file: the refusal comes first)
+    "tune": ["tune", "tune.json", "--out", "tune"],
 }
 
 
@@ -144,3 +150,49 @@ def test_bench_with_a_backend_prints_world_steps_per_second(capsys) -> None:
 def test_bench_refuses_cost_with_a_backend(no_work, capsys) -> None:
     line = _refused(["bench", "--backend", "c", "--cost", "batch"], no_work, capsys)
     assert "--cost measures MuJoCo C's trainings" in line
+
+
+@pytest.fixture
+def warp_here(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The warp extra taken as installed, the backend a command selects undone after the test (no later
+    test of this process loads a robot onto Warp), and the dry run's cost estimate at a made-up rate."""
+    import omniq.cli.study
+
+    monkeypatch.setattr(backends, "warp_installed", lambda: True)
+    monkeypatch.setattr(backends, "_SELECTED", [Backend()])  # what the commands select, undone after
+    monkeypatch.setattr(omniq.cli.study, "_bare_rate", lambda model: 10_000.0)
+
+
+def _dry_run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> list[str]:
+    assert run([*argv, "--dry-run"]) == 0
+    return capsys.readouterr().out.splitlines()
+
+
+def test_a_studys_warp_jobs_are_listed_with_their_backend_under_other_keys(
+    tmp_path, capsys, warp_here
+) -> None:
+    argv = ["reproduce", "--quick", "--seeds", "1", "--out", str(tmp_path / "out")]
+    rows = {"c": _dry_run(argv, capsys), "warp (cpu)": _dry_run([*argv, "--backend", "warp"], capsys)}
+    jobs = {}
+    for backend, lines in rows.items():
+        listed = [line.split() for line in lines if "-seed" in line or line.startswith("oracle-")]
+        assert len(listed) == 6 and {" ".join(row[3:]) for row in listed} == {backend}, lines
+        jobs[backend] = {row[0] for row in listed}
+    assert not jobs["c"] & jobs["warp (cpu)"]
+    assert {name.rsplit("-", 1)[0] for name in jobs["c"]} == {n.rsplit("-", 1)[0] for n in jobs["warp (cpu)"]}
+    assert not (tmp_path / "out").exists()
+
+
+def test_sweep_and_tune_jobs_take_the_backend(tmp_path, capsys, warp_here) -> None:
+    sweep = tmp_path / "sweep.json"
+    sweep.write_text(json.dumps({"methods": ["conventional"], "seeds": 1, "test_sets": ["Test1"]}))
+    tune = tmp_path / "tune.json"
+    spec = {"methods": ["fuzzy"], "seeds": 3, "space": {"learning_rate": [0.3]}, "validation_sets": 1}
+    tune.write_text(json.dumps(spec))
+    for command, spec_file in (("sweep", sweep), ("tune", tune)):
+        argv = [command, str(spec_file), "--out", str(tmp_path / command)]
+        plain, warp = _dry_run(argv, capsys), _dry_run([*argv, "--backend", "warp"], capsys)
+        assert any("warp (cpu)" in line for line in warp) and not any("warp" in line for line in plain)
+        assert warp[-1] == WARP_ESTIMATE  # the estimate's rate is MuJoCo C's, and says so
+        keyed = [[line for line in lines if re.search(r"[0-9a-f]{16}", line)] for lines in (plain, warp)]
+        assert len(keyed[0]) == len(keyed[1]) == 2 and not set(keyed[0]) & set(keyed[1])  # other keys

@@ -134,12 +134,20 @@ def backend_option() -> argparse.ArgumentParser:
     return parent
 
 
-def select_backend(args: argparse.Namespace) -> None:
-    """Make --backend/--device (MuJoCo C on the CPU where not given) the backend every robot of this
-    command loads onto; ConfigError (exit 2, one line) for one that cannot run here."""
-    from omniq.sim.backends import Backend, select
+def chosen_backend(args: argparse.Namespace):  # -> omniq.sim.backends.Backend
+    """The backend of --backend/--device (MuJoCo C on the CPU where not given), unchecked: what a
+    study command's jobs step on (their keys name it where it is not MuJoCo C)."""
+    from omniq.sim.backends import Backend
 
-    select(Backend(getattr(args, "backend", None) or "c", getattr(args, "device", None) or "cpu"))
+    return Backend(getattr(args, "backend", None) or "c", getattr(args, "device", None) or "cpu")
+
+
+def select_backend(args: argparse.Namespace) -> None:
+    """Make --backend/--device the backend every robot of this command loads onto (`chosen_backend`);
+    ConfigError (exit 2, one line) for one that cannot run here."""
+    from omniq.sim.backends import select
+
+    select(chosen_backend(args))
 
 
 INSTALL_EGL = (

@@ -8,8 +8,10 @@ from typing import TYPE_CHECKING
 
 from omniq.cli.common import (
     TARGET_TIME_LIMIT,
+    backend_option,
     bounded,
     checkpoint_steps,
+    chosen_backend,
     fault_option,
     model_option,
     parse_faults,
@@ -87,7 +89,7 @@ def _study_config(
     if longer is not None and longer <= task.target_time_limit:
         longer = None  # nothing longer to run again at
     config = replace(config, model=args.model, log=not args.no_log, task=task, long_target_time_limit=longer)
-    return config
+    return replace(config, backend=chosen_backend(args))
 
 
 def _cmd_reproduce(args: argparse.Namespace) -> int:
@@ -257,7 +259,7 @@ def _budget_arguments(p: argparse.ArgumentParser) -> None:
 def add_reproduce(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "reproduce",
-        parents=[model_option(), _engine_options("results"), fault_option(), ramp_option()],
+        parents=[model_option(), backend_option(), _engine_options("results"), fault_option(), ramp_option()],
         help="the paper's study end to end: tables, figures, statistics",
         description="The default study (--variants powered) answers the paper's question at the seeds that "
         f"decide a true fuzzy/conventional SCT ratio of 1.20 with 80 % power ({POWERED_SEEDS} a method): "

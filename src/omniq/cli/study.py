@@ -10,7 +10,9 @@ from functools import cache
 from typing import TYPE_CHECKING
 
 from omniq.cli.common import (
+    backend_option,
     bounded,
+    chosen_backend,
     model_option,
     ramp_option,
 )
@@ -139,16 +141,25 @@ def cost_estimate(steps: int, workers: int, model: str | None) -> str:
 
 def _describe_plan(jobs: list[PlannedJob], workers: int, model: str | None) -> str:
     """--dry-run's table: every job, whether it is stored, and the estimated cost of the rest."""
-    lines = [f"{'job':<60} {'stored':>6} {'est. steps':>12}"]
+    lines = [f"{'job':<60} {'stored':>6} {'est. steps':>12}  backend"]
     for job in jobs:
-        lines.append(f"{job.job:<60} {'yes' if job.stored else 'no':>6} {job.estimated_steps:>12,}")
+        stored = "yes" if job.stored else "no"
+        lines.append(f"{job.job:<60} {stored:>6} {job.estimated_steps:>12,}  {job.backend}")
     missing = [j for j in jobs if not j.stored]
     steps = sum(j.estimated_steps for j in missing)
     lines.append(
         f"{len(jobs)} jobs, {len(jobs) - len(missing)} already in the store; {len(missing)} to compute: "
         + cost_estimate(steps, workers, model)
     )
+    if any(job.backend != "c" for job in jobs):
+        lines.append(WARP_ESTIMATE)
     return "\n".join(lines)
+
+
+WARP_ESTIMATE = (
+    "(the estimate is at MuJoCo C's bare rate: MuJoCo Warp's speed is its device's, "
+    "omniq bench --backend warp --device DEVICE --worlds K measures it)"
+)
 
 
 # -- sweep ------------------------------------------------------------------------------------
@@ -167,6 +178,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         spec = replace(spec, fixed={**spec.fixed, "ramp": args.ramp})
     if args.no_log:
         spec = replace(spec, log=False)
+    spec = replace(spec, backend=chosen_backend(args))
     specs = spec.all_specs()
     if args.dry_run:
         print(_describe_plan(plan(specs, store), options.workers, spec.model))
@@ -182,7 +194,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
 def add_sweep(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "sweep",
-        parents=[model_option(), _engine_options("sweep"), ramp_option(None)],
+        parents=[model_option(), backend_option(), _engine_options("sweep"), ramp_option(None)],
         help="many small studies over a grid of settings and faults",
         description="Run the sweep SPEC describes (JSON, or TOML on Python 3.11+): per cell of its grids a "
         "study of its methods and seeds, every job through the job store (an interrupted sweep resumes; "

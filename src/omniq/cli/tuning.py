@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import argparse
 
-from omniq.cli.common import model_option
-from omniq.cli.study import _job_bar, add_engine_arguments, cost_estimate, engine_options
+from omniq.cli.common import backend_option, chosen_backend, model_option
+from omniq.cli.study import WARP_ESTIMATE, _job_bar, add_engine_arguments, cost_estimate, engine_options
 from omniq.files import strict_json
 
 
@@ -30,7 +30,8 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
             f"tpe (seed {spec.seed}): the first of {rounds} round(s), {len(trials)} trials "
             f"({methods} x {min(spec.batch, spec.trials)}); the later rounds follow the scores"
         )
-    lines = [f"{'trial':<70} {'key':<16} {'stored':>7} {'est. steps':>12}"]
+    lines = [f"backend: {spec.backend.describe()} (every job)"]
+    lines.append(f"{'trial':<70} {'key':<16} {'stored':>7} {'est. steps':>12}")
     steps, stored, total = 0, 0, 0
     seen: set[str] = set()
     for trial in trials:
@@ -51,6 +52,8 @@ def _describe(spec, store, workers: int) -> str:  # spec: TuneSpec (imported lat
             + cost_estimate(per_job * whole, workers, spec.model)
         )
     lines.append(_rescoring(spec, trials, workers))
+    if not spec.backend.is_c:
+        lines.append(WARP_ESTIMATE)
     return "\n".join(lines)
 
 
@@ -69,6 +72,8 @@ def _rescoring(spec, trials: list, workers: int) -> str:
 
 
 def _cmd_tune(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
     from omniq.study.design.tuning import load_tune
     from omniq.study.report.tuning import write_tuning
     from omniq.study.reproduce import check_output, study_output
@@ -77,7 +82,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 
     options = engine_options(args)
     _, store = check_output(args.out, args.store, TUNE_OUTPUT)
-    spec = load_tune(args.spec, args.model)
+    spec = replace(load_tune(args.spec, args.model), backend=chosen_backend(args))
     if spec.sampler == "tpe":
         check_optuna()
     if args.dry_run:
@@ -113,7 +118,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
 def add_tune(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "tune",
-        parents=[model_option()],
+        parents=[model_option(), backend_option()],
         help="tune each method's learning rate, discount and exploration on the validation sets",
         description="Tune the Q-learning hyperparameters (learning rate, discount, the epsilon schedule) of "
         "each method SPEC names, with the same training settings (so the same budget) for every method: a trial "
