@@ -13,7 +13,13 @@ results.json, the one place its schema is written down:
 - `format_version` (`RESULTS_FORMAT_VERSION`; a reader refuses a newer one)
 - the run summary of this run's computing, reused jobs aside: `physics_steps`, `bare_steps_per_s`,
   `bare_steps_per_s_end`, `workers`, `wall_time_s`, `efficiency`, `efficiency_end` (where
-  BENCHMARKS.md and the scripts read them; `study.engine` holds them with the rest of the run)
+  BENCHMARKS.md and the scripts read them; `study.engine` holds them with the rest of the run).
+  A re-analysis (a rerun that computed nothing: every job reused) keeps these costs from the
+  results.json of the same study that it replaces in `--out` (`RunSummary.keep_costs`, and
+  `study.engine.costs_kept` true), so they stay the computing run's; its counts (`computed` 0,
+  `reused`) are its own. Without such a results.json (another study's, or none) they are 0, and
+  `physics_steps_all_jobs` and `job_wall_s_all_jobs`, summed from the job records, say what the
+  jobs cost wherever they were computed
 - `analysis`: `omniq.study.analysis.results.Analysis.to_dict`, field for field
 - `study`: `omniq.study.base.records.StudyRecord.to_dict` (`StudyRecord.from_dict` reads it back
   into records that give the identical analysis)
@@ -22,6 +28,7 @@ results.json, the one place its schema is written down:
 
 from __future__ import annotations
 
+import json
 import shutil
 import time
 from collections.abc import Iterator, Sequence
@@ -44,7 +51,7 @@ from omniq.inputs import read_json
 from omniq.study.analysis.planned import contrasts_markdown, planned_contrasts
 from omniq.study.analysis.summary import analyse
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
-from omniq.study.base.records import JobRecord, StudyRecord
+from omniq.study.base.records import JobRecord, RunSummary, StudyRecord
 from omniq.study.design.plan import PLAN_FILE, StudyPlan
 from omniq.study.design.study import StudyConfig, config_dict
 from omniq.study.report.render import Rendered, render
@@ -177,7 +184,11 @@ def reproduce(
     with study_output(out, store) as (final, jobs):
         if config.plan_sha256 is not None:  # the plan this output is made under (omniq.study.design.plan)
             write_text(final / PLAN_FILE, config.plan_sha256 + "\n")
+        earlier = computing_run(final, config)  # before results.json is replaced
         study = run_study(config, jobs, options)
+        ran = study.engine
+        if ran is not None and earlier is not None and not ran.computed and not ran.failed:
+            ran.keep_costs(earlier)  # a re-analysis: the costs stay the computing run's
         analysis = analyse(study)
         figures = render(study, analysis, final, video=video).figures
         engine_keys = (  # this run's computing (a rerun that reuses every job computed nothing) ...
@@ -208,6 +219,29 @@ def reproduce(
             write_text(final / PLANNED_REPORT, contrasts_markdown(found, study_plan.sha256))
         write_text(final / "results.json", strict_json(results))
     return final
+
+
+ENGINE_SETTINGS = ("workers", "worlds")  # of a study's config: how it ran, not which jobs it has
+
+
+def _jobs_of(config: dict) -> dict:
+    """A study's config (results.json's form) without how it ran: what decides its jobs."""
+    return {k: v for k, v in config.items() if k not in ENGINE_SETTINGS}
+
+
+def computing_run(folder: Path, config: StudyConfig) -> RunSummary | None:
+    """The engine summary in `folder`'s results.json where it is of the same study as `config` (its
+    jobs' settings; workers aside) and says what computing them cost (physics steps): the summary a
+    re-analysis keeps. None where there is none, it is unreadable, or of another study."""
+    if not (folder / "results.json").is_file():
+        return None
+    try:
+        study = load_results(folder)["study"]
+        earlier = RunSummary.from_dict(study["engine"])
+        same = _jobs_of(study["config"]) == _jobs_of(json.loads(strict_json(config_dict(config))))
+    except (OmniqError, KeyError, TypeError, ValueError, AttributeError):
+        return None
+    return earlier if same and earlier.physics_steps else None
 
 
 def _found_log(log: str, folder: Path) -> str:

@@ -203,6 +203,9 @@ class RunSummary:
     store: str | None = None  # the job store's folder
     physics_steps_all_jobs: int | None = None  # a study's: the steps of all its jobs, reused ones included
     job_wall_s_all_jobs: float | None = None  # and their jobs' wall time
+    costs_kept: bool = (
+        False  # a re-analysis: the cost fields (COMPUTING_RUN) are the earlier run's that computed
+    )
 
     def _efficiency(self, bare: float) -> float | None:
         if not self.physics_steps or not self.wall_time_s or not bare:
@@ -240,7 +243,16 @@ class RunSummary:
             "efficiency_end": None if efficiency_end is None else round(efficiency_end, 4),
         }
         optional = ("store", "physics_steps_all_jobs", "job_wall_s_all_jobs")
-        return data | {k: getattr(self, k) for k in optional if getattr(self, k) is not None}
+        data |= {k: getattr(self, k) for k in optional if getattr(self, k) is not None}
+        return data | ({"costs_kept": True} if self.costs_kept else {})
+
+    def keep_costs(self, earlier: RunSummary) -> None:
+        """For a run that computed nothing (every job reused): take the cost fields (`COMPUTING_RUN`:
+        physics steps, bare rates, wall time, workers) of `earlier`, the run that computed the jobs,
+        and say so (`costs_kept`); the counts (jobs, reused, computed, failed) stay this run's."""
+        for name in COMPUTING_RUN:
+            setattr(self, name, getattr(earlier, name))
+        self.costs_kept = True
 
     @classmethod
     def from_dict(cls, data: dict) -> RunSummary:
@@ -248,6 +260,18 @@ class RunSummary:
         kept = {f.name for f in fields(cls)} - {"failed"}
         values = {k: v for k, v in data.items() if k in kept}
         return cls(**values, failed=[FailedJob(**f) for f in data.get("failed", [])])
+
+
+COMPUTING_RUN = (
+    "engine",
+    "workers",
+    "worlds",
+    "physics_steps",
+    "bare_steps_per_s",
+    "bare_steps_per_s_end",
+    "wall_time_s",
+)
+"""The fields of a `RunSummary` that say what computing its jobs cost (a re-analysis keeps an earlier run's)."""
 
 
 @dataclass

@@ -284,6 +284,16 @@ def engine_lines(engine: RunSummary | None) -> list[str]:
         f"{engine.reused} reused from the job store `{engine.store or '?'}`, "
         f"{engine.computed} computed, {len(engine.failed)} failed.",
     ]
+    if engine.costs_kept:
+        lines.append(
+            "A re-analysis: every job came from the store; the costs below are those of the run that "
+            "computed them (kept from the results.json this one replaced)."
+        )
+    elif not engine.computed and engine.physics_steps_all_jobs:
+        lines.append(
+            f"Every job came from the store: {engine.physics_steps_all_jobs / 1e6:.2f} M physics steps and "
+            f"{engine.job_wall_s_all_jobs or 0:.0f} s of job wall time in all, computed earlier (the job records')."
+        )
     if engine.efficiency is not None:
         bare = round(engine.bare_steps_per_s, 1)
         bound = engine.physics_steps / (bare * engine.workers)
