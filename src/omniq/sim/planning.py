@@ -13,7 +13,7 @@ leaves them. It splits the walk in two:
   operations, in the same order, as `TwistRamp.advance_floats` on that world's floats (`np.hypot` is
   the same function on an array and on a scalar; min(1, a / b) where b > a is a / max(b, a)).
 
-A world's controls come from its own ramp twists through its own IK product (`plan_controls`, as
+A world's controls come from its own ramp twists through its own IK product (`ramp_controls`, as
 `plan_steps`), so nothing is multiplied or reduced across worlds. Worlds whose ramp is not the
 bang-bang `TwistRamp` (the lag) are planned one by one with `plan_steps`.
 """
@@ -27,7 +27,7 @@ from functools import lru_cache
 import numpy as np
 
 from omniq.sim.kinematics import Twist, TwistRamp, as_twist
-from omniq.sim.stepping import DrivenPhysics, StepPlan, plan_controls, plan_steps
+from omniq.sim.stepping import DrivenPhysics, StepPlan, plan_steps, ramp_controls
 
 __all__ = ["ChunkSchedule", "advance_ramps", "chunk_schedule", "plan_worlds"]
 
@@ -124,7 +124,7 @@ def _bang(worlds: Sequence[DrivenPhysics]) -> bool:
     return all(
         type(w.ramp) is TwistRamp
         and (w.ramp.linear_accel, w.ramp.angular_accel) == (first.ramp.linear_accel, first.ramp.angular_accel)
-        and w.model.opt.timestep == first.model.opt.timestep
+        and w.model.ptr.opt.timestep == first.model.ptr.opt.timestep
         and (w.frame_substeps, w.ramp_substeps) == (first.frame_substeps, first.ramp_substeps)
         for w in worlds
     )
@@ -186,13 +186,20 @@ def plan_worlds(worlds: Sequence[DrivenPhysics], nstep: int) -> list[StepPlan]:
     frame_settled = settled[chunk_of, world_of].tolist()
     ends = np.cumsum([len(f) for f in frames]).tolist()
     last = by_world[np.arange(k), np.maximum(at, 0)].tolist()
+    # every world's controls: its data's, then its own ramp updates through its own IK product
+    ctrl = np.empty((k, nstep, worlds[0].model.nu))
+    ctrl[:] = np.array([world.data.ctrl for world in worlds])[:, None]
+    updating, chunks = np.nonzero(moved)  # each world's moving chunks, in order
+    bounds = np.cumsum(np.bincount(updating, minlength=k)).tolist()
     plans = []
     for i, (world, schedule) in enumerate(zip(worlds, schedules)):
-        updates = np.flatnonzero(moved[i])
+        updates = chunks[(bounds[i - 1] if i else 0) : bounds[i]]
+        if len(updates):
+            ramp_controls(ctrl[i], world, schedule.starts[updates], by_world[i][updates])
         first = ends[i] - len(frames[i])
         plans.append(
             StepPlan(
-                plan_controls(world, nstep, schedule.starts[updates], by_world[i][updates]),
+                ctrl[i],
                 schedule.frame_steps,
                 tuple(map(tuple, frame_twists[first : ends[i]])),
                 tuple(frame_settled[first : ends[i]]),

@@ -133,11 +133,23 @@ def plan_controls(
     ctrl = np.empty((nstep, physics.model.nu))
     ctrl[:] = physics.data.ctrl
     if len(twists):
-        speeds = np.asarray(twists) @ physics.ik.matrix.T  # (updates, wheels)
-        ends = np.empty(len(updates), dtype=np.int64)
-        ends[:-1], ends[-1] = updates[1:], nstep
-        ctrl[updates[0] :, physics.wheel_actuators] = np.repeat(speeds, ends - updates, axis=0)
+        ramp_controls(ctrl, physics, updates, twists)
     return ctrl
+
+
+def ramp_controls(
+    ctrl: np.ndarray,
+    physics: DrivenPhysics,
+    updates: Sequence[int] | np.ndarray,
+    twists: Sequence[Twist] | np.ndarray,
+) -> None:
+    """Write into `ctrl` ((nstep, nu), the data's controls before) each ramp update's wheel speeds from
+    its step on (at least one update; the twists as an (updates, 3) array or list: one product with
+    the IK matrix)."""
+    speeds = np.asarray(twists) @ physics.ik.matrix.T  # (updates, wheels)
+    ends = np.empty(len(updates), dtype=np.int64)
+    ends[:-1], ends[-1] = updates[1:], len(ctrl)
+    ctrl[updates[0] :, physics.wheel_actuators] = np.repeat(speeds, ends - updates, axis=0)
 
 
 class Rollout:
