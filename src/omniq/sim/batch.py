@@ -56,6 +56,7 @@ class BatchRollout:
     def __init__(self, worlds: Sequence[OmniPhysics], threads: int = 1) -> None:
         self.worlds = tuple(worlds)
         self._runners = [Rollout(w.model.ptr, w.data.ptr) for w in self.worlds]
+        self._warnings = [w.data.warning.number for w in self.worlds]  # views: each world's counts
         self.qpos, self.qvel = self._runners[0].qpos, self._runners[0].qvel
         self._pool = ThreadPoolExecutor(threads, "omniq-rollout") if threads > 1 else None
 
@@ -68,17 +69,19 @@ class BatchRollout:
         world needs before and after its call is done for all worlds around them."""
         if self._pool is not None and len(which) > 1:
             return list(self._pool.map(self._run_world, which, ctrl))
-        worlds, runners = [self.worlds[i] for i in which], [self._runners[i] for i in which]
-        started = [float(w.data.time) for w in worlds]
-        warnings = [w.data.warning.number.copy() for w in worlds]
+        runners, counts = [self._runners[i] for i in which], [self._warnings[i] for i in which]
+        before = np.array(counts)  # (worlds, warnings): every world's counts before its call
         states = [runner.begin(len(c)) for runner, c in zip(runners, ctrl)]
         try:
             for runner, controls in zip(runners, ctrl):
                 runner.step(controls)
         finally:
-            for runner in runners:
-                runner.end()
-        return [_checked(w, s, before, t) for w, s, before, t in zip(worlds, states, warnings, started)]
+            Rollout.count(sum(runner.finish() for runner in runners))
+        warned = (np.array(counts) > before).any(axis=1).tolist()  # each world's own counts
+        return [
+            _checked(self.worlds[i], s, b, r.started) if w else s
+            for i, s, b, r, w in zip(which, states, before, runners, warned)
+        ]
 
     def _run_world(self, index: int, controls: np.ndarray) -> np.ndarray | PhysicsFailure:
         world, started = self.worlds[index], float(self.worlds[index].data.time)
@@ -166,7 +169,12 @@ def _suspect(world: OmniPhysics, frames: list[WorldFrames]) -> list[np.ndarray]:
     qpos = np.concatenate([f.qpos for f in frames])
     qvel = np.concatenate([f.qvel for f in frames])
     flags = np.asarray(suspect_frames(world, qpos, qvel), dtype=bool)
+    if not flags.any():  # the usual case: nothing to check anywhere
+        return [_NONE] * len(frames)
     return [np.flatnonzero(part) for part in np.split(flags, np.cumsum(lengths)[:-1])]
+
+
+_NONE = np.empty(0, dtype=np.int64)  # no suspect frames
 
 
 def step_worlds(

@@ -171,6 +171,9 @@ class Rollout:
         self._runner = _rollout.Rollout(nthread=0)  # no thread pool: one worker, one core
         self.qpos = slice(1, 1 + model.nq)  # where time, qpos and qvel sit in a state row
         self.qvel = slice(1 + model.nq, 1 + model.nq + model.nv)
+        # views of the data's arrays that `begin` and `end` read and write (they stay the data's)
+        self._data_warmstart, self._mocap_views = data.qacc_warmstart, (data.mocap_pos, data.mocap_quat)
+        self._spent = 0.0
 
     def run(self, ctrl: np.ndarray) -> np.ndarray:
         """Step `len(ctrl)` steps from the data's state and warm start with these controls; the data is
@@ -191,10 +194,16 @@ class Rollout:
             self._states = np.empty((1, nstep, self._size))
             self._sensors = np.empty((1, nstep, model.nsensordata))
         mujoco.mj_getState(model, data, self._initial[0], STATE_SPEC)
-        self._warmstart[0] = data.qacc_warmstart
-        self._mocap = data.mocap_pos.copy(), data.mocap_quat.copy()  # not in the state
+        self._warmstart[0] = self._data_warmstart
+        pos, quat = self._mocap_views
+        self._mocap = pos.copy(), quat.copy()  # not in the state
         self._spent = 0.0
         return self._states[0, :nstep]
+
+    @property
+    def started(self) -> float:
+        """The simulated time the latest rollout started from (its initial state's)."""
+        return float(self._initial[0, 0])
 
     def step(self, ctrl: np.ndarray) -> None:
         """The rollout `begin` started, through these controls: MuJoCo's C call alone, timed."""
@@ -211,7 +220,16 @@ class Rollout:
     def end(self) -> None:
         """Count the rollout's CPU time and put the mocap bodies back (the rollout starts from a reset
         data: they are at the model's)."""
+        Rollout.count(self.finish())
+
+    def finish(self) -> float:
+        """`end` without the counting: the mocap bodies put back; the rollout's CPU time, to `count`."""
+        pos, quat = self._mocap_views
+        pos[:], quat[:] = self._mocap
+        return self._spent
+
+    @staticmethod
+    def count(seconds: float) -> None:
+        """Add `seconds` of MuJoCo's thread CPU time to `cpu_seconds`."""
         with Rollout._counting:
-            Rollout.cpu_seconds += self._spent
-        data = self._datas[0]
-        data.mocap_pos[:], data.mocap_quat[:] = self._mocap
+            Rollout.cpu_seconds += seconds
