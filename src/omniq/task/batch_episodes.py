@@ -24,6 +24,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import reduce
+from operator import add
 
 import dm_env
 import numpy as np
@@ -32,7 +34,7 @@ from dm_control.rl import control
 from omniq.sim.batch import WorldFrames
 from omniq.sim.physics import OmniPhysics
 from omniq.task import rules
-from omniq.task.env import TargetReaching
+from omniq.task.env import TargetReaching, checked_action
 
 
 def _put_frame(physics: OmniPhysics, frames: WorldFrames, k: int) -> None:
@@ -121,15 +123,29 @@ def apply_frames_batch(
     previous[offsets[:-1]] = [tasks[k].last_xy for k in live]
     moves = xy - previous
     steps = np.hypot(moves[:, 0], moves[:, 1]).tolist()
+    may_end = np.logical_or.reduceat(ends, offsets[:-1]).tolist()  # along each world's own frames
+    bounds = offsets.tolist()
     for j, k in enumerate(live):
-        first, last = offsets[j], offsets[j + 1]
-        if ends[first:last].any():  # a target may end here: the world's own pass decides
+        if may_end[j]:  # a target may end here: the world's own pass decides
             apply_frames(tasks[k], physics[k], frames[k])
             continue
         current = tasks[k].outcomes[-1]
-        for step in steps[first:last]:
-            current.path_m += step
-        tasks[k].last_xy = xy[last - 1].copy()
+        current.path_m = reduce(add, steps[bounds[j] : bounds[j + 1]], current.path_m)  # in order
+        tasks[k].last_xy = xy[bounds[j + 1] - 1].copy()
+
+
+def command_worlds(worlds: Sequence[BatchWorld], actions: Sequence[np.ndarray]) -> None:
+    """Each world's `before_step` with its action, for worlds of one task configuration (a batch's):
+    the actions checked, clipped and scaled at once (`rules.drive_commands`, elementwise), then each
+    one's command given to its own drive."""
+    rows = np.asarray(actions, dtype=float).reshape(len(worlds), 3)
+    if not np.isfinite(rows).all():
+        for action in actions:
+            checked_action(action)  # the single-world refusal, naming the action
+    config = worlds[0].task.config
+    commands = rules.drive_commands(rows, config.max_speed, config.max_yaw_rate)
+    for world, command in zip(worlds, commands):
+        world.physics.command_twist(command)
 
 
 @dataclass
@@ -182,10 +198,15 @@ class BatchWorld:
 
     def end_step(self) -> tuple[float, float, float, bool]:
         """After the rules were applied to the period's frames: the reward, the observed (distance,
-        angle) and whether the episode is over, as `control.Environment.step` gives them."""
-        reward, last = self._conclude()
-        distance, angle = self.task.observed_polar(self.physics)
-        return reward, distance, angle, last
+        angle) and whether the episode is over, as `control.Environment.step` gives them (`_conclude`,
+        then the observation, from one `target_polar`)."""
+        task, physics = self.task, self.physics
+        polar = physics.target_polar()
+        task.after_step(physics, polar)
+        reward = float(task.get_reward(physics))
+        distance, angle = task.observed_polar(physics, polar)
+        self.step_count += 1
+        return reward, distance, angle, self.step_count >= self.env._step_limit or task.finished
 
     def end_timestep(self) -> dm_env.TimeStep:
         """`end_step` as the TimeStep `control.Environment.step` returns: the task's whole observation

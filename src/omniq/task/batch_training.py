@@ -24,7 +24,7 @@ from omniq.errors import ConfigError, PhysicsFailure
 from omniq.learning.base import Decision
 from omniq.learning.batch import StackedAgents
 from omniq.sim.batch import BatchRollout, batch_rollout, step_worlds
-from omniq.task.batch_episodes import BatchWorld, apply_frames_batch
+from omniq.task.batch_episodes import BatchWorld, apply_frames_batch, command_worlds
 from omniq.task.checkpoints import Checkpoints
 from omniq.task.env import make_env
 from omniq.task.episodes import EpisodeResult
@@ -137,9 +137,9 @@ def _period(runs: list[_Training], which: list[int], agents: StackedAgents, roll
         [runs[i].request.epsilon for i in which],
         [run.rng for run in runs],
     )
-    for i, decision in zip(which, decisions):
+    for i in which:
         runs[i].steps += 1
-        runs[i].world.before_step(decision.command)
+    command_worlds([runs[i].world for i in which], [decision.command for decision in decisions])
     frames = step_worlds(rollout, which, runs[which[0]].world.n_sub_steps)
     for i, world_frames in zip(which, frames):
         if isinstance(world_frames, PhysicsFailure):

@@ -36,6 +36,7 @@ from omniq.task import rules
 from omniq.task.legs import LegLimits, LegStart
 
 GOAL_RADIUS = 0.6  # m: where D1 and D2 of the paper's partition cross (4 robot radii)
+Polar = tuple[float, float]  # a target's (distance m, angle rad) in the robot frame
 NOISE_STREAM = 0x6E6F6973  # the sensor noise's own random stream, apart from the learner's
 
 
@@ -229,12 +230,12 @@ class TargetReaching(base.Task):
         super().initialize_episode(physics)
 
     def before_step(self, action: np.ndarray, physics: OmniPhysics) -> None:
-        command = np.clip(checked_action(action), -1.0, 1.0)
-        scale = np.array([self.config.max_speed, self.config.max_speed, self.config.max_yaw_rate])
-        physics.command_twist(command * scale)
+        c = self.config
+        physics.command_twist(rules.drive_commands(checked_action(action), c.max_speed, c.max_yaw_rate))
 
-    def after_step(self, physics: OmniPhysics) -> None:
-        self._reward = self._current_reward(physics)
+    def after_step(self, physics: OmniPhysics, polar: Polar | None = None) -> None:
+        """The step's reward, at the target's true (distance, angle) (`polar`, if known)."""
+        self._reward = self._current_reward(physics, polar)
 
     def _watch_targets(self, physics: OmniPhysics) -> None:
         """Frame observer: a target is reached (or missed) at physics-frame resolution, not only at
@@ -298,10 +299,11 @@ class TargetReaching(base.Task):
         return 0.0 if self.finished else None
 
     # -- helpers -------------------------------------------------------------------------------
-    def observed_polar(self, physics: OmniPhysics) -> tuple[float, float]:
-        """The target's (distance, angle) as the agent sees it: the true one plus the faults' sensor
-        noise (Gaussian, from the task's seeded stream; the distance kept >= 0, the angle wrapped)."""
-        distance, angle = physics.target_polar()
+    def observed_polar(self, physics: OmniPhysics, polar: Polar | None = None) -> Polar:
+        """The target's (distance, angle) as the agent sees it: the true one (`polar`, if known) plus
+        the faults' sensor noise (Gaussian, from the task's seeded stream; the distance kept >= 0, the
+        angle wrapped)."""
+        distance, angle = polar or physics.target_polar()
         faults = self.config.faults
         if faults.sensor_noise_m > 0:
             distance = max(0.0, distance + float(self._noise.normal(0.0, faults.sensor_noise_m)))
@@ -318,8 +320,8 @@ class TargetReaching(base.Task):
         """Whether the most recent target ended reached."""
         return bool(self.outcomes) and self.outcomes[-1].reached
 
-    def _current_reward(self, physics: OmniPhysics) -> float:
-        distance, angle = physics.target_polar()
+    def _current_reward(self, physics: OmniPhysics, polar: Polar | None = None) -> float:
+        distance, angle = polar or physics.target_polar()
         return eq3_reward(distance, angle, self.config, self.partition.robot_radius)
 
     def _show_target(self, physics: OmniPhysics, index: int) -> None:

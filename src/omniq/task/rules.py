@@ -8,7 +8,8 @@ task (`omniq.task.env.TargetReaching`, one frame at a time) and the batched epis
 - `may_reach`: where the goal state could be dominant at all (a cheap vectorised rule-out);
 - `goal_reached`: the goal check proper, a target counts as reached when the dominant state is S1;
 - `time_up`: a target's time limit, checked at frames;
-- `eq3_reward`: the paper's eq. (3), the reward of a control step.
+- `eq3_reward`: the paper's eq. (3), the reward of a control step;
+- `drive_commands`: the twist commands of normalised actions (clipped, scaled by the top speeds).
 
 All arithmetic is elementwise or along the frame axis (in order), so a world's values do not depend
 on how many frames or worlds are computed beside it.
@@ -66,3 +67,9 @@ def eq3_reward(distance: float, angle: float, weights: tuple[float, float], d_ma
     """The paper's eq. (3): -alpha * min(d, D_max) - beta * |theta|, `weights` = (alpha, beta)."""
     alpha, beta = weights
     return -alpha * min(distance, d_max) - beta * abs(angle)
+
+
+def drive_commands(actions: np.ndarray, max_speed: float, max_yaw_rate: float) -> np.ndarray:
+    """The twist commands (m/s, m/s, rad/s) of normalised actions (..., 3): each clipped to [-1, 1]
+    and scaled by the top speeds, elementwise (a batch's rows are each world's own)."""
+    return np.clip(actions, -1.0, 1.0) * np.array([max_speed, max_speed, max_yaw_rate])
