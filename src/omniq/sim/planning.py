@@ -13,7 +13,7 @@ leaves them. It splits the walk in two:
   operations, in the same order, as `TwistRamp.advance_floats` on that world's floats (`np.hypot` is
   the same function on an array and on a scalar; min(1, a / b) where b > a is a / max(b, a)).
 
-A world's controls come from its own ramp twists through its own IK product (`ramp_controls`, as
+A world's controls come from its own ramp twists through its own IK product (`_controls`, as
 `plan_steps`), so nothing is multiplied or reduced across worlds. Worlds whose ramp is not the
 bang-bang `TwistRamp` (the lag) are planned one by one with `plan_steps`.
 """
@@ -27,7 +27,7 @@ from functools import lru_cache
 import numpy as np
 
 from omniq.sim.kinematics import Twist, TwistRamp, as_twist
-from omniq.sim.stepping import DrivenPhysics, StepPlan, plan_steps, ramp_controls
+from omniq.sim.stepping import DrivenPhysics, StepPlan, plan_steps
 
 __all__ = ["ChunkSchedule", "advance_ramps", "chunk_schedule", "plan_worlds"]
 
@@ -163,6 +163,38 @@ def _limits(first: DrivenPhysics, schedules: Sequence[ChunkSchedule]) -> tuple[n
     return lengths, linear, angular
 
 
+def _controls(
+    worlds: Sequence[DrivenPhysics], nstep: int, lengths: np.ndarray, moved: np.ndarray, by_world: np.ndarray
+) -> np.ndarray:
+    """(K, nstep, nu) controls of every world: its data's until its first ramp update, then from each
+    update's step on the wheel speeds of its twist, as `ramp_controls` lays them out. Each world's
+    speeds are its own product of its (updates, 3) twists with its IK matrix (as `plan_steps` makes
+    it); only the copying of speeds to steps is done for all worlds at once (integer bookkeeping)."""
+    k = len(worlds)
+    ctrl = np.empty((k, nstep, worlds[0].model.nu))
+    ctrl[:] = np.array([world.data.ctrl for world in worlds])[:, None]
+    updating, chunks = np.nonzero(moved)  # each world's moving chunks, in order
+    if not len(updating):
+        return ctrl
+    counts = np.bincount(updating, minlength=k)
+    bounds = np.cumsum(counts).tolist()
+    speeds = np.concatenate(
+        [
+            by_world[i][chunks[end - count : end]] @ worlds[i].ik.matrix.T
+            for i, (count, end) in enumerate(zip(counts.tolist(), bounds))
+            if count
+        ]
+    )  # (updates, wheels), world after world
+    starts = np.cumsum(lengths, axis=0) - lengths  # (J, K): the step each chunk starts at
+    marks = np.zeros((k, nstep), dtype=np.int64)
+    marks[updating, starts[chunks, updating]] = 1
+    seen = np.cumsum(marks, axis=1)  # (K, nstep): the updates started by each step
+    row = seen + (np.cumsum(counts) - counts - 1)[:, None]  # each step's row of `speeds`
+    steps = np.flatnonzero(seen)  # the steps after a world's first update
+    ctrl.reshape(k * nstep, -1)[steps[:, None], worlds[0].wheel_actuators] = speeds[row.ravel()[steps]]
+    return ctrl
+
+
 def plan_worlds(worlds: Sequence[DrivenPhysics], nstep: int) -> list[StepPlan]:
     """`plan_steps(world, nstep)` for every world of `worlds`: the same plans, and each world's drive
     (ramp, latency queue, frame clock) left as `plan_steps` leaves it."""
@@ -186,16 +218,9 @@ def plan_worlds(worlds: Sequence[DrivenPhysics], nstep: int) -> list[StepPlan]:
     frame_settled = settled[chunk_of, world_of].tolist()
     ends = np.cumsum([len(f) for f in frames]).tolist()
     last = by_world[np.arange(k), np.maximum(at, 0)].tolist()
-    # every world's controls: its data's, then its own ramp updates through its own IK product
-    ctrl = np.empty((k, nstep, worlds[0].model.nu))
-    ctrl[:] = np.array([world.data.ctrl for world in worlds])[:, None]
-    updating, chunks = np.nonzero(moved)  # each world's moving chunks, in order
-    bounds = np.cumsum(np.bincount(updating, minlength=k)).tolist()
+    ctrl = _controls(worlds, nstep, lengths, moved, by_world)
     plans = []
     for i, (world, schedule) in enumerate(zip(worlds, schedules)):
-        updates = chunks[(bounds[i - 1] if i else 0) : bounds[i]]
-        if len(updates):
-            ramp_controls(ctrl[i], world, schedule.starts[updates], by_world[i][updates])
         first = ends[i] - len(frames[i])
         plans.append(
             StepPlan(
