@@ -12,7 +12,7 @@ from omniq.learning.agents import make_agent
 from omniq.learning.batch import StackedAgents
 from omniq.learning.config import QLearningConfig
 from omniq.learning.fuzzy import FuzzyPartition, crisp_grid
-from omniq.learning.rows import memberships_rows, rows_decidable
+from omniq.learning.rows import memberships_rows, rows_decidable, rows_updatable
 
 DECISION_FIELDS = ("memberships", "weights", "dominant_state", "dominant_action", "state_actions", "command")
 
@@ -85,3 +85,35 @@ def test_an_epsilon_outside_0_1_is_refused() -> None:
     stack = StackedAgents([make_agent("conventional")])
     with pytest.raises(ValueError, match="epsilon"):
         stack.act([0], [(0.5, 0.2)], [1.5], [np.random.default_rng(0)])
+
+
+@pytest.mark.parametrize(
+    ("method", "partition", "alpha_decay"),
+    [("conventional", None, 0.0), ("conventional", crisp_grid(4, 12), 0.01), ("fuzzy", None, 0.5)],
+)
+def test_stacked_updates_are_each_learners_own(method, partition, alpha_decay) -> None:
+    """Random transitions (from the goal too, terminal or not, next states on the sets' breakpoints
+    and peaks): the same TD errors, the same tables and the same update counts as each one alone."""
+    rng = np.random.default_rng(8)
+    configs = [QLearningConfig(discount=d, alpha_decay=alpha_decay) for d in (0.9, 0.5, 0.99, 0.0)]
+    agents = [make_agent(method, partition, configs[i % 4]) for i in range(16)]
+    stack = StackedAgents(agents)
+    assert rows_updatable(stack.agents) and not rows_updatable([make_agent("fql")])
+    stack.q[...] = rng.integers(-4, 4, size=stack.q.shape) * 0.25
+    loners = copy.deepcopy(stack.agents)
+    for step in range(40):
+        which = sorted(rng.choice(16, size=int(rng.integers(1, 17)), replace=False).tolist())
+        streams = [np.random.default_rng([step, i]) for i in range(16)]
+        decisions = stack.act(which, _observations(rng, len(which)), [0.5] * len(which), streams)
+        rewards = rng.uniform(-2, 0, len(which)).tolist()
+        observed = _observations(rng, len(which))
+        terminal = (rng.random(len(which)) < 0.3).tolist()
+        errors = stack.update(which, decisions, rewards, observed, terminal)
+        for i, decision, reward, (d, a), done, error in zip(
+            which, decisions, rewards, observed, terminal, errors
+        ):
+            assert error == loners[i].update(decision, reward, d, a, done)
+            assert stack.agents[i].updates == loners[i].updates
+    for agent, loner in zip(stack.agents, loners):
+        np.testing.assert_array_equal(agent.q, loner.q, strict=True)
+    assert {a.updates for a in stack.agents} != {0}

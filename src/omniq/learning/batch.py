@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from omniq.learning.base import Agent, Decision
-from omniq.learning.rows import decide_rows, rows_decidable
+from omniq.learning.rows import decide_rows, rows_decidable, rows_updatable, update_rows
 
 
 class StackedAgents:
@@ -34,6 +34,7 @@ class StackedAgents:
             row[...] = agent.q
             agent.q = row  # a view: the learner's updates are the stack's
         self._rows = rows_decidable(self.agents)
+        self._updates = rows_updatable(self.agents)
 
     def __len__(self) -> int:
         return len(self.agents)
@@ -66,7 +67,11 @@ class StackedAgents:
         observed: Sequence[tuple[float, float]],
         terminal: Sequence[bool],
     ) -> list[float]:
-        """Each learner of `which` learns from its transition; their TD errors."""
+        """Each learner of `which` learns from its transition; their TD errors (eq. (1)'s learners all
+        at once: `omniq.learning.rows.update_rows`, the updates each one's `update` makes)."""
+        if self._updates and len(which):
+            agents = [self.agents[i] for i in which]
+            return update_rows(agents, self.q, which, decisions, rewards, observed, terminal)
         return [
             self.agents[i].update(decision, reward, distance, angle, done)
             for i, decision, reward, (distance, angle), done in zip(

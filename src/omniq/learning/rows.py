@@ -15,6 +15,11 @@ Each rule is one function over arrays:
 - `blend_rows`: `blend_actions` per learner (the weighted sum of actions is each learner's own
   product, of the arrays `blend_actions` multiplies: no product spans learners).
 
+`update_rows` is `Agent.update` (eq. (1) on the dominant state's action, as `ConventionalQ` and
+`FuzzyWeightedQ` learn) of K learners at once: the next dominant states from `memberships_rows`
+(its argmax, the index `dominant_state` gives), each learner's best next value the max of its own
+row, and each target, TD error and step the same IEEE operations per learner as its own update.
+
 Nothing is reduced across learners, and every learner's values are computed from its own rows only.
 """
 
@@ -28,10 +33,18 @@ from omniq.learning.agents import ConventionalQ, FuzzyQLearning, FuzzyWeightedQ,
 from omniq.learning.base import GOAL_STATE, NO_ACTION, Agent, Decision
 from omniq.learning.fuzzy import FuzzyPartition
 
-__all__ = ["decide_rows", "memberships_rows", "rows_decidable", "weights_rows"]
+__all__ = [
+    "decide_rows",
+    "memberships_rows",
+    "rows_decidable",
+    "rows_updatable",
+    "update_rows",
+    "weights_rows",
+]
 
 _TWO_PI = 2.0 * np.pi
 _ROW_KINDS = (ConventionalQ, FuzzyWeightedQ, FuzzyQLearning)
+_UPDATE_KINDS = (ConventionalQ, FuzzyWeightedQ)  # eq. (1) on the dominant state: `Agent.update`
 
 
 def rows_decidable(agents: Sequence[Agent]) -> bool:
@@ -217,3 +230,51 @@ def _fuzzy(agent, q, memberships, dominant, eps, rngs) -> list[Decision]:
         )
         for i in range(k)
     ]
+
+
+def rows_updatable(agents: Sequence[Agent]) -> bool:
+    """Whether `update_rows` learns for these learners: all of one of its kinds (with `Agent.update`
+    as their update), sharing the partition."""
+    first = agents[0]
+    return (
+        type(first) in _UPDATE_KINDS
+        and type(first).update is Agent.update
+        and all(type(a) is type(first) and a.partition == first.partition for a in agents)
+    )
+
+
+def update_rows(
+    agents: Sequence[Agent],
+    q: np.ndarray,
+    slots: Sequence[int],
+    decisions: Sequence[Decision],
+    rewards: Sequence[float],
+    observed: Sequence[tuple[float, float]],
+    terminal: Sequence[bool],
+) -> list[float]:
+    """`Agent.update` of each of `agents` (`rows_updatable`; learner k's parameters `q[slots[k]]`,
+    updated in place) from its transition; their TD errors (0 where the learner was at the goal or
+    took no action, which learns nothing and counts no update)."""
+    states = np.array([d.dominant_state for d in decisions], dtype=np.int64)
+    actions = np.array([d.dominant_action for d in decisions], dtype=np.int64)
+    td, table = np.zeros(len(agents)), np.asarray(slots, dtype=np.int64)
+    learning = np.flatnonzero((states != GOAL_STATE) & (actions != NO_ACTION))
+    if not len(learning):
+        return td.tolist()
+    target = np.asarray(rewards, dtype=float)[learning]
+    going = np.flatnonzero(~np.asarray(terminal, dtype=bool)[learning])
+    if len(going):
+        rows = learning[going]
+        points = np.asarray(observed, dtype=float).reshape(-1, 2)[rows]
+        memberships = memberships_rows(agents[0].partition, points[:, 0].copy(), points[:, 1].copy())
+        following = np.argmax(memberships, axis=1)
+        best = q[table[rows], following].max(axis=1)  # each learner's own row: `best_values(q)[next]`
+        best[following == GOAL_STATE] = 0.0
+        discount = np.array([agents[i].config.discount for i in rows.tolist()])
+        target[going] += discount * best
+    chosen = (table[learning], states[learning], actions[learning])
+    errors = target - q[chosen]
+    rates = np.array([agents[i]._step_size() for i in learning.tolist()])  # counting each one's update
+    q[chosen] += rates * errors
+    td[learning] = errors
+    return td.tolist()

@@ -147,12 +147,18 @@ def _period(runs: list[_Training], which: list[int], agents: StackedAgents, roll
     stepped = [(i, d, f) for i, d, f in zip(which, decisions, frames) if not isinstance(f, PhysicsFailure)]
     worlds = [runs[i].world for i, _, _ in stepped]
     apply_frames_batch([w.task for w in worlds], [w.physics for w in worlds], [f for _, _, f in stepped])
-    for i, decision, _ in stepped:
+    ended = [runs[i].world.end_step() for i, _, _ in stepped]  # (reward, distance, angle, last) each
+    agents.update(
+        [i for i, _, _ in stepped],
+        [decision for _, decision, _ in stepped],
+        [reward for reward, _, _, _ in ended],
+        [(distance, angle) for _, distance, angle, _ in ended],
+        # a missed target only truncates
+        [last and runs[i].world.task.goal_reached() for (i, _, _), (*_, last) in zip(stepped, ended)],
+    )  # each learner from its own transition (the order across worlds changes nothing: no state is shared)
+    for (i, _, _), (reward, distance, angle, last) in zip(stepped, ended):
         run = runs[i]
-        reward, distance, angle, last = run.world.end_step()
         run.total += reward
-        terminal = last and run.world.task.goal_reached()  # a missed target only truncates
-        agents.update([i], [decision], [reward], [(distance, angle)], [terminal])
         run.observed = (distance, angle)
         if run.checkpoints is not None:
             run.checkpoints.after_step(agents.agents[i], run.history, run.world.env)
