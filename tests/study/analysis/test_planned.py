@@ -47,3 +47,31 @@ def test_confirmatory_and_exploratory_contrasts(synthetic_study) -> None:
     assert "Confirmatory" in text and "Exploratory" in text and text.count("exploratory |") == 1
     with pytest.raises(ValueError):
         seed_score(runs["fuzzy"][0], "rms_jerk")
+
+
+def test_dips_count_checkpoints_far_below_the_running_best() -> None:
+    from omniq.study.analysis.planned import dips
+
+    assert dips([0.1, 0.5, 0.2, 0.6, 0.45, 0.35]) == 2  # 0.2 (best 0.5) and 0.35 (best 0.6); 0.45 is not
+    assert dips([0.9]) == 0 and dips([0.2, 0.4, 0.6]) == 0
+
+
+def test_the_late_score_and_dips_of_a_seed(synthetic_study) -> None:
+    run = synthetic_study.by_variant()["fuzzy"][0]
+    scores = [0.1, 0.6, 0.2, 0.5, 0.7, 0.3, 0.8, 0.9]  # 8 checkpoints: the late quarter is the last 2
+    curve = [CurvePoint(500 * 2**k, 0.0, k, s, 0.5) for k, s in enumerate(scores)]
+    run = replace(run, training=replace(run.training, curve=curve))
+    assert seed_score(run, "late_score") == pytest.approx(0.85)
+    assert seed_score(run, "dips") == 2.0  # 0.2 after 0.6, 0.3 after 0.7
+
+
+def test_a_confirmatory_contrast_carries_its_measured_size_and_coverage(synthetic_study) -> None:
+    found = planned_contrasts(synthetic_study, [("C1", "fuzzy", "conventional", "final_test_sct")])
+    c1 = found[0].to_dict()
+    assert 0 <= c1["size_at_n"] <= 1 and 0 <= c1["coverage_at_n"] <= 1 and c1["kind"] == "confirmatory"
+    assert c1["interval"] == {"point": c1["difference"], "low": c1["low"], "high": c1["high"]}
+    assert c1["verdict"] == "not decided"  # 2 seeds a side: no p below 1/3
+    from omniq.study.analysis.planned import Contrast
+
+    assert Contrast.from_dict(c1) == found[0]
+    assert replace(found[0], p_holm=0.01, difference=-1.0).verdict == "decided lower"

@@ -10,9 +10,16 @@ Per seed (the unit is the policy) one score per primary measure (`seed_score`):
 - `auc`: the validation score over the checkpoints, trapezoids on log10(control steps), over the
   log10 span (`log_auc`).
 
-Each contrast (a against b) is the difference of per-seed means with the exact two-sided
-permutation p-value (`scipy.stats.permutation_test`, every split, to `EXACT_SPLITS`) and a Welch t
-95 % interval; the plan's family is Holm-corrected together; an exploratory contrast carries its own
+Two more, for the dips (issue 36, item 5), read from the same validation curve (`DIP_MEASURES`):
+- `late_score`: the mean validation score over the last quarter of the checkpoints
+  (`omniq.study.analysis.curves.late_window`);
+- `dips`: how many checkpoints score more than `DIP_DROP` below the seed's running best before them.
+
+Each contrast (a against b) is the difference of per-seed means with the study's calibrated procedures
+(`omniq.study.analysis.inference`): the two-sided permutation p-value (exact, every split, at up to
+7 seeds a side) and the Welch t 95 % interval. The plan's family is Holm-corrected together, each of its
+contrasts with the test's size and the interval's coverage measured at its seed counts on its own
+per-seed scores (`omniq.study.analysis.calibration.calibrate`); an exploratory contrast carries its own
 p-value, uncorrected, and says so.
 """
 
@@ -20,19 +27,22 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
-from scipy import stats
 
+from omniq.study.analysis import inference
+from omniq.study.analysis.calibration import calibrate
+from omniq.study.analysis.curves import late_window
 from omniq.study.analysis.resampling import holm
 from omniq.study.analysis.smoothness import MEASURES
 from omniq.study.base.records import JobRecord, StudyRecord
 
 PRIMARY = ("final_test_sct", "command_variation_per_m", "steps_to_success_0.9", "auc")
+DIP_MEASURES = ("late_score", "dips")
 SUCCESS_LEVEL = 0.9
-EXACT_SPLITS = 200_000  # beyond this many splits the permutation test samples that many
-ALPHA = 0.05
+DIP_DROP = 0.2  # a dip: a checkpoint scoring more than this below the seed's running best
+ALPHA = inference.ALPHA
 
 
 def log_auc(steps: Sequence[float], scores: Sequence[float]) -> float:
@@ -50,17 +60,31 @@ def seed_score(run: JobRecord, measure: str) -> float:
     elif measure == "command_variation_per_m":
         value = {m.key: m for m in MEASURES}[measure].value
         values = [v for v in (value(s) for s in run.sets) if v is not None]
-    elif measure in ("steps_to_success_0.9", "auc"):
+    elif measure in ("steps_to_success_0.9", "auc", *DIP_MEASURES):
         curve = [] if run.training is None else run.training.curve
         if not curve:
             return math.nan
+        scores = np.array([p.score for p in curve], dtype=float)
         if measure == "auc":
-            return log_auc([p.control_steps for p in curve], [p.score for p in curve])
+            return log_auc([p.control_steps for p in curve], scores)
+        if measure == "late_score":
+            return float(late_window(scores[None, :]).mean())
+        if measure == "dips":
+            return float(dips(scores))
         reached = [p.control_steps for p in curve if p.success >= SUCCESS_LEVEL]
         return float(reached[0] if reached else curve[-1].control_steps)
     else:
-        raise ValueError(f"not a primary measure: {measure!r} (one of {', '.join(PRIMARY)})")
+        raise ValueError(f"not a planned measure: {measure!r} (one of {', '.join(PRIMARY + DIP_MEASURES)})")
     return float(np.mean(values)) if values else math.nan
+
+
+def dips(scores: Sequence[float], drop: float = DIP_DROP) -> int:
+    """How many of a curve's checkpoint `scores` lie more than `drop` below the best score before them."""
+    values = np.asarray(scores, dtype=float)
+    if values.size < 2:
+        return 0
+    best = np.maximum.accumulate(values)[:-1]
+    return int(np.sum(values[1:] < best - drop))
 
 
 @dataclass(frozen=True)
@@ -79,45 +103,47 @@ class Contrast:
     p_value: float  # exact permutation, two-sided
     confirmatory: bool
     p_holm: float | None = None  # the confirmatory family's Holm-adjusted p
+    size_at_n: float | None = None  # the test's measured size at n_a, n_b (the family's contrasts)
+    coverage_at_n: float | None = None  # the interval's measured coverage at n_a, n_b
 
     @property
     def decided(self) -> bool:
         """Confirmatory: Holm-adjusted p below ALPHA; exploratory: its own p below ALPHA."""
         return (self.p_holm if self.confirmatory else self.p_value) < ALPHA
 
+    @property
+    def verdict(self) -> str:
+        """In words, for a on the measure against b: "decided higher", "decided lower" or "not decided"."""
+        if not self.decided:
+            return "not decided"
+        return "decided higher" if self.difference > 0 else "decided lower"
+
     def to_dict(self) -> dict:
+        """JSON-ready form, with `kind`, `decided`, `verdict` and the interval as {"point", "low", "high"}."""
         kind = "confirmatory" if self.confirmatory else "exploratory"
-        return {**asdict(self), "kind": kind, "decided": self.decided}
+        interval = {"point": self.difference, "low": self.low, "high": self.high}
+        return {
+            **asdict(self),
+            "kind": kind,
+            "decided": self.decided,
+            "verdict": self.verdict,
+            "interval": interval,
+        }
 
-
-def _welch(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
-    se = math.sqrt(va + vb)
-    d = float(a.mean() - b.mean())
-    if se == 0:
-        return d, d
-    df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
-    half = float(stats.t.ppf(0.975, df)) * se
-    return d - half, d + half
+    @classmethod
+    def from_dict(cls, data: dict) -> Contrast:
+        """Inverse of `to_dict`."""
+        return cls(**{k: data[k] for k in cls.__dataclass_fields__ if k in data})
 
 
 def compare(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float, float]:
-    """(difference of means, Welch low, high, exact permutation p) of two samples of 2 or more."""
+    """(difference of means, Welch low, high, permutation p) of two samples of 2 or more: the study's
+    procedures (`omniq.study.analysis.inference`)."""
     x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
     if x.size < 2 or y.size < 2:
         raise ValueError("a contrast needs at least 2 seeds a side")
-    splits = math.comb(x.size + y.size, x.size)
-    result = stats.permutation_test(
-        (x, y),
-        lambda u, v, axis: np.mean(u, axis=axis) - np.mean(v, axis=axis),
-        permutation_type="independent",
-        n_resamples=np.inf if splits <= EXACT_SPLITS else EXACT_SPLITS,
-        alternative="two-sided",
-        vectorized=True,
-        random_state=0,
-    )
-    low, high = _welch(x, y)
-    return float(x.mean() - y.mean()), low, high, float(result.pvalue)
+    difference, low, high = (float(v) for v in inference.difference_bounds(x, y))
+    return difference, low, high, float(inference.permutation_p_value(x, y))
 
 
 def contrast(study: StudyRecord, id: str, a: str, b: str, measure: str, confirmatory: bool) -> Contrast:
@@ -128,7 +154,13 @@ def contrast(study: StudyRecord, id: str, a: str, b: str, measure: str, confirma
         values = np.array([seed_score(r, measure) for r in runs.get(name, [])])
         scores.append(values[np.isfinite(values)])
     difference, low, high, p = compare(*scores)
-    return Contrast(id, a, b, measure, scores[0].size, scores[1].size, difference, low, high, p, confirmatory)
+    found = Contrast(
+        id, a, b, measure, scores[0].size, scores[1].size, difference, low, high, p, confirmatory
+    )
+    if not confirmatory:
+        return found
+    measured = calibrate(*scores, scores[0].size, scores[1].size)
+    return replace(found, size_at_n=measured.size, coverage_at_n=measured.difference_coverage)
 
 
 Pair = tuple[str, str, str, str]  # (id, a, b, measure)
@@ -142,7 +174,7 @@ def planned_contrasts(
     one is a ValueError: the family is the plan's)."""
     family = [contrast(study, *pair, True) for pair in family]
     adjusted = holm([c.p_value for c in family]) if family else []
-    family = [Contrast(**{**asdict(c), "p_holm": p}) for c, p in zip(family, adjusted)]
+    family = [replace(c, p_holm=p) for c, p in zip(family, adjusted)]
     extra = [c for c in (_maybe(study, pair, False) for pair in exploratory) if c is not None]
     return family + extra
 
@@ -167,17 +199,18 @@ def contrasts_markdown(contrasts: Sequence[Contrast], plan_sha256: str) -> str:
         lines += [
             f"### {title}",
             "",
-            "| id | a | b | measure | seeds | a - b [95 % Welch] | exact p | Holm p | kind |",
-            "|---|---|---|---|---|---|---|---|---|",
+            "| id | a | b | measure | seeds | a - b [95 % Welch] | permutation p | Holm p | size, coverage at n | kind |",
+            "|---|---|---|---|---|---|---|---|---|---|",
         ]
         for c in chosen:
             holm_p = "-" if c.p_holm is None else f"{c.p_holm:.4f}"
+            measured = "-" if c.size_at_n is None else f"{c.size_at_n:.3f}, {c.coverage_at_n:.3f}"
             mark = ("**decided**, " if c.decided else "") + (
                 "confirmatory" if confirmatory else "exploratory"
             )
             lines.append(
                 f"| {c.id} | {c.a} | {c.b} | {c.measure} | {c.n_a}/{c.n_b} | {c.difference:.4g} [{c.low:.4g}, {c.high:.4g}] "
-                f"| {c.p_value:.4f} | {holm_p} | {mark} |"
+                f"| {c.p_value:.4f} | {holm_p} | {measured} | {mark} |"
             )
         lines.append("")
     return "\n".join(lines)
