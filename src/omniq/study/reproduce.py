@@ -48,7 +48,7 @@ from omniq.files import (
     write_text,
 )
 from omniq.inputs import read_json
-from omniq.study.analysis.planned import contrasts_markdown, planned_contrasts
+from omniq.study.analysis.factorial import planned_analysis, planned_markdown
 from omniq.study.analysis.summary import analyse
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
 from omniq.study.base.records import JobRecord, RunSummary, StudyRecord
@@ -177,8 +177,9 @@ def reproduce(
     """Run the study (reusing the store's finished jobs) and write report.md, report.html, results.json
     and the figures into `out`, with the side-by-side video where there are logs and `video`. `options`
     default to `config.workers` local worker processes training `config.worlds` policy jobs each at once.
-    Under `study_plan` (whose variants `config` runs), also planned.md: its confirmatory contrasts, then
-    the exploratory ones (`omniq.study.analysis.planned`)."""
+    Under `study_plan` (whose variants `config` runs), also planned.md and results.json's `planned`: its
+    confirmatory contrasts, then the exploratory ones, the factorial effects and the dips
+    (`omniq.study.analysis.factorial`)."""
     options = options or EngineOptions(workers=config.workers, worlds=config.worlds)
     options.check()
     with study_output(out, store) as (final, jobs):
@@ -214,9 +215,11 @@ def reproduce(
             "figures": [f.name for f in figures],
         }
         if study_plan is not None:
-            found = planned_contrasts(study, study_plan.contrasts, study_plan.exploratory())
-            results["planned"] = {"plan_sha256": study_plan.sha256, "contrasts": [c.to_dict() for c in found]}
-            write_text(final / PLANNED_REPORT, contrasts_markdown(found, study_plan.sha256))
+            planned = planned_analysis(
+                study, study_plan.sha256, study_plan.contrasts, study_plan.exploratory(), study_plan.measures
+            )
+            results["planned"] = planned.to_dict()
+            write_text(final / PLANNED_REPORT, planned_markdown(planned))
         write_text(final / "results.json", strict_json(results))
     return final
 
