@@ -48,12 +48,13 @@ from omniq.files import (
     write_text,
 )
 from omniq.inputs import read_json
-from omniq.study.analysis.factorial import planned_analysis, planned_markdown
+from omniq.study.analysis.factorial import PlannedAnalysis, planned_analysis, planned_markdown
 from omniq.study.analysis.summary import analyse
 from omniq.study.base.jobspec import JobSpec, with_prerequisites
 from omniq.study.base.records import JobRecord, RunSummary, StudyRecord
 from omniq.study.design.plan import PLAN_FILE, StudyPlan
 from omniq.study.design.study import StudyConfig, config_dict
+from omniq.study.report.factorial import FACTORIAL_FIGURE, factorial_figure
 from omniq.study.report.render import Rendered, render
 from omniq.study.run.engine import EngineOptions, run_specs
 from omniq.study.run.store import STORE_FOLDER, JobStore
@@ -68,6 +69,7 @@ FIGURES = (
     "elapsed_distribution.png",
     "learning_curves_sct.png",
     "learning_cost_by_states.png",
+    FACTORIAL_FIGURE,
     "side_by_side_*.mp4",
 )
 LEGACY = ("policies", "logs")  # what studies wrote before the job store (a rerun leaves them as they are)
@@ -220,6 +222,8 @@ def reproduce(
             )
             results["planned"] = planned.to_dict()
             write_text(final / PLANNED_REPORT, planned_markdown(planned))
+            drawn = factorial_figure(planned, final)
+            results["figures"] += [drawn.name] if drawn else []
         write_text(final / "results.json", strict_json(results))
     return final
 
@@ -303,8 +307,10 @@ def report(
 ) -> tuple[Path, Rendered]:
     """Re-render the report (figures, report.md, report.html; with `video` the side-by-side video where
     the logs are) of the study in `source` into `out` (default: `source` itself), from its results.json:
-    no training, no physics. A copy of results.json goes along into another `out`."""
+    no training, no physics. A copy of results.json goes along into another `out`. A planned study's
+    figure is drawn from results.json's `planned` as it stands (its analysis needs the plan)."""
     study = load_study(source)
+    data = read_json(Path(source) / "results.json", "study results")
     final = check_report_output(source if out is None else out)
     elsewhere = final.resolve() != Path(source).resolve()
     with output_lock(final):
@@ -312,8 +318,10 @@ def report(
         if elsewhere:  # marked as omniq's (the study's own folder is one already: its results.json)
             (final / OUTPUT_MARKER).touch()
         rendered = render(study, analyse(study), final, video=video)
+        if "planned" in data:
+            drawn = factorial_figure(PlannedAnalysis.from_dict(data["planned"]), final)
+            rendered = replace(rendered, figures=[*rendered.figures, *([drawn] if drawn else [])])
         if elsewhere:
-            data = read_json(Path(source) / "results.json", "study results")
             write_text(
                 final / "results.json", strict_json({**data, "figures": [f.name for f in rendered.figures]})
             )
