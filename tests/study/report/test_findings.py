@@ -234,7 +234,7 @@ def _repo_drift() -> dict[str, F.Drift]:
 def test_this_repository_s_findings_pages_match_their_shipped_results(name: str) -> None:
     found = _repo_drift()[name]
     assert found.problem is None, f"{found.problem}: run `omniq findings`"
-    if not found.regenerated:
+    if not found.regenerated and not found.in_progress:
         pytest.skip(
             f"not regenerated: findings/{name}/ is not shipped"
             if name != "README.md"
@@ -256,3 +256,105 @@ def test_a_finding_not_shipped_yet_gets_a_marked_page_and_no_placeholders(checko
     )
     page = (checkout / "docs/findings/default.md").read_text()
     assert page.startswith("# The main job\n\n" + F.NOT_REGENERATED) and "{{" not in readme + page
+
+
+def test_a_key_holding_dots_is_matched_whole() -> None:
+    data = {"m": {"steps_to_success_0.9": {"point": 3000.0}, "steps_to_success_0": 1}}
+    assert F.fill("{{m.steps_to_success_0.9.point|,.0f}}", data, "t") == "3,000"
+    with pytest.raises(OmniqError, match="names nothing"):
+        F.fill("{{m.steps_to_success_0.8.point}}", data, "t")
+
+
+PLAN = {
+    "question": "Does a finer crisp grid reach fuzzy-16's smoothness?",
+    "variants": ["crisp-16-6a", "fuzzy-16-6a"],
+    "seeds": [200, 201],
+    "contrasts": [
+        {
+            "id": "C1",
+            "a": "crisp-16-6a",
+            "b": "fuzzy-16-6a",
+            "measure": "command_variation_per_m",
+            "question": "smoother?",
+        }
+    ],
+}
+
+
+def _job(folder: Path, variant: str, seed: int) -> None:
+    (folder / f"{variant}-seed{seed}").mkdir(parents=True)
+    record = {"identity": {}, "record": {"variant": variant, "seed": seed}}
+    (folder / f"{variant}-seed{seed}/job.json").write_text(json.dumps(record))
+
+
+@pytest.fixture
+def planned(checkout: Path) -> Path:
+    """`checkout` with a finding `planned` whose run of PLAN is under way: 2 of its 4 policy jobs and
+    the oracle stored, and one job of another study."""
+    manifest = json.loads((checkout / "docs/findings/findings.json").read_text())
+    manifest["findings"].append(
+        {
+            "name": "planned",
+            "title": "A planned run",
+            "source": "results.json",
+            "regenerate": "`omniq reproduce --plan plan.json --out findings/planned` writes them",
+            "summary": "C1 {{planned.contrasts.0.interval|ci:+.2f}} ({{planned.contrasts.0.verdict}})",
+            "plan": "experiments/plan.json",
+        }
+    )
+    (checkout / "docs/findings/findings.json").write_text(json.dumps(manifest))
+    (checkout / "experiments").mkdir()
+    (checkout / "experiments/plan.json").write_text(json.dumps(PLAN))
+    jobs = checkout / "findings/planned/store/jobs"
+    for variant, seed in (("crisp-16-6a", 200), ("fuzzy-16-6a", 201), ("oracle", 0), ("conventional", 200)):
+        _job(jobs, variant, seed)
+    (checkout / "findings/planned/RUN.md").write_text("# Run\n\n`omniq reproduce --plan`, started.\n")
+    return checkout
+
+
+def test_a_planned_run_in_progress_says_how_far_it_got(planned: Path) -> None:
+    import hashlib
+
+    said = F.regenerate(planned)
+    assert "docs/findings/planned.md: in progress (3 of 5 jobs of the pre-registered plan stored)" in said
+    page = (planned / "docs/findings/planned.md").read_text()
+    digest = hashlib.sha256((planned / "experiments/plan.json").read_bytes()).hexdigest()
+    assert "the run is in progress" in page and "3 of 5 jobs" in page and digest in page
+    assert "| C1 | crisp-16-6a | fuzzy-16-6a | command_variation_per_m | smoother? |" in page
+    assert "```{include} ../../findings/planned/RUN.md" in page and "{{" not in page
+    readme = (planned / "README.md").read_text()
+    assert (
+        "- **A planned run**: run in progress: 3 of 5 jobs of the pre-registered plan stored *(in progress)*"
+        in readme
+    )
+    assert all(d.problem is None for d in F.drift(planned))
+    assert {d.name: d.in_progress for d in F.drift(planned)}["planned"]
+    _job(
+        planned / "findings/planned/store/jobs", "crisp-16-6a", 201
+    )  # a new record committed, no regeneration
+    problems = {d.name: d.problem for d in F.drift(planned)}
+    assert problems["planned"] and problems["README.md"]
+    F.regenerate(planned)
+    assert "4 of 5 jobs" in (planned / "docs/findings/planned.md").read_text()
+
+
+def test_a_planned_run_s_results_fill_its_template_under_its_own_plan(planned: Path) -> None:
+    import hashlib
+
+    digest = hashlib.sha256((planned / "experiments/plan.json").read_bytes()).hexdigest()
+    contrast = {"interval": _interval(0.61, 0.3, 0.92), "verdict": "decided higher"}
+    results = {"planned": {"plan_sha256": digest, "contrasts": [contrast]}}
+    (planned / "findings/planned/results.json").write_text(json.dumps(results))
+    (planned / "docs/findings/_templates/planned.md.in").write_text(
+        "# A planned run\n\nPlan {{planned.plan_sha256}}: C1 {{planned.contrasts.0.interval|ci:+.2f}}.\n"
+    )
+    assert F.folder_problems(planned) == []
+    said = F.regenerate(planned)
+    assert "docs/findings/planned.md: regenerated" in said
+    assert f"Plan {digest}: C1 +0.61 [+0.30, +0.92]." in (planned / "docs/findings/planned.md").read_text()
+    assert (
+        "- **A planned run**: C1 +0.61 [+0.30, +0.92] (decided higher)" in (planned / "README.md").read_text()
+    )
+    (planned / "experiments/plan.json").write_text(json.dumps({**PLAN, "seeds": [200, 201, 202]}))
+    problems = F.folder_problems(planned)
+    assert len(problems) == 1 and "made under plan" in problems[0] and digest in problems[0]
