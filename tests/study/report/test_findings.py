@@ -336,6 +336,10 @@ def test_a_planned_run_in_progress_says_how_far_it_got(planned: Path) -> None:
     assert problems["planned"] and problems["README.md"]
     F.regenerate(planned)
     assert "4 of 5 jobs" in (planned / "docs/findings/planned.md").read_text()
+    shutil.rmtree(planned / "findings/planned")  # before the run's first commit
+    F.regenerate(planned)
+    page = (planned / "docs/findings/planned.md").read_text()
+    assert F.NOT_REGENERATED in page and "plan `experiments/plan.json` has shipped nothing yet" in page
 
 
 def test_a_planned_run_s_results_fill_its_template_under_its_own_plan(planned: Path) -> None:

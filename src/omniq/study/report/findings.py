@@ -155,10 +155,15 @@ def shipped_reader(root: Path, where: str) -> Callable[[str], object]:
 
 
 def _marker(finding: Finding) -> str:
+    said = (
+        f"The run of the pre-registered plan `{finding.plan}` has shipped nothing yet "
+        f"(`findings/{finding.name}/` is missing)."
+        if finding.plan is not None
+        else f"The numbers on this page were typed by hand from a run whose results are not shipped "
+        f"(`findings/{finding.name}/` is missing), so nothing checks them."
+    )
     return (
-        f"{NOT_REGENERATED}\n:class: warning\n\n"
-        f"The numbers on this page were typed by hand from a run whose results are not shipped "
-        f"(`findings/{finding.name}/` is missing), so nothing checks them. {finding.regenerate}; "
+        f"{NOT_REGENERATED}\n:class: warning\n\n{said} {finding.regenerate}; "
         f"`omniq findings` then regenerates this page from them.\n```\n"
     )
 
