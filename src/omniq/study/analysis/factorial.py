@@ -107,6 +107,8 @@ class PlannedAnalysis:
             "measures": list(self.measures),
             "procedure": PROCEDURE,
             "contrasts": [c.to_dict() for c in self.contrasts],
+            "family_size": sum(c.confirmatory for c in self.contrasts),
+            "exploratory_count": sum(not c.confirmatory for c in self.contrasts),
             "scores": {v: {m: s.to_dict() for m, s in by.items()} for v, by in self.scores.items()},
             "effects": {
                 m: {effect_key(e.name): e.to_dict() for e in found} for m, found in self.effects.items()

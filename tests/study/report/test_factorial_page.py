@@ -1,0 +1,80 @@
+"""The factorial finding's page (docs/findings/_templates/factorial.md.in and its findings.json entry):
+filled from the results.json a run of the shipped plan writes, here of synthetic records of every one of
+the plan's variants, it answers the three questions with numbers and marks every contrast."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+from conftest import job, oracle  # tests/study/conftest.py, on sys.path as pytest loads it
+from omniq.study.analysis.factorial import planned_analysis
+from omniq.study.base.records import StudyRecord
+from omniq.study.report import findings as F
+from omniq.task.checkpoints import CurvePoint
+
+REPO = Path(__file__).resolve().parents[3]
+PLAN = REPO / "experiments/factorial/plan.json"
+STEPS = (500, 1_000, 2_000, 5_000, 10_000, 20_000, 50_000, 100_000)
+
+
+def _run(variant: str, seed: int):
+    method = "fuzzy" if variant.startswith("fuzzy") else "conventional"
+    template = job(method, seed)
+    rise = 0.1 if "256" in variant else 0.2  # finer grids learn slower
+    scores = [min(0.9, rise * (k + 1) + 0.03 * seed) for k in range(len(STEPS))]
+    curve = [CurvePoint(s, 0.0, k + 1, v, min(1.0, v + 0.2)) for k, (s, v) in enumerate(zip(STEPS, scores))]
+    return replace(template, variant=variant, seed=seed, training=replace(template.training, curve=curve))
+
+
+def factorial_results() -> dict:
+    """A results.json of the shipped plan's variants, 2 seeds each, as `omniq reproduce --plan` writes it
+    (the keys the page reads)."""
+    from omniq.study.design.plan import load_study_plan
+
+    plan = load_study_plan(PLAN)
+    runs = [_run(v, s) for v in plan.variants for s in (0, 1)]
+    study = StudyRecord({}, 1.0, runs, oracle(), list(plan.variants))
+    planned = planned_analysis(study, plan.sha256, plan.contrasts, plan.exploratory(), plan.measures)
+    config = {"budget_steps": plan.budget_steps, "seeds": 2, "first_seed": 200, "checkpoint_at": list(STEPS)}
+    return {
+        "physics_steps": 881_900_000,
+        "wall_time_s": 27_000.0,
+        "workers": 2,
+        "study": {"config": config},
+        "planned": planned.to_dict(),
+    }
+
+
+@pytest.fixture(scope="module")
+def results() -> dict:
+    return json.loads(json.dumps(factorial_results()))
+
+
+def test_the_page_answers_the_three_questions_and_marks_every_contrast(results) -> None:
+    template = (REPO / "docs/findings/_templates/factorial.md.in").read_text()
+    page = F.fill(template, results, "factorial.md.in")
+    assert "{{" not in page and results["planned"]["plan_sha256"] in page
+    assert hashlib.sha256(PLAN.read_bytes()).hexdigest() == results["planned"]["plan_sha256"]
+    for question in (
+        "fuzzy-16's smoothness?",
+        "At what experience cost?",
+        "Which factor carries the smoothness",
+    ):
+        assert question in page
+    assert "**confirmatory**" in page and "**exploratory**" in page
+    assert page.count("(confirmatory) |") == 6 and page.count("(exploratory) |") == 4  # C1-C6; the dips D1-D4
+    assert "../../findings/factorial/factorial_measures.png" in page
+    assert f"is carried by\n**{results['planned']['carriers']['command_variation_per_m']}**" in page
+    assert "| crisp-256-18a | " in page and "| tiles-6a | " in page and "100,000 control steps" in page
+
+
+def test_the_summary_line_fills_from_the_same_results(results) -> None:
+    entry = next(f for f in F.load_manifest(REPO) if f.name == "factorial")
+    assert entry.plan == "experiments/factorial/plan.json" and entry.source == "results.json"
+    line = F.fill(entry.summary, results, "findings.json")
+    assert "{{" not in line and "fuzzy-16's" in line and "Holm p 1.000" in line
