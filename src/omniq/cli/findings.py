@@ -32,8 +32,9 @@ def add_findings(sub: argparse._SubParsersAction) -> None:
         "findings",
         help="regenerate every findings page and the README's findings summary from findings/",
         description="Fill docs/findings/_templates/<name>.md.in from findings/<name>/'s results file for "
-        "every finding of docs/findings/findings.json whose results are shipped, mark the others 'not "
-        "regenerated', and rewrite the README's findings summary (docs/findings/index.md: How a finding is "
+        "every finding of docs/findings/findings.json whose results are shipped, give a finding that names its "
+        "pre-registered plan and whose run is under way (findings/<name>/ with RUN.md and store/jobs, no results "
+        "file yet) a page saying how many of the plan's jobs are stored, mark the others 'not regenerated', and rewrite the README's findings summary (docs/findings/index.md: How a finding is "
         "shipped). --check writes nothing: it prints what differs and exits 1 if anything does.",
     )
     p.add_argument("--root", default=".", help="the checkout (default: the working folder)")

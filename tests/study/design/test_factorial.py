@@ -123,9 +123,17 @@ def test_plan_refuses_an_output_made_under_another_plan(tmp_path, capsys) -> Non
 
 
 @pytest.mark.slow
-def test_a_planned_run_records_its_plan_and_its_contrasts(tmp_path, capsys) -> None:
+def test_a_planned_run_records_its_plan_and_its_reading_and_ships_as_a_finding(tmp_path, capsys) -> None:
+    """The factorial's machinery end to end on a tiny plan (20 control steps, 2 seeds, 3 variants):
+    reproduce --plan, planned.md, results.json's planned, the figure (and omniq report's), then the
+    findings page while the run is in progress (k of N from the store) and once results.json is there."""
+    import shutil
+
+    from omniq.study.report import findings as F
+
     plan = _plan(
         tmp_path,
+        variants=["crisp-16-6a", "fuzzy-16-6a", "crisp-16-6a-decay"],
         budget_steps=20,
         primary_measures=["final_test_sct", "auc"],
         contrasts=[{"id": "C1", "a": "crisp-16-6a", "b": "fuzzy-16-6a", "measure": "final_test_sct"}],
@@ -145,11 +153,51 @@ def test_a_planned_run_records_its_plan_and_its_contrasts(tmp_path, capsys) -> N
     digest = load_study_plan(plan).sha256
     results = json.loads((out / "results.json").read_text())
     assert results["study"]["config"]["plan_sha256"] == digest == (out / PLAN_FILE).read_text().strip()
-    kinds = [c["kind"] for c in results["planned"]["contrasts"]]
-    assert kinds == ["confirmatory", "exploratory"]  # C1, then auc on the same pair
+    planned = results["planned"]
+    kinds = [c["kind"] for c in planned["contrasts"]]
+    assert kinds[0] == "confirmatory" and set(kinds[1:]) == {"exploratory"} and len(kinds) > 1
+    assert planned["contrasts"][0]["size_at_n"] is not None and planned["plan_sha256"] == digest
+    assert [(d["id"], d["measure"]) for d in planned["dips"]] == [("D1", "late_score"), ("D2", "dips")]
+    assert set(planned["scores"]) == {"crisp-16-6a", "fuzzy-16-6a", "crisp-16-6a-decay"}
+    assert (
+        planned["effects"] == {} and "no effects" in planned["effects_note"]
+    )  # one state count, one action set
+    assert "factorial_measures.png" in results["figures"] and (out / "factorial_measures.png").is_file()
     text = (out / "planned.md").read_text()
-    assert "Confirmatory" in text and "| exploratory |" in text
+    assert "Confirmatory" in text and "| exploratory |" in text and "(exploratory)" in text
+    assert main(["report", str(out), "--out", str(tmp_path / "again")]) == 0
+    assert (tmp_path / "again/factorial_measures.png").is_file()
     capsys.readouterr()
     changed = _plan(tmp_path, budget_steps=21)
     assert main(["reproduce", "--plan", changed, "--dry-run", "--out", str(out)]) == 2
     assert "made under plan" in capsys.readouterr().err
+
+    root = tmp_path / "checkout"  # the run shipped as a finding, first in progress
+    (root / "docs/findings/_templates").mkdir(parents=True)
+    entry = {
+        "name": "tiny",
+        "title": "A tiny factorial",
+        "source": "results.json",
+        "regenerate": "`omniq reproduce --plan plan.json --out findings/tiny` writes them",
+        "summary": "C1 {{planned.contrasts.0.interval|ci:+.3f}}, {{planned.contrasts.0.verdict}}",
+        "plan": "plan.json",
+    }
+    (root / "docs/findings/findings.json").write_text(json.dumps({"findings": [entry]}))
+    (root / "README.md").write_text(f"# x\n\n{F.SUMMARY_BEGIN}\n{F.SUMMARY_END}\n")
+    shutil.copy(plan, root / "plan.json")
+    shutil.copytree(out / "store/jobs", root / "findings/tiny/store/jobs")
+    (root / "findings/tiny/RUN.md").write_text("# Run\n\nstarted\n")
+    shutil.rmtree(next((root / "findings/tiny/store/jobs").glob("fuzzy-16-6a-seed201-*")))
+    assert (
+        "docs/findings/tiny.md: in progress (6 of 7 jobs of the pre-registered plan stored)"
+        in F.regenerate(root)
+    )
+    assert digest in (root / "docs/findings/tiny.md").read_text()
+    shutil.copy(out / "results.json", root / "findings/tiny/results.json")  # the run ended
+    (root / "docs/findings/_templates/tiny.md.in").write_text(
+        "# A tiny factorial\n\nplan {{planned.plan_sha256}}; C1 ({{planned.contrasts.0.kind}}) "
+        "{{planned.contrasts.0.interval|ci:+.3f}}\n"
+    )
+    assert F.folder_problems(root) == [] and "docs/findings/tiny.md: regenerated" in F.regenerate(root)
+    page = (root / "docs/findings/tiny.md").read_text()
+    assert f"plan {digest}; C1 (confirmatory)" in page and all(d.problem is None for d in F.drift(root))

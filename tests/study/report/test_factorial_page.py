@@ -78,3 +78,9 @@ def test_the_summary_line_fills_from_the_same_results(results) -> None:
     assert entry.plan == "experiments/factorial/plan.json" and entry.source == "results.json"
     line = F.fill(entry.summary, results, "findings.json")
     assert "{{" not in line and "fuzzy-16's" in line and "Holm p 1.000" in line
+
+
+def test_the_pre_registered_plan_is_unchanged() -> None:
+    """The plan was committed before any of its jobs ran; a changed plan cannot continue the run."""
+    digest = hashlib.sha256(PLAN.read_bytes()).hexdigest()
+    assert digest == "e11f61b53cec19de00fb840b3c6aed9836fc678886e19e8d93e997c7bb220418"

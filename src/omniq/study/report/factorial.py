@@ -18,6 +18,7 @@ PANELS = (  # the measures drawn, a row each: (key, name, unit)
     ("command_variation_per_m", "command variation", "(unit actions per m, lower: smoother)"),
     ("steps_to_success_0.9", "control steps to success 0.9", "(validation; censored at the budget)"),
 )
+DODGE = (0.96, 1.04)  # x offsets of crisp and fuzzy at a state count (log axis), so their bars do not overlap
 REFERENCE = re.compile(r"^tiles-(\d+)a$")  # tile coding, drawn as a band in its action set's column
 
 
@@ -29,7 +30,7 @@ def factorial_figure(planned: PlannedAnalysis, out: Path) -> Path | None:
         return None
     actions = sorted({a for _, _, a in by_cell})
     states = sorted({s for _, s, _ in by_cell})
-    fig = Figure(figsize=(4.2 * len(actions) + 0.6, 3.0 * len(rows) + 0.6), layout="constrained")
+    fig = Figure(figsize=(max(7.0, 4.2 * len(actions) + 0.6), 3.0 * len(rows) + 0.6), layout="constrained")
     axes = fig.subplots(len(rows), len(actions), squeeze=False, sharey="row", sharex=True)
     for r, (measure, title, unit) in enumerate(rows):
         for c, count in enumerate(actions):
@@ -41,13 +42,14 @@ def factorial_figure(planned: PlannedAnalysis, out: Path) -> Path | None:
                     if m == method and a == count and measure in planned.scores[n]
                 ]
                 if found:
-                    x = [s for s, _ in found]
+                    x = [s * DODGE[i] for s, _ in found]  # the two methods side by side
                     y = [v.point for _, v in found]
                     bars = [[v.point - v.low for _, v in found], [v.high - v.point for _, v in found]]
                     ax.errorbar(x, y, yerr=bars, color=f"C{i}", marker="o", capsize=3, label=method)
             _reference(ax, planned, measure, count)
             ax.set_xscale("log", base=2)
             ax.set_xticks(states, [str(s) for s in states])
+            ax.set_xlim(states[0] / 1.5, states[-1] * 1.5)  # one state count still a visible range
             ax.grid(True, lw=0.5, alpha=0.5)
             if r == 0:
                 ax.set_title(f"{count} actions", fontsize=11)
@@ -58,7 +60,8 @@ def factorial_figure(planned: PlannedAnalysis, out: Path) -> Path | None:
     handles = {label: h for ax in axes.flat for h, label in zip(*ax.get_legend_handles_labels())}
     fig.legend(handles.values(), handles.keys(), loc="outside lower center", ncols=len(handles), fontsize=9)
     fig.suptitle(
-        f"Factorial resolution study (plan {planned.plan_sha256[:12]}): mean over seeds, 95 % t intervals"
+        f"Factorial resolution study (plan {planned.plan_sha256[:12]}): mean over seeds, 95 % t intervals",
+        fontsize=10,
     )
     return save_figure(fig, out / FACTORIAL_FIGURE)
 
