@@ -118,3 +118,14 @@ def test_planned_md_marks_every_section(planned) -> None:
     )
     assert f"Carried by: {planned.carrier('auc')}." in text and "| states x method |" in text
     assert "a decaying learning rate against the constant one (exploratory)" in text and "| D4 |" in text
+
+
+def test_a_family_that_cannot_reach_significance_says_so(planned) -> None:
+    from omniq.study.analysis.factorial import planned_markdown
+
+    # 3 seeds a side: the smallest exact p is 2/20 = 0.1, above 0.05 even for a family of one
+    assert not planned.family_reachable() and planned.to_dict()["family_reachable"] is False
+    assert "cannot reach significance at these seeds" in planned_markdown(planned)
+    five = replace(planned.contrasts[0], n_a=5, n_b=5)
+    assert replace(planned, contrasts=[five] * 6).family_reachable()  # 6 x 2/252 < 0.05: the plan's
+    assert not replace(planned, contrasts=[five] * 7).family_reachable()

@@ -94,6 +94,16 @@ class PlannedAnalysis:
     effects_note: str = ""  # why there are none ("" where there are)
     dips: list[Contrast] = field(default_factory=list)
 
+    def family_reachable(self) -> bool:
+        """Whether the confirmatory family can decide anything at its seeds: the smallest attainable
+        permutation p of its best-seeded contrast, times the family's size (Holm's first step), at most
+        ALPHA (no family: False)."""
+        family = [c for c in self.contrasts if c.confirmatory]
+        if not family:
+            return False
+        smallest = min(inference.smallest_p_value(c.n_a, c.n_b) for c in family)
+        return smallest * len(family) <= inference.ALPHA
+
     def carrier(self, measure: str) -> str:
         """The main effect on `measure` with the largest |estimate| among those whose interval excludes
         0, or NO_CARRIER."""
@@ -108,6 +118,7 @@ class PlannedAnalysis:
             "procedure": PROCEDURE,
             "contrasts": [c.to_dict() for c in self.contrasts],
             "family_size": sum(c.confirmatory for c in self.contrasts),
+            "family_reachable": self.family_reachable(),
             "exploratory_count": sum(not c.confirmatory for c in self.contrasts),
             "scores": {v: {m: s.to_dict() for m, s in by.items()} for v, by in self.scores.items()},
             "effects": {
@@ -199,8 +210,14 @@ def planned_analysis(
 
 def planned_markdown(planned: PlannedAnalysis) -> str:
     """planned.md: the contrasts (confirmatory, then exploratory), the factorial effects and the dips."""
+    family = sum(c.confirmatory for c in planned.contrasts)
+    unreachable = (
+        f"The confirmatory family of {family} cannot reach significance at these seeds (the smallest "
+        f"attainable permutation p times {family} is above {inference.ALPHA}): its p-values decide nothing.\n"
+    )
     lines = [
         contrasts_markdown(planned.contrasts, planned.plan_sha256),
+        *([unreachable] if family and not planned.family_reachable() else []),
         "## Factorial effects (exploratory)",
         "",
     ]
