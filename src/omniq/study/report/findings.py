@@ -160,7 +160,7 @@ def _marker(finding: Finding) -> str:
         f"(`findings/{finding.name}/` is missing)."
         if finding.plan is not None
         else f"The numbers on this page were typed by hand from a run whose results are not shipped "
-        f"(`findings/{finding.name}/` is missing), so nothing checks them."
+        f"(`findings/{finding.name}/{finding.source}` is missing), so nothing checks them."
     )
     return (
         f"{NOT_REGENERATED}\n:class: warning\n\n{said} {finding.regenerate}; "
@@ -272,7 +272,7 @@ def regenerate(root: Path) -> list[str]:
             if page.regenerated
             else f"in progress ({page.summary.removeprefix('run in progress: ').removesuffix(' *(in progress)*')})"
             if page.in_progress
-            else f"not regenerated (findings/{page.finding.name}/ not shipped)"
+            else f"not regenerated (findings/{page.finding.name}/{page.finding.source} not shipped)"
         )
         said.append(f"{PAGES / (page.finding.name + '.md')}: {state}")
     write_text(root / "README.md", readme)
