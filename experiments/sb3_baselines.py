@@ -112,6 +112,8 @@ TABULAR_CHECKPOINTS = (250, 500, 1_000, 1_500, 2_000, 3_000, 4_000, 5_000)
 POOLED = ("dqn", "ppo")  # the algorithms a pool needs (SAC where the budget allows)
 TABULAR_SOURCE = "findings/budget-5000"  # the tabular study the curves and SCT are set beside
 TABULAR_STUDY = Path(__file__).resolve().parents[1] / TABULAR_SOURCE
+TUNED_SOURCE = "findings/tuning/at-best"  # the same study at each tabular method's tuned settings
+TUNED_STUDY = Path(__file__).resolve().parents[1] / TUNED_SOURCE
 SETTINGS_FILE = "run.json"  # marks a folder as this script's
 SETTINGS = {"script": "sb3_baselines", "format": 3, "env": omniq.gym.REACHING_ID, "observation": OBSERVATION}
 
@@ -326,10 +328,11 @@ def final(
         log(f"[{algo} final seed {seed}] test normalised IQM {result.scores['normalised_iqm']['point']}")
 
 
-def pool(out: Path, tabular: Path = TABULAR_STUDY) -> dict:
+def pool(out: Path, tabular: Path = TABULAR_STUDY, tuned: Path | None = TUNED_STUDY) -> dict:
     """results.json (the search, its choice, each algorithm's final seeds pooled with the study's
-    intervals, curves, costs and comparisons with the tabular study at `tabular`; whether every planned
-    seed is in), the learning-curve figure and RUN.md in `out`."""
+    intervals, curves, costs and comparisons with the tabular study at `tabular`, and the curves of
+    that study at the tabular methods' tuned settings, `tuned`; whether every planned seed is in), the
+    learning-curve figure and RUN.md in `out`."""
     curves, runs = tabular_study(tabular)
     complete, note = completeness(done_seeds(out, POOLED), FINAL_SEEDS)
     plan = {"search": SEARCH, "tune_seeds": TUNE_SEEDS, "tune_steps": TUNE_STEPS}
@@ -337,6 +340,8 @@ def pool(out: Path, tabular: Path = TABULAR_STUDY) -> dict:
     sets = {"tuning_sets": [s.name for s in tuning_sets()], "curve_sets": [s.name for s in curve_sets()]}
     results = {**SETTINGS, "complete": complete, "note": note, **plan, **sets, "pooled": pooled_by()}
     results["tabular"] = tabular_entry(curves, TABULAR_SOURCE)
+    if tuned is not None:
+        results["tabular_tuned"] = tabular_entry(tabular_study(tuned)[0], TUNED_SOURCE)
     oracle = load_oracle(out / "oracle.json")
     results["algorithms"] = pool_algorithms(out, SEARCH, oracle, runs, curves["budget_steps"])
     write_text(out / "results.json", strict_json(results))

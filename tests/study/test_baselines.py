@@ -19,6 +19,7 @@ from omniq.study.report.baselines import FIGURE, curves_figure, run_md
 
 REPO = Path(__file__).resolve().parents[2]
 BUDGET_5000 = REPO / "findings" / "budget-5000"
+AT_BEST = REPO / "findings" / "tuning" / "at-best"
 STEPS = [500, 1_000, 1_500, 2_000, 3_000, 4_000, 5_000, 10_000, 20_000, 50_000, 100_000, 150_000]
 
 
@@ -92,6 +93,7 @@ def pooled(complete: bool = True) -> dict:
         "final_seeds": [100, 101, 102, 103, 104],
         "final_steps": 150_000,
         "tabular": B.tabular_entry(curves, "findings/budget-5000"),
+        "tabular_tuned": B.tabular_entry(B.tabular_study(AT_BEST)[0], "findings/tuning/at-best"),
         "algorithms": {
             algo: {"tuning": {}, "best": config, "final": _final(config, level, done[algo])}
             for algo, config, level in (("dqn", "study", 0.62), ("ppo", "study-gamma0.99", 0.55))
@@ -122,6 +124,9 @@ def test_the_page_renders_from_a_pooled_results_json(tmp_path: Path) -> None:
     assert "withdrawn" in text and "0.426" not in text
     shipped = json.loads((BUDGET_5000 / "results.json").read_text())["analysis"]["curves"]["variants"]
     assert f"| fuzzy | {shipped['fuzzy']['score'][-1]['point']:.3f}" in text  # the tabular study's own
+    tuned = json.loads((AT_BEST / "results.json").read_text())["analysis"]["curves"]["variants"]
+    assert f"| FQL, tuned | {tuned['fql']['score'][-1]['point']:.3f}" in text  # at the tuned settings
+    assert "`findings/tuning/at-best`" in text
 
 
 def test_a_partial_pool_says_so_on_the_page_and_the_figure(tmp_path: Path) -> None:

@@ -18,13 +18,12 @@ DEEP_STYLE = {"dqn": "C3", "ppo": "C4", "sac": "C5"}
 NAMES = {"fql": "FQL"}
 
 
-def _band(ax, curve: dict, colour: str, label: str, dashed: bool) -> None:
+def _band(ax, curve: dict, colour: str, label: str, style: str = "-", band: bool = True) -> None:
     x = curve["control_steps"][: len(curve["score"])]
     points = curve["score"]
-    ax.plot(
-        x, [p["point"] for p in points], color=colour, ls="--" if dashed else "-", marker=".", label=label
-    )
-    ax.fill_between(x, [p["low"] for p in points], [p["high"] for p in points], color=colour, alpha=0.12)
+    ax.plot(x, [p["point"] for p in points], color=colour, ls=style, marker=".", label=label)
+    if band:
+        ax.fill_between(x, [p["low"] for p in points], [p["high"] for p in points], color=colour, alpha=0.12)
 
 
 def _seeds(n: int) -> str:
@@ -33,19 +32,24 @@ def _seeds(n: int) -> str:
 
 def curves_figure(results: dict, path: Path) -> Path:
     """Validation SCT against control steps (log x): each deep baseline's IQM over its final seeds with
-    the 95 % whole-policy band (solid), and the tabular study's methods (dashed) on the same axes."""
+    the 95 % whole-policy band (solid), and the tabular study's methods on the same axes: at their
+    defaults (dashed, with bands) and, where the results hold them, at their tuned settings (dotted)."""
     fig = Figure(figsize=(8.5, 5.0), layout="constrained")
     ax = fig.add_subplot()
     tabular = results.get("tabular") or {}
     budget = tabular.get("budget_steps")
     for name, curve in (tabular.get("variants") or {}).items():
         label = f"{NAMES.get(name, name)} (tabular, {_seeds(curve['seeds'])}, {budget:,}-step budget)"
-        _band(ax, curve, TABULAR_STYLE.get(name, "C7"), label, dashed=True)
+        _band(ax, curve, TABULAR_STYLE.get(name, "C7"), label, style="--")
+    tuned = results.get("tabular_tuned") or {}
+    for name, curve in (tuned.get("variants") or {}).items():
+        label = f"{NAMES.get(name, name)} (tabular, tuned, {_seeds(curve['seeds'])})"
+        _band(ax, curve, TABULAR_STYLE.get(name, "C7"), label, style=":", band=False)
     for algo, entry in results["algorithms"].items():
         final = entry.get("final")
         if final is not None:
             label = f"{algo.upper()} ({_seeds(len(final['seeds']))}, {final['config']})"
-            _band(ax, final["curve"], DEEP_STYLE.get(algo, "C6"), label, dashed=False)
+            _band(ax, final["curve"], DEEP_STYLE.get(algo, "C6"), label)
     if budget:
         ax.axvline(budget, color="0.4", lw=0.8, ls=":", label=f"the tabular budget ({budget:,} steps)")
     log_steps_axis(ax)
