@@ -32,3 +32,35 @@ def test_the_oracle_is_the_floor_and_tost_decides(synthetic_study) -> None:
     assert paths_claim(smoother, conventional, oracle, "curvature_per_m").verdict == "smaller"
     with pytest.raises(ValueError):
         over_floor(conventional, oracle, "rms_jerk")
+
+
+def test_a_sweep_cell_decides_the_claim_per_measure_holm_corrected(synthetic_study, tmp_path) -> None:
+    from omniq.study.analysis.sweep import cell_summary, holm_verdicts
+
+    oracle = _with_curvature(synthetic_study.oracle, [1.0, 1.0])
+    template = synthetic_study.by_variant()["conventional"][0]
+    rng = np.random.default_rng(1)
+    conventional = [_with_curvature(template, [3.0 + e, 3.0 - e]) for e in rng.normal(0, 0.05, 15)]
+    smoother = [_with_curvature(template, [2.0, 2.0 + e]) for e in rng.normal(0, 0.02, 15)]
+    cell = cell_summary(
+        "ramp=lag",
+        {"ramp": "lag"},
+        {"ramp": "lag"},
+        {"conventional": conventional, "fuzzy": smoother},
+        oracle,
+        [],
+    )
+    claims = cell.to_dict()["paths"]
+    assert claims["curvature_per_m"]["verdict_holm"] == "smaller"  # 1 over the floor against 2
+    assert claims["curvature_per_m"]["claim"] == "holds"
+    assert claims["curvature_per_m"]["p_difference_holm"] < 0.05 <= claims["curvature_per_m"]["p_holm"]
+    # without fuzzy runs (or without logs: no measured seeds) a cell has no claim
+    alone = cell_summary("nominal", {}, {}, {"conventional": conventional}, oracle, [])
+    assert alone.to_dict()["paths"] == {}
+    # Holm: a TOST p just under alpha alone is not under it in a family of two equal ones
+    same = [_with_curvature(template, [3.0 + e, 3.0 + e]) for e in rng.normal(0, 0.02, 15)]
+    claim = cell_summary("x", {}, {}, {"conventional": conventional, "fuzzy": same}, oracle, []).paths
+    first = next(iter(claim.values()))
+    assert holm_verdicts([first])[0]["verdict_holm"] == "equivalent"
+    pair = holm_verdicts([first, first])
+    assert pair[0]["p_holm"] == pytest.approx(min(1.0, 2 * first.p_value))

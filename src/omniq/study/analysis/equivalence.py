@@ -31,6 +31,7 @@ class Equivalence:
     p_lower: float  # H0: difference <= -margin
     p_upper: float  # H0: difference >= +margin
     alpha: float = ALPHA
+    p_difference: float = 1.0  # two-sided Welch p of H0: difference = 0 (a direction's evidence)
 
     @property
     def p_value(self) -> float:
@@ -74,9 +75,13 @@ def tost(a: Sequence[float], b: Sequence[float], margin: float, alpha: float = A
     if se == 0:
         inside = abs(difference) < margin
         p = 0.0 if inside else 1.0
-        return Equivalence(difference, difference, difference, margin, p, p, alpha)
+        p_zero = 1.0 if difference == 0 else 0.0
+        return Equivalence(difference, difference, difference, margin, p, p, alpha, p_zero)
     df = (va + vb) ** 2 / (va**2 / (x.size - 1) + vb**2 / (y.size - 1))
     half = float(stats.t.ppf(1 - alpha, df)) * se
     p_lower = float(stats.t.sf((difference + margin) / se, df))
     p_upper = float(stats.t.cdf((difference - margin) / se, df))
-    return Equivalence(difference, difference - half, difference + half, margin, p_lower, p_upper, alpha)
+    p_zero = float(2 * stats.t.sf(abs(difference) / se, df))
+    return Equivalence(
+        difference, difference - half, difference + half, margin, p_lower, p_upper, alpha, p_zero
+    )

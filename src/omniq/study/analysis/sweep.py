@@ -5,7 +5,10 @@ Per method and protocol a cell keeps the normalised score with its interval, the
 smoothness measures of `KEPT_SMOOTHNESS`, and against conventional Q-learning the ratio of normalised
 IQMs with its interval and whether that interval decides (excludes 1), and P(faster), each percentile
 bootstrap's size and coverage measured at the cell's seeds beside it (`ratio_to_conventional_calibration`,
-`p_better_calibration`; `omniq.study.analysis.calibration`). A cell whose
+`p_better_calibration`; `omniq.study.analysis.calibration`). Where a cell has fuzzy and conventional
+runs whose logs measured their paths, it also decides the geometric "smoother paths" claim per
+measure of `GEOMETRY` (`paths_claim`: TOST of fuzzy's excess over the oracle against conventional's,
+within 15 % of conventional's excess), Holm-corrected over the measures. A cell whose
 jobs failed says so and shows no numbers for what failed. `SweepResult.to_dict` is sweep.json's
 content, these classes its schema, key for key.
 """
@@ -13,8 +16,11 @@ content, these classes its schema, key for key.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from omniq.study.analysis.equivalence import Equivalence
+from omniq.study.analysis.geometry import GEOMETRY, paths_claim
+from omniq.study.analysis.resampling import holm
 from omniq.study.analysis.results import Calibrated, Measures, Scores, interval_side
 from omniq.study.analysis.scores import comparison, method_scores
 from omniq.study.analysis.smoothness import smoothness_summary
@@ -100,16 +106,64 @@ class CellSummary:
     values: dict[str, object]  # every swept setting's value in the cell
     failed: list[str]  # one line per failed job
     methods: dict[str, MethodCell]  # empty where the oracle failed
+    paths: dict[str, Equivalence] = field(default_factory=dict)  # `paths_claims`'s, by measure
 
     def to_dict(self) -> dict:
-        """JSON-ready form (one of sweep.json's cells)."""
+        """JSON-ready form (one of sweep.json's cells); each paths claim with its Holm-corrected
+        verdict (`holm_verdicts`)."""
         return {
             "label": self.label,
             "changes": dict(self.changes),
             "values": dict(self.values),
             "failed": list(self.failed),
             "methods": {name: m.to_dict() for name, m in self.methods.items()},
+            "paths": {
+                key: {**claim.to_dict(), **corrected}
+                for (key, claim), corrected in zip(
+                    self.paths.items(), holm_verdicts(list(self.paths.values()))
+                )
+            },
         }
+
+
+CLAIM = {"smaller": "holds", "larger": "fails", "equivalent": "equivalent", "undecided": "undecided"}
+"""What a verdict on fuzzy - conventional says of "smoother paths" (lower is smoother)."""
+
+
+def holm_verdicts(claims: list[Equivalence]) -> list[dict[str, object]]:
+    """The claims' verdicts as a family, Holm-corrected: "equivalent" where the Holm-adjusted TOST p
+    is below alpha, else "smaller" or "larger" where the Holm-adjusted two-sided Welch p of a
+    difference is (its sign says which), else "undecided"; with what each says of the claim
+    (`CLAIM`)."""
+    if not claims:
+        return []
+    tost_p, zero_p = holm([c.p_value for c in claims]), holm([c.p_difference for c in claims])
+    verdicts = []
+    for claim, p_equal, p_zero in zip(claims, tost_p, zero_p):
+        if p_equal < claim.alpha:
+            verdict = "equivalent"
+        elif p_zero < claim.alpha:
+            verdict = "smaller" if claim.difference < 0 else "larger"
+        else:
+            verdict = "undecided"
+        verdicts.append(
+            {"p_holm": p_equal, "p_difference_holm": p_zero, "verdict_holm": verdict, "claim": CLAIM[verdict]}
+        )
+    return verdicts
+
+
+def paths_claims(
+    fuzzy: list[JobRecord], conventional: list[JobRecord], oracle: JobRecord
+) -> dict[str, Equivalence]:
+    """Per geometric measure with at least 2 measured seeds a side (runs logged), the smoother-paths
+    claim of fuzzy against conventional over the oracle's floor (`paths_claim`)."""
+    claims = {}
+    for key in GEOMETRY:
+        try:
+            claims[key] = paths_claim(fuzzy, conventional, oracle, key)
+        except ValueError:  # fewer than 2 measured seeds a side: the runs were not logged
+            continue
+    return claims
 
 
 @dataclass(frozen=True)
@@ -170,4 +224,6 @@ def cell_summary(
             versus = baseline if name in groups and name != BASELINE else None
             protocols.setdefault(name, {})[protocol] = _cell_scores(chosen, oracle, versus)
     summary.methods.update({name: MethodCell(seeds[name], protocols[name]) for name in protocols})
+    if runs.get("fuzzy") and runs.get(BASELINE):
+        summary.paths.update(paths_claims(runs["fuzzy"], runs[BASELINE], oracle))
     return summary

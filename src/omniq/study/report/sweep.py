@@ -14,7 +14,7 @@ from matplotlib.figure import Figure
 
 from omniq.files import strict_json, write_text
 from omniq.study.analysis.summary import BASELINE
-from omniq.study.analysis.sweep import CellScores, CellSummary, Ratio, SweepResult
+from omniq.study.analysis.sweep import CellScores, CellSummary, Ratio, SweepResult, holm_verdicts
 from omniq.study.report.formatting import format_interval, save_figure
 
 
@@ -52,6 +52,27 @@ def _table(spec: dict, rows: list[CellSummary], protocol: str) -> list[str]:
         values += [format_interval(s and s.scores.complete_runs) for s in scores.values()]
         label = cell.label + (f" (FAILED: {'; '.join(cell.failed)})" if cell.failed else "")
         lines.append("| " + " | ".join([label, *values]) + " |")
+    return lines
+
+
+def _paths_table(rows: list[CellSummary]) -> list[str]:
+    """Per cell and geometric measure, the smoother-paths claim (fuzzy against conventional over the
+    oracle's floor, TOST within the margin, Holm over the measures); empty where no cell has one."""
+    cells = [c for c in rows if c.paths]
+    if not cells:
+        return []
+    lines = [
+        "| cell | measure | fuzzy - conventional over the oracle [90 % Welch] | margin (+-) | TOST p (Holm) "
+        "| difference p (Holm) | verdict |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for cell in cells:
+        corrected = holm_verdicts(list(cell.paths.values()))
+        for (key, claim), c in zip(cell.paths.items(), corrected):
+            lines.append(
+                f"| {cell.label} | {key} | {claim.difference:+.3f} [{claim.low:+.3f}, {claim.high:+.3f}] | "
+                f"{claim.margin:.3f} | {c['p_holm']:.3f} | {c['p_difference_holm']:.3f} | **{c['verdict_holm']}** |"
+            )
     return lines
 
 
@@ -141,6 +162,18 @@ def write_sweep(results: SweepResult, out: Path) -> list[Path]:
             ("curriculum", "at the end of the curriculum (the paper's protocol)"),
         ):
             lines += ["", f"## {title}: {what}", "", *_table(spec, rows, protocol)]
+        if paths := _paths_table(rows):
+            lines += [
+                "",
+                f"## {title}: smoother paths",
+                "",
+                "Per seed, the mean over the test sets of a geometric measure of the whole run less the "
+                "oracle's on the same sets; fuzzy against conventional by two one-sided Welch t tests within "
+                "+-15 % of conventional's excess (TOST), Holm-corrected over the measures: **smaller** is "
+                "smoother, **equivalent** no difference within the margin.",
+                "",
+                *paths,
+            ]
         names = list(grid)
         pairs = list(itertools.combinations(names, 2)) or [(n, None) for n in names]
         for x_name, series in pairs:
