@@ -197,3 +197,11 @@ def test_the_command_line(tmp_path) -> None:
     results = json.loads((tmp_path / "out" / "sweep.json").read_text())
     assert [c["label"] for c in results["cells"]] == ["nominal", "latency_s=0.1"]
     assert (tmp_path / "out" / "sweep_1_latency_s.png").is_file()
+    again = subprocess.run(
+        [*run, "--quiet", "--workers", "1"], capture_output=True, text=True, env=env, timeout=300
+    )
+    assert again.returncode == 0, again.stderr
+    engine = json.loads((tmp_path / "out" / "sweep.json").read_text())["engine"]
+    assert engine["computed"] == 0 and engine["costs_kept"]  # a re-analysis keeps the computing run's costs
+    assert engine["physics_steps"] == results["engine"]["physics_steps"] > 0
+    assert engine["wall_time_s"] == results["engine"]["wall_time_s"]

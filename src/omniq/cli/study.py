@@ -169,7 +169,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     from omniq.study.design.sweep import load_sweep
     from omniq.study.report.sweep import write_sweep
     from omniq.study.reproduce import check_output, plan, study_output
-    from omniq.study.sweeping import SWEEP_OUTPUT, run_sweep
+    from omniq.study.sweeping import SWEEP_OUTPUT, computing_sweep, run_sweep
 
     options = engine_options(args)
     _, store = check_output(args.out, args.store, SWEEP_OUTPUT)
@@ -185,7 +185,8 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         return 0
     with _job_bar(len({s.key for s in specs}), f"sweep {spec.name}", args.quiet) as progress:
         with study_output(args.out, args.store, SWEEP_OUTPUT) as (out, jobs):
-            results = run_sweep(spec, jobs, options.with_progress(progress))
+            earlier = computing_sweep(out, spec)  # before sweep.json is replaced
+            results = run_sweep(spec, jobs, options.with_progress(progress), earlier)
             write_sweep(results, out)
     print(f"sweep: {out / 'sweep.md'}")
     return 0
