@@ -32,6 +32,7 @@ def _comparison(ratio: float) -> dict:
     return {
         "sct_ratio": _interval(ratio, 0.2, top=10.0),
         "sct_p_value": 0.0079,
+        "sct_p_holm": 0.0474,
         "procedure": "Welch t interval on the log ratio of mean per-seed scores",
         "size_at_n": 0.05,
         "coverage_at_n": 0.94,
@@ -51,6 +52,7 @@ def _final(config: str, level: float, seeds: list[int]) -> dict:
         "training_cpu_s": {"mean": 800.0, "min": 790.0, "max": 810.0},
         "cpu_s_per_1000_steps": 5.33,
         "test_sct_mean": level,
+        "test_sct_by_seed": {"mean": level, "min": level - 0.1, "max": level + 0.1},
         "scores": {
             "seeds": len(seeds),
             "sct": _interval(level),
@@ -118,7 +120,9 @@ def test_the_page_renders_from_a_pooled_results_json(tmp_path: Path) -> None:
     text = _render(tmp_path, pooled())
     assert "{{" not in text and "PPO" in text and "DQN" in text and "150,000 control steps" in text
     assert "| DQN | `study` | 5 | 150,000 | 0.620 [0.570, 0.670] |" in text
-    assert "1.20 [1.00, 1.40] (p 0.008; 0.050, 0.940)" in text  # the calibrated comparison, with its size
+    assert (
+        "1.20 [1.00, 1.40] (p 0.008, Holm 0.047; 0.050, 0.940)" in text
+    )  # the calibrated comparison, with its size
     assert "every planned final seed of each algorithm (5: 100, 101, 102, 103, 104)" in text
     assert "validation sets G2-05-G2-08" in text and "sets G2-01-G2-04" in text
     assert "withdrawn" in text and "0.426" not in text
@@ -173,3 +177,14 @@ def test_spread_and_a_crossing_never_reached() -> None:
     never = {"steps": {"point": 150_000, "low": 150_000, "high": 150_000}, "after": 150_000}
     never |= {"censored_at": 150_000, "point_censored": True, "high_censored": True}
     assert B.crossing_text(never, 5).startswith(">= 150,000 [")
+
+
+def test_the_pool_s_comparisons_are_one_holm_family() -> None:
+    pooled = {
+        algo: {"final": {"versus_tabular": {m: {"sct_p_value": p} for m, p in zip(("a", "b", "c"), ps)}}}
+        for algo, ps in (("dqn", (0.01, 0.04, 0.5)), ("ppo", (0.02, 0.03, 0.9)))
+    }
+    pooled["sac"] = {"tuning": {}, "best": None}  # tuned only: no comparisons
+    B.holm_family(pooled)
+    adjusted = [pooled[a]["final"]["versus_tabular"][m]["sct_p_holm"] for a in ("dqn", "ppo") for m in "abc"]
+    assert adjusted == [0.06, 0.12, 1.0, 0.1, 0.12, 1.0]  # 6 x 0.01, then 5 x 0.02, 4 x 0.03 (kept monotone)

@@ -3,7 +3,8 @@ pool`): their final policies' scores with the study's whole-policy intervals, th
 the study summarises a variant's (`omniq.study.analysis.curves`), and their SCT against the tabular
 methods' at the budget-5000 study (`findings/budget-5000/`) by the study's calibrated comparison
 (`omniq.study.analysis.scores.comparison`: Welch t interval of the ratio of mean per-seed SCT, exact
-permutation p-value, their size and coverage measured at these seed counts).
+permutation p-value, their size and coverage measured at these seed counts), the p-values of one pool
+Holm-corrected as one family.
 
 The seed reports are the script's JSON files (a final seed's: its training's numbers, its curve and its
 `omniq.evaluate_policy` result); everything here reads those dicts and returns results.json's parts.
@@ -26,6 +27,7 @@ from omniq.files import strict_json, write_text
 from omniq.inputs import read_json
 from omniq.provenance import git_revision, versions
 from omniq.study.analysis.curves import Crossing, points_curve
+from omniq.study.analysis.resampling import holm
 from omniq.study.analysis.scores import comparison
 from omniq.study.analysis.statistics import Interval
 from omniq.study.base.records import JobRecord
@@ -119,6 +121,7 @@ def pool_final(
         "training_cpu_s": spread(cpu),
         "cpu_s_per_1000_steps": None if spread(cpu) is None else round(1000 * spread(cpu)["mean"] / steps, 2),
         "test_sct_mean": round(float(np.mean([np.mean(r["sct"]) for r in seeds])), 6),
+        "test_sct_by_seed": spread([float(np.mean(r["sct"])) for r in seeds]),
         **summarise(records, oracle, LONG_TARGET_TIME_LIMIT),
         "curve": curve.to_dict(),
         "at_tabular_budget": _at(curve.to_dict(), budget),
@@ -220,7 +223,21 @@ def pool_algorithms(
             pooled[algo] = {"tuning": table, "best": best_of(table)}
             if finals:
                 pooled[algo]["final"] = pool_final(finals, oracle, tabular, budget)
+    holm_family(pooled)
     return pooled
+
+
+def holm_family(pooled: Mapping[str, dict]) -> None:
+    """Add to every comparison of the pooled algorithms with a tabular method its Holm-adjusted
+    permutation p-value (`sct_p_holm`): the comparisons of one pool are one family."""
+    entries = [
+        versus
+        for entry in pooled.values()
+        for versus in entry.get("final", {}).get("versus_tabular", {}).values()
+        if versus.get("sct_p_value") is not None
+    ]
+    for versus, adjusted in zip(entries, holm([v["sct_p_value"] for v in entries])):
+        versus["sct_p_holm"] = round(adjusted, 4)
 
 
 def check_out(out: Path, settings: Mapping, marker_name: str) -> str | None:
