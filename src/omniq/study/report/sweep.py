@@ -76,6 +76,24 @@ def _paths_table(rows: list[CellSummary]) -> list[str]:
     return lines
 
 
+def _paths_section(title: str, rows: list[CellSummary]) -> list[str]:
+    """sweep.md's "smoother paths" section of a grid (`_paths_table`), or nothing."""
+    paths = _paths_table(rows)
+    if not paths:
+        return []
+    return [
+        "",
+        f"## {title}: smoother paths",
+        "",
+        "Per seed, the mean over the test sets of a geometric measure of the whole run less the "
+        "oracle's on the same sets; fuzzy against conventional by two one-sided Welch t tests within "
+        "+-15 % of conventional's excess (TOST), Holm-corrected over the measures: **smaller** is "
+        "smoother, **equivalent** no difference within the margin.",
+        "",
+        *paths,
+    ]
+
+
 def _figure(spec: dict, rows: list[CellSummary], x_name: str, series: str | None, out: Path) -> Path:
     """The ratio to conventional of every other method per cell, with its interval, against
     `x_name` (one line per value of `series`); filled markers where the interval excludes 1."""
@@ -162,18 +180,7 @@ def write_sweep(results: SweepResult, out: Path) -> list[Path]:
             ("curriculum", "at the end of the curriculum (the paper's protocol)"),
         ):
             lines += ["", f"## {title}: {what}", "", *_table(spec, rows, protocol)]
-        if paths := _paths_table(rows):
-            lines += [
-                "",
-                f"## {title}: smoother paths",
-                "",
-                "Per seed, the mean over the test sets of a geometric measure of the whole run less the "
-                "oracle's on the same sets; fuzzy against conventional by two one-sided Welch t tests within "
-                "+-15 % of conventional's excess (TOST), Holm-corrected over the measures: **smaller** is "
-                "smoother, **equivalent** no difference within the margin.",
-                "",
-                *paths,
-            ]
+        lines += _paths_section(title, rows)
         names = list(grid)
         pairs = list(itertools.combinations(names, 2)) or [(n, None) for n in names]
         for x_name, series in pairs:
