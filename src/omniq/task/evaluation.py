@@ -8,12 +8,12 @@ a set is the simulated time until its last target ended; missed targets are repo
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 
-from omniq.errors import OmniqError
+from omniq.errors import OmniqError, PhysicsFailure
 from omniq.inputs import (
     MAX_NAME_LENGTH,
     MAX_TARGETS,
@@ -27,8 +27,9 @@ from omniq.inputs import (
 from omniq.learning.agents import Blend, decision_names
 from omniq.learning.oracle import Oracle
 from omniq.sim.physics import OmniPhysics
+from omniq.task.batch_evaluation import GreedyRun, greedy_episodes
 from omniq.task.env import TargetReaching, TaskConfig, checked_targets, leg_limits, make_env
-from omniq.task.episodes import Controller, StepLog, run_episode
+from omniq.task.episodes import Controller, EpisodeResult, StepLog, run_episode
 from omniq.task.legs import sct, spl
 from omniq.task.policies import ObservationPolicy
 from omniq.task.training import load_policy
@@ -201,6 +202,48 @@ def check_targets(sets: list[TestSet], task: TaskConfig) -> None:
         TargetReaching(test_set.targets, task)
 
 
+@dataclass(frozen=True)
+class SetRun:
+    """One evaluation to make: `controller` greedily through `test_set`, its sensor noise seeded with
+    `seed` (as `evaluate(controller, test_set, seed=seed)` makes it)."""
+
+    controller: Controller | ObservationPolicy
+    test_set: TestSet
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_instance(self.test_set, TestSet, "test_set", "a TestSet")
+
+
+SetOutcome = tuple["SetResult | PhysicsFailure", int]  # a run's result (or failure), its physics steps
+
+
+def evaluate_batch(
+    runs: Sequence[SetRun],
+    *,
+    task: TaskConfig | None = None,
+    model: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[SetOutcome]:
+    """Every run of `runs` (one task, one model) at once, in lockstep (`omniq.task.batch_evaluation`):
+    each one's SetResult, bit-identical to `evaluate` of it alone, or the PhysicsFailure that ended it
+    (the others go on), with the physics steps it took. `progress` hears (run, targets ended) after
+    every control period."""
+    for run in runs:
+        check_instance(run, SetRun, "runs", "SetRun instances")
+    task = task or TaskConfig()
+    episodes = greedy_episodes(
+        [GreedyRun(run.controller, run.test_set.targets, run.seed) for run in runs],
+        task=task,
+        model=model,
+        progress=progress,
+    )
+    return [
+        (e if isinstance(e, PhysicsFailure) else set_result(run.test_set, task, e), steps)
+        for run, (e, steps) in zip(runs, episodes)
+    ]
+
+
 def evaluate(
     controller: Controller | ObservationPolicy,
     test_set: TestSet,
@@ -212,14 +255,19 @@ def evaluate(
     progress: Callable[[int], None] | None = None,
 ) -> SetResult:
     """Run `controller` greedily through one test set (`seed`: of the sensor noise of `task.faults`);
-    `progress` hears, at every physics frame, how many of its targets have ended (reached or missed)."""
-    check_instance(test_set, TestSet, "test_set", "a TestSet")
+    `progress` hears, after every control step, how many of its targets have ended (reached or
+    missed). Unlogged, it is `evaluate_batch` of this one run; PhysicsFailure where the physics fails."""
+    run = SetRun(controller, test_set, seed)
     SEED.check(seed, "seed")
-    if not isinstance(controller, ObservationPolicy) and not callable(getattr(controller, "greedy", None)):
-        raise TypeError(
-            f"controller must be an omniq controller or ObservationPolicy, got {controller!r}"[:200]
-        )
-    env = make_env(targets=test_set.targets, task=task or TaskConfig(), model=model, noise_seed=seed)
+    GreedyRun(controller, test_set.targets, seed)  # the controller checked before anything is built
+    task = task or TaskConfig()
+    if log is None:
+        tell = None if progress is None else (lambda _, ended: progress(ended))
+        [(result, _)] = evaluate_batch([run], task=task, model=model, progress=tell)
+        if isinstance(result, PhysicsFailure):
+            raise result
+        return result
+    env = make_env(targets=test_set.targets, task=task, model=model, noise_seed=seed)
     if progress is not None:  # every target but the one on show has ended
 
         def report(physics: OmniPhysics) -> None:
@@ -227,19 +275,22 @@ def evaluate(
             progress(len(shown) - (bool(shown) and shown[-1].ended_s is None))
 
         env.physics.frame_observers.append(report)
-    result = run_episode(env, controller, log=log)
+    return set_result(test_set, task, run_episode(env, controller, log=log))
+
+
+def set_result(test_set: TestSet, task: TaskConfig, result: EpisodeResult) -> SetResult:
+    """What a greedy episode through `test_set` under `task` measured."""
     outcomes = result.outcomes
-    task_: TargetReaching = env.task
     per_target = tuple(
         (o.duration_s if o.duration_s is not None else result.elapsed_s - o.appeared_s) for o in outcomes
     )
-    limits = leg_limits(task_.config, task_.partition)
-    never_shown = len(task_.targets) - len(outcomes)  # the episode ended before they appeared
+    limits = leg_limits(task, task.goal_partition())
+    never_shown = len(test_set.targets) - len(outcomes)  # the episode ended before they appeared
     return SetResult(
         name=test_set.name,
         elapsed_s=max((o.ended_s if o.ended_s is not None else result.elapsed_s) for o in outcomes),
         reached=result.reached,
-        targets=len(task_.targets),
+        targets=len(test_set.targets),
         per_target_s=per_target,
         missed=tuple(i + 1 for i, o in enumerate(outcomes) if not o.reached),
         appeared_s=tuple(o.appeared_s for o in outcomes),
