@@ -47,6 +47,19 @@ def test_a_batch_of_one_is_todays_training_with_checkpoints() -> None:
     assert [p.control_steps for p in batched.curve] == [12, 24]
 
 
+def test_checkpoints_measured_together_in_a_batch_are_each_seeds_own() -> None:
+    """Three seeds' checkpoints fall at the same periods (their budgets: 27, 24 and 30 control steps)
+    and are measured in one lockstep batch: each curve is the one `train` gives alone."""
+    configs = [replace(c, checkpoint_every=12, checkpoint_sets=2) for c in _configs([7, 8, 9])]
+    batch = train_batch(configs)
+    for result, config in zip(batch, configs):
+        alone = train(config)
+        _same(result, alone)
+        assert result.checkpoint_steps == alone.checkpoint_steps > 0
+        assert [p.control_steps for p in result.curve] == [12, 24]
+    assert len({tuple(r.curve) for r in batch}) > 1  # the seeds' curves differ
+
+
 def test_a_seed_trains_the_same_alone_and_in_a_batch_of_4() -> None:
     configs = _configs(range(4))
     batch = train_batch(configs)

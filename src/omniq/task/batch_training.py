@@ -3,7 +3,8 @@
 `train_batch` trains N configurations that share a robot and a task (`batch_key`: the model, the
 task with its faults, the learner's kind) as `omniq.task.trainer.train` trains each alone: every world follows its
 own `training_schedule`, learns with its own random stream and its own sensor-noise stream, and
-keeps its own checkpoints, while the batch steps every world that is still training through one
+keeps its own checkpoints (those of every world that fall at one period are measured together, in
+one lockstep evaluation: `omniq.task.checkpoints.measure_together`), while the batch steps every world that is still training through one
 `step_worlds` call per control period (`omniq.task.batch_episodes` applies the task's rules to each
 world's frames). A world whose episode ends starts its next one at the next period; a world whose
 training ends leaves the batch. A seed's Q table, history, curve and elapsed times are bit-identical
@@ -25,7 +26,7 @@ from omniq.learning.base import Decision
 from omniq.learning.batch import StackedAgents
 from omniq.sim.batch import BatchRollout, batch_rollout, step_worlds
 from omniq.task.batch_episodes import BatchWorld, apply_frames_batch, command_worlds
-from omniq.task.checkpoints import Checkpoints
+from omniq.task.checkpoints import Checkpoints, Due, measure_together
 from omniq.task.env import make_env
 from omniq.task.episodes import EpisodeResult
 from omniq.task.schedule import EpisodeRequest, Schedule, ScheduleEnd, training_schedule
@@ -156,14 +157,19 @@ def _period(runs: list[_Training], which: list[int], agents: StackedAgents, roll
         # a missed target only truncates
         [last and runs[i].world.task.goal_reached() for (i, _, _), (*_, last) in zip(stepped, ended)],
     )  # each learner from its own transition (the order across worlds changes nothing: no state is shared)
+    due: list[tuple[int, Due]] = []  # the checkpoints that fall now: measured together
     for (i, _, _), (reward, distance, angle, last) in zip(stepped, ended):
         run = runs[i]
         run.total += reward
         run.observed = (distance, angle)
-        if run.checkpoints is not None:
-            run.checkpoints.after_step(agents.agents[i], run.history, run.world.env)
+        seconds = None if run.checkpoints is None else run.checkpoints.count_step(run.history, run.world.env)
+        if seconds is not None:
+            due.append((i, run.checkpoints.due(agents.agents[i], len(run.history), seconds)))
         if last or (run.request.max_steps is not None and run.steps >= run.request.max_steps):
             run.finish_episode()
+    for (i, _), failure in zip(due, measure_together([d for _, d in due])):
+        if failure is not None:  # the checkpoint's physics failed: its training fails, as alone
+            runs[i].failure, runs[i].request = failure, None
 
 
 def _result(run: _Training, q: np.ndarray, wall: float) -> TrainingResult | PhysicsFailure:

@@ -9,7 +9,10 @@ over the whole training, curriculum and continuation, so mid-episode where it fa
 sets `omniq tune` selects on)
 (`omniq.task.target_sets`, seed 2, disjoint from the test sets): no learning, no exploration, each
 set in an environment of its own (its own physics, and its own sensor-noise stream seeded with the
-training's seed, so every checkpoint sees the same noise). Training's random streams, environment
+training's seed, so every checkpoint sees the same noise), all sets of a checkpoint stepped in
+lockstep (`omniq.task.evaluation.evaluate_batch`: each set's result is the one it has alone), and
+in a batched training (`omniq.task.batch_training`) the sets of every world whose checkpoint falls
+at one control period in one batch (`measure_together`). Training's random streams, environment
 and parameters are untouched: a training with checkpoints learns the bit-identical parameters of
 the same training without them. Their physics steps are counted apart (`physics_steps`; training's
 own are the rest of `OmniPhysics.steps_taken`).
@@ -24,17 +27,16 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import fields
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import ClassVar
 
 from dm_control.rl import control
 
-from omniq.errors import OmniqError
+from omniq.errors import OmniqError, PhysicsFailure
 from omniq.inputs import json_number, read_json
 from omniq.learning.agents import Agent
-from omniq.sim.physics import OmniPhysics
-from omniq.task.evaluation import TestSet, evaluate
+from omniq.task.evaluation import SetResult, SetRun, TestSet, evaluate_batch
 from omniq.task.target_sets import shipped_generated_sets
 from omniq.task.training import CURVE_FILE, CurvePoint, EpisodeRecord, TrainingConfig
 
@@ -63,39 +65,79 @@ class Checkpoints:
     def after_step(self, agent: Agent, history: Sequence[EpisodeRecord], env: control.Environment) -> None:
         """Training made one more control step in `env` (its episodes so far in `history`); a
         checkpoint where the count reaches a multiple of `checkpoint_every` (or one of `checkpoint_at`)."""
+        seconds = self.count_step(history, env)
+        if seconds is not None:
+            [failure] = measure_together([self.due(agent, len(history), seconds)])
+            if failure is not None:
+                raise failure
+
+    def count_step(self, history: Sequence[EpisodeRecord], env: control.Environment) -> float | None:
+        """Count one more control step of training in `env`; where a checkpoint falls now, the
+        simulated seconds of experience so far (its `sim_seconds`), else None."""
         self.control_steps += 1
         every = self.config.checkpoint_every
         if (self.control_steps % every) if every is not None else (self.control_steps not in self.at):
-            return
-        seconds = sum(h.elapsed_s for h in history) + float(env.physics.data.time)
-        self.points.append(self.measure(agent, len(history), seconds))
+            return None
+        return sum(h.elapsed_s for h in history) + float(env.physics.data.time)
 
-    def measure(self, agent: Agent, episode: int, sim_seconds: float) -> CurvePoint:
-        """The greedy policy of a copy of `agent`'s parameters on the sets, now."""
+    def due(self, agent: Agent, episode: int, sim_seconds: float) -> Due:
+        """The checkpoint that falls now (training's `episode`, `sim_seconds` of experience), to be
+        measured (`measure_together`): the greedy policy of a copy of `agent`'s parameters now, on
+        each set."""
         policy = self.config.agent()
         policy.q[:] = agent.q  # a copy: nothing the check does reaches the learner
-        before, start = OmniPhysics.steps_taken, time.perf_counter()
-        try:
-            results = [
-                evaluate(
-                    policy, test_set, task=self.config.task, model=self.config.model, seed=self.config.seed
-                )
-                for test_set in self.sets
-            ]
-        finally:
-            Checkpoints.seconds_taken += time.perf_counter() - start
-        self.physics_steps += OmniPhysics.steps_taken - before
-        return CurvePoint(
-            self.control_steps,
-            round(sim_seconds, 6),
-            episode,
-            round(sum(r.sct for r in results) / len(results), 6),
-            round(sum(r.reached for r in results) / sum(r.targets for r in results), 6),
+        runs = tuple(SetRun(policy, test_set, self.config.seed) for test_set in self.sets)
+        return Due(self, runs, episode, sim_seconds)
+
+    def add_point(self, episode: int, sim_seconds: float, results: Sequence[SetResult], steps: int) -> None:
+        """The point of the checkpoint now, from the sets' `results` (which took `steps` physics steps)."""
+        self.physics_steps += steps
+        self.points.append(
+            CurvePoint(
+                self.control_steps,
+                round(sim_seconds, 6),
+                episode,
+                round(sum(r.sct for r in results) / len(results), 6),
+                round(sum(r.reached for r in results) / sum(r.targets for r in results), 6),
+            )
         )
 
     def curve(self) -> list[CurvePoint]:
         """The points so far."""
         return list(self.points)
+
+
+@dataclass(frozen=True)
+class Due:
+    """A checkpoint that falls now: whose, its runs (`Checkpoints.due`), its training episode and seconds."""
+
+    checkpoints: Checkpoints
+    runs: tuple[SetRun, ...]
+    episode: int
+    sim_seconds: float
+
+
+def measure_together(due: Sequence[Due]) -> list[PhysicsFailure | None]:
+    """Every checkpoint of `due` (of one task and model: a batch's) measured at once: the sets of all
+    of them evaluated in one lockstep batch (`evaluate_batch`; each set's result the one it has alone),
+    each one's point added. For each, the PhysicsFailure of one of its sets (no point added), or None."""
+    if not due:
+        return []
+    config = due[0].checkpoints.config
+    start = time.perf_counter()
+    try:
+        runs = [run for d in due for run in d.runs]
+        outcomes = iter(evaluate_batch(runs, task=config.task, model=config.model))
+    finally:
+        Checkpoints.seconds_taken += time.perf_counter() - start
+    failures: list[PhysicsFailure | None] = []
+    for d in due:
+        own = [next(outcomes) for _ in d.runs]
+        failure = next((r for r, _ in own if isinstance(r, PhysicsFailure)), None)
+        if failure is None:
+            d.checkpoints.add_point(d.episode, d.sim_seconds, [r for r, _ in own], sum(s for _, s in own))
+        failures.append(failure)
+    return failures
 
 
 def load_curve(policy_dir: str | Path) -> list[CurvePoint]:
