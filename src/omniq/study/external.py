@@ -29,7 +29,7 @@ from omniq.study.analysis.scores import method_scores
 from omniq.study.analysis.smoothness import smoothness_summary
 from omniq.study.analysis.target_sets import generated_scores, long_limit
 from omniq.study.base.records import JobRecord
-from omniq.study.run.execute import evaluate_sets
+from omniq.study.run.evaluations import evaluate_sets
 from omniq.task.env import TaskConfig
 from omniq.task.episodes import Controller
 from omniq.task.evaluation import TestSet, shipped_test_sets

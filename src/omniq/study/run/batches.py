@@ -6,9 +6,10 @@ and device, `JobSpec.backend`) and the shape of their
 budget (the budget, the episode caps, the checkpoints, so that the worlds of a batch train about
 equally long) into batches of at most `worlds` jobs, in the order given (longest first); every
 other job (the oracle, evaluation jobs) is a batch of one. `compute_batch` trains a batch's jobs
-with `train_batch` (a batch of one with `train`, as always) and then evaluates and stores each job
-in turn: a killed batch leaves every job whose evaluation had finished stored, and none of the
-others; a rerun recomputes only those. A job's record is the record it has computed alone (a
+with `train_batch` (a batch of one with `train`, as always), evaluates them (`execute_batch`: the
+logged runs job after job, the unlogged runs of all jobs in lockstep) and then stores each job in
+turn: a killed batch leaves none of its jobs stored until all its evaluations have finished, and
+every job it had stored after; a rerun recomputes only the others. A job's record is the record it has computed alone (a
 seed's training does not depend on its batch), but for its wall times and `batch_size`. A batch runs
 on its jobs' backend (`omniq.sim.backends.using`): a MuJoCo Warp batch's worlds step in lockstep on
 Warp (`omniq.sim.warp_backend.WarpBatch`), its evaluations on Warp too.
@@ -21,7 +22,7 @@ from collections.abc import Sequence
 from omniq.errors import PhysicsFailure
 from omniq.sim.backends import using
 from omniq.study.base.jobspec import JobSpec
-from omniq.study.run.execute import PHYSICS_FAILURES, Outcome, _reason, compute, execute
+from omniq.study.run.execute import Outcome, _reason, compute, execute_batch
 from omniq.study.run.store import JobStore
 from omniq.task.batch_training import batch_key, train_batch
 
@@ -74,18 +75,15 @@ def _compute_batch(batch: Batch, store_root: str) -> list[Outcome]:
         return [compute(batch[0], store_root)]
     store = JobStore(store_root)
     results = train_batch([spec.training for spec in batch])
+    works = [store.new_work_folder(spec) for spec in batch]
+    trained = [(s, w, r) for s, w, r in zip(batch, works, results) if not isinstance(r, PhysicsFailure)]
+    records = iter(execute_batch([(s, w, None, (r, r.physics_steps, len(batch))) for s, w, r in trained]))
     outcomes: list[Outcome] = []
-    for spec, result in zip(batch, results):
-        work = store.new_work_folder(spec)
-        if isinstance(result, PhysicsFailure):
-            store.record_failure(spec, work, _reason(result))
-            outcomes.append(("failed", _reason(result), 0))
-            continue
-        try:
-            record = execute(spec, work, trained=(result, result.physics_steps, len(batch)))
-        except PHYSICS_FAILURES as exc:
-            store.record_failure(spec, work, _reason(exc))
-            outcomes.append(("failed", _reason(exc), 0))
+    for spec, work, result in zip(batch, works, results):
+        record = result if isinstance(result, PhysicsFailure) else next(records)
+        if isinstance(record, PhysicsFailure):
+            store.record_failure(spec, work, _reason(record))
+            outcomes.append(("failed", _reason(record), 0))
             continue
         store.commit(spec, work, record)
         outcomes.append(("done", store.load(spec), record.physics_steps))

@@ -3,30 +3,27 @@ measure the logged paths (`execute`), or the same into a job store, as a worker 
 
 Every policy job trains with the curriculum and the continuation episodes, runs the greedy policy
 through the test sets with MCAP logs, both as it stood at the end of the curriculum (the paper's
-protocol) and at the end (ours), and measures each logged path (`omniq.logs.measures`).
+protocol) and at the end (ours), and measures each logged path (`omniq.logs.measures`); then its
+unlogged runs (the sets with a miss again at the longer limit, the generated sets) go in lockstep,
+with those of every job of a batch done together (`execute_batch`; `omniq.study.run.evaluations`).
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
-from dataclasses import replace
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from omniq.errors import PhysicsFailure
 from omniq.learning.agents import decision_names
 from omniq.learning.oracle import Oracle
-from omniq.logs.legs import leg_shapes
-from omniq.logs.measures import log_measures
-from omniq.logs.recording import evaluation_log
 from omniq.sim.physics import OmniPhysics
 from omniq.study.base.jobspec import JobSpec
 from omniq.study.base.records import EpisodeHistory, JobRecord, SetRecord, TrainingRecord
+from omniq.study.run.evaluations import Recorded, Unlogged, evaluate_sets, evaluate_unlogged
 from omniq.study.run.store import JobStore
-from omniq.task.env import TaskConfig
 from omniq.task.episodes import Controller
-from omniq.task.evaluation import TestSet, evaluate
-from omniq.task.policies import ObservationPolicy
 from omniq.task.trainer import train
 from omniq.task.training import (
     Policy,
@@ -55,60 +52,14 @@ def _evaluate(
     )
 
 
-def evaluate_sets(
-    controller: Controller | ObservationPolicy,
-    test_sets: Sequence[TestSet],
-    *,
-    task: TaskConfig,
-    model: str | None,
-    seed: int,
-    log_dir: Path | None,
-    metadata: dict,
-) -> list[SetRecord]:
-    """Evaluate `controller` on each set (with an MCAP log <log_dir>/<set>.mcap carrying `metadata`,
-    unless `log_dir` is None) and measure the logged path; `seed`: of the sensor noise."""
-    rows = []
-    for test_set in test_sets:
-        recorder = None if log_dir is None else evaluation_log(log_dir, metadata, test_set.name, keep=True)
-        result = evaluate(controller, test_set, task=task, model=model, log=recorder, seed=seed)
-        paths = legs = None
-        if recorder is not None and recorder.episode_log is not None:
-            paths = log_measures(recorder.episode_log)  # what read_episode of the file gives, unread
-            bounds = [(a, a + t) for a, t in zip(result.appeared_s, result.per_target_s)]
-            reached = [i not in result.missed for i in range(1, len(bounds) + 1)]
-            legs = leg_shapes(recorder.episode_log, bounds, reached)
-        rows.append(
-            SetRecord(
-                result.name,
-                result.elapsed_s,
-                result.reached,
-                result.targets,
-                result.per_target_s,
-                result.missed,
-                result.appeared_s,
-                str(recorder.path) if recorder is not None else "",
-                paths,
-                result.per_target_spl,
-                result.per_target_sct,
-                result.per_target_least_s,
-                *(legs or (None, None)),
-            )
-        )
-    return rows
-
-
-def _again_longer(controller, spec: JobSpec, records: list[SetRecord]) -> list[SetRecord]:
-    """The sets of `records` that missed a target, run again (no logs) at `spec.long_limit` per
+def _again_longer(controller, spec: JobSpec, records: list[SetRecord]) -> Unlogged:
+    """The sets of `records` that missed a target, to run again (no logs) at `spec.long_limit` per
     target: the greedy policy and the physics are deterministic, so a run without a miss would be
-    the same at both limits (nothing when `spec` has no longer limit)."""
-    if spec.long_limit is None:
-        return []
-    missed = {r.name for r in records if r.missed}
-    sets = [s for s in spec.test_sets if s.name in missed]
-    task = replace(spec.task, target_time_limit=spec.long_limit)
-    return evaluate_sets(
-        controller, sets, task=task, model=spec.model, seed=spec.seed, log_dir=None, metadata={}
-    )
+    the same at both limits (no sets when `spec` has no longer limit)."""
+    missed = {r.name for r in records if r.missed} if spec.long_limit is not None else set()
+    sets = tuple(s for s in spec.test_sets if s.name in missed)
+    task = spec.task if spec.long_limit is None else replace(spec.task, target_time_limit=spec.long_limit)
+    return Unlogged(controller, sets, task, spec.model, spec.seed)
 
 
 def _training_record(result: TrainingResult, policy: Path, curriculum: TrainingResult, first: Path):
@@ -136,50 +87,107 @@ def execute(
 ) -> JobRecord:
     """Do one job, writing its policies and logs under `folder`; return its record. An evaluation
     job evaluates the policies of `source`, the finished record of `spec.policy`; a policy job whose
-    training a batch has done (`trained`: its result and the physics steps it took) only evaluates."""
+    training a batch has done (`trained`: its result, the physics steps it took, the batch's size)
+    only evaluates. PhysicsFailure where its physics failed."""
+    [record] = execute_batch([(spec, folder, source, trained)])
+    if isinstance(record, PhysicsFailure):
+        raise record
+    return record
+
+
+Job = tuple[JobSpec, Path, "JobRecord | None", "Trained | None"]  # what `execute` takes
+
+
+def execute_batch(jobs: Sequence[Job]) -> list[JobRecord | PhysicsFailure]:
+    """Do every job of `jobs` as `execute` does it: each one's training (where not done) and logged
+    runs one job after another, then the unlogged runs of all of them (the re-runs at the longer
+    limit, the generated sets) in lockstep (`evaluate_unlogged`). Each job's record is the one it has
+    alone (its wall time, `job_wall_s`, is its own part's and an even share of the lockstep part's),
+    or the PhysicsFailure that ended it (the others go on)."""
+    started: list[_Started | PhysicsFailure] = []
+    for job in jobs:
+        try:
+            started.append(_start(*job))
+        except PHYSICS_FAILURES as exc:
+            started.append(exc)
+    live = [job for job in started if not isinstance(job, PhysicsFailure)]
+    requests = [request for job in live for request in job.unlogged()]
+    start = time.perf_counter()
+    recorded = iter(evaluate_unlogged(requests))
+    share = (time.perf_counter() - start) / max(1, len(live))
+    return [job if isinstance(job, PhysicsFailure) else job.record(recorded, share) for job in started]
+
+
+@dataclass
+class _Started:
+    """A job whose training and logged runs are done: what its unlogged runs and its record need."""
+
+    spec: JobSpec
+    wall_s: float  # of the part done
+    steps: int  # physics steps of the part done (its training's too)
+    final: Evaluated
+    curriculum: Evaluated
+    training: TrainingRecord | None
+    batch_size: int
+
+    def unlogged(self) -> list[Unlogged]:
+        """Its unlogged runs: the re-runs at the longer limit (of the curriculum's policy too, where it
+        is another), the final policy on the generated sets."""
+        (final, sets), (first, curriculum_sets), spec = self.final, self.curriculum, self.spec
+        requests = [_again_longer(final, spec, sets)]
+        if curriculum_sets is not sets:
+            requests.append(_again_longer(first, spec, curriculum_sets))
+        requests.append(Unlogged(final, tuple(spec.generated_sets), spec.task, spec.model, spec.seed))
+        return requests
+
+    def record(self, recorded: Iterator[Recorded], share_s: float) -> JobRecord | PhysicsFailure:
+        """Its record, from the next of `recorded` (its unlogged runs' records, in `unlogged`'s order),
+        or the first PhysicsFailure among them."""
+        own = [next(recorded) for _ in self.unlogged()]
+        failure = next((r for r, _ in own if isinstance(r, PhysicsFailure)), None)
+        if failure is not None:
+            return failure
+        spec, (_, sets), (_, curriculum_sets) = self.spec, self.final, self.curriculum
+        long_sets, *rest, generated = (records for records, _ in own)
+        curriculum_long = rest[0] if rest else long_sets
+        if spec.kind == "oracle":
+            curriculum_sets = curriculum_long = []  # the oracle has one protocol
+        return JobRecord(
+            spec.label if spec.kind != "oracle" else "oracle",
+            spec.seed,
+            sets,
+            self.training,
+            self.wall_s + share_s,
+            curriculum_sets,
+            self.steps + sum(steps for _, steps in own),
+            generated,
+            long_sets,
+            curriculum_long,
+            batch_size=self.batch_size,
+            backend=spec.backend.name,
+            device=spec.backend.device,
+        )
+
+
+def _start(spec: JobSpec, folder: Path, source: JobRecord | None, trained: Trained | None) -> _Started:
+    """A job's training (unless `trained` holds it) and logged runs (see `execute`)."""
     start = time.perf_counter()
     steps_before = OmniPhysics.steps_taken - (0 if trained is None else trained[1])
     if spec.policy is not None:
         if source is None or source.training is None:
             raise ValueError("an evaluation job needs the finished record of its policy job")
-        (final, sets), (first, curriculum_sets) = _evaluate_stored(spec, source.training, folder)
+        final, curriculum = _evaluate_stored(spec, source.training, folder)
         training = source.training
     elif spec.kind == "oracle":
         meta = {"method": "oracle", **decision_names()}
-        final = first = Oracle()
-        sets = curriculum_sets = _evaluate(final, spec, folder / "logs", meta)
+        oracle = Oracle()
+        final = curriculum = (oracle, _evaluate(oracle, spec, folder / "logs", meta))
         training = None
     else:
         done = None if trained is None else trained[0]
-        (final, sets), (first, curriculum_sets), training = _train_and_evaluate(spec, folder, done)
-    long_sets = _again_longer(final, spec, sets)
-    curriculum_long = long_sets if curriculum_sets is sets else _again_longer(first, spec, curriculum_sets)
-    generated = evaluate_sets(  # unlogged
-        final,
-        spec.generated_sets,
-        task=spec.task,
-        model=spec.model,
-        seed=spec.seed,
-        log_dir=None,
-        metadata={},
-    )
-    if spec.kind == "oracle":
-        curriculum_sets = curriculum_long = []  # the oracle has one protocol
-    return JobRecord(
-        spec.label if spec.kind != "oracle" else "oracle",
-        spec.seed,
-        sets,
-        training,
-        time.perf_counter() - start,
-        curriculum_sets,
-        _steps_since(steps_before),
-        generated,
-        long_sets,
-        curriculum_long,
-        batch_size=1 if trained is None else trained[2],
-        backend=spec.backend.name,
-        device=spec.backend.device,
-    )
+        final, curriculum, training = _train_and_evaluate(spec, folder, done)
+    wall, steps = time.perf_counter() - start, _steps_since(steps_before)
+    return _Started(spec, wall, steps, final, curriculum, training, 1 if trained is None else trained[2])
 
 
 Evaluated = tuple[Controller, list[SetRecord]]  # a policy and its runs through the test sets
