@@ -3,6 +3,11 @@
 The robot starts at rest at the origin facing +x; each target appears when the previous one is
 reached (or missed: not reached within the task's per-target time limit). The elapsed time of
 a set is the simulated time until its last target ended; missed targets are reported.
+
+`evaluate_batch` runs many (controller, set) runs of one task and model in lockstep, one physics
+call per control period for all (`omniq.task.batch_evaluation`); each run's SetResult is
+bit-identical to its run alone. `evaluate` without a log is the batch of one; with a log (an MCAP
+recorder, which follows one dm_control environment) it runs its episode through `run_episode`.
 """
 
 from __future__ import annotations
