@@ -64,3 +64,17 @@ def test_a_sweep_cell_decides_the_claim_per_measure_holm_corrected(synthetic_stu
     assert holm_verdicts([first])[0]["verdict_holm"] == "equivalent"
     pair = holm_verdicts([first, first])
     assert pair[0]["p_holm"] == pytest.approx(min(1.0, 2 * first.p_value))
+
+
+def test_the_smallest_decidable_difference_is_the_power_bound() -> None:
+    from scipy import stats
+
+    from omniq.study.analysis.equivalence import tost
+
+    a, b = [1.0, 1.2, 0.8, 1.1, 0.9], [2.0, 2.3, 1.7, 2.1, 1.9]
+    claim = tost(a, b, 0.1)
+    va, vb = np.var(a, ddof=1) / 5, np.var(b, ddof=1) / 5
+    se, df = (va + vb) ** 0.5, (va + vb) ** 2 / (va**2 / 4 + vb**2 / 4)
+    assert claim.se == pytest.approx(se) and claim.df == pytest.approx(df)
+    assert claim.mde == pytest.approx((stats.t.ppf(0.975, claim.df) + stats.t.ppf(0.8, claim.df)) * se)
+    assert claim.to_dict()["mde"] == claim.mde and claim.mde > 2.8 * se  # t quantiles exceed z's

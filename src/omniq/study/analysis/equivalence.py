@@ -32,6 +32,14 @@ class Equivalence:
     p_upper: float  # H0: difference >= +margin
     alpha: float = ALPHA
     p_difference: float = 1.0  # two-sided Welch p of H0: difference = 0 (a direction's evidence)
+    se: float = 0.0  # the Welch standard error of the difference
+    df: float = math.inf  # its Welch-Satterthwaite degrees of freedom
+
+    @property
+    def mde(self) -> float:
+        """The smallest difference these seeds would decide from zero with 80 % power (two-sided Welch
+        test at 0.05): (t_0.975 + t_0.80) x se."""
+        return float((stats.t.ppf(0.975, self.df) + stats.t.ppf(0.80, self.df)) * self.se)
 
     @property
     def p_value(self) -> float:
@@ -50,7 +58,7 @@ class Equivalence:
 
     def to_dict(self) -> dict:
         """JSON-ready, with the p-value and the verdict."""
-        return {**asdict(self), "p_value": self.p_value, "verdict": self.verdict}
+        return {**asdict(self), "p_value": self.p_value, "verdict": self.verdict, "mde": self.mde}
 
 
 def relative_margin(baseline: Sequence[float], floor: float, share: float) -> float:
@@ -83,5 +91,5 @@ def tost(a: Sequence[float], b: Sequence[float], margin: float, alpha: float = A
     p_upper = float(stats.t.cdf((difference - margin) / se, df))
     p_zero = float(2 * stats.t.sf(abs(difference) / se, df))
     return Equivalence(
-        difference, difference - half, difference + half, margin, p_lower, p_upper, alpha, p_zero
+        difference, difference - half, difference + half, margin, p_lower, p_upper, alpha, p_zero, se, df
     )
