@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import hashlib
+import logging
 import os
 from collections.abc import Callable
 from pathlib import Path
@@ -18,6 +19,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 from dm_control import mujoco as dm_mujoco
+from dm_control.mujoco import index
 from dm_control.rl import control
 
 from omniq.angles import wrap_angle, yaw_of_quaternion
@@ -36,16 +38,17 @@ LINEAR_ACCEL = 0.5  # m/s^2: the ramp's limit on the commanded translation
 ANGULAR_ACCEL = 3.0  # rad/s^2: the ramp's limit on the commanded yaw rate
 
 
-_COMPILED: dict[tuple, tuple[mujoco.MjModel, str | None]] = {}  # see `_compiled`
+_COMPILED: dict[tuple, tuple[mujoco.MjModel, str | None, dict]] = {}  # see `_compiled`
 _COMPILED_KEPT = 8
 
 
-def _compiled(path: Path, faults: Faults) -> tuple[mujoco.MjModel, str | None]:
-    """A copy of the model compiled from `path` with the model-changing `faults`, and its MJCF text
-    where the faults changed it. Each file (its path and text) and set of model-changing faults is
-    compiled once per process (about 0.2 s, which a job's episodes and checkpoints paid tens of times);
-    every load gets its own copy. Files the MJCF includes are not part of the key. ValueError where
-    MuJoCo's compiler refuses the model."""
+def _compiled(path: Path, faults: Faults) -> tuple[mujoco.MjModel, str | None, dict]:
+    """A copy of the model compiled from `path` with the model-changing `faults`, its MJCF text
+    where the faults changed it, and the compiled model's shared slots (its `WheelIK`, once a load
+    built it). Each file (its path and text) and set of model-changing faults is compiled once per
+    process (about 0.2 s, which a job's episodes and checkpoints paid tens of times); every load gets
+    its own copy. Files the MJCF includes are not part of the key. ValueError where MuJoCo's compiler
+    refuses the model."""
     text = hashlib.blake2b(path.read_bytes(), digest_size=16).hexdigest()
     key = (str(path.resolve()), text, faults if faults.changes_model else None)
     if key not in _COMPILED:
@@ -55,9 +58,9 @@ def _compiled(path: Path, faults: Faults) -> tuple[mujoco.MjModel, str | None]:
             compiled, xml = mujoco.MjModel.from_xml_path(str(path)), None
         if len(_COMPILED) >= _COMPILED_KEPT:
             _COMPILED.pop(next(iter(_COMPILED)))
-        _COMPILED[key] = (compiled, xml)
-    compiled, xml = _COMPILED[key]
-    return copy.copy(compiled), xml
+        _COMPILED[key] = (compiled, xml, {})
+    compiled, xml, shared = _COMPILED[key]
+    return copy.copy(compiled), xml, shared
 
 
 class OmniPhysics(dm_mujoco.Physics):
@@ -86,11 +89,17 @@ class OmniPhysics(dm_mujoco.Physics):
         chosen = model_path(path)
         faults = faults or Faults()
         try:
-            model, xml = _compiled(chosen, faults)
+            model, xml, shared = _compiled(chosen, faults)
         except ValueError as exc:
             reason = " ".join(line.strip() for line in str(exc).splitlines() if line.strip())
             raise OmniqError(f"cannot load model {chosen}: {reason}") from exc
         physics = cls.from_model(dm_mujoco.wrapper.MjModel(model))
+        # one IK a compiled model: the same map from the same kinematics (three QP solves, about 6 ms,
+        # which a batch of short trainings paid for each robot); it is read-only in the control loop
+        if "ik" in shared:
+            physics.ik = shared["ik"]
+        else:
+            shared["ik"] = physics.ik
         physics.faulted_xml = xml
         check_model(physics.model.opt.gravity, chosen)
         physics.xml_path = chosen
@@ -116,11 +125,27 @@ class OmniPhysics(dm_mujoco.Physics):
             self._rollout = WarpWorld(self.model.ptr, self.data.ptr, self.backend.device)
 
     def _reload_from_data(self, data) -> None:
-        """dm_control's construction hook: after the model is bound, build the drive around it."""
-        super()._reload_from_data(data)
+        """dm_control's construction hook (`dm_mujoco.Physics._reload_from_data`, without building
+        its named indexers: `named` builds them when first read, since they cost about 5 ms a robot,
+        which a batch of short trainings paid for each one, and omniq reads none); after the model is
+        bound, build the drive around it (the IK when first read: `ik`)."""
+        if not isinstance(data, dm_mujoco.wrapper.MjData):
+            raise TypeError(f"Expected wrapper.MjData. Got: {type(data)}.")
+        self._data = data
+        self._warnings = self.data.warning.number  # what dm_control's step checks read
+        self._warnings_before = np.empty_like(self._warnings)
+        self._new_warnings = np.empty(dtype=bool, shape=(len(self._warnings),))
+        with self._contexts_lock:
+            if self._contexts:
+                self._free_rendering_contexts()
+        try:
+            self.after_reset()
+        except control.PhysicsError as exc:
+            logging.warning(exc)
+        self._named = None
         model = self.model.ptr
         self.structure = RobotStructure.read(model)
-        self.ik = WheelIK(model)
+        self._ik: WheelIK | None = None
         self.ramp = TwistRamp(LINEAR_ACCEL, ANGULAR_ACCEL)
         self.twist_command = np.zeros(3)  # the latest decision; the ramp follows `delay.applied`
         self.delay = CommandDelay(round(self.faults.latency_s / model.opt.timestep))
@@ -129,9 +154,31 @@ class OmniPhysics(dm_mujoco.Physics):
         self.ramp_substeps = max(1, round(self.ramp_period / dt))
         self.frame_substeps = max(self.ramp_substeps, round(self.frame_period / dt))
         self.since_frame = 0  # physics steps since the last frame
-        self.wheel_actuators = self.ik.geometry.actuator_ids
+        self.wheel_actuators = np.array([wheel.actuator for wheel in self.structure.wheels])  # the IK's
         self.frame_twist, self.frame_settled = (0.0, 0.0, 0.0), True  # the ramp at the latest frame
         self._build_rollout()
+
+    @property
+    def named(self) -> dm_mujoco.engine.NamedIndexStructs:
+        """dm_control's named indexing of the model and data, built when first read."""
+        if self._named is None:
+            axes = index.make_axis_indexers(self.model)
+            self._named = dm_mujoco.engine.NamedIndexStructs(
+                model=index.struct_indexer(self.model, "mjmodel", axes),
+                data=index.struct_indexer(self.data, "mjdata", axes),
+            )
+        return self._named
+
+    @property
+    def ik(self) -> WheelIK:
+        """The wheel IK of this robot's model (built when first read)."""
+        if self._ik is None:
+            self._ik = WheelIK(self.model.ptr)
+        return self._ik
+
+    @ik.setter
+    def ik(self, ik: WheelIK) -> None:
+        self._ik = ik
 
     def model_xml(self) -> str:
         """The MJCF text of the model this physics simulates: its file's, or with the model-changing
