@@ -92,21 +92,22 @@ def advance_ramps(
     chunks are over (scaled by 0; where both limits give 0 / 0, fmin's 1 scales a zero step)."""
     chunks, k = linear_limits.shape
     twists, followed = np.empty((chunks, 3, k)), np.empty((chunks, 3, k))
+    limits = np.stack([linear_limits, angular_limits], axis=1)  # (J, 2, K): each chunk's two limits
+    # the step's buffers, reused: the change, its two norms (then the limits over them), the scale
+    delta, norms, scale = np.empty((3, k)), np.empty((2, k)), np.empty((3, k))
+    d0, d1, d2, linear, angular = delta[0], delta[1], delta[2], norms[0], norms[1]
     last_event = max(events, default=-1)
     start = 0
     with np.errstate(divide="ignore", invalid="ignore"):
         for j in range(chunks):
-            if j > last_event and j % 4 == 0 and np.array_equal(current, applied):
+            if j > last_event and j % 4 == 0 and (current == applied).all():
                 break  # every ramp has reached its command, and no command comes: nothing changes
-            delta = applied - current
-            scale = np.fmin(
-                np.fmin(
-                    linear_limits[j] / np.hypot(delta[0], delta[1]), angular_limits[j] / np.abs(delta[2])
-                ),
-                1.0,
-            )
-            current = current + scale * delta
-            twists[j] = current
+            np.subtract(applied, current, out=delta)
+            np.hypot(d0, d1, out=linear)
+            np.abs(d2, out=angular)
+            np.divide(limits[j], norms, out=norms)
+            np.fmin(np.fmin(linear, angular, out=linear), 1.0, out=scale)  # the scale, in each row
+            current = np.add(current, np.multiply(scale, delta, out=delta), out=twists[j])
             for world, twist in events.get(j, ()):
                 followed[start : j + 1] = applied
                 start = j + 1
@@ -169,29 +170,27 @@ def _controls(
     """(K, nstep, nu) controls of every world: its data's until its first ramp update, then from each
     update's step on the wheel speeds of its twist, as `ramp_controls` lays them out. Each world's
     speeds are its own product of its (updates, 3) twists with its IK matrix (as `plan_steps` makes
-    it); only the copying of speeds to steps is done for all worlds at once (integer bookkeeping)."""
-    k = len(worlds)
-    ctrl = np.empty((k, nstep, worlds[0].model.nu))
-    ctrl[:] = np.array([world.data.ctrl for world in worlds])[:, None]
+    it); only the copying of speeds to steps is done for all worlds at once (integer bookkeeping: a
+    table of each world's rows, its data's wheel controls and then its speeds, read at every step)."""
+    k, wheels = len(worlds), worlds[0].wheel_actuators
+    initial = np.array([world.data.ctrl for world in worlds])  # (K, nu)
+    ctrl = np.empty((k, nstep, initial.shape[1]))
+    ctrl[:] = initial[:, None]
     updating, chunks = np.nonzero(moved)  # each world's moving chunks, in order
     if not len(updating):
         return ctrl
     counts = np.bincount(updating, minlength=k)
-    bounds = np.cumsum(counts).tolist()
-    speeds = np.concatenate(
-        [
-            by_world[i][chunks[end - count : end]] @ worlds[i].ik.matrix.T
-            for i, (count, end) in enumerate(zip(counts.tolist(), bounds))
-            if count
-        ]
-    )  # (updates, wheels), world after world
-    starts = np.cumsum(lengths, axis=0) - lengths  # (J, K): the step each chunk starts at
-    marks = np.zeros((k, nstep), dtype=np.int64)
-    marks[updating, starts[chunks, updating]] = 1
-    seen = np.cumsum(marks, axis=1)  # (K, nstep): the updates started by each step
-    row = seen + (np.cumsum(counts) - counts - 1)[:, None]  # each step's row of `speeds`
-    steps = np.flatnonzero(seen)  # the steps after a world's first update
-    ctrl.reshape(k * nstep, -1)[steps[:, None], worlds[0].wheel_actuators] = speeds[row.ravel()[steps]]
+    ends = np.cumsum(counts)
+    firsts = ends - counts  # where each world's updates start among all worlds'
+    twists = by_world[updating, chunks]  # (updates, 3), world after world
+    speeds = np.empty((len(twists), len(wheels)))
+    for i, (first, end) in enumerate(zip(firsts.tolist(), ends.tolist())):
+        if end > first:
+            np.matmul(twists[first:end], worlds[i].ik.matrix.T, out=speeds[first:end])
+    table = np.insert(speeds, firsts, initial[:, wheels], axis=0)  # world i's rows from firsts[i] + i
+    seen = np.repeat(np.cumsum(moved, axis=1).ravel(), lengths.T.ravel())  # updates started by each step
+    rows = seen + np.repeat(firsts + np.arange(k), nstep)
+    ctrl[:, :, wheels] = table[rows].reshape(k, nstep, len(wheels))
     return ctrl
 
 
