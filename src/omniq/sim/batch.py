@@ -17,9 +17,11 @@ result never depends on which others share its batch, since no array is shared b
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 from dm_control.rl import control
@@ -65,18 +67,23 @@ class BatchRollout:
         data is left as `mj_step` would leave it. Returns each world's states (nstep, state size), or
         the PhysicsFailure of a world whose simulation diverged (the others are unaffected).
 
-        On one thread, the worlds' C calls follow one another with nothing between them: what each
-        world needs before and after its call is done for all worlds around them."""
+        On one thread, the worlds' C calls follow one another with nothing between them (their
+        thread CPU time, MuJoCo's, is counted once over them all): what each world needs before and
+        after its call is done for all worlds around them."""
         if self._pool is not None and len(which) > 1:
             return list(self._pool.map(self._run_world, which, ctrl))
         runners, counts = [self._runners[i] for i in which], [self._warnings[i] for i in which]
         before = np.array(counts)  # (worlds, warnings): every world's counts before its call
         states = [runner.begin(len(c)) for runner, c in zip(runners, ctrl)]
+        calls = [runner.call(c) for runner, c in zip(runners, ctrl)]
+        start = time.thread_time()
         try:
-            for runner, controls in zip(runners, ctrl):
-                runner.step(controls)
+            for call, arguments in calls:
+                call(*arguments)
         finally:
-            Rollout.count(sum(runner.finish() for runner in runners))
+            Rollout.count(time.thread_time() - start)
+            for runner in runners:
+                runner.finish()
         warned = (np.array(counts) > before).any(axis=1).tolist()  # each world's own counts
         return [
             _checked(self.worlds[i], s, b, r.started) if w else s
@@ -138,12 +145,21 @@ def _checked(
     return states  # warnings that do not raise (dm_control's suppress_physics_errors): logged
 
 
-def _frames(states: np.ndarray, plan: StepPlan, rollout: BatchRollout) -> WorldFrames:
-    """The frame rows of `plan` from `states`."""
-    rows = states[np.asarray(plan.frame_steps, dtype=int) - 1]
-    return WorldFrames(
+@lru_cache(maxsize=1024)
+def _frame_rows(frame_steps: tuple[int, ...]) -> np.ndarray:
+    """The rows of a rollout's states where these frames fall (read-only; periods repeat them)."""
+    rows = np.asarray(frame_steps, dtype=int) - 1
+    rows.setflags(write=False)
+    return rows
+
+
+def _frames(states: np.ndarray, plan: StepPlan, rollout: BatchRollout) -> tuple[WorldFrames, np.ndarray]:
+    """The frame rows of `plan` from `states`, as `WorldFrames` and as the state rows they view."""
+    rows = states[_frame_rows(plan.frame_steps)]
+    frames = WorldFrames(
         rows[:, 0], rows[:, rollout.qpos], rows[:, rollout.qvel], plan.frame_twists, plan.frame_settled
     )
+    return frames, rows
 
 
 def _check(
@@ -162,16 +178,15 @@ def _check(
             data.time, data.qpos[:], data.qvel[:] = last[0], last[rollout.qpos], last[rollout.qvel]
 
 
-def _suspect(world: OmniPhysics, frames: list[WorldFrames]) -> list[np.ndarray]:
-    """`suspect_frames` over every world's frames in one pass (a rule-out far from rounding: the
-    checks that decide are `check_sane`'s), split back into each world's suspect frame indices."""
-    lengths = [len(f) for f in frames]
-    qpos = np.concatenate([f.qpos for f in frames])
-    qvel = np.concatenate([f.qvel for f in frames])
-    flags = np.asarray(suspect_frames(world, qpos, qvel), dtype=bool)
+def _suspect(world: OmniPhysics, rows: list[np.ndarray], rollout: BatchRollout) -> list[np.ndarray]:
+    """`suspect_frames` over every world's frame rows (states) in one pass (a rule-out far from
+    rounding: the checks that decide are `check_sane`'s), split back into each world's suspect frame
+    indices."""
+    states = np.concatenate(rows)
+    flags = np.asarray(suspect_frames(world, states[:, rollout.qpos], states[:, rollout.qvel]), dtype=bool)
     if not flags.any():  # the usual case: nothing to check anywhere
-        return [_NONE] * len(frames)
-    return [np.flatnonzero(part) for part in np.split(flags, np.cumsum(lengths)[:-1])]
+        return [_NONE] * len(rows)
+    return [np.flatnonzero(part) for part in np.split(flags, np.cumsum([len(r) for r in rows])[:-1])]
 
 
 _NONE = np.empty(0, dtype=np.int64)  # no suspect frames
@@ -191,19 +206,20 @@ def step_worlds(
     frames = [
         None if isinstance(s, PhysicsFailure) else _frames(s, p, rollout) for s, p in zip(results, plans)
     ]
-    stepped = [f for f in frames if f is not None]
-    suspect = _suspect(worlds[which[0]], stepped) if stepped else []
+    stepped = [f[1] for f in frames if f is not None]
+    suspect = iter(_suspect(worlds[which[0]], stepped, rollout) if stepped else ())
     out: list[WorldFrames | PhysicsFailure] = []
-    for i, plan, states, world_frames in zip(which, plans, results, frames):
-        if world_frames is None:
+    for i, plan, states, framed in zip(which, plans, results, frames):
+        if framed is None:
             out.append(states)
             continue
-        world = worlds[i]
-        try:
-            _check(world, world_frames, suspect.pop(0), states, rollout)
-        except PhysicsFailure as failure:
-            out.append(failure)
-            continue
+        world, world_frames, suspects = worlds[i], framed[0], next(suspect)
+        if suspects is not _NONE:
+            try:
+                _check(world, world_frames, suspects, states, rollout)
+            except PhysicsFailure as failure:
+                out.append(failure)
+                continue
         out.append(world_frames)
         if plan.frame_steps:
             OmniPhysics.frame_batches += 1

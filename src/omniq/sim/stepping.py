@@ -173,6 +173,7 @@ class Rollout:
         self.qvel = slice(1 + model.nq, 1 + model.nq + model.nv)
         # views of the data's arrays that `begin` and `end` read and write (they stay the data's)
         self._data_warmstart, self._mocap_views = data.qacc_warmstart, (data.mocap_pos, data.mocap_quat)
+        self._mocap = tuple(np.empty_like(view) for view in self._mocap_views)  # kept over a rollout
         self._spent = 0.0
 
     def run(self, ctrl: np.ndarray) -> np.ndarray:
@@ -195,8 +196,8 @@ class Rollout:
             self._sensors = np.empty((1, nstep, model.nsensordata))
         mujoco.mj_getState(model, data, self._initial[0], STATE_SPEC)
         self._warmstart[0] = self._data_warmstart
-        pos, quat = self._mocap_views
-        self._mocap = pos.copy(), quat.copy()  # not in the state
+        for saved, view in zip(self._mocap, self._mocap_views):
+            saved[:] = view  # not in the state
         self._spent = 0.0
         return self._states[0, :nstep]
 
@@ -207,15 +208,21 @@ class Rollout:
 
     def step(self, ctrl: np.ndarray) -> None:
         """The rollout `begin` started, through these controls: MuJoCo's C call alone, timed."""
-        nstep = len(ctrl)
+        call, arguments = self.call(ctrl)
         start = time.thread_time()
         try:
-            self._runner.rollout(
-                self._models, self._datas, nstep, CONTROL_SPEC, self._initial, self._warmstart,
-                ctrl[None], self._states[:, :nstep], self._sensors[:, :nstep], None,
-            )  # fmt: skip
+            call(*arguments)
         finally:
             self._spent = time.thread_time() - start
+
+    def call(self, ctrl: np.ndarray) -> tuple[Any, tuple]:
+        """MuJoCo's C call of the rollout `begin` started, through these controls, and its arguments:
+        for a batch that times its worlds' calls together (`count` what they took)."""
+        nstep = len(ctrl)
+        return self._runner.rollout, (
+            self._models, self._datas, nstep, CONTROL_SPEC, self._initial, self._warmstart,
+            ctrl[None], self._states[:, :nstep], self._sensors[:, :nstep], None,
+        )  # fmt: skip
 
     def end(self) -> None:
         """Count the rollout's CPU time and put the mocap bodies back (the rollout starts from a reset
@@ -224,8 +231,8 @@ class Rollout:
 
     def finish(self) -> float:
         """`end` without the counting: the mocap bodies put back; the rollout's CPU time, to `count`."""
-        pos, quat = self._mocap_views
-        pos[:], quat[:] = self._mocap
+        for view, saved in zip(self._mocap_views, self._mocap):
+            view[:] = saved
         return self._spent
 
     @staticmethod
