@@ -15,7 +15,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from omniq.learning.base import Agent, Decision
-from omniq.learning.rows import decide_rows, rows_decidable, rows_updatable, update_rows
+from omniq.learning.rows import DecisionRows, decide_arrays, rows_decidable, rows_updatable, update_rows
 
 
 class StackedAgents:
@@ -49,9 +49,21 @@ class StackedAgents:
         """The epsilon-greedy decision of each learner of `which` at its observed (distance, angle):
         for the tabular learners, all at once (`omniq.learning.rows`: the decisions each one's `act`
         gives), else one by one."""
+        decisions = self.act_rows(which, observed, epsilon, rngs)
+        return decisions if isinstance(decisions, list) else list(decisions)
+
+    def act_rows(
+        self,
+        which: Sequence[int],
+        observed: Sequence[tuple[float, float]],
+        epsilon: Sequence[float],
+        rngs: Sequence[np.random.Generator],
+    ) -> DecisionRows | list[Decision]:
+        """`act`'s decisions, as rows for the tabular learners (`omniq.learning.rows.DecisionRows`),
+        else as a list."""
         if self._rows and len(which):
             index = list(which)
-            return decide_rows(
+            return decide_arrays(
                 [self.agents[i] for i in index], self.q[index], observed, epsilon, [rngs[i] for i in index]
             )
         return [
@@ -62,7 +74,7 @@ class StackedAgents:
     def update(
         self,
         which: Sequence[int],
-        decisions: Sequence[Decision],
+        decisions: Sequence[Decision] | DecisionRows,
         rewards: Sequence[float],
         observed: Sequence[tuple[float, float]],
         terminal: Sequence[bool],

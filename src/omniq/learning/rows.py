@@ -25,7 +25,8 @@ Nothing is reduced across learners, and every learner's values are computed from
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -34,6 +35,8 @@ from omniq.learning.base import GOAL_STATE, NO_ACTION, Agent, Decision
 from omniq.learning.fuzzy import FuzzyPartition
 
 __all__ = [
+    "DecisionRows",
+    "decide_arrays",
     "decide_rows",
     "memberships_rows",
     "rows_decidable",
@@ -45,6 +48,54 @@ __all__ = [
 _TWO_PI = 2.0 * np.pi
 _ROW_KINDS = (ConventionalQ, FuzzyWeightedQ, FuzzyQLearning)
 _UPDATE_KINDS = (ConventionalQ, FuzzyWeightedQ)  # eq. (1) on the dominant state: `Agent.update`
+
+
+@dataclass(frozen=True, eq=False)
+class DecisionRows:
+    """The decisions of K learners as rows (each array's row k is learner k's `Decision` field):
+    what a batch reads of them at once (the commands, the dominant states and actions); `decision(k)`
+    is learner k's `Decision` (views of its rows, read-only), `list(rows)` all of them."""
+
+    memberships: np.ndarray  # (K, n_states)
+    weights: np.ndarray  # (K, n_states)
+    dominant_states: np.ndarray  # (K,) int
+    dominant_actions: np.ndarray  # (K,) int
+    state_actions: np.ndarray  # (K, n_states) int
+    commands: np.ndarray  # (K, 3)
+
+    @classmethod
+    def of(cls, decisions: Sequence[Decision]) -> DecisionRows:
+        """The rows of `decisions` (of learners of one kind: their arrays of one shape)."""
+        return cls(
+            np.array([d.memberships for d in decisions]),
+            np.array([d.weights for d in decisions]),
+            np.array([d.dominant_state for d in decisions], dtype=np.int64),
+            np.array([d.dominant_action for d in decisions], dtype=np.int64),
+            np.array([d.state_actions for d in decisions]),
+            np.array([d.command for d in decisions]),
+        )
+
+    def __len__(self) -> int:
+        return len(self.dominant_states)
+
+    def __iter__(self) -> Iterator[Decision]:
+        return (self.decision(k) for k in range(len(self)))
+
+    def decision(self, k: int) -> Decision:
+        """Learner k's `Decision`."""
+        return Decision.owned(
+            self.memberships[k],
+            self.weights[k],
+            int(self.dominant_states[k]),
+            int(self.dominant_actions[k]),
+            self.state_actions[k],
+            self.commands[k],
+        )
+
+    def take(self, rows: Sequence[int]) -> DecisionRows:
+        """The decisions of rows `rows`, in that order."""
+        index = np.asarray(rows, dtype=np.int64)
+        return DecisionRows(*(getattr(self, f.name)[index] for f in fields(self)))
 
 
 def rows_decidable(agents: Sequence[Agent]) -> bool:
@@ -162,6 +213,17 @@ def decide_rows(
 ) -> list[Decision]:
     """The decision of each of `agents` (`rows_decidable`; learner k's Q table `q[k]`) at its observed
     (distance, angle), exploring with its epsilon and its generator: what each one's `act` gives."""
+    return list(decide_arrays(agents, q, observed, epsilon, rngs))
+
+
+def decide_arrays(
+    agents: Sequence[Agent],
+    q: np.ndarray,
+    observed: Sequence[tuple[float, float]],
+    epsilon: Sequence[float],
+    rngs: Sequence[np.random.Generator],
+) -> DecisionRows:
+    """`decide_rows`'s decisions as rows."""
     eps = np.asarray(epsilon, dtype=float)
     if not np.all((eps >= 0.0) & (eps <= 1.0)):
         raise ValueError(f"epsilon must lie in [0, 1], got {list(epsilon)}")
@@ -175,7 +237,7 @@ def decide_rows(
     return _fuzzy(first, q, memberships, dominant, eps, rngs)
 
 
-def _conventional(agent, q, memberships, dominant, eps, rngs) -> list[Decision]:
+def _conventional(agent, q, memberships, dominant, eps, rngs) -> DecisionRows:
     """Table I's rule: one action at the crisp (dominant) state, none at the goal."""
     k = len(dominant)
     weights = np.zeros_like(memberships)
@@ -192,15 +254,10 @@ def _conventional(agent, q, memberships, dominant, eps, rngs) -> list[Decision]:
     state_actions[acting, dominant[acting]] = chosen
     actions = state_actions[np.arange(k), dominant]
     commands = np.where((actions >= 0)[:, None], agent.actions.twists[actions], 0.0)
-    return [
-        Decision.owned(
-            memberships[i], weights[i], int(dominant[i]), int(actions[i]), state_actions[i], commands[i]
-        )
-        for i in range(k)
-    ]
+    return DecisionRows(memberships, weights, dominant, actions, state_actions, commands)
 
 
-def _fuzzy(agent, q, memberships, dominant, eps, rngs) -> list[Decision]:
+def _fuzzy(agent, q, memberships, dominant, eps, rngs) -> DecisionRows:
     """Tables II and FQL: an action at every active state but the goal, the commands blended."""
     k = len(dominant)
     weights = weights_rows(memberships)
@@ -219,17 +276,8 @@ def _fuzzy(agent, q, memberships, dominant, eps, rngs) -> list[Decision]:
     commands = blend_rows(
         weights, [state[s] for s in spans], [chosen[s] for s in spans], agent.blend, agent.actions.twists
     )
-    return [
-        Decision.owned(
-            memberships[i],
-            weights[i],
-            int(dominant[i]),
-            int(state_actions[i, dominant[i]]),
-            state_actions[i],
-            commands[i],
-        )
-        for i in range(k)
-    ]
+    actions = state_actions[np.arange(k), dominant]
+    return DecisionRows(memberships, weights, dominant, actions, state_actions, commands)
 
 
 def rows_updatable(agents: Sequence[Agent]) -> bool:
@@ -247,7 +295,7 @@ def update_rows(
     agents: Sequence[Agent],
     q: np.ndarray,
     slots: Sequence[int],
-    decisions: Sequence[Decision],
+    decisions: Sequence[Decision] | DecisionRows,
     rewards: Sequence[float],
     observed: Sequence[tuple[float, float]],
     terminal: Sequence[bool],
@@ -255,8 +303,9 @@ def update_rows(
     """`Agent.update` of each of `agents` (`rows_updatable`; learner k's parameters `q[slots[k]]`,
     updated in place) from its transition; their TD errors (0 where the learner was at the goal or
     took no action, which learns nothing and counts no update)."""
-    states = np.array([d.dominant_state for d in decisions], dtype=np.int64)
-    actions = np.array([d.dominant_action for d in decisions], dtype=np.int64)
+    if not isinstance(decisions, DecisionRows):
+        decisions = DecisionRows.of(decisions)
+    states, actions = decisions.dominant_states, decisions.dominant_actions
     td, table = np.zeros(len(agents)), np.asarray(slots, dtype=np.int64)
     learning = np.flatnonzero((states != GOAL_STATE) & (actions != NO_ACTION))
     if not len(learning):

@@ -27,7 +27,7 @@ import numpy as np
 from dm_control.rl import control
 
 from omniq.errors import PhysicsFailure
-from omniq.sim.kinematics import Twist
+from omniq.sim.kinematics import Twist, saturate_rows
 from omniq.sim.physics import OmniPhysics
 from omniq.sim.planning import plan_worlds
 from omniq.sim.sanity import check_sane, diverged_at, suspect_frames
@@ -105,6 +105,18 @@ class BatchRollout:
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+
+
+def command_twists(worlds: Sequence[OmniPhysics], twists: np.ndarray) -> None:
+    """`OmniPhysics.command_twist` of each world with its row of `twists` (K, 3): each world's wheel speeds its own IK product (as `WheelIK.wheel_speeds`), the scaling to
+    the wheel limits over all rows at once (`saturate_rows`, elementwise), each row then the world's
+    decision, pushed through its latency queue."""
+    iks = [world.ik for world in worlds]
+    speeds = np.array([ik.matrix @ twist for ik, twist in zip(iks, twists)])
+    saturated = saturate_rows(twists, speeds, np.array([ik.geometry.speed_limits for ik in iks]))
+    for world, twist in zip(worlds, saturated):
+        world.twist_command = twist
+        world.delay.push(twist)
 
 
 def batch_rollout(worlds: Sequence[OmniPhysics], threads: int = 1) -> BatchRollout:

@@ -236,6 +236,16 @@ class TwistRamp:
         self._current = twist
 
 
+def saturate_rows(twists: np.ndarray, speeds: np.ndarray, limits: np.ndarray) -> np.ndarray:
+    """`WheelIK.saturate` of each row of `twists` (K, 3), given the row's wheel speeds `speeds` (K, n:
+    each its own `wheel_speeds` product) and its wheels' speed limits (K, n): a row whose fastest wheel
+    exceeds its limit is divided by that ratio, the others are as they are. Elementwise, and the ratio
+    is the max along each row's own wheels (exact): each row's floats are those `saturate` gives."""
+    ratio = (np.abs(speeds) / limits).max(axis=1, keepdims=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(ratio > 1.0, twists / ratio, twists)
+
+
 def as_twist(twist: np.ndarray | Sequence[float]) -> Twist:
     """A twist as a tuple of three Python floats."""
     vx, vy, wz = np.asarray(twist, dtype=float).tolist()

@@ -31,7 +31,7 @@ import dm_env
 import numpy as np
 from dm_control.rl import control
 
-from omniq.sim.batch import WorldFrames
+from omniq.sim.batch import WorldFrames, command_twists
 from omniq.sim.physics import OmniPhysics
 from omniq.task import rules
 from omniq.task.env import TargetReaching, checked_action
@@ -137,15 +137,14 @@ def apply_frames_batch(
 def command_worlds(worlds: Sequence[BatchWorld], actions: Sequence[np.ndarray]) -> None:
     """Each world's `before_step` with its action, for worlds of one task configuration (a batch's):
     the actions checked, clipped and scaled at once (`rules.drive_commands`, elementwise), then each
-    one's command given to its own drive."""
+    one's command given to its own drive (`omniq.sim.batch.command_twists`)."""
     rows = np.asarray(actions, dtype=float).reshape(len(worlds), 3)
     if not np.isfinite(rows).all():
         for action in actions:
             checked_action(action)  # the single-world refusal, naming the action
     config = worlds[0].task.config
     commands = rules.drive_commands(rows, config.max_speed, config.max_yaw_rate)
-    for world, command in zip(worlds, commands):
-        world.physics.command_twist(command)
+    command_twists([world.physics for world in worlds], commands)
 
 
 @dataclass

@@ -22,8 +22,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from omniq.errors import ConfigError, PhysicsFailure
-from omniq.learning.base import Decision
 from omniq.learning.batch import StackedAgents
+from omniq.learning.rows import DecisionRows
 from omniq.sim.batch import BatchRollout, batch_rollout, step_worlds
 from omniq.task.batch_episodes import BatchWorld, apply_frames_batch, command_worlds
 from omniq.task.checkpoints import Checkpoints, Due, measure_together
@@ -132,7 +132,7 @@ def train_batch(
 
 def _period(runs: list[_Training], which: list[int], agents: StackedAgents, rollout: BatchRollout) -> None:
     """One control period of every world in `which`: decide, step them all at once, learn."""
-    decisions: list[Decision] = agents.act(
+    decisions = agents.act_rows(
         which,
         [runs[i].observed for i in which],
         [runs[i].request.epsilon for i in which],
@@ -140,25 +140,32 @@ def _period(runs: list[_Training], which: list[int], agents: StackedAgents, roll
     )
     for i in which:
         runs[i].steps += 1
-    command_worlds([runs[i].world for i in which], [decision.command for decision in decisions])
+    commands = decisions.commands if isinstance(decisions, DecisionRows) else [d.command for d in decisions]
+    command_worlds([runs[i].world for i in which], commands)
     frames = step_worlds(rollout, which, runs[which[0]].world.n_sub_steps)
-    for i, world_frames in zip(which, frames):
-        if isinstance(world_frames, PhysicsFailure):
-            runs[i].failure, runs[i].request = world_frames, None
-    stepped = [(i, d, f) for i, d, f in zip(which, decisions, frames) if not isinstance(f, PhysicsFailure)]
-    worlds = [runs[i].world for i, _, _ in stepped]
-    apply_frames_batch([w.task for w in worlds], [w.physics for w in worlds], [f for _, _, f in stepped])
-    ended = [runs[i].world.end_step() for i, _, _ in stepped]  # (reward, distance, angle, last) each
+    stepped = which
+    failed = [k for k, world_frames in enumerate(frames) if isinstance(world_frames, PhysicsFailure)]
+    if failed:
+        for k in failed:
+            runs[which[k]].failure, runs[which[k]].request = frames[k], None
+        kept = [k for k in range(len(which)) if k not in failed]
+        stepped, frames = [which[k] for k in kept], [frames[k] for k in kept]
+        decisions = (
+            decisions.take(kept) if isinstance(decisions, DecisionRows) else [decisions[k] for k in kept]
+        )
+    worlds = [runs[i].world for i in stepped]
+    apply_frames_batch([w.task for w in worlds], [w.physics for w in worlds], frames)
+    ended = [world.end_step() for world in worlds]  # (reward, distance, angle, last) each
     agents.update(
-        [i for i, _, _ in stepped],
-        [decision for _, decision, _ in stepped],
+        stepped,
+        decisions,
         [reward for reward, _, _, _ in ended],
         [(distance, angle) for _, distance, angle, _ in ended],
         # a missed target only truncates
-        [last and runs[i].world.task.goal_reached() for (i, _, _), (*_, last) in zip(stepped, ended)],
+        [last and world.task.goal_reached() for world, (*_, last) in zip(worlds, ended)],
     )  # each learner from its own transition (the order across worlds changes nothing: no state is shared)
     due: list[tuple[int, Due]] = []  # the checkpoints that fall now: measured together
-    for (i, _, _), (reward, distance, angle, last) in zip(stepped, ended):
+    for i, (reward, distance, angle, last) in zip(stepped, ended):
         run = runs[i]
         run.total += reward
         run.observed = (distance, angle)
