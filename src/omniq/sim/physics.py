@@ -63,6 +63,16 @@ def _compiled(path: Path, faults: Faults) -> tuple[mujoco.MjModel, str | None, d
     return copy.copy(compiled), xml, shared
 
 
+def polar_of(free_qpos: list[float], tx: float, ty: float) -> tuple[float, float]:
+    """(distance, angle) of the target at (tx, ty) in the frame of a robot whose free joint's qpos
+    (x, y, z, w, qx, qy, qz) is `free_qpos` (Python floats): `OmniPhysics.target_polar`'s arithmetic,
+    for a frame's state read from its row as well as from the data."""
+    x, y, _, w, qx, qy, qz = free_qpos
+    yaw = yaw_of_quaternion((w, qx, qy, qz))
+    dx, dy = tx - x, ty - y
+    return float(np.hypot(dx, dy)), wrap_angle(float(np.arctan2(dy, dx)) - yaw)
+
+
 class OmniPhysics(dm_mujoco.Physics):
     """Physics of the omniwheel robot, with named accessors and a body-twist drive."""
 
@@ -297,10 +307,8 @@ class OmniPhysics(dm_mujoco.Physics):
 
     def target_polar(self) -> tuple[float, float]:
         """(distance, angle) of the target in the robot frame; angle counter-clockwise from forward."""
-        x, y, yaw = self._planar_pose()
         tx, ty = self.data.mocap_pos[self.structure.target_mocap, :2].tolist()
-        dx, dy = tx - x, ty - y
-        return float(np.hypot(dx, dy)), wrap_angle(float(np.arctan2(dy, dx)) - yaw)
+        return polar_of(self._free_qpos().tolist(), tx, ty)
 
     def frames_target_polar(self) -> tuple[np.ndarray, np.ndarray]:
         """`target_polar` at every frame of `frames` at once (numpy's arithmetic on the rows, equal to

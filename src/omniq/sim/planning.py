@@ -133,22 +133,25 @@ def _bang(worlds: Sequence[DrivenPhysics]) -> bool:
 
 def _drive_states(worlds: Sequence[DrivenPhysics], nstep: int) -> tuple[list[ChunkSchedule], dict, list]:
     """Each world's chunks of the period, the releases by chunk ({j: [(world, twist)]}), and its ramp,
-    applied and commanded twists (three lists of K twists)."""
-    first, schedules, events, twists = worlds[0], [], {}, ([], [], [])
+    applied and commanded twists ((3, K) each: a world's twist is its column, as floats)."""
+    first, schedules, events = worlds[0], [], {}
+    frame_substeps, ramp_substeps = first.frame_substeps, first.ramp_substeps
     for i, world in enumerate(worlds):
+        delay = world.delay
         releases: dict[int, Twist] = {}
-        for step, twist in world.delay.releases(nstep):
-            releases[step] = as_twist(twist)  # several at one step: the last one applies
-        schedule = chunk_schedule(
-            nstep, first.frame_substeps, first.ramp_substeps, world.since_frame, tuple(releases)
-        )
+        if not delay.idle:
+            for step, twist in delay.releases(nstep):
+                releases[step] = as_twist(twist)  # several at one step: the last one applies
+        schedule = chunk_schedule(nstep, frame_substeps, ramp_substeps, world.since_frame, tuple(releases))
         for j, twist in zip(schedule.releases, releases.values()):
             events.setdefault(j, []).append((i, twist))
         schedules.append(schedule)
-        twists[0].append(world.ramp.current_floats)
-        twists[1].append(as_twist(world.delay.applied))
-        twists[2].append(as_twist(world.twist_command))
-    return schedules, events, [np.array(t).T.copy() for t in twists]
+    twists = (
+        np.array([world.ramp.current_floats for world in worlds]),
+        np.array([world.delay.applied for world in worlds], dtype=float),
+        np.array([world.twist_command for world in worlds], dtype=float),
+    )
+    return schedules, events, [t.T.copy() for t in twists]
 
 
 def _limits(first: DrivenPhysics, schedules: Sequence[ChunkSchedule]) -> tuple[np.ndarray, ...]:

@@ -23,7 +23,7 @@ Batch independence (what makes a seed's numbers the same alone or in a batch of 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import reduce
 from operator import add
 
@@ -32,7 +32,7 @@ import numpy as np
 from dm_control.rl import control
 
 from omniq.sim.batch import WorldFrames, command_twists
-from omniq.sim.physics import OmniPhysics
+from omniq.sim.physics import OmniPhysics, polar_of
 from omniq.task import rules
 from omniq.task.env import TargetReaching, checked_action
 
@@ -56,10 +56,11 @@ def _first_event(
     near = rules.may_reach(distance, angle, task.partition)
     late = rules.time_up(frames.time[first:], task.outcomes[-1].appeared_s, task.config.target_time_limit)
     for j in np.flatnonzero(near | late).tolist():
-        if near[j]:
-            _put_frame(physics, frames, first + j)
-            if rules.goal_reached(task.partition, *physics.target_polar()):
-                return first + j, True
+        # the frame's `target_polar`, from its row (the state the data would hold there)
+        if near[j] and rules.goal_reached(
+            task.partition, *polar_of(qpos[j, start : start + 7].tolist(), tx, ty)
+        ):
+            return first + j, True
         if late[j]:
             return first + j, False
     return None, False
@@ -106,14 +107,14 @@ def apply_frames_batch(
     live = [k for k, (task, rows) in enumerate(zip(tasks, frames)) if not task.finished and len(rows)]
     if not live:
         return
-    structure = physics[live[0]].structure  # one model: the same layout in every world
-    start, mocap = structure.base_qposadr, structure.target_mocap
+    start = physics[live[0]].structure.base_qposadr  # one model: the same layout in every world
     lengths = [len(frames[k]) for k in live]
     offsets = np.cumsum([0, *lengths])
     qpos = np.concatenate([frames[k].qpos[:, start : start + 7] for k in live])
     xy, quat = qpos[:, :2], qpos[:, 3:7]
-    targets = np.array([physics[k].data.mocap_pos[mocap, :2] for k in live]).repeat(lengths, axis=0)
-    appeared = np.array([tasks[k].outcomes[-1].appeared_s for k in live]).repeat(lengths)
+    chased = [tasks[k].outcomes[-1] for k in live]  # the target each world chases (the one shown)
+    targets = np.array([target.position for target in chased]).repeat(lengths, axis=0)
+    appeared = np.array([target.appeared_s for target in chased]).repeat(lengths)
     distance, angle = rules.frames_polar(xy, quat, (targets[:, 0], targets[:, 1]))
     limit = tasks[live[0]].config.target_time_limit
     times = np.concatenate([frames[k].time for k in live])
@@ -129,7 +130,7 @@ def apply_frames_batch(
         if may_end[j]:  # a target may end here: the world's own pass decides
             apply_frames(tasks[k], physics[k], frames[k])
             continue
-        current = tasks[k].outcomes[-1]
+        current = chased[j]
         current.path_m = reduce(add, steps[bounds[j] : bounds[j + 1]], current.path_m)  # in order
         tasks[k].last_xy = xy[bounds[j + 1] - 1].copy()
 
@@ -153,19 +154,13 @@ class BatchWorld:
 
     env: control.Environment
     step_count: int = 0  # control steps of the episode (dm_control's time limit counts them)
+    physics: OmniPhysics = field(init=False, repr=False)  # the environment's, read every period
+    task: TargetReaching = field(init=False, repr=False)
+    n_sub_steps: int = field(init=False, repr=False)  # physics steps per control step (the env's)
 
-    @property
-    def physics(self) -> OmniPhysics:
-        return self.env.physics
-
-    @property
-    def task(self) -> TargetReaching:
-        return self.env.task
-
-    @property
-    def n_sub_steps(self) -> int:
-        """Physics steps per control step (the environment's)."""
-        return self.env._n_sub_steps  # dm_control keeps it private; the batch steps it for the env
+    def __post_init__(self) -> None:
+        self.physics, self.task = self.env.physics, self.env.task
+        self.n_sub_steps = self.env._n_sub_steps  # dm_control keeps it private; the batch steps it
 
     def start(self) -> dm_env.TimeStep:
         """A new episode (`control.Environment.reset`): its first TimeStep."""
