@@ -155,6 +155,9 @@ class OmniPhysics(dm_mujoco.Physics):
         self._named = None
         model = self.model.ptr
         self.structure = RobotStructure.read(model)
+        start = self.structure.base_qposadr  # views the accessors read (the data's, for its life)
+        self._free_view = data.qpos[start : start + 7]
+        self._target_view = data.mocap_pos[self.structure.target_mocap, :2]
         self._ik: WheelIK | None = None
         self.ramp = TwistRamp(LINEAR_ACCEL, ANGULAR_ACCEL)
         self.twist_command = np.zeros(3)  # the latest decision; the ramp follows `delay.applied`
@@ -263,8 +266,7 @@ class OmniPhysics(dm_mujoco.Physics):
 
     # -- named accessors ----------------------------------------------------------------------
     def _free_qpos(self) -> np.ndarray:
-        start = self.structure.base_qposadr
-        return self.data.qpos[start : start + 7]
+        return self._free_view
 
     def _planar_pose(self) -> tuple[float, float, float]:
         """(x, y, yaw) as Python floats (the same values as numpy's float64 arithmetic gives)."""
@@ -307,8 +309,8 @@ class OmniPhysics(dm_mujoco.Physics):
 
     def target_polar(self) -> tuple[float, float]:
         """(distance, angle) of the target in the robot frame; angle counter-clockwise from forward."""
-        tx, ty = self.data.mocap_pos[self.structure.target_mocap, :2].tolist()
-        return polar_of(self._free_qpos().tolist(), tx, ty)
+        tx, ty = self._target_view.tolist()
+        return polar_of(self._free_view.tolist(), tx, ty)
 
     def frames_target_polar(self) -> tuple[np.ndarray, np.ndarray]:
         """`target_polar` at every frame of `frames` at once (numpy's arithmetic on the rows, equal to
