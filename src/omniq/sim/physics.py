@@ -325,11 +325,14 @@ class OmniPhysics(dm_mujoco.Physics):
         return np.hypot(dx, dy), angle
 
     def place_robot(self, x: float = 0.0, y: float = 0.0, yaw: float = 0.0) -> None:
-        """Put the robot at rest at (x, y) facing `yaw`, on the floor."""
-        with self.reset_context():
-            self.data.qpos[:] = self.model.qpos0
-            start = self.structure.base_qposadr
-            self.data.qpos[start : start + 2] = (x, y)
-            self.data.qpos[start + 3 : start + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
-            self.data.qvel[:] = 0.0
+        """Put the robot at rest at (x, y) facing `yaw`, on the floor: dm_control's reset context
+        (the data reset, the pose set, a forward pass), without the forward pass of the reset state
+        that its `reset` makes (the pass of the placed state recomputes everything it computed)."""
+        mujoco.mj_resetData(self.model.ptr, self.data.ptr)
+        self.data.qpos[:] = self.model.qpos0
+        start = self.structure.base_qposadr
+        self.data.qpos[start : start + 2] = (x, y)
+        self.data.qpos[start + 3 : start + 7] = (np.cos(yaw / 2), 0.0, 0.0, np.sin(yaw / 2))
+        self.data.qvel[:] = 0.0
+        self.after_reset()
         self.stop_drive()

@@ -168,8 +168,17 @@ class BatchWorld:
         return self.env.reset()
 
     def reset(self) -> tuple[float, float]:
-        """A new episode (`start`); the observed (distance, angle)."""
-        return _observed(self.start())
+        """A new episode, as `start` begins it; the observed (distance, angle) (the task's one draw
+        of sensor noise). Lighter than `control.Environment.reset`: the task's `initialize_episode`
+        resets the physics itself (`OmniPhysics.place_robot`, in its own reset context), so the
+        environment's outer reset context (one more reset and two forward passes, which change no
+        state: the time, qpos, qvel, act, controls and warm start the next rollout starts from) is
+        left out, and so are the parts of the observation the learner does not see."""
+        self.step_count = 0
+        env = self.env
+        env._reset_next_step, env._step_count = False, 0  # what `Environment.reset` sets
+        self.task.initialize_episode(self.physics)
+        return self.task.observed_polar(self.physics)
 
     def before_step(self, command: np.ndarray) -> None:
         """The command of the coming control step (the task's `before_step`)."""
