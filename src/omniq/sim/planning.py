@@ -121,14 +121,17 @@ def advance_ramps(
 
 def _bang(worlds: Sequence[DrivenPhysics]) -> bool:
     """Whether `plan_worlds` plans these worlds together: bang-bang ramps of one model's timing."""
-    first = worlds[0]
-    return all(
-        type(w.ramp) is TwistRamp
-        and (w.ramp.linear_accel, w.ramp.angular_accel) == (first.ramp.linear_accel, first.ramp.angular_accel)
-        and w.model.ptr.opt.timestep == first.model.ptr.opt.timestep
-        and (w.frame_substeps, w.ramp_substeps) == (first.frame_substeps, first.ramp_substeps)
-        for w in worlds
-    )
+
+    def timing(w: DrivenPhysics) -> tuple:
+        return (
+            w.ramp.linear_accel, w.ramp.angular_accel, w.model.ptr.opt.timestep, w.frame_substeps,
+            w.ramp_substeps,
+        )  # fmt: skip
+
+    if any(type(w.ramp) is not TwistRamp for w in worlds):
+        return False
+    first = timing(worlds[0])
+    return all(timing(w) == first for w in worlds)
 
 
 def _drive_states(worlds: Sequence[DrivenPhysics], nstep: int) -> tuple[list[ChunkSchedule], dict, list]:
