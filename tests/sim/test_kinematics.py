@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from omniq.errors import OmniqError
-from omniq.sim.kinematics import TwistRamp, WheelIK, wheel_geometry
+from omniq.sim.kinematics import TwistRamp, WheelIK, saturate_rows, wheel_geometry
 from omniq.sim.physics import OmniPhysics
 
 # The oracle: the textbook kiwi-drive formula with the layout written in models/README.md,
@@ -58,6 +58,18 @@ def test_saturation_keeps_direction_and_respects_limits(physics: OmniPhysics) ->
     assert scaled @ twist > 0
     small = np.array([0.1, 0.0, 0.1])
     np.testing.assert_array_equal(ik.saturate(small), small)
+
+
+def test_saturating_rows_at_once_gives_each_rows_own_saturation(physics: OmniPhysics) -> None:
+    ik = physics.ik
+    twists = np.random.default_rng(5).uniform(-3.0, 3.0, size=(40, 3))  # many beyond the wheels' limits
+    twists[:3] = [(0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (0.0, 0.0, -0.2)]  # at rest, and within the limits
+    speeds = np.array([ik.wheel_speeds(twist) for twist in twists])
+    limits = np.tile(ik.geometry.speed_limits, (len(twists), 1))
+    rows = saturate_rows(twists, speeds, limits)
+    expected = np.array([ik.saturate(twist) for twist in twists])
+    assert np.array_equal(rows, expected)  # bit for bit
+    assert np.array_equal(rows[:3], twists[:3]) and not np.array_equal(rows, twists)
 
 
 def test_ramp_limits_acceleration_and_keeps_the_change_direction() -> None:

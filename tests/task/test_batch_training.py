@@ -122,3 +122,15 @@ def test_a_batched_episode_is_the_dm_control_episode() -> None:
     assert float(world.physics.data.time) == episode.elapsed_s
     reached = [o.reached for o in episode.outcomes]
     assert True in reached and False in reached  # both ways a target ends were exercised
+
+
+def test_a_batch_worlds_reset_leaves_the_state_dm_controls_reset_leaves() -> None:
+    """`BatchWorld.reset` leaves out dm_control's outer reset context: the state a rollout starts from
+    (and the observed target, with its draw of sensor noise) is the same."""
+    light, full = (make_env(targets=[(0.8, 0.3)], task=FAULTY, noise_seed=4) for _ in range(2))
+    for env in (light, full):
+        env.task.set_targets([(-0.5, 1.1)], start_pose=(0.3, -0.2, 0.7))
+    observed, timestep = BatchWorld(light).reset(), full.reset()
+    assert observed == (timestep.observation["target_distance"][0], timestep.observation["target_angle"][0])
+    for name in ("time", "qpos", "qvel", "act", "ctrl", "qacc_warmstart", "mocap_pos", "mocap_quat"):
+        np.testing.assert_array_equal(getattr(light.physics.data, name), getattr(full.physics.data, name))
