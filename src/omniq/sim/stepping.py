@@ -166,6 +166,7 @@ class Rollout:
         self._size = mujoco.mj_stateSize(model, STATE_SPEC)
         self._initial = np.empty((1, self._size))
         self._warmstart = np.empty((1, model.nv))
+        self._initial_row, self._warmstart_row = self._initial[0], self._warmstart[0]  # the one rollout's
         self._states = np.empty((1, 0, self._size))
         self._sensors = np.empty((1, 0, model.nsensordata))
         self._runner = _rollout.Rollout(nthread=0)  # no thread pool: one worker, one core
@@ -194,8 +195,8 @@ class Rollout:
         if self._states.shape[1] < nstep:
             self._states = np.empty((1, nstep, self._size))
             self._sensors = np.empty((1, nstep, model.nsensordata))
-        mujoco.mj_getState(model, data, self._initial[0], STATE_SPEC)
-        self._warmstart[0] = self._data_warmstart
+        mujoco.mj_getState(model, data, self._initial_row, STATE_SPEC)
+        self._warmstart_row[:] = self._data_warmstart
         for saved, view in zip(self._mocap, self._mocap_views):
             saved[:] = view  # not in the state
         self._spent = 0.0

@@ -15,9 +15,13 @@ Batch independence (what makes a seed's numbers the same alone or in a batch of 
   parameters (contiguous, `omniq.learning.batch`): nothing of one world is an operand of another's;
 - every vectorised operation is elementwise, or runs along one world's frames in order (path
   lengths, the goal's rule-out); there is no BLAS product and no reduction across worlds;
-- arrays are computed per world with the shapes the single-world code used, so numpy picks the
-  same loops for them; the scalar checks that decide (the goal state, the sanity check) are the
-  single-world code's own.
+- what numpy could compute differently by shape (a BLAS product, a sum, a transcendental function)
+  is computed per world with the shapes the single-world code used, so numpy picks the same loops;
+  what runs over many worlds' rows at once is exactly rounded elementwise arithmetic (+, -, *, /,
+  abs, fmin, comparisons; `np.hypot`, as `omniq.sim.planning` has it), copies and gathers of rows,
+  and maxima along one world's own row (exact in any order: `omniq.sim.kinematics.saturate_rows`);
+- the scalar checks that decide (the goal state, the sanity check) are the single-world code's own
+  arithmetic (`omniq.sim.physics.polar_of`), on the same floats.
 """
 
 from __future__ import annotations

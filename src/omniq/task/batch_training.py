@@ -118,25 +118,30 @@ def train_batch(
             run.checkpoints = Checkpoints(run.config)
         run.start(next(run.schedule))
     rollout = batch_rollout([run.world.physics for run in runs])
+    rngs = [run.rng for run in runs]
     walls = [0.0] * len(runs)
     while True:
         which = [i for i, run in enumerate(runs) if run.request is not None]
         if not which:
             break
-        _period(runs, which, agents, rollout)
+        _period(runs, which, agents, rollout, rngs)
         for i in which:
             if runs[i].request is None:
                 walls[i] = time.perf_counter() - start
     return [_result(run, agents.agents[i].q, walls[i]) for i, run in enumerate(runs)]
 
 
-def _period(runs: list[_Training], which: list[int], agents: StackedAgents, rollout: BatchRollout) -> None:
-    """One control period of every world in `which`: decide, step them all at once, learn."""
+def _period(
+    runs: list[_Training],
+    which: list[int],
+    agents: StackedAgents,
+    rollout: BatchRollout,
+    rngs: list[np.random.Generator],
+) -> None:
+    """One control period of every world in `which` (`rngs`: every world's learner's stream): decide,
+    step them all at once, learn."""
     decisions = agents.act_rows(
-        which,
-        [runs[i].observed for i in which],
-        [runs[i].request.epsilon for i in which],
-        [run.rng for run in runs],
+        which, [runs[i].observed for i in which], [runs[i].request.epsilon for i in which], rngs
     )
     for i in which:
         runs[i].steps += 1
