@@ -74,7 +74,10 @@ def test_a_reanalysis_keeps_the_computing_runs_costs(tmp_path) -> None:
     for again in (_run(config, out, workers=2), _run(config, out)):  # a re-analysis, and one of it
         assert again["computed"] == 0 and again["study"]["engine"]["reused"] == 2
         assert {k: again[k] for k in COSTS} == {k: first[k] for k in COSTS}
-        assert again["efficiency"] == pytest.approx(first["efficiency"], rel=1e-2)  # from the rounded costs
+        rounded = (
+            first["physics_steps"] / (first["bare_steps_per_s"] * first["workers"]) / first["wall_time_s"]
+        )
+        assert again["efficiency"] == pytest.approx(rounded, abs=1e-4)  # from the stored (rounded) costs
         assert again["study"]["engine"]["costs_kept"] is True
         assert again["study"]["engine"]["wall_time_s"] == first["wall_time_s"]
         report = (out / "report.md").read_text()
