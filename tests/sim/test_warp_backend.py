@@ -95,3 +95,32 @@ def test_a_world_steps_the_same_bits_in_a_warp_batch_as_alone() -> None:
             alone[k].step(64)
         for field in ("time", "qpos", "qvel", "qacc_warmstart", "ctrl"):
             np.testing.assert_array_equal(getattr(batch[k].data, field), getattr(alone[k].data, field), field)
+
+
+def test_a_world_ends_the_same_in_warp_batches_of_1_4_and_16() -> None:
+    """Batch independence on Warp at several sizes: world k of a batch of 16 ends bit-identical to
+    world k of a batch of 4 and to world k stepped alone (its neighbours drive other commands)."""
+    from omniq.sim.batch import batch_rollout, step_worlds
+
+    commands = np.random.default_rng(7).uniform((-0.4, -0.4, -0.8), (0.4, 0.4, 0.8), (16, 3))
+
+    def ended(worlds: list[int]) -> list[OmniPhysics]:
+        """Worlds `worlds` (each its own placement and command) after one 64-step call as one batch."""
+        made = [OmniPhysics.load(backend=WARP_CPU) for _ in worlds]
+        for robot, k in zip(made, worlds):
+            robot.place_robot(0.05 * k, -0.03 * k, 0.2 * k)
+            robot.command_twist(commands[k])
+        step_worlds(batch_rollout(made), list(range(len(made))), 64)
+        return made
+
+    sixteen = ended(list(range(16)))
+    four = ended([0, 1, 2, 3])
+    alone = {k: ended([k])[0] for k in (0, 3)}
+    for k in range(4):
+        others = [four[k]] + ([alone[k]] if k in alone else [])
+        for other in others:
+            for field in ("time", "qpos", "qvel", "qacc_warmstart", "ctrl"):
+                np.testing.assert_array_equal(
+                    getattr(sixteen[k].data, field), getattr(other.data, field), field
+                )
+    assert not np.array_equal(sixteen[0].data.qpos, sixteen[3].data.qpos)  # the worlds did differ

@@ -60,6 +60,7 @@ class BatchRollout:
         self._runners = [Rollout(w.model.ptr, w.data.ptr) for w in self.worlds]
         self._warnings = [w.data.warning.number for w in self.worlds]  # views: each world's counts
         self.qpos, self.qvel = self._runners[0].qpos, self._runners[0].qvel
+        self._threads = threads
         self._pool = ThreadPoolExecutor(threads, "omniq-rollout") if threads > 1 else None
 
     def run(self, which: Sequence[int], ctrl: Sequence[np.ndarray]) -> list[np.ndarray | PhysicsFailure]:
@@ -67,21 +68,22 @@ class BatchRollout:
         data is left as `mj_step` would leave it. Returns each world's states (nstep, state size), or
         the PhysicsFailure of a world whose simulation diverged (the others are unaffected).
 
-        On one thread, the worlds' C calls follow one another with nothing between them (their
-        thread CPU time, MuJoCo's, is counted once over them all): what each world needs before and
-        after its call is done for all worlds around them."""
-        if self._pool is not None and len(which) > 1:
-            return list(self._pool.map(self._run_world, which, ctrl))
+        The worlds' C calls follow one another with nothing between them (their thread CPU time,
+        MuJoCo's, is counted once over them all): what each world needs before and after its call is
+        done for all worlds around them, on the calling thread. With threads, each thread makes the
+        calls of one contiguous share of the worlds (one task a thread and period, not one a world)."""
         runners, counts = [self._runners[i] for i in which], [self._warnings[i] for i in which]
         before = np.array(counts)  # (worlds, warnings): every world's counts before its call
         states = [runner.begin(len(c)) for runner, c in zip(runners, ctrl)]
         calls = [runner.call(c) for runner, c in zip(runners, ctrl)]
-        start = time.thread_time()
         try:
-            for call, arguments in calls:
-                call(*arguments)
+            if self._pool is not None and len(calls) > 1:
+                shares = np.array_split(np.arange(len(calls)), min(self._threads, len(calls)))
+                spent = self._pool.map(_call_all, [[calls[k] for k in share] for share in shares])
+                Rollout.count(sum(spent))
+            else:
+                Rollout.count(_call_all(calls))
         finally:
-            Rollout.count(time.thread_time() - start)
             for runner in runners:
                 runner.finish()
         warned = (np.array(counts) > before).any(axis=1).tolist()  # each world's own counts
@@ -90,21 +92,19 @@ class BatchRollout:
             for i, s, b, r, w in zip(which, states, before, runners, warned)
         ]
 
-    def _run_world(self, index: int, controls: np.ndarray) -> np.ndarray | PhysicsFailure:
-        world, started = self.worlds[index], float(self.worlds[index].data.time)
-        states = np.empty((0, 1))
-        try:
-            with world.check_invalid_state():
-                states = self._runners[index].run(controls)
-            return states
-        except control.PhysicsError as exc:
-            return _failure(exc, states, started)
-
     def close(self) -> None:
         """End the threads (if any); a later `run` steps on the calling thread."""
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+
+
+def _call_all(calls: Sequence[tuple]) -> float:
+    """Make these rollouts' C calls one after another; the thread CPU time they took (MuJoCo's)."""
+    start = time.thread_time()
+    for call, arguments in calls:
+        call(*arguments)
+    return time.thread_time() - start
 
 
 def command_twists(worlds: Sequence[OmniPhysics], twists: np.ndarray) -> None:
