@@ -196,3 +196,20 @@ def test_sweep_and_tune_jobs_take_the_backend(tmp_path, capsys, warp_here) -> No
         assert warp[-1] == WARP_ESTIMATE  # the estimate's rate is MuJoCo C's, and says so
         keyed = [[line for line in lines if re.search(r"[0-9a-f]{16}", line)] for lines in (plain, warp)]
         assert len(keyed[0]) == len(keyed[1]) == 2 and not set(keyed[0]) & set(keyed[1])  # other keys
+
+
+def test_a_study_on_a_gpu_defaults_to_one_worker() -> None:
+    """--device cuda: one worker (one CUDA context) unless --workers says otherwise; on the CPU the
+    CPU count."""
+    import argparse
+
+    from omniq.cli.study import default_workers
+
+    def args(**given) -> argparse.Namespace:
+        return argparse.Namespace(**{"workers": None, "backend": None, "device": None, **given})
+
+    assert default_workers(args(backend="warp", device="cuda")) == 1
+    assert default_workers(args(backend="warp", device="cuda", workers=3)) == 3
+    assert default_workers(args(backend="warp", device="cpu")) == (os.cpu_count() or 1)
+    assert default_workers(args()) == (os.cpu_count() or 1)
+    assert default_workers(args(workers=5)) == 5

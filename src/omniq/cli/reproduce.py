@@ -25,6 +25,7 @@ from omniq.cli.study import (
     _describe_plan,
     _engine_options,
     _job_bar,
+    default_workers,
     engine_options,
 )
 from omniq.files import strict_json
@@ -53,9 +54,7 @@ def _study_config(
         if args.quick
         else StudyConfig(seeds=seeds, variants=variants)
     )
-    if args.workers:
-        config = replace(config, workers=args.workers)
-    config = replace(config, worlds=args.worlds)
+    config = replace(config, workers=default_workers(args), worlds=args.worlds)
     if args.blend_seeds is not None:
         config = replace(config, blend_seeds=args.blend_seeds)
     if args.grid_seeds is not None:

@@ -36,7 +36,7 @@ def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
         "--workers",
         type=WORKERS,
         default=None,
-        help=f"worker processes, or Ray tasks in flight, in {WORKERS} (default: the CPU count)",
+        help=f"worker processes, or Ray tasks in flight, in {WORKERS} (default: the CPU count; 1 with --device cuda)",
     )
     parser.add_argument(
         "--worlds",
@@ -60,14 +60,24 @@ def add_engine_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def engine_options(args: argparse.Namespace, workers: int | None = None) -> EngineOptions:
-    """The engine options of the command line (--engine, --address, --worlds; `workers`, default --workers
-    or the CPU count), checked: ConfigError for an engine that cannot run here."""
+def default_workers(args: argparse.Namespace) -> int:
+    """--workers where given; else one on a GPU (`--device cuda`: one CUDA context steps a batch of
+    worlds, more processes would only share the device) and the CPU count on the CPU."""
     import os
 
+    if args.workers:
+        return args.workers
+    if chosen_backend(args).device == "cuda":
+        return 1
+    return os.cpu_count() or 1
+
+
+def engine_options(args: argparse.Namespace, workers: int | None = None) -> EngineOptions:
+    """The engine options of the command line (--engine, --address, --worlds; `workers`, default
+    `default_workers`), checked: ConfigError for an engine that cannot run here."""
     from omniq.study.run.engine import EngineOptions
 
-    workers = workers or args.workers or os.cpu_count() or 1
+    workers = workers or default_workers(args)
     options = EngineOptions(workers, args.engine, args.address, worlds=args.worlds)
     options.check()
     return options
