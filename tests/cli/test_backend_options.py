@@ -93,13 +93,20 @@ def test_bad_backend_and_device_names_are_usage_errors(no_work, capsys) -> None:
         assert len(capsys.readouterr().err.strip().splitlines()) == 1
 
 
-def test_each_command_selects_its_own_backend(monkeypatch) -> None:
-    """A command without --backend runs on MuJoCo C whatever an earlier command in the process chose."""
+def test_each_command_selects_its_own_backend_and_gives_the_callers_back(monkeypatch) -> None:
+    """A command without --backend runs on MuJoCo C whatever the process had selected, and leaves that
+    selection as it found it (a library user's `omniq.cli.main` changes nothing of theirs)."""
     monkeypatch.setattr(backends, "warp_installed", lambda: True)
+    taken: list[Backend] = []
+    use = OmniPhysics.use_backend
+    monkeypatch.setattr(OmniPhysics, "use_backend", lambda self, b: (taken.append(b), use(self, b))[1])
     backends.select(Backend("warp"))
     try:
         assert run(["drive", "--seconds", "0.1", "--no-log", "--json"]) == 0
-        assert backends.selected() == Backend()
+        assert taken and set(taken) == {Backend()}  # every robot of the command on MuJoCo C
+        assert backends.selected() == Backend("warp")  # the caller's, back
+        assert run(["drive", "--backend", "mjx"]) == 2  # refused: the caller's still
+        assert backends.selected() == Backend("warp")
     finally:
         backends.select(Backend())
 

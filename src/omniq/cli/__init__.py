@@ -32,7 +32,7 @@ from omniq.cli import (
     train,
     tuning,
 )
-from omniq.cli.common import Parser, check_gl_backend, select_backend
+from omniq.cli.common import Parser, check_gl_backend, command_backend
 from omniq.errors import OmniqError
 from omniq.interrupts import Terminated, sigterm_raises
 from omniq.version import __version__
@@ -146,13 +146,13 @@ def any_locale() -> None:
 def _run(argv: Sequence[str] | None, debug: bool) -> int:
     try:
         args = build_parser().parse_args(argv)
-        select_backend(args)  # before any work: a backend that cannot run here is one line, exit 2
-        if getattr(args, "renders", False):
-            check_gl_backend()
-        else:
-            headless()
-        code = int(args.run(args) or 0)
-        sys.stdout.flush()
+        with command_backend(args):  # before any work: a backend that cannot run here is one line, exit 2
+            if getattr(args, "renders", False):
+                check_gl_backend()
+            else:
+                headless()
+            code = int(args.run(args) or 0)
+            sys.stdout.flush()
         return code
     except SystemExit:
         raise

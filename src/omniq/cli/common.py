@@ -142,12 +142,16 @@ def chosen_backend(args: argparse.Namespace):  # -> omniq.sim.backends.Backend
     return Backend(getattr(args, "backend", None) or "c", getattr(args, "device", None) or "cpu")
 
 
-def select_backend(args: argparse.Namespace) -> None:
-    """Make --backend/--device the backend every robot of this command loads onto (`chosen_backend`);
-    ConfigError (exit 2, one line) for one that cannot run here."""
-    from omniq.sim.backends import select
+@contextmanager
+def command_backend(args: argparse.Namespace) -> Iterator[None]:
+    """Within: --backend/--device the backend every robot of this command loads onto
+    (`chosen_backend`; ConfigError, exit 2 and one line, for one that cannot run here); after: the
+    backend the caller had selected, so that `omniq.cli.main` leaves a library user's process as it
+    found it."""
+    from omniq.sim.backends import using
 
-    select(chosen_backend(args))
+    with using(chosen_backend(args)):
+        yield
 
 
 INSTALL_EGL = (
