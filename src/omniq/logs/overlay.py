@@ -100,9 +100,8 @@ def decorate_scene(scene: mujoco.MjvScene, story: EpisodeStory, t: float, height
         )
         geom.size[2] = _Z  # mjv_initGeom makes a cylinder as long as it is wide
     points = story.trail(i)
-    for a, b in zip(points[:-1], points[1:]):
-        if np.allclose(a, b):
-            continue
+    moved = np.any(points[1:] != points[:-1], axis=1)  # the robot can stand on its last trail point
+    for a, b in zip(points[:-1][moved], points[1:][moved]):
         geom = _add_geom(scene)
         if geom is None:
             return

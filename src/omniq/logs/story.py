@@ -14,14 +14,35 @@ from omniq.errors import OmniqError
 from omniq.logs.plots import _describe_run
 from omniq.logs.reader import EpisodeLog
 
-__all__ = ["EpisodeStory", "Target", "episode_targets"]
+__all__ = ["EpisodeStory", "Target", "chord_vertices", "episode_targets"]
 
 TIME_TOLERANCE = 1e-6  # s
 _TRAIL_STEP = 0.02  # m: a trail point every 2 cm travelled
+_TRAIL_TOLERANCE = 0.002  # m: a trail vertex goes when the path it stands for stays this close to a chord
 _TRAIL_MAX = 2000  # segments; longer trails are thinned
 _SPEED_WINDOW = 0.25  # s over which the shown speed is averaged
 _TARGET_AT = re.compile(r"target (\d+) at \(([-+0-9.eE]+), ([-+0-9.eE]+)\)")
 _TARGET_END = re.compile(r"target (\d+) (reached|missed)")
+
+
+def chord_vertices(points: np.ndarray, tolerance: float) -> np.ndarray:
+    """Indices of the vertices of polyline ``points`` (k, 2) that a trail needs: a vertex goes when every
+    point between the kept one before it and the next stays within ``tolerance`` of the chord joining
+    them. Greedy from the start, so the vertices up to any point are the same however long the polyline
+    grows (a replay's trail does not flicker); the first and the last are always kept."""
+    if len(points) <= 2:
+        return np.arange(len(points))
+    keep, anchor = [0], 0
+    for j in range(2, len(points)):
+        chord = points[j] - points[anchor]
+        between = points[anchor + 1 : j] - points[anchor]
+        length2 = float(chord @ chord)
+        along = np.clip(between @ chord / length2, 0.0, 1.0) if length2 > 0 else np.zeros(len(between))
+        if np.max(np.hypot(*(between - along[:, None] * chord).T)) > tolerance:
+            anchor = j - 1
+            keep.append(anchor)
+    keep.append(len(points) - 1)
+    return np.array(keep)
 
 
 @dataclass(frozen=True)
@@ -87,7 +108,8 @@ class EpisodeStory:
             if np.hypot(*(xy[i] - last)) >= _TRAIL_STEP:
                 keep.append(i)
                 last = xy[i]
-        self._trail_idx = np.array(keep)
+        spaced = np.array(keep)
+        self._trail_idx = spaced[chord_vertices(xy[spaced], _TRAIL_TOLERANCE)]
         before = np.clip(np.searchsorted(self.times, self.times - _SPEED_WINDOW), 0, len(self.times) - 1)
         dt = self.times - self.times[before]
         dist = np.hypot(*(xy - xy[before]).T)

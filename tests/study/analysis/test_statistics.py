@@ -7,6 +7,7 @@ import pytest
 
 from omniq.study.analysis.statistics import (
     bootstrap_ci,
+    bootstrap_replicates,
     difference_ci,
     iqm,
     probability_of_improvement,
@@ -201,3 +202,27 @@ def test_difference_ci() -> None:
     assert ci.point == pytest.approx(3.0)
     assert ci.low < 3.0 < ci.high
     assert difference_ci(x + 3.0, x, reps=300, rng=2) == difference_ci(x + 3.0, x, reps=300, rng=2)
+
+
+@pytest.mark.parametrize("statistic", [np.mean, np.median, iqm])
+@pytest.mark.parametrize("shape", [(1, 1), (3, 4), (5, 1), (15, 4), (30, 16), (7, 40)])
+def test_replicates_at_once_are_bit_for_bit_those_of_one_call_a_replicate(statistic, shape) -> None:
+    """The mean, median and IQM are reduced over all replicates at once; the draws, the numbers and the
+    generator's state after must be those of the call-per-replicate loop (every other statistic's)."""
+    scores = np.random.default_rng(sum(shape)).normal(size=shape) * 10 ** np.arange(shape[1])
+    loop_rng, fast_rng = np.random.default_rng(3), np.random.default_rng(3)
+    one_by_one = np.array(
+        [statistic(scores[loop_rng.integers(0, shape[0], size=shape[0])]) for _ in range(1000)], dtype=float
+    )
+    at_once = bootstrap_replicates((scores,), statistic, 1000, fast_rng)
+    assert np.array_equal(at_once, one_by_one)
+    assert loop_rng.bit_generator.state == fast_rng.bit_generator.state  # a shared rng draws on alike
+
+
+def test_replicates_at_once_are_drawn_in_chunks_like_one_draw(monkeypatch) -> None:
+    from omniq.study.analysis import statistics
+
+    scores = np.random.default_rng(0).normal(size=(6, 3))
+    whole = bootstrap_replicates((scores,), iqm, 500, 1)
+    monkeypatch.setattr(statistics, "_ROWWISE_ENTRIES", 7 * scores.size)  # 72 chunks, the last short
+    assert np.array_equal(bootstrap_replicates((scores,), iqm, 500, 1), whole)

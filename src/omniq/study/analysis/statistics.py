@@ -83,6 +83,35 @@ def _policy_resample(scores: np.ndarray, rng: np.random.Generator) -> np.ndarray
     return scores[rng.integers(0, scores.shape[0], size=scores.shape[0])]
 
 
+def _iqm_rows(values: np.ndarray) -> np.ndarray:
+    cut = int(0.25 * values.shape[1])
+    return np.sort(values, axis=1)[:, cut : values.shape[1] - cut].mean(axis=1)
+
+
+# Statistics that have a form over many replicates at once, each row one replicate's entries: the same
+# numbers as one call a replicate (a test compares them bit for bit), without a Python call each.
+_ROWWISE: tuple[tuple[Callable[[np.ndarray], float], Callable[[np.ndarray], np.ndarray]], ...] = (
+    (np.mean, lambda values: values.mean(axis=1)),
+    (np.median, lambda values: np.median(values, axis=1)),
+    (iqm, _iqm_rows),
+)
+_ROWWISE_ENTRIES = 4_000_000  # replicates are drawn and reduced in chunks of at most this many entries
+
+
+def _rowwise_replicates(
+    scores: np.ndarray, rowwise: Callable[[np.ndarray], np.ndarray], reps: int, gen: np.random.Generator
+) -> np.ndarray:
+    """`reps` replicates of one sample, drawn as `_policy_resample` draws them one by one (one call of
+    `integers` for many rows gives the rows the calls give in turn)."""
+    n = scores.shape[0]
+    chunk = max(1, _ROWWISE_ENTRIES // scores.size)
+    parts = []
+    for start in range(0, reps, chunk):
+        rows = scores[gen.integers(0, n, size=(min(chunk, reps - start), n))]
+        parts.append(rowwise(rows.reshape(len(rows), -1)))
+    return np.concatenate(parts).astype(float)
+
+
 def bootstrap_replicates(
     samples: tuple[np.ndarray, ...], estimate: Callable[..., float], reps: int, rng: RngLike
 ) -> np.ndarray:
@@ -90,6 +119,9 @@ def bootstrap_replicates(
     if reps < 1:
         raise ValueError(f"reps must be at least 1, got {reps}")
     gen = np.random.default_rng(rng)
+    rowwise = next((fast for statistic, fast in _ROWWISE if statistic is estimate), None)
+    if rowwise is not None and len(samples) == 1:
+        return _rowwise_replicates(np.asarray(samples[0], dtype=float), rowwise, reps, gen)
     return np.array(
         [estimate(*(_policy_resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float
     )

@@ -18,7 +18,9 @@ FPS = 12.0  # the video's frames per second ...
 SPEED = 6.0  # ... of sim time played this many times faster: a 60 s run is 120 frames
 PANEL = (320, 240)  # each panel's width and height (px)
 NO_LOGS = "no side-by-side video: the study's MCAP logs of conventional and fuzzy are not here"
-SECONDS_PER_FRAME = 0.22  # CPU s a frame of two panels took, Mesa software EGL (281 frames: 61 s)
+SECONDS_PER_FRAME = (
+    0.04  # CPU s a frame of two panels, Mesa software EGL (281 frames: 10-12 s; BENCHMARKS.md)
+)
 
 
 def video_runs(study: StudyRecord) -> tuple[JobRecord, ...]:
