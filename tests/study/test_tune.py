@@ -713,3 +713,18 @@ def test_the_job_cap_counts_the_defaults_trial_and_the_re_scoring() -> None:
     assert (
         planned_jobs(parse_tune(grid(space={"learning_rate": [0.2, 0.3]}), "s.json")) == 2 * 3 * 3 + 2 * 3 * 5
     )
+
+
+def test_a_log_axis_is_labelled_in_plain_numbers_without_crowded_minor_labels() -> None:
+    from matplotlib.figure import Figure
+
+    from omniq.study.report.tuning import _plain_log_axis
+
+    ax = Figure().subplots()
+    ax.plot([0.012, 0.28], [0, 1])
+    _plain_log_axis(ax)
+    ax.figure.canvas.draw()
+    low, high = ax.get_xlim()
+    shown = [t.get_text() for t in ax.get_xticklabels() if low <= t.get_position()[0] <= high]
+    assert shown == ["0.02", "0.05", "0.1", "0.2"]
+    assert not any(t.get_text() for t in ax.get_xticklabels(minor=True))

@@ -15,7 +15,9 @@ import math
 from pathlib import Path
 
 import numpy as np
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, LogLocator, NullFormatter
 
 from omniq.files import strict_json, write_text
 from omniq.study.analysis.tuning import TuningResult
@@ -55,6 +57,15 @@ def _profile(trials: list, name: str, measure: str) -> list[tuple[float, float]]
         x = trial.values[name]
         profile[x] = max(profile.get(x, -math.inf), getattr(trial, measure))
     return sorted(profile.items())
+
+
+def _plain_log_axis(ax: Axes) -> None:
+    """A log x axis labelled 0.01, 0.02, 0.05, 0.1 ... and unlabelled minor ticks (matplotlib labels a
+    narrow decade's minor ticks 3x10^-2, 4x10^-2, ..., which overlap)."""
+    ax.set_xscale("log")
+    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    ax.xaxis.set_minor_formatter(NullFormatter())
 
 
 def sensitivity_figure(results: TuningResult, path: Path) -> Path:
@@ -97,7 +108,7 @@ def sensitivity_figure(results: TuningResult, path: Path) -> Path:
                     xs = [_shifted(x, offset, log, span) for x, _ in line]
                     ax.plot(xs, [v for _, v in line], color=color, linewidth=1, alpha=0.7)
             if log:
-                ax.set_xscale("log")
+                _plain_log_axis(ax)
             ax.grid(alpha=0.3)
             if row == 1:
                 ax.set_xlabel(name)
