@@ -34,8 +34,12 @@ def test_the_oracle_is_the_floor_and_tost_decides(synthetic_study) -> None:
         over_floor(conventional, oracle, "rms_jerk")
 
 
-def test_a_sweep_cell_decides_the_claim_per_measure_holm_corrected(synthetic_study, tmp_path) -> None:
+def test_a_sweep_cell_decides_the_claim_per_measure_holm_corrected(synthetic_study, monkeypatch) -> None:
+    from omniq.study.analysis import calibration
     from omniq.study.analysis.sweep import cell_summary, holm_verdicts
+
+    # the claim's verdicts are under test, not how well the cell's percentile bootstraps are calibrated
+    monkeypatch.setattr(calibration, "PERCENTILE_REPLICATES", 100)
 
     oracle = _with_curvature(synthetic_study.oracle, [1.0, 1.0])
     template = synthetic_study.by_variant()["conventional"][0]

@@ -50,11 +50,16 @@ def _study(variants: tuple[str, ...]) -> StudyRecord:
 
 
 def _rendered(variants: tuple[str, ...], out: Path):
-    """The study of `variants` rendered into `out`: the folder, the analysis and what render returned."""
+    """The study of `variants` rendered into `out`: the folder, the analysis and what render returned
+    (the page is under test, not how well the percentile bootstraps are calibrated: their size and
+    coverage are measured on 100 simulated studies, not 1,000)."""
+    from omniq.study.analysis import calibration
     from omniq.study.analysis.summary import analyse
 
     study = _study(variants)
-    analysis = analyse(study)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(calibration, "PERCENTILE_REPLICATES", 100)
+        analysis = analyse(study)
     return out, analysis, render(study, analysis, out, video=False)
 
 
