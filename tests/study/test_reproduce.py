@@ -244,7 +244,10 @@ def test_a_study_without_logs_reports_its_path_measures_as_undefined(tmp_path) -
     whose undefined measures are null (they read back as undefined)."""
     from omniq.study.base.records import StudyRecord
 
-    config = replace(StudyConfig.quick(seeds=1, workers=1), variants=MAIN[:2], log=False)
+    quick = StudyConfig.quick(seeds=1, workers=1)
+    config = replace(
+        quick, variants=MAIN[:2], log=False, max_episodes=10, continuation_episodes=3, generated_sets=0
+    )
     out = reproduce(
         config, tmp_path / "results", options=EngineOptions(workers=config.workers, bare_seconds=BARE)
     )
