@@ -75,3 +75,36 @@ def test_a_confirmatory_contrast_carries_its_measured_size_and_coverage(syntheti
 
     assert Contrast.from_dict(c1) == found[0]
     assert replace(found[0], p_holm=0.01, difference=-1.0).verdict == "decided lower"
+
+
+def test_the_smallest_decidable_difference_has_the_power_it_claims() -> None:
+    """Five seeds a side, unit spread: a true difference of the MDE is decided by the Welch t test in
+    about 80 % of studies (the formula's t quantiles take the spread as known, so a little less)."""
+    from scipy import stats
+
+    from omniq.study.analysis.inference import smallest_decidable_difference
+
+    unit = np.array([-1.2649, -0.6325, 0.0, 0.6325, 1.2649])  # sample variance 1.0
+    mde = smallest_decidable_difference(unit, unit)
+    assert mde == pytest.approx((stats.t.ppf(0.975, 8) + stats.t.ppf(0.8, 8)) * math.sqrt(2 / 5), rel=1e-3)
+    assert smallest_decidable_difference(unit, unit, 0.05 / 6) > mde  # a family's correction costs power
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(mde, 1.0, (4000, 5)), rng.normal(0.0, 1.0, (4000, 5))
+    power = np.mean(stats.ttest_ind(a, b, axis=1, equal_var=False).pvalue < 0.05)
+    assert 0.72 <= power <= 0.85
+
+
+def test_each_contrast_carries_the_smallest_difference_it_could_decide(synthetic_study) -> None:
+    from omniq.study.analysis.inference import smallest_decidable_difference
+
+    runs = synthetic_study.by_variant()
+    family = [
+        ("C1", "fuzzy", "conventional", "final_test_sct"),
+        ("C2", "fuzzy", "conventional", "command_variation_per_m"),
+    ]
+    exploratory = [("E1", "fuzzy", "conventional", "final_test_sct")]
+    c1, _, e1 = planned_contrasts(synthetic_study, family, exploratory)
+    a, b = ([seed_score(r, "final_test_sct") for r in runs[v]] for v in ("fuzzy", "conventional"))
+    assert c1.mde == pytest.approx(smallest_decidable_difference(np.array(a), np.array(b), 0.05 / 2))
+    assert e1.mde == pytest.approx(smallest_decidable_difference(np.array(a), np.array(b)))
+    assert e1.mde < c1.mde and c1.to_dict()["mde"] == c1.mde

@@ -230,13 +230,16 @@ def _repo_drift() -> dict[str, F.Drift]:
     return {d.name: d for d in F.drift(REPO)}
 
 
-@pytest.mark.parametrize("name", [f.name for f in F.load_manifest(REPO)] + ["README.md"])
+FOLDERS = {f.name: f.shipped for f in F.load_manifest(REPO)}
+
+
+@pytest.mark.parametrize("name", [*FOLDERS, "README.md"])
 def test_this_repository_s_findings_pages_match_their_shipped_results(name: str) -> None:
     found = _repo_drift()[name]
     assert found.problem is None, f"{found.problem}: run `omniq findings`"
     if not found.regenerated and not found.in_progress:
         pytest.skip(
-            f"not regenerated: findings/{name}/ is not shipped"
+            f"not regenerated: findings/{FOLDERS[name]}/ has no results file yet"
             if name != "README.md"
             else "not regenerated: no finding's results are shipped"
         )
@@ -362,3 +365,33 @@ def test_a_planned_run_s_results_fill_its_template_under_its_own_plan(planned: P
     (planned / "experiments/plan.json").write_text(json.dumps({**PLAN, "seeds": [200, 201, 202]}))
     problems = F.folder_problems(planned)
     assert len(problems) == 1 and "made under plan" in problems[0] and digest in problems[0]
+
+
+def test_a_finding_may_read_another_finding_s_folder(checkout: Path) -> None:
+    """`"folder"`: the page keeps its own name and template and reads findings/<folder>/."""
+    manifest = json.loads((checkout / "docs/findings/findings.json").read_text())
+    manifest["findings"].append(
+        {
+            "name": "answer",
+            "title": "The answer",
+            "source": "results.json",
+            "regenerate": "the main job writes it",
+            "summary": "fuzzy {{analysis.versus_conventional.fuzzy.sct_ratio|ci:.2f}}",
+            "folder": "default",
+        }
+    )
+    (checkout / "docs/findings/findings.json").write_text(json.dumps(manifest))
+    (checkout / "docs/findings/_templates/answer.md.in").write_text("# The answer\n\n{{workers}} workers.\n")
+    said = F.regenerate(checkout)
+    assert "docs/findings/answer.md: regenerated" in said
+    page = (checkout / "docs/findings/answer.md").read_text()
+    assert "from findings/default/results.json and docs/findings/_templates/answer.md.in" in page
+    assert "2 workers." in page and "```{include} ../../findings/default/RUN.md" in page
+    assert (
+        "- **The answer**: fuzzy 1.20 [1.11, 1.31] ([page](docs/findings/answer.md))"
+        in (checkout / "README.md").read_text()
+    )
+    manifest["findings"][-1]["folder"] = "../default"
+    (checkout / "docs/findings/findings.json").write_text(json.dumps(manifest))
+    with pytest.raises(OmniqError, match="lower-case name"):
+        F.load_manifest(checkout)

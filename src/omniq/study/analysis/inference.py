@@ -138,6 +138,17 @@ def difference_bounds(x: np.ndarray, y: np.ndarray, confidence: float = CONFIDEN
     return point, point - half, point + half
 
 
+def smallest_decidable_difference(
+    x: np.ndarray, y: np.ndarray, alpha: float = ALPHA, power: float = 0.8
+) -> float:
+    """The smallest |mean x - mean y| a two-sided Welch t test at `alpha` would decide from zero with
+    `power`, at these seeds and spreads: (t_(1 - alpha/2) + t_power) x the Welch standard error."""
+    _, v_x, n_x = _moments(np.asarray(x, dtype=float))
+    _, v_y, n_y = _moments(np.asarray(y, dtype=float))
+    df = _welch_df(v_x, v_y, n_x, n_y)
+    return float((stats.t.ppf(1 - alpha / 2, df) + stats.t.ppf(power, df)) * np.sqrt(v_x + v_y))
+
+
 def ratio_bounds(x: np.ndarray, y: np.ndarray, confidence: float = CONFIDENCE) -> tuple:
     """(point, low, high) of mean x / mean y along the last axis: Welch's t on the log scale (nan
     where a mean is not positive)."""

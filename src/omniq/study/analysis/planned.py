@@ -105,6 +105,7 @@ class Contrast:
     p_holm: float | None = None  # the confirmatory family's Holm-adjusted p
     size_at_n: float | None = None  # the test's measured size at n_a, n_b (the family's contrasts)
     coverage_at_n: float | None = None  # the interval's measured coverage at n_a, n_b
+    mde: float | None = None  # the smallest difference its test could decide here (see `planned_contrasts`)
 
     @property
     def decided(self) -> bool:
@@ -146,16 +147,20 @@ def compare(a: Sequence[float], b: Sequence[float]) -> tuple[float, float, float
     return difference, low, high, float(inference.permutation_p_value(x, y))
 
 
-def contrast(study: StudyRecord, id: str, a: str, b: str, measure: str, confirmatory: bool) -> Contrast:
-    """One contrast of `study`'s per-seed scores (seeds with an undefined score left out)."""
+def contrast(
+    study: StudyRecord, id: str, a: str, b: str, measure: str, confirmatory: bool, family: int = 1
+) -> Contrast:
+    """One contrast of `study`'s per-seed scores (seeds with an undefined score left out), in a
+    family of `family` contrasts (what its smallest decidable difference is corrected for)."""
     runs = study.by_variant()
     scores = []
     for name in (a, b):
         values = np.array([seed_score(r, measure) for r in runs.get(name, [])])
         scores.append(values[np.isfinite(values)])
     difference, low, high, p = compare(*scores)
+    mde = inference.smallest_decidable_difference(*scores, ALPHA / family)
     found = Contrast(
-        id, a, b, measure, scores[0].size, scores[1].size, difference, low, high, p, confirmatory
+        id, a, b, measure, scores[0].size, scores[1].size, difference, low, high, p, confirmatory, mde=mde
     )
     if not confirmatory:
         return found
@@ -171,8 +176,12 @@ def planned_contrasts(
 ) -> list[Contrast]:
     """The plan's contrasts `family` (confirmatory, Holm over them), then the `exploratory` ones, marked
     so; an exploratory contrast whose variants lack 2 scored seeds a side is left out (a confirmatory
-    one is a ValueError: the family is the plan's)."""
-    family = [contrast(study, *pair, True) for pair in family]
+    one is a ValueError: the family is the plan's). Each carries its smallest decidable difference:
+    what a Welch t test would decide from zero with 80 % power at its seeds and spreads, at alpha over
+    the family's size for a confirmatory contrast (Holm's strictest step) and at alpha for an
+    exploratory one (the decision itself is the permutation test's; this bounds what "not decided"
+    could have missed)."""
+    family = [contrast(study, *pair, True, len(family)) for pair in family]
     adjusted = holm([c.p_value for c in family]) if family else []
     family = [replace(c, p_holm=p) for c, p in zip(family, adjusted)]
     extra = [c for c in (_maybe(study, pair, False) for pair in exploratory) if c is not None]
@@ -199,18 +208,20 @@ def contrasts_markdown(contrasts: Sequence[Contrast], plan_sha256: str) -> str:
         lines += [
             f"### {title}",
             "",
-            "| id | a | b | measure | seeds | a - b [95 % Welch] | permutation p | Holm p | size, coverage at n | kind |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "| id | a | b | measure | seeds | a - b [95 % Welch] | permutation p | Holm p | smallest decidable "
+            "| size, coverage at n | kind |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for c in chosen:
             holm_p = "-" if c.p_holm is None else f"{c.p_holm:.4f}"
             measured = "-" if c.size_at_n is None else f"{c.size_at_n:.3f}, {c.coverage_at_n:.3f}"
+            mde = "-" if c.mde is None else f"{c.mde:.4g}"
             mark = ("**decided**, " if c.decided else "") + (
                 "confirmatory" if confirmatory else "exploratory"
             )
             lines.append(
                 f"| {c.id} | {c.a} | {c.b} | {c.measure} | {c.n_a}/{c.n_b} | {c.difference:.4g} [{c.low:.4g}, {c.high:.4g}] "
-                f"| {c.p_value:.4f} | {holm_p} | {measured} | {mark} |"
+                f"| {c.p_value:.4f} | {holm_p} | {mde} | {measured} | {mark} |"
             )
         lines.append("")
     return "\n".join(lines)
