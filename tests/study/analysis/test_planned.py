@@ -78,20 +78,30 @@ def test_a_confirmatory_contrast_carries_its_measured_size_and_coverage(syntheti
 
 
 def test_the_smallest_decidable_difference_has_the_power_it_claims() -> None:
-    """Five seeds a side, unit spread: a true difference of the MDE is decided by the Welch t test in
-    about 80 % of studies (the formula's t quantiles take the spread as known, so a little less)."""
+    """Five seeds a side, unit spread: a true difference of the MDE is decided in 80 % of studies, by the
+    Welch t test and (within a few points) by the exact permutation test the plan decides with, alone
+    and at the family's strictest Holm step; the textbook (t + t) x se would fall short there."""
+    from itertools import combinations
+
     from scipy import stats
 
     from omniq.study.analysis.inference import smallest_decidable_difference
 
     unit = np.array([-1.2649, -0.6325, 0.0, 0.6325, 1.2649])  # sample variance 1.0
-    mde = smallest_decidable_difference(unit, unit)
-    assert mde == pytest.approx((stats.t.ppf(0.975, 8) + stats.t.ppf(0.8, 8)) * math.sqrt(2 / 5), rel=1e-3)
-    assert smallest_decidable_difference(unit, unit, 0.05 / 6) > mde  # a family's correction costs power
+    splits = np.array([[i in c for i in range(10)] for c in combinations(range(10), 5)])
     rng = np.random.default_rng(0)
-    a, b = rng.normal(mde, 1.0, (4000, 5)), rng.normal(0.0, 1.0, (4000, 5))
-    power = np.mean(stats.ttest_ind(a, b, axis=1, equal_var=False).pvalue < 0.05)
-    assert 0.72 <= power <= 0.85
+    for alpha in (0.05, 0.05 / 6):
+        mde = smallest_decidable_difference(unit, unit, alpha)
+        textbook = (stats.t.ppf(1 - alpha / 2, 8) + stats.t.ppf(0.8, 8)) * math.sqrt(2 / 5)
+        assert mde > textbook
+        a, b = rng.normal(mde, 1.0, (4000, 5)), rng.normal(0.0, 1.0, (4000, 5))  # fresh studies
+        welch = np.mean(stats.ttest_ind(a, b, axis=1, equal_var=False).pvalue < alpha)
+        assert 0.77 <= welch <= 0.83
+        pooled = np.concatenate([a, b], axis=1)[:2000]
+        means = (pooled @ splits.T - pooled @ (~splits).T) / 5  # every split's difference of means
+        exact = np.mean(np.abs(means) >= np.abs(means[:, :1]) - 1e-12, axis=1)  # split 0 is the data's
+        assert 0.74 <= np.mean(exact < alpha) <= 0.86
+    assert smallest_decidable_difference(unit, unit, 0.05 / 6) > smallest_decidable_difference(unit, unit)
 
 
 def test_each_contrast_carries_the_smallest_difference_it_could_decide(synthetic_study) -> None:
