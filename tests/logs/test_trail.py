@@ -56,3 +56,15 @@ def test_the_vertices_up_to_a_moment_do_not_change_as_the_path_grows() -> None:
     for m in (3, 50, 333, 799):
         head = chord_vertices(path[:m], TOL)
         assert head.tolist() == [v for v in whole.tolist() if v < m - 1] + [m - 1]
+
+
+def test_a_long_straight_run_keeps_a_vertex_every_so_often_and_stays_linear() -> None:
+    import time
+
+    x = np.linspace(0.0, 400.0, 20_001)  # 400 m in 2 cm steps, dead straight
+    line = np.stack([x, 0 * x], axis=1)
+    start = time.process_time()
+    kept = chord_vertices(line, TOL, longest=256)
+    assert time.process_time() - start < 5.0  # quadratic would be minutes
+    assert np.diff(kept).max() <= 256 and len(kept) < 100
+    assert chord_vertices(line[:1000], TOL, longest=256).tolist()[:-1] == [v for v in kept if v < 999]

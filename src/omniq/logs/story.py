@@ -25,15 +25,20 @@ _TARGET_AT = re.compile(r"target (\d+) at \(([-+0-9.eE]+), ([-+0-9.eE]+)\)")
 _TARGET_END = re.compile(r"target (\d+) (reached|missed)")
 
 
-def chord_vertices(points: np.ndarray, tolerance: float) -> np.ndarray:
+def chord_vertices(points: np.ndarray, tolerance: float, longest: int = 256) -> np.ndarray:
     """Indices of the vertices of polyline ``points`` (k, 2) that a trail needs: a vertex goes when every
     point between the kept one before it and the next stays within ``tolerance`` of the chord joining
     them. Greedy from the start, so the vertices up to any point are the same however long the polyline
-    grows (a replay's trail does not flicker); the first and the last are always kept."""
+    grows (a replay's trail does not flicker); the first and the last are always kept, and one at least
+    every ``longest`` points (a long straight run costs linear time, not quadratic)."""
     if len(points) <= 2:
         return np.arange(len(points))
     keep, anchor = [0], 0
     for j in range(2, len(points)):
+        if j - anchor > longest:
+            anchor = j - 1
+            keep.append(anchor)
+            continue
         chord = points[j] - points[anchor]
         between = points[anchor + 1 : j] - points[anchor]
         length2 = float(chord @ chord)
