@@ -85,13 +85,13 @@ def test_the_smallest_decidable_difference_has_the_power_it_claims() -> None:
 
     from scipy import stats
 
-    from omniq.study.analysis.inference import smallest_decidable_difference
+    from omniq.study.analysis.inference import Spread, simulated_detectable_difference
 
-    unit = np.array([-1.2649, -0.6325, 0.0, 0.6325, 1.2649])  # sample variance 1.0
+    unit = Spread(0.0, 1.0, 5)
     splits = np.array([[i in c for i in range(10)] for c in combinations(range(10), 5)])
     rng = np.random.default_rng(0)
     for alpha in (0.05, 0.05 / 6):
-        mde = smallest_decidable_difference(unit, unit, alpha)
+        mde = simulated_detectable_difference(unit, unit, alpha)
         textbook = (stats.t.ppf(1 - alpha / 2, 8) + stats.t.ppf(0.8, 8)) * math.sqrt(2 / 5)
         assert mde > textbook
         a, b = rng.normal(mde, 1.0, (4000, 5)), rng.normal(0.0, 1.0, (4000, 5))  # fresh studies
@@ -101,20 +101,30 @@ def test_the_smallest_decidable_difference_has_the_power_it_claims() -> None:
         means = (pooled @ splits.T - pooled @ (~splits).T) / 5  # every split's difference of means
         exact = np.mean(np.abs(means) >= np.abs(means[:, :1]) - 1e-12, axis=1)  # split 0 is the data's
         assert 0.74 <= np.mean(exact < alpha) <= 0.86
-    assert smallest_decidable_difference(unit, unit, 0.05 / 6) > smallest_decidable_difference(unit, unit)
+    assert simulated_detectable_difference(unit, unit, 0.05 / 6) > simulated_detectable_difference(unit, unit)
+    assert simulated_detectable_difference(Spread(0.0, 1.0, 3), Spread(0.0, 1.0, 3), 0.05) is None  # p >= 0.1
 
 
 def test_each_contrast_carries_the_smallest_difference_it_could_decide(synthetic_study) -> None:
-    from omniq.study.analysis.inference import smallest_decidable_difference
+    from conftest import job, oracle  # tests/study/conftest.py, on sys.path as pytest loads it
+    from omniq.study.analysis.inference import Spread, simulated_detectable_difference
+    from omniq.study.base.records import StudyRecord
 
-    runs = synthetic_study.by_variant()
     family = [
         ("C1", "fuzzy", "conventional", "final_test_sct"),
         ("C2", "fuzzy", "conventional", "command_variation_per_m"),
     ]
     exploratory = [("E1", "fuzzy", "conventional", "final_test_sct")]
     c1, _, e1 = planned_contrasts(synthetic_study, family, exploratory)
-    a, b = ([seed_score(r, "final_test_sct") for r in runs[v]] for v in ("fuzzy", "conventional"))
-    assert c1.mde == pytest.approx(smallest_decidable_difference(np.array(a), np.array(b), 0.05 / 2))
-    assert e1.mde == pytest.approx(smallest_decidable_difference(np.array(a), np.array(b)))
-    assert e1.mde < c1.mde and c1.to_dict()["mde"] == c1.mde
+    assert c1.mde is None and e1.mde is None  # 2 seeds a side: the exact test's smallest p is 1/3
+    runs = [replace(job(v, s % 2), seed=s) for v in ("fuzzy", "conventional") for s in range(5)]
+    five = StudyRecord({}, 1.0, runs, oracle(), ["fuzzy", "conventional"])
+    c1, _, e1 = planned_contrasts(five, family, exploratory)
+    scores = [
+        np.array([seed_score(r, "final_test_sct") for r in runs if r.variant == v])
+        for v in ("fuzzy", "conventional")
+    ]
+    spreads = [Spread.of(values) for values in scores]
+    assert c1.mde == pytest.approx(simulated_detectable_difference(*spreads, 0.05 / 2))
+    assert e1.mde == pytest.approx(simulated_detectable_difference(*spreads))
+    assert 0 < e1.mde < c1.mde and c1.to_dict()["mde"] == c1.mde

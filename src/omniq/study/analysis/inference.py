@@ -138,41 +138,6 @@ def difference_bounds(x: np.ndarray, y: np.ndarray, confidence: float = CONFIDEN
     return point, point - half, point + half
 
 
-MDE_STUDIES = 4000  # simulated studies behind a smallest decidable difference
-MDE_SEED = 0
-
-
-def smallest_decidable_difference(
-    x: np.ndarray, y: np.ndarray, alpha: float = ALPHA, power: float = 0.8
-) -> float:
-    """The smallest |mean x - mean y| that a two-sided Welch t test at `alpha` decides from zero in a
-    share `power` of studies like this one: as many seeds a side, scores normal with these spreads
-    (`MDE_STUDIES` simulated studies, seeded, the shift found by bisection). At 5 seeds a side the
-    textbook (t_(1 - alpha/2) + t_power) x se understates it (power 0.75 there at alpha 0.05 / 6); the
-    exact permutation test decides such a shift about as often as Welch's (measured in the tests)."""
-    x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    spread_x, spread_y = x.std(ddof=1), y.std(ddof=1)
-    se = math.sqrt(spread_x**2 / x.size + spread_y**2 / y.size)
-    if se == 0:
-        return 0.0
-    gen = np.random.default_rng(MDE_SEED)
-    m_a, v_a, n_a = _moments(gen.standard_normal((MDE_STUDIES, x.size)) * spread_x)
-    m_b, v_b, n_b = _moments(gen.standard_normal((MDE_STUDIES, y.size)) * spread_y)
-    critical = stats.t.ppf(1 - alpha / 2, _welch_df(v_a, v_b, n_a, n_b))  # a shift moves the means only
-    error = np.sqrt(v_a + v_b)
-
-    def decided(shift: float) -> float:
-        return float(np.mean(np.abs(m_a + shift - m_b) > critical * error))
-
-    low, high = 0.0, 2.0 * (stats.t.ppf(1 - alpha / 2, min(x.size, y.size) - 1) + 1.0) * se
-    while decided(high) < power:
-        high *= 2.0
-    for _ in range(30):
-        middle = 0.5 * (low + high)
-        low, high = (middle, high) if decided(middle) < power else (low, middle)
-    return float(high)
-
-
 def ratio_bounds(x: np.ndarray, y: np.ndarray, confidence: float = CONFIDENCE) -> tuple:
     """(point, low, high) of mean x / mean y along the last axis: Welch's t on the log scale (nan
     where a mean is not positive)."""
@@ -235,6 +200,42 @@ def detectable_difference(x: Spread, y: Spread, alpha: float = ALPHA, power: flo
     v_x, v_y = x.sd**2 / x.seeds, y.sd**2 / y.seeds
     df = float(_welch_df(np.float64(v_x), np.float64(v_y), x.seeds, y.seeds))
     return float((stats.t.ppf(1 - alpha / 2, df) + stats.t.ppf(power, df)) * math.sqrt(v_x + v_y))
+
+
+MDE_STUDIES = 4000  # simulated studies behind `simulated_detectable_difference`
+MDE_SEED = 0
+
+
+def simulated_detectable_difference(
+    x: Spread, y: Spread, alpha: float = ALPHA, power: float = POWER
+) -> float | None:
+    """`detectable_difference` found by simulation: the shift that the two-sided Welch t test at `alpha`
+    decides in a share `power` of `MDE_STUDIES` studies like this one (normal scores, these seeds and
+    spreads, seeded; bisection). At small n and small alpha the analytic formula falls short: at 5
+    seeds a side and 0.05 / 6 it decides 75 %; the exact permutation test decides the simulated shift
+    about as often as Welch's (tests/study/analysis/test_planned.py). None where the exact test's
+    smallest p-value is above `alpha` (no effect is decidable)."""
+    if smallest_p_value(x.seeds, y.seeds) > alpha:
+        return None
+    se = math.sqrt(x.sd**2 / x.seeds + y.sd**2 / y.seeds)
+    if se == 0:
+        return 0.0
+    gen = np.random.default_rng(MDE_SEED)
+    m_a, v_a, n_a = _moments(gen.standard_normal((MDE_STUDIES, x.seeds)) * x.sd)
+    m_b, v_b, n_b = _moments(gen.standard_normal((MDE_STUDIES, y.seeds)) * y.sd)
+    critical = stats.t.ppf(1 - alpha / 2, _welch_df(v_a, v_b, n_a, n_b))  # a shift moves the means only
+    error = np.sqrt(v_a + v_b)
+
+    def decided(shift: float) -> float:
+        return float(np.mean(np.abs(m_a + shift - m_b) > critical * error))
+
+    low, high = 0.0, 2.0 * detectable_difference(x, y, alpha, power) + se
+    while decided(high) < power:
+        high *= 2.0
+    for _ in range(30):
+        middle = 0.5 * (low + high)
+        low, high = (middle, high) if decided(middle) < power else (low, middle)
+    return float(high)
 
 
 def mde_ratio(x: Spread, y: Spread, alpha: float = ALPHA, power: float = POWER) -> float | None:

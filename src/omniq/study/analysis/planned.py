@@ -158,7 +158,8 @@ def contrast(
         values = np.array([seed_score(r, measure) for r in runs.get(name, [])])
         scores.append(values[np.isfinite(values)])
     difference, low, high, p = compare(*scores)
-    mde = inference.smallest_decidable_difference(*scores, ALPHA / family)
+    spreads = [inference.Spread.of(values) for values in scores]
+    mde = inference.simulated_detectable_difference(*spreads, ALPHA / family)
     found = Contrast(
         id, a, b, measure, scores[0].size, scores[1].size, difference, low, high, p, confirmatory, mde=mde
     )
@@ -176,11 +177,11 @@ def planned_contrasts(
 ) -> list[Contrast]:
     """The plan's contrasts `family` (confirmatory, Holm over them), then the `exploratory` ones, marked
     so; an exploratory contrast whose variants lack 2 scored seeds a side is left out (a confirmatory
-    one is a ValueError: the family is the plan's). Each carries its smallest decidable difference:
-    what a Welch t test would decide from zero with 80 % power at its seeds and spreads, at alpha over
-    the family's size for a confirmatory contrast (Holm's strictest step) and at alpha for an
-    exploratory one (the decision itself is the permutation test's; this bounds what "not decided"
-    could have missed)."""
+    one is a ValueError: the family is the plan's). Each carries its smallest decidable difference
+    (`inference.simulated_detectable_difference`): what a Welch t test decides from zero with 80 % power
+    at its seeds and spreads, at alpha over the family's size for a confirmatory contrast (Holm's
+    strictest step) and at alpha for an exploratory one; the permutation test that decides reaches
+    about the same power there. It bounds what "not decided" could have missed."""
     family = [contrast(study, *pair, True, len(family)) for pair in family]
     adjusted = holm([c.p_value for c in family]) if family else []
     family = [replace(c, p_holm=p) for c, p in zip(family, adjusted)]
