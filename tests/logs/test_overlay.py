@@ -216,3 +216,23 @@ def test_foxglove_layout_names_real_fields(capsys: pytest.CaptureFixture) -> Non
         assert topic == "/state" and field in fields, value
     referenced = re.findall(r'"([\w ]+![\w]+)"', json.dumps(layout["layout"]))
     assert sorted(referenced) == sorted(panels)
+
+
+def test_the_trail_at_every_moment_passes_within_its_tolerance_of_the_path_so_far(logs) -> None:
+    """The drawn trail (its vertices, the last 2 cm point, the robot) against every 2 cm point of the
+    path up to that moment, at many moments of a real oracle run over 3 targets."""
+    from omniq.logs.story import _TRAIL_TOLERANCE
+
+    story = overlay.EpisodeStory(read_episode(logs["oracle"]))
+    xy = story.log.base_poses[:, :2]
+    for i in np.linspace(0, len(story.times) - 1, 40).astype(int):
+        trail = story.trail(i)
+        a, b = trail[:-1], trail[1:]
+        d = b - a
+        for point in xy[story._spaced[story._spaced <= i]]:
+            along = np.clip(
+                np.einsum("kc,kc->k", point - a, d) / np.maximum(np.einsum("kc,kc->k", d, d), 1e-30), 0, 1
+            )
+            assert np.min(np.linalg.norm(point - a - along[:, None] * d, axis=1)) <= _TRAIL_TOLERANCE + 1e-9
+        assert len(trail) <= len(story._spaced[story._spaced <= i]) + 1  # never more capsules than before
+    assert len(story.trail(len(story.times) - 1)) < len(story._spaced) / 2  # and far fewer by the end

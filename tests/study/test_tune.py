@@ -10,6 +10,7 @@ exercise the engine: one curriculum episode, no continuation, one validation set
 from __future__ import annotations
 
 import json
+import math
 import subprocess
 import sys
 from dataclasses import asdict, replace
@@ -720,11 +721,14 @@ def test_a_log_axis_is_labelled_in_plain_numbers_without_crowded_minor_labels() 
 
     from omniq.study.report.tuning import _plain_log_axis
 
-    ax = Figure().subplots()
-    ax.plot([0.012, 0.28], [0, 1])
-    _plain_log_axis(ax)
-    ax.figure.canvas.draw()
-    low, high = ax.get_xlim()
-    shown = [t.get_text() for t in ax.get_xticklabels() if low <= t.get_position()[0] <= high]
-    assert shown == ["0.02", "0.05", "0.1", "0.2"]
-    assert not any(t.get_text() for t in ax.get_xticklabels(minor=True))
+    def labels(low: float, high: float) -> list[str]:
+        ax = Figure().subplots()
+        ax.plot([low, high], [0, 1])
+        _plain_log_axis(ax, math.log10(high / low))
+        ax.figure.canvas.draw()
+        left, right = ax.get_xlim()
+        assert not any(t.get_text() for t in ax.get_xticklabels(minor=True))
+        return [t.get_text() for t in ax.get_xticklabels() if left <= t.get_position()[0] <= right]
+
+    assert labels(0.012, 0.28) == ["0.02", "0.05", "0.1", "0.2"]
+    assert labels(1e-4, 2.0) == ["0.0001", "0.001", "0.01", "0.1", "1"]  # wide: a label a decade

@@ -113,8 +113,8 @@ class EpisodeStory:
             if np.hypot(*(xy[i] - last)) >= _TRAIL_STEP:
                 keep.append(i)
                 last = xy[i]
-        spaced = np.array(keep)
-        self._trail_idx = spaced[chord_vertices(xy[spaced], _TRAIL_TOLERANCE)]
+        self._spaced = np.array(keep)
+        self._trail_idx = self._spaced[chord_vertices(xy[self._spaced], _TRAIL_TOLERANCE)]
         before = np.clip(np.searchsorted(self.times, self.times - _SPEED_WINDOW), 0, len(self.times) - 1)
         dt = self.times - self.times[before]
         dist = np.hypot(*(xy - xy[before]).T)
@@ -132,6 +132,9 @@ class EpisodeStory:
     def trail(self, i: int) -> np.ndarray:
         """(k, 2) points of the path up to physics frame ``i`` (thinned to at most _TRAIL_MAX segments)."""
         idx = self._trail_idx[self._trail_idx <= i]
+        head = self._spaced[np.searchsorted(self._spaced, i, side="right") - 1]
+        if head > idx[-1]:  # the chord from the last vertex to here keeps the path within the tolerance
+            idx = np.append(idx, head)
         if len(idx) > _TRAIL_MAX:
             idx = idx[np.linspace(0, len(idx) - 1, _TRAIL_MAX).astype(int)]
         points = self.log.base_poses[idx, :2]

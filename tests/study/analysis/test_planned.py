@@ -85,17 +85,18 @@ def test_the_smallest_decidable_difference_has_the_power_it_claims() -> None:
 
     from scipy import stats
 
-    from omniq.study.analysis.inference import Spread, simulated_detectable_difference
+    from omniq.study.analysis.inference import Spread, attainable_alpha, simulated_detectable_difference
 
     unit = Spread(0.0, 1.0, 5)
     splits = np.array([[i in c for i in range(10)] for c in combinations(range(10), 5)])
     rng = np.random.default_rng(0)
-    for alpha in (0.05, 0.05 / 6):
+    for alpha in (0.05, 0.05 / 4, 0.05 / 6):
         mde = simulated_detectable_difference(unit, unit, alpha)
         textbook = (stats.t.ppf(1 - alpha / 2, 8) + stats.t.ppf(0.8, 8)) * math.sqrt(2 / 5)
         assert mde > textbook
         a, b = rng.normal(mde, 1.0, (4000, 5)), rng.normal(0.0, 1.0, (4000, 5))  # fresh studies
-        welch = np.mean(stats.ttest_ind(a, b, axis=1, equal_var=False).pvalue < alpha)
+        level = attainable_alpha(5, 5, alpha)  # what the exact test effectively tests at
+        welch = np.mean(stats.ttest_ind(a, b, axis=1, equal_var=False).pvalue < level)
         assert 0.77 <= welch <= 0.83
         pooled = np.concatenate([a, b], axis=1)[:2000]
         means = (pooled @ splits.T - pooled @ (~splits).T) / 5  # every split's difference of means
@@ -103,6 +104,20 @@ def test_the_smallest_decidable_difference_has_the_power_it_claims() -> None:
         assert 0.74 <= np.mean(exact < alpha) <= 0.86
     assert simulated_detectable_difference(unit, unit, 0.05 / 6) > simulated_detectable_difference(unit, unit)
     assert simulated_detectable_difference(Spread(0.0, 1.0, 3), Spread(0.0, 1.0, 3), 0.05) is None  # p >= 0.1
+    assert simulated_detectable_difference(Spread(0.0, 0.0, 5), Spread(1.0, 0.0, 5)) is None  # no spread
+
+
+def test_the_exact_test_s_attainable_level_is_its_largest_p_below_alpha() -> None:
+    from omniq.study.analysis.inference import attainable_alpha, permutation_p_value
+
+    assert attainable_alpha(5, 5, 0.05) == pytest.approx(12 / 252)  # p steps by 2/252 at 5 a side
+    assert attainable_alpha(5, 5, 0.05 / 4) == pytest.approx(2 / 252)  # 4/252 = 0.0159 is not below
+    assert attainable_alpha(5, 5, 0.05 / 6) == pytest.approx(2 / 252)
+    assert attainable_alpha(3, 7, 0.05 / 3) == 0.0  # 2/120 is 0.05/3: not below it
+    assert attainable_alpha(3, 7, 0.05) == pytest.approx(4 / 120)
+    x, y = np.array([5.0, 6.0, 7.0]), np.array([0.0, 1.0, 2.0, 1.5, 0.5, 2.5, 0.2])
+    assert permutation_p_value(x, y) == pytest.approx(2 / 120)  # the steps are the test's own
+    assert attainable_alpha(3, 3, 0.05) == 0.0 and attainable_alpha(10, 10, 0.05) == 0.05
 
 
 def test_each_contrast_carries_the_smallest_difference_it_could_decide(synthetic_study) -> None:

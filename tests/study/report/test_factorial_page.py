@@ -128,7 +128,10 @@ def test_the_resolution_page_answers_from_the_factorial_run_and_the_actuator_swe
             f"| {claim['margin']:.3f} | {claim['p_holm']:.3f} | {claim['mde']:.3f} | **{claim['claim']}** |"
             in page.text
         )
-        assert f"is {claim['claim']} under" in page.summary or f"and {claim['claim']} under" in page.summary
+        assert (
+            f"curvature: {claim['claim']} under" in page.summary
+            or f", {claim['claim']} under" in page.summary
+        )
     assert "TOST" in page.text and "TOST within +-15 %" in page.summary
 
 

@@ -206,30 +206,43 @@ MDE_STUDIES = 4000  # simulated studies behind `simulated_detectable_difference`
 MDE_SEED = 0
 
 
+def attainable_alpha(n_x: int, n_y: int, alpha: float = ALPHA) -> float:
+    """The largest p-value the exact permutation test can give at these seed counts that is still below
+    `alpha`, what it effectively tests at: its two-sided p-values (twice the smaller tail) step by
+    2 / C(n_x + n_y, n_x); `alpha` itself where relabellings are drawn, not enumerated; 0 where even
+    the smallest p-value is not below `alpha`."""
+    if not exact(n_x, n_y):
+        return alpha
+    step = 2.0 / relabellings(n_x, n_y)
+    below = math.ceil(alpha / step - 1e-9) - 1  # the most steps strictly below alpha
+    return max(below, 0) * step
+
+
 def simulated_detectable_difference(
     x: Spread, y: Spread, alpha: float = ALPHA, power: float = POWER
 ) -> float | None:
-    """`detectable_difference` found by simulation: the shift that the two-sided Welch t test at `alpha`
-    decides in a share `power` of `MDE_STUDIES` studies like this one (normal scores, these seeds and
-    spreads, seeded; bisection). At small n and small alpha the analytic formula falls short: at 5
-    seeds a side and 0.05 / 6 it decides 75 %; the exact permutation test decides the simulated shift
-    about as often as Welch's (tests/study/analysis/test_planned.py). None where the exact test's
-    smallest p-value is above `alpha` (no effect is decidable)."""
-    if smallest_p_value(x.seeds, y.seeds) > alpha:
-        return None
+    """The difference of means that the comparison decides with probability `power`, found by
+    simulation: the shift that a two-sided Welch t test at the exact permutation test's attainable
+    level (`attainable_alpha`) decides in a share `power` of `MDE_STUDIES` studies like this one
+    (normal scores, these seeds and spreads, seeded; bisection). At 5 seeds a side and 0.05 / 6 the
+    analytic `detectable_difference` is decided in about 72 % of studies by Welch's test and 69 % by the
+    permutation test; at this shift both reach about 80 % (tests/study/analysis/test_planned.py). None
+    where no effect is decidable (the exact test's smallest p-value is not below `alpha`) or neither
+    sample varies."""
+    level = attainable_alpha(x.seeds, y.seeds, alpha)
     se = math.sqrt(x.sd**2 / x.seeds + y.sd**2 / y.seeds)
-    if se == 0:
-        return 0.0
+    if level <= 0 or se == 0:
+        return None
     gen = np.random.default_rng(MDE_SEED)
     m_a, v_a, n_a = _moments(gen.standard_normal((MDE_STUDIES, x.seeds)) * x.sd)
     m_b, v_b, n_b = _moments(gen.standard_normal((MDE_STUDIES, y.seeds)) * y.sd)
-    critical = stats.t.ppf(1 - alpha / 2, _welch_df(v_a, v_b, n_a, n_b))  # a shift moves the means only
+    critical = stats.t.ppf(1 - level / 2, _welch_df(v_a, v_b, n_a, n_b))  # a shift moves the means only
     error = np.sqrt(v_a + v_b)
 
     def decided(shift: float) -> float:
         return float(np.mean(np.abs(m_a + shift - m_b) > critical * error))
 
-    low, high = 0.0, 2.0 * detectable_difference(x, y, alpha, power) + se
+    low, high = 0.0, 2.0 * detectable_difference(x, y, level, power) + se
     while decided(high) < power:
         high *= 2.0
     for _ in range(30):

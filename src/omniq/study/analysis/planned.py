@@ -178,10 +178,10 @@ def planned_contrasts(
     """The plan's contrasts `family` (confirmatory, Holm over them), then the `exploratory` ones, marked
     so; an exploratory contrast whose variants lack 2 scored seeds a side is left out (a confirmatory
     one is a ValueError: the family is the plan's). Each carries its smallest decidable difference
-    (`inference.simulated_detectable_difference`): what a Welch t test decides from zero with 80 % power
-    at its seeds and spreads, at alpha over the family's size for a confirmatory contrast (Holm's
-    strictest step) and at alpha for an exploratory one; the permutation test that decides reaches
-    about the same power there. It bounds what "not decided" could have missed."""
+    (`inference.simulated_detectable_difference`): the difference decided with 80 % power at its seeds
+    and spreads, at alpha over the family's size for a confirmatory contrast (the level of Holm's first
+    step; later steps are looser) and at alpha for an exploratory one. A true difference that large
+    would be decided in 4 studies out of 5."""
     family = [contrast(study, *pair, True, len(family)) for pair in family]
     adjusted = holm([c.p_value for c in family]) if family else []
     family = [replace(c, p_holm=p) for c, p in zip(family, adjusted)]

@@ -120,7 +120,7 @@ def bootstrap_replicates(
         raise ValueError(f"reps must be at least 1, got {reps}")
     gen = np.random.default_rng(rng)
     rowwise = next((fast for statistic, fast in _ROWWISE if statistic is estimate), None)
-    if rowwise is not None and len(samples) == 1:
+    if rowwise is not None and len(samples) == 1 and np.size(samples[0]) > 0:
         return _rowwise_replicates(np.asarray(samples[0], dtype=float), rowwise, reps, gen)
     return np.array(
         [estimate(*(_policy_resample(s, gen) for s in samples)) for _ in range(reps)], dtype=float

@@ -59,11 +59,12 @@ def _profile(trials: list, name: str, measure: str) -> list[tuple[float, float]]
     return sorted(profile.items())
 
 
-def _plain_log_axis(ax: Axes) -> None:
-    """A log x axis labelled 0.01, 0.02, 0.05, 0.1 ... and unlabelled minor ticks (matplotlib labels a
-    narrow decade's minor ticks 3x10^-2, 4x10^-2, ..., which overlap)."""
+def _plain_log_axis(ax: Axes, decades: float) -> None:
+    """A log x axis over `decades` labelled 0.01, 0.02, 0.05, 0.1 ... (at most 2 decades; every decade
+    beyond) and unlabelled minor ticks (matplotlib labels a narrow decade's minor ticks 3x10^-2,
+    4x10^-2, ..., which overlap)."""
     ax.set_xscale("log")
-    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+    ax.xaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0) if decades <= 2 else (1.0,)))
     ax.xaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
     ax.xaxis.set_minor_formatter(NullFormatter())
 
@@ -108,7 +109,7 @@ def sensitivity_figure(results: TuningResult, path: Path) -> Path:
                     xs = [_shifted(x, offset, log, span) for x, _ in line]
                     ax.plot(xs, [v for _, v in line], color=color, linewidth=1, alpha=0.7)
             if log:
-                _plain_log_axis(ax)
+                _plain_log_axis(ax, math.log10(high / low) if low > 0 else 1.0)
             ax.grid(alpha=0.3)
             if row == 1:
                 ax.set_xlabel(name)
