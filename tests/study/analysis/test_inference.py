@@ -60,6 +60,9 @@ def test_per_seed_scores_leave_undefined_sets_and_seeds_out() -> None:
 def test_the_minimum_detectable_effect_grows_with_the_spread_and_needs_a_reachable_test() -> None:
     base = inf.Spread(0.5, 0.1, 5)
     assert inf.mde_ratio(inf.Spread(0.5, 0.1, 3), inf.Spread(0.5, 0.1, 3)) is None  # p >= 0.1 at 3 a side
+    at_alpha = inf.smallest_p_value(3, 7)  # 2/120: a p-value equal to alpha decides nothing
+    assert inf.mde_ratio(inf.Spread(0.6, 0.1, 3), inf.Spread(0.5, 0.1, 7), alpha=at_alpha) is None
+    assert inf.mde_ratio(inf.Spread(0.6, 0.1, 3), inf.Spread(0.5, 0.1, 7), alpha=at_alpha * 1.01) is not None
     tight, loose = inf.mde_ratio(inf.Spread(0.6, 0.05, 5), base), inf.mde_ratio(inf.Spread(0.6, 0.2, 5), base)
     assert 1.0 < tight < loose
     v_x, v_y = 0.05**2 / 5, 0.1**2 / 5

@@ -253,7 +253,7 @@ def simulated_detectable_difference(
 
 def mde_ratio(x: Spread, y: Spread, alpha: float = ALPHA, power: float = POWER) -> float | None:
     """The smallest ratio of means above 1 decided with `power` (None where the exact test's smallest
-    p-value is above `alpha`, so no effect is decidable, or the baseline's mean is not positive)."""
-    if smallest_p_value(x.seeds, y.seeds) > alpha or y.mean <= 0:
+    p-value is not below `alpha`, so no effect is decidable, or the baseline's mean is not positive)."""
+    if smallest_p_value(x.seeds, y.seeds) >= alpha or y.mean <= 0:
         return None
     return round(1.0 + detectable_difference(x, y, alpha, power) / y.mean, 4)
