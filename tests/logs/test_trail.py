@@ -1,12 +1,14 @@
 """The replay trail's vertices (omniq.logs.story.chord_vertices): a path drawn with fewer capsules stays
 within the tolerance of every logged point, keeps corners and turning points, and the vertices up to a
-moment do not change as the path grows (the trail of a video does not flicker)."""
+moment do not change as the path grows (the trail of a video does not flicker). A trail too long even so
+is thinned by a power-of-two stride (`thinned`), which keeps that property between the stride's
+doublings."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from omniq.logs.story import chord_vertices
+from omniq.logs.story import chord_vertices, thinned
 
 TOL = 0.002
 
@@ -68,3 +70,18 @@ def test_a_long_straight_run_keeps_a_vertex_every_so_often_and_stays_linear() ->
     assert time.process_time() - start < 5.0  # quadratic would be minutes
     assert np.diff(kept).max() <= 256 and len(kept) < 100
     assert chord_vertices(line[:1000], TOL, longest=256).tolist()[:-1] == [v for v in kept if v < 999]
+
+
+def test_a_thinned_trail_keeps_its_ends_fits_and_changes_only_where_its_stride_doubles() -> None:
+    most = 50
+    assert thinned(np.arange(most), most).tolist() == list(range(most))  # short enough: all of it
+    before, changes = None, 0
+    for n in range(most + 1, 5000):
+        idx = np.arange(0, 3 * n, 3)  # vertex indices, as the trail's are: increasing, not contiguous
+        kept = thinned(idx, most)
+        assert len(kept) <= most and kept[0] == idx[0] and kept[-1] == idx[-1]
+        assert np.all(np.diff(kept) > 0) and np.isin(kept, idx).all()
+        if before is not None and kept[: len(before) - 1].tolist() != before[:-1].tolist():
+            changes += 1  # the vertices drawn before, the last aside, moved
+        before = kept
+    assert changes == 6  # once per doubling of the stride, 2 to 128 (linspace moved them 4,848 times)

@@ -50,6 +50,16 @@ def chord_vertices(points: np.ndarray, tolerance: float, longest: int = 256) -> 
     return np.array(keep)
 
 
+def thinned(idx: np.ndarray, most: int) -> np.ndarray:
+    """At most ``most`` (>= 2) of ``idx``: every stride-th from the first, and the last, the stride the
+    least power of two that fits. As ``idx`` grows the kept ones change only where the stride doubles, so
+    a long replay's trail does not flicker from frame to frame."""
+    if len(idx) <= most:
+        return idx
+    stride = 1 << int(np.ceil(np.log2((len(idx) - 1) / (most - 1))))
+    return np.append(idx[: len(idx) - 1 : stride], idx[-1])
+
+
 @dataclass(frozen=True)
 class Target:
     """One target of a logged episode: where, when it appeared, when and how it ended."""
@@ -135,8 +145,7 @@ class EpisodeStory:
         head = self._spaced[np.searchsorted(self._spaced, i, side="right") - 1]
         if head > idx[-1]:  # the chord from the last vertex to here keeps the path within the tolerance
             idx = np.append(idx, head)
-        if len(idx) > _TRAIL_MAX:
-            idx = idx[np.linspace(0, len(idx) - 1, _TRAIL_MAX).astype(int)]
+        idx = thinned(idx, _TRAIL_MAX)
         points = self.log.base_poses[idx, :2]
         return np.vstack([points, self.log.base_poses[i, :2]])
 

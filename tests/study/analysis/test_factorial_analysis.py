@@ -129,3 +129,8 @@ def test_a_family_that_cannot_reach_significance_says_so(planned) -> None:
     five = replace(planned.contrasts[0], n_a=5, n_b=5)
     assert replace(planned, contrasts=[five] * 6).family_reachable()  # 6 x 2/252 < 0.05: the plan's
     assert not replace(planned, contrasts=[five] * 7).family_reachable()
+    # 3 against 7 seeds: the smallest p is 2/120, so a family of 3 reaches exactly 0.05, which a
+    # contrast's `decided` (p below ALPHA) never calls decided
+    tie = replace(planned.contrasts[0], n_a=3, n_b=7)
+    assert not replace(planned, contrasts=[tie] * 3).family_reachable()
+    assert replace(planned, contrasts=[tie] * 2).family_reachable()

@@ -96,13 +96,13 @@ class PlannedAnalysis:
 
     def family_reachable(self) -> bool:
         """Whether the confirmatory family can decide anything at its seeds: the smallest attainable
-        permutation p of its best-seeded contrast, times the family's size (Holm's first step), at most
-        ALPHA (no family: False)."""
+        permutation p of its best-seeded contrast, times the family's size (Holm's first step), below
+        ALPHA, as `Contrast.decided` reads it (no family: False)."""
         family = [c for c in self.contrasts if c.confirmatory]
         if not family:
             return False
         smallest = min(inference.smallest_p_value(c.n_a, c.n_b) for c in family)
-        return smallest * len(family) <= inference.ALPHA
+        return smallest * len(family) < inference.ALPHA
 
     def carrier(self, measure: str) -> str:
         """The main effect on `measure` with the largest |estimate| among those whose interval excludes
