@@ -70,6 +70,8 @@ def test_the_effects_have_their_known_values_and_the_method_carries_the_measure(
 
 def test_the_scores_contrasts_and_dips(planned) -> None:
     assert planned.scores["fuzzy-256-18a"]["auc"].point == pytest.approx(0.6)
+    reached = planned.to_dict()["scores"]["crisp-16-6a"]["reached_success_0.9"]  # a share of seeds
+    assert reached["seeds"] == planned.scores["crisp-16-6a"]["auc"].seeds and 0.0 <= reached["point"] <= 1.0
     assert (
         planned.scores["crisp-16-6a"]["dips"].point == 1.0
         and planned.scores["crisp-16-6a-decay"]["dips"].point == 0

@@ -49,6 +49,21 @@ def test_confirmatory_and_exploratory_contrasts(synthetic_study) -> None:
         seed_score(runs["fuzzy"][0], "rms_jerk")
 
 
+def test_a_seed_that_never_reaches_success_scores_the_budget_and_counts_as_not_reached(
+    synthetic_study,
+) -> None:
+    from omniq.study.analysis.planned import REACHED
+
+    run = synthetic_study.by_variant()["fuzzy"][0]
+    late = [CurvePoint(500, 250.0, 1, 0.2, 0.5), CurvePoint(100_000, 5e4, 2, 0.5, 0.9)]  # at the last one
+    never = [CurvePoint(500, 250.0, 1, 0.2, 0.5), CurvePoint(100_000, 5e4, 2, 0.5, 0.89)]
+    scored = {}
+    for name, curve in (("late", late), ("never", never)):
+        seed = replace(run, training=replace(run.training, curve=curve))
+        scored[name] = (seed_score(seed, "steps_to_success_0.9"), seed_score(seed, REACHED))
+    assert scored == {"late": (100_000.0, 1.0), "never": (100_000.0, 0.0)}  # same steps, told apart
+
+
 def test_dips_count_checkpoints_far_below_the_running_best() -> None:
     from omniq.study.analysis.planned import dips
 

@@ -3,8 +3,9 @@ results.json's `planned` holds.
 
 - `contrasts`: the plan's confirmatory family (Holm-corrected, each with its size and coverage at n),
   then every exploratory contrast, marked so (`omniq.study.analysis.planned`);
-- `scores`: each variant's mean per-seed score on each primary measure and the dips' two measures,
-  with a t interval over its seeds (the unit is the policy);
+- `scores`: each variant's mean per-seed score on each primary measure, the dips' two measures and the
+  share of seeds that reached success 0.9 within the budget (`planned.REACHED`), with a t interval over
+  its seeds (the unit is the policy);
 - `effects`: the main effects of states, actions and method and their interactions on each primary
   measure (`omniq.study.analysis.effects`), over the cells `<crisp|fuzzy>-<states>-<actions>a` at the
   lowest and highest state and action counts the study has (all eight needed, 2 seeds or more each),
@@ -28,6 +29,7 @@ from omniq.study.analysis import inference
 from omniq.study.analysis.effects import Effect, Factor, factorial_effects
 from omniq.study.analysis.planned import (
     DIP_MEASURES,
+    REACHED,
     Contrast,
     Pair,
     contrasts_markdown,
@@ -199,7 +201,7 @@ def planned_analysis(
     for name in runs:
         by = {
             m: CellScore.of([seed_score(r, m) for r in runs.get(name, [])])
-            for m in (*measures, *DIP_MEASURES)
+            for m in (*measures, *DIP_MEASURES, REACHED)
         }
         scores[name] = {m: s for m, s in by.items() if s is not None}
     effects, note = cell_effects(study, measures)

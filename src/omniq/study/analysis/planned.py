@@ -15,6 +15,11 @@ Two more, for the dips (issue 36, item 5), read from the same validation curve (
   (`omniq.study.analysis.curves.late_window`);
 - `dips`: how many checkpoints score more than `DIP_DROP` below the seed's running best before them.
 
+And one that reads the censoring of `steps_to_success_0.9` (`REACHED`): `reached_success_0.9`, 1 where
+the seed's validation success reached 0.9 at a checkpoint within the budget, else 0 (a variant's mean is
+the share of its seeds that did; where it is below 1, a difference in steps to success against it is a
+lower bound).
+
 Each contrast (a against b) is the difference of per-seed means with the study's calibrated procedures
 (`omniq.study.analysis.inference`): the two-sided permutation p-value (exact, every split, at up to
 7 seeds a side) and the Welch t 95 % interval. The plan's family is Holm-corrected together, each of its
@@ -40,6 +45,7 @@ from omniq.study.base.records import JobRecord, StudyRecord
 
 PRIMARY = ("final_test_sct", "command_variation_per_m", "steps_to_success_0.9", "auc")
 DIP_MEASURES = ("late_score", "dips")
+REACHED = "reached_success_0.9"
 SUCCESS_LEVEL = 0.9
 DIP_DROP = 0.2  # a dip: a checkpoint scoring more than this below the seed's running best
 ALPHA = inference.ALPHA
@@ -60,7 +66,7 @@ def seed_score(run: JobRecord, measure: str) -> float:
     elif measure == "command_variation_per_m":
         value = {m.key: m for m in MEASURES}[measure].value
         values = [v for v in (value(s) for s in run.sets) if v is not None]
-    elif measure in ("steps_to_success_0.9", "auc", *DIP_MEASURES):
+    elif measure in ("steps_to_success_0.9", "auc", REACHED, *DIP_MEASURES):
         curve = [] if run.training is None else run.training.curve
         if not curve:
             return math.nan
@@ -72,9 +78,12 @@ def seed_score(run: JobRecord, measure: str) -> float:
         if measure == "dips":
             return float(dips(scores))
         reached = [p.control_steps for p in curve if p.success >= SUCCESS_LEVEL]
+        if measure == REACHED:
+            return float(bool(reached))
         return float(reached[0] if reached else curve[-1].control_steps)
     else:
-        raise ValueError(f"not a planned measure: {measure!r} (one of {', '.join(PRIMARY + DIP_MEASURES)})")
+        known = ", ".join((*PRIMARY, *DIP_MEASURES, REACHED))
+        raise ValueError(f"not a planned measure: {measure!r} (one of {known})")
     return float(np.mean(values)) if values else math.nan
 
 
