@@ -43,8 +43,9 @@ def factorial_results() -> dict:
     planned = planned_analysis(study, plan.sha256, plan.contrasts, plan.exploratory(), plan.measures)
     config = {"budget_steps": plan.budget_steps, "seeds": 2, "first_seed": 200, "checkpoint_at": list(STEPS)}
     return {
-        "physics_steps": 881_900_000,
-        "wall_time_s": 27_000.0,
+        "physics_steps": 0,  # the final analysis ran with every job in the store
+        "physics_steps_all_jobs": 914_755_500,
+        "job_wall_s_all_jobs": 55_310.3,
         "workers": 2,
         "study": {"config": config},
         "planned": planned.to_dict(),
@@ -72,6 +73,9 @@ def test_the_page_answers_the_three_questions_and_marks_every_contrast(results) 
     assert "../../findings/factorial/factorial_measures.png" in page
     assert f"is carried by\n**{results['planned']['carriers']['command_variation_per_m']}**" in page
     assert "| crisp-256-18a | " in page and "| tiles-6a | " in page and "100,000 control steps" in page
+    reached = results["planned"]["scores"]["crisp-256-18a"]["reached_success_0.9"]["point"]
+    assert f"({reached:.0%} of its seeds reach it within the budget)" in page  # steps to success censored
+    assert "914,755,500 physics steps in\n55,310 s of job wall time" in page
 
 
 def test_the_summary_line_fills_from_the_same_results(results) -> None:
