@@ -34,7 +34,8 @@ def test_the_site_builds_without_a_warning(tmp_path: Path) -> None:
     assert done.returncode == 0, done.stderr[-4000:]
     index = (out / "index.html").read_text()
     assert "getting-started.html" in index and "findings/index.html" in index
-    assert "Not regenerated" in (out / "findings/paper-silences.html").read_text()  # its results are not shipped
+    silences = (out / "findings/paper-silences.html").read_text()  # its results are not shipped
+    assert "Not regenerated" in silences
     resolution = (out / "findings/resolution.html").read_text()  # generated from findings/factorial/
     assert "Not regenerated" not in resolution and "factorial_measures.png" in resolution
     assert "Not regenerated" not in (out / "findings/seeds-30.html").read_text()  # generated from findings/
